@@ -1,0 +1,146 @@
+//! The one trait every control law implements: measurements in, voltages and diagnostics out,
+//! state saved and restored at tick boundaries.
+
+use nalgebra::Vector2;
+use plant::{OwnMeasurement, Sensed};
+
+/// What a follower knows of its leader at tick `k`: its own sensing, and what the leader shares
+/// over the wireless link (Assumptions 2-3, zero delay).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeaderObservation {
+    /// Separation `l_ij` and bearing `psi_ij`, sensed by the follower.
+    pub sensed: Sensed,
+    /// The leader's measured linear velocity `v_i`, in m/s.
+    pub v: f64,
+    /// The leader's measured angular velocity `w_i`, in rad/s.
+    pub w: f64,
+    /// The leader's measured heading `theta_i` (unwrapped), in rad.
+    pub theta: f64,
+}
+
+/// Everything a controller receives at tick `k`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observation {
+    /// Tick `k`.
+    pub tick: u64,
+    /// `t_k = k h`, in s.
+    pub t: f64,
+    /// The robot's own pose and velocities.
+    pub own: OwnMeasurement,
+    /// For a follower, what it knows of its leader.
+    pub leader: Option<LeaderObservation>,
+}
+
+/// What a controller reports besides its voltages, for the log and the plots.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Diagnostics {
+    /// The law's errors `e1, e2, e3` (SPEC sections 3 and 4).
+    pub e: [f64; 3],
+    /// The velocity command `V_c(k) = [v_c; w_c]`, in m/s and rad/s.
+    pub vc: [f64; 2],
+    /// `|W1_hat|_2` after this tick.
+    pub w1_norm: f64,
+    /// `|W2_hat|_2` after this tick.
+    pub w2_norm: f64,
+    /// `rho_hat` after this tick.
+    pub rho_hat: f64,
+}
+
+/// A controller's answer at tick `k`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOutput {
+    /// `u_k = [u_r; u_l]`, in V.
+    pub u: Vector2<f64>,
+    /// Diagnostics for the log.
+    pub diagnostics: Diagnostics,
+}
+
+/// Why a controller could not act.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ControlError {
+    /// A follower law was stepped without its leader's observation.
+    #[error("the follower law needs its leader's observation at tick {tick}, and none was given")]
+    MissingLeader {
+        /// The tick.
+        tick: u64,
+    },
+    /// A saved state of the wrong law or size.
+    #[error("cannot restore a {law} controller from {got} numbers (it saves {want})")]
+    BadState {
+        /// The law's name.
+        law: &'static str,
+        /// Numbers given.
+        got: usize,
+        /// Numbers the law saves.
+        want: usize,
+    },
+}
+
+/// A robot's control law.
+///
+/// `step` is called once per tick, in tick order, and does SPEC section 7 steps 2 and 3 for its
+/// robot: it computes `u_k` from the observation of tick `k`, then advances its own state to
+/// `k + 1`. Between two calls the state can be saved and restored exactly.
+pub trait Controller: Send {
+    /// The law's name, as scenarios select it.
+    fn law(&self) -> &'static str;
+
+    /// Computes `u_k` and updates the controller state.
+    fn step(&mut self, obs: &Observation) -> Result<ControlOutput, ControlError>;
+
+    /// The controller state at the current tick boundary, as flat numbers.
+    fn save(&self) -> Vec<f64>;
+
+    /// Restores a state written by [`save`](Controller::save) of the same law and settings.
+    fn restore(&mut self, state: &[f64]) -> Result<(), ControlError>;
+}
+
+/// What a robot shares with its followers over the wireless link at tick `k` (Assumptions 2-3):
+/// its own measured `v, w, theta`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeaderShare {
+    /// Measured linear velocity, in m/s.
+    pub v: f64,
+    /// Measured angular velocity, in rad/s.
+    pub w: f64,
+    /// Measured heading (unwrapped), in rad.
+    pub theta: f64,
+}
+
+impl LeaderShare {
+    /// What a robot with this measurement shares.
+    pub fn of(own: &OwnMeasurement) -> Self {
+        Self {
+            v: own.v,
+            w: own.w,
+            theta: own.theta,
+        }
+    }
+}
+
+impl Observation {
+    /// The observation of tick `tick` from the plant's measurement and, for a follower, what its
+    /// leader shared. A follower whose sensing or share is missing gets no leader observation.
+    pub fn new(
+        tick: u64,
+        t: f64,
+        measurement: &plant::Measurement,
+        share: Option<LeaderShare>,
+    ) -> Self {
+        let leader = match (measurement.sensed, share) {
+            (Some(sensed), Some(s)) => Some(LeaderObservation {
+                sensed,
+                v: s.v,
+                w: s.w,
+                theta: s.theta,
+            }),
+            _ => None,
+        };
+        Self {
+            tick,
+            t,
+            own: measurement.own,
+            leader,
+        }
+    }
+}

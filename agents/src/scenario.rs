@@ -1,0 +1,627 @@
+//! Scenarios: every number of a run, read from TOML, validated, and resolved (every default
+//! filled in) so that the resolved file reproduces the run exactly.
+//!
+//! Units: lengths in m, times in s, speeds in m/s, turn rates in rad/s. Angles whose key ends in
+//! `_deg` (bearings, initial headings, reference headings) are in **degrees** in the file; every
+//! other angle is in radians. The defaults are the paper's (SPEC sections 1-6), written once, in
+//! the `Default` impls of the parameter types.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::fmt;
+use std::path::Path;
+
+use plant::{Friction, LeaderLink, PlantParams, Pose};
+use serde::{Deserialize, Serialize};
+
+use crate::follower::FollowerGains;
+use crate::leader::LeaderGains;
+use crate::rbf::RbfSettings;
+use crate::reference::ReferenceSpec;
+
+/// The built-in scenarios, selectable by name: `(name, TOML text)`.
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "wedge-s-curve",
+        include_str!("../../scenarios/wedge-s-curve.toml"),
+    ),
+    (
+        "wedge-right-angle",
+        include_str!("../../scenarios/wedge-right-angle.toml"),
+    ),
+];
+
+/// Largest robot id a scenario may use (ids index the plant's tables).
+pub const MAX_ROBOT_ID: u32 = 4095;
+
+/// Control laws a robot can select with `controller = "..."`.
+pub const LAWS: &[&str] = &["paper"];
+
+/// One simulation run, as a scenario file describes it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Name, for humans and the logs.
+    pub name: String,
+    /// Duration `T`, in s; `inf` runs until stopped.
+    pub duration: f64,
+    /// Step `h`, in s. Default 0.001 (SPEC section 1 **[choice]**).
+    #[serde(default = "default_step")]
+    pub step: f64,
+    /// Seed of the friction generator for robots without a `friction` table.
+    #[serde(default)]
+    pub friction_seed: u64,
+    /// Switches of the controllers.
+    #[serde(default)]
+    pub control: ControlSettings,
+    /// Body, load change and disturbance.
+    #[serde(default)]
+    pub plant: PlantParams,
+    /// Gains of the leader law.
+    #[serde(default)]
+    pub leader_gains: LeaderGains,
+    /// Gains of the follower law.
+    #[serde(default)]
+    pub follower_gains: FollowerGains,
+    /// Shape of the RBF network.
+    #[serde(default)]
+    pub rbf: RbfSettings,
+    /// The virtual reference robot of the leaders.
+    pub reference: ReferenceSpec,
+    /// The robots, in any order.
+    pub robots: Vec<RobotSpec>,
+}
+
+fn default_step() -> f64 {
+    0.001
+}
+
+/// Switches of the controllers.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSettings {
+    /// Use the RBF estimate `f_hat` and robust term `rho_hat` in `u`. Default true; false is the
+    /// "no NN" ablation of SPEC section 7.
+    pub neural_network: bool,
+    /// Clamp each motor voltage to `[-limit, limit]`, in V. Default none (the paper has none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub voltage_limit: Option<f64>,
+}
+
+impl Default for ControlSettings {
+    fn default() -> Self {
+        Self {
+            neural_network: true,
+            voltage_limit: None,
+        }
+    }
+}
+
+/// An axle-midpoint pose in the file: heading in degrees.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PoseSpec {
+    /// `x`, in m.
+    pub x: f64,
+    /// `y`, in m.
+    pub y: f64,
+    /// Heading, in **degrees**.
+    pub theta_deg: f64,
+}
+
+impl PoseSpec {
+    /// The pose with its heading in radians.
+    pub fn to_pose(&self) -> Pose {
+        Pose {
+            x: self.x,
+            y: self.y,
+            theta: self.theta_deg.to_radians(),
+        }
+    }
+}
+
+/// One robot of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Robot id, unique, at most [`MAX_ROBOT_ID`].
+    pub id: u32,
+    /// Id of its leader; none for a robot that tracks the reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leader: Option<u32>,
+    /// Desired separation `l_d` to the leader, in m (followers only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub separation: Option<f64>,
+    /// Desired bearing `psi_d` in the leader's frame, in **degrees** (followers only); +120 is
+    /// behind the leader on its left.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bearing_deg: Option<f64>,
+    /// Initial axle-midpoint pose; the robot starts at rest.
+    pub pose: PoseSpec,
+    /// Friction; drawn from the seeded generator when absent (see [`generated_friction`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub friction: Option<Friction>,
+    /// Control law, one of [`LAWS`]. Default `paper`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<String>,
+}
+
+impl RobotSpec {
+    /// The leader link of a follower, bearing in radians.
+    pub fn link(&self) -> Option<LeaderLink> {
+        Some(LeaderLink {
+            leader: self.leader?,
+            separation: self.separation?,
+            bearing: self.bearing_deg?.to_radians(),
+        })
+    }
+
+    /// The robot's role, for humans.
+    pub fn role(&self) -> &'static str {
+        if self.leader.is_some() {
+            "follower"
+        } else {
+            "leader"
+        }
+    }
+}
+
+/// A problem with a scenario's content.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ScenarioError {
+    /// Not valid TOML, a missing or unknown field, or a value of the wrong type.
+    #[error("{0}")]
+    Syntax(String),
+    /// No robot at all.
+    #[error("robots: the scenario has no robot")]
+    NoRobots,
+    /// Two robots with one id.
+    #[error("robots: robot id {id} appears more than once")]
+    DuplicateId {
+        /// The id.
+        id: u32,
+    },
+    /// An id above [`MAX_ROBOT_ID`].
+    #[error("robot {id}: id is above the largest allowed, {max}")]
+    IdTooLarge {
+        /// The id.
+        id: u32,
+        /// The limit.
+        max: u32,
+    },
+    /// A leader id that is no robot.
+    #[error("robot {robot}: leader {leader} is not a robot (robots: {known})")]
+    UnknownLeader {
+        /// The follower.
+        robot: u32,
+        /// Its leader id.
+        leader: u32,
+        /// The ids there are.
+        known: IdList,
+    },
+    /// A robot whose leader is itself.
+    #[error("robot {robot}: a robot cannot follow itself (leader = {robot})")]
+    FollowsItself {
+        /// The robot.
+        robot: u32,
+    },
+    /// A cycle in the leader graph.
+    #[error("robots: the leader graph has a cycle: {0}")]
+    LeaderCycle(Cycle),
+    /// Every robot has a leader.
+    #[error("robots: every robot has a leader, so none tracks the reference (leave `leader` out of one)")]
+    NoLeaderlessRobot,
+    /// A follower without `separation` or `bearing_deg`.
+    #[error("robot {robot}: a follower needs `{field}`")]
+    MissingFollowerField {
+        /// The follower.
+        robot: u32,
+        /// The missing key.
+        field: &'static str,
+    },
+    /// `separation` or `bearing_deg` on a robot without a leader.
+    #[error("robot {robot}: `{field}` is set but the robot has no `leader`")]
+    FieldWithoutLeader {
+        /// The robot.
+        robot: u32,
+        /// The key.
+        field: &'static str,
+    },
+    /// An unknown control law.
+    #[error("robot {robot}: unknown controller `{name}` (known: {known})")]
+    UnknownController {
+        /// The robot.
+        robot: u32,
+        /// The name given.
+        name: String,
+        /// The known laws.
+        known: String,
+    },
+    /// A number that is NaN or infinite.
+    #[error("{field}: must be a finite number (got {value})")]
+    NonFinite {
+        /// Dotted key.
+        field: String,
+        /// The value.
+        value: f64,
+    },
+    /// A number out of its range.
+    #[error("{field}: must be {rule} (got {value})")]
+    OutOfRange {
+        /// Dotted key.
+        field: String,
+        /// The rule, e.g. "> 0".
+        rule: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// `h` does not divide `T`.
+    #[error("step: {step} s does not divide duration {duration} s into whole ticks")]
+    StepDoesNotDivide {
+        /// `h`.
+        step: f64,
+        /// `T`.
+        duration: f64,
+    },
+    /// A malformed piecewise schedule.
+    #[error("reference.{field}: {problem}")]
+    BadSchedule {
+        /// The schedule's key.
+        field: &'static str,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+/// A list of robot ids, shown as `0, 1, 2`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IdList(pub Vec<u32>);
+
+impl fmt::Display for IdList {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let ids: Vec<String> = self.0.iter().map(u32::to_string).collect();
+        f.write_str(&ids.join(", "))
+    }
+}
+
+/// A leader cycle, shown as `1 -> 2 -> 1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cycle(pub Vec<u32>);
+
+impl fmt::Display for Cycle {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let ids: Vec<String> = self.0.iter().map(u32::to_string).collect();
+        f.write_str(&ids.join(" -> "))
+    }
+}
+
+/// A scenario problem, with the file (or built-in name) it is in.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{origin}: {problem}")]
+pub struct ScenarioFileError {
+    /// The file path or `built-in scenario NAME`.
+    pub origin: String,
+    /// The problem.
+    pub problem: ScenarioError,
+}
+
+impl Scenario {
+    /// Reads a scenario by built-in name or file path, validates it and resolves it.
+    pub fn load(name_or_path: &str) -> Result<Self, ScenarioFileError> {
+        if let Some((name, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+            return Self::from_toml(text, &format!("built-in scenario {name}"));
+        }
+        let path = Path::new(name_or_path);
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+            ScenarioFileError {
+                origin: name_or_path.to_string(),
+                problem: ScenarioError::Syntax(format!(
+                    "cannot read the file ({e}); it is not a built-in scenario either (built-in: {})",
+                    names.join(", ")
+                )),
+            }
+        })?;
+        Self::from_toml(&text, &path.display().to_string())
+    }
+
+    /// Parses, validates and resolves a scenario; `origin` names it in errors.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Self, ScenarioFileError> {
+        let wrap = |problem| ScenarioFileError {
+            origin: origin.to_string(),
+            problem,
+        };
+        let scenario: Scenario =
+            toml::from_str(text).map_err(|e| wrap(ScenarioError::Syntax(one_line(&e))))?;
+        scenario.validate().map_err(wrap)?;
+        Ok(scenario.resolved())
+    }
+
+    /// The scenario as TOML, every default filled in.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scenario always serializes")
+    }
+
+    /// Fills in what defaults to generated values: friction and controller names.
+    pub fn resolved(mut self) -> Self {
+        let seed = self.friction_seed;
+        for r in &mut self.robots {
+            r.friction
+                .get_or_insert_with(|| generated_friction(seed, r.id));
+            r.controller.get_or_insert_with(|| LAWS[0].to_string());
+        }
+        self.robots.sort_by_key(|r| r.id);
+        self
+    }
+
+    /// Number of the last tick `K = round(T / h)`; `None` for an unbounded run.
+    pub fn last_tick(&self) -> Option<u64> {
+        self.duration
+            .is_finite()
+            .then(|| (self.duration / self.step).round() as u64)
+    }
+
+    /// The robot of id `id`.
+    pub fn robot(&self, id: u32) -> Option<&RobotSpec> {
+        self.robots.iter().find(|r| r.id == id)
+    }
+
+    /// Ids of the robots that follow `id`.
+    pub fn followers_of(&self, id: u32) -> impl Iterator<Item = u32> + '_ {
+        self.robots
+            .iter()
+            .filter(move |r| r.leader == Some(id))
+            .map(|r| r.id)
+    }
+
+    /// Checks every rule of a scenario; the first problem found is returned.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        check_finite(self)?;
+        let positive = |field: &str, value: f64| {
+            if value > 0.0 {
+                Ok(())
+            } else {
+                Err(ScenarioError::OutOfRange {
+                    field: field.to_string(),
+                    rule: "> 0",
+                    value,
+                })
+            }
+        };
+        positive("step", self.step)?;
+        positive("duration", self.duration)?;
+        if let Some(k) = self.last_tick() {
+            let back = k as f64 * self.step;
+            if k == 0 || (back - self.duration).abs() > 1e-9 * self.duration.max(1.0) {
+                return Err(ScenarioError::StepDoesNotDivide {
+                    step: self.step,
+                    duration: self.duration,
+                });
+            }
+        }
+        let b = &self.plant.body;
+        for (field, value) in [
+            ("plant.body.wheel_spacing", b.wheel_spacing),
+            ("plant.body.wheel_radius", b.wheel_radius),
+            ("plant.body.front_offset", b.front_offset),
+            ("plant.body.gear_ratio", b.gear_ratio),
+            ("plant.body.armature_resistance", b.armature_resistance),
+            ("plant.body.back_emf_constant", b.back_emf_constant),
+            ("plant.body.torque_constant", b.torque_constant),
+            ("plant.body.mass", b.mass),
+            ("plant.body.inertia", b.inertia),
+            ("rbf.width", self.rbf.width),
+            ("leader_gains.k2", self.leader_gains.k2),
+        ] {
+            positive(field, value)?;
+        }
+        positive(
+            "plant.body.inertia - mass * front_offset^2",
+            b.inertia - b.mass * b.front_offset * b.front_offset,
+        )?;
+        if let Some(lc) = self.plant.load_change {
+            positive("plant.load_change.mass", lc.mass)?;
+            positive(
+                "plant.load_change.inertia - mass * front_offset^2",
+                lc.inertia - lc.mass * b.front_offset * b.front_offset,
+            )?;
+        }
+        if self.rbf.units == 0 {
+            return Err(ScenarioError::OutOfRange {
+                field: "rbf.units".into(),
+                rule: ">= 1",
+                value: 0.0,
+            });
+        }
+        if let Some(limit) = self.control.voltage_limit {
+            positive("control.voltage_limit", limit)?;
+        }
+        for (field, schedule) in self.reference.schedules() {
+            check_schedule(field, schedule)?;
+        }
+        self.validate_robots()
+    }
+
+    fn validate_robots(&self) -> Result<(), ScenarioError> {
+        if self.robots.is_empty() {
+            return Err(ScenarioError::NoRobots);
+        }
+        let mut leaders = BTreeMap::new();
+        for r in &self.robots {
+            if r.id > MAX_ROBOT_ID {
+                return Err(ScenarioError::IdTooLarge {
+                    id: r.id,
+                    max: MAX_ROBOT_ID,
+                });
+            }
+            if leaders.insert(r.id, r.leader).is_some() {
+                return Err(ScenarioError::DuplicateId { id: r.id });
+            }
+        }
+        let known = IdList(leaders.keys().copied().collect());
+        for r in &self.robots {
+            if let Some(name) = &r.controller {
+                if !LAWS.contains(&name.as_str()) {
+                    return Err(ScenarioError::UnknownController {
+                        robot: r.id,
+                        name: name.clone(),
+                        known: LAWS.join(", "),
+                    });
+                }
+            }
+            match r.leader {
+                Some(l) if l == r.id => return Err(ScenarioError::FollowsItself { robot: r.id }),
+                Some(l) if !leaders.contains_key(&l) => {
+                    return Err(ScenarioError::UnknownLeader {
+                        robot: r.id,
+                        leader: l,
+                        known: known.clone(),
+                    })
+                }
+                Some(_) => {
+                    if r.separation.is_none() {
+                        return Err(ScenarioError::MissingFollowerField {
+                            robot: r.id,
+                            field: "separation",
+                        });
+                    }
+                    if r.bearing_deg.is_none() {
+                        return Err(ScenarioError::MissingFollowerField {
+                            robot: r.id,
+                            field: "bearing_deg",
+                        });
+                    }
+                    if let Some(s) = r.separation.filter(|s| *s <= 0.0) {
+                        return Err(ScenarioError::OutOfRange {
+                            field: format!("robot {}: separation", r.id),
+                            rule: "> 0",
+                            value: s,
+                        });
+                    }
+                }
+                None => {
+                    for (field, set) in [
+                        ("separation", r.separation.is_some()),
+                        ("bearing_deg", r.bearing_deg.is_some()),
+                    ] {
+                        if set {
+                            return Err(ScenarioError::FieldWithoutLeader { robot: r.id, field });
+                        }
+                    }
+                }
+            }
+        }
+        // Walk up from every robot; a walk that revisits a robot has found a cycle.
+        for &start in leaders.keys() {
+            let mut path = vec![start];
+            let mut seen = BTreeSet::from([start]);
+            let mut at = start;
+            while let Some(Some(next)) = leaders.get(&at) {
+                path.push(*next);
+                if !seen.insert(*next) {
+                    let from = path.iter().position(|id| id == next).unwrap_or(0);
+                    return Err(ScenarioError::LeaderCycle(Cycle(path[from..].to_vec())));
+                }
+                at = *next;
+            }
+        }
+        if leaders.values().all(Option::is_some) {
+            return Err(ScenarioError::NoLeaderlessRobot);
+        }
+        Ok(())
+    }
+}
+
+/// Every float of the scenario must be finite, except an unbounded `duration`.
+fn check_finite(s: &Scenario) -> Result<(), ScenarioError> {
+    fn walk(v: &toml::Value, path: &str) -> Result<(), ScenarioError> {
+        match v {
+            toml::Value::Float(f)
+                if !f.is_finite() && !(path == "duration" && *f == f64::INFINITY) =>
+            {
+                Err(ScenarioError::NonFinite {
+                    field: path.to_string(),
+                    value: *f,
+                })
+            }
+            toml::Value::Table(t) => t.iter().try_for_each(|(k, v)| {
+                let p = if path.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{path}.{k}")
+                };
+                walk(v, &p)
+            }),
+            toml::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .try_for_each(|(i, v)| walk(v, &format!("{path}[{i}]"))),
+            _ => Ok(()),
+        }
+    }
+    let value = toml::Value::try_from(s).map_err(|e| ScenarioError::Syntax(e.to_string()))?;
+    walk(&value, "")
+}
+
+fn check_schedule(field: &'static str, s: &[crate::reference::Piece]) -> Result<(), ScenarioError> {
+    let bad = |problem: String| Err(ScenarioError::BadSchedule { field, problem });
+    let Some(last) = s.last() else {
+        return bad("needs at least one piece".into());
+    };
+    if last.until.is_some() {
+        return bad("the last piece must have no `until` (it holds to the end)".into());
+    }
+    let mut prev = f64::NEG_INFINITY;
+    for (i, p) in s[..s.len() - 1].iter().enumerate() {
+        match p.until {
+            None => return bad(format!("piece {i} has no `until` but is not the last")),
+            Some(u) if u <= prev => {
+                return bad(format!(
+                    "piece {i}: `until` = {u} s is not after the previous piece's {prev} s"
+                ))
+            }
+            Some(u) => prev = u,
+        }
+    }
+    Ok(())
+}
+
+/// A TOML error on one line: the message, then where it is.
+fn one_line(e: &toml::de::Error) -> String {
+    let msg = e.message().trim().to_string();
+    match e.span() {
+        Some(_) => {
+            // toml's Display carries the line and column in its first line.
+            let full = e.to_string();
+            let at = full
+                .lines()
+                .next()
+                .unwrap_or("")
+                .trim_start_matches("TOML parse error ");
+            format!("{msg} ({at})")
+        }
+        None => msg,
+    }
+}
+
+/// The friction of a robot without a `friction` table: `mu1..mu4` uniform on `[0, 1)`, drawn
+/// from SplitMix64 seeded with `seed ^ (id * 0x9E37_79B9_7F4A_7C15)` (SPEC section 1).
+///
+/// SplitMix64 (Steele, Lea, Flood 2014) is written out here rather than taken from a crate so
+/// that the draw can never change under a dependency upgrade: a scenario reproduces forever.
+pub fn generated_friction(seed: u64, id: u32) -> Friction {
+    let mut state = seed ^ (id as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    let mut next = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    };
+    Friction {
+        mu1: next(),
+        mu2: next(),
+        mu3: next(),
+        mu4: next(),
+    }
+}

@@ -1,0 +1,25 @@
+//! Command-line interface of `orchestrator`.
+
+use clap::{Parser, Subcommand};
+
+use crate::command::simulate::SimulateArgs;
+
+/// Runs the adaptive RBF-network leader-follower formation of the paper, in one process
+/// (`simulate`) or as a multi-process co-simulation over iceoryx2 shared memory (`spawn`).
+///
+/// Exit codes: 0 success, 1 run failed, 2 bad input, 3 simulation name in use,
+/// 130 interrupted.
+#[derive(Debug, Parser)]
+#[command(name = "orchestrator", version)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// The single-process reference run: writes trajectory.csv, summary.json, scenario.toml.
+    Simulate(SimulateArgs),
+}

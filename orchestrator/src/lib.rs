@@ -1,0 +1,10 @@
+//! The orchestrator of the formation co-simulation: the single-process reference run, the
+//! multi-process lockstep over iceoryx2, and their outputs.
+#![warn(missing_docs)]
+
+pub mod cli;
+pub mod command;
+pub mod exit_codes;
+pub mod reference_run;
+pub mod setup;
+pub mod summary;

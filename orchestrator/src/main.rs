@@ -1,0 +1,34 @@
+use std::process::ExitCode;
+
+use clap::Parser as _;
+use orchestrator::cli::{Cli, Command};
+use orchestrator::command;
+use orchestrator::exit_codes;
+use orchestrator::setup::BadInput;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(code) => ExitCode::from(code),
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            let code = if err.downcast_ref::<BadInput>().is_some() {
+                exit_codes::BAD_INPUT
+            } else {
+                exit_codes::RUN_FAILED
+            };
+            ExitCode::from(code)
+        }
+    }
+}
+
+fn run(cli: Cli) -> anyhow::Result<u8> {
+    match cli.command {
+        Command::Simulate(args) => {
+            let summary = command::simulate::run(&args)?;
+            print!("{}", summary.table());
+            println!("wrote {}", args.out.display());
+            Ok(exit_codes::OK)
+        }
+    }
+}

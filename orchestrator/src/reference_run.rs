@@ -1,0 +1,120 @@
+//! The single-process reference run: SPEC section 7, one tick in order, with no IPC.
+//!
+//! The co-simulation calls the same library code for every step (the plant's `measure` and
+//! `step`, the controllers' `step`, the row builder), so its log must equal this one byte for byte.
+
+use agents::{build_controller, ControlError, Controller, LeaderShare, Observation, Scenario};
+use nalgebra::Vector2;
+use plant::log::TrajectoryRow;
+use plant::{Measurement, Plant};
+
+/// The plant of a scenario, every robot at its initial pose, at rest.
+pub fn plant_of(scenario: &Scenario) -> Plant {
+    let mut plant = Plant::new(scenario.plant);
+    for r in &scenario.robots {
+        let friction = r.friction.expect("a resolved scenario has every friction");
+        plant.add_robot(r.id, r.pose.to_pose(), friction, r.link());
+    }
+    plant
+}
+
+/// The row of robot `id` at tick `tick` (SPEC section 8): the state measured at `t_k`, the
+/// voltages `u_k` and the controller's errors.
+pub fn row_of(
+    plant: &Plant,
+    tick: u64,
+    t: f64,
+    id: u32,
+    measurement: &Measurement,
+    u: [f64; 2],
+    e: [f64; 3],
+) -> Option<TrajectoryRow> {
+    let robot = plant.robot(id)?;
+    Some(TrajectoryRow {
+        tick,
+        t,
+        robot: id,
+        state: robot.body.state,
+        u,
+        formation: plant.formation_error(id, measurement),
+        e,
+    })
+}
+
+/// A whole run in one process.
+pub struct ReferenceRun {
+    scenario: Scenario,
+    plant: Plant,
+    controllers: Vec<(u32, Box<dyn Controller>)>,
+    tick: u64,
+    measurements: Vec<Option<Measurement>>,
+    voltages: Vec<Vector2<f64>>,
+}
+
+impl ReferenceRun {
+    /// The run of a validated, resolved scenario, at tick 0.
+    pub fn new(scenario: &Scenario) -> Self {
+        let controllers = scenario
+            .robots
+            .iter()
+            .map(|r| (r.id, build_controller(scenario, r)))
+            .collect();
+        let slots = scenario.robots.iter().map(|r| r.id).max().unwrap_or(0) as usize + 1;
+        Self {
+            plant: plant_of(scenario),
+            scenario: scenario.clone(),
+            controllers,
+            tick: 0,
+            measurements: vec![None; slots],
+            voltages: vec![Vector2::zeros(); slots],
+        }
+    }
+
+    /// The next tick to run.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// Runs tick `k` (SPEC section 7) and appends its rows, in robot-id order, to `rows`.
+    /// Returns whether there are more ticks.
+    pub fn step(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<bool, ControlError> {
+        let k = self.tick;
+        let h = self.scenario.step;
+        let t = k as f64 * h;
+        // 1. Every robot's measurements at t_k.
+        for (id, _) in &self.controllers {
+            self.measurements[*id as usize] = self.plant.measure(*id);
+        }
+        // 2.-3. Each controller computes u_k and updates its own state.
+        for (id, controller) in &mut self.controllers {
+            let m =
+                self.measurements[*id as usize].expect("every controlled robot is in the plant");
+            let share = self
+                .plant
+                .robot(*id)
+                .and_then(|r| r.link)
+                .and_then(|l| self.measurements[l.leader as usize])
+                .map(|lm| LeaderShare::of(&lm.own));
+            let out = controller.step(&Observation::new(k, t, &m, share))?;
+            self.voltages[*id as usize] = out.u;
+            rows.extend(row_of(
+                &self.plant,
+                k,
+                t,
+                *id,
+                &m,
+                [out.u[0], out.u[1]],
+                out.diagnostics.e,
+            ));
+        }
+        // 4. Integrate over [t_k, t_{k+1}], skipped at the last tick.
+        let last = self.scenario.last_tick();
+        if last == Some(k) {
+            return Ok(false);
+        }
+        let voltages = &self.voltages;
+        self.plant.step(t, h, |id| voltages[id as usize]);
+        self.tick += 1;
+        Ok(true)
+    }
+}

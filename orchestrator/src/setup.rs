@@ -1,0 +1,93 @@
+//! From command-line flags to one validated, resolved scenario, before anything runs.
+
+use std::path::{Path, PathBuf};
+
+use agents::{Scenario, ScenarioFileError};
+use anyhow::Context as _;
+
+/// Flags that change a scenario, shared by `simulate` and `spawn`.
+#[derive(Clone, Debug, Default, clap::Args)]
+pub struct ScenarioFlags {
+    /// Built-in scenario name (wedge-s-curve, wedge-right-angle) or path to a scenario TOML file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "wedge-s-curve")]
+    pub scenario: String,
+    /// Override the scenario's duration, in s (must be a whole number of steps).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// The ablation of SPEC section 7: no RBF estimate and no robust term in the voltages.
+    #[arg(long)]
+    pub no_nn: bool,
+}
+
+/// A scenario error is bad input (exit code 2); this marks it in an `anyhow` chain.
+#[derive(Debug, thiserror::Error)]
+#[error(transparent)]
+pub struct BadInput(#[from] pub ScenarioFileError);
+
+impl ScenarioFlags {
+    /// Loads the scenario and applies the overrides; errors are [`BadInput`].
+    pub fn resolve(&self) -> Result<Scenario, BadInput> {
+        let mut s = Scenario::load(&self.scenario)?;
+        if let Some(d) = self.duration {
+            s.duration = d;
+        }
+        if self.no_nn {
+            s.control.neural_network = false;
+        }
+        let origin = format!("{} (with command-line overrides)", self.scenario);
+        s.validate()
+            .map_err(|problem| ScenarioFileError { origin, problem })?;
+        Ok(s)
+    }
+}
+
+/// The files of a run's output directory.
+#[derive(Clone, Debug)]
+pub struct OutDir {
+    /// The directory.
+    pub dir: PathBuf,
+}
+
+impl OutDir {
+    /// Creates `dir` (and parents) if needed.
+    pub fn create(dir: &Path) -> anyhow::Result<Self> {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("cannot create the output directory {}", dir.display()))?;
+        Ok(Self {
+            dir: dir.to_path_buf(),
+        })
+    }
+
+    /// `DIR/trajectory.csv`.
+    pub fn trajectory(&self) -> PathBuf {
+        self.dir.join("trajectory.csv")
+    }
+
+    /// `DIR/summary.json`.
+    pub fn summary(&self) -> PathBuf {
+        self.dir.join("summary.json")
+    }
+
+    /// `DIR/scenario.toml`.
+    pub fn scenario(&self) -> PathBuf {
+        self.dir.join("scenario.toml")
+    }
+
+    /// Writes the resolved scenario to `DIR/scenario.toml`.
+    pub fn write_scenario(&self, s: &Scenario) -> anyhow::Result<()> {
+        let text = format!(
+            "# Fully resolved scenario of this run: every default filled in.\n# Run it again with --scenario {}\n{}",
+            self.scenario().display(),
+            s.to_toml()
+        );
+        std::fs::write(self.scenario(), text)
+            .with_context(|| format!("cannot write {}", self.scenario().display()))
+    }
+
+    /// Writes `summary.json`.
+    pub fn write_summary(&self, summary: &crate::summary::Summary) -> anyhow::Result<()> {
+        let json = serde_json::to_string_pretty(summary)?;
+        std::fs::write(self.summary(), json + "\n")
+            .with_context(|| format!("cannot write {}", self.summary().display()))
+    }
+}

@@ -1,0 +1,205 @@
+//! `summary.json`: per-robot error statistics of a run, computed from its trajectory rows.
+//!
+//! Followers: `sep_err` and `bearing_err`. Leaders: the position error `sqrt(e1^2 + e2^2)` and
+//! `|e3|`. Each over the whole run and over `t >= 2 s`, with its final value, and the largest
+//! `|u|` of either motor.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+
+use plant::log::TrajectoryRow;
+use serde::Serialize;
+
+/// Time from which the "settled" statistics are taken, in s.
+pub const SETTLED_FROM: f64 = 2.0;
+
+/// Statistics of one error signal.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct ErrorStats {
+    /// Root mean square over the whole run.
+    pub rms: f64,
+    /// Largest absolute value over the whole run.
+    pub max_abs: f64,
+    /// Root mean square over `t >= 2 s` (0 if the run is shorter).
+    pub rms_after_2s: f64,
+    /// Largest absolute value over `t >= 2 s`.
+    pub max_abs_after_2s: f64,
+    /// Value at the robot's last logged tick.
+    pub final_value: f64,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Accumulator {
+    sum_sq: f64,
+    n: u64,
+    max_abs: f64,
+    sum_sq_late: f64,
+    n_late: u64,
+    max_abs_late: f64,
+    last: f64,
+}
+
+impl Accumulator {
+    fn push(&mut self, t: f64, x: f64) {
+        self.sum_sq += x * x;
+        self.n += 1;
+        self.max_abs = self.max_abs.max(x.abs());
+        if t >= SETTLED_FROM {
+            self.sum_sq_late += x * x;
+            self.n_late += 1;
+            self.max_abs_late = self.max_abs_late.max(x.abs());
+        }
+        self.last = x;
+    }
+
+    fn stats(&self) -> ErrorStats {
+        let rms = |s: f64, n: u64| if n == 0 { 0.0 } else { (s / n as f64).sqrt() };
+        ErrorStats {
+            rms: rms(self.sum_sq, self.n),
+            max_abs: self.max_abs,
+            rms_after_2s: rms(self.sum_sq_late, self.n_late),
+            max_abs_after_2s: self.max_abs_late,
+            final_value: self.last,
+        }
+    }
+}
+
+/// One robot's summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RobotSummary {
+    /// Robot id.
+    pub id: u32,
+    /// `leader` or `follower`.
+    pub role: &'static str,
+    /// First logged tick (later than 0 for a robot that joined).
+    pub first_tick: u64,
+    /// Last logged tick.
+    pub last_tick: u64,
+    /// Named error statistics: `separation` (m) and `bearing` (rad) for a follower,
+    /// `position` (m) and `heading` (rad) for a leader.
+    pub errors: BTreeMap<&'static str, ErrorStats>,
+    /// Largest `|u_r|` or `|u_l|`, in V.
+    pub max_abs_u: f64,
+}
+
+/// The whole summary.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Ticks logged (the largest tick + 1).
+    pub ticks: u64,
+    /// Per robot, by id.
+    pub robots: Vec<RobotSummary>,
+}
+
+#[derive(Default)]
+struct RobotAcc {
+    follower: bool,
+    first: Option<u64>,
+    last: u64,
+    a: Accumulator,
+    b: Accumulator,
+    max_u: f64,
+}
+
+/// Builds a [`Summary`] from rows in tick order.
+#[derive(Default)]
+pub struct SummaryBuilder {
+    robots: BTreeMap<u32, RobotAcc>,
+    ticks: u64,
+}
+
+impl SummaryBuilder {
+    /// Adds one row.
+    pub fn push(&mut self, row: &TrajectoryRow) {
+        let acc = self.robots.entry(row.robot).or_default();
+        acc.first.get_or_insert(row.tick);
+        acc.last = row.tick;
+        match row.formation {
+            Some(f) => {
+                acc.follower = true;
+                acc.a.push(row.t, f.separation);
+                acc.b.push(row.t, f.bearing);
+            }
+            None => {
+                acc.a.push(row.t, row.e[0].hypot(row.e[1]));
+                acc.b.push(row.t, row.e[2].abs());
+            }
+        }
+        acc.max_u = acc.max_u.max(row.u[0].abs()).max(row.u[1].abs());
+        self.ticks = self.ticks.max(row.tick + 1);
+    }
+
+    /// The summary of the rows pushed so far.
+    pub fn finish(&self, scenario: &str) -> Summary {
+        let robots = self
+            .robots
+            .iter()
+            .map(|(&id, acc)| {
+                let (role, names) = if acc.follower {
+                    ("follower", ["separation", "bearing"])
+                } else {
+                    ("leader", ["position", "heading"])
+                };
+                RobotSummary {
+                    id,
+                    role,
+                    first_tick: acc.first.unwrap_or(0),
+                    last_tick: acc.last,
+                    errors: BTreeMap::from([(names[0], acc.a.stats()), (names[1], acc.b.stats())]),
+                    max_abs_u: acc.max_u,
+                }
+            })
+            .collect();
+        Summary {
+            scenario: scenario.to_string(),
+            ticks: self.ticks,
+            robots,
+        }
+    }
+}
+
+impl Summary {
+    /// The summary as a small text table.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{:>5}  {:<8}  {:<15} {:>11} {:>11} {:>11} {:>11} {:>11} {:>9}",
+            "robot",
+            "role",
+            "error",
+            "rms",
+            "max|.|",
+            "rms t>=2s",
+            "max t>=2s",
+            "final",
+            "max|u| V"
+        );
+        for r in &self.robots {
+            let order: [(&str, &str); 2] = if r.role == "follower" {
+                [
+                    ("separation", "separation (m)"),
+                    ("bearing", "bearing (rad)"),
+                ]
+            } else {
+                [("position", "position (m)"), ("heading", "heading (rad)")]
+            };
+            for (i, (key, label)) in order.iter().enumerate() {
+                let e = &r.errors[key];
+                let (id, role, u) = if i == 0 {
+                    (r.id.to_string(), r.role, format!("{:9.2}", r.max_abs_u))
+                } else {
+                    (String::new(), "", String::new())
+                };
+                let _ = writeln!(
+                    s,
+                    "{id:>5}  {role:<8}  {label:<15} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {u:>9}",
+                    e.rms, e.max_abs, e.rms_after_2s, e.max_abs_after_2s, e.final_value
+                );
+            }
+        }
+        s
+    }
+}

@@ -1,0 +1,209 @@
+//! The trajectory log of SPEC section 8: one CSV row per tick and robot.
+
+use std::io::{self, Write};
+
+use crate::dynamics::BodyState;
+use crate::sensors::FormationError;
+
+/// The header line of `trajectory.csv` (SPEC section 8), without the newline.
+pub const TRAJECTORY_HEADER: &str =
+    "tick,t,robot,x,y,theta,v,omega,u_r,u_l,sep_err,bearing_err,e1,e2,e3";
+
+/// One row of `trajectory.csv`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectoryRow {
+    /// Tick `k`.
+    pub tick: u64,
+    /// `t_k = k h`, in s.
+    pub t: f64,
+    /// Robot id.
+    pub robot: u32,
+    /// Body state at `t_k` (axle midpoint, `theta` unwrapped).
+    pub state: BodyState,
+    /// `u_k = [u_r; u_l]`, in V.
+    pub u: [f64; 2],
+    /// Formation error for a follower; empty cells for a robot without a leader.
+    pub formation: Option<FormationError>,
+    /// The robot's own controller errors `e1, e2, e3` (SPEC sections 3 and 4).
+    pub e: [f64; 3],
+}
+
+impl TrajectoryRow {
+    /// Appends the row and its newline to `out`, every number in shortest round-trip form
+    /// (Rust's `Display` for `f64`: the fewest digits that read back to the same bits).
+    pub fn write_csv(&self, out: &mut Vec<u8>) {
+        let s = &self.state;
+        // Writing into a Vec cannot fail.
+        let _ = write!(
+            out,
+            "{},{},{},{},{},{},{},{},{},{},",
+            self.tick, self.t, self.robot, s.x, s.y, s.theta, s.v, s.w, self.u[0], self.u[1]
+        );
+        let _ = match self.formation {
+            Some(f) => write!(out, "{},{},", f.separation, f.bearing),
+            None => write!(out, ",,"),
+        };
+        let _ = writeln!(out, "{},{},{}", self.e[0], self.e[1], self.e[2]);
+    }
+}
+
+/// Writes `trajectory.csv` in whole lines: rows are buffered and handed to the file only as
+/// complete lines, so a log cut short by a crash or Ctrl-C still parses.
+pub struct TrajectoryWriter<W: Write> {
+    out: W,
+    buf: Vec<u8>,
+}
+
+/// Buffered bytes after which [`TrajectoryWriter::push`] writes them out.
+const FLUSH_AT: usize = 1 << 16;
+
+impl<W: Write> TrajectoryWriter<W> {
+    /// Starts a log on `out` by writing the header.
+    pub fn new(mut out: W) -> io::Result<Self> {
+        writeln!(out, "{TRAJECTORY_HEADER}")?;
+        Ok(Self {
+            out,
+            buf: Vec::with_capacity(2 * FLUSH_AT),
+        })
+    }
+
+    /// Adds one row.
+    pub fn push(&mut self, row: &TrajectoryRow) -> io::Result<()> {
+        row.write_csv(&mut self.buf);
+        if self.buf.len() >= FLUSH_AT {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Writes every buffered row out and flushes the underlying writer.
+    pub fn flush(&mut self) -> io::Result<()> {
+        self.out.write_all(&self.buf)?;
+        self.buf.clear();
+        self.out.flush()
+    }
+
+    /// Flushes and returns the underlying writer.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.flush()?;
+        Ok(self.out)
+    }
+}
+
+/// Why a `trajectory.csv` could not be read.
+#[derive(Debug)]
+pub struct ParseError {
+    /// 1-based line number.
+    pub line: usize,
+    /// What is wrong.
+    pub problem: String,
+}
+
+impl std::fmt::Display for ParseError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "line {}: {}", self.line, self.problem)
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly.
+pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h == TRAJECTORY_HEADER => {}
+        Some((_, h)) => {
+            return Err(ParseError {
+                line: 1,
+                problem: format!("header is `{h}`, expected `{TRAJECTORY_HEADER}`"),
+            })
+        }
+        None => {
+            return Err(ParseError {
+                line: 1,
+                problem: "the file is empty (no header)".into(),
+            })
+        }
+    }
+    let mut rows = Vec::new();
+    for (i, line) in lines {
+        let bad = |problem: String| ParseError {
+            line: i + 1,
+            problem,
+        };
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells.len() != 15 {
+            return Err(bad(format!("{} cells, expected 15", cells.len())));
+        }
+        let num = |j: usize| -> Result<f64, ParseError> {
+            cells[j]
+                .parse::<f64>()
+                .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, cells[j])))
+        };
+        let formation = if cells[10].is_empty() && cells[11].is_empty() {
+            None
+        } else {
+            Some(FormationError {
+                separation: num(10)?,
+                bearing: num(11)?,
+            })
+        };
+        rows.push(TrajectoryRow {
+            tick: cells[0]
+                .parse()
+                .map_err(|e| bad(format!("tick `{}`: {e}", cells[0])))?,
+            t: num(1)?,
+            robot: cells[2]
+                .parse()
+                .map_err(|e| bad(format!("robot `{}`: {e}", cells[2])))?,
+            state: BodyState {
+                x: num(3)?,
+                y: num(4)?,
+                theta: num(5)?,
+                v: num(6)?,
+                w: num(7)?,
+            },
+            u: [num(8)?, num(9)?],
+            formation,
+            e: [num(12)?, num(13)?, num(14)?],
+        });
+    }
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_exactly() {
+        let row = TrajectoryRow {
+            tick: 7,
+            t: 0.007,
+            robot: 2,
+            state: BodyState {
+                x: -2.5,
+                y: 1.0 / 3.0,
+                theta: 1e-300,
+                v: -0.0,
+                w: 123456.789,
+            },
+            u: [f64::MIN_POSITIVE, -1.7e-5],
+            formation: Some(FormationError {
+                separation: 0.1 + 0.2,
+                bearing: -std::f64::consts::PI,
+            }),
+            e: [1.0, 2.0, 3.0],
+        };
+        let leader = TrajectoryRow {
+            formation: None,
+            ..row
+        };
+        let mut text = format!("{TRAJECTORY_HEADER}\n").into_bytes();
+        row.write_csv(&mut text);
+        leader.write_csv(&mut text);
+        let back = parse_trajectory(std::str::from_utf8(&text).unwrap()).unwrap();
+        assert_eq!(back, vec![row, leader]);
+        assert_eq!(back[0].state.v.to_bits(), (-0.0f64).to_bits());
+    }
+}

@@ -1,0 +1,140 @@
+//! All robot bodies of a run, keyed by robot id, and their leader links: the physics the `plant`
+//! process and the single-process reference run share.
+
+use nalgebra::Vector2;
+
+use crate::body::{Body, Pose};
+use crate::params::{ActuatorModel, Friction, PlantParams};
+use crate::sensors::{FormationError, OwnMeasurement, Sensed};
+
+/// A follower's leader and its desired place (SPEC section 4).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LeaderLink {
+    /// Robot id of the leader `i`.
+    pub leader: u32,
+    /// Desired separation `l_d`, in m.
+    pub separation: f64,
+    /// Desired bearing `psi_d`, in rad.
+    pub bearing: f64,
+}
+
+/// One robot of the plant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantRobot {
+    /// The body.
+    pub body: Body,
+    /// Its leader, for a follower.
+    pub link: Option<LeaderLink>,
+}
+
+/// Everything a robot measures at one tick (SPEC section 1, Sensors).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measurement {
+    /// Own pose and velocities.
+    pub own: OwnMeasurement,
+    /// Separation and bearing to the leader, for a follower.
+    pub sensed: Option<Sensed>,
+}
+
+/// The bodies of every active robot.
+///
+/// Robots do not interact physically, so the order in which they are integrated does not matter.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    params: PlantParams,
+    model: ActuatorModel,
+    robots: Vec<Option<PlantRobot>>,
+}
+
+impl Plant {
+    /// A plant with no robots yet.
+    pub fn new(params: PlantParams) -> Self {
+        Self {
+            model: ActuatorModel::new(&params.body),
+            params,
+            robots: Vec::new(),
+        }
+    }
+
+    /// The parameters the plant integrates with.
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+
+    /// Adds robot `id` at rest at `pose`; replaces a robot of the same id.
+    pub fn add_robot(&mut self, id: u32, pose: Pose, friction: Friction, link: Option<LeaderLink>) {
+        let i = id as usize;
+        if self.robots.len() <= i {
+            self.robots.resize(i + 1, None);
+        }
+        self.robots[i] = Some(PlantRobot {
+            body: Body::at_rest(pose, friction),
+            link,
+        });
+    }
+
+    /// Removes robot `id`; returns whether it was there.
+    pub fn remove_robot(&mut self, id: u32) -> bool {
+        self.robots
+            .get_mut(id as usize)
+            .and_then(Option::take)
+            .is_some()
+    }
+
+    /// Gives robot `id` a new leader link.
+    pub fn set_link(&mut self, id: u32, link: Option<LeaderLink>) {
+        if let Some(Some(r)) = self.robots.get_mut(id as usize) {
+            r.link = link;
+        }
+    }
+
+    /// Robot `id`, if active.
+    pub fn robot(&self, id: u32) -> Option<&PlantRobot> {
+        self.robots.get(id as usize).and_then(Option::as_ref)
+    }
+
+    /// Ids of the active robots, ascending.
+    pub fn ids(&self) -> impl Iterator<Item = u32> + '_ {
+        self.robots
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.is_some())
+            .map(|(i, _)| i as u32)
+    }
+
+    /// What robot `id` measures now; `None` if it is not active.
+    ///
+    /// A follower whose leader is not active senses nothing.
+    pub fn measure(&self, id: u32) -> Option<Measurement> {
+        let robot = self.robot(id)?;
+        let sensed = robot.link.and_then(|link| {
+            let leader = self.robot(link.leader)?;
+            Some(Sensed::between(
+                &robot.body,
+                &leader.body,
+                self.params.body.front_offset,
+            ))
+        });
+        Some(Measurement {
+            own: OwnMeasurement::of(&robot.body),
+            sensed,
+        })
+    }
+
+    /// The formation error of robot `id` against its link (SPEC section 8); `None` for a robot
+    /// without a leader.
+    pub fn formation_error(&self, id: u32, measurement: &Measurement) -> Option<FormationError> {
+        let link = self.robot(id)?.link?;
+        let sensed = measurement.sensed?;
+        Some(FormationError::new(&sensed, link.separation, link.bearing))
+    }
+
+    /// Integrates every active robot over `[t_k, t_k + h]`; `u(id)` gives robot `id`'s voltages.
+    pub fn step(&mut self, t_k: f64, h: f64, mut u: impl FnMut(u32) -> Vector2<f64>) {
+        for (i, slot) in self.robots.iter_mut().enumerate() {
+            if let Some(r) = slot {
+                r.body.step(t_k, h, u(i as u32), &self.params, &self.model);
+            }
+        }
+    }
+}
