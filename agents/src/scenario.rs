@@ -510,6 +510,9 @@ impl Scenario {
                 }
             }
         }
+        if leaders.values().all(Option::is_some) {
+            return Err(ScenarioError::NoLeaderlessRobot);
+        }
         // Walk up from every robot; a walk that revisits a robot has found a cycle.
         for &start in leaders.keys() {
             let mut path = vec![start];
@@ -523,9 +526,6 @@ impl Scenario {
                 }
                 at = *next;
             }
-        }
-        if leaders.values().all(Option::is_some) {
-            return Err(ScenarioError::NoLeaderlessRobot);
         }
         Ok(())
     }

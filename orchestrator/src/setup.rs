@@ -76,8 +76,8 @@ impl OutDir {
     /// Writes the resolved scenario to `DIR/scenario.toml`.
     pub fn write_scenario(&self, s: &Scenario) -> anyhow::Result<()> {
         let text = format!(
-            "# Fully resolved scenario of this run: every default filled in.\n# Run it again with --scenario {}\n{}",
-            self.scenario().display(),
+            "# The fully resolved scenario of this run, every default filled in.\n\
+             # `orchestrator simulate --scenario THIS_FILE` reproduces the run byte for byte.\n{}",
             s.to_toml()
         );
         std::fs::write(self.scenario(), text)

@@ -1,0 +1,117 @@
+//! `orchestrator simulate` as a user runs it: outputs written, the resolved scenario reproduces
+//! the run byte for byte, bad input exits 2 with a message naming the file.
+
+use formation_tests::{orchestrator, read, scratch_dir};
+
+fn s(p: &std::path::Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn simulate_writes_outputs_and_the_resolved_scenario_reproduces_them() {
+    let dir = scratch_dir("simulate_reproduces");
+    for no_nn in [false, true] {
+        let (a, b) = (dir.join(format!("a{no_nn}")), dir.join(format!("b{no_nn}")));
+        let mut args = vec![
+            "simulate",
+            "--scenario",
+            "wedge-s-curve",
+            "--duration",
+            "3",
+            "--out",
+            s(&a),
+        ];
+        if no_nn {
+            args.push("--no-nn");
+        }
+        let out = orchestrator(&args);
+        assert!(out.status.success());
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            stdout.contains("separation (m)") && stdout.contains("position (m)"),
+            "{stdout}"
+        );
+
+        let scenario = read(&a.join("scenario.toml"));
+        assert!(scenario.contains("duration = 3.0"), "{scenario}");
+        assert!(
+            scenario.contains(&format!("neural_network = {}", !no_nn)),
+            "{scenario}"
+        );
+        assert!(
+            scenario.contains("k3 = 6.65"),
+            "defaults are written out:\n{scenario}"
+        );
+
+        let again = orchestrator(&[
+            "simulate",
+            "--scenario",
+            s(&a.join("scenario.toml")),
+            "--out",
+            s(&b),
+        ]);
+        assert!(again.status.success());
+        for file in ["trajectory.csv", "scenario.toml", "summary.json"] {
+            assert!(
+                read(&a.join(file)) == read(&b.join(file)),
+                "{file} differs between the run and its replay"
+            );
+        }
+
+        let csv = read(&a.join("trajectory.csv"));
+        assert_eq!(csv.lines().count(), 1 + 3 * 3001);
+        let summary: serde_json::Value =
+            serde_json::from_str(&read(&a.join("summary.json"))).unwrap();
+        let robots = summary["robots"].as_array().unwrap();
+        assert_eq!(robots.len(), 3);
+        assert_eq!(robots[0]["role"], "leader");
+        assert!(robots[0]["errors"]["position"]["rms"].as_f64().unwrap() > 0.0);
+        assert!(
+            robots[1]["errors"]["separation"]["max_abs_after_2s"]
+                .as_f64()
+                .unwrap()
+                < 0.05
+        );
+        assert!(robots[2]["max_abs_u"].as_f64().unwrap() > 100.0);
+    }
+    let with = read(&dir.join("afalse/trajectory.csv"));
+    let without = read(&dir.join("atrue/trajectory.csv"));
+    assert!(with != without, "--no-nn must change the voltages");
+}
+
+#[test]
+fn a_bad_scenario_exits_2_naming_file_and_field() {
+    let dir = scratch_dir("simulate_bad");
+    let file = dir.join("typo.toml");
+    let text = agents::scenario::BUILTIN[0]
+        .1
+        .replace("bearing_deg = -120.0", "bearing_dg = -120.0");
+    std::fs::write(&file, text).unwrap();
+    let out = orchestrator(&[
+        "simulate",
+        "--scenario",
+        s(&file),
+        "--out",
+        s(&dir.join("out")),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("typo.toml: unknown field `bearing_dg`"),
+        "{err}"
+    );
+
+    let out = orchestrator(&[
+        "simulate",
+        "--duration",
+        "1.0005",
+        "--out",
+        s(&dir.join("out")),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("step: 0.001 s does not divide duration 1.0005 s"),
+        "{err}"
+    );
+}
