@@ -10,7 +10,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::Path;
 
-use plant::{Friction, LeaderLink, PlantParams, Pose};
+use plant::{Friction, LeaderLink, PlantConfig, PlantParams, PlantRobotConfig, Pose};
 use serde::{Deserialize, Serialize};
 
 use crate::follower::FollowerGains;
@@ -358,6 +358,25 @@ impl Scenario {
         self.duration
             .is_finite()
             .then(|| (self.duration / self.step).round() as u64)
+    }
+
+    /// What the plant process needs of this scenario: the physics. The scenario must be resolved.
+    pub fn plant_config(&self) -> PlantConfig {
+        PlantConfig {
+            step: self.step,
+            last_tick: self.last_tick(),
+            params: self.plant,
+            robots: self
+                .robots
+                .iter()
+                .map(|r| PlantRobotConfig {
+                    id: r.id,
+                    pose: r.pose.to_pose(),
+                    friction: r.friction.expect("a resolved scenario has every friction"),
+                    link: r.link(),
+                })
+                .collect(),
+        }
     }
 
     /// The robot of id `id`.

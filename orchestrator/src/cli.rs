@@ -3,6 +3,7 @@
 use clap::{Parser, Subcommand};
 
 use crate::command::simulate::SimulateArgs;
+use crate::command::spawn::SpawnArgs;
 
 /// Runs the adaptive RBF-network leader-follower formation of the paper, in one process
 /// (`simulate`) or as a multi-process co-simulation over iceoryx2 shared memory (`spawn`).
@@ -22,4 +23,7 @@ pub struct Cli {
 pub enum Command {
     /// The single-process reference run: writes trajectory.csv, summary.json, scenario.toml.
     Simulate(SimulateArgs),
+    /// The multi-process co-simulation: one plant process, one agent process per robot,
+    /// lockstep over iceoryx2 shared memory; writes the same files as `simulate`.
+    Spawn(SpawnArgs),
 }

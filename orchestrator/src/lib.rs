@@ -2,9 +2,11 @@
 //! multi-process lockstep over iceoryx2, and their outputs.
 #![warn(missing_docs)]
 
+pub mod children;
 pub mod cli;
 pub mod command;
 pub mod exit_codes;
 pub mod reference_run;
 pub mod setup;
+pub mod simbus;
 pub mod summary;

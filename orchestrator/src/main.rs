@@ -30,5 +30,17 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             println!("wrote {}", args.out.display());
             Ok(exit_codes::OK)
         }
+        Command::Spawn(args) => {
+            let outcome = command::spawn::run(&args)?;
+            if let Some(s) = &outcome.summary {
+                print!("{}", s.table());
+            }
+            if outcome.code == exit_codes::OK {
+                println!("{}", outcome.message);
+            } else {
+                eprintln!("{}", outcome.message);
+            }
+            Ok(outcome.code)
+        }
     }
 }

@@ -8,39 +8,6 @@ use nalgebra::Vector2;
 use plant::log::TrajectoryRow;
 use plant::{Measurement, Plant};
 
-/// The plant of a scenario, every robot at its initial pose, at rest.
-pub fn plant_of(scenario: &Scenario) -> Plant {
-    let mut plant = Plant::new(scenario.plant);
-    for r in &scenario.robots {
-        let friction = r.friction.expect("a resolved scenario has every friction");
-        plant.add_robot(r.id, r.pose.to_pose(), friction, r.link());
-    }
-    plant
-}
-
-/// The row of robot `id` at tick `tick` (SPEC section 8): the state measured at `t_k`, the
-/// voltages `u_k` and the controller's errors.
-pub fn row_of(
-    plant: &Plant,
-    tick: u64,
-    t: f64,
-    id: u32,
-    measurement: &Measurement,
-    u: [f64; 2],
-    e: [f64; 3],
-) -> Option<TrajectoryRow> {
-    let robot = plant.robot(id)?;
-    Some(TrajectoryRow {
-        tick,
-        t,
-        robot: id,
-        state: robot.body.state,
-        u,
-        formation: plant.formation_error(id, measurement),
-        e,
-    })
-}
-
 /// A whole run in one process.
 pub struct ReferenceRun {
     scenario: Scenario,
@@ -61,7 +28,7 @@ impl ReferenceRun {
             .collect();
         let slots = scenario.robots.iter().map(|r| r.id).max().unwrap_or(0) as usize + 1;
         Self {
-            plant: plant_of(scenario),
+            plant: scenario.plant_config().plant(),
             scenario: scenario.clone(),
             controllers,
             tick: 0,
@@ -97,15 +64,10 @@ impl ReferenceRun {
                 .map(|lm| LeaderShare::of(&lm.own));
             let out = controller.step(&Observation::new(k, t, &m, share))?;
             self.voltages[*id as usize] = out.u;
-            rows.extend(row_of(
-                &self.plant,
-                k,
-                t,
-                *id,
-                &m,
-                [out.u[0], out.u[1]],
-                out.diagnostics.e,
-            ));
+            rows.extend(
+                self.plant
+                    .row(k, t, *id, &m, [out.u[0], out.u[1]], out.diagnostics.e),
+            );
         }
         // 4. Integrate over [t_k, t_{k+1}], skipped at the last tick.
         let last = self.scenario.last_tick();

@@ -8,6 +8,7 @@
 
 pub mod angle;
 pub mod body;
+pub mod config;
 pub mod dynamics;
 pub mod log;
 pub mod params;
@@ -17,6 +18,7 @@ pub mod world;
 
 pub use angle::{sgn, wrap};
 pub use body::{Body, Pose};
+pub use config::{PlantConfig, PlantRobotConfig};
 pub use dynamics::{BodyState, StepInput};
 pub use params::{ActuatorModel, BodyParams, Disturbance, Friction, LoadChange, PlantParams};
 pub use sensors::{FormationError, OwnMeasurement, Sensed};

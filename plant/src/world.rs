@@ -8,7 +8,8 @@ use crate::params::{ActuatorModel, Friction, PlantParams};
 use crate::sensors::{FormationError, OwnMeasurement, Sensed};
 
 /// A follower's leader and its desired place (SPEC section 4).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LeaderLink {
     /// Robot id of the leader `i`.
     pub leader: u32,
@@ -127,6 +128,29 @@ impl Plant {
         let link = self.robot(id)?.link?;
         let sensed = measurement.sensed?;
         Some(FormationError::new(&sensed, link.separation, link.bearing))
+    }
+
+    /// The log row of robot `id` at tick `tick` (SPEC section 8): its state at `t_k` (the state
+    /// `measurement` was taken from), the voltages `u_k` and its controller's errors `e`.
+    pub fn row(
+        &self,
+        tick: u64,
+        t: f64,
+        id: u32,
+        measurement: &Measurement,
+        u: [f64; 2],
+        e: [f64; 3],
+    ) -> Option<crate::log::TrajectoryRow> {
+        let robot = self.robot(id)?;
+        Some(crate::log::TrajectoryRow {
+            tick,
+            t,
+            robot: id,
+            state: robot.body.state,
+            u,
+            formation: self.formation_error(id, measurement),
+            e,
+        })
     }
 
     /// Integrates every active robot over `[t_k, t_k + h]`; `u(id)` gives robot `id`'s voltages.

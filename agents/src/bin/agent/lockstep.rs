@@ -1,0 +1,304 @@
+//! The agent's side of the lockstep (SPEC section 7, steps 2 and 3 for one robot).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use agents::{Controller, LeaderShare, Observation, RobotSpec};
+use anyhow::{anyhow, Context as _};
+use bus_types::messages::{command_kind, FRAME_STOP};
+use bus_types::services::{Access, Event, PubSub};
+use bus_types::wait::Waiter;
+use bus_types::{
+    Bus, Command, LinkShare, MeasurementFrame, RobotMeasurement, ServiceNames, WaitMode,
+    MAX_ROBOTS, SCHEMA_VERSION,
+};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{ipc, PortFactory as _};
+use plant::{Measurement, OwnMeasurement, Sensed};
+
+/// How often an agent not yet in a frame repeats its hello.
+const HELLO_EVERY: Duration = Duration::from_millis(50);
+
+fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
+    anyhow!("{e:?}")
+}
+
+/// Why the agent's loop ends.
+enum End {
+    /// The plant's stop frame, a signal: a normal end.
+    Stopped,
+    /// A failure.
+    Failed(anyhow::Error),
+}
+
+impl From<anyhow::Error> for End {
+    fn from(e: anyhow::Error) -> Self {
+        End::Failed(e)
+    }
+}
+
+struct Ports {
+    measurements: PubSub<MeasurementFrame>,
+    _services: (PubSub<Command>, PubSub<LinkShare>, Vec<Event>),
+    _leader_service: Option<PubSub<LinkShare>>,
+    frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
+    frame_wait: Waiter,
+    command_tx: Publisher<ipc::Service, Command, ()>,
+    command_wake: Notifier<ipc::Service>,
+    share_tx: Publisher<ipc::Service, LinkShare, ()>,
+    share_wake: Notifier<ipc::Service>,
+    leader_rx: Option<(Subscriber<ipc::Service, LinkShare, ()>, Waiter)>,
+    wait: WaitMode,
+}
+
+impl Ports {
+    fn open(bus: &Bus, robot: u32, leader: Option<u32>, wait: WaitMode) -> anyhow::Result<Self> {
+        let listener = |e: &Event| -> anyhow::Result<Option<_>> {
+            Ok(match wait {
+                WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
+                WaitMode::Spin => None,
+            })
+        };
+        let measurements = bus.measurements(Access::Open)?;
+        let measurements_event = bus.measurements_event(Access::Open)?;
+        let commands = bus.commands(Access::Open)?;
+        let commands_event = bus.commands_event(Access::Open)?;
+        let share = bus.share(robot, Access::Open)?;
+        let share_event = bus.share_event(robot, Access::Open)?;
+        let frame_rx = measurements
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement subscriber")?;
+        let frame_wait = Waiter::new(wait, listener(&measurements_event)?);
+        let command_tx = commands
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the command publisher")?;
+        let command_wake = commands_event
+            .notifier_builder()
+            .create()
+            .map_err(bus_err)?;
+        let share_tx = share
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the share publisher")?;
+        let share_wake = share_event.notifier_builder().create().map_err(bus_err)?;
+        let mut events = vec![measurements_event, commands_event, share_event];
+        let (leader_service, leader_rx) = match leader {
+            None => (None, None),
+            Some(l) => {
+                let service = bus.share(l, Access::Open)?;
+                let event = bus.share_event(l, Access::Open)?;
+                let rx = service
+                    .subscriber_builder()
+                    .create()
+                    .map_err(bus_err)
+                    .with_context(|| format!("cannot subscribe to robot {l}'s share"))?;
+                let waiter = Waiter::new(wait, listener(&event)?);
+                events.push(event);
+                (Some(service), Some((rx, waiter)))
+            }
+        };
+        Ok(Self {
+            measurements,
+            _services: (commands, share, events),
+            _leader_service: leader_service,
+            frame_rx,
+            frame_wait,
+            command_tx,
+            command_wake,
+            share_tx,
+            share_wake,
+            leader_rx,
+            wait,
+        })
+    }
+
+    fn send_command(&self, c: Command) -> anyhow::Result<()> {
+        self.command_tx
+            .send_copy(c)
+            .map_err(bus_err)
+            .context("cannot send a command")?;
+        if self.wait == WaitMode::Block {
+            self.command_wake.notify().map_err(bus_err)?;
+        }
+        Ok(())
+    }
+
+    fn send_share(&self, s: LinkShare) -> anyhow::Result<()> {
+        self.share_tx
+            .send_copy(s)
+            .map_err(bus_err)
+            .context("cannot send the share")?;
+        if self.wait == WaitMode::Block {
+            self.share_wake.notify().map_err(bus_err)?;
+        }
+        Ok(())
+    }
+
+    /// The next frame: `(tick, t, flags, my slot)`.
+    fn next_frame(
+        &self,
+        robot: u32,
+        admitted: bool,
+        stop: &AtomicBool,
+    ) -> Result<(u64, f64, u32, RobotMeasurement), End> {
+        let hello = Command {
+            robot,
+            kind: command_kind::HELLO,
+            pid: std::process::id(),
+            schema: SCHEMA_VERSION,
+            ..Command::default()
+        };
+        let mut last_hello: Option<Instant> = None;
+        let mut plant_seen = false;
+        self.frame_wait.wait(
+            || -> Result<Option<_>, End> {
+                if !admitted && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
+                    self.send_command(hello)?;
+                    last_hello = Some(Instant::now());
+                }
+                let Some(s) = self.frame_rx.receive().map_err(bus_err)? else {
+                    return Ok(None);
+                };
+                let f = s.payload();
+                Ok(Some((f.tick, f.t_s, f.flags, f.robots[robot as usize])))
+            },
+            || {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(End::Stopped);
+                }
+                // A plant that went away (or was killed and cleaned up) ends this agent too.
+                let publishers = self.measurements.dynamic_config().number_of_publishers();
+                plant_seen |= publishers > 0;
+                if plant_seen && publishers == 0 {
+                    return Err(End::Failed(anyhow!("the plant is gone")));
+                }
+                Ok(())
+            },
+            |e| End::Failed(anyhow!("measurement listener failed: {e}")),
+        )
+    }
+
+    /// The leader's share of tick `k`.
+    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<LeaderShare, End> {
+        let (rx, waiter) = self
+            .leader_rx
+            .as_ref()
+            .expect("a follower has a leader port");
+        waiter.wait(
+            || -> Result<Option<_>, End> {
+                while let Some(s) = rx.receive().map_err(bus_err)? {
+                    let p = s.payload();
+                    if p.tick == k {
+                        return Ok(Some(LeaderShare {
+                            v: p.v_mps,
+                            w: p.w_radps,
+                            theta: p.theta_rad,
+                        }));
+                    }
+                }
+                Ok(None)
+            },
+            || {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(End::Stopped);
+                }
+                // While the leader is silent the plant may have stopped the run.
+                if let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
+                    if s.payload().flags & FRAME_STOP != 0 {
+                        return Err(End::Stopped);
+                    }
+                }
+                Ok(())
+            },
+            |e| End::Failed(anyhow!("share listener failed: {e}")),
+        )
+    }
+}
+
+fn measurement_of(slot: &RobotMeasurement) -> Measurement {
+    Measurement {
+        own: OwnMeasurement {
+            x: slot.x_m,
+            y: slot.y_m,
+            theta: slot.theta_rad,
+            v: slot.v_mps,
+            w: slot.w_radps,
+        },
+        sensed: (slot.has_leader != 0).then_some(Sensed {
+            separation: slot.separation_m,
+            bearing: slot.bearing_rad,
+        }),
+    }
+}
+
+/// Runs robot `spec.id`'s controller until the plant stops the run.
+pub fn run(
+    names: &ServiceNames,
+    spec: &RobotSpec,
+    mut controller: Box<dyn Controller>,
+    wait: WaitMode,
+    stop: &AtomicBool,
+) -> anyhow::Result<()> {
+    let robot = spec.id;
+    if robot as usize >= MAX_ROBOTS {
+        anyhow::bail!("robot id {robot} is above the bus limit of {MAX_ROBOTS} robots");
+    }
+    let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
+    let ports = Ports::open(&bus, robot, spec.leader, wait)?;
+    let mut admitted = false;
+    let result = (|| -> Result<(), End> {
+        loop {
+            let (k, t, flags, slot) = ports.next_frame(robot, admitted, stop)?;
+            if flags & FRAME_STOP != 0 {
+                return Err(End::Stopped);
+            }
+            if slot.active == 0 {
+                continue;
+            }
+            admitted = true;
+            let m = measurement_of(&slot);
+            // Share own v, w, theta first: the followers need it for this same tick.
+            ports.send_share(LinkShare {
+                tick: k,
+                robot,
+                _pad: 0,
+                v_mps: m.own.v,
+                w_radps: m.own.w,
+                theta_rad: m.own.theta,
+            })?;
+            let share = match spec.leader {
+                Some(_) => Some(ports.leader_share(k, stop)?),
+                None => None,
+            };
+            let out = controller
+                .step(&Observation::new(k, t, &m, share))
+                .map_err(|e| anyhow!("tick {k}: {e}"))?;
+            let d = out.diagnostics;
+            ports.send_command(Command {
+                tick: k,
+                robot,
+                kind: command_kind::VOLTAGES,
+                pid: std::process::id(),
+                schema: SCHEMA_VERSION,
+                u_r_v: out.u[0],
+                u_l_v: out.u[1],
+                e: d.e,
+                vc: d.vc,
+                w1_norm: d.w1_norm,
+                w2_norm: d.w2_norm,
+                rho_hat: d.rho_hat,
+            })?;
+        }
+    })();
+    match result {
+        Ok(()) | Err(End::Stopped) => Ok(()),
+        Err(End::Failed(e)) => Err(e),
+    }
+}

@@ -1,0 +1,84 @@
+//! The agent process: one robot's controller.
+//!
+//! Normally started by `orchestrator spawn`; to start one by hand (say, under a debugger), run an
+//! orchestrator with `--external ID` and use the command line it prints.
+
+mod lockstep;
+
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use agents::Scenario;
+use anyhow::Context as _;
+use bus_types::{ServiceNames, WaitMode};
+use clap::Parser;
+
+/// One robot's controller in the formation co-simulation: each tick it reads its measurements,
+/// shares its own v, w, theta with its followers, reads its leader's, and answers the plant with
+/// its motor voltages.
+///
+/// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario or robot id.
+#[derive(Debug, Parser)]
+#[command(name = "agent", version)]
+struct Args {
+    /// Simulation name: the bus namespace shared with the orchestrator and the plant.
+    #[arg(long, default_value = "formation")]
+    sim: String,
+    /// The resolved scenario (OUT/scenario.toml of the orchestrator) or a built-in name.
+    #[arg(long, value_name = "NAME|FILE")]
+    scenario: String,
+    /// This agent's robot id in the scenario.
+    #[arg(long, value_name = "ID")]
+    robot: u32,
+    /// How to wait for samples: block (events) or spin (poll and yield); every process of a
+    /// simulation must use the same.
+    #[arg(long, default_value = "block")]
+    wait: WaitMode,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let scenario = match Scenario::load(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("robot {}: error: {e}", args.robot);
+            return ExitCode::from(2);
+        }
+    };
+    let Some(spec) = scenario.robot(args.robot).cloned() else {
+        let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.to_string()).collect();
+        eprintln!(
+            "robot {}: error: {} has no robot {} (robots: {})",
+            args.robot,
+            args.scenario,
+            args.robot,
+            ids.join(", ")
+        );
+        return ExitCode::from(2);
+    };
+    match run(&args, &scenario, &spec) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("robot {}: error: {e:#}", args.robot);
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(args: &Args, scenario: &Scenario, spec: &agents::RobotSpec) -> anyhow::Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("cannot install the SIGINT/SIGTERM handler")?;
+    }
+    let controller = agents::build_controller(scenario, spec);
+    lockstep::run(
+        &ServiceNames::new(&args.sim),
+        spec,
+        controller,
+        args.wait,
+        &stop,
+    )
+}

@@ -1,0 +1,81 @@
+//! Every service and node name of a simulation, built here and nowhere else.
+
+/// Prefix of every name of this project on the bus.
+pub const PREFIX: &str = "formation";
+
+/// The names of one simulation's services, from its `--sim` name.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    sim: String,
+}
+
+impl ServiceNames {
+    /// The names of simulation `sim` (the `--sim` flag, default `formation`).
+    pub fn new(sim: &str) -> Self {
+        Self {
+            sim: sim.to_string(),
+        }
+    }
+
+    /// The simulation name.
+    pub fn sim(&self) -> &str {
+        &self.sim
+    }
+
+    fn name(&self, what: &str) -> String {
+        format!("{PREFIX}/{}/{what}", self.sim)
+    }
+
+    /// Plant to agents: [`crate::MeasurementFrame`] (pub-sub) and its wake-up (event).
+    pub fn measurements(&self) -> String {
+        self.name("measurements")
+    }
+
+    /// Agents to plant: [`crate::Command`] (pub-sub) and its wake-up (event).
+    pub fn commands(&self) -> String {
+        self.name("commands")
+    }
+
+    /// Robot `id` to its followers: [`crate::LinkShare`] (pub-sub) and its wake-up (event).
+    pub fn share(&self, id: u32) -> String {
+        self.name(&format!("robot/{id}/share"))
+    }
+
+    /// Orchestrator to plant: [`crate::PlantControl`] (pub-sub) and its wake-up (event).
+    pub fn control(&self) -> String {
+        self.name("control")
+    }
+
+    /// Plant to orchestrator: [`crate::PlantStatus`] (pub-sub).
+    pub fn status(&self) -> String {
+        self.name("status")
+    }
+
+    /// Node name of the orchestrator.
+    pub fn orchestrator_node(&self) -> String {
+        self.name("orchestrator")
+    }
+
+    /// Node name of the plant.
+    pub fn plant_node(&self) -> String {
+        self.name("plant")
+    }
+
+    /// Node name of robot `id`'s agent.
+    pub fn agent_node(&self, id: u32) -> String {
+        self.name(&format!("robot/{id}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_scoped_by_simulation() {
+        let a = ServiceNames::new("a");
+        let b = ServiceNames::new("b");
+        assert_eq!(a.share(3), "formation/a/robot/3/share");
+        assert_ne!(a.measurements(), b.measurements());
+    }
+}

@@ -1,0 +1,156 @@
+//! Child processes the orchestrator owns: each in its own process group, told to die with the
+//! orchestrator, stopped by signal with a grace period, and always reaped.
+
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::Context as _;
+
+/// What a child process is, for messages.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The plant process.
+    Plant,
+    /// The agent of robot `id`.
+    Robot(u32),
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Role::Plant => f.write_str("the plant"),
+            Role::Robot(id) => write!(f, "robot {id}"),
+        }
+    }
+}
+
+/// A running child, reaped exactly once.
+pub struct ChildProcess {
+    /// What it is.
+    pub role: Role,
+    child: Child,
+    status: Option<ExitStatus>,
+}
+
+impl ChildProcess {
+    /// Starts `cmd` in a process group of its own (so a terminal's Ctrl-C reaches only the
+    /// orchestrator, which stops the children in order), with SIGTERM sent to it should the
+    /// orchestrator die.
+    pub fn spawn(role: Role, mut cmd: Command) -> anyhow::Result<Self> {
+        use std::os::unix::process::CommandExt as _;
+        cmd.stdin(Stdio::null()).process_group(0);
+        // SAFETY: prctl is async-signal-safe and touches only this (forked) process.
+        unsafe {
+            cmd.pre_exec(|| {
+                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                    return Err(std::io::Error::last_os_error());
+                }
+                Ok(())
+            });
+        }
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start {role} ({:?})", cmd.get_program()))?;
+        Ok(Self {
+            role,
+            child,
+            status: None,
+        })
+    }
+
+    /// Process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// The exit status, if it has exited (reaps it).
+    pub fn poll(&mut self) -> Option<ExitStatus> {
+        if self.status.is_none() {
+            if let Ok(Some(s)) = self.child.try_wait() {
+                self.status = Some(s);
+            }
+        }
+        self.status
+    }
+
+    /// Sends `signal` to the child's process group.
+    pub fn signal(&self, signal: libc::c_int) {
+        if self.status.is_none() {
+            // SAFETY: kill(2) on our own child's process group.
+            unsafe {
+                libc::kill(-(self.child.id() as libc::pid_t), signal);
+            }
+        }
+    }
+
+    /// Waits up to `grace` for the child to exit by itself.
+    pub fn wait_for(&mut self, grace: Duration) -> Option<ExitStatus> {
+        let start = Instant::now();
+        loop {
+            if let Some(s) = self.poll() {
+                return Some(s);
+            }
+            if start.elapsed() >= grace {
+                return None;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Stops the child: SIGTERM, up to `grace` to exit, then SIGKILL. Idempotent.
+    pub fn shutdown(&mut self, grace: Duration) -> ExitStatus {
+        if let Some(s) = self.poll() {
+            return s;
+        }
+        self.signal(libc::SIGTERM);
+        if let Some(s) = self.wait_for(grace) {
+            return s;
+        }
+        self.kill()
+    }
+
+    /// SIGKILL and reap.
+    pub fn kill(&mut self) -> ExitStatus {
+        if let Some(s) = self.poll() {
+            return s;
+        }
+        self.signal(libc::SIGKILL);
+        let s = self.child.wait().expect("waiting for a killed child");
+        self.status = Some(s);
+        s
+    }
+}
+
+impl Drop for ChildProcess {
+    /// The last line of defence: a child still running here is killed and reaped.
+    fn drop(&mut self) {
+        if self.poll().is_none() {
+            eprintln!(
+                "orchestrator: killing {} (pid {}) on the way out",
+                self.role,
+                self.pid()
+            );
+            self.kill();
+        }
+    }
+}
+
+/// "exited with code 1", "was killed by signal 9 (SIGKILL)".
+pub fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt as _;
+    match (status.code(), status.signal()) {
+        (Some(c), _) => format!("exited with code {c}"),
+        (None, Some(sig)) => {
+            let name = match sig {
+                libc::SIGKILL => " (SIGKILL)",
+                libc::SIGTERM => " (SIGTERM)",
+                libc::SIGSEGV => " (SIGSEGV)",
+                libc::SIGABRT => " (SIGABRT)",
+                libc::SIGINT => " (SIGINT)",
+                _ => "",
+            };
+            format!("was killed by signal {sig}{name}")
+        }
+        _ => format!("ended ({status})"),
+    }
+}

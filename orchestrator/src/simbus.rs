@@ -1,0 +1,176 @@
+//! The orchestrator's side of the bus: it creates every service of a simulation up front, sized
+//! for the run, and owns them until every child is gone.
+
+use bus_types::messages::control_kind;
+use bus_types::services::{Access, Event, PubSub};
+use bus_types::{
+    Bus, BusError, Command, LinkShare, MeasurementFrame, PlantControl, PlantStatus, ServiceNames,
+};
+use iceoryx2::node::NodeView as _;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+/// Why the services could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SimBusError {
+    /// Another orchestrator runs this simulation name.
+    #[error("a simulation named `{sim}` is already running{}; pick another name with --sim", pid.map(|p| format!(" (orchestrator pid {p})")).unwrap_or_default())]
+    InUse {
+        /// The `--sim` name.
+        sim: String,
+        /// The other orchestrator's pid, if known.
+        pid: Option<u32>,
+    },
+    /// Any other bus failure.
+    #[error(transparent)]
+    Bus(#[from] BusError),
+}
+
+/// Every service of one simulation, and the orchestrator's ports on them.
+pub struct SimBus {
+    /// The orchestrator's node.
+    pub bus: Bus,
+    _services: (
+        PubSub<MeasurementFrame>,
+        PubSub<Command>,
+        PubSub<PlantControl>,
+        PubSub<PlantStatus>,
+        Vec<Event>,
+    ),
+    shares: Vec<(u32, PubSub<LinkShare>, Event)>,
+    control_tx: Publisher<ipc::Service, PlantControl, ()>,
+    control_wake: Notifier<ipc::Service>,
+    status_rx: Subscriber<ipc::Service, PlantStatus, ()>,
+}
+
+fn other(what: &'static str, service: String, e: impl std::fmt::Debug) -> BusError {
+    BusError::Other {
+        what,
+        service,
+        reason: format!("{e:?}"),
+    }
+}
+
+impl SimBus {
+    /// Creates the services of simulation `names` with a share service for each of `robots`.
+    ///
+    /// Creating the node first removes what dead processes of an earlier run left behind
+    /// (iceoryx2 cleans up dead nodes when a node is created).
+    pub fn create(names: &ServiceNames, robots: &[u32]) -> Result<Self, SimBusError> {
+        let bus = Bus::new(names.clone(), &names.orchestrator_node())?;
+        let in_use = |pid| SimBusError::InUse {
+            sim: names.sim().to_string(),
+            pid,
+        };
+        if let Some(pid) = other_orchestrator(&bus, names) {
+            return Err(in_use(Some(pid)));
+        }
+        let map = |e: BusError| match e {
+            BusError::AlreadyExists(_) => in_use(None),
+            e => SimBusError::Bus(e),
+        };
+        let measurements = bus.measurements(Access::Create).map_err(map)?;
+        let measurements_event = bus.measurements_event(Access::Create).map_err(map)?;
+        let commands = bus.commands(Access::Create).map_err(map)?;
+        let commands_event = bus.commands_event(Access::Create).map_err(map)?;
+        let control = bus.control(Access::Create).map_err(map)?;
+        let control_event = bus.control_event(Access::Create).map_err(map)?;
+        let status = bus.status(Access::Create).map_err(map)?;
+        let control_tx = control
+            .publisher_builder()
+            .create()
+            .map_err(|e| other("cannot create a publisher on", names.control(), e))?;
+        let control_wake = control_event
+            .notifier_builder()
+            .create()
+            .map_err(|e| other("cannot create a notifier on", names.control(), e))?;
+        let status_rx = status
+            .subscriber_builder()
+            .create()
+            .map_err(|e| other("cannot create a subscriber on", names.status(), e))?;
+        let mut me = Self {
+            bus,
+            _services: (
+                measurements,
+                commands,
+                control,
+                status,
+                vec![measurements_event, commands_event, control_event],
+            ),
+            shares: Vec::new(),
+            control_tx,
+            control_wake,
+            status_rx,
+        };
+        for &id in robots {
+            me.add_share(id).map_err(map)?;
+        }
+        Ok(me)
+    }
+
+    /// Creates robot `id`'s share services (before its agent starts).
+    pub fn add_share(&mut self, id: u32) -> Result<(), BusError> {
+        let s = self.bus.share(id, Access::Create)?;
+        let e = self.bus.share_event(id, Access::Create)?;
+        self.shares.push((id, s, e));
+        Ok(())
+    }
+
+    /// Sends a control message to the plant.
+    pub fn send_control(&self, kind: u32, tick: u64) -> Result<(), BusError> {
+        let name = || self.bus.names.control();
+        self.control_tx
+            .send_copy(PlantControl {
+                kind,
+                _pad: 0,
+                tick,
+            })
+            .map_err(|e| other("cannot send on", name(), e))?;
+        self.control_wake
+            .notify()
+            .map_err(|e| other("cannot notify on", name(), e))?;
+        Ok(())
+    }
+
+    /// Asks the plant to stop at the next tick boundary.
+    pub fn request_stop(&self) -> Result<(), BusError> {
+        self.send_control(control_kind::STOP, 0)
+    }
+
+    /// The newest status the plant has published since the last call, if any.
+    pub fn latest_status(&self) -> Option<PlantStatus> {
+        let mut latest = None;
+        while let Ok(Some(s)) = self.status_rx.receive() {
+            latest = Some(*s.payload());
+        }
+        latest
+    }
+
+    /// Removes what dead processes (a killed child) left on the bus.
+    pub fn cleanup_dead(&self) {
+        let _ = self.bus.node.try_cleanup_dead_nodes();
+    }
+}
+
+/// The pid of another living orchestrator node of this simulation, if any.
+fn other_orchestrator(bus: &Bus, names: &ServiceNames) -> Option<u32> {
+    let me = bus.node.id().value();
+    let want = names.orchestrator_node();
+    let mut found = None;
+    let _ = Node::<ipc::Service>::list(bus.node.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if view.id().value() != me {
+                if let Some(d) = view.details() {
+                    if d.name().as_str() == want {
+                        found = Some(d.process_id().value() as u32);
+                        return CallbackProgression::Stop;
+                    }
+                }
+            }
+        }
+        CallbackProgression::Continue
+    });
+    found
+}

@@ -1,0 +1,86 @@
+//! The plant process: holds every robot body of one simulation and runs the lockstep.
+//!
+//! Normally started by `orchestrator spawn`; to start it by hand (say, under a debugger), run an
+//! orchestrator with `--external plant` and use the command line it prints.
+
+mod lockstep;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context as _;
+use bus_types::{ServiceNames, WaitMode};
+use clap::Parser;
+use plant::PlantConfig;
+
+/// The physics-plant process of the formation co-simulation: publishes every robot's
+/// measurements each tick, waits for every robot's voltages, integrates all bodies (RK4) and
+/// writes trajectory.csv.
+///
+/// Exit codes: 0 finished, 1 failed, 3 stopped on request (log flushed), 4 a robot timed out.
+#[derive(Debug, Parser)]
+#[command(name = "plant", version)]
+struct Args {
+    /// Simulation name: the bus namespace shared with the orchestrator and agents.
+    #[arg(long, default_value = "formation")]
+    sim: String,
+    /// Plant configuration (physics and robots), as written by the orchestrator to OUT/plant.toml.
+    #[arg(long, value_name = "FILE")]
+    config: PathBuf,
+    /// Where to write the trajectory log (SPEC section 8).
+    #[arg(long, value_name = "FILE")]
+    log: PathBuf,
+    /// How to wait for samples: block (events) or spin (poll and yield); every process of a
+    /// simulation must use the same.
+    #[arg(long, default_value = "block")]
+    wait: WaitMode,
+    /// Seconds a robot may take to answer one tick before the run is stopped.
+    #[arg(long, value_name = "SECS", default_value_t = 2.0)]
+    tick_timeout: f64,
+    /// Seconds to wait for every agent's hello before tick 0.
+    #[arg(long, value_name = "SECS", default_value_t = 30.0)]
+    startup_timeout: f64,
+    /// Start paused: run no tick until the orchestrator sends a tick budget (for --realtime).
+    #[arg(long)]
+    paced: bool,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(&args) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("plant: error: {e:#}");
+            ExitCode::from(lockstep::exit::FAILED)
+        }
+    }
+}
+
+fn run(args: &Args) -> anyhow::Result<u8> {
+    let text = std::fs::read_to_string(&args.config)
+        .with_context(|| format!("cannot read {}", args.config.display()))?;
+    let config: PlantConfig = toml::from_str(&text)
+        .with_context(|| format!("{}: invalid plant configuration", args.config.display()))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("cannot install the SIGINT/SIGTERM handler")?;
+    }
+    let settings = lockstep::Settings {
+        wait: args.wait,
+        tick_timeout: Duration::from_secs_f64(args.tick_timeout),
+        startup_timeout: Duration::from_secs_f64(args.startup_timeout),
+        paced: args.paced,
+    };
+    lockstep::run(
+        &ServiceNames::new(&args.sim),
+        &config,
+        &args.log,
+        settings,
+        &stop,
+    )
+}
