@@ -555,7 +555,7 @@ fn check_finite(s: &Scenario) -> Result<(), ScenarioError> {
     fn walk(v: &toml::Value, path: &str) -> Result<(), ScenarioError> {
         match v {
             toml::Value::Float(f)
-                if !f.is_finite() && !(path == "duration" && *f == f64::INFINITY) =>
+                if !(f.is_finite() || path == "duration" && *f == f64::INFINITY) =>
             {
                 Err(ScenarioError::NonFinite {
                     field: path.to_string(),

@@ -119,7 +119,7 @@ impl Waiter {
                 _ => {
                     std::thread::yield_now();
                     spins = spins.wrapping_add(1);
-                    if spins % 64 != 0 {
+                    if !spins.is_multiple_of(64) {
                         continue;
                     }
                 }

@@ -97,12 +97,14 @@ impl ChildProcess {
         }
     }
 
-    /// Stops the child: SIGTERM, up to `grace` to exit, then SIGKILL. Idempotent.
+    /// Stops the child: SIGTERM (and SIGCONT), up to `grace` to exit, then SIGKILL. Idempotent.
     pub fn shutdown(&mut self, grace: Duration) -> ExitStatus {
         if let Some(s) = self.poll() {
             return s;
         }
         self.signal(libc::SIGTERM);
+        // A stopped (SIGSTOP) process acts on SIGTERM only once continued.
+        self.signal(libc::SIGCONT);
         if let Some(s) = self.wait_for(grace) {
             return s;
         }

@@ -28,17 +28,20 @@ pub enum SimBusError {
     Bus(#[from] BusError),
 }
 
+/// The static services, kept open for the whole run.
+type StaticServices = (
+    PubSub<MeasurementFrame>,
+    PubSub<Command>,
+    PubSub<PlantControl>,
+    PubSub<PlantStatus>,
+    Vec<Event>,
+);
+
 /// Every service of one simulation, and the orchestrator's ports on them.
 pub struct SimBus {
     /// The orchestrator's node.
     pub bus: Bus,
-    _services: (
-        PubSub<MeasurementFrame>,
-        PubSub<Command>,
-        PubSub<PlantControl>,
-        PubSub<PlantStatus>,
-        Vec<Event>,
-    ),
+    _services: StaticServices,
     shares: Vec<(u32, PubSub<LinkShare>, Event)>,
     control_tx: Publisher<ipc::Service, PlantControl, ()>,
     control_wake: Notifier<ipc::Service>,

@@ -79,3 +79,166 @@ pub fn read_rows(path: &Path) -> Vec<TrajectoryRow> {
 pub fn scaled_diff(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1.0)
 }
+
+/// A unique `--sim` name for one test, so that tests running at once never share a bus.
+pub fn sim_name(test: &str) -> String {
+    format!("t-{test}-{}", std::process::id())
+}
+
+/// An `orchestrator` started in the background, in a process group of its own. Dropping it
+/// (a failing test) kills the orchestrator, whose children then die with it (they are told to on
+/// the orchestrator's death), and sweeps what they left on the bus.
+pub struct Background {
+    /// The orchestrator process.
+    pub child: std::process::Child,
+    stderr_path: PathBuf,
+    stdout_path: PathBuf,
+    done: Option<Output>,
+}
+
+impl Background {
+    /// Starts `orchestrator args`; stdout and stderr go to files in `dir`.
+    pub fn start(dir: &Path, args: &[&str]) -> Self {
+        use std::os::unix::process::CommandExt as _;
+        let stdout_path = dir.join("orchestrator.stdout");
+        let stderr_path = dir.join("orchestrator.stderr");
+        let mut cmd = Command::new(bin("orchestrator"));
+        cmd.args(args)
+            .stdout(std::fs::File::create(&stdout_path).unwrap())
+            .stderr(std::fs::File::create(&stderr_path).unwrap())
+            .process_group(0);
+        eprintln!("$ {cmd:?} &");
+        Self {
+            child: cmd.spawn().expect("orchestrator starts"),
+            stderr_path,
+            stdout_path,
+            done: None,
+        }
+    }
+
+    /// Waits for the orchestrator to exit, at most `limit` (then it is killed and the test
+    /// fails); returns its output.
+    pub fn wait(&mut self, limit: std::time::Duration) -> Output {
+        let start = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = self.child.try_wait().unwrap() {
+                break s;
+            }
+            if start.elapsed() > limit {
+                let _ = self.child.kill();
+                panic!(
+                    "orchestrator did not exit within {limit:?}:\n{}",
+                    read(&self.stderr_path)
+                );
+            }
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        };
+        let out = Output {
+            status,
+            stdout: std::fs::read(&self.stdout_path).unwrap_or_default(),
+            stderr: std::fs::read(&self.stderr_path).unwrap_or_default(),
+        };
+        eprintln!(
+            "exit: {:?}\n--- stdout\n{}--- stderr\n{}---",
+            out.status,
+            String::from_utf8_lossy(&out.stdout),
+            String::from_utf8_lossy(&out.stderr)
+        );
+        self.done = Some(out.clone());
+        out
+    }
+
+    /// Process id of the orchestrator.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+}
+
+impl Drop for Background {
+    fn drop(&mut self) {
+        if self.done.is_none() && self.child.try_wait().ok().flatten().is_none() {
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+            std::thread::sleep(std::time::Duration::from_millis(300));
+            sweep_dead_nodes();
+        }
+    }
+}
+
+/// Removes what dead processes left on the bus (creating a node does that).
+pub fn sweep_dead_nodes() {
+    use iceoryx2::prelude::*;
+    if let Ok(node) = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+    {
+        let _ = node.try_cleanup_dead_nodes();
+    }
+}
+
+/// `(pid, command name)` of every process whose parent is `parent`.
+pub fn children_of(parent: u32) -> Vec<(u32, String)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...
+        let (Some(open), Some(close)) = (stat.find('('), stat.rfind(')')) else {
+            continue;
+        };
+        let comm = stat[open + 1..close].to_string();
+        let ppid = stat[close + 2..]
+            .split(' ')
+            .nth(1)
+            .and_then(|p| p.parse::<u32>().ok());
+        if ppid == Some(parent) {
+            out.push((pid, comm));
+        }
+    }
+    out
+}
+
+/// Whether process `pid` exists (and is not a zombie).
+pub fn process_alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+/// Every iceoryx2 service and node of simulation `sim` that still exists.
+pub fn bus_leftovers(sim: &str) -> Vec<String> {
+    use iceoryx2::node::NodeView as _;
+    use iceoryx2::prelude::*;
+    let prefix = format!("{}/{sim}/", bus_types::names::PREFIX);
+    let config = Config::global_config();
+    let mut left = Vec::new();
+    let _ = ipc::Service::list(config, |s| {
+        let name = s.static_details.name().as_str().to_string();
+        if name.starts_with(&prefix) {
+            left.push(format!("service {name}"));
+        }
+        CallbackProgression::Continue
+    });
+    let _ = Node::<ipc::Service>::list(config, |n| {
+        let name = match &n {
+            NodeState::Alive(v) => v.details().as_ref().map(|d| d.name().as_str().to_string()),
+            NodeState::Dead(v) => v.details().as_ref().map(|d| d.name().as_str().to_string()),
+            _ => None,
+        };
+        if let Some(name) = name.filter(|n| n.starts_with(&prefix)) {
+            left.push(format!("node {name}"));
+        }
+        CallbackProgression::Continue
+    });
+    left
+}

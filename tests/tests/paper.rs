@@ -1,8 +1,6 @@
 //! The implementation against SPEC.md: its check values, the first ticks of both paper runs, the
 //! paper's derivatives (6) and (7), and the error bounds of the paper's runs.
 
-use std::f64::consts::PI;
-
 use formation_tests::{reference_rows, scaled_diff};
 use plant::log::TrajectoryRow;
 use plant::wrap;
@@ -279,5 +277,4 @@ fn right_angle_errors_are_small_at_10_s() {
             assert!(e.abs() < 1e-3, "robot {}: error {e} at t = 10 s", r.robot);
         }
     }
-    assert!(PI > 3.0);
 }

@@ -10,10 +10,10 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
-use anyhow::{anyhow, Context as _};
+use anyhow::Context as _;
 use bus_types::messages::phase;
 use bus_types::wait::WaitPolicy;
-use bus_types::{PlantStatus, ServiceNames, WaitMode, MAX_ROBOTS};
+use bus_types::{PlantStatus, ServiceNames, MAX_ROBOTS};
 
 use crate::children::{describe, ChildProcess, Role};
 use crate::exit_codes;
@@ -96,12 +96,6 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
             .to_path_buf(),
     };
 
-    let out = OutDir::create(&args.out)?;
-    out.write_scenario(&scenario)?;
-    let plant_toml = out.dir.join("plant.toml");
-    std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
-        .with_context(|| format!("cannot write {}", plant_toml.display()))?;
-
     let names = ServiceNames::new(&args.sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
     let bus = match SimBus::create(&names, &ids) {
@@ -115,6 +109,12 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         }
         Err(e) => return Err(e.into()),
     };
+
+    let out = OutDir::create(&args.out)?;
+    out.write_scenario(&scenario)?;
+    let plant_toml = out.dir.join("plant.toml");
+    std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
+        .with_context(|| format!("cannot write {}", plant_toml.display()))?;
 
     let interrupts = Arc::new(AtomicUsize::new(0));
     {
@@ -190,7 +190,7 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         tick_timeout: args.tick_timeout,
         log: &log,
     };
-    let (code, message) = watch.run(plant.as_mut(), &mut agents, wait);
+    let (code, message) = watch.run(plant.as_mut(), &mut agents);
 
     // Every child reaped; then clean what killed ones left, before our services go.
     for a in &mut agents {
@@ -290,6 +290,7 @@ struct Watch<'a> {
 /// What ended the watch.
 enum Event {
     PlantExited(std::process::ExitStatus),
+    TimedOut(PlantStatus),
     ChildDied(Role, u32, std::process::ExitStatus),
     Interrupted,
 }
@@ -299,7 +300,6 @@ impl Watch<'_> {
         &self,
         mut plant: Option<&mut ChildProcess>,
         agents: &mut [ChildProcess],
-        _wait: WaitMode,
     ) -> (u8, String) {
         let mut status = PlantStatus::default();
         let mut external_plant_done = false;
@@ -309,6 +309,9 @@ impl Watch<'_> {
             }
             if let Some(s) = self.bus.latest_status() {
                 status = s;
+            }
+            if status.phase == phase::TIMED_OUT {
+                break Event::TimedOut(status);
             }
             if let Some(p) = plant.as_deref_mut() {
                 if let Some(st) = p.poll() {
@@ -321,14 +324,15 @@ impl Watch<'_> {
             {
                 external_plant_done = true;
             }
+            // An agent exits 0 only when the plant ends the run (or it was told to stop, and
+            // then the plant reports it as timed out); any other exit is a death.
             if let Some(a) = agents.iter_mut().find_map(|a| {
                 let (role, pid) = (a.role, a.pid());
-                a.poll().map(|st| (role, pid, st))
+                a.poll()
+                    .filter(|st| !st.success())
+                    .map(|st| (role, pid, st))
             }) {
-                // An agent that exits 0 before the plant is done has still left the lockstep.
-                if !(external_plant_done || status.phase == phase::FINISHED) {
-                    break Event::ChildDied(a.0, a.1, a.2);
-                }
+                break Event::ChildDied(a.0, a.1, a.2);
             }
             if external_plant_done && agents.iter_mut().all(|a| a.poll().is_some()) {
                 break Event::PlantExited(success_status());
@@ -358,20 +362,7 @@ impl Watch<'_> {
                             ),
                         )
                     }
-                    Some(4) => {
-                        let robot = status.robot;
-                        let pid = agents
-                            .iter()
-                            .find(|a| a.role == Role::Robot(robot))
-                            .map_or("external".to_string(), |a| a.pid().to_string());
-                        (
-                            exit_codes::RUN_FAILED,
-                            format!(
-                                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; {where_log}",
-                                status.tick, self.tick_timeout
-                            ),
-                        )
-                    }
+                    Some(4) => self.timed_out(&status, agents),
                     _ => {
                         let pid = plant.as_ref().map_or(0, |p| p.pid());
                         (
@@ -385,6 +376,7 @@ impl Watch<'_> {
                     }
                 }
             }
+            Event::TimedOut(status) => self.timed_out(&status, agents),
             Event::ChildDied(role, pid, st) => {
                 let tick = self.stop_plant(plant, &mut status);
                 (
@@ -406,6 +398,23 @@ impl Watch<'_> {
                 )
             }
         }
+    }
+
+    fn timed_out(&self, status: &PlantStatus, agents: &[ChildProcess]) -> (u8, String) {
+        let robot = status.robot;
+        let pid = agents
+            .iter()
+            .find(|a| a.role == Role::Robot(robot))
+            .map_or("external".to_string(), |a| a.pid().to_string());
+        (
+            exit_codes::RUN_FAILED,
+            format!(
+                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; log kept in {}",
+                status.tick,
+                self.tick_timeout,
+                self.log.display()
+            ),
+        )
     }
 
     /// Asks the plant to stop (it flushes the log and tells the agents), waits for it, and
@@ -437,9 +446,4 @@ impl Watch<'_> {
 fn success_status() -> std::process::ExitStatus {
     use std::os::unix::process::ExitStatusExt as _;
     std::process::ExitStatus::from_raw(0)
-}
-
-/// An error for the orchestrator's main: `anyhow` with context.
-pub fn io_err(e: std::io::Error) -> anyhow::Error {
-    anyhow!(e)
 }

@@ -421,7 +421,7 @@ fn run_ticks(
             Vector2::new(c.u_r_v, c.u_l_v)
         });
         *tick += 1;
-        if *tick % 128 == 0 {
+        if tick.is_multiple_of(128) {
             ports.status(*tick, phase::RUNNING, 0, ids.len());
         }
     }
