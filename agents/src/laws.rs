@@ -49,3 +49,62 @@ pub fn build_controller(scenario: &Scenario, robot: &RobotSpec) -> Box<dyn Contr
         )),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{LeaderShare, Observation};
+    use plant::{Measurement, OwnMeasurement, Sensed};
+
+    fn obs(k: u64, follower: bool) -> Observation {
+        let t = k as f64 * 0.001;
+        let m = Measurement {
+            own: OwnMeasurement {
+                x: -1.0 + t,
+                y: 0.1 * t,
+                theta: -0.5 + t,
+                v: 2.0 + t,
+                w: 0.3 - t,
+            },
+            sensed: follower.then_some(Sensed {
+                separation: 2.1 - t,
+                bearing: 2.0 + 0.01 * t,
+            }),
+        };
+        let share = follower.then_some(LeaderShare {
+            v: 4.0,
+            w: 0.5,
+            theta: 0.1 + t,
+        });
+        Observation::new(k, t, &m, share)
+    }
+
+    /// A controller saved at a tick boundary and restored into a fresh one continues bit for bit.
+    #[test]
+    fn save_and_restore_continue_exactly() {
+        let scenario = Scenario::load("wedge-s-curve").unwrap();
+        for robot in &scenario.robots {
+            let follower = robot.leader.is_some();
+            let mut a = build_controller(&scenario, robot);
+            for k in 0..50 {
+                a.step(&obs(k, follower)).unwrap();
+            }
+            let saved = a.save();
+            let mut b = build_controller(&scenario, robot);
+            b.restore(&saved).unwrap();
+            for k in 50..100 {
+                let (x, y) = (
+                    a.step(&obs(k, follower)).unwrap(),
+                    b.step(&obs(k, follower)).unwrap(),
+                );
+                assert_eq!(x.u[0].to_bits(), y.u[0].to_bits());
+                assert_eq!(x.u[1].to_bits(), y.u[1].to_bits());
+                assert_eq!(x.diagnostics, y.diagnostics);
+            }
+            assert!(
+                b.restore(&saved[1..]).is_err(),
+                "a state of the wrong size is refused"
+            );
+        }
+    }
+}
