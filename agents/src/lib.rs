@@ -8,6 +8,7 @@
 pub mod adaptation;
 pub mod controller;
 pub mod follower;
+pub mod formation;
 pub mod laws;
 pub mod leader;
 pub mod rbf;

@@ -2,7 +2,11 @@
 
 use std::path::{Path, PathBuf};
 
-use agents::{Scenario, ScenarioFileError};
+use agents::formation::{generate, Shape};
+use agents::{Scenario, ScenarioError, ScenarioFileError};
+
+/// Default `--spacing` of a generated formation, in m: the paper's `l_d`.
+pub const DEFAULT_SPACING: f64 = 2.0;
 use anyhow::Context as _;
 
 /// Flags that change a scenario, shared by `simulate` and `spawn`.
@@ -17,6 +21,17 @@ pub struct ScenarioFlags {
     /// The ablation of SPEC section 7: no RBF estimate and no robust term in the voltages.
     #[arg(long)]
     pub no_nn: bool,
+    /// Number of robots: with --formation, the size of the generated formation; without it,
+    /// it must match the scenario's.
+    #[arg(long, value_name = "N")]
+    pub robots: Option<u32>,
+    /// Replace the scenario's robots by a generated formation of --robots N robots:
+    /// wedge, column or tree (see README).
+    #[arg(long, value_name = "wedge|column|tree", requires = "robots")]
+    pub formation: Option<Shape>,
+    /// Spacing L of a generated formation, in m [default: 2, the paper's l_d].
+    #[arg(long, value_name = "L", requires = "formation")]
+    pub spacing: Option<f64>,
 }
 
 /// A scenario error is bad input (exit code 2); this marks it in an `anyhow` chain.
@@ -28,15 +43,39 @@ impl ScenarioFlags {
     /// Loads the scenario and applies the overrides; errors are [`BadInput`].
     pub fn resolve(&self) -> Result<Scenario, BadInput> {
         let mut s = Scenario::load(&self.scenario)?;
+        let origin = format!("{} (with command-line overrides)", self.scenario);
+        let bad = |problem| ScenarioFileError {
+            origin: origin.clone(),
+            problem,
+        };
+        match (self.formation, self.robots) {
+            (Some(shape), Some(n)) => {
+                let spacing = self.spacing.unwrap_or(DEFAULT_SPACING);
+                if n == 0 || !(spacing > 0.0 && spacing.is_finite()) {
+                    return Err(bad(ScenarioError::Syntax(format!(
+                        "--formation needs --robots >= 1 and --spacing > 0 (got {n} and {spacing})"
+                    )))
+                    .into());
+                }
+                s = generate(&s, shape, n, spacing).resolved();
+            }
+            (None, Some(n)) if n as usize != s.robots.len() => {
+                return Err(bad(ScenarioError::Syntax(format!(
+                    "--robots {n}: scenario {} has {} robots (add --formation wedge|column|tree to generate {n})",
+                    self.scenario,
+                    s.robots.len()
+                )))
+                .into());
+            }
+            _ => {}
+        }
         if let Some(d) = self.duration {
             s.duration = d;
         }
         if self.no_nn {
             s.control.neural_network = false;
         }
-        let origin = format!("{} (with command-line overrides)", self.scenario);
-        s.validate()
-            .map_err(|problem| ScenarioFileError { origin, problem })?;
+        s.validate().map_err(bad)?;
         Ok(s)
     }
 }

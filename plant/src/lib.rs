@@ -21,5 +21,5 @@ pub use body::{Body, Pose};
 pub use config::{PlantConfig, PlantRobotConfig};
 pub use dynamics::{BodyState, StepInput};
 pub use params::{ActuatorModel, BodyParams, Disturbance, Friction, LoadChange, PlantParams};
-pub use sensors::{FormationError, OwnMeasurement, Sensed};
+pub use sensors::{slot_pose, FormationError, OwnMeasurement, Sensed};
 pub use world::{LeaderLink, Measurement, Plant, PlantRobot};

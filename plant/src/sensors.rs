@@ -76,3 +76,22 @@ impl FormationError {
         }
     }
 }
+
+/// The pose of a follower on its slot: its front point at separation `l_d` and bearing `psi_d`
+/// from `leader` (`p_j = c_i + l_d e(theta_i + psi_d)`, SPEC section 1), heading `theta_i`, then
+/// moved `behind` m back along that heading.
+pub fn slot_pose(
+    leader: &crate::Pose,
+    separation_d: f64,
+    bearing_d: f64,
+    d: f64,
+    behind: f64,
+) -> crate::Pose {
+    let front = crate::angle::unit(leader.theta + bearing_d) * separation_d;
+    let back = crate::angle::unit(leader.theta) * (d + behind);
+    crate::Pose {
+        x: leader.x + front[0] - back[0],
+        y: leader.y + front[1] - back[1],
+        theta: leader.theta,
+    }
+}

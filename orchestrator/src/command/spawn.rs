@@ -24,9 +24,6 @@ use crate::summary::SummaryBuilder;
 /// Flags of `spawn`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct SpawnArgs {
-    /// Number of robots; must match the scenario's.
-    #[arg(long, value_name = "N")]
-    pub robots: Option<usize>,
     /// Scenario and overrides.
     #[command(flatten)]
     pub scenario: ScenarioFlags,
@@ -68,15 +65,6 @@ const GRACE: Duration = Duration::from_secs(3);
 /// Runs the co-simulation.
 pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
     let scenario = args.scenario.resolve()?;
-    if let Some(n) = args.robots {
-        if n != scenario.robots.len() {
-            return Err(bad_input(format!(
-                "--robots {n}: scenario {} has {} robots",
-                args.scenario.scenario,
-                scenario.robots.len()
-            )));
-        }
-    }
     if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
         return Err(bad_input(format!(
             "robot id {} is above the bus limit: a co-simulation holds robot ids 0 to {}",
