@@ -6,6 +6,7 @@ pub mod children;
 pub mod cli;
 pub mod command;
 pub mod exit_codes;
+pub mod progress;
 pub mod reference_run;
 pub mod setup;
 pub mod simbus;

@@ -25,8 +25,16 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<u8> {
     match cli.command {
         Command::Simulate(args) => {
-            let summary = command::simulate::run(&args)?;
-            print!("{}", summary.table());
+            let outcome = command::simulate::run(&args)?;
+            print!("{}", outcome.summary.table());
+            if outcome.interrupted {
+                eprintln!(
+                    "interrupted at tick {}; log kept in {}",
+                    outcome.summary.ticks.saturating_sub(1),
+                    args.out.join("trajectory.csv").display()
+                );
+                return Ok(exit_codes::INTERRUPTED);
+            }
             println!("wrote {}", args.out.display());
             Ok(exit_codes::OK)
         }

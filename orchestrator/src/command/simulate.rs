@@ -4,9 +4,13 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::PathBuf;
 
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
 use anyhow::Context as _;
 use plant::log::TrajectoryWriter;
 
+use crate::progress::{Pacing, Progress};
 use crate::reference_run::ReferenceRun;
 use crate::setup::{OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
@@ -20,10 +24,21 @@ pub struct SimulateArgs {
     /// Output directory: trajectory.csv, summary.json and scenario.toml are written there.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
+    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
+    #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
+    pub realtime: Option<f64>,
 }
 
-/// Runs the scenario in this process and writes the outputs; returns the summary.
-pub fn run(args: &SimulateArgs) -> anyhow::Result<crate::summary::Summary> {
+/// A finished (or interrupted) reference run.
+pub struct SimulateOutcome {
+    /// The summary of what was logged.
+    pub summary: crate::summary::Summary,
+    /// Whether Ctrl-C ended the run early.
+    pub interrupted: bool,
+}
+
+/// Runs the scenario in this process and writes the outputs.
+pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     let scenario = args.scenario.resolve()?;
     let out = OutDir::create(&args.out)?;
     out.write_scenario(&scenario)?;
@@ -33,20 +48,40 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<crate::summary::Summary> {
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(&scenario);
     let mut rows = Vec::new();
+    let interrupted = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupted.clone();
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let progress = Progress::new(scenario.last_tick(), scenario.step);
+    let pacing = args.realtime.map(|f| Pacing::new(f, scenario.step));
     loop {
+        if interrupted.load(Ordering::SeqCst) {
+            break;
+        }
+        if let Some(p) = &pacing {
+            std::thread::sleep(p.until(run.tick()));
+        }
         rows.clear();
         let more = run.step(&mut rows)?;
         for row in &rows {
             log.push(row)?;
             summary.push(row);
         }
+        if run.tick() % 64 == 0 {
+            progress.update(run.tick(), scenario.robots.len());
+        }
         if !more {
             break;
         }
     }
+    progress.finish();
     log.finish()
         .with_context(|| format!("cannot write {}", path.display()))?;
     let summary = summary.finish(&scenario.name);
     out.write_summary(&summary)?;
-    Ok(summary)
+    Ok(SimulateOutcome {
+        summary,
+        interrupted: interrupted.load(Ordering::SeqCst),
+    })
 }

@@ -11,12 +11,13 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
-use bus_types::messages::phase;
+use bus_types::messages::{control_kind, phase};
 use bus_types::wait::WaitPolicy;
 use bus_types::{PlantStatus, ServiceNames, MAX_ROBOTS};
 
 use crate::children::{describe, ChildProcess, Role};
 use crate::exit_codes;
+use crate::progress::{Pacing, Progress};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
 use crate::simbus::{SimBus, SimBusError};
 use crate::summary::SummaryBuilder;
@@ -44,6 +45,9 @@ pub struct SpawnArgs {
     /// it to be started by hand (say, under a debugger). Repeatable.
     #[arg(long, value_name = "plant|ID")]
     pub external: Vec<String>,
+    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
+    #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
+    pub realtime: Option<f64>,
     /// Directory holding the `plant` and `agent` binaries [default: the orchestrator's own].
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
@@ -129,6 +133,9 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         if externals.any() {
             c.arg("--startup-timeout").arg("86400");
         }
+        if args.realtime.is_some() {
+            c.arg("--paced");
+        }
         c
     };
     let agent_cmd = |id: u32| {
@@ -177,6 +184,9 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         interrupts: &interrupts,
         tick_timeout: args.tick_timeout,
         log: &log,
+        realtime: args.realtime,
+        step: scenario.step,
+        last_tick: scenario.last_tick(),
     };
     let (code, message) = watch.run(plant.as_mut(), &mut agents);
 
@@ -273,6 +283,9 @@ struct Watch<'a> {
     interrupts: &'a AtomicUsize,
     tick_timeout: f64,
     log: &'a Path,
+    realtime: Option<f64>,
+    step: f64,
+    last_tick: Option<u64>,
 }
 
 /// What ended the watch.
@@ -291,7 +304,20 @@ impl Watch<'_> {
     ) -> (u8, String) {
         let mut status = PlantStatus::default();
         let mut external_plant_done = false;
+        let progress = Progress::new(self.last_tick, self.step);
+        let mut pacing: Option<Pacing> = None;
+        let mut permit = 0;
         let event = loop {
+            // Pace from the first tick on (the plant holds tick 0 until every agent is ready).
+            if let Some(f) = self.realtime {
+                let p = *pacing.get_or_insert_with(|| Pacing::new(f, self.step));
+                let now = p.permitted_tick();
+                if now != permit || permit == 0 {
+                    permit = now;
+                    let _ = self.bus.send_control(control_kind::RUN_UNTIL, permit);
+                }
+            }
+            progress.update(status.tick, status.active_robots as usize);
             if self.interrupts.load(Ordering::SeqCst) > 0 {
                 break Event::Interrupted;
             }
@@ -327,6 +353,7 @@ impl Watch<'_> {
             }
             std::thread::sleep(Duration::from_millis(5));
         };
+        progress.finish();
 
         let where_log = format!("log kept in {}", self.log.display());
         match event {

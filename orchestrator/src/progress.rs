@@ -1,0 +1,92 @@
+//! What a person watching a run sees: a progress bar (finite runs) or a one-line status
+//! (unbounded runs) on stderr with tick, simulated time, robots and ticks per second, and the
+//! wall-clock pacing of `--realtime`. Hidden when stderr is not a terminal.
+
+use std::time::{Duration, Instant};
+
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+/// The status display of one run.
+pub struct Progress {
+    bar: ProgressBar,
+    start: Instant,
+    h: f64,
+}
+
+impl Progress {
+    /// A display for a run of `last_tick + 1` ticks (unbounded: `None`) of step `h` s.
+    pub fn new(last_tick: Option<u64>, h: f64) -> Self {
+        let bar = match last_tick {
+            Some(k) => ProgressBar::new(k + 1).with_style(
+                ProgressStyle::with_template("{bar:30} {pos}/{len} ticks  {msg}")
+                    .expect("valid template"),
+            ),
+            None => ProgressBar::new_spinner().with_style(
+                ProgressStyle::with_template("{spinner} tick {pos}  {msg}").expect("valid template"),
+            ),
+        };
+        bar.set_draw_target(ProgressDrawTarget::stderr_with_hz(4));
+        Self {
+            bar,
+            start: Instant::now(),
+            h,
+        }
+    }
+
+    /// Shows that tick `tick` is done with `robots` robots.
+    pub fn update(&self, tick: u64, robots: usize) {
+        if self.bar.is_hidden() {
+            return;
+        }
+        let rate = tick as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+        self.bar.set_position(tick);
+        self.bar.set_message(format!(
+            "t = {:.3} s  robots {robots}  {rate:.0} ticks/s",
+            tick as f64 * self.h
+        ));
+    }
+
+    /// Removes the display.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}
+
+/// Wall-clock pacing of `--realtime FACTOR`: simulated time runs `factor` times as fast as wall
+/// time (1.0 = real time).
+#[derive(Debug, Clone, Copy)]
+pub struct Pacing {
+    start: Instant,
+    factor: f64,
+    h: f64,
+}
+
+impl Pacing {
+    /// Starts the clock now.
+    pub fn new(factor: f64, h: f64) -> Self {
+        Self {
+            start: Instant::now(),
+            factor,
+            h,
+        }
+    }
+
+    /// The last tick whose simulated time has come.
+    pub fn permitted_tick(&self) -> u64 {
+        (self.start.elapsed().as_secs_f64() * self.factor / self.h).floor() as u64
+    }
+
+    /// How long until tick `k` may run (zero if it may now).
+    pub fn until(&self, k: u64) -> Duration {
+        let at = Duration::from_secs_f64(k as f64 * self.h / self.factor);
+        at.saturating_sub(self.start.elapsed())
+    }
+}
+
+/// Parses `--realtime FACTOR` (> 0).
+pub fn parse_factor(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(f) if f > 0.0 && f.is_finite() => Ok(f),
+        _ => Err(format!("`{s}` is not a positive number (1.0 = real time)")),
+    }
+}
