@@ -29,7 +29,7 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             print!("{}", outcome.summary.table());
             if outcome.interrupted {
                 eprintln!(
-                    "interrupted at tick {}; log kept in {}",
+                    "interrupted after tick {}; log kept in {}",
                     outcome.summary.ticks.saturating_sub(1),
                     args.out.join("trajectory.csv").display()
                 );

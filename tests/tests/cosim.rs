@@ -281,7 +281,7 @@ fn ctrl_c_flushes_the_log_and_exits_130() {
     let out = bg.wait(Duration::from_secs(10));
     assert_eq!(out.status.code(), Some(130));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("interrupted at tick"), "{err}");
+    assert!(err.contains("interrupted after tick"), "{err}");
     let csv = read(&dir.join("out/trajectory.csv"));
     assert!(csv.ends_with('\n'), "the log ends with a complete line");
     let rows = read_rows(&dir.join("out/trajectory.csv"));

@@ -407,10 +407,11 @@ impl Watch<'_> {
                     "orchestrator: interrupted; stopping the simulation (Ctrl-C again to kill it)"
                 );
                 let tick = self.stop_plant(plant, &mut status);
-                (
-                    exit_codes::INTERRUPTED,
-                    format!("interrupted at tick {tick}; {where_log}"),
-                )
+                let done = match tick {
+                    0 => "before tick 0".to_string(),
+                    t => format!("after tick {}", t - 1),
+                };
+                (exit_codes::INTERRUPTED, format!("interrupted {done}; {where_log}"))
             }
         }
     }
