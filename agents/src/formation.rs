@@ -38,7 +38,9 @@ impl FromStr for Shape {
             "wedge" => Ok(Shape::Wedge),
             "column" => Ok(Shape::Column),
             "tree" => Ok(Shape::Tree),
-            _ => Err(format!("unknown formation `{s}` (known: wedge, column, tree)")),
+            _ => Err(format!(
+                "unknown formation `{s}` (known: wedge, column, tree)"
+            )),
         }
     }
 }
@@ -69,18 +71,14 @@ impl Shape {
 ///
 /// `n >= 1`, `spacing > 0` (the caller validates the result like any scenario).
 pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario {
-    let apex = base
-        .robots
-        .iter()
-        .find(|r| r.leader.is_none())
-        .map_or(
-            PoseSpec {
-                x: 0.0,
-                y: 0.0,
-                theta_deg: 0.0,
-            },
-            |r| r.pose,
-        );
+    let apex = base.robots.iter().find(|r| r.leader.is_none()).map_or(
+        PoseSpec {
+            x: 0.0,
+            y: 0.0,
+            theta_deg: 0.0,
+        },
+        |r| r.pose,
+    );
     let d = base.plant.body.front_offset;
     let mut poses: Vec<Pose> = vec![apex.to_pose()];
     let mut robots = vec![RobotSpec {
@@ -97,13 +95,7 @@ pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario
         let separation = units * spacing;
         // The slot is placed relative to the leader's slot, so a chain's slots line up.
         let leader_slot = slot_of(&poses, leader);
-        let slot = slot_pose(
-            &leader_slot,
-            separation,
-            bearing_deg.to_radians(),
-            d,
-            0.0,
-        );
+        let slot = slot_pose(&leader_slot, separation, bearing_deg.to_radians(), d, 0.0);
         poses.push(slot);
         let start = slot_pose(
             &leader_slot,
@@ -159,7 +151,10 @@ mod tests {
             let s = generate(&base, shape, 16, 2.0).resolved();
             s.validate().unwrap();
             assert_eq!(s.robots.len(), 16);
-            assert_eq!(s.robots[1].friction, base.robots[1].friction, "paper robots keep SPEC's friction");
+            assert_eq!(
+                s.robots[1].friction, base.robots[1].friction,
+                "paper robots keep SPEC's friction"
+            );
         }
         let one = generate(&base, Shape::Column, 1, 2.0).resolved();
         one.validate().unwrap();
@@ -177,7 +172,10 @@ mod tests {
         p.add_robot(1, slot, f, s.robots[1].link());
         let m = p.measure(1).unwrap();
         let e = p.formation_error(1, &m).unwrap();
-        assert!(e.separation.abs() < 1e-12 && e.bearing.abs() < 1e-12, "{e:?}");
+        assert!(
+            e.separation.abs() < 1e-12 && e.bearing.abs() < 1e-12,
+            "{e:?}"
+        );
         // And the generated start is START_BEHIND further back.
         let start = s.robots[1].pose.to_pose();
         let gap = ((start.x - slot.x).powi(2) + (start.y - slot.y).powi(2)).sqrt();

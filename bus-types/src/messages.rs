@@ -13,6 +13,11 @@ pub struct RobotMeasurement {
     pub active: u32,
     /// 1 if `separation_m` and `bearing_rad` hold the sensing of a leader, else 0.
     pub has_leader: u32,
+    /// The leader sensed at this tick ([`NO_ROBOT`] for none).
+    pub leader: u32,
+    /// The leader from the next tick on: differs from `leader` one tick before a reassignment,
+    /// so that the follower can subscribe to its new leader's share in time.
+    pub next_leader: u32,
     /// Axle midpoint `x`, in m.
     pub x_m: f64,
     /// Axle midpoint `y`, in m.
@@ -28,6 +33,9 @@ pub struct RobotMeasurement {
     /// Bearing `psi_ij` in the leader's frame, in rad.
     pub bearing_rad: f64,
 }
+
+/// "No robot" in a robot-id field.
+pub const NO_ROBOT: u32 = u32::MAX;
 
 /// Flag of [`MeasurementFrame::flags`]: the run is over; agents exit.
 pub const FRAME_STOP: u32 = 1;
@@ -126,6 +134,12 @@ pub mod control_kind {
     pub const RUN_UNTIL: u32 = 0;
     /// Stop at the next tick boundary: flush the log, tell the agents, exit.
     pub const STOP: u32 = 1;
+    /// A follower will join: admit `robot` at the first tick boundary after its hello, with
+    /// `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+    pub const ADD_ROBOT: u32 = 2;
+    /// `robot` leaves (after the current tick, or, while its join is pending, at once); with
+    /// `reassign` = 1 its followers then follow its own leader at the same separation and bearing.
+    pub const REMOVE_ROBOT: u32 = 3;
 }
 
 /// Orchestrator to plant.
@@ -135,10 +149,141 @@ pub mod control_kind {
 pub struct PlantControl {
     /// One of [`control_kind`].
     pub kind: u32,
+    /// The robot of ADD_ROBOT / REMOVE_ROBOT.
+    pub robot: u32,
+    /// Tick argument of RUN_UNTIL.
+    pub tick: u64,
+    /// ADD_ROBOT: the leader.
+    pub leader: u32,
+    /// ADD_ROBOT: 1 if `pose` is given, else the plant starts the body 1 m behind its slot.
+    pub has_pose: u32,
+    /// ADD_ROBOT: desired separation `l_d`, in m.
+    pub separation_m: f64,
+    /// ADD_ROBOT: desired bearing `psi_d`, in rad.
+    pub bearing_rad: f64,
+    /// ADD_ROBOT: initial `x, y` (m) and `theta` (rad) when `has_pose`.
+    pub pose: [f64; 3],
+    /// ADD_ROBOT: friction `mu1..mu4`.
+    pub friction: [f64; 4],
+    /// REMOVE_ROBOT: 1 to hand the robot's followers to its leader.
+    pub reassign: u32,
     /// Explicit padding, 0.
     pub _pad: u32,
-    /// Tick argument of the kind.
+}
+
+/// Kind of a [`PlantEvent`].
+pub mod event_kind {
+    /// `robot` is in the simulation from tick `tick` on.
+    pub const JOINED: u32 = 0;
+    /// `robot` left; its last logged tick is `tick - 1`.
+    pub const LEFT: u32 = 1;
+    /// `robot`'s pending join was cancelled before it was admitted.
+    pub const JOIN_DROPPED: u32 = 2;
+    /// `robot` now follows `leader` (a reassignment), from tick `tick` on.
+    pub const RELINKED: u32 = 3;
+}
+
+/// Plant to orchestrator: a change of membership, at a tick boundary.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("formation::PlantEvent")]
+pub struct PlantEvent {
+    /// One of [`event_kind`].
+    pub kind: u32,
+    /// The robot.
+    pub robot: u32,
+    /// The tick boundary.
     pub tick: u64,
+    /// RELINKED: the new leader.
+    pub leader: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
+}
+
+/// Kind of a [`Request`].
+pub mod request_kind {
+    /// Start one more follower.
+    pub const ADD_FOLLOWER: u32 = 0;
+    /// Remove a robot.
+    pub const REMOVE: u32 = 1;
+}
+
+/// A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("formation::Request")]
+pub struct Request {
+    /// Matches the reply to the request.
+    pub nonce: u64,
+    /// One of [`request_kind`].
+    pub kind: u32,
+    /// REMOVE: the robot.
+    pub robot: u32,
+    /// ADD_FOLLOWER: the leader.
+    pub leader: u32,
+    /// ADD_FOLLOWER: 1 if `pose` is given.
+    pub has_pose: u32,
+    /// ADD_FOLLOWER: desired separation, in m.
+    pub separation_m: f64,
+    /// ADD_FOLLOWER: desired bearing, in **degrees**.
+    pub bearing_deg: f64,
+    /// ADD_FOLLOWER: initial `x, y` (m) and `theta` (**degrees**).
+    pub pose: [f64; 3],
+    /// REMOVE: 1 to hand the robot's followers to its leader.
+    pub reassign: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
+}
+
+/// Longest [`Reply`] message, in bytes.
+pub const REPLY_TEXT: usize = 240;
+
+/// The orchestrator's answer to a [`Request`].
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("formation::Reply")]
+pub struct Reply {
+    /// The request's nonce.
+    pub nonce: u64,
+    /// The tick at which it took effect.
+    pub tick: u64,
+    /// 0 done, 1 refused (bad request), 2 failed.
+    pub status: u32,
+    /// The robot concerned (the new id for ADD_FOLLOWER).
+    pub robot: u32,
+    /// Length of `text`.
+    pub text_len: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
+    /// A message for the user, UTF-8.
+    pub text: [u8; REPLY_TEXT],
+}
+
+impl Reply {
+    /// A reply with `text` (cut at [`REPLY_TEXT`] bytes, on a character boundary).
+    pub fn new(nonce: u64, status: u32, robot: u32, tick: u64, text: &str) -> Self {
+        let mut end = text.len().min(REPLY_TEXT);
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        let mut buf = [0u8; REPLY_TEXT];
+        buf[..end].copy_from_slice(&text.as_bytes()[..end]);
+        Self {
+            nonce,
+            tick,
+            status,
+            robot,
+            text_len: end as u32,
+            _pad: 0,
+            text: buf,
+        }
+    }
+
+    /// The message.
+    pub fn text(&self) -> &str {
+        let n = (self.text_len as usize).min(REPLY_TEXT);
+        std::str::from_utf8(&self.text[..n]).unwrap_or("(unreadable reply)")
+    }
 }
 
 /// Phase of a [`PlantStatus`].
@@ -177,10 +322,13 @@ pub struct PlantStatus {
 // Layouts are pinned: a change here must bump SCHEMA_VERSION.
 const _: () = {
     use core::mem::{align_of, size_of};
-    assert!(size_of::<RobotMeasurement>() == 64 && align_of::<RobotMeasurement>() == 8);
-    assert!(size_of::<MeasurementFrame>() == 24 + 64 * MAX_ROBOTS);
+    assert!(size_of::<RobotMeasurement>() == 72 && align_of::<RobotMeasurement>() == 8);
+    assert!(size_of::<MeasurementFrame>() == 24 + 72 * MAX_ROBOTS);
     assert!(size_of::<LinkShare>() == 40);
     assert!(size_of::<Command>() == 104);
-    assert!(size_of::<PlantControl>() == 16);
+    assert!(size_of::<PlantControl>() == 104);
+    assert!(size_of::<PlantEvent>() == 24);
+    assert!(size_of::<Request>() == 72);
+    assert!(size_of::<Reply>() == 32 + REPLY_TEXT);
     assert!(size_of::<PlantStatus>() == 24);
 };

@@ -51,6 +51,26 @@ impl ServiceNames {
         self.name("status")
     }
 
+    /// Plant to orchestrator: [`crate::PlantEvent`] (pub-sub).
+    pub fn events(&self) -> String {
+        self.name("events")
+    }
+
+    /// Tools to orchestrator: [`crate::Request`] (pub-sub).
+    pub fn requests(&self) -> String {
+        self.name("requests")
+    }
+
+    /// Orchestrator to tools: [`crate::Reply`] (pub-sub).
+    pub fn replies(&self) -> String {
+        self.name("replies")
+    }
+
+    /// Node name of a tool process (`add-follower`, `remove`).
+    pub fn tool_node(&self, pid: u32) -> String {
+        self.name(&format!("tool/{pid}"))
+    }
+
     /// Node name of the orchestrator.
     pub fn orchestrator_node(&self) -> String {
         self.name("orchestrator")

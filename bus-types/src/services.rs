@@ -14,7 +14,9 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
-use crate::messages::{Command, LinkShare, MeasurementFrame, PlantControl, PlantStatus};
+use crate::messages::{
+    Command, LinkShare, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
+};
 use crate::names::ServiceNames;
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
@@ -274,6 +276,36 @@ impl Bus {
     /// Wake-up of the plant after a control message.
     pub fn control_event(&self, access: Access) -> Result<Event, BusError> {
         self.event(&self.names.control(), access)
+    }
+
+    /// [`PlantEvent`]s, plant to orchestrator.
+    pub fn events(&self, access: Access) -> Result<PubSub<PlantEvent>, BusError> {
+        let qos = Qos {
+            publishers: 2,
+            subscribers: 4,
+            buffer: 64,
+        };
+        self.pubsub(&self.names.events(), qos, access)
+    }
+
+    /// [`Request`]s, tools to orchestrator.
+    pub fn requests(&self, access: Access) -> Result<PubSub<Request>, BusError> {
+        let qos = Qos {
+            publishers: 8,
+            subscribers: 2,
+            buffer: 8,
+        };
+        self.pubsub(&self.names.requests(), qos, access)
+    }
+
+    /// [`Reply`]s, orchestrator to tools.
+    pub fn replies(&self, access: Access) -> Result<PubSub<Reply>, BusError> {
+        let qos = Qos {
+            publishers: 2,
+            subscribers: 8,
+            buffer: 8,
+        };
+        self.pubsub(&self.names.replies(), qos, access)
     }
 
     /// [`PlantStatus`], plant to orchestrator.

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 use crate::command::simulate::SimulateArgs;
 use crate::command::spawn::SpawnArgs;
+use crate::command::tool::{AddFollowerArgs, RemoveArgs};
 
 /// Runs the adaptive RBF-network leader-follower formation of the paper, in one process
 /// (`simulate`) or as a multi-process co-simulation over iceoryx2 shared memory (`spawn`).
@@ -26,4 +27,9 @@ pub enum Command {
     /// The multi-process co-simulation: one plant process, one agent process per robot,
     /// lockstep over iceoryx2 shared memory; writes the same files as `simulate`.
     Spawn(SpawnArgs),
+    /// Start one more follower in a running simulation; it joins at the next tick boundary and
+    /// gets the next free id, which is printed.
+    AddFollower(AddFollowerArgs),
+    /// Remove a robot from a running simulation at a tick boundary.
+    Remove(RemoveArgs),
 }

@@ -38,6 +38,8 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             println!("wrote {}", args.out.display());
             Ok(exit_codes::OK)
         }
+        Command::AddFollower(args) => tool_result(command::tool::add_follower(&args)?),
+        Command::Remove(args) => tool_result(command::tool::remove(&args)?),
         Command::Spawn(args) => {
             let outcome = command::spawn::run(&args)?;
             if let Some(s) = &outcome.summary {
@@ -51,4 +53,13 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             Ok(outcome.code)
         }
     }
+}
+
+fn tool_result((code, message): (u8, String)) -> anyhow::Result<u8> {
+    if code == exit_codes::OK {
+        println!("{message}");
+    } else {
+        eprintln!("{message}");
+    }
+    Ok(code)
 }

@@ -22,7 +22,8 @@ impl Progress {
                     .expect("valid template"),
             ),
             None => ProgressBar::new_spinner().with_style(
-                ProgressStyle::with_template("{spinner} tick {pos}  {msg}").expect("valid template"),
+                ProgressStyle::with_template("{spinner} tick {pos}  {msg}")
+                    .expect("valid template"),
             ),
         };
         bar.set_draw_target(ProgressDrawTarget::stderr_with_hz(4));

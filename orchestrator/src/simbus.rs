@@ -1,7 +1,7 @@
 //! The orchestrator's side of the bus: it creates every service of a simulation up front, sized
 //! for the run, and owns them until every child is gone.
 
-use bus_types::messages::control_kind;
+use bus_types::messages::{control_kind, PlantEvent, Reply, Request};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
     Bus, BusError, Command, LinkShare, MeasurementFrame, PlantControl, PlantStatus, ServiceNames,
@@ -34,6 +34,7 @@ type StaticServices = (
     PubSub<Command>,
     PubSub<PlantControl>,
     PubSub<PlantStatus>,
+    (PubSub<PlantEvent>, PubSub<Request>, PubSub<Reply>),
     Vec<Event>,
 );
 
@@ -46,6 +47,9 @@ pub struct SimBus {
     control_tx: Publisher<ipc::Service, PlantControl, ()>,
     control_wake: Notifier<ipc::Service>,
     status_rx: Subscriber<ipc::Service, PlantStatus, ()>,
+    event_rx: Subscriber<ipc::Service, PlantEvent, ()>,
+    request_rx: Subscriber<ipc::Service, Request, ()>,
+    reply_tx: Publisher<ipc::Service, Reply, ()>,
 }
 
 fn other(what: &'static str, service: String, e: impl std::fmt::Debug) -> BusError {
@@ -81,6 +85,21 @@ impl SimBus {
         let control = bus.control(Access::Create).map_err(map)?;
         let control_event = bus.control_event(Access::Create).map_err(map)?;
         let status = bus.status(Access::Create).map_err(map)?;
+        let events = bus.events(Access::Create).map_err(map)?;
+        let requests = bus.requests(Access::Create).map_err(map)?;
+        let replies = bus.replies(Access::Create).map_err(map)?;
+        let event_rx = events
+            .subscriber_builder()
+            .create()
+            .map_err(|e| other("cannot create a subscriber on", names.events(), e))?;
+        let request_rx = requests
+            .subscriber_builder()
+            .create()
+            .map_err(|e| other("cannot create a subscriber on", names.requests(), e))?;
+        let reply_tx = replies
+            .publisher_builder()
+            .create()
+            .map_err(|e| other("cannot create a publisher on", names.replies(), e))?;
         let control_tx = control
             .publisher_builder()
             .create()
@@ -100,12 +119,16 @@ impl SimBus {
                 commands,
                 control,
                 status,
+                (events, requests, replies),
                 vec![measurements_event, commands_event, control_event],
             ),
             shares: Vec::new(),
             control_tx,
             control_wake,
             status_rx,
+            event_rx,
+            request_rx,
+            reply_tx,
         };
         for &id in robots {
             me.add_share(id).map_err(map)?;
@@ -121,15 +144,20 @@ impl SimBus {
         Ok(())
     }
 
-    /// Sends a control message to the plant.
+    /// Sends a control message of `kind` with argument `tick` to the plant.
     pub fn send_control(&self, kind: u32, tick: u64) -> Result<(), BusError> {
+        self.send(PlantControl {
+            kind,
+            tick,
+            ..PlantControl::default()
+        })
+    }
+
+    /// Sends a control message to the plant.
+    pub fn send(&self, msg: PlantControl) -> Result<(), BusError> {
         let name = || self.bus.names.control();
         self.control_tx
-            .send_copy(PlantControl {
-                kind,
-                _pad: 0,
-                tick,
-            })
+            .send_copy(msg)
             .map_err(|e| other("cannot send on", name(), e))?;
         self.control_wake
             .notify()
@@ -149,6 +177,30 @@ impl SimBus {
             latest = Some(*s.payload());
         }
         latest
+    }
+
+    /// The plant's membership events since the last call.
+    pub fn events(&self) -> Vec<PlantEvent> {
+        let mut out = Vec::new();
+        while let Ok(Some(s)) = self.event_rx.receive() {
+            out.push(*s.payload());
+        }
+        out
+    }
+
+    /// The tools' requests since the last call.
+    pub fn requests(&self) -> Vec<Request> {
+        let mut out = Vec::new();
+        while let Ok(Some(s)) = self.request_rx.receive() {
+            out.push(*s.payload());
+        }
+        out
+    }
+
+    /// Answers a tool.
+    pub fn reply(&self, reply: Reply) {
+        // A tool that gave up waiting is no reason to stop the run.
+        let _ = self.reply_tx.send_copy(reply);
     }
 
     /// Removes what dead processes (a killed child) left on the bus.

@@ -2,3 +2,4 @@
 
 pub mod simulate;
 pub mod spawn;
+pub mod tool;

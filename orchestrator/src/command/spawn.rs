@@ -1,26 +1,25 @@
 //! `orchestrator spawn`: the multi-process co-simulation in lockstep over iceoryx2.
 //!
 //! The orchestrator creates every service, starts the plant and one agent per robot, watches
-//! them, and turns every way a run can end into one message and one exit code. It is never on
-//! the per-tick path: the plant and the agents run the lockstep between themselves.
+//! them (see [`crate::watch`]), and turns every way a run can end into one message and one exit
+//! code. It is never on the per-tick path: the plant and the agents run the lockstep between
+//! themselves.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
-use std::time::Duration;
 
 use anyhow::Context as _;
-use bus_types::messages::{control_kind, phase};
 use bus_types::wait::WaitPolicy;
-use bus_types::{PlantStatus, ServiceNames, MAX_ROBOTS};
+use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
-use crate::children::{describe, ChildProcess, Role};
+use crate::children::{ChildProcess, Role};
 use crate::exit_codes;
-use crate::progress::{Pacing, Progress};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
 use crate::simbus::{SimBus, SimBusError};
 use crate::summary::SummaryBuilder;
+use crate::watch::{Watch, GRACE};
 
 /// Flags of `spawn`.
 #[derive(Clone, Debug, clap::Args)]
@@ -63,15 +62,55 @@ pub struct SpawnOutcome {
     pub message: String,
 }
 
-/// How long children get to exit by themselves once told to.
-const GRACE: Duration = Duration::from_secs(3);
+/// The command lines of the plant and the agents of one simulation.
+pub struct Launcher {
+    bin_dir: PathBuf,
+    sim: String,
+    scenario: PathBuf,
+    wait: WaitMode,
+}
+
+/// How a joining follower is placed: leader, separation (m), bearing (deg).
+#[derive(Debug, Clone, Copy)]
+pub struct JoinLink {
+    /// The leader's id.
+    pub leader: u32,
+    /// Desired separation, in m.
+    pub separation: f64,
+    /// Desired bearing, in degrees.
+    pub bearing_deg: f64,
+}
+
+impl Launcher {
+    /// The agent of robot `id`; a robot not in the scenario joins with `join`.
+    pub fn agent(&self, id: u32, join: Option<JoinLink>) -> Command {
+        let mut c = Command::new(self.bin_dir.join("agent"));
+        c.arg("--sim")
+            .arg(&self.sim)
+            .arg("--scenario")
+            .arg(&self.scenario)
+            .arg("--robot")
+            .arg(id.to_string())
+            .arg("--wait")
+            .arg(self.wait.to_string());
+        if let Some(j) = join {
+            c.arg("--leader")
+                .arg(j.leader.to_string())
+                .arg("--separation")
+                .arg(j.separation.to_string())
+                .arg("--bearing-deg")
+                .arg(j.bearing_deg.to_string());
+        }
+        c
+    }
+}
 
 /// Runs the co-simulation.
 pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
     let scenario = args.scenario.resolve()?;
     if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
         return Err(bad_input(format!(
-            "robot id {} is above the bus limit: a co-simulation holds robot ids 0 to {}",
+            "robot id {} is above the bus limit: a co-simulation holds robot ids 0 to {} ({MAX_ROBOTS} robots)",
             r.id,
             MAX_ROBOTS - 1
         )));
@@ -90,7 +129,7 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
 
     let names = ServiceNames::new(&args.sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
-    let bus = match SimBus::create(&names, &ids) {
+    let mut bus = match SimBus::create(&names, &ids) {
         Ok(b) => b,
         Err(e @ SimBusError::InUse { .. }) => {
             return Ok(SpawnOutcome {
@@ -113,7 +152,7 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         let interrupts = interrupts.clone();
         // One handler per process; a second `run` in the same process keeps the first.
         let _ = ctrlc::set_handler(move || {
-            interrupts.fetch_add(1, Ordering::SeqCst);
+            interrupts.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
         });
     }
 
@@ -138,17 +177,11 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         }
         c
     };
-    let agent_cmd = |id: u32| {
-        let mut c = Command::new(bin_dir.join("agent"));
-        c.arg("--sim")
-            .arg(&args.sim)
-            .arg("--scenario")
-            .arg(out.scenario())
-            .arg("--robot")
-            .arg(id.to_string())
-            .arg("--wait")
-            .arg(wait.to_string());
-        c
+    let launcher = Launcher {
+        bin_dir,
+        sim: args.sim.clone(),
+        scenario: out.scenario(),
+        wait,
     };
 
     let mut plant = None;
@@ -162,10 +195,13 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         if externals.robots.contains(&id) {
             println!(
                 "start robot {id} yourself:\n  {}",
-                shell_line(&agent_cmd(id))
+                shell_line(&launcher.agent(id, None))
             );
         } else {
-            agents.push(ChildProcess::spawn(Role::Robot(id), agent_cmd(id))?);
+            agents.push(ChildProcess::spawn(
+                Role::Robot(id),
+                launcher.agent(id, None),
+            )?);
         }
     }
     eprintln!(
@@ -179,16 +215,9 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         log.display()
     );
 
-    let watch = Watch {
-        bus: &bus,
-        interrupts: &interrupts,
-        tick_timeout: args.tick_timeout,
-        log: &log,
-        realtime: args.realtime,
-        step: scenario.step,
-        last_tick: scenario.last_tick(),
-    };
+    let mut watch = Watch::new(&mut bus, &scenario, &launcher, &interrupts, &log, args);
     let (code, message) = watch.run(plant.as_mut(), &mut agents);
+    drop(watch);
 
     // Every child reaped; then clean what killed ones left, before our services go.
     for a in &mut agents {
@@ -275,191 +304,4 @@ impl Externals {
     fn any(&self) -> bool {
         self.plant || !self.robots.is_empty()
     }
-}
-
-/// Watches a running simulation.
-struct Watch<'a> {
-    bus: &'a SimBus,
-    interrupts: &'a AtomicUsize,
-    tick_timeout: f64,
-    log: &'a Path,
-    realtime: Option<f64>,
-    step: f64,
-    last_tick: Option<u64>,
-}
-
-/// What ended the watch.
-enum Event {
-    PlantExited(std::process::ExitStatus),
-    TimedOut(PlantStatus),
-    ChildDied(Role, u32, std::process::ExitStatus),
-    Interrupted,
-}
-
-impl Watch<'_> {
-    fn run(
-        &self,
-        mut plant: Option<&mut ChildProcess>,
-        agents: &mut [ChildProcess],
-    ) -> (u8, String) {
-        let mut status = PlantStatus::default();
-        let mut external_plant_done = false;
-        let progress = Progress::new(self.last_tick, self.step);
-        let mut pacing: Option<Pacing> = None;
-        let mut permit = 0;
-        let event = loop {
-            // Pace from the first tick on (the plant holds tick 0 until every agent is ready).
-            if let Some(f) = self.realtime {
-                let p = *pacing.get_or_insert_with(|| Pacing::new(f, self.step));
-                let now = p.permitted_tick();
-                if now != permit || permit == 0 {
-                    permit = now;
-                    let _ = self.bus.send_control(control_kind::RUN_UNTIL, permit);
-                }
-            }
-            progress.update(status.tick, status.active_robots as usize);
-            if self.interrupts.load(Ordering::SeqCst) > 0 {
-                break Event::Interrupted;
-            }
-            if let Some(s) = self.bus.latest_status() {
-                status = s;
-            }
-            if status.phase == phase::TIMED_OUT {
-                break Event::TimedOut(status);
-            }
-            if let Some(p) = plant.as_deref_mut() {
-                if let Some(st) = p.poll() {
-                    break Event::PlantExited(st);
-                }
-            } else if matches!(
-                status.phase,
-                phase::FINISHED | phase::STOPPED | phase::TIMED_OUT | phase::FAILED
-            ) && !external_plant_done
-            {
-                external_plant_done = true;
-            }
-            // An agent exits 0 only when the plant ends the run (or it was told to stop, and
-            // then the plant reports it as timed out); any other exit is a death.
-            if let Some(a) = agents.iter_mut().find_map(|a| {
-                let (role, pid) = (a.role, a.pid());
-                a.poll()
-                    .filter(|st| !st.success())
-                    .map(|st| (role, pid, st))
-            }) {
-                break Event::ChildDied(a.0, a.1, a.2);
-            }
-            if external_plant_done && agents.iter_mut().all(|a| a.poll().is_some()) {
-                break Event::PlantExited(success_status());
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        };
-        progress.finish();
-
-        let where_log = format!("log kept in {}", self.log.display());
-        match event {
-            Event::PlantExited(st) => {
-                if let Some(s) = self.bus.latest_status() {
-                    status = s;
-                }
-                match st.code() {
-                    Some(0) => {
-                        for a in agents.iter_mut() {
-                            if a.wait_for(GRACE).is_none() {
-                                eprintln!("orchestrator: {} (pid {}) did not leave after the end; stopping it", a.role, a.pid());
-                            }
-                        }
-                        (
-                            exit_codes::OK,
-                            format!(
-                                "finished at tick {}; wrote {}",
-                                status.tick,
-                                self.log.display()
-                            ),
-                        )
-                    }
-                    Some(4) => self.timed_out(&status, agents),
-                    _ => {
-                        let pid = plant.as_ref().map_or(0, |p| p.pid());
-                        (
-                            exit_codes::RUN_FAILED,
-                            format!(
-                                "error: the plant (pid {pid}) {} at tick {}; the other processes were stopped; {where_log}",
-                                describe(st),
-                                status.tick
-                            ),
-                        )
-                    }
-                }
-            }
-            Event::TimedOut(status) => self.timed_out(&status, agents),
-            Event::ChildDied(role, pid, st) => {
-                let tick = self.stop_plant(plant, &mut status);
-                (
-                    exit_codes::RUN_FAILED,
-                    format!(
-                        "error: {role} (pid {pid}) {} at tick {tick}; the other processes were stopped; {where_log}",
-                        describe(st)
-                    ),
-                )
-            }
-            Event::Interrupted => {
-                eprintln!(
-                    "orchestrator: interrupted; stopping the simulation (Ctrl-C again to kill it)"
-                );
-                let tick = self.stop_plant(plant, &mut status);
-                let done = match tick {
-                    0 => "before tick 0".to_string(),
-                    t => format!("after tick {}", t - 1),
-                };
-                (exit_codes::INTERRUPTED, format!("interrupted {done}; {where_log}"))
-            }
-        }
-    }
-
-    fn timed_out(&self, status: &PlantStatus, agents: &[ChildProcess]) -> (u8, String) {
-        let robot = status.robot;
-        let pid = agents
-            .iter()
-            .find(|a| a.role == Role::Robot(robot))
-            .map_or("external".to_string(), |a| a.pid().to_string());
-        (
-            exit_codes::RUN_FAILED,
-            format!(
-                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; log kept in {}",
-                status.tick,
-                self.tick_timeout,
-                self.log.display()
-            ),
-        )
-    }
-
-    /// Asks the plant to stop (it flushes the log and tells the agents), waits for it, and
-    /// returns the tick it stopped at. A second Ctrl-C skips the wait.
-    fn stop_plant(&self, plant: Option<&mut ChildProcess>, status: &mut PlantStatus) -> u64 {
-        let _ = self.bus.request_stop();
-        let first = self.interrupts.load(Ordering::SeqCst);
-        if let Some(p) = plant {
-            let start = std::time::Instant::now();
-            while p.poll().is_none() && start.elapsed() < GRACE {
-                if self.interrupts.load(Ordering::SeqCst) > first.max(1) {
-                    p.kill();
-                    break;
-                }
-                if let Some(s) = self.bus.latest_status() {
-                    *status = s;
-                }
-                std::thread::sleep(Duration::from_millis(2));
-            }
-            p.shutdown(Duration::ZERO);
-        }
-        if let Some(s) = self.bus.latest_status() {
-            *status = s;
-        }
-        status.tick
-    }
-}
-
-fn success_status() -> std::process::ExitStatus {
-    use std::os::unix::process::ExitStatusExt as _;
-    std::process::ExitStatus::from_raw(0)
 }

@@ -5,7 +5,7 @@ use std::time::{Duration, Instant};
 
 use agents::{Controller, LeaderShare, Observation, RobotSpec};
 use anyhow::{anyhow, Context as _};
-use bus_types::messages::{command_kind, FRAME_STOP};
+use bus_types::messages::{command_kind, FRAME_STOP, NO_ROBOT};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
@@ -39,28 +39,62 @@ impl From<anyhow::Error> for End {
     }
 }
 
+/// The subscription to a leader's share.
+struct LeaderPort {
+    id: u32,
+    _service: (PubSub<LinkShare>, Event),
+    rx: Subscriber<ipc::Service, LinkShare, ()>,
+    waiter: Waiter,
+}
+
+impl LeaderPort {
+    fn open(bus: &Bus, id: u32, wait: WaitMode) -> anyhow::Result<Self> {
+        let service = bus.share(id, Access::Open)?;
+        let event = bus.share_event(id, Access::Open)?;
+        let rx = service
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .with_context(|| format!("cannot subscribe to robot {id}'s share"))?;
+        let waiter = Waiter::new(wait, listener(&event, wait)?);
+        Ok(Self {
+            id,
+            _service: (service, event),
+            rx,
+            waiter,
+        })
+    }
+}
+
+fn listener(
+    e: &Event,
+    wait: WaitMode,
+) -> anyhow::Result<Option<iceoryx2::port::listener::Listener<ipc::Service>>> {
+    Ok(match wait {
+        WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
+        WaitMode::Spin => None,
+    })
+}
+
 struct Ports {
     measurements: PubSub<MeasurementFrame>,
     _services: (PubSub<Command>, PubSub<LinkShare>, Vec<Event>),
-    _leader_service: Option<PubSub<LinkShare>>,
     frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
     frame_wait: Waiter,
     command_tx: Publisher<ipc::Service, Command, ()>,
     command_wake: Notifier<ipc::Service>,
     share_tx: Publisher<ipc::Service, LinkShare, ()>,
     share_wake: Notifier<ipc::Service>,
-    leader_rx: Option<(Subscriber<ipc::Service, LinkShare, ()>, Waiter)>,
+    /// The leader's share this robot reads now.
+    leader_rx: Option<LeaderPort>,
+    /// The share of the leader it follows from the next tick on (a reassignment).
+    next_leader_rx: Option<LeaderPort>,
     wait: WaitMode,
 }
 
 impl Ports {
     fn open(bus: &Bus, robot: u32, leader: Option<u32>, wait: WaitMode) -> anyhow::Result<Self> {
-        let listener = |e: &Event| -> anyhow::Result<Option<_>> {
-            Ok(match wait {
-                WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
-                WaitMode::Spin => None,
-            })
-        };
+        let listener = |e: &Event| listener(e, wait);
         let measurements = bus.measurements(Access::Open)?;
         let measurements_event = bus.measurements_event(Access::Open)?;
         let commands = bus.commands(Access::Open)?;
@@ -88,26 +122,11 @@ impl Ports {
             .map_err(bus_err)
             .context("cannot create the share publisher")?;
         let share_wake = share_event.notifier_builder().create().map_err(bus_err)?;
-        let mut events = vec![measurements_event, commands_event, share_event];
-        let (leader_service, leader_rx) = match leader {
-            None => (None, None),
-            Some(l) => {
-                let service = bus.share(l, Access::Open)?;
-                let event = bus.share_event(l, Access::Open)?;
-                let rx = service
-                    .subscriber_builder()
-                    .create()
-                    .map_err(bus_err)
-                    .with_context(|| format!("cannot subscribe to robot {l}'s share"))?;
-                let waiter = Waiter::new(wait, listener(&event)?);
-                events.push(event);
-                (Some(service), Some((rx, waiter)))
-            }
-        };
+        let events = vec![measurements_event, commands_event, share_event];
+        let leader_rx = leader.map(|l| LeaderPort::open(bus, l, wait)).transpose()?;
         Ok(Self {
             measurements,
             _services: (commands, share, events),
-            _leader_service: leader_service,
             frame_rx,
             frame_wait,
             command_tx,
@@ -115,8 +134,29 @@ impl Ports {
             share_tx,
             share_wake,
             leader_rx,
+            next_leader_rx: None,
             wait,
         })
+    }
+
+    /// Follows the plant's view of this robot's leader: subscribes one tick ahead to a leader
+    /// it will have from the next tick on, and switches when that tick comes.
+    fn track_leader(&mut self, bus: &Bus, slot: &RobotMeasurement) -> anyhow::Result<()> {
+        let now = (slot.leader != NO_ROBOT).then_some(slot.leader);
+        let next = (slot.next_leader != NO_ROBOT).then_some(slot.next_leader);
+        if now != self.leader_rx.as_ref().map(|l| l.id) {
+            self.leader_rx = match (now, self.next_leader_rx.take()) {
+                (Some(id), Some(p)) if p.id == id => Some(p),
+                (Some(id), _) => Some(LeaderPort::open(bus, id, self.wait)?),
+                (None, _) => None,
+            };
+        }
+        if next != now && next != self.next_leader_rx.as_ref().map(|l| l.id) {
+            self.next_leader_rx = next
+                .map(|id| LeaderPort::open(bus, id, self.wait))
+                .transpose()?;
+        }
+        Ok(())
     }
 
     fn send_command(&self, c: Command) -> anyhow::Result<()> {
@@ -187,10 +227,10 @@ impl Ports {
 
     /// The leader's share of tick `k`.
     fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<LeaderShare, End> {
-        let (rx, waiter) = self
+        let LeaderPort { rx, waiter, .. } = self
             .leader_rx
             .as_ref()
-            .expect("a follower has a leader port");
+            .ok_or_else(|| anyhow!("tick {k}: no leader to follow"))?;
         waiter.wait(
             || -> Result<Option<_>, End> {
                 while let Some(s) = rx.receive().map_err(bus_err)? {
@@ -251,7 +291,7 @@ pub fn run(
         anyhow::bail!("robot id {robot} is above the bus limit of {MAX_ROBOTS} robots");
     }
     let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
-    let ports = Ports::open(&bus, robot, spec.leader, wait)?;
+    let mut ports = Ports::open(&bus, robot, spec.leader, wait)?;
     let mut admitted = false;
     let result = (|| -> Result<(), End> {
         loop {
@@ -260,9 +300,14 @@ pub fn run(
                 return Err(End::Stopped);
             }
             if slot.active == 0 {
+                if admitted {
+                    eprintln!("robot {robot}: left the simulation before tick {k}");
+                    return Err(End::Stopped);
+                }
                 continue;
             }
             admitted = true;
+            ports.track_leader(&bus, &slot)?;
             let m = measurement_of(&slot);
             // Share own v, w, theta first: the followers need it for this same tick.
             ports.send_share(LinkShare {
@@ -273,9 +318,9 @@ pub fn run(
                 w_radps: m.own.w,
                 theta_rad: m.own.theta,
             })?;
-            let share = match spec.leader {
-                Some(_) => Some(ports.leader_share(k, stop)?),
-                None => None,
+            let share = match slot.has_leader {
+                0 => None,
+                _ => Some(ports.leader_share(k, stop)?),
             };
             let out = controller
                 .step(&Observation::new(k, t, &m, share))

@@ -35,6 +35,20 @@ struct Args {
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
     wait: WaitMode,
+    /// For a robot that joins a running simulation (not in the scenario): its leader's id.
+    #[arg(long, value_name = "ID", requires_all = ["separation", "bearing_deg"])]
+    leader: Option<u32>,
+    /// For a joining robot: desired separation l_d to the leader, in m.
+    #[arg(long, value_name = "M", requires = "leader")]
+    separation: Option<f64>,
+    /// For a joining robot: desired bearing psi_d in the leader's frame, in degrees.
+    #[arg(
+        long,
+        value_name = "DEG",
+        requires = "leader",
+        allow_hyphen_values = true
+    )]
+    bearing_deg: Option<f64>,
 }
 
 fn main() -> ExitCode {
@@ -46,10 +60,35 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let Some(spec) = scenario.robot(args.robot).cloned() else {
+    let spec = match (scenario.robot(args.robot), args.leader) {
+        (Some(_), Some(_)) => {
+            eprintln!(
+                "robot {}: error: robot {} is in the scenario; --leader is only for a robot that joins",
+                args.robot, args.robot
+            );
+            return ExitCode::from(2);
+        }
+        (Some(r), None) => Some(r.clone()),
+        (None, Some(leader)) => Some(agents::RobotSpec {
+            id: args.robot,
+            leader: Some(leader),
+            separation: args.separation,
+            bearing_deg: args.bearing_deg,
+            // The controller does not use the pose; the plant holds the body.
+            pose: agents::scenario::PoseSpec {
+                x: 0.0,
+                y: 0.0,
+                theta_deg: 0.0,
+            },
+            friction: None,
+            controller: None,
+        }),
+        (None, None) => None,
+    };
+    let Some(spec) = spec else {
         let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.to_string()).collect();
         eprintln!(
-            "robot {}: error: {} has no robot {} (robots: {})",
+            "robot {}: error: {} has no robot {} (robots: {}); a joining robot needs --leader, --separation and --bearing-deg",
             args.robot,
             args.scenario,
             args.robot,

@@ -1,5 +1,5 @@
 //! The plant's side of the lockstep (SPEC section 7): steps 1 and 4 here, steps 2 and 3 in the
-//! agents, the bus in between.
+//! agents, the bus in between; and membership changes at tick boundaries.
 
 use std::fs::File;
 use std::io::BufWriter;
@@ -8,20 +8,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::messages::{command_kind, control_kind, phase, FRAME_STOP};
-use bus_types::services::{Access, Event, PubSub};
-use bus_types::wait::Waiter;
+use bus_types::messages::{command_kind, control_kind, event_kind, phase, FRAME_STOP, NO_ROBOT};
 use bus_types::{
-    Bus, Command, MeasurementFrame, PlantControl, PlantStatus, RobotMeasurement, ServiceNames,
-    WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
+    Bus, Command, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode,
+    MAX_ROBOTS, SCHEMA_VERSION,
 };
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
-use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, PortFactory as _};
+use iceoryx2::prelude::PortFactory as _;
 use nalgebra::Vector2;
 use plant::log::TrajectoryWriter;
-use plant::{Measurement, PlantConfig};
+use plant::{slot_pose, Friction, LeaderLink, Measurement, Plant, PlantConfig, Pose};
+
+use crate::ports::{bus_err, Ports};
 
 /// Exit codes of the plant process.
 pub mod exit {
@@ -34,6 +31,12 @@ pub mod exit {
     /// A robot sent no command within the tick timeout.
     pub const TIMED_OUT: u8 = 4;
 }
+
+/// How far behind its slot a joining follower starts by default, in m.
+const JOIN_BEHIND: f64 = 1.0;
+
+/// How long a requested join may wait for the joiner's hello before it is dropped.
+const JOIN_TIMEOUT: Duration = Duration::from_secs(20);
 
 /// How the plant runs.
 #[derive(Debug, Clone, Copy)]
@@ -53,7 +56,7 @@ pub struct Settings {
 enum Halt {
     /// Stop requested.
     Stopped,
-    /// `robot` did not answer tick `tick` in time.
+    /// `robot` did not answer in time.
     TimedOut { robot: u32 },
     /// A bus or IO failure.
     Failed(anyhow::Error),
@@ -65,149 +68,34 @@ impl From<anyhow::Error> for Halt {
     }
 }
 
-struct Ports {
-    commands: PubSub<Command>,
-    _measurement_service: PubSub<MeasurementFrame>,
-    _events: Vec<Event>,
-    frames: Publisher<ipc::Service, MeasurementFrame, ()>,
-    frame_wake: Notifier<ipc::Service>,
-    command_rx: Subscriber<ipc::Service, Command, ()>,
-    command_wait: Waiter,
-    control_rx: Subscriber<ipc::Service, PlantControl, ()>,
-    control_wait: Waiter,
-    status_tx: Publisher<ipc::Service, PlantStatus, ()>,
-    wait: WaitMode,
+/// A follower that asked to join and is not in yet.
+struct PendingJoin {
+    robot: u32,
+    link: LeaderLink,
+    friction: Friction,
+    pose: Option<Pose>,
+    hello: bool,
+    since: Instant,
 }
 
-fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("{e:?}")
+/// A robot that leaves at the boundary of tick `at`.
+struct Leaving {
+    robot: u32,
+    reassign: bool,
+    at: u64,
 }
 
-impl Ports {
-    fn open(bus: &Bus, wait: WaitMode) -> anyhow::Result<Self> {
-        let measurements = bus.measurements(Access::Open)?;
-        let measurements_event = bus.measurements_event(Access::Open)?;
-        let commands = bus.commands(Access::Open)?;
-        let commands_event = bus.commands_event(Access::Open)?;
-        let control = bus.control(Access::Open)?;
-        let control_event = bus.control_event(Access::Open)?;
-        let status = bus.status(Access::Open)?;
-        let frames = measurements
-            .publisher_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the measurement publisher")?;
-        let frame_wake = measurements_event
-            .notifier_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the measurement notifier")?;
-        let command_rx = commands
-            .subscriber_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the command subscriber")?;
-        let command_listener = match wait {
-            WaitMode::Block => Some(
-                commands_event
-                    .listener_builder()
-                    .create()
-                    .map_err(bus_err)
-                    .context("cannot create the command listener")?,
-            ),
-            WaitMode::Spin => None,
-        };
-        let control_rx = control
-            .subscriber_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the control subscriber")?;
-        let control_listener = control_event
-            .listener_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the control listener")?;
-        let status_tx = status
-            .publisher_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the status publisher")?;
-        Ok(Self {
-            commands,
-            _measurement_service: measurements,
-            _events: vec![measurements_event, commands_event, control_event],
-            frames,
-            frame_wake,
-            command_rx,
-            command_wait: Waiter::new(wait, command_listener),
-            control_rx,
-            control_wait: Waiter::new(WaitMode::Block, Some(control_listener)),
-            status_tx,
-            wait,
-        })
-    }
-
-    fn status(&self, tick: u64, phase: u32, robot: u32, active: usize) {
-        // Status is advisory: a full or missing orchestrator must not stop the physics.
-        let _ = self.status_tx.send_copy(PlantStatus {
-            tick,
-            phase,
-            robot,
-            active_robots: active as u32,
-            _pad: 0,
-        });
-    }
-
-    fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
-        let sample = self
-            .frames
-            .loan_uninit()
-            .map_err(bus_err)
-            .context("cannot loan a frame")?;
-        sample
-            .write_payload(*frame)
-            .send()
-            .map_err(bus_err)
-            .context("cannot send a frame")?;
-        if self.wait == WaitMode::Block {
-            self.frame_wake
-                .notify()
-                .map_err(bus_err)
-                .context("cannot notify the agents")?;
+/// Reads control messages; a stop request ends the wait at once, the others are kept for the
+/// next tick boundary.
+fn read_control(ports: &Ports, deferred: &mut Vec<PlantControl>) -> Result<(), Halt> {
+    while let Some(s) = ports.control_rx.receive().map_err(bus_err)? {
+        let c = *s.payload();
+        if c.kind == control_kind::STOP {
+            return Err(Halt::Stopped);
         }
-        Ok(())
+        deferred.push(c);
     }
-
-    /// Applies pending control messages; `Err(Stopped)` on a stop request.
-    fn drain_control(&self, permit: &mut u64) -> Result<(), Halt> {
-        while let Some(s) = self.control_rx.receive().map_err(bus_err)? {
-            match s.payload().kind {
-                control_kind::STOP => return Err(Halt::Stopped),
-                control_kind::RUN_UNTIL => *permit = s.payload().tick,
-                other => eprintln!("plant: ignoring unknown control message kind {other}"),
-            }
-        }
-        Ok(())
-    }
-}
-
-/// Converts a measurement into its bus slot.
-fn slot_of(m: &Measurement) -> RobotMeasurement {
-    let (has_leader, separation_m, bearing_rad) = match m.sensed {
-        Some(s) => (1, s.separation, s.bearing),
-        None => (0, 0.0, 0.0),
-    };
-    RobotMeasurement {
-        active: 1,
-        has_leader,
-        x_m: m.own.x,
-        y_m: m.own.y,
-        theta_rad: m.own.theta,
-        v_mps: m.own.v,
-        w_radps: m.own.w,
-        separation_m,
-        bearing_rad,
-    }
+    Ok(())
 }
 
 /// Runs the simulation; returns the exit code.
@@ -229,18 +117,33 @@ pub fn run(
     let ports = Ports::open(&bus, settings.wait)?;
     let file =
         File::create(log_path).with_context(|| format!("cannot create {}", log_path.display()))?;
-    let mut log = TrajectoryWriter::new(BufWriter::new(file))?;
-    let mut plant = config.plant();
+    let log = TrajectoryWriter::new(BufWriter::new(file))?;
+    let plant = config.plant();
     let ids: Vec<u32> = plant.ids().collect();
     ports.status(0, phase::STARTING, 0, ids.len());
 
-    let mut tick = 0;
-    let outcome = match await_hellos(&ports, &ids, settings, stop) {
-        Ok(()) => run_ticks(
-            &ports, &mut plant, config, &ids, &mut log, settings, stop, &mut tick,
-        ),
+    let mut run = Lockstep {
+        ports: &ports,
+        plant,
+        step: config.step,
+        last_tick: config.last_tick,
+        settings,
+        stop,
+        ids,
+        joins: Vec::new(),
+        leaving: Vec::new(),
+        deferred: Vec::new(),
+        hellos: Vec::new(),
+        permit: if settings.paced { 0 } else { u64::MAX },
+        tick: 0,
+        log,
+    };
+    let outcome = match run.await_hellos() {
+        Ok(()) => run.run_ticks(),
         Err(halt) => Err(halt),
     };
+    let tick = run.tick;
+    let active = run.ids.len();
 
     // Tell the agents, keep the log, report.
     let frame = MeasurementFrame {
@@ -250,7 +153,8 @@ pub fn run(
         ..MeasurementFrame::default()
     };
     let stop_sent = ports.publish(&frame);
-    let flushed = log
+    let flushed = run
+        .log
         .finish()
         .with_context(|| format!("cannot write {}", log_path.display()));
     let (code, ph, robot) = match &outcome {
@@ -259,13 +163,12 @@ pub fn run(
         Err(Halt::TimedOut { robot }) => (exit::TIMED_OUT, phase::TIMED_OUT, *robot),
         Err(Halt::Failed(_)) => (exit::FAILED, phase::FAILED, 0),
     };
-    let code = if flushed.is_err() { exit::FAILED } else { code };
-    ports.status(
-        tick,
-        if flushed.is_err() { phase::FAILED } else { ph },
-        robot,
-        ids.len(),
-    );
+    let (code, ph) = if flushed.is_err() {
+        (exit::FAILED, phase::FAILED)
+    } else {
+        (code, ph)
+    };
+    ports.status(tick, ph, robot, active);
     if let Err(Halt::TimedOut { robot }) = &outcome {
         eprintln!(
             "plant: robot {robot} sent no command for tick {tick} within {:?}",
@@ -282,98 +185,190 @@ pub fn run(
     Ok(code)
 }
 
-/// Waits until every expected robot said hello (its ports exist, so it will see tick 0).
-fn await_hellos(
-    ports: &Ports,
-    ids: &[u32],
+/// The state of a running lockstep.
+struct Lockstep<'a> {
+    ports: &'a Ports,
+    plant: Plant,
+    step: f64,
+    last_tick: Option<u64>,
     settings: Settings,
-    stop: &AtomicBool,
-) -> Result<(), Halt> {
-    let mut ready = [false; MAX_ROBOTS];
-    let mut missing = ids.len();
-    let started = Instant::now();
-    let mut permit = u64::MAX;
-    let waited = ports.command_wait.wait(
-        || -> Result<Option<()>, Halt> {
-            while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
-                let c = s.payload();
-                if c.kind != command_kind::HELLO {
-                    continue;
-                }
-                if c.schema != SCHEMA_VERSION {
-                    return Err(Halt::Failed(anyhow!(
-                        "robot {} (pid {}) speaks bus schema v{}, the plant v{SCHEMA_VERSION}: rebuild every binary together",
-                        c.robot,
-                        c.pid,
-                        c.schema
-                    )));
-                }
-                let i = c.robot as usize;
-                if ids.contains(&c.robot) && !ready[i] {
-                    ready[i] = true;
-                    missing -= 1;
-                }
-            }
-            Ok((missing == 0).then_some(()))
-        },
-        || {
-            if stop.load(Ordering::Relaxed) {
-                return Err(Halt::Stopped);
-            }
-            ports.drain_control(&mut permit)?;
-            if started.elapsed() > settings.startup_timeout {
-                // The robots are named below, once `ready` is free again.
-                return Err(Halt::TimedOut { robot: u32::MAX });
-            }
-            Ok(())
-        },
-        |e| Halt::Failed(anyhow!("command listener failed: {e}")),
-    );
-    match waited {
-        Err(Halt::TimedOut { .. }) => {
-            let absent: Vec<String> = ids
-                .iter()
-                .filter(|id| !ready[**id as usize])
-                .map(u32::to_string)
-                .collect();
-            Err(Halt::Failed(anyhow!(
-                "no hello from robot(s) {} within {:?}",
-                absent.join(", "),
-                settings.startup_timeout
-            )))
-        }
-        other => other,
-    }
+    stop: &'a AtomicBool,
+    /// Active robots, ascending: the order of the log rows.
+    ids: Vec<u32>,
+    joins: Vec<PendingJoin>,
+    leaving: Vec<Leaving>,
+    /// Control messages read mid-tick, applied at the next boundary.
+    deferred: Vec<PlantControl>,
+    /// Robots that said hello since the last boundary.
+    hellos: Vec<u32>,
+    permit: u64,
+    /// The tick being worked on.
+    tick: u64,
+    log: TrajectoryWriter<BufWriter<File>>,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn run_ticks(
-    ports: &Ports,
-    plant: &mut plant::Plant,
-    config: &PlantConfig,
-    ids: &[u32],
-    log: &mut TrajectoryWriter<BufWriter<File>>,
-    settings: Settings,
-    stop: &AtomicBool,
-    tick: &mut u64,
-) -> Result<(), Halt> {
-    let h = config.step;
-    let mut permit = if settings.paced { 0 } else { u64::MAX };
-    let mut frame = MeasurementFrame::default();
-    let mut measurements: Vec<Option<Measurement>> = vec![None; MAX_ROBOTS];
-    let mut answers: Vec<Option<Command>> = vec![None; MAX_ROBOTS];
-    loop {
-        let k = *tick;
-        // At the tick boundary: control, signals, pacing.
-        ports.drain_control(&mut permit)?;
-        if stop.load(Ordering::Relaxed) {
+impl Lockstep<'_> {
+    /// Waits until every robot of the configuration said hello (its ports exist, so it will see
+    /// tick 0).
+    fn await_hellos(&mut self) -> Result<(), Halt> {
+        let ports = self.ports;
+        let (ids, stop, settings) = (&self.ids, self.stop, self.settings);
+        let mut ready = [false; MAX_ROBOTS];
+        let mut missing = ids.len();
+        let started = Instant::now();
+        let deferred = &mut self.deferred;
+        let waited = ports.command_wait.wait(
+            || -> Result<Option<()>, Halt> {
+                while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
+                    let c = s.payload();
+                    if c.kind != command_kind::HELLO {
+                        continue;
+                    }
+                    check_schema(c)?;
+                    let i = c.robot as usize;
+                    if ids.contains(&c.robot) && !ready[i] {
+                        ready[i] = true;
+                        missing -= 1;
+                    }
+                }
+                Ok((missing == 0).then_some(()))
+            },
+            || {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(Halt::Stopped);
+                }
+                read_control(ports, deferred)?;
+                if started.elapsed() > settings.startup_timeout {
+                    // The robots are named below, once `ready` is free again.
+                    return Err(Halt::TimedOut { robot: NO_ROBOT });
+                }
+                Ok(())
+            },
+            |e| Halt::Failed(anyhow!("command listener failed: {e}")),
+        );
+        match waited {
+            Err(Halt::TimedOut { .. }) => {
+                let absent: Vec<String> = ids
+                    .iter()
+                    .filter(|id| !ready[**id as usize])
+                    .map(u32::to_string)
+                    .collect();
+                Err(Halt::Failed(anyhow!(
+                    "no hello from robot(s) {} within {:?}",
+                    absent.join(", "),
+                    settings.startup_timeout
+                )))
+            }
+            other => other,
+        }
+    }
+
+    fn run_ticks(&mut self) -> Result<(), Halt> {
+        let h = self.step;
+        let mut frame = MeasurementFrame::default();
+        let mut measurements: Vec<Option<Measurement>> = vec![None; MAX_ROBOTS];
+        let mut answers: Vec<Option<Command>> = vec![None; MAX_ROBOTS];
+        loop {
+            let k = self.tick;
+            // At the tick boundary: control, membership, signals, pacing.
+            self.boundary(k)?;
+
+            // 1. Every robot's measurements at t_k.
+            let t = k as f64 * h;
+            frame.tick = k;
+            frame.t_s = t;
+            frame.active_robots = self.ids.len() as u32;
+            frame.robots = [RobotMeasurement::default(); MAX_ROBOTS];
+            for &id in &self.ids {
+                let m = self
+                    .plant
+                    .measure(id)
+                    .expect("an active robot is in the plant");
+                let leader = self
+                    .plant
+                    .robot(id)
+                    .and_then(|r| r.link)
+                    .map_or(NO_ROBOT, |l| l.leader);
+                frame.robots[id as usize] = slot_of(&m, leader, self.next_leader(leader, k));
+                measurements[id as usize] = Some(m);
+            }
+            self.ports.publish(&frame)?;
+
+            // 2.-3. happen in the agents; wait for every active robot's command of tick k.
+            self.collect_commands(k, &mut answers)?;
+
+            // The log rows of tick k, in robot-id order.
+            for &id in &self.ids {
+                let (m, c) = (
+                    measurements[id as usize].as_ref().expect("measured"),
+                    answers[id as usize].as_ref().expect("answered"),
+                );
+                if let Some(row) = self.plant.row(k, t, id, m, [c.u_r_v, c.u_l_v], c.e) {
+                    self.log
+                        .push(&row)
+                        .context("cannot write the trajectory log")?;
+                }
+            }
+
+            // 4. Integrate over [t_k, t_{k+1}], skipped at the last tick.
+            if self.last_tick == Some(k) {
+                return Ok(());
+            }
+            self.plant.step(t, h, |id| {
+                let c = answers[id as usize].as_ref().expect("answered");
+                Vector2::new(c.u_r_v, c.u_l_v)
+            });
+            self.tick += 1;
+            if self.tick.is_multiple_of(128) {
+                self.ports
+                    .status(self.tick, phase::RUNNING, 0, self.ids.len());
+            }
+        }
+    }
+
+    /// The leader that a follower of `leader` will sense from tick `k + 1` on.
+    fn next_leader(&self, leader: u32, k: u64) -> u32 {
+        let handed_on = self
+            .leaving
+            .iter()
+            .any(|l| l.robot == leader && l.reassign && l.at == k + 1);
+        match self.plant.robot(leader).and_then(|r| r.link) {
+            Some(own) if handed_on => own.leader,
+            _ => leader,
+        }
+    }
+
+    /// Everything that happens between two ticks, before tick `k`'s measurements.
+    fn boundary(&mut self, k: u64) -> Result<(), Halt> {
+        read_control(self.ports, &mut self.deferred)?;
+        if self.stop.load(Ordering::Relaxed) {
             return Err(Halt::Stopped);
         }
-        if k > permit {
+        let mut changed = false;
+        for c in std::mem::take(&mut self.deferred) {
+            changed |= self.apply_control(&c, k);
+        }
+        changed |= self.apply_leaving(k);
+        changed |= self.admit_joins(k);
+        if changed {
+            self.ports.status(k, phase::RUNNING, 0, self.ids.len());
+        }
+        if k > self.permit {
+            let ports = self.ports;
+            let stop = self.stop;
+            let (permit, deferred) = (&mut self.permit, &mut self.deferred);
             ports.control_wait.wait(
                 || -> Result<Option<()>, Halt> {
-                    ports.drain_control(&mut permit)?;
-                    Ok((k <= permit).then_some(()))
+                    read_control(ports, deferred)?;
+                    deferred.retain(|c| {
+                        if c.kind == control_kind::RUN_UNTIL {
+                            *permit = c.tick;
+                            false
+                        } else {
+                            true
+                        }
+                    });
+                    Ok((k <= *permit).then_some(()))
                 },
                 || {
                     if stop.load(Ordering::Relaxed) {
@@ -385,102 +380,267 @@ fn run_ticks(
                 |e| Halt::Failed(anyhow!("control listener failed: {e}")),
             )?;
         }
+        Ok(())
+    }
 
-        // 1. Every robot's measurements at t_k.
-        let t = k as f64 * h;
-        frame.tick = k;
-        frame.t_s = t;
-        frame.active_robots = ids.len() as u32;
-        for &id in ids {
-            let m = plant.measure(id).expect("an active robot is in the plant");
-            frame.robots[id as usize] = slot_of(&m);
-            measurements[id as usize] = Some(m);
-        }
-        ports.publish(&frame)?;
-
-        // 2.-3. happen in the agents; wait for every active robot's command of tick k.
-        collect_commands(ports, ids, k, &mut answers, settings, stop)?;
-
-        // The log rows of tick k, in robot-id order.
-        for &id in ids {
-            let (m, c) = (
-                measurements[id as usize].as_ref().expect("measured"),
-                answers[id as usize].as_ref().expect("answered"),
-            );
-            if let Some(row) = plant.row(k, t, id, m, [c.u_r_v, c.u_l_v], c.e) {
-                log.push(&row).context("cannot write the trajectory log")?;
+    /// Applies one control message at boundary `k`; returns whether membership changed.
+    fn apply_control(&mut self, c: &PlantControl, k: u64) -> bool {
+        match c.kind {
+            control_kind::RUN_UNTIL => {
+                self.permit = c.tick;
+                false
+            }
+            control_kind::ADD_ROBOT => {
+                let id = c.robot;
+                if id as usize >= MAX_ROBOTS
+                    || self.ids.contains(&id)
+                    || self.joins.iter().any(|j| j.robot == id)
+                {
+                    eprintln!("plant: ignoring a join of robot {id}: the id is taken or too large");
+                    return false;
+                }
+                self.joins.push(PendingJoin {
+                    robot: id,
+                    link: LeaderLink {
+                        leader: c.leader,
+                        separation: c.separation_m,
+                        bearing: c.bearing_rad,
+                    },
+                    friction: Friction {
+                        mu1: c.friction[0],
+                        mu2: c.friction[1],
+                        mu3: c.friction[2],
+                        mu4: c.friction[3],
+                    },
+                    pose: (c.has_pose != 0).then_some(Pose {
+                        x: c.pose[0],
+                        y: c.pose[1],
+                        theta: c.pose[2],
+                    }),
+                    hello: self.hellos.contains(&id),
+                    since: Instant::now(),
+                });
+                false
+            }
+            control_kind::REMOVE_ROBOT => {
+                let id = c.robot;
+                if let Some(i) = self.joins.iter().position(|j| j.robot == id) {
+                    self.joins.remove(i);
+                    self.ports.event(event_kind::JOIN_DROPPED, id, k, NO_ROBOT);
+                    return false;
+                }
+                let followers: Vec<u32> = self.followers_of(id);
+                let has_leader = self.plant.robot(id).and_then(|r| r.link).is_some();
+                if !self.ids.contains(&id)
+                    || (!followers.is_empty() && (c.reassign == 0 || !has_leader))
+                {
+                    eprintln!("plant: ignoring the removal of robot {id}: not active, or its followers would have no leader");
+                    return false;
+                }
+                // It takes part in tick k; its followers learn their new leader in frame k.
+                self.leaving.push(Leaving {
+                    robot: id,
+                    reassign: c.reassign != 0,
+                    at: k + 1,
+                });
+                false
+            }
+            other => {
+                eprintln!("plant: ignoring unknown control message kind {other}");
+                false
             }
         }
+    }
 
-        // 4. Integrate over [t_k, t_{k+1}], skipped at the last tick.
-        if config.last_tick == Some(k) {
-            return Ok(());
+    fn followers_of(&self, id: u32) -> Vec<u32> {
+        self.ids
+            .iter()
+            .copied()
+            .filter(|f| self.plant.robot(*f).and_then(|r| r.link).map(|l| l.leader) == Some(id))
+            .collect()
+    }
+
+    /// Removes the robots due to leave at boundary `k`, handing their followers on.
+    fn apply_leaving(&mut self, k: u64) -> bool {
+        let due: Vec<Leaving> = {
+            let (due, rest) = std::mem::take(&mut self.leaving)
+                .into_iter()
+                .partition(|l| l.at <= k);
+            self.leaving = rest;
+            due
+        };
+        for l in &due {
+            let own = self.plant.robot(l.robot).and_then(|r| r.link);
+            if l.reassign {
+                if let Some(own) = own {
+                    for f in self.followers_of(l.robot) {
+                        let old = self
+                            .plant
+                            .robot(f)
+                            .and_then(|r| r.link)
+                            .expect("a follower");
+                        self.plant.set_link(
+                            f,
+                            Some(LeaderLink {
+                                leader: own.leader,
+                                ..old
+                            }),
+                        );
+                        self.ports.event(event_kind::RELINKED, f, k, own.leader);
+                    }
+                }
+            }
+            self.plant.remove_robot(l.robot);
+            self.ids.retain(|id| *id != l.robot);
+            self.ports.event(event_kind::LEFT, l.robot, k, NO_ROBOT);
         }
-        plant.step(t, h, |id| {
-            let c = answers[id as usize].as_ref().expect("answered");
-            Vector2::new(c.u_r_v, c.u_l_v)
-        });
-        *tick += 1;
-        if tick.is_multiple_of(128) {
-            ports.status(*tick, phase::RUNNING, 0, ids.len());
+        !due.is_empty()
+    }
+
+    /// Admits the joins whose agent said hello; drops those that waited too long.
+    fn admit_joins(&mut self, k: u64) -> bool {
+        for id in std::mem::take(&mut self.hellos) {
+            if let Some(j) = self.joins.iter_mut().find(|j| j.robot == id) {
+                j.hello = true;
+            }
+        }
+        let mut changed = false;
+        let d = self.plant.params().body.front_offset;
+        for j in std::mem::take(&mut self.joins) {
+            let leader = self.plant.robot(j.link.leader).map(|r| r.body.state);
+            match (j.hello, leader) {
+                (true, Some(ls)) => {
+                    // Default: 1 m behind its slot, at rest, with the leader's heading.
+                    let pose = j.pose.unwrap_or_else(|| {
+                        let lp = Pose {
+                            x: ls.x,
+                            y: ls.y,
+                            theta: ls.theta,
+                        };
+                        slot_pose(&lp, j.link.separation, j.link.bearing, d, JOIN_BEHIND)
+                    });
+                    self.plant
+                        .add_robot(j.robot, pose, j.friction, Some(j.link));
+                    let at = self.ids.partition_point(|id| *id < j.robot);
+                    self.ids.insert(at, j.robot);
+                    self.ports
+                        .event(event_kind::JOINED, j.robot, k, j.link.leader);
+                    changed = true;
+                }
+                (_, None) => {
+                    eprintln!(
+                        "plant: dropping the join of robot {}: its leader {} is not in the simulation",
+                        j.robot, j.link.leader
+                    );
+                    self.ports
+                        .event(event_kind::JOIN_DROPPED, j.robot, k, NO_ROBOT);
+                }
+                (false, _) if j.since.elapsed() > JOIN_TIMEOUT => {
+                    eprintln!(
+                        "plant: dropping the join of robot {}: no hello within {JOIN_TIMEOUT:?}",
+                        j.robot
+                    );
+                    self.ports
+                        .event(event_kind::JOIN_DROPPED, j.robot, k, NO_ROBOT);
+                }
+                (false, _) => self.joins.push(j),
+            }
+        }
+        changed
+    }
+
+    /// Waits for the command of tick `k` of every active robot.
+    fn collect_commands(&mut self, k: u64, answers: &mut [Option<Command>]) -> Result<(), Halt> {
+        let ports = self.ports;
+        let (ids, stop, settings) = (&self.ids, self.stop, self.settings);
+        let (hellos, deferred) = (&mut self.hellos, &mut self.deferred);
+        for &id in ids {
+            answers[id as usize] = None;
+        }
+        let mut missing = ids.len();
+        let started = Instant::now();
+        let waited = ports.command_wait.wait(
+            || -> Result<Option<()>, Halt> {
+                while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
+                    let c = *s.payload();
+                    let slot = c.robot as usize;
+                    match c.kind {
+                        command_kind::VOLTAGES
+                            if c.tick == k
+                                && slot < MAX_ROBOTS
+                                && ids.contains(&c.robot)
+                                && answers[slot].is_none() =>
+                        {
+                            answers[slot] = Some(c);
+                            missing -= 1;
+                        }
+                        command_kind::HELLO => {
+                            check_schema(&c)?;
+                            if !ids.contains(&c.robot) && !hellos.contains(&c.robot) {
+                                hellos.push(c.robot);
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+                Ok((missing == 0).then_some(()))
+            },
+            || {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(Halt::Stopped);
+                }
+                read_control(ports, deferred)?;
+                if started.elapsed() > settings.tick_timeout {
+                    return Err(Halt::TimedOut { robot: NO_ROBOT });
+                }
+                Ok(())
+            },
+            |e| Halt::Failed(anyhow!("command listener failed: {e}")),
+        );
+        match waited {
+            Err(Halt::TimedOut { .. }) => {
+                let robot = ids
+                    .iter()
+                    .copied()
+                    .find(|id| answers[*id as usize].is_none())
+                    .unwrap_or(NO_ROBOT);
+                Err(Halt::TimedOut { robot })
+            }
+            other => other,
         }
     }
 }
 
-/// Waits for the command of tick `k` of every robot in `ids`.
-fn collect_commands(
-    ports: &Ports,
-    ids: &[u32],
-    k: u64,
-    answers: &mut [Option<Command>],
-    settings: Settings,
-    stop: &AtomicBool,
-) -> Result<(), Halt> {
-    for &id in ids {
-        answers[id as usize] = None;
+fn check_schema(c: &Command) -> Result<(), Halt> {
+    if c.schema == SCHEMA_VERSION {
+        return Ok(());
     }
-    let mut missing = ids.len();
-    let started = Instant::now();
-    let mut permit = u64::MAX;
-    let waited = ports.command_wait.wait(
-        || -> Result<Option<()>, Halt> {
-            while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
-                let c = *s.payload();
-                let slot = c.robot as usize;
-                if c.kind == command_kind::VOLTAGES
-                    && c.tick == k
-                    && slot < MAX_ROBOTS
-                    && ids.contains(&c.robot)
-                    && answers[slot].is_none()
-                {
-                    answers[slot] = Some(c);
-                    missing -= 1;
-                }
-            }
-            Ok((missing == 0).then_some(()))
-        },
-        || {
-            if stop.load(Ordering::Relaxed) {
-                return Err(Halt::Stopped);
-            }
-            ports.drain_control(&mut permit)?;
-            if started.elapsed() > settings.tick_timeout {
-                return Err(Halt::TimedOut { robot: u32::MAX });
-            }
-            Ok(())
-        },
-        |e| Halt::Failed(anyhow!("command listener failed: {e}")),
-    );
-    match waited {
-        Err(Halt::TimedOut { .. }) => {
-            let robot = ids
-                .iter()
-                .copied()
-                .find(|id| answers[*id as usize].is_none())
-                .unwrap_or(0);
-            Err(Halt::TimedOut { robot })
-        }
-        other => other,
+    Err(Halt::Failed(anyhow!(
+        "robot {} (pid {}) speaks bus schema v{}, the plant v{SCHEMA_VERSION}: rebuild every binary together",
+        c.robot,
+        c.pid,
+        c.schema
+    )))
+}
+
+/// Converts a measurement into its bus slot.
+fn slot_of(m: &Measurement, leader: u32, next_leader: u32) -> RobotMeasurement {
+    let (has_leader, separation_m, bearing_rad) = match m.sensed {
+        Some(s) => (1, s.separation, s.bearing),
+        None => (0, 0.0, 0.0),
+    };
+    RobotMeasurement {
+        active: 1,
+        has_leader,
+        leader,
+        next_leader,
+        x_m: m.own.x,
+        y_m: m.own.y,
+        theta_rad: m.own.theta,
+        v_mps: m.own.v,
+        w_radps: m.own.w,
+        separation_m,
+        bearing_rad,
     }
 }
 

@@ -4,6 +4,7 @@
 //! orchestrator with `--external plant` and use the command line it prints.
 
 mod lockstep;
+mod ports;
 
 use std::path::PathBuf;
 use std::process::ExitCode;

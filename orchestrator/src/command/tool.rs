@@ -1,0 +1,174 @@
+//! `orchestrator add-follower` and `orchestrator remove`: requests to a running simulation's
+//! orchestrator, which checks them, acts at a tick boundary and answers.
+
+use std::time::{Duration, Instant};
+
+use anyhow::anyhow;
+use bus_types::messages::{request_kind, Reply, Request};
+use bus_types::services::Access;
+use bus_types::{Bus, BusError, ServiceNames};
+
+use crate::exit_codes;
+
+/// Flags of `add-follower`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct AddFollowerArgs {
+    /// Simulation name (the --sim of its orchestrator).
+    #[arg(long, value_name = "NAME", default_value = "formation")]
+    pub sim: String,
+    /// Id of the robot to follow.
+    #[arg(long, value_name = "ID")]
+    pub leader: u32,
+    /// Desired separation l_d to the leader, in m.
+    #[arg(long, value_name = "L", default_value_t = 2.0)]
+    pub separation: f64,
+    /// Desired bearing psi_d in the leader's frame, in degrees (+120: behind on its left,
+    /// -120: behind on its right, 180: straight behind).
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 180.0,
+        allow_hyphen_values = true
+    )]
+    pub bearing: f64,
+    /// Initial axle-midpoint pose X,Y in m and THETA in degrees [default: 1 m behind its slot,
+    /// at rest, with the leader's heading].
+    #[arg(long, value_name = "X,Y,THETA", value_parser = parse_pose, allow_hyphen_values = true)]
+    pub pose: Option<[f64; 3]>,
+    /// Seconds to wait for the robot to be in.
+    #[arg(long, value_name = "SECS", default_value_t = 20.0)]
+    pub timeout: f64,
+}
+
+/// Flags of `remove`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct RemoveArgs {
+    /// Simulation name (the --sim of its orchestrator).
+    #[arg(long, value_name = "NAME", default_value = "formation")]
+    pub sim: String,
+    /// Id of the robot to remove.
+    #[arg(long, value_name = "ID")]
+    pub robot: u32,
+    /// If the robot leads others, make them follow its own leader with the same separation and
+    /// bearing (without this, removing a leader is refused).
+    #[arg(long)]
+    pub reassign: bool,
+    /// Seconds to wait for the robot to be out.
+    #[arg(long, value_name = "SECS", default_value_t = 20.0)]
+    pub timeout: f64,
+}
+
+fn parse_pose(s: &str) -> Result<[f64; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("`{s}` is not X,Y,THETA (three numbers: m, m, degrees)");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let mut p = [0.0f64; 3];
+    for (v, part) in p.iter_mut().zip(&parts) {
+        *v = part.trim().parse().map_err(|_| bad())?;
+        if !v.is_finite() {
+            return Err(bad());
+        }
+    }
+    Ok(p)
+}
+
+/// Runs `add-follower`; returns the exit code and the message.
+pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(u8, String)> {
+    if !(args.separation > 0.0 && args.separation.is_finite()) || !args.bearing.is_finite() {
+        return Ok((
+            exit_codes::BAD_INPUT,
+            format!(
+                "error: --separation must be > 0 m and --bearing finite (got {} and {})",
+                args.separation, args.bearing
+            ),
+        ));
+    }
+    let req = Request {
+        kind: request_kind::ADD_FOLLOWER,
+        leader: args.leader,
+        separation_m: args.separation,
+        bearing_deg: args.bearing,
+        has_pose: args.pose.is_some() as u32,
+        pose: args.pose.unwrap_or_default(),
+        ..Request::default()
+    };
+    let reply = ask(&args.sim, req, args.timeout)?;
+    Ok(outcome(&reply))
+}
+
+/// Runs `remove`; returns the exit code and the message.
+pub fn remove(args: &RemoveArgs) -> anyhow::Result<(u8, String)> {
+    let req = Request {
+        kind: request_kind::REMOVE,
+        robot: args.robot,
+        reassign: args.reassign as u32,
+        ..Request::default()
+    };
+    let reply = ask(&args.sim, req, args.timeout)?;
+    Ok(outcome(&reply))
+}
+
+/// Reply status: done.
+pub const DONE: u32 = 0;
+/// Reply status: refused (a bad request).
+pub const REFUSED: u32 = 1;
+/// Reply status: tried and failed.
+pub const FAILED: u32 = 2;
+
+fn outcome(reply: &Reply) -> (u8, String) {
+    match reply.status {
+        DONE => (exit_codes::OK, reply.text().to_string()),
+        REFUSED => (exit_codes::BAD_INPUT, format!("error: {}", reply.text())),
+        _ => (exit_codes::RUN_FAILED, format!("error: {}", reply.text())),
+    }
+}
+
+/// Sends `req` to simulation `sim`'s orchestrator and waits for its answer.
+fn ask(sim: &str, mut req: Request, timeout: f64) -> anyhow::Result<Reply> {
+    let names = ServiceNames::new(sim);
+    let bus = Bus::new(names.clone(), &names.tool_node(std::process::id()))?;
+    let not_running = |e: BusError| {
+        match e {
+        BusError::DoesNotExist(_) => anyhow!(
+            "no simulation named `{sim}` is running (start one with `orchestrator spawn --sim {sim}`)"
+        ),
+        e => e.into(),
+    }
+    };
+    let requests = bus.requests(Access::Open).map_err(not_running)?;
+    let replies = bus.replies(Access::Open).map_err(not_running)?;
+    let rx = replies
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot subscribe to the replies: {e:?}"))?;
+    let tx = requests
+        .publisher_builder()
+        .create()
+        .map_err(|e| anyhow!("cannot publish a request: {e:?}"))?;
+    req.nonce = nonce();
+    tx.send_copy(req)
+        .map_err(|e| anyhow!("cannot send the request: {e:?}"))?;
+    let start = Instant::now();
+    let limit = Duration::from_secs_f64(timeout.max(0.0));
+    loop {
+        while let Ok(Some(s)) = rx.receive() {
+            if s.payload().nonce == req.nonce {
+                return Ok(*s.payload());
+            }
+        }
+        if start.elapsed() > limit {
+            anyhow::bail!("simulation `{sim}` did not answer within {timeout} s");
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A request id unique enough across processes: pid and the clock.
+fn nonce() -> u64 {
+    let t = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64);
+    ((std::process::id() as u64) << 40) ^ t
+}

@@ -1,0 +1,502 @@
+//! Supervision of a running co-simulation: child processes, the plant's status and membership
+//! events, pacing, the requests of `add-follower` and `remove`, and every way a run can end.
+
+use std::path::Path;
+use std::process::ExitStatus;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use agents::scenario::generated_friction;
+use agents::Scenario;
+use bus_types::messages::{
+    control_kind, event_kind, phase, request_kind, PlantControl, PlantEvent, Reply, Request,
+    NO_ROBOT,
+};
+use bus_types::PlantStatus;
+
+use crate::children::{describe, ChildProcess, Role};
+use crate::command::spawn::{JoinLink, Launcher, SpawnArgs};
+use crate::command::tool::{DONE, FAILED, REFUSED};
+use crate::exit_codes;
+use crate::membership::{Membership, State};
+use crate::progress::{Pacing, Progress};
+use crate::simbus::SimBus;
+
+/// How long children get to exit by themselves once told to.
+pub const GRACE: Duration = Duration::from_secs(3);
+
+/// How long a started follower may take to be admitted before it is dropped.
+const JOIN_LIMIT: Duration = Duration::from_secs(15);
+
+/// What ended the watch.
+enum End {
+    PlantExited(ExitStatus),
+    TimedOut(PlantStatus),
+    ChildDied(Role, u32, ExitStatus),
+    Interrupted,
+}
+
+/// Watches one running simulation.
+pub struct Watch<'a> {
+    bus: &'a mut SimBus,
+    scenario: &'a Scenario,
+    launcher: &'a Launcher,
+    interrupts: &'a AtomicUsize,
+    log: &'a Path,
+    tick_timeout: f64,
+    realtime: Option<f64>,
+    membership: Membership,
+    status: PlantStatus,
+}
+
+impl<'a> Watch<'a> {
+    /// A watch over the simulation of `scenario` started with `args`.
+    pub fn new(
+        bus: &'a mut SimBus,
+        scenario: &'a Scenario,
+        launcher: &'a Launcher,
+        interrupts: &'a AtomicUsize,
+        log: &'a Path,
+        args: &SpawnArgs,
+    ) -> Self {
+        Self {
+            bus,
+            scenario,
+            launcher,
+            interrupts,
+            log,
+            tick_timeout: args.tick_timeout,
+            realtime: args.realtime,
+            membership: Membership::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
+            status: PlantStatus::default(),
+        }
+    }
+
+    /// Watches until the run ends; returns the exit code and the message for the user.
+    pub fn run(
+        &mut self,
+        mut plant: Option<&mut ChildProcess>,
+        agents: &mut Vec<ChildProcess>,
+    ) -> (u8, String) {
+        let progress = Progress::new(self.scenario.last_tick(), self.scenario.step);
+        let mut pacing: Option<Pacing> = None;
+        let mut permit = None;
+        let end = loop {
+            if self.interrupts.load(Ordering::SeqCst) > 0 {
+                break End::Interrupted;
+            }
+            // Pace from the first tick on (the plant holds tick 0 until every agent is ready).
+            if let Some(f) = self.realtime {
+                let p = *pacing.get_or_insert_with(|| Pacing::new(f, self.scenario.step));
+                let now = p.permitted_tick();
+                if permit != Some(now) {
+                    permit = Some(now);
+                    let _ = self.bus.send_control(control_kind::RUN_UNTIL, now);
+                }
+            }
+            if let Some(s) = self.bus.latest_status() {
+                self.status = s;
+            }
+            progress.update(self.status.tick, self.status.active_robots as usize);
+            if self.status.phase == phase::TIMED_OUT {
+                break End::TimedOut(self.status);
+            }
+            match plant.as_deref_mut() {
+                Some(p) => {
+                    if let Some(st) = p.poll() {
+                        break End::PlantExited(st);
+                    }
+                }
+                None if is_over(self.status.phase)
+                    && agents.iter_mut().all(|a| a.poll().is_some()) =>
+                {
+                    break End::PlantExited(success());
+                }
+                None => {}
+            }
+            for e in self.bus.events() {
+                self.on_event(&e, agents);
+            }
+            for r in self.bus.requests() {
+                self.on_request(&r, agents);
+            }
+            if let Some(end) = self.reap(agents) {
+                break end;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        progress.finish();
+        let result = self.conclude(end, plant, agents);
+        self.answer_pending("the simulation ended");
+        result
+    }
+
+    /// Turns the end of the watch into the exit code and the message.
+    fn conclude(
+        &mut self,
+        end: End,
+        plant: Option<&mut ChildProcess>,
+        agents: &mut [ChildProcess],
+    ) -> (u8, String) {
+        let where_log = format!("log kept in {}", self.log.display());
+        match end {
+            End::PlantExited(st) => {
+                if let Some(s) = self.bus.latest_status() {
+                    self.status = s;
+                }
+                let plant_pid = plant.as_ref().map_or(0, |p| p.pid());
+                match st.code() {
+                    Some(0) => {
+                        for a in agents.iter_mut() {
+                            if a.wait_for(GRACE).is_none() {
+                                eprintln!(
+                                    "orchestrator: {} (pid {}) did not leave after the end; stopping it",
+                                    a.role,
+                                    a.pid()
+                                );
+                            }
+                        }
+                        (
+                            exit_codes::OK,
+                            format!(
+                                "finished at tick {}; wrote {}",
+                                self.status.tick,
+                                self.log.display()
+                            ),
+                        )
+                    }
+                    Some(4) => self.timed_out(agents),
+                    _ => (
+                        exit_codes::RUN_FAILED,
+                        format!(
+                            "error: the plant (pid {plant_pid}) {} at tick {}; the other processes were stopped; {where_log}",
+                            describe(st),
+                            self.status.tick
+                        ),
+                    ),
+                }
+            }
+            End::TimedOut(status) => {
+                self.status = status;
+                self.timed_out(agents)
+            }
+            End::ChildDied(role, pid, st) => {
+                let tick = self.stop_plant(plant);
+                (
+                    exit_codes::RUN_FAILED,
+                    format!(
+                        "error: {role} (pid {pid}) {} at tick {tick}; the other processes were stopped; {where_log}",
+                        describe(st)
+                    ),
+                )
+            }
+            End::Interrupted => {
+                eprintln!(
+                    "orchestrator: interrupted; stopping the simulation (Ctrl-C again to kill it)"
+                );
+                let tick = self.stop_plant(plant);
+                let done = match tick {
+                    0 => "before tick 0".to_string(),
+                    t => format!("after tick {}", t - 1),
+                };
+                (
+                    exit_codes::INTERRUPTED,
+                    format!("interrupted {done}; {where_log}"),
+                )
+            }
+        }
+    }
+
+    fn timed_out(&self, agents: &[ChildProcess]) -> (u8, String) {
+        let robot = self.status.robot;
+        let pid = agents
+            .iter()
+            .find(|a| a.role == Role::Robot(robot))
+            .map_or("external".to_string(), |a| a.pid().to_string());
+        (
+            exit_codes::RUN_FAILED,
+            format!(
+                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; log kept in {}",
+                self.status.tick,
+                self.tick_timeout,
+                self.log.display()
+            ),
+        )
+    }
+
+    /// Asks the plant to stop (it flushes the log and tells the agents), waits for it, and
+    /// returns the tick it stopped at. A second Ctrl-C skips the wait.
+    fn stop_plant(&mut self, plant: Option<&mut ChildProcess>) -> u64 {
+        let _ = self.bus.request_stop();
+        let first = self.interrupts.load(Ordering::SeqCst);
+        if let Some(p) = plant {
+            let start = Instant::now();
+            while p.poll().is_none() && start.elapsed() < GRACE {
+                if self.interrupts.load(Ordering::SeqCst) > first.max(1) {
+                    p.kill();
+                    break;
+                }
+                if let Some(s) = self.bus.latest_status() {
+                    self.status = s;
+                }
+                std::thread::sleep(Duration::from_millis(2));
+            }
+            p.shutdown(Duration::ZERO);
+        }
+        if let Some(s) = self.bus.latest_status() {
+            self.status = s;
+        }
+        self.status.tick
+    }
+
+    /// Reaps agents that exited: a joiner that died in its handshake is dropped and the run
+    /// goes on; an agent of a robot in the lockstep that died ends the run.
+    fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<End> {
+        let mut i = 0;
+        while i < agents.len() {
+            let Some(st) = agents[i].poll() else {
+                // A joiner that never got in.
+                if let Role::Robot(id) = agents[i].role {
+                    if let Some(State::Joining { nonce, since }) =
+                        self.membership.get(id).map(|m| m.state)
+                    {
+                        if since.elapsed() > JOIN_LIMIT {
+                            eprintln!(
+                                "orchestrator: robot {id} (pid {}) was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on",
+                                agents[i].pid()
+                            );
+                            agents[i].kill();
+                            self.cancel_join(id, nonce, "it was not admitted in time");
+                        }
+                    }
+                }
+                i += 1;
+                continue;
+            };
+            let (role, pid) = (agents[i].role, agents[i].pid());
+            let Role::Robot(id) = role else {
+                i += 1;
+                continue;
+            };
+            match self.membership.get(id).map(|m| m.state) {
+                Some(State::Joining { nonce, .. }) => {
+                    eprintln!(
+                        "orchestrator: robot {id} (pid {pid}) {} during its handshake; dropped, the run goes on",
+                        describe(st)
+                    );
+                    self.cancel_join(id, nonce, &format!("its agent {}", describe(st)));
+                    agents.remove(i);
+                    continue;
+                }
+                // Gone from the simulation (removed): its exit is expected.
+                None => {
+                    agents.remove(i);
+                    continue;
+                }
+                // An agent exits 0 when the plant ends the run; any other exit is a death.
+                Some(_) if !st.success() => return Some(End::ChildDied(role, pid, st)),
+                Some(_) => {}
+            }
+            i += 1;
+        }
+        None
+    }
+
+    fn cancel_join(&mut self, id: u32, nonce: u64, why: &str) {
+        let _ = self.bus.send(PlantControl {
+            kind: control_kind::REMOVE_ROBOT,
+            robot: id,
+            ..PlantControl::default()
+        });
+        self.membership.remove(id);
+        self.bus.reply(Reply::new(
+            nonce,
+            FAILED,
+            id,
+            self.status.tick,
+            &format!("robot {id} did not join: {why}"),
+        ));
+    }
+
+    /// A membership change the plant made at a tick boundary.
+    fn on_event(&mut self, e: &PlantEvent, agents: &[ChildProcess]) {
+        let pid_of = |id: u32| {
+            agents
+                .iter()
+                .find(|a| a.role == Role::Robot(id))
+                .map_or("external".to_string(), |a| a.pid().to_string())
+        };
+        match e.kind {
+            event_kind::JOINED => {
+                if let Some(m) = self.membership.get_mut(e.robot) {
+                    if let State::Joining { nonce, .. } = m.state {
+                        m.state = State::Active;
+                        let text = format!(
+                            "robot {} (pid {}) joined at tick {}, following robot {}",
+                            e.robot,
+                            pid_of(e.robot),
+                            e.tick,
+                            e.leader
+                        );
+                        eprintln!("orchestrator: {text}");
+                        self.bus
+                            .reply(Reply::new(nonce, DONE, e.robot, e.tick, &text));
+                    }
+                }
+            }
+            event_kind::JOIN_DROPPED => {
+                if let Some(State::Joining { nonce, .. }) =
+                    self.membership.get(e.robot).map(|m| m.state)
+                {
+                    eprintln!(
+                        "orchestrator: the plant dropped robot {}'s join; the run goes on",
+                        e.robot
+                    );
+                    self.membership.remove(e.robot);
+                    self.bus.reply(Reply::new(
+                        nonce,
+                        FAILED,
+                        e.robot,
+                        e.tick,
+                        &format!("robot {} did not join: the plant dropped it", e.robot),
+                    ));
+                }
+            }
+            event_kind::LEFT => {
+                let text = format!(
+                    "robot {} left the simulation after tick {}",
+                    e.robot,
+                    e.tick.saturating_sub(1)
+                );
+                eprintln!("orchestrator: {text}");
+                if let Some(State::Leaving { nonce }) =
+                    self.membership.remove(e.robot).map(|m| m.state)
+                {
+                    self.bus
+                        .reply(Reply::new(nonce, DONE, e.robot, e.tick, &text));
+                }
+            }
+            event_kind::RELINKED => {
+                eprintln!(
+                    "orchestrator: robot {} follows robot {} from tick {} on",
+                    e.robot, e.leader, e.tick
+                );
+                if let Some(m) = self.membership.get_mut(e.robot) {
+                    m.leader = Some(e.leader);
+                }
+            }
+            other => eprintln!("orchestrator: unknown plant event kind {other}"),
+        }
+    }
+
+    /// A request of `add-follower` or `remove`.
+    fn on_request(&mut self, r: &Request, agents: &mut Vec<ChildProcess>) {
+        let refuse = |bus: &SimBus, text: String| {
+            bus.reply(Reply::new(r.nonce, REFUSED, NO_ROBOT, 0, &text));
+        };
+        match r.kind {
+            request_kind::ADD_FOLLOWER => {
+                let finite = r.separation_m.is_finite()
+                    && r.bearing_deg.is_finite()
+                    && r.pose.iter().all(|p| p.is_finite());
+                if !finite || r.separation_m <= 0.0 {
+                    return refuse(
+                        self.bus,
+                        "separation must be > 0 and every number finite".into(),
+                    );
+                }
+                let id = match self.membership.add(r.leader, r.nonce) {
+                    Ok(id) => id,
+                    Err(e) => return refuse(self.bus, e.0),
+                };
+                if let Err(e) = self.start_joiner(id, r, agents) {
+                    self.membership.remove(id);
+                    self.bus.reply(Reply::new(
+                        r.nonce,
+                        FAILED,
+                        id,
+                        self.status.tick,
+                        &format!("cannot start robot {id}: {e:#}"),
+                    ));
+                }
+            }
+            request_kind::REMOVE => {
+                let reassign = r.reassign != 0;
+                if let Err(e) = self.membership.check_remove(r.robot, reassign) {
+                    return refuse(self.bus, e.0);
+                }
+                if let Some(m) = self.membership.get_mut(r.robot) {
+                    m.state = State::Leaving { nonce: r.nonce };
+                }
+                let _ = self.bus.send(PlantControl {
+                    kind: control_kind::REMOVE_ROBOT,
+                    robot: r.robot,
+                    reassign: reassign as u32,
+                    ..PlantControl::default()
+                });
+            }
+            other => refuse(self.bus, format!("unknown request kind {other}")),
+        }
+    }
+
+    /// Creates the new robot's share service, starts its agent and tells the plant.
+    fn start_joiner(
+        &mut self,
+        id: u32,
+        r: &Request,
+        agents: &mut Vec<ChildProcess>,
+    ) -> anyhow::Result<()> {
+        self.bus.add_share(id)?;
+        let join = JoinLink {
+            leader: r.leader,
+            separation: r.separation_m,
+            bearing_deg: r.bearing_deg,
+        };
+        let child = ChildProcess::spawn(Role::Robot(id), self.launcher.agent(id, Some(join)))?;
+        eprintln!(
+            "orchestrator: starting robot {id} (pid {}) to follow robot {} at {} m, {} deg",
+            child.pid(),
+            r.leader,
+            r.separation_m,
+            r.bearing_deg
+        );
+        agents.push(child);
+        let f = generated_friction(self.scenario.friction_seed, id);
+        self.bus.send(PlantControl {
+            kind: control_kind::ADD_ROBOT,
+            robot: id,
+            leader: r.leader,
+            separation_m: r.separation_m,
+            bearing_rad: r.bearing_deg.to_radians(),
+            has_pose: r.has_pose,
+            pose: [r.pose[0], r.pose[1], r.pose[2].to_radians()],
+            friction: f.to_array(),
+            ..PlantControl::default()
+        })?;
+        Ok(())
+    }
+
+    /// Answers every request still waiting.
+    fn answer_pending(&mut self, why: &str) {
+        for id in 0..bus_types::MAX_ROBOTS as u32 {
+            let nonce = match self.membership.get(id).map(|m| m.state) {
+                Some(State::Joining { nonce, .. }) | Some(State::Leaving { nonce }) => nonce,
+                _ => continue,
+            };
+            self.bus
+                .reply(Reply::new(nonce, FAILED, id, self.status.tick, why));
+        }
+    }
+}
+
+fn is_over(p: u32) -> bool {
+    matches!(
+        p,
+        phase::FINISHED | phase::STOPPED | phase::TIMED_OUT | phase::FAILED
+    )
+}
+
+fn success() -> ExitStatus {
+    use std::os::unix::process::ExitStatusExt as _;
+    ExitStatus::from_raw(0)
+}

@@ -1,0 +1,149 @@
+//! The plant process's ports on the bus.
+
+use anyhow::{anyhow, Context as _};
+use bus_types::messages::PlantEvent;
+use bus_types::services::{Access, Event, PubSub};
+use bus_types::wait::Waiter;
+use bus_types::{Bus, Command, MeasurementFrame, PlantControl, PlantStatus, WaitMode};
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
+
+pub fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
+    anyhow!("{e:?}")
+}
+
+/// Every port the plant uses, opened on services the orchestrator created.
+pub struct Ports {
+    pub commands: PubSub<Command>,
+    _services: (PubSub<MeasurementFrame>, PubSub<PlantEvent>, Vec<Event>),
+    frames: Publisher<ipc::Service, MeasurementFrame, ()>,
+    frame_wake: Notifier<ipc::Service>,
+    pub command_rx: Subscriber<ipc::Service, Command, ()>,
+    pub command_wait: Waiter,
+    pub control_rx: Subscriber<ipc::Service, PlantControl, ()>,
+    pub control_wait: Waiter,
+    status_tx: Publisher<ipc::Service, PlantStatus, ()>,
+    event_tx: Publisher<ipc::Service, PlantEvent, ()>,
+    wait: WaitMode,
+}
+
+impl Ports {
+    pub fn open(bus: &Bus, wait: WaitMode) -> anyhow::Result<Self> {
+        let measurements = bus.measurements(Access::Open)?;
+        let measurements_event = bus.measurements_event(Access::Open)?;
+        let commands = bus.commands(Access::Open)?;
+        let commands_event = bus.commands_event(Access::Open)?;
+        let control = bus.control(Access::Open)?;
+        let control_event = bus.control_event(Access::Open)?;
+        let status = bus.status(Access::Open)?;
+        let events = bus.events(Access::Open)?;
+        let frames = measurements
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement publisher")?;
+        let frame_wake = measurements_event
+            .notifier_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement notifier")?;
+        let command_rx = commands
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the command subscriber")?;
+        let command_listener = match wait {
+            WaitMode::Block => Some(
+                commands_event
+                    .listener_builder()
+                    .create()
+                    .map_err(bus_err)
+                    .context("cannot create the command listener")?,
+            ),
+            WaitMode::Spin => None,
+        };
+        let control_rx = control
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the control subscriber")?;
+        let control_listener = control_event
+            .listener_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the control listener")?;
+        let status_tx = status
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the status publisher")?;
+        let event_tx = events
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the event publisher")?;
+        Ok(Self {
+            commands,
+            _services: (
+                measurements,
+                events,
+                vec![measurements_event, commands_event, control_event],
+            ),
+            frames,
+            frame_wake,
+            command_rx,
+            command_wait: Waiter::new(wait, command_listener),
+            control_rx,
+            control_wait: Waiter::new(WaitMode::Block, Some(control_listener)),
+            status_tx,
+            event_tx,
+            wait,
+        })
+    }
+
+    /// Publishes where the run is. Advisory: a full or missing orchestrator must not stop the
+    /// physics, so failures are ignored.
+    pub fn status(&self, tick: u64, phase: u32, robot: u32, active: usize) {
+        let _ = self.status_tx.send_copy(PlantStatus {
+            tick,
+            phase,
+            robot,
+            active_robots: active as u32,
+            _pad: 0,
+        });
+    }
+
+    /// Publishes a membership change.
+    pub fn event(&self, kind: u32, robot: u32, tick: u64, leader: u32) {
+        let _ = self.event_tx.send_copy(PlantEvent {
+            kind,
+            robot,
+            tick,
+            leader,
+            _pad: 0,
+        });
+    }
+
+    /// Publishes a frame and, in block mode, wakes the agents.
+    pub fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
+        let sample = self
+            .frames
+            .loan_uninit()
+            .map_err(bus_err)
+            .context("cannot loan a frame")?;
+        sample
+            .write_payload(*frame)
+            .send()
+            .map_err(bus_err)
+            .context("cannot send a frame")?;
+        if self.wait == WaitMode::Block {
+            self.frame_wake
+                .notify()
+                .map_err(bus_err)
+                .context("cannot notify the agents")?;
+        }
+        Ok(())
+    }
+}
