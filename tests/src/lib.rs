@@ -20,6 +20,22 @@ pub fn reference_rows(scenario: &str, duration: Option<f64>) -> Vec<TrajectoryRo
     rows
 }
 
+/// Every row of a reference run configured by `simulate` flags (without `--out`).
+pub fn reference_rows_of(flags: &[&str]) -> Vec<TrajectoryRow> {
+    use clap::Parser as _;
+    let mut argv = vec!["orchestrator", "simulate"];
+    argv.extend(flags);
+    let cli = orchestrator::cli::Cli::try_parse_from(argv).expect("valid simulate flags");
+    let orchestrator::cli::Command::Simulate(args) = cli.command else {
+        unreachable!()
+    };
+    let s = args.scenario.resolve().expect("scenario resolves");
+    let mut run = ReferenceRun::new(&s);
+    let mut rows = Vec::new();
+    while run.step(&mut rows).expect("controllers step") {}
+    rows
+}
+
 /// Directory holding the workspace's binaries (`target/debug` or `target/release`): the test
 /// executable lives in its `deps/` subfolder.
 pub fn bin_dir() -> PathBuf {
@@ -99,11 +115,17 @@ pub struct Background {
 impl Background {
     /// Starts `orchestrator args`; stdout and stderr go to files in `dir`.
     pub fn start(dir: &Path, args: &[&str]) -> Self {
+        Self::start_with_env(dir, args, &[])
+    }
+
+    /// [`start`](Self::start) with extra environment variables.
+    pub fn start_with_env(dir: &Path, args: &[&str], env: &[(&str, &str)]) -> Self {
         use std::os::unix::process::CommandExt as _;
         let stdout_path = dir.join("orchestrator.stdout");
         let stderr_path = dir.join("orchestrator.stderr");
         let mut cmd = Command::new(bin("orchestrator"));
         cmd.args(args)
+            .envs(env.iter().copied())
             .stdout(std::fs::File::create(&stdout_path).unwrap())
             .stderr(std::fs::File::create(&stderr_path).unwrap())
             .process_group(0);
@@ -168,6 +190,7 @@ impl Drop for Background {
 /// Removes what dead processes left on the bus (creating a node does that).
 pub fn sweep_dead_nodes() {
     use iceoryx2::prelude::*;
+    set_log_level_from_env_or(LogLevel::Error);
     if let Ok(node) = NodeBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
@@ -219,6 +242,7 @@ pub fn process_alive(pid: u32) -> bool {
 pub fn bus_leftovers(sim: &str) -> Vec<String> {
     use iceoryx2::node::NodeView as _;
     use iceoryx2::prelude::*;
+    set_log_level_from_env_or(LogLevel::Error);
     let prefix = format!("{}/{sim}/", bus_types::names::PREFIX);
     let config = Config::global_config();
     let mut left = Vec::new();

@@ -68,7 +68,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
             log.push(row)?;
             summary.push(row);
         }
-        if run.tick() % 64 == 0 {
+        if run.tick().is_multiple_of(64) {
             progress.update(run.tick(), scenario.robots.len());
         }
         if !more {

@@ -76,7 +76,7 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
 
 /// Runs `add-follower`; returns the exit code and the message.
 pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(u8, String)> {
-    if !(args.separation > 0.0 && args.separation.is_finite()) || !args.bearing.is_finite() {
+    if !(args.separation > 0.0 && args.separation.is_finite() && args.bearing.is_finite()) {
         return Ok((
             exit_codes::BAD_INPUT,
             format!(

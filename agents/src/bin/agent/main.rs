@@ -51,6 +51,9 @@ struct Args {
     bearing_deg: Option<f64>,
 }
 
+/// Milliseconds a joining agent waits before it opens its ports (tests only).
+const JOIN_DELAY_ENV: &str = "FORMATION_JOIN_DELAY_MS";
+
 fn main() -> ExitCode {
     let args = Args::parse();
     let scenario = match Scenario::load(&args.scenario) {
@@ -111,6 +114,16 @@ fn run(args: &Args, scenario: &Scenario, spec: &agents::RobotSpec) -> anyhow::Re
         let stop = stop.clone();
         ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
             .context("cannot install the SIGINT/SIGTERM handler")?;
+    }
+    // Fault injection for tests: a joiner that is slow to come up, so that it can be killed in
+    // the middle of its handshake.
+    if args.leader.is_some() {
+        if let Some(ms) = std::env::var(JOIN_DELAY_ENV)
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+        }
     }
     let controller = agents::build_controller(scenario, spec);
     lockstep::run(
