@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand};
 
 use crate::command::simulate::SimulateArgs;
 use crate::command::spawn::SpawnArgs;
+use crate::command::string_stability::StringStabilityArgs;
 use crate::command::tool::{AddFollowerArgs, RemoveArgs};
 
 /// Runs the adaptive RBF-network leader-follower formation of the paper, in one process
@@ -32,4 +33,7 @@ pub enum Command {
     AddFollower(AddFollowerArgs),
     /// Remove a robot from a running simulation at a tick boundary.
     Remove(RemoveArgs),
+    /// Measure how errors grow from link to link in generated formations; writes
+    /// docs/string-stability.md.
+    StringStability(StringStabilityArgs),
 }

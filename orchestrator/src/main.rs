@@ -40,6 +40,11 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
         }
         Command::AddFollower(args) => tool_result(command::tool::add_follower(&args)?),
         Command::Remove(args) => tool_result(command::tool::remove(&args)?),
+        Command::StringStability(args) => {
+            let path = command::string_stability::run(&args)?;
+            println!("wrote {}", path.display());
+            Ok(exit_codes::OK)
+        }
         Command::Spawn(args) => {
             let outcome = command::spawn::run(&args)?;
             if let Some(s) = &outcome.summary {

@@ -2,4 +2,5 @@
 
 pub mod simulate;
 pub mod spawn;
+pub mod string_stability;
 pub mod tool;
