@@ -7,6 +7,7 @@
 //! from another layout fails loudly at start instead of misreading bytes.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod messages;
 pub mod names;
 pub mod services;

@@ -35,15 +35,24 @@ pub struct ChildProcess {
 impl ChildProcess {
     /// Starts `cmd` in a process group of its own (so a terminal's Ctrl-C reaches only the
     /// orchestrator, which stops the children in order), with SIGTERM sent to it should the
-    /// orchestrator die.
-    pub fn spawn(role: Role, mut cmd: Command) -> anyhow::Result<Self> {
+    /// orchestrator die, and, with `cpu`, bound to that one CPU.
+    pub fn spawn(role: Role, mut cmd: Command, cpu: Option<usize>) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt as _;
         cmd.stdin(Stdio::null()).process_group(0);
-        // SAFETY: prctl is async-signal-safe and touches only this (forked) process.
+        // SAFETY: prctl and sched_setaffinity are async-signal-safe and touch only this
+        // (forked) process; the CPU set lives on its stack.
         unsafe {
-            cmd.pre_exec(|| {
+            cmd.pre_exec(move || {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
+                }
+                if let Some(cpu) = cpu {
+                    let mut set: libc::cpu_set_t = std::mem::zeroed();
+                    libc::CPU_SET(cpu, &mut set);
+                    if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0
+                    {
+                        return Err(std::io::Error::last_os_error());
+                    }
                 }
                 Ok(())
             });
@@ -155,4 +164,11 @@ pub fn describe(status: ExitStatus) -> String {
         }
         _ => format!("ended ({status})"),
     }
+}
+
+/// The CPU the calling thread runs on now.
+pub fn current_cpu() -> usize {
+    // SAFETY: sched_getcpu has no preconditions.
+    let c = unsafe { libc::sched_getcpu() };
+    c.max(0) as usize
 }

@@ -2,6 +2,8 @@
 
 use clap::{Parser, Subcommand};
 
+use crate::bench::uds::UdsAgentArgs;
+use crate::bench::BenchArgs;
 use crate::command::simulate::SimulateArgs;
 use crate::command::spawn::SpawnArgs;
 use crate::command::string_stability::StringStabilityArgs;
@@ -36,4 +38,10 @@ pub enum Command {
     /// Measure how errors grow from link to link in generated formations; writes
     /// docs/string-stability.md.
     StringStability(StringStabilityArgs),
+    /// Latency and throughput of the lockstep (plant -> N controller processes -> plant) over
+    /// iceoryx2, against Unix sockets and an in-process baseline measured in the same run.
+    Bench(BenchArgs),
+    /// One agent of the Unix-socket baseline (started by `bench`).
+    #[command(hide = true)]
+    BenchUdsAgent(UdsAgentArgs),
 }

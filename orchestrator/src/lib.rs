@@ -2,6 +2,7 @@
 //! multi-process lockstep over iceoryx2, and their outputs.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod children;
 pub mod cli;
 pub mod command;

@@ -45,6 +45,18 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             println!("wrote {}", path.display());
             Ok(exit_codes::OK)
         }
+        Command::Bench(args) => {
+            let file = orchestrator::bench::run(&args)?;
+            print!("{}", orchestrator::bench::table(&file));
+            if let Some(p) = &args.json {
+                println!("wrote {}", p.display());
+            }
+            Ok(exit_codes::OK)
+        }
+        Command::BenchUdsAgent(args) => {
+            orchestrator::bench::uds::agent(&args)?;
+            Ok(exit_codes::OK)
+        }
         Command::Spawn(args) => {
             let outcome = command::spawn::run(&args)?;
             if let Some(s) = &outcome.summary {

@@ -45,14 +45,23 @@ impl ReferenceRun {
     /// Runs tick `k` (SPEC section 7) and appends its rows, in robot-id order, to `rows`.
     /// Returns whether there are more ticks.
     pub fn step(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<bool, ControlError> {
-        let k = self.tick;
-        let h = self.scenario.step;
-        let t = k as f64 * h;
-        // 1. Every robot's measurements at t_k.
+        self.measure();
+        self.control(rows)?;
+        Ok(self.integrate())
+    }
+
+    /// Step 1 of tick `k`: every robot's measurements at `t_k`.
+    pub fn measure(&mut self) {
         for (id, _) in &self.controllers {
             self.measurements[*id as usize] = self.plant.measure(*id);
         }
-        // 2.-3. Each controller computes u_k and updates its own state.
+    }
+
+    /// Steps 2 and 3 of tick `k`: each controller computes `u_k` and updates its own state; the
+    /// rows of tick `k` are appended to `rows`.
+    pub fn control(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<(), ControlError> {
+        let k = self.tick;
+        let t = k as f64 * self.scenario.step;
         for (id, controller) in &mut self.controllers {
             let m =
                 self.measurements[*id as usize].expect("every controlled robot is in the plant");
@@ -69,14 +78,20 @@ impl ReferenceRun {
                     .row(k, t, *id, &m, [out.u[0], out.u[1]], out.diagnostics.e),
             );
         }
-        // 4. Integrate over [t_k, t_{k+1}], skipped at the last tick.
-        let last = self.scenario.last_tick();
-        if last == Some(k) {
-            return Ok(false);
+        Ok(())
+    }
+
+    /// Step 4 of tick `k`: integrates over `[t_k, t_{k+1}]` and moves on to `k + 1`; skipped at
+    /// the last tick. Returns whether there are more ticks.
+    pub fn integrate(&mut self) -> bool {
+        let k = self.tick;
+        if self.scenario.last_tick() == Some(k) {
+            return false;
         }
+        let h = self.scenario.step;
         let voltages = &self.voltages;
-        self.plant.step(t, h, |id| voltages[id as usize]);
+        self.plant.step(k as f64 * h, h, |id| voltages[id as usize]);
         self.tick += 1;
-        Ok(true)
+        true
     }
 }

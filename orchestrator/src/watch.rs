@@ -452,7 +452,11 @@ impl<'a> Watch<'a> {
             separation: r.separation_m,
             bearing_deg: r.bearing_deg,
         };
-        let child = ChildProcess::spawn(Role::Robot(id), self.launcher.agent(id, Some(join)))?;
+        let child = ChildProcess::spawn(
+            Role::Robot(id),
+            self.launcher.agent(id, Some(join)),
+            self.launcher.cpu,
+        )?;
         eprintln!(
             "orchestrator: starting robot {id} (pid {}) to follow robot {} at {} m, {} deg",
             child.pid(),

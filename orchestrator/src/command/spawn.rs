@@ -11,10 +11,10 @@ use std::sync::atomic::AtomicUsize;
 use std::sync::Arc;
 
 use anyhow::Context as _;
-use bus_types::wait::WaitPolicy;
+use bus_types::wait::{Placement, WaitPolicy};
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
-use crate::children::{ChildProcess, Role};
+use crate::children::{current_cpu, ChildProcess, Role};
 use crate::exit_codes;
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
 use crate::simbus::{SimBus, SimBusError};
@@ -50,6 +50,16 @@ pub struct SpawnArgs {
     /// Directory holding the `plant` and `agent` binaries [default: the orchestrator's own].
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
+    /// Benchmark (used by `bench`): the plant times every tick after --warmup and writes the
+    /// figures here.
+    #[arg(long, value_name = "FILE", hide = true)]
+    pub bench_out: Option<PathBuf>,
+    /// Benchmark (used by `bench`): ticks before timing starts.
+    #[arg(long, value_name = "TICKS", hide = true, default_value_t = 0)]
+    pub warmup: u64,
+    /// Print nothing but errors while running (used by `bench`).
+    #[arg(long, hide = true)]
+    pub quiet: bool,
 }
 
 /// How a co-simulation ended.
@@ -68,6 +78,8 @@ pub struct Launcher {
     sim: String,
     scenario: PathBuf,
     wait: WaitMode,
+    /// The one CPU every process runs on, when the placement says so.
+    pub cpu: Option<usize>,
 }
 
 /// How a joining follower is placed: leader, separation (m), bearing (deg).
@@ -117,7 +129,12 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
     }
     let externals = Externals::parse(&args.external, &scenario)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let wait = args.wait.resolve(scenario.robots.len() + 1, cores);
+    let processes = scenario.robots.len() + 1;
+    let wait = args.wait.resolve(processes, cores);
+    let cpu = match Placement::of(wait, processes) {
+        Placement::OneCore => Some(current_cpu()),
+        Placement::Spread => None,
+    };
     let bin_dir = match &args.bin_dir {
         Some(d) => d.clone(),
         None => std::env::current_exe()
@@ -175,6 +192,12 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         if args.realtime.is_some() {
             c.arg("--paced");
         }
+        if let Some(b) = &args.bench_out {
+            c.arg("--bench-out")
+                .arg(b)
+                .arg("--warmup")
+                .arg(args.warmup.to_string());
+        }
         c
     };
     let launcher = Launcher {
@@ -182,13 +205,14 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         sim: args.sim.clone(),
         scenario: out.scenario(),
         wait,
+        cpu,
     };
 
     let mut plant = None;
     if externals.plant {
         println!("start the plant yourself:\n  {}", shell_line(&plant_cmd));
     } else {
-        plant = Some(ChildProcess::spawn(Role::Plant, plant_cmd)?);
+        plant = Some(ChildProcess::spawn(Role::Plant, plant_cmd, cpu)?);
     }
     let mut agents = Vec::new();
     for &id in &ids {
@@ -201,19 +225,23 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
             agents.push(ChildProcess::spawn(
                 Role::Robot(id),
                 launcher.agent(id, None),
+                cpu,
             )?);
         }
     }
-    eprintln!(
-        "orchestrator: simulation `{}`: {} robots ({} wait), plant pid {}, log {}",
-        args.sim,
-        ids.len(),
-        wait,
-        plant
-            .as_ref()
-            .map_or("external".to_string(), |p| p.pid().to_string()),
-        log.display()
-    );
+    if !args.quiet {
+        eprintln!(
+            "orchestrator: simulation `{}`: {} robots ({} wait{}), plant pid {}, log {}",
+            args.sim,
+            ids.len(),
+            wait,
+            cpu.map_or(String::new(), |c| format!(", all on CPU {c}")),
+            plant
+                .as_ref()
+                .map_or("external".to_string(), |p| p.pid().to_string()),
+            log.display()
+        );
+    }
 
     let mut watch = Watch::new(&mut bus, &scenario, &launcher, &interrupts, &log, args);
     let (code, message) = watch.run(plant.as_mut(), &mut agents);

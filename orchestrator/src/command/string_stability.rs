@@ -255,11 +255,18 @@ fn reading(shape: Shape, s: &Scenario, ls: &[Link]) -> String {
                 let never = ls.iter().any(|l| l.peak_start >= SETTLED);
                 let settled = ls.iter().map(|l| l.settled_at).fold(0.0, f64::max);
                 let peak = ls.iter().map(|l| l.peak_reversal).fold(0.0, f64::max);
-                let sep = s.robot(ls[0].robot).and_then(|r| r.separation).unwrap_or(0.0);
+                let sep = s
+                    .robot(ls[0].robot)
+                    .and_then(|r| r.separation)
+                    .unwrap_or(0.0);
                 let _ = writeln!(
                     out,
                     "| {p} | {sep} | {} | {} |",
-                    if never { "not before 10 s".to_string() } else { format!("{settled:.2}") },
+                    if never {
+                        "not before 10 s".to_string()
+                    } else {
+                        format!("{settled:.2}")
+                    },
                     metres(peak)
                 );
             }

@@ -51,6 +51,56 @@ pub struct Settings {
     pub paced: bool,
 }
 
+/// What `--bench-out` asks for.
+#[derive(Debug, Clone)]
+pub struct BenchSettings {
+    /// Where to write the report.
+    pub out: std::path::PathBuf,
+    /// Ticks before timing starts.
+    pub warmup: u64,
+}
+
+/// Timing of a benchmarked run.
+struct Bench {
+    settings: BenchSettings,
+    latency: hdrhistogram::Histogram<u64>,
+    started: Option<(Instant, u64)>,
+    pids: Vec<u32>,
+}
+
+impl Bench {
+    fn cpu_now(&self) -> u64 {
+        std::iter::once(std::process::id())
+            .chain(self.pids.iter().copied())
+            .filter_map(bus_types::bench::cpu_time_ns)
+            .sum()
+    }
+
+    fn report(&self, ticks_done: u64) -> bus_types::bench::BenchReport {
+        let (wall_s, cpu_s) = match self.started {
+            Some((t0, c0)) => (
+                t0.elapsed().as_secs_f64(),
+                self.cpu_now().saturating_sub(c0) as f64 * 1e-9,
+            ),
+            None => (0.0, 0.0),
+        };
+        let h = &self.latency;
+        bus_types::bench::BenchReport {
+            warmup_ticks: self.settings.warmup,
+            ticks: ticks_done.saturating_sub(self.settings.warmup),
+            latency_ns: [
+                h.value_at_quantile(0.5),
+                h.value_at_quantile(0.9),
+                h.value_at_quantile(0.99),
+                h.value_at_quantile(0.999),
+                h.max(),
+            ],
+            wall_s,
+            cpu_s,
+        }
+    }
+}
+
 /// Why the tick loop ended early.
 #[derive(Debug)]
 enum Halt {
@@ -104,6 +154,7 @@ pub fn run(
     config: &PlantConfig,
     log_path: &Path,
     settings: Settings,
+    bench: Option<BenchSettings>,
     stop: &AtomicBool,
 ) -> anyhow::Result<u8> {
     if let Some(r) = config.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
@@ -137,6 +188,14 @@ pub fn run(
         permit: if settings.paced { 0 } else { u64::MAX },
         tick: 0,
         log,
+        bench: bench.map(|settings| Bench {
+            settings,
+            // 1 ns to 100 s, 3 significant digits.
+            latency: hdrhistogram::Histogram::new_with_bounds(1, 100_000_000_000, 3)
+                .expect("valid histogram bounds"),
+            started: None,
+            pids: Vec::new(),
+        }),
     };
     let outcome = match run.await_hellos() {
         Ok(()) => run.run_ticks(),
@@ -144,6 +203,14 @@ pub fn run(
     };
     let tick = run.tick;
     let active = run.ids.len();
+    if let Some(b) = &run.bench {
+        let report = b.report(tick + u64::from(outcome.is_ok()));
+        std::fs::write(
+            &b.settings.out,
+            serde_json::to_string_pretty(&report)? + "\n",
+        )
+        .with_context(|| format!("cannot write {}", b.settings.out.display()))?;
+    }
 
     // Tell the agents, keep the log, report.
     let frame = MeasurementFrame {
@@ -205,6 +272,7 @@ struct Lockstep<'a> {
     /// The tick being worked on.
     tick: u64,
     log: TrajectoryWriter<BufWriter<File>>,
+    bench: Option<Bench>,
 }
 
 impl Lockstep<'_> {
@@ -217,6 +285,7 @@ impl Lockstep<'_> {
         let mut missing = ids.len();
         let started = Instant::now();
         let deferred = &mut self.deferred;
+        let mut pids = Vec::new();
         let waited = ports.command_wait.wait(
             || -> Result<Option<()>, Halt> {
                 while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
@@ -229,6 +298,7 @@ impl Lockstep<'_> {
                     if ids.contains(&c.robot) && !ready[i] {
                         ready[i] = true;
                         missing -= 1;
+                        pids.push(c.pid);
                     }
                 }
                 Ok((missing == 0).then_some(()))
@@ -259,7 +329,12 @@ impl Lockstep<'_> {
                     settings.startup_timeout
                 )))
             }
-            other => other,
+            other => {
+                if let Some(b) = &mut self.bench {
+                    b.pids = pids;
+                }
+                other
+            }
         }
     }
 
@@ -292,10 +367,22 @@ impl Lockstep<'_> {
                 frame.robots[id as usize] = slot_of(&m, leader, self.next_leader(leader, k));
                 measurements[id as usize] = Some(m);
             }
+            if let Some(b) = &mut self.bench {
+                if k == b.settings.warmup {
+                    b.started = Some((Instant::now(), b.cpu_now()));
+                }
+            }
+            let published = Instant::now();
             self.ports.publish(&frame)?;
 
             // 2.-3. happen in the agents; wait for every active robot's command of tick k.
             self.collect_commands(k, &mut answers)?;
+            if let Some(b) = &mut self.bench {
+                if k >= b.settings.warmup {
+                    let ns = published.elapsed().as_nanos() as u64;
+                    b.latency.saturating_record(ns.max(1));
+                }
+            }
 
             // The log rows of tick k, in robot-id order.
             for &id in &self.ids {

@@ -47,6 +47,12 @@ struct Args {
     /// Start paused: run no tick until the orchestrator sends a tick budget (for --realtime).
     #[arg(long)]
     paced: bool,
+    /// Benchmark: time every tick after the warm-up and write the figures (JSON) here.
+    #[arg(long, value_name = "FILE")]
+    bench_out: Option<PathBuf>,
+    /// Benchmark: ticks run before timing starts.
+    #[arg(long, value_name = "TICKS", default_value_t = 0)]
+    warmup: u64,
 }
 
 fn main() -> ExitCode {
@@ -77,11 +83,16 @@ fn run(args: &Args) -> anyhow::Result<u8> {
         startup_timeout: Duration::from_secs_f64(args.startup_timeout),
         paced: args.paced,
     };
+    let bench = args.bench_out.as_ref().map(|path| lockstep::BenchSettings {
+        out: path.clone(),
+        warmup: args.warmup,
+    });
     lockstep::run(
         &ServiceNames::new(&args.sim),
         &config,
         &args.log,
         settings,
+        bench,
         &stop,
     )
 }

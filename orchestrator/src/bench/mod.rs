@@ -1,0 +1,438 @@
+//! `orchestrator bench`: latency and throughput of the whole lockstep (plant -> N controller
+//! processes -> plant, the paper's controllers), against baselines measured in the same run.
+//!
+//! Transports: `iceoryx2` (the product), `uds` (the same lockstep over Unix domain sockets) and
+//! `in-process` (everything in one process, no IPC: the floor). For N = 3 the paper's
+//! `wedge-s-curve`; for other N the generated `wedge` on the same reference.
+
+pub mod uds;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use agents::formation::{generate, Shape};
+use agents::Scenario;
+use anyhow::{anyhow, Context as _};
+use bus_types::bench::{cpu_time_ns, BenchReport};
+use bus_types::wait::{Placement, WaitMode, WaitPolicy};
+use serde::Serialize;
+
+use crate::children::current_cpu;
+use crate::command::spawn::{self, SpawnArgs};
+use crate::reference_run::ReferenceRun;
+use crate::setup::{ScenarioFlags, DEFAULT_SPACING};
+
+/// Flags of `bench`.
+#[derive(Clone, Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Robot counts to measure.
+    #[arg(long, value_name = "N,N", value_delimiter = ',', default_values_t = [1, 3, 8, 16, 32])]
+    pub robots: Vec<u32>,
+    /// Timed ticks per run (after the warm-up).
+    #[arg(long, value_name = "N", default_value_t = 3000)]
+    pub ticks: u64,
+    /// Warm-up ticks per run, run but not timed.
+    #[arg(long, value_name = "N", default_value_t = 300)]
+    pub warmup: u64,
+    /// Wait policies to measure (in-process has none).
+    #[arg(long, value_name = "block,spin,auto", value_delimiter = ',', default_values = ["block", "spin", "auto"])]
+    pub wait: Vec<String>,
+    /// Transports to measure.
+    #[arg(long, value_name = "iceoryx2,uds,in-process", value_delimiter = ',', default_values = ["iceoryx2", "uds", "in-process"])]
+    pub transport: Vec<String>,
+    /// Runs per configuration; every figure reported is the median over them.
+    #[arg(long, value_name = "R", default_value_t = 3)]
+    pub repeat: u32,
+    /// Also write the results as JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+}
+
+/// One configuration's figures (medians over the repeats).
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchResult {
+    /// `iceoryx2`, `uds` or `in-process`.
+    pub transport: String,
+    /// The `--wait` policy (`-` for in-process).
+    pub wait: String,
+    /// The wait mode the policy resolved to.
+    pub mode: String,
+    /// Robots (agent processes).
+    pub robots: u32,
+    /// Timed ticks per run.
+    pub ticks: u64,
+    /// Warm-up ticks per run, excluded from every figure.
+    pub warmup_ticks: u64,
+    /// Runs the medians are taken over.
+    pub repeats: u32,
+    /// Per-tick latency percentiles and maximum, in µs.
+    pub p50_us: f64,
+    /// 90th percentile, µs.
+    pub p90_us: f64,
+    /// 99th percentile, µs.
+    pub p99_us: f64,
+    /// 99.9th percentile, µs.
+    pub p999_us: f64,
+    /// Maximum, µs.
+    pub max_us: f64,
+    /// Ticks per wall second.
+    pub ticks_per_s: f64,
+    /// Samples (frames, shares, commands) sent per wall second: `(1 + 2 N)` per tick.
+    pub samples_per_s: f64,
+    /// Simulated seconds per wall second.
+    pub realtime_factor: f64,
+    /// CPU seconds of all processes together per tick.
+    pub cpu_s_per_tick: f64,
+}
+
+/// What the bench writes with `--json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchFile {
+    /// The machine and build measured.
+    pub machine: Machine,
+    /// One result per configuration.
+    pub results: Vec<BenchResult>,
+}
+
+/// The machine and build a benchmark ran on.
+#[derive(Debug, Clone, Serialize)]
+pub struct Machine {
+    /// CPU model name.
+    pub cpu_model: String,
+    /// Cores available to the process.
+    pub cores: usize,
+    /// Kernel release.
+    pub kernel: String,
+    /// Git commit of the source, or `unknown`.
+    pub git_commit: String,
+}
+
+impl Machine {
+    /// Reads the machine record.
+    pub fn read() -> Self {
+        let cpuinfo = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+        let cpu_model = cpuinfo
+            .lines()
+            .find_map(|l| {
+                l.strip_prefix("model name")
+                    .and_then(|r| r.split(':').nth(1))
+            })
+            .map_or("unknown".to_string(), |s| s.trim().to_string());
+        let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
+            .map_or("unknown".to_string(), |s| s.trim().to_string());
+        let git_commit = std::process::Command::new("git")
+            .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map_or("unknown".to_string(), |o| {
+                String::from_utf8_lossy(&o.stdout).trim().to_string()
+            });
+        Self {
+            cpu_model,
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            kernel,
+            git_commit,
+        }
+    }
+}
+
+/// The scenario of an N-robot benchmark, `warmup + ticks` ticks long.
+fn scenario_for(n: u32, ticks: u64, warmup: u64) -> anyhow::Result<Scenario> {
+    let base = Scenario::load("wedge-s-curve")?;
+    let mut s = if n == 3 {
+        base
+    } else {
+        generate(&base, Shape::Wedge, n, DEFAULT_SPACING).resolved()
+    };
+    s.duration = (warmup + ticks - 1) as f64 * s.step;
+    s.validate()
+        .map_err(|e| anyhow!("benchmark scenario: {e}"))?;
+    Ok(s)
+}
+
+/// Runs every configuration; prints a Markdown table; writes the JSON.
+pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
+    if args.ticks == 0 || args.repeat == 0 {
+        return Err(anyhow!("--ticks and --repeat must be at least 1"));
+    }
+    for t in &args.transport {
+        if !["iceoryx2", "uds", "in-process"].contains(&t.as_str()) {
+            return Err(anyhow!(
+                "unknown transport `{t}` (known: iceoryx2, uds, in-process)"
+            ));
+        }
+    }
+    let policies: Vec<(String, WaitPolicy)> = args
+        .wait
+        .iter()
+        .map(|w| {
+            w.parse::<WaitPolicy>()
+                .map(|p| (w.clone(), p))
+                .map_err(|e| anyhow!(e))
+        })
+        .collect::<Result<_, _>>()?;
+    let work = std::env::temp_dir().join(format!("formation-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&work)?;
+    let exe = std::env::current_exe()?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut results = Vec::new();
+    let started = Instant::now();
+    for &n in &args.robots {
+        let scenario = scenario_for(n, args.ticks, args.warmup)?;
+        let scenario_file = work.join(format!("scenario-{n}.toml"));
+        std::fs::write(&scenario_file, scenario.to_toml())?;
+        for transport in &args.transport {
+            let waits: Vec<(String, Option<WaitPolicy>)> = if transport == "in-process" {
+                vec![("-".to_string(), None)]
+            } else {
+                policies
+                    .iter()
+                    .map(|(s, p)| (s.clone(), Some(*p)))
+                    .collect()
+            };
+            for (wait_name, policy) in waits {
+                let mode = policy.map(|p| p.resolve(n as usize + 1, cores));
+                let mut reports = Vec::new();
+                for r in 0..args.repeat {
+                    eprint!(
+                        "\rbench: {transport:<10} {wait_name:<5} N = {n:<3} run {}/{}  ({:.0} s)   ",
+                        r + 1,
+                        args.repeat,
+                        started.elapsed().as_secs_f64()
+                    );
+                    let dir = work.join(format!("{transport}-{wait_name}-{n}-{r}"));
+                    std::fs::create_dir_all(&dir)?;
+                    let report = match (transport.as_str(), mode) {
+                        ("in-process", _) => in_process(&scenario, args.warmup, &dir)?,
+                        ("iceoryx2", Some(_)) => {
+                            iceoryx2(&scenario_file, &wait_name, args.warmup, &dir)?
+                        }
+                        ("uds", Some(m)) => {
+                            let cpu = match Placement::of(m, n as usize + 1) {
+                                Placement::OneCore => Some(current_cpu()),
+                                Placement::Spread => None,
+                            };
+                            with_affinity(cpu, || {
+                                uds::run(&scenario, &scenario_file, &dir, m, cpu, args.warmup, &exe)
+                            })?
+                        }
+                        _ => unreachable!("transports are checked above"),
+                    };
+                    let _ = std::fs::remove_dir_all(&dir);
+                    reports.push(report);
+                }
+                results.push(summarize(
+                    transport, &wait_name, mode, n, &scenario, &reports,
+                ));
+            }
+        }
+    }
+    eprintln!(
+        "\rbench: {} configurations in {:.0} s{:30}",
+        results.len(),
+        started.elapsed().as_secs_f64(),
+        ""
+    );
+    let _ = std::fs::remove_dir_all(&work);
+    let file = BenchFile {
+        machine: Machine::read(),
+        results,
+    };
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&file)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(file)
+}
+
+/// The iceoryx2 lockstep through the real `spawn` path, timed by the plant.
+fn iceoryx2(
+    scenario_file: &Path,
+    wait: &str,
+    warmup: u64,
+    dir: &Path,
+) -> anyhow::Result<BenchReport> {
+    let report_file = dir.join("bench.json");
+    let args = SpawnArgs {
+        scenario: ScenarioFlags {
+            scenario: scenario_file.display().to_string(),
+            ..ScenarioFlags::default()
+        },
+        out: dir.to_path_buf(),
+        sim: format!("bench-{}", std::process::id()),
+        wait: wait.parse().map_err(|e: String| anyhow!(e))?,
+        tick_timeout: 10.0,
+        external: Vec::new(),
+        realtime: None,
+        bin_dir: None,
+        bench_out: Some(report_file.clone()),
+        warmup,
+        quiet: true,
+    };
+    let outcome = spawn::run(&args)?;
+    if outcome.code != crate::exit_codes::OK {
+        return Err(anyhow!("the benchmarked run failed: {}", outcome.message));
+    }
+    let text = std::fs::read_to_string(&report_file)
+        .with_context(|| format!("the plant wrote no report to {}", report_file.display()))?;
+    Ok(serde_json::from_str(&text)?)
+}
+
+/// Everything in this process: the floor. Timed from the measurements to the last controller's
+/// voltages, the span the plant times in the co-simulation.
+fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<BenchReport> {
+    let mut run = ReferenceRun::new(scenario);
+    let mut log = plant::log::TrajectoryWriter::new(std::io::BufWriter::new(
+        std::fs::File::create(dir.join("trajectory.csv"))?,
+    ))?;
+    let mut latency = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let mut rows = Vec::new();
+    let me = std::process::id();
+    let mut started = None;
+    loop {
+        let k = run.tick();
+        if k == warmup {
+            started = Some((Instant::now(), cpu_time_ns(me).unwrap_or(0)));
+        }
+        rows.clear();
+        run.measure();
+        let t0 = Instant::now();
+        run.control(&mut rows)?;
+        if k >= warmup {
+            latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
+        }
+        for r in &rows {
+            log.push(r)?;
+        }
+        if !run.integrate() {
+            break;
+        }
+    }
+    let ticks = run.tick() + 1 - warmup;
+    let (wall_s, cpu_s) = started.map_or((0.0, 0.0), |(t0, c0)| {
+        (
+            t0.elapsed().as_secs_f64(),
+            cpu_time_ns(me).unwrap_or(0).saturating_sub(c0) as f64 * 1e-9,
+        )
+    });
+    log.finish()?;
+    Ok(BenchReport {
+        warmup_ticks: warmup,
+        ticks,
+        latency_ns: [
+            latency.value_at_quantile(0.5),
+            latency.value_at_quantile(0.9),
+            latency.value_at_quantile(0.99),
+            latency.value_at_quantile(0.999),
+            latency.max(),
+        ],
+        wall_s,
+        cpu_s,
+    })
+}
+
+/// Runs `f` with this thread bound to `cpu` (if any), restoring the affinity afterwards.
+fn with_affinity<T>(cpu: Option<usize>, f: impl FnOnce() -> T) -> T {
+    let Some(cpu) = cpu else { return f() };
+    // SAFETY: plain affinity calls on the current thread with stack-allocated CPU sets.
+    unsafe {
+        let size = std::mem::size_of::<libc::cpu_set_t>();
+        let mut old: libc::cpu_set_t = std::mem::zeroed();
+        let have_old = libc::sched_getaffinity(0, size, &mut old) == 0;
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        libc::CPU_SET(cpu, &mut set);
+        libc::sched_setaffinity(0, size, &set);
+        let out = f();
+        if have_old {
+            libc::sched_setaffinity(0, size, &old);
+        }
+        out
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn summarize(
+    transport: &str,
+    wait: &str,
+    mode: Option<WaitMode>,
+    n: u32,
+    scenario: &Scenario,
+    reports: &[BenchReport],
+) -> BenchResult {
+    let pick = |f: &dyn Fn(&BenchReport) -> f64| median(reports.iter().map(f).collect());
+    let lat = |i: usize| pick(&|r: &BenchReport| r.latency_ns[i] as f64 / 1000.0);
+    let tps = pick(&|r: &BenchReport| r.ticks as f64 / r.wall_s.max(1e-12));
+    BenchResult {
+        transport: transport.to_string(),
+        wait: wait.to_string(),
+        mode: mode.map_or("-".to_string(), |m| m.to_string()),
+        robots: n,
+        ticks: reports[0].ticks,
+        warmup_ticks: reports[0].warmup_ticks,
+        repeats: reports.len() as u32,
+        p50_us: lat(0),
+        p90_us: lat(1),
+        p99_us: lat(2),
+        p999_us: lat(3),
+        max_us: lat(4),
+        ticks_per_s: tps,
+        samples_per_s: tps * (1 + 2 * n) as f64,
+        realtime_factor: tps * scenario.step,
+        cpu_s_per_tick: pick(&|r: &BenchReport| r.cpu_s / r.ticks.max(1) as f64),
+    }
+}
+
+/// The results as a Markdown table.
+pub fn table(file: &BenchFile) -> String {
+    let mut s = String::new();
+    let m = &file.machine;
+    let _ = writeln!(
+        s,
+        "machine: {} ({} cores), Linux {}, commit {}\n",
+        m.cpu_model,
+        m.cores,
+        m.kernel,
+        &m.git_commit[..m.git_commit.len().min(12)]
+    );
+    let _ = writeln!(
+        s,
+        "| transport | wait | N | p50 µs | p90 µs | p99 µs | p99.9 µs | max µs | ticks/s | samples/s | realtime x | CPU µs/tick |\n|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for r in &file.results {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} | {:.0} | {:.0} | {:.1} | {:.1} |",
+            r.transport,
+            if r.wait == r.mode || r.mode == "-" { r.wait.clone() } else { format!("{} ({})", r.wait, r.mode) },
+            r.robots,
+            r.p50_us,
+            r.p90_us,
+            r.p99_us,
+            r.p999_us,
+            r.max_us,
+            r.ticks_per_s,
+            r.samples_per_s,
+            r.realtime_factor,
+            r.cpu_s_per_tick * 1e6
+        );
+    }
+    if let Some(r) = file.results.first() {
+        let _ = writeln!(
+            s,
+            "\n{} timed ticks per run after {} warm-up ticks (excluded); medians of {} run(s). Latency: plant publishes tick k -> it holds every command of tick k.",
+            r.ticks, r.warmup_ticks, r.repeats
+        );
+    }
+    s
+}

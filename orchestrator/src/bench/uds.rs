@@ -1,0 +1,414 @@
+//! The Unix-domain-socket baseline: the same lockstep, the same controllers and the same plant
+//! code, with every sample a `write`/`read` on a stream socket instead of an iceoryx2 sample.
+//!
+//! Fair by construction: one socket per agent to the plant and one per leader-follower link
+//! (as the iceoryx2 share services), fixed-size messages written from and read into stack
+//! buffers (no allocation per message), and the same wait policies: `block` is a blocking read,
+//! `spin` a non-blocking read with `sched_yield` between attempts, `spin-nap` the same with naps
+//! past its budget; `block` keeps every process on one core while they are few, like the
+//! iceoryx2 lockstep. The plant side runs in the bench process (it is a separate process from
+//! the agents, as the iceoryx2 plant is), writes the same trajectory.csv, and is timed the same
+//! way: from its first frame write to its last command read.
+
+use std::io::{ErrorKind, Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::{Path, PathBuf};
+use std::process::Command as Process;
+use std::time::{Duration, Instant};
+
+use agents::{build_controller, LeaderShare, Observation, Scenario};
+use anyhow::{anyhow, Context as _};
+use bus_types::bench::{cpu_time_ns, BenchReport};
+use bus_types::wait::{WaitMode, NAP, SPIN_BUDGET};
+use bus_types::{Command, LinkShare, RobotMeasurement};
+use nalgebra::Vector2;
+use plant::log::TrajectoryWriter;
+use plant::{Measurement, OwnMeasurement, Sensed};
+
+use crate::children::{ChildProcess, Role};
+
+/// One robot's frame on its socket: the tick and its measurement slot.
+#[derive(Clone, Copy, Default)]
+#[repr(C)]
+struct Frame {
+    tick: u64,
+    slot: RobotMeasurement,
+}
+
+/// `tick` of the frame that ends the run.
+const STOP_TICK: u64 = u64::MAX;
+
+/// Plain `#[repr(C)]` messages of integers and floats only, read and written as bytes.
+trait Wire: Copy + Default {}
+impl Wire for Frame {}
+impl Wire for Command {}
+impl Wire for LinkShare {}
+
+fn as_bytes<T: Wire>(v: &T) -> &[u8] {
+    // SAFETY: T is repr(C) plain data without padding-dependent invariants; any byte pattern
+    // read back is a valid value of its integer and float fields.
+    unsafe { std::slice::from_raw_parts((v as *const T).cast::<u8>(), std::mem::size_of::<T>()) }
+}
+
+fn as_bytes_mut<T: Wire>(v: &mut T) -> &mut [u8] {
+    // SAFETY: as in `as_bytes`.
+    unsafe { std::slice::from_raw_parts_mut((v as *mut T).cast::<u8>(), std::mem::size_of::<T>()) }
+}
+
+/// A socket read in one wait mode.
+struct Link {
+    s: UnixStream,
+    mode: WaitMode,
+}
+
+impl Link {
+    fn new(s: UnixStream, mode: WaitMode) -> anyhow::Result<Self> {
+        s.set_nonblocking(mode != WaitMode::Block)?;
+        Ok(Self { s, mode })
+    }
+
+    fn send<T: Wire>(&mut self, v: &T) -> anyhow::Result<()> {
+        let mut buf = as_bytes(v);
+        while !buf.is_empty() {
+            match self.s.write(buf) {
+                Ok(0) => return Err(anyhow!("the peer closed its socket")),
+                Ok(n) => buf = &buf[n..],
+                Err(e) if e.kind() == ErrorKind::WouldBlock => std::thread::yield_now(),
+                Err(e) if e.kind() == ErrorKind::Interrupted => {}
+                Err(e) => return Err(e.into()),
+            }
+        }
+        Ok(())
+    }
+
+    /// Reads some bytes into `buf[*got..]`; returns whether the message is complete.
+    fn poll_into(&mut self, buf: &mut [u8], got: &mut usize) -> anyhow::Result<bool> {
+        match self.s.read(&mut buf[*got..]) {
+            Ok(0) => Err(anyhow!("the peer closed its socket")),
+            Ok(n) => {
+                *got += n;
+                Ok(*got == buf.len())
+            }
+            Err(e) if e.kind() == ErrorKind::WouldBlock || e.kind() == ErrorKind::Interrupted => {
+                Ok(false)
+            }
+            Err(e) => Err(e.into()),
+        }
+    }
+
+    fn recv<T: Wire>(&mut self) -> anyhow::Result<T> {
+        let mut v = T::default();
+        let mut got = 0;
+        let start = Instant::now();
+        let mut spins = 0u32;
+        loop {
+            if self.poll_into(as_bytes_mut(&mut v), &mut got)? {
+                return Ok(v);
+            }
+            backoff(self.mode, start, &mut spins);
+        }
+    }
+}
+
+/// Between two polls: yield, or nap once a spin-nap wait is past its budget.
+fn backoff(mode: WaitMode, start: Instant, spins: &mut u32) {
+    *spins = spins.wrapping_add(1);
+    if mode == WaitMode::SpinNap && spins.is_multiple_of(64) && start.elapsed() >= SPIN_BUDGET {
+        std::thread::sleep(NAP);
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+fn sock(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.sock"))
+}
+
+/// Runs one benchmark of the socket lockstep; returns the plant's report.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    scenario: &Scenario,
+    scenario_file: &Path,
+    dir: &Path,
+    mode: WaitMode,
+    cpu: Option<usize>,
+    warmup: u64,
+    exe: &Path,
+) -> anyhow::Result<BenchReport> {
+    let listener =
+        UnixListener::bind(sock(dir, "plant")).context("cannot bind the plant socket")?;
+    let mut children = Vec::new();
+    for r in &scenario.robots {
+        let mut c = Process::new(exe);
+        c.arg("bench-uds-agent")
+            .arg("--dir")
+            .arg(dir)
+            .arg("--scenario")
+            .arg(scenario_file)
+            .arg("--robot")
+            .arg(r.id.to_string())
+            .arg("--wait")
+            .arg(mode.to_string());
+        children.push(ChildProcess::spawn(Role::Robot(r.id), c, cpu)?);
+    }
+    let pids: Vec<u32> = children.iter().map(ChildProcess::pid).collect();
+    let mut links: Vec<(u32, Link)> = Vec::new();
+    for _ in &scenario.robots {
+        let (mut s, _) = listener.accept().context("an agent did not connect")?;
+        let mut id = [0u8; 4];
+        s.read_exact(&mut id)?;
+        links.push((u32::from_le_bytes(id), Link::new(s, mode)?));
+    }
+    links.sort_by_key(|(id, _)| *id);
+
+    let mut plant = scenario.plant_config().plant();
+    let h = scenario.step;
+    let last = scenario
+        .last_tick()
+        .ok_or_else(|| anyhow!("a benchmark needs a finite duration"))?;
+    let mut log = TrajectoryWriter::new(std::io::BufWriter::new(std::fs::File::create(
+        dir.join("trajectory.csv"),
+    )?))?;
+    let mut latency = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let n = links.len();
+    let slots = links.iter().map(|(id, _)| *id).max().unwrap_or(0) as usize + 1;
+    let mut measurements: Vec<Option<Measurement>> = vec![None; slots];
+    let mut answers = vec![Command::default(); slots];
+    let mut bufs = vec![Command::default(); n];
+    let mut got = vec![0usize; n];
+    let cpu_now = || -> u64 {
+        std::iter::once(std::process::id())
+            .chain(pids.iter().copied())
+            .filter_map(cpu_time_ns)
+            .sum()
+    };
+    let mut started = None;
+    for k in 0..=last {
+        if k == warmup {
+            started = Some((Instant::now(), cpu_now()));
+        }
+        let t = k as f64 * h;
+        let t0 = Instant::now();
+        for (id, link) in &mut links {
+            let m = plant.measure(*id).expect("a robot of the scenario");
+            let leader = plant
+                .robot(*id)
+                .and_then(|r| r.link)
+                .map_or(u32::MAX, |l| l.leader);
+            let (has, sep, bear) = m
+                .sensed
+                .map_or((0, 0.0, 0.0), |s| (1, s.separation, s.bearing));
+            let slot = RobotMeasurement {
+                active: 1,
+                has_leader: has,
+                leader,
+                next_leader: leader,
+                x_m: m.own.x,
+                y_m: m.own.y,
+                theta_rad: m.own.theta,
+                v_mps: m.own.v,
+                w_radps: m.own.w,
+                separation_m: sep,
+                bearing_rad: bear,
+            };
+            measurements[*id as usize] = Some(m);
+            link.send(&Frame { tick: k, slot })?;
+        }
+        // Every command of tick k: blocking reads in turn, or polls across all sockets.
+        if mode == WaitMode::Block {
+            for (i, (_, link)) in links.iter_mut().enumerate() {
+                bufs[i] = link.recv::<Command>()?;
+            }
+        } else {
+            got.iter_mut().for_each(|g| *g = 0);
+            let mut missing = n;
+            let start = Instant::now();
+            let mut spins = 0u32;
+            while missing > 0 {
+                for (i, (_, link)) in links.iter_mut().enumerate() {
+                    let size = std::mem::size_of::<Command>();
+                    if got[i] < size && link.poll_into(as_bytes_mut(&mut bufs[i]), &mut got[i])? {
+                        missing -= 1;
+                    }
+                }
+                if missing > 0 {
+                    backoff(mode, start, &mut spins);
+                }
+            }
+        }
+        if k >= warmup {
+            latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
+        }
+        for c in &bufs {
+            if c.tick != k {
+                return Err(anyhow!(
+                    "robot {} answered tick {} during tick {k}",
+                    c.robot,
+                    c.tick
+                ));
+            }
+            answers[c.robot as usize] = *c;
+        }
+        for (id, _) in &links {
+            let c = &answers[*id as usize];
+            let m = measurements[*id as usize].as_ref().expect("measured");
+            if let Some(row) = plant.row(k, t, *id, m, [c.u_r_v, c.u_l_v], c.e) {
+                log.push(&row)?;
+            }
+        }
+        if k < last {
+            plant.step(t, h, |id| {
+                let c = &answers[id as usize];
+                Vector2::new(c.u_r_v, c.u_l_v)
+            });
+        }
+    }
+    let (wall_s, cpu_s) = started.map_or((0.0, 0.0), |(t0, c0)| {
+        (
+            t0.elapsed().as_secs_f64(),
+            cpu_now().saturating_sub(c0) as f64 * 1e-9,
+        )
+    });
+    log.finish()?;
+    for (_, link) in &mut links {
+        let _ = link.send(&Frame {
+            tick: STOP_TICK,
+            slot: RobotMeasurement::default(),
+        });
+    }
+    for c in &mut children {
+        c.wait_for(Duration::from_secs(3));
+        c.shutdown(Duration::from_secs(1));
+    }
+    Ok(BenchReport {
+        warmup_ticks: warmup,
+        ticks: last + 1 - warmup,
+        latency_ns: [
+            latency.value_at_quantile(0.5),
+            latency.value_at_quantile(0.9),
+            latency.value_at_quantile(0.99),
+            latency.value_at_quantile(0.999),
+            latency.max(),
+        ],
+        wall_s,
+        cpu_s,
+    })
+}
+
+/// Flags of the hidden `bench-uds-agent` subcommand: one agent of the socket baseline.
+#[derive(Clone, Debug, clap::Args)]
+pub struct UdsAgentArgs {
+    /// Directory of the sockets.
+    #[arg(long)]
+    pub dir: PathBuf,
+    /// Scenario file.
+    #[arg(long)]
+    pub scenario: String,
+    /// Robot id.
+    #[arg(long)]
+    pub robot: u32,
+    /// Wait mode.
+    #[arg(long)]
+    pub wait: WaitMode,
+}
+
+/// One agent of the socket baseline: the same controller code as the `agent` process.
+pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let spec = scenario
+        .robot(args.robot)
+        .ok_or_else(|| anyhow!("no robot {}", args.robot))?
+        .clone();
+    let mode = args.wait;
+    let mut controller = build_controller(&scenario, &spec);
+    // Links: bind for the followers, connect to the leader, accept the followers, then the plant.
+    let me = UnixListener::bind(sock(&args.dir, &format!("robot-{}", args.robot)))?;
+    let mut leader = match spec.leader {
+        Some(l) => {
+            let path = sock(&args.dir, &format!("robot-{l}"));
+            let start = Instant::now();
+            let s = loop {
+                match UnixStream::connect(&path) {
+                    Ok(s) => break s,
+                    Err(_) if start.elapsed() < Duration::from_secs(10) => {
+                        std::thread::sleep(Duration::from_millis(1))
+                    }
+                    Err(e) => return Err(anyhow!("cannot reach robot {l}: {e}")),
+                }
+            };
+            Some(Link::new(s, mode)?)
+        }
+        None => None,
+    };
+    let mut followers = Vec::new();
+    for _ in scenario.followers_of(args.robot) {
+        let (s, _) = me.accept()?;
+        followers.push(Link::new(s, mode)?);
+    }
+    let mut plant = UnixStream::connect(sock(&args.dir, "plant"))?;
+    plant.write_all(&args.robot.to_le_bytes())?;
+    let mut plant = Link::new(plant, mode)?;
+    loop {
+        let f: Frame = plant.recv()?;
+        if f.tick == STOP_TICK {
+            return Ok(());
+        }
+        let s = f.slot;
+        let m = Measurement {
+            own: OwnMeasurement {
+                x: s.x_m,
+                y: s.y_m,
+                theta: s.theta_rad,
+                v: s.v_mps,
+                w: s.w_radps,
+            },
+            sensed: (s.has_leader != 0).then_some(Sensed {
+                separation: s.separation_m,
+                bearing: s.bearing_rad,
+            }),
+        };
+        let share = LinkShare {
+            tick: f.tick,
+            robot: args.robot,
+            _pad: 0,
+            v_mps: s.v_mps,
+            w_radps: s.w_radps,
+            theta_rad: s.theta_rad,
+        };
+        for link in &mut followers {
+            link.send(&share)?;
+        }
+        let from_leader = match &mut leader {
+            Some(l) => {
+                let sh: LinkShare = l.recv()?;
+                Some(LeaderShare {
+                    v: sh.v_mps,
+                    w: sh.w_radps,
+                    theta: sh.theta_rad,
+                })
+            }
+            None => None,
+        };
+        let out = controller.step(&Observation::new(
+            f.tick,
+            f.tick as f64 * scenario.step,
+            &m,
+            from_leader,
+        ))?;
+        let d = out.diagnostics;
+        plant.send(&Command {
+            tick: f.tick,
+            robot: args.robot,
+            kind: 0,
+            pid: std::process::id(),
+            schema: bus_types::SCHEMA_VERSION,
+            u_r_v: out.u[0],
+            u_l_v: out.u[1],
+            e: d.e,
+            vc: d.vc,
+            w1_norm: d.w1_norm,
+            w2_norm: d.w2_norm,
+            rho_hat: d.rho_hat,
+        })?;
+    }
+}
