@@ -20,13 +20,19 @@ pub enum WaitMode {
     /// Poll the subscriber, yielding the CPU between polls; no notifications are sent. 100 % CPU
     /// on every core while running, also between paced ticks.
     Spin,
-    /// Poll with yields for up to [`SPIN_BUDGET`], then poll with short naps: as fast as `Spin`
+    /// Poll with yields for up to `budget_us` µs, then poll with short naps: as fast as `Spin`
     /// in a running lockstep, nearly idle while a run is paced or paused. No notifications.
-    SpinNap,
+    SpinNap {
+        /// How long a wait polls with yields before it naps, in µs.
+        budget_us: u32,
+    },
 }
 
-/// How long a [`WaitMode::SpinNap`] wait polls with yields before it naps.
-pub const SPIN_BUDGET: Duration = Duration::from_millis(1);
+/// The spin budget of [`WaitPolicy::Auto`] per process beyond each core: a process may wait its
+/// turn on a shared core this long in a running lockstep, so the budget grows with the
+/// oversubscription (measured: with 17 processes on 2 cores a 1 ms budget already naps in
+/// busy ticks and costs 25 % on the median).
+pub const SPIN_BUDGET_PER_SHARE: Duration = Duration::from_millis(1);
 
 /// The nap between polls of a [`WaitMode::SpinNap`] wait past its budget.
 pub const NAP: Duration = Duration::from_micros(50);
@@ -40,17 +46,23 @@ pub const BLOCK_ONE_CORE_MAX_PROCESSES: usize = 17;
 pub enum WaitPolicy {
     /// Always this mode.
     Fixed(WaitMode),
-    /// [`WaitMode::SpinNap`]: polling with yields is the fastest lockstep at every size measured
-    /// (1 to 64 robots on 2 cores), and the naps keep an idle or paced run off the CPU.
+    /// [`WaitMode::SpinNap`] with a spin budget of [`SPIN_BUDGET_PER_SHARE`] times
+    /// `ceil(processes / cores)`: polling with yields is the fastest lockstep at every size
+    /// measured (1 to 64 robots on 2 cores), and the naps keep an idle or paced run off the CPU.
     Auto,
 }
 
 impl WaitPolicy {
     /// The mode for `processes` processes on `cores` cores.
-    pub fn resolve(self, _processes: usize, _cores: usize) -> WaitMode {
+    pub fn resolve(self, processes: usize, cores: usize) -> WaitMode {
         match self {
             Self::Fixed(m) => m,
-            Self::Auto => WaitMode::SpinNap,
+            Self::Auto => {
+                let shares = processes.div_ceil(cores.max(1)).max(1) as u32;
+                WaitMode::SpinNap {
+                    budget_us: SPIN_BUDGET_PER_SHARE.as_micros() as u32 * shares,
+                }
+            }
         }
     }
 }
@@ -63,6 +75,21 @@ pub enum Placement {
     /// All on one core: in block mode a wake-up is then a context switch, not a cross-core
     /// interrupt.
     OneCore,
+}
+
+impl WaitMode {
+    /// Whether waiting needs notifications (an event listener).
+    pub fn notifies(self) -> bool {
+        self == Self::Block
+    }
+
+    /// For spin-nap, how long a wait spins before it naps.
+    pub fn spin_budget(self) -> Option<Duration> {
+        match self {
+            Self::SpinNap { budget_us } => Some(Duration::from_micros(budget_us.into())),
+            _ => None,
+        }
+    }
 }
 
 impl Placement {
@@ -81,11 +108,13 @@ impl FromStr for WaitPolicy {
         match s {
             "block" => Ok(Self::Fixed(WaitMode::Block)),
             "spin" => Ok(Self::Fixed(WaitMode::Spin)),
-            "spin-nap" => Ok(Self::Fixed(WaitMode::SpinNap)),
             "auto" => Ok(Self::Auto),
-            _ => Err(format!(
-                "unknown wait policy `{s}` (known: block, spin, auto)"
-            )),
+            _ => match s.strip_prefix("spin-nap:").map(str::parse::<u32>) {
+                Some(Ok(budget_us)) => Ok(Self::Fixed(WaitMode::SpinNap { budget_us })),
+                _ => Err(format!(
+                    "unknown wait policy `{s}` (known: block, spin, auto)"
+                )),
+            },
         }
     }
 }
@@ -96,7 +125,8 @@ impl FromStr for WaitMode {
         match s.parse::<WaitPolicy>()? {
             WaitPolicy::Fixed(m) => Ok(m),
             WaitPolicy::Auto => Err(
-                "a process needs a resolved wait mode (block, spin or spin-nap), not auto".into(),
+                "a process needs a resolved wait mode (block, spin or spin-nap:US), not auto"
+                    .into(),
             ),
         }
     }
@@ -104,11 +134,11 @@ impl FromStr for WaitMode {
 
 impl std::fmt::Display for WaitMode {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Self::Block => "block",
-            Self::Spin => "spin",
-            Self::SpinNap => "spin-nap",
-        })
+        match self {
+            Self::Block => f.write_str("block"),
+            Self::Spin => f.write_str("spin"),
+            Self::SpinNap { budget_us } => write!(f, "spin-nap:{budget_us}"),
+        }
     }
 }
 
@@ -172,7 +202,9 @@ impl Waiter {
                         continue;
                     }
                     // From the budget on, a spin-nap wait naps between polls.
-                    napping = self.mode == WaitMode::SpinNap && start.elapsed() >= SPIN_BUDGET;
+                    if let WaitMode::SpinNap { budget_us } = self.mode {
+                        napping = start.elapsed() >= Duration::from_micros(budget_us.into());
+                    }
                 }
             }
             if last_idle.elapsed() >= IDLE_CHECK {
@@ -180,5 +212,41 @@ impl Waiter {
                 last_idle = Instant::now();
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn auto_spins_longer_the_more_processes_share_a_core() {
+        let budget = |p, c| WaitPolicy::Auto.resolve(p, c).spin_budget().unwrap();
+        assert_eq!(budget(2, 2), Duration::from_millis(1));
+        assert_eq!(budget(4, 2), Duration::from_millis(2));
+        assert_eq!(budget(33, 2), Duration::from_millis(17));
+    }
+
+    #[test]
+    fn modes_print_as_they_parse() {
+        for m in [
+            WaitMode::Block,
+            WaitMode::Spin,
+            WaitMode::SpinNap { budget_us: 250 },
+        ] {
+            assert_eq!(m.to_string().parse::<WaitMode>(), Ok(m));
+        }
+        assert!("auto".parse::<WaitMode>().is_err());
+        assert!("fast"
+            .parse::<WaitPolicy>()
+            .unwrap_err()
+            .contains("known: block, spin, auto"));
+    }
+
+    #[test]
+    fn block_keeps_small_simulations_on_one_core() {
+        assert_eq!(Placement::of(WaitMode::Block, 4), Placement::OneCore);
+        assert_eq!(Placement::of(WaitMode::Block, 33), Placement::Spread);
+        assert_eq!(Placement::of(WaitMode::Spin, 4), Placement::Spread);
     }
 }

@@ -179,6 +179,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut results = Vec::new();
     let started = Instant::now();
+    let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     for &n in &args.robots {
         let scenario = scenario_for(n, args.ticks, args.warmup)?;
         let scenario_file = work.join(format!("scenario-{n}.toml"));
@@ -196,12 +197,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                 let mode = policy.map(|p| p.resolve(n as usize + 1, cores));
                 let mut reports = Vec::new();
                 for r in 0..args.repeat {
-                    eprint!(
-                        "\rbench: {transport:<10} {wait_name:<5} N = {n:<3} run {}/{}  ({:.0} s)   ",
-                        r + 1,
-                        args.repeat,
-                        started.elapsed().as_secs_f64()
-                    );
+                    if tty {
+                        eprint!(
+                            "\rbench: {transport:<10} {wait_name:<5} N = {n:<3} run {}/{}  ({:.0} s)   ",
+                            r + 1,
+                            args.repeat,
+                            started.elapsed().as_secs_f64()
+                        );
+                    }
                     let dir = work.join(format!("{transport}-{wait_name}-{n}-{r}"));
                     std::fs::create_dir_all(&dir)?;
                     let report = match (transport.as_str(), mode) {
@@ -230,7 +233,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
         }
     }
     eprintln!(
-        "\rbench: {} configurations in {:.0} s{:30}",
+        "{}bench: {} configurations in {:.0} s{:30}",
+        if tty { "\r" } else { "" },
         results.len(),
         started.elapsed().as_secs_f64(),
         ""

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 use agents::{build_controller, LeaderShare, Observation, Scenario};
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
-use bus_types::wait::{WaitMode, NAP, SPIN_BUDGET};
+use bus_types::wait::{WaitMode, NAP};
 use bus_types::{Command, LinkShare, RobotMeasurement};
 use nalgebra::Vector2;
 use plant::log::TrajectoryWriter;
@@ -99,24 +99,45 @@ impl Link {
     fn recv<T: Wire>(&mut self) -> anyhow::Result<T> {
         let mut v = T::default();
         let mut got = 0;
-        let start = Instant::now();
-        let mut spins = 0u32;
+        let mut backoff = Backoff::new(self.mode);
         loop {
             if self.poll_into(as_bytes_mut(&mut v), &mut got)? {
                 return Ok(v);
             }
-            backoff(self.mode, start, &mut spins);
+            backoff.pause();
         }
     }
 }
 
-/// Between two polls: yield, or nap once a spin-nap wait is past its budget.
-fn backoff(mode: WaitMode, start: Instant, spins: &mut u32) {
-    *spins = spins.wrapping_add(1);
-    if mode == WaitMode::SpinNap && spins.is_multiple_of(64) && start.elapsed() >= SPIN_BUDGET {
-        std::thread::sleep(NAP);
-    } else {
+/// What happens between two polls of one wait: yields, then, for a spin-nap wait past its
+/// budget, naps (the clock is read every 64 polls, as in [`bus_types::wait::Waiter`]).
+struct Backoff {
+    budget: Option<Duration>,
+    start: Instant,
+    spins: u32,
+    napping: bool,
+}
+
+impl Backoff {
+    fn new(mode: WaitMode) -> Self {
+        Self {
+            budget: mode.spin_budget(),
+            start: Instant::now(),
+            spins: 0,
+            napping: false,
+        }
+    }
+
+    fn pause(&mut self) {
+        if self.napping {
+            std::thread::sleep(NAP);
+            return;
+        }
         std::thread::yield_now();
+        self.spins = self.spins.wrapping_add(1);
+        if self.spins.is_multiple_of(64) {
+            self.napping = self.budget.is_some_and(|b| self.start.elapsed() >= b);
+        }
     }
 }
 
@@ -222,8 +243,7 @@ pub fn run(
         } else {
             got.iter_mut().for_each(|g| *g = 0);
             let mut missing = n;
-            let start = Instant::now();
-            let mut spins = 0u32;
+            let mut backoff = Backoff::new(mode);
             while missing > 0 {
                 for (i, (_, link)) in links.iter_mut().enumerate() {
                     let size = std::mem::size_of::<Command>();
@@ -232,7 +252,7 @@ pub fn run(
                     }
                 }
                 if missing > 0 {
-                    backoff(mode, start, &mut spins);
+                    backoff.pause();
                 }
             }
         }

@@ -72,7 +72,7 @@ fn listener(
 ) -> anyhow::Result<Option<iceoryx2::port::listener::Listener<ipc::Service>>> {
     Ok(match wait {
         WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
-        WaitMode::Spin | WaitMode::SpinNap => None,
+        WaitMode::Spin | WaitMode::SpinNap { .. } => None,
     })
 }
 

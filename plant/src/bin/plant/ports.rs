@@ -62,7 +62,7 @@ impl Ports {
                     .map_err(bus_err)
                     .context("cannot create the command listener")?,
             ),
-            WaitMode::Spin | WaitMode::SpinNap => None,
+            WaitMode::Spin | WaitMode::SpinNap { .. } => None,
         };
         let control_rx = control
             .subscriber_builder()
