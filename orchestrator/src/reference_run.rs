@@ -5,7 +5,7 @@
 
 use agents::{build_controller, ControlError, Controller, LeaderShare, Observation, Scenario};
 use nalgebra::Vector2;
-use plant::log::TrajectoryRow;
+use plant::log::{AdaptationRow, TrajectoryRow};
 use plant::{Measurement, Plant};
 
 /// A whole run in one process.
@@ -46,7 +46,18 @@ impl ReferenceRun {
     /// Returns whether there are more ticks.
     pub fn step(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<bool, ControlError> {
         self.measure();
-        self.control(rows)?;
+        self.control(rows, None)?;
+        Ok(self.integrate())
+    }
+
+    /// [`step`](Self::step), also appending each robot's adaptive estimates to `nn`.
+    pub fn step_logged(
+        &mut self,
+        rows: &mut Vec<TrajectoryRow>,
+        nn: &mut Vec<AdaptationRow>,
+    ) -> Result<bool, ControlError> {
+        self.measure();
+        self.control(rows, Some(nn))?;
         Ok(self.integrate())
     }
 
@@ -58,8 +69,12 @@ impl ReferenceRun {
     }
 
     /// Steps 2 and 3 of tick `k`: each controller computes `u_k` and updates its own state; the
-    /// rows of tick `k` are appended to `rows`.
-    pub fn control(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<(), ControlError> {
+    /// rows of tick `k` are appended to `rows` (and the adaptive estimates to `nn`).
+    pub fn control(
+        &mut self,
+        rows: &mut Vec<TrajectoryRow>,
+        mut nn: Option<&mut Vec<AdaptationRow>>,
+    ) -> Result<(), ControlError> {
         let k = self.tick;
         let t = k as f64 * self.scenario.step;
         for (id, controller) in &mut self.controllers {
@@ -77,6 +92,17 @@ impl ReferenceRun {
                 self.plant
                     .row(k, t, *id, &m, [out.u[0], out.u[1]], out.diagnostics.e),
             );
+            if let Some(nn) = nn.as_deref_mut() {
+                let d = &out.diagnostics;
+                nn.push(AdaptationRow {
+                    tick: k,
+                    t,
+                    robot: *id,
+                    w1_norm: d.w1_norm,
+                    w2_norm: d.w2_norm,
+                    rho_hat: d.rho_hat,
+                });
+            }
         }
         Ok(())
     }

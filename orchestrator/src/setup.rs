@@ -107,6 +107,24 @@ impl OutDir {
         self.dir.join("summary.json")
     }
 
+    /// `DIR/adaptation.csv`.
+    pub fn adaptation(&self) -> PathBuf {
+        self.dir.join("adaptation.csv")
+    }
+
+    /// Opens `trajectory.csv` and `adaptation.csv` for writing.
+    pub fn run_log(&self) -> anyhow::Result<plant::log::RunLog<std::io::BufWriter<std::fs::File>>> {
+        let open = |p: PathBuf| {
+            std::fs::File::create(&p)
+                .map(std::io::BufWriter::new)
+                .with_context(|| format!("cannot create {}", p.display()))
+        };
+        Ok(plant::log::RunLog::new(
+            open(self.trajectory())?,
+            open(self.adaptation())?,
+        )?)
+    }
+
     /// `DIR/scenario.toml`.
     pub fn scenario(&self) -> PathBuf {
         self.dir.join("scenario.toml")

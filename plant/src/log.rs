@@ -47,20 +47,63 @@ impl TrajectoryRow {
     }
 }
 
-/// Writes `trajectory.csv` in whole lines: rows are buffered and handed to the file only as
+/// A row of one of the run's CSV files.
+pub trait CsvRow {
+    /// Appends the row and its newline to `out`.
+    fn write_csv(&self, out: &mut Vec<u8>);
+}
+
+impl CsvRow for TrajectoryRow {
+    fn write_csv(&self, out: &mut Vec<u8>) {
+        TrajectoryRow::write_csv(self, out)
+    }
+}
+
+/// The header line of `adaptation.csv`, without the newline.
+pub const ADAPTATION_HEADER: &str = "tick,t,robot,w1_norm,w2_norm,rho_hat";
+
+/// One row of `adaptation.csv`: a robot's adaptive estimates after tick `k` (SPEC section 5),
+/// for the plots (not part of SPEC's log).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptationRow {
+    /// Tick `k`.
+    pub tick: u64,
+    /// `t_k`, in s.
+    pub t: f64,
+    /// Robot id.
+    pub robot: u32,
+    /// `|W1_hat|_2`.
+    pub w1_norm: f64,
+    /// `|W2_hat|_2`.
+    pub w2_norm: f64,
+    /// `rho_hat`.
+    pub rho_hat: f64,
+}
+
+impl CsvRow for AdaptationRow {
+    fn write_csv(&self, out: &mut Vec<u8>) {
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{}",
+            self.tick, self.t, self.robot, self.w1_norm, self.w2_norm, self.rho_hat
+        );
+    }
+}
+
+/// Writes a CSV file in whole lines: rows are buffered and handed to the writer only as
 /// complete lines, so a log cut short by a crash or Ctrl-C still parses.
-pub struct TrajectoryWriter<W: Write> {
+pub struct CsvLog<W: Write> {
     out: W,
     buf: Vec<u8>,
 }
 
-/// Buffered bytes after which [`TrajectoryWriter::push`] writes them out.
+/// Buffered bytes after which [`CsvLog::push`] writes them out.
 const FLUSH_AT: usize = 1 << 16;
 
-impl<W: Write> TrajectoryWriter<W> {
-    /// Starts a log on `out` by writing the header.
-    pub fn new(mut out: W) -> io::Result<Self> {
-        writeln!(out, "{TRAJECTORY_HEADER}")?;
+impl<W: Write> CsvLog<W> {
+    /// Starts a log on `out` by writing `header`.
+    pub fn new(mut out: W, header: &str) -> io::Result<Self> {
+        writeln!(out, "{header}")?;
         Ok(Self {
             out,
             buf: Vec::with_capacity(2 * FLUSH_AT),
@@ -68,7 +111,7 @@ impl<W: Write> TrajectoryWriter<W> {
     }
 
     /// Adds one row.
-    pub fn push(&mut self, row: &TrajectoryRow) -> io::Result<()> {
+    pub fn push(&mut self, row: &impl CsvRow) -> io::Result<()> {
         row.write_csv(&mut self.buf);
         if self.buf.len() >= FLUSH_AT {
             self.flush()?;
@@ -87,6 +130,37 @@ impl<W: Write> TrajectoryWriter<W> {
     pub fn finish(mut self) -> io::Result<W> {
         self.flush()?;
         Ok(self.out)
+    }
+}
+
+/// The two logs of a run: `trajectory.csv` (SPEC section 8) and `adaptation.csv`.
+pub struct RunLog<W: Write> {
+    /// `trajectory.csv`.
+    pub trajectory: CsvLog<W>,
+    /// `adaptation.csv`.
+    pub adaptation: CsvLog<W>,
+}
+
+impl<W: Write> RunLog<W> {
+    /// Starts both logs.
+    pub fn new(trajectory: W, adaptation: W) -> io::Result<Self> {
+        Ok(Self {
+            trajectory: CsvLog::new(trajectory, TRAJECTORY_HEADER)?,
+            adaptation: CsvLog::new(adaptation, ADAPTATION_HEADER)?,
+        })
+    }
+
+    /// Adds one robot's rows of one tick.
+    pub fn push(&mut self, row: &TrajectoryRow, nn: &AdaptationRow) -> io::Result<()> {
+        self.trajectory.push(row)?;
+        self.adaptation.push(nn)
+    }
+
+    /// Flushes both.
+    pub fn finish(self) -> io::Result<()> {
+        self.trajectory.finish()?;
+        self.adaptation.finish()?;
+        Ok(())
     }
 }
 
@@ -206,4 +280,49 @@ mod tests {
         assert_eq!(back, vec![row, leader]);
         assert_eq!(back[0].state.v.to_bits(), (-0.0f64).to_bits());
     }
+}
+
+/// Parses the text of an `adaptation.csv` back into rows.
+pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h == ADAPTATION_HEADER => {}
+        other => {
+            return Err(ParseError {
+                line: 1,
+                problem: format!(
+                    "header is `{}`, expected `{ADAPTATION_HEADER}`",
+                    other.map_or("", |(_, h)| h)
+                ),
+            })
+        }
+    }
+    lines
+        .map(|(i, line)| {
+            let bad = |problem: String| ParseError {
+                line: i + 1,
+                problem,
+            };
+            let c: Vec<&str> = line.split(',').collect();
+            if c.len() != 6 {
+                return Err(bad(format!("{} cells, expected 6", c.len())));
+            }
+            let num = |j: usize| -> Result<f64, ParseError> {
+                c[j].parse::<f64>()
+                    .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, c[j])))
+            };
+            Ok(AdaptationRow {
+                tick: c[0]
+                    .parse()
+                    .map_err(|e| bad(format!("tick `{}`: {e}", c[0])))?,
+                t: num(1)?,
+                robot: c[2]
+                    .parse()
+                    .map_err(|e| bad(format!("robot `{}`: {e}", c[2])))?,
+                w1_norm: num(3)?,
+                w2_norm: num(4)?,
+                rho_hat: num(5)?,
+            })
+        })
+        .collect()
 }

@@ -288,11 +288,10 @@ fn iceoryx2(
 /// voltages, the span the plant times in the co-simulation.
 fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<BenchReport> {
     let mut run = ReferenceRun::new(scenario);
-    let mut log = plant::log::TrajectoryWriter::new(std::io::BufWriter::new(
-        std::fs::File::create(dir.join("trajectory.csv"))?,
-    ))?;
+    let mut log = crate::setup::OutDir::create(dir)?.run_log()?;
     let mut latency = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
     let mut rows = Vec::new();
+    let mut nn = Vec::new();
     let me = std::process::id();
     let mut started = None;
     loop {
@@ -301,14 +300,15 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
             started = Some((Instant::now(), cpu_time_ns(me).unwrap_or(0)));
         }
         rows.clear();
+        nn.clear();
         run.measure();
         let t0 = Instant::now();
-        run.control(&mut rows)?;
+        run.control(&mut rows, Some(&mut nn))?;
         if k >= warmup {
             latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
         }
-        for r in &rows {
-            log.push(r)?;
+        for (r, n) in rows.iter().zip(&nn) {
+            log.push(r, n)?;
         }
         if !run.integrate() {
             break;

@@ -22,7 +22,7 @@ use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::wait::{WaitMode, NAP};
 use bus_types::{Command, LinkShare, RobotMeasurement};
 use nalgebra::Vector2;
-use plant::log::TrajectoryWriter;
+use plant::log::AdaptationRow;
 use plant::{Measurement, OwnMeasurement, Sensed};
 
 use crate::children::{ChildProcess, Role};
@@ -187,9 +187,7 @@ pub fn run(
     let last = scenario
         .last_tick()
         .ok_or_else(|| anyhow!("a benchmark needs a finite duration"))?;
-    let mut log = TrajectoryWriter::new(std::io::BufWriter::new(std::fs::File::create(
-        dir.join("trajectory.csv"),
-    )?))?;
+    let mut log = crate::setup::OutDir::create(dir)?.run_log()?;
     let mut latency = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
     let n = links.len();
     let slots = links.iter().map(|(id, _)| *id).max().unwrap_or(0) as usize + 1;
@@ -273,7 +271,15 @@ pub fn run(
             let c = &answers[*id as usize];
             let m = measurements[*id as usize].as_ref().expect("measured");
             if let Some(row) = plant.row(k, t, *id, m, [c.u_r_v, c.u_l_v], c.e) {
-                log.push(&row)?;
+                let nn = AdaptationRow {
+                    tick: k,
+                    t,
+                    robot: *id,
+                    w1_norm: c.w1_norm,
+                    w2_norm: c.w2_norm,
+                    rho_hat: c.rho_hat,
+                };
+                log.push(&row, &nn)?;
             }
         }
         if k < last {

@@ -1,14 +1,11 @@
 //! `orchestrator simulate`: the single-process reference run.
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::PathBuf;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use anyhow::Context as _;
-use plant::log::TrajectoryWriter;
 
 use crate::progress::{Pacing, Progress};
 use crate::reference_run::ReferenceRun;
@@ -43,11 +40,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     let out = OutDir::create(&args.out)?;
     out.write_scenario(&scenario)?;
     let path = out.trajectory();
-    let file = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-    let mut log = TrajectoryWriter::new(BufWriter::new(file))?;
+    let mut log = out.run_log()?;
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(&scenario);
     let mut rows = Vec::new();
+    let mut nn = Vec::new();
     let interrupted = Arc::new(AtomicBool::new(false));
     {
         let flag = interrupted.clone();
@@ -63,9 +60,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
             std::thread::sleep(p.until(run.tick()));
         }
         rows.clear();
-        let more = run.step(&mut rows)?;
-        for row in &rows {
-            log.push(row)?;
+        nn.clear();
+        let more = run.step_logged(&mut rows, &mut nn)?;
+        for (row, n) in rows.iter().zip(&nn) {
+            log.push(row, n)?;
             summary.push(row);
         }
         if run.tick().is_multiple_of(64) {

@@ -15,7 +15,7 @@ use bus_types::{
 };
 use iceoryx2::prelude::PortFactory as _;
 use nalgebra::Vector2;
-use plant::log::TrajectoryWriter;
+use plant::log::{AdaptationRow, RunLog};
 use plant::{slot_pose, Friction, LeaderLink, Measurement, Plant, PlantConfig, Pose};
 
 use crate::ports::{bus_err, Ports};
@@ -153,6 +153,7 @@ pub fn run(
     names: &ServiceNames,
     config: &PlantConfig,
     log_path: &Path,
+    adaptation_path: &Path,
     settings: Settings,
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
@@ -166,9 +167,12 @@ pub fn run(
     }
     let bus = Bus::new(names.clone(), &names.plant_node())?;
     let ports = Ports::open(&bus, settings.wait)?;
-    let file =
-        File::create(log_path).with_context(|| format!("cannot create {}", log_path.display()))?;
-    let log = TrajectoryWriter::new(BufWriter::new(file))?;
+    let open = |p: &Path| {
+        File::create(p)
+            .map(BufWriter::new)
+            .with_context(|| format!("cannot create {}", p.display()))
+    };
+    let log = RunLog::new(open(log_path)?, open(adaptation_path)?)?;
     let plant = config.plant();
     let ids: Vec<u32> = plant.ids().collect();
     ports.status(0, phase::STARTING, 0, ids.len());
@@ -271,7 +275,7 @@ struct Lockstep<'a> {
     permit: u64,
     /// The tick being worked on.
     tick: u64,
-    log: TrajectoryWriter<BufWriter<File>>,
+    log: RunLog<BufWriter<File>>,
     bench: Option<Bench>,
 }
 
@@ -391,8 +395,16 @@ impl Lockstep<'_> {
                     answers[id as usize].as_ref().expect("answered"),
                 );
                 if let Some(row) = self.plant.row(k, t, id, m, [c.u_r_v, c.u_l_v], c.e) {
+                    let nn = AdaptationRow {
+                        tick: k,
+                        t,
+                        robot: id,
+                        w1_norm: c.w1_norm,
+                        w2_norm: c.w2_norm,
+                        rho_hat: c.rho_hat,
+                    };
                     self.log
-                        .push(&row)
+                        .push(&row, &nn)
                         .context("cannot write the trajectory log")?;
                 }
             }

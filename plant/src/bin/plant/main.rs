@@ -34,6 +34,10 @@ struct Args {
     /// Where to write the trajectory log (SPEC section 8).
     #[arg(long, value_name = "FILE")]
     log: PathBuf,
+    /// Where to write the adaptive estimates of every robot and tick [default: adaptation.csv
+    /// beside --log].
+    #[arg(long, value_name = "FILE")]
+    adaptation_log: Option<PathBuf>,
     /// How to wait for samples: block (events) or spin (poll and yield); every process of a
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
@@ -91,6 +95,10 @@ fn run(args: &Args) -> anyhow::Result<u8> {
         &ServiceNames::new(&args.sim),
         &config,
         &args.log,
+        &args
+            .adaptation_log
+            .clone()
+            .unwrap_or_else(|| args.log.with_file_name("adaptation.csv")),
         settings,
         bench,
         &stop,
