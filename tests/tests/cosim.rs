@@ -62,6 +62,10 @@ fn spawn_matches_simulate(scenario: &str, duration: &str, wait: &str) {
         read(&reference.join("summary.json")),
         read(&cosim.join("summary.json"))
     );
+    assert!(
+        read(&reference.join("adaptation.csv")) == read(&cosim.join("adaptation.csv")),
+        "adaptation.csv differs from simulate's"
+    );
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
 }
 
