@@ -35,6 +35,8 @@ pub enum Command {
     AddFollower(AddFollowerArgs),
     /// Remove a robot from a running simulation at a tick boundary.
     Remove(RemoveArgs),
+    /// Draw a run's figures (PNG and SVG) into DIR/plots/ from DIR/trajectory.csv.
+    Plot(PlotArgs),
     /// Measure how errors grow from link to link in generated formations; writes
     /// docs/string-stability.md.
     StringStability(StringStabilityArgs),
@@ -44,4 +46,12 @@ pub enum Command {
     /// One agent of the Unix-socket baseline (started by `bench`).
     #[command(hide = true)]
     BenchUdsAgent(UdsAgentArgs),
+}
+
+/// Flags of `plot`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PlotArgs {
+    /// A run's output directory (of `simulate` or `spawn`).
+    #[arg(value_name = "DIR")]
+    pub dir: std::path::PathBuf,
 }

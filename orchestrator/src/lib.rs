@@ -8,6 +8,7 @@ pub mod cli;
 pub mod command;
 pub mod exit_codes;
 pub mod membership;
+pub mod plot;
 pub mod progress;
 pub mod reference_run;
 pub mod setup;

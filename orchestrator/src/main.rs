@@ -27,6 +27,10 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Simulate(args) => {
             let outcome = command::simulate::run(&args)?;
             print!("{}", outcome.summary.table());
+            if args.plot {
+                orchestrator::plot::plot_dir(&args.out)?;
+                println!("figures in {}", args.out.join("plots").display());
+            }
             if outcome.interrupted {
                 eprintln!(
                     "interrupted after tick {}; log kept in {}",
@@ -40,6 +44,11 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
         }
         Command::AddFollower(args) => tool_result(command::tool::add_follower(&args)?),
         Command::Remove(args) => tool_result(command::tool::remove(&args)?),
+        Command::Plot(args) => {
+            let files = orchestrator::plot::plot_dir(&args.dir)?;
+            println!("wrote {} figures into {}", files.len(), args.dir.join("plots").display());
+            Ok(exit_codes::OK)
+        }
         Command::StringStability(args) => {
             let path = command::string_stability::run(&args)?;
             println!("wrote {}", path.display());
@@ -61,6 +70,10 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             let outcome = command::spawn::run(&args)?;
             if let Some(s) = &outcome.summary {
                 print!("{}", s.table());
+                if args.plot {
+                    orchestrator::plot::plot_dir(&args.out)?;
+                    println!("figures in {}", args.out.join("plots").display());
+                }
             }
             if outcome.code == exit_codes::OK {
                 println!("{}", outcome.message);

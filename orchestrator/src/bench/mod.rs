@@ -270,6 +270,7 @@ fn iceoryx2(
         tick_timeout: 10.0,
         external: Vec::new(),
         realtime: None,
+        plot: false,
         bin_dir: None,
         bench_out: Some(report_file.clone()),
         warmup,

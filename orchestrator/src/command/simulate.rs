@@ -24,6 +24,9 @@ pub struct SimulateArgs {
     /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
     #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
     pub realtime: Option<f64>,
+    /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
+    #[arg(long)]
+    pub plot: bool,
 }
 
 /// A finished (or interrupted) reference run.

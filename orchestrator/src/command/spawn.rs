@@ -47,6 +47,9 @@ pub struct SpawnArgs {
     /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
     #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
     pub realtime: Option<f64>,
+    /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
+    #[arg(long)]
+    pub plot: bool,
     /// Directory holding the `plant` and `agent` binaries [default: the orchestrator's own].
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,

@@ -1,0 +1,160 @@
+//! What the figures are drawn from: a run directory's logs and resolved scenario.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use agents::reference::{ReferencePose, ReferenceSpec};
+use agents::Scenario;
+use anyhow::{anyhow, Context as _};
+use plant::log::{parse_adaptation, parse_trajectory, AdaptationRow, TrajectoryRow};
+
+/// One robot's logged rows.
+pub struct RobotSeries {
+    /// Robot id.
+    pub id: u32,
+    /// Its leader, if the scenario says.
+    pub leader: Option<u32>,
+    /// Whether its rows carry a formation error.
+    pub follower: bool,
+    /// Its trajectory rows, in tick order.
+    pub rows: Vec<TrajectoryRow>,
+    /// Its adaptation rows, in tick order (empty without `adaptation.csv`).
+    pub nn: Vec<AdaptationRow>,
+}
+
+impl RobotSeries {
+    /// "robot 1 (follower of 0)", "robot 0 (leader)".
+    pub fn label(&self) -> String {
+        match (self.follower, self.leader) {
+            (true, Some(l)) => format!("robot {} (follower of {l})", self.id),
+            (true, None) => format!("robot {} (follower)", self.id),
+            (false, _) => format!("robot {} (leader)", self.id),
+        }
+    }
+}
+
+/// A run's data for plotting.
+pub struct RunData {
+    /// Scenario name (or the directory name).
+    pub name: String,
+    /// Every robot, by id.
+    pub robots: Vec<RobotSeries>,
+    /// The reference path of the leaders, if the scenario is known.
+    pub reference: Vec<(f64, f64)>,
+    /// Last logged time, in s.
+    pub t_end: f64,
+}
+
+impl RunData {
+    /// Reads `DIR/trajectory.csv` (required), `DIR/adaptation.csv` and `DIR/scenario.toml`
+    /// (optional).
+    pub fn read(dir: &Path) -> anyhow::Result<Self> {
+        let path = dir.join("trajectory.csv");
+        let text = std::fs::read_to_string(&path)
+            .with_context(|| format!("cannot read {}", path.display()))?;
+        let rows =
+            parse_trajectory(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        if rows.is_empty() {
+            return Err(anyhow!("{}: the log has no rows to plot", path.display()));
+        }
+        let nn_path = dir.join("adaptation.csv");
+        let nn = match std::fs::read_to_string(&nn_path) {
+            Ok(t) => parse_adaptation(&t).map_err(|e| anyhow!("{}: {e}", nn_path.display()))?,
+            Err(_) => Vec::new(),
+        };
+        let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string()).ok();
+        let mut robots: BTreeMap<u32, RobotSeries> = BTreeMap::new();
+        for r in rows {
+            let e = robots.entry(r.robot).or_insert_with(|| RobotSeries {
+                id: r.robot,
+                leader: scenario.as_ref().and_then(|s| s.robot(r.robot)).and_then(|s| s.leader),
+                follower: false,
+                rows: Vec::new(),
+                nn: Vec::new(),
+            });
+            e.follower |= r.formation.is_some();
+            e.rows.push(r);
+        }
+        for n in nn {
+            if let Some(r) = robots.get_mut(&n.robot) {
+                r.nn.push(n);
+            }
+        }
+        let t_end = robots
+            .values()
+            .filter_map(|r| r.rows.last())
+            .map(|r| r.t)
+            .fold(0.0, f64::max);
+        let reference = scenario
+            .as_ref()
+            .map(|s| reference_path(&s.reference, s.step, t_end))
+            .unwrap_or_default();
+        Ok(Self {
+            name: scenario.map_or_else(
+                || dir.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned()),
+                |s| s.name,
+            ),
+            robots: robots.into_values().collect(),
+            reference,
+            t_end,
+        })
+    }
+}
+
+/// The reference pose `(x_r, y_r)` from 0 to `t_end`, every 10 ticks.
+fn reference_path(spec: &ReferenceSpec, h: f64, t_end: f64) -> Vec<(f64, f64)> {
+    let mut q: ReferencePose = spec.start();
+    let ticks = (t_end / h).round() as u64;
+    let mut out = Vec::with_capacity(ticks as usize / 10 + 2);
+    for k in 0..=ticks {
+        if k % 10 == 0 || k == ticks {
+            out.push((q.x, q.y));
+        }
+        q = spec.advance(q, k as f64 * h, (k + 1) as f64 * h, h);
+    }
+    out
+}
+
+/// At most `max` points of `(x, y)`, keeping each bucket's smallest and largest `y` so that
+/// peaks survive.
+pub fn decimate(points: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    if points.len() <= max || max < 4 {
+        return points.to_vec();
+    }
+    let buckets = max / 2;
+    let size = points.len().div_ceil(buckets);
+    let mut out = Vec::with_capacity(max + 2);
+    for chunk in points.chunks(size) {
+        let (mut lo, mut hi) = (chunk[0], chunk[0]);
+        for p in chunk {
+            if p.1 < lo.1 {
+                lo = *p;
+            }
+            if p.1 > hi.1 {
+                hi = *p;
+            }
+        }
+        if lo.0 <= hi.0 {
+            out.extend([lo, hi]);
+        } else {
+            out.extend([hi, lo]);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimation_keeps_the_peaks() {
+        let pts: Vec<(f64, f64)> = (0..10_000)
+            .map(|i| (i as f64, if i == 4321 { 9.0 } else { (i as f64).sin() }))
+            .collect();
+        let d = decimate(&pts, 500);
+        assert!(d.len() <= 502);
+        assert!(d.iter().any(|p| p.1 == 9.0));
+        assert!(d.windows(2).all(|w| w[0].0 <= w[1].0));
+    }
+}
