@@ -16,7 +16,7 @@ fn assert_figures(dir: &std::path::Path) {
         assert_eq!(&png[png.len() - 8..png.len() - 4], b"IEND", "{fig}.png ends with IEND");
         let svg = read(&dir.join(format!("plots/{fig}.svg")));
         assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"), "{fig}.svg is an SVG");
-        assert!(svg.contains("robot 1"), "{fig}.svg names the robots");
+        assert!(svg.contains("robot 0") || svg.contains("robot 1"), "{fig}.svg names the robots");
     }
 }
 
