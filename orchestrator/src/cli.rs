@@ -37,6 +37,8 @@ pub enum Command {
     Remove(RemoveArgs),
     /// Draw a run's figures (PNG and SVG) into DIR/plots/ from DIR/trajectory.csv.
     Plot(PlotArgs),
+    /// Run the paper's experiments and write DIR/report.md with their figures and metrics.
+    Report(crate::command::report::ReportArgs),
     /// Measure how errors grow from link to link in generated formations; writes
     /// docs/string-stability.md.
     StringStability(StringStabilityArgs),

@@ -46,7 +46,16 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
         Command::Remove(args) => tool_result(command::tool::remove(&args)?),
         Command::Plot(args) => {
             let files = orchestrator::plot::plot_dir(&args.dir)?;
-            println!("wrote {} figures into {}", files.len(), args.dir.join("plots").display());
+            println!(
+                "wrote {} figures into {}",
+                files.len(),
+                args.dir.join("plots").display()
+            );
+            Ok(exit_codes::OK)
+        }
+        Command::Report(args) => {
+            let path = command::report::run(&args)?;
+            println!("wrote {}", path.display());
             Ok(exit_codes::OK)
         }
         Command::StringStability(args) => {

@@ -1,6 +1,7 @@
 //! What a person watching a run sees: a progress bar (finite runs) or a one-line status
-//! (unbounded runs) on stderr with tick, simulated time, robots and ticks per second, and the
-//! wall-clock pacing of `--realtime`. Hidden when stderr is not a terminal.
+//! (unbounded runs) on stderr with tick, simulated time, robots and ticks per second, shown once
+//! a run has lasted a second and only when stdout is a terminal (no bar when output is piped);
+//! and the wall-clock pacing of `--realtime`.
 
 use std::time::{Duration, Instant};
 
@@ -11,7 +12,12 @@ pub struct Progress {
     bar: ProgressBar,
     start: Instant,
     h: f64,
+    shown: std::cell::Cell<bool>,
+    wanted: bool,
 }
+
+/// Runs shorter than this show no progress.
+const SHOW_AFTER: Duration = Duration::from_secs(1);
 
 impl Progress {
     /// A display for a run of `last_tick + 1` ticks (unbounded: `None`) of step `h` s.
@@ -26,18 +32,25 @@ impl Progress {
                     .expect("valid template"),
             ),
         };
-        bar.set_draw_target(ProgressDrawTarget::stderr_with_hz(4));
+        bar.set_draw_target(ProgressDrawTarget::hidden());
         Self {
             bar,
             start: Instant::now(),
             h,
+            shown: std::cell::Cell::new(false),
+            wanted: std::io::IsTerminal::is_terminal(&std::io::stdout()),
         }
     }
 
     /// Shows that tick `tick` is done with `robots` robots.
     pub fn update(&self, tick: u64, robots: usize) {
-        if self.bar.is_hidden() {
-            return;
+        if !self.shown.get() {
+            if !self.wanted || self.start.elapsed() < SHOW_AFTER {
+                return;
+            }
+            self.bar
+                .set_draw_target(ProgressDrawTarget::stderr_with_hz(4));
+            self.shown.set(true);
         }
         let rate = tick as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
         self.bar.set_position(tick);

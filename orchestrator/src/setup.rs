@@ -21,6 +21,9 @@ pub struct ScenarioFlags {
     /// The ablation of SPEC section 7: no RBF estimate and no robust term in the voltages.
     #[arg(long)]
     pub no_nn: bool,
+    /// Keep the mass and inertia for the whole run (no load change at 5 s).
+    #[arg(long)]
+    pub no_load_change: bool,
     /// Number of robots: with --formation, the size of the generated formation; without it,
     /// it must match the scenario's.
     #[arg(long, value_name = "N")]
@@ -74,6 +77,9 @@ impl ScenarioFlags {
         }
         if self.no_nn {
             s.control.neural_network = false;
+        }
+        if self.no_load_change {
+            s.plant.load_change = None;
         }
         s.validate().map_err(bad)?;
         Ok(s)

@@ -245,43 +245,6 @@ pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
     Ok(rows)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn rows_round_trip_exactly() {
-        let row = TrajectoryRow {
-            tick: 7,
-            t: 0.007,
-            robot: 2,
-            state: BodyState {
-                x: -2.5,
-                y: 1.0 / 3.0,
-                theta: 1e-300,
-                v: -0.0,
-                w: 123456.789,
-            },
-            u: [f64::MIN_POSITIVE, -1.7e-5],
-            formation: Some(FormationError {
-                separation: 0.1 + 0.2,
-                bearing: -std::f64::consts::PI,
-            }),
-            e: [1.0, 2.0, 3.0],
-        };
-        let leader = TrajectoryRow {
-            formation: None,
-            ..row
-        };
-        let mut text = format!("{TRAJECTORY_HEADER}\n").into_bytes();
-        row.write_csv(&mut text);
-        leader.write_csv(&mut text);
-        let back = parse_trajectory(std::str::from_utf8(&text).unwrap()).unwrap();
-        assert_eq!(back, vec![row, leader]);
-        assert_eq!(back[0].state.v.to_bits(), (-0.0f64).to_bits());
-    }
-}
-
 /// Parses the text of an `adaptation.csv` back into rows.
 pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
     let mut lines = text.lines().enumerate();
@@ -325,4 +288,41 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_round_trip_exactly() {
+        let row = TrajectoryRow {
+            tick: 7,
+            t: 0.007,
+            robot: 2,
+            state: BodyState {
+                x: -2.5,
+                y: 1.0 / 3.0,
+                theta: 1e-300,
+                v: -0.0,
+                w: 123456.789,
+            },
+            u: [f64::MIN_POSITIVE, -1.7e-5],
+            formation: Some(FormationError {
+                separation: 0.1 + 0.2,
+                bearing: -std::f64::consts::PI,
+            }),
+            e: [1.0, 2.0, 3.0],
+        };
+        let leader = TrajectoryRow {
+            formation: None,
+            ..row
+        };
+        let mut text = format!("{TRAJECTORY_HEADER}\n").into_bytes();
+        row.write_csv(&mut text);
+        leader.write_csv(&mut text);
+        let back = parse_trajectory(std::str::from_utf8(&text).unwrap()).unwrap();
+        assert_eq!(back, vec![row, leader]);
+        assert_eq!(back[0].state.v.to_bits(), (-0.0f64).to_bits());
+    }
 }

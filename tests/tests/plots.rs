@@ -6,17 +6,34 @@ fn s(p: &std::path::Path) -> &str {
     p.to_str().unwrap()
 }
 
-const FIGURES: [&str; 6] = ["trajectory", "separation", "bearing", "leader", "voltages", "adaptation"];
+const FIGURES: [&str; 6] = [
+    "trajectory",
+    "separation",
+    "bearing",
+    "leader",
+    "voltages",
+    "adaptation",
+];
 
 fn assert_figures(dir: &std::path::Path) {
     for fig in FIGURES {
         let png = std::fs::read(dir.join(format!("plots/{fig}.png"))).unwrap();
         assert!(png.len() > 10_000, "{fig}.png is {} bytes", png.len());
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png signature");
-        assert_eq!(&png[png.len() - 8..png.len() - 4], b"IEND", "{fig}.png ends with IEND");
+        assert_eq!(
+            &png[png.len() - 8..png.len() - 4],
+            b"IEND",
+            "{fig}.png ends with IEND"
+        );
         let svg = read(&dir.join(format!("plots/{fig}.svg")));
-        assert!(svg.contains("<svg") && svg.trim_end().ends_with("</svg>"), "{fig}.svg is an SVG");
-        assert!(svg.contains("robot 0") || svg.contains("robot 1"), "{fig}.svg names the robots");
+        assert!(
+            svg.contains("<svg") && svg.trim_end().ends_with("</svg>"),
+            "{fig}.svg is an SVG"
+        );
+        assert!(
+            svg.contains("robot 0") || svg.contains("robot 1"),
+            "{fig}.svg names the robots"
+        );
     }
 }
 
@@ -24,13 +41,21 @@ fn assert_figures(dir: &std::path::Path) {
 fn plot_writes_every_figure_as_png_and_svg() {
     let dir = scratch_dir("plot");
     let run = dir.join("run");
-    assert!(orchestrator(&["simulate", "--duration", "2", "--out", s(&run)]).status.success());
+    assert!(
+        orchestrator(&["simulate", "--duration", "2", "--out", s(&run)])
+            .status
+            .success()
+    );
     let out = orchestrator(&["plot", s(&run)]);
     assert!(out.status.success());
     assert_figures(&run);
     // --plot on simulate does the same.
     let again = dir.join("again");
-    assert!(orchestrator(&["simulate", "--duration", "1", "--out", s(&again), "--plot"]).status.success());
+    assert!(
+        orchestrator(&["simulate", "--duration", "1", "--out", s(&again), "--plot"])
+            .status
+            .success()
+    );
     assert_figures(&again);
 }
 
@@ -40,7 +65,10 @@ fn plot_refuses_a_missing_or_malformed_log_clearly() {
     let out = orchestrator(&["plot", s(&dir.join("nothing"))]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("nothing/trajectory.csv") && err.contains("cannot read"), "{err}");
+    assert!(
+        err.contains("nothing/trajectory.csv") && err.contains("cannot read"),
+        "{err}"
+    );
 
     let bad = dir.join("bad");
     std::fs::create_dir_all(&bad).unwrap();
@@ -52,5 +80,34 @@ fn plot_refuses_a_missing_or_malformed_log_clearly() {
     let out = orchestrator(&["plot", s(&bad)]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("bad/trajectory.csv: line 2: 6 cells, expected 15"), "{err}");
+    assert!(
+        err.contains("bad/trajectory.csv: line 2: 6 cells, expected 15"),
+        "{err}"
+    );
+}
+
+#[test]
+fn report_has_a_row_per_experiment_and_follower() {
+    let dir = scratch_dir("report");
+    let out = orchestrator(&["report", "--out", s(&dir), "--duration", "1"]);
+    assert!(out.status.success());
+    let md = read(&dir.join("report.md"));
+    let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| wedge-")).collect();
+    // 2 references x 3 variants x 2 followers.
+    assert_eq!(rows.len(), 12, "{md}");
+    for reference in ["wedge-right-angle", "wedge-s-curve"] {
+        for variant in ["full controller", "no NN, no robust term", "no load change"] {
+            for robot in [1, 2] {
+                let prefix = format!("| {reference} | {variant} | {robot} |");
+                assert!(
+                    rows.iter().any(|r| r.starts_with(&prefix)),
+                    "no row {prefix}"
+                );
+            }
+        }
+    }
+    assert!(md.contains("## What the numbers show"));
+    assert!(dir
+        .join("wedge-s-curve-no-nn/plots/separation.png")
+        .exists());
 }

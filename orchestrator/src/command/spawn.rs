@@ -33,8 +33,9 @@ pub struct SpawnArgs {
     /// Simulation name: the bus namespace, so that several simulations can run side by side.
     #[arg(long, value_name = "NAME", default_value = "formation")]
     pub sim: String,
-    /// How processes wait for samples: block (events), spin (poll and yield), or auto (spin
-    /// when every process has a core of its own, else block).
+    /// How processes wait for samples: block (events), spin (poll and yield), or auto (poll and
+    /// yield, napping after a spin budget that grows with processes per core; block when paced
+    /// with --realtime).
     #[arg(long, value_name = "block|spin|auto", default_value = "auto")]
     pub wait: WaitPolicy,
     /// Seconds a robot may take to answer one tick before the run is stopped.
@@ -133,7 +134,11 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
     let externals = Externals::parse(&args.external, &scenario)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let processes = scenario.robots.len() + 1;
-    let wait = args.wait.resolve(processes, cores);
+    // A paced run waits most of every tick: auto blocks then, instead of spinning through it.
+    let wait = match (args.wait, args.realtime) {
+        (WaitPolicy::Auto, Some(_)) => WaitMode::Block,
+        (policy, _) => policy.resolve(processes, cores),
+    };
     let cpu = match Placement::of(wait, processes) {
         Placement::OneCore => Some(current_cpu()),
         Placement::Spread => None,

@@ -52,8 +52,7 @@ impl RunData {
         let path = dir.join("trajectory.csv");
         let text = std::fs::read_to_string(&path)
             .with_context(|| format!("cannot read {}", path.display()))?;
-        let rows =
-            parse_trajectory(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let rows = parse_trajectory(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
         if rows.is_empty() {
             return Err(anyhow!("{}: the log has no rows to plot", path.display()));
         }
@@ -67,7 +66,10 @@ impl RunData {
         for r in rows {
             let e = robots.entry(r.robot).or_insert_with(|| RobotSeries {
                 id: r.robot,
-                leader: scenario.as_ref().and_then(|s| s.robot(r.robot)).and_then(|s| s.leader),
+                leader: scenario
+                    .as_ref()
+                    .and_then(|s| s.robot(r.robot))
+                    .and_then(|s| s.leader),
                 follower: false,
                 rows: Vec::new(),
                 nn: Vec::new(),
@@ -91,7 +93,10 @@ impl RunData {
             .unwrap_or_default();
         Ok(Self {
             name: scenario.map_or_else(
-                || dir.file_name().map_or("run".into(), |n| n.to_string_lossy().into_owned()),
+                || {
+                    dir.file_name()
+                        .map_or("run".into(), |n| n.to_string_lossy().into_owned())
+                },
                 |s| s.name,
             ),
             robots: robots.into_values().collect(),

@@ -48,18 +48,24 @@ pub fn plot_dir(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut written = Vec::new();
     for fig in FIGURES {
-        let size = if fig == "trajectory" { (1000, 900) } else { (1100, 700) };
+        let size = if fig == "trajectory" {
+            (1000, 900)
+        } else {
+            (1100, 700)
+        };
         let png = out.join(format!("{fig}.png"));
         let svg = out.join(format!("{fig}.svg"));
         {
             let root = BitMapBackend::new(&png, size).into_drawing_area();
             draw(&root, fig, &data).map_err(|e| anyhow!("{}: {e}", png.display()))?;
-            root.present().map_err(|e| anyhow!("{}: {e}", png.display()))?;
+            root.present()
+                .map_err(|e| anyhow!("{}: {e}", png.display()))?;
         }
         {
             let root = SVGBackend::new(&svg, size).into_drawing_area();
             draw(&root, fig, &data).map_err(|e| anyhow!("{}: {e}", svg.display()))?;
-            root.present().map_err(|e| anyhow!("{}: {e}", svg.display()))?;
+            root.present()
+                .map_err(|e| anyhow!("{}: {e}", svg.display()))?;
         }
         written.extend([png, svg]);
     }
@@ -82,32 +88,78 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
         "separation" => {
             let series = followers
                 .iter()
-                .map(|r| (r.label(), pick(r, |row| row.formation.map(|f| f.separation))))
+                .map(|r| {
+                    (
+                        r.label(),
+                        pick(r, |row| row.formation.map(|f| f.separation)),
+                    )
+                })
                 .collect();
-            time_chart(root, &title("separation error l_d - l_ij"), "separation error (m)", series, d.t_end)
+            time_chart(
+                root,
+                &title("separation error l_d - l_ij"),
+                "separation error (m)",
+                series,
+                d.t_end,
+            )
         }
         "bearing" => {
             let series = followers
                 .iter()
                 .map(|r| (r.label(), pick(r, |row| row.formation.map(|f| f.bearing))))
                 .collect();
-            time_chart(root, &title("bearing error psi_d - psi_ij"), "bearing error (rad)", series, d.t_end)
+            time_chart(
+                root,
+                &title("bearing error psi_d - psi_ij"),
+                "bearing error (rad)",
+                series,
+                d.t_end,
+            )
         }
         "leader" => {
             let mut series = Vec::new();
             for r in &leaders {
                 for (i, name) in ["e1 (m)", "e2 (m)", "e3 (rad)"].iter().enumerate() {
-                    series.push((format!("{}: {name}", r.label()), pick(r, |row| Some(row.e[i]))));
+                    series.push((
+                        format!("{}: {name}", r.label()),
+                        pick(r, |row| Some(row.e[i])),
+                    ));
                 }
             }
-            time_chart(root, &title("leader tracking errors e1, e2, e3"), "error (m, rad)", series, d.t_end)
+            time_chart(
+                root,
+                &title("leader tracking errors e1, e2, e3"),
+                "error (m, rad)",
+                series,
+                d.t_end,
+            )
         }
         "voltages" => {
             let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
-            let ur = d.robots.iter().map(|r| (r.label(), pick(r, |row| Some(row.u[0])))).collect();
-            let ul = d.robots.iter().map(|r| (r.label(), pick(r, |row| Some(row.u[1])))).collect();
-            time_chart(&top, &title("right motor voltage u_r"), "u_r (V)", ur, d.t_end)?;
-            time_chart(&bottom, &title("left motor voltage u_l"), "u_l (V)", ul, d.t_end)
+            let ur = d
+                .robots
+                .iter()
+                .map(|r| (r.label(), pick(r, |row| Some(row.u[0]))))
+                .collect();
+            let ul = d
+                .robots
+                .iter()
+                .map(|r| (r.label(), pick(r, |row| Some(row.u[1]))))
+                .collect();
+            time_chart(
+                &top,
+                &title("right motor voltage u_r"),
+                "u_r (V)",
+                ur,
+                d.t_end,
+            )?;
+            time_chart(
+                &bottom,
+                &title("left motor voltage u_l"),
+                "u_l (V)",
+                ul,
+                d.t_end,
+            )
         }
         "adaptation" => {
             let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
@@ -119,16 +171,35 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 w.push((format!("{}: |W1|", r.label()), nn(r, |n| n.w1_norm)));
                 w.push((format!("{}: |W2|", r.label()), nn(r, |n| n.w2_norm)));
             }
-            let rho = d.robots.iter().map(|r| (r.label(), nn(r, |n| n.rho_hat))).collect();
-            time_chart(&top, &title("RBF weight norms |W1_hat|, |W2_hat|"), "norm", w, d.t_end)?;
-            time_chart(&bottom, &title("robust gain rho_hat"), "rho_hat", rho, d.t_end)
+            let rho = d
+                .robots
+                .iter()
+                .map(|r| (r.label(), nn(r, |n| n.rho_hat)))
+                .collect();
+            time_chart(
+                &top,
+                &title("RBF weight norms |W1_hat|, |W2_hat|"),
+                "norm",
+                w,
+                d.t_end,
+            )?;
+            time_chart(
+                &bottom,
+                &title("robust gain rho_hat"),
+                "rho_hat",
+                rho,
+                d.t_end,
+            )
         }
         other => Err(format!("unknown figure {other}")),
     }
 }
 
 fn pick(r: &RobotSeries, f: impl Fn(&plant::log::TrajectoryRow) -> Option<f64>) -> Vec<(f64, f64)> {
-    r.rows.iter().filter_map(|row| f(row).map(|y| (row.t, y))).collect()
+    r.rows
+        .iter()
+        .filter_map(|row| f(row).map(|y| (row.t, y)))
+        .collect()
 }
 
 fn color(i: usize) -> RGBColor {
@@ -139,7 +210,9 @@ fn color(i: usize) -> RGBColor {
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
     if !lo.is_finite() {
         return (-1.0, 1.0);
     }
@@ -242,11 +315,17 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
             ))
             .map_err(err)?
             .label("reference q_r")
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(2))
+            });
     }
     for (i, r) in d.robots.iter().enumerate() {
         let c = color(i);
-        let pts: Vec<(f64, f64)> = r.rows.iter().map(|row| (row.state.x, row.state.y)).collect();
+        let pts: Vec<(f64, f64)> = r
+            .rows
+            .iter()
+            .map(|row| (row.state.x, row.state.y))
+            .collect();
         let step = pts.len().div_ceil(MAX_POINTS).max(1);
         let mut thin: Vec<(f64, f64)> = pts.iter().step_by(step).copied().collect();
         thin.extend(pts.last());
@@ -267,7 +346,10 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
     for s in 0..=SNAPSHOTS {
         let t = d.t_end * s as f64 / SNAPSHOTS as f64;
         for r in &d.robots {
-            let (Some(me), Some(l)) = (at(r, t), r.leader.and_then(|l| d.robots.iter().find(|x| x.id == l))) else {
+            let (Some(me), Some(l)) = (
+                at(r, t),
+                r.leader.and_then(|l| d.robots.iter().find(|x| x.id == l)),
+            ) else {
                 continue;
             };
             if let Some(lp) = at(l, t) {
