@@ -14,6 +14,7 @@ pub mod leader;
 pub mod rbf;
 pub mod reference;
 pub mod scenario;
+pub mod wire;
 
 pub use controller::{
     ControlError, ControlOutput, Controller, Diagnostics, LeaderObservation, LeaderShare,

@@ -20,6 +20,22 @@ pub struct BenchReport {
     pub cpu_s: f64,
 }
 
+/// A latency histogram in ns, 1 ns to 100 s at 3 significant digits.
+pub fn latency_histogram() -> hdrhistogram::Histogram<u64> {
+    hdrhistogram::Histogram::new_with_bounds(1, 100_000_000_000, 3).expect("valid bounds")
+}
+
+/// p50, p90, p99, p99.9 and the maximum of `h`, as [`BenchReport::latency_ns`] holds them.
+pub fn percentiles(h: &hdrhistogram::Histogram<u64>) -> [u64; 5] {
+    [
+        h.value_at_quantile(0.5),
+        h.value_at_quantile(0.9),
+        h.value_at_quantile(0.99),
+        h.value_at_quantile(0.999),
+        h.max(),
+    ]
+}
+
 /// CPU time a process has used so far (all its threads), in ns; `None` if it is gone.
 ///
 /// Reads the process's CPU-time clock (`clock_getcpuclockid`), which counts the running slice

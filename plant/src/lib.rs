@@ -1,7 +1,7 @@
 //! The physical side of the formation co-simulation, as plain functions and structs.
 //!
 //! Nothing in this library does IO on its own (the CSV writer takes any `Write`), reads a clock or
-//! touches the bus: the `plant` binary and the single-process reference run call the same code, so
+//! touches the bus (`wire` only converts to and from the bus's message layout): the `plant` binary and the single-process reference run call the same code, so
 //! the two agree bit for bit. Equation numbers are those of the paper; section numbers refer to
 //! `SPEC.md`.
 #![warn(missing_docs)]
@@ -14,6 +14,7 @@ pub mod log;
 pub mod params;
 pub mod rk4;
 pub mod sensors;
+pub mod wire;
 pub mod world;
 
 pub use angle::{sgn, wrap};

@@ -290,7 +290,7 @@ fn iceoryx2(
 fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<BenchReport> {
     let mut run = ReferenceRun::new(scenario);
     let mut log = crate::setup::OutDir::create(dir)?.run_log()?;
-    let mut latency = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let mut latency = bus_types::bench::latency_histogram();
     let mut rows = Vec::new();
     let mut nn = Vec::new();
     let me = std::process::id();
@@ -326,13 +326,7 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
     Ok(BenchReport {
         warmup_ticks: warmup,
         ticks,
-        latency_ns: [
-            latency.value_at_quantile(0.5),
-            latency.value_at_quantile(0.9),
-            latency.value_at_quantile(0.99),
-            latency.value_at_quantile(0.999),
-            latency.max(),
-        ],
+        latency_ns: bus_types::bench::percentiles(&latency),
         wall_s,
         cpu_s,
     })

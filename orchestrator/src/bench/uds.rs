@@ -16,6 +16,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
+use agents::wire::command_of;
 use agents::{build_controller, LeaderShare, Observation, Scenario};
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
@@ -23,7 +24,8 @@ use bus_types::wait::{WaitMode, NAP};
 use bus_types::{Command, LinkShare, RobotMeasurement};
 use nalgebra::Vector2;
 use plant::log::AdaptationRow;
-use plant::{Measurement, OwnMeasurement, Sensed};
+use plant::wire::{measurement_of, slot_of};
+use plant::Measurement;
 
 use crate::children::{ChildProcess, Role};
 
@@ -188,7 +190,7 @@ pub fn run(
         .last_tick()
         .ok_or_else(|| anyhow!("a benchmark needs a finite duration"))?;
     let mut log = crate::setup::OutDir::create(dir)?.run_log()?;
-    let mut latency = hdrhistogram::Histogram::<u64>::new_with_bounds(1, 100_000_000_000, 3)?;
+    let mut latency = bus_types::bench::latency_histogram();
     let n = links.len();
     let slots = links.iter().map(|(id, _)| *id).max().unwrap_or(0) as usize + 1;
     let mut measurements: Vec<Option<Measurement>> = vec![None; slots];
@@ -214,22 +216,7 @@ pub fn run(
                 .robot(*id)
                 .and_then(|r| r.link)
                 .map_or(u32::MAX, |l| l.leader);
-            let (has, sep, bear) = m
-                .sensed
-                .map_or((0, 0.0, 0.0), |s| (1, s.separation, s.bearing));
-            let slot = RobotMeasurement {
-                active: 1,
-                has_leader: has,
-                leader,
-                next_leader: leader,
-                x_m: m.own.x,
-                y_m: m.own.y,
-                theta_rad: m.own.theta,
-                v_mps: m.own.v,
-                w_radps: m.own.w,
-                separation_m: sep,
-                bearing_rad: bear,
-            };
+            let slot = slot_of(&m, leader, leader);
             measurements[*id as usize] = Some(m);
             link.send(&Frame { tick: k, slot })?;
         }
@@ -309,13 +296,7 @@ pub fn run(
     Ok(BenchReport {
         warmup_ticks: warmup,
         ticks: last + 1 - warmup,
-        latency_ns: [
-            latency.value_at_quantile(0.5),
-            latency.value_at_quantile(0.9),
-            latency.value_at_quantile(0.99),
-            latency.value_at_quantile(0.999),
-            latency.max(),
-        ],
+        latency_ns: bus_types::bench::percentiles(&latency),
         wall_s,
         cpu_s,
     })
@@ -380,19 +361,7 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
             return Ok(());
         }
         let s = f.slot;
-        let m = Measurement {
-            own: OwnMeasurement {
-                x: s.x_m,
-                y: s.y_m,
-                theta: s.theta_rad,
-                v: s.v_mps,
-                w: s.w_radps,
-            },
-            sensed: (s.has_leader != 0).then_some(Sensed {
-                separation: s.separation_m,
-                bearing: s.bearing_rad,
-            }),
-        };
+        let m = measurement_of(&s);
         let share = LinkShare {
             tick: f.tick,
             robot: args.robot,
@@ -421,20 +390,6 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
             &m,
             from_leader,
         ))?;
-        let d = out.diagnostics;
-        plant.send(&Command {
-            tick: f.tick,
-            robot: args.robot,
-            kind: 0,
-            pid: std::process::id(),
-            schema: bus_types::SCHEMA_VERSION,
-            u_r_v: out.u[0],
-            u_l_v: out.u[1],
-            e: d.e,
-            vc: d.vc,
-            w1_norm: d.w1_norm,
-            w2_norm: d.w2_norm,
-            rho_hat: d.rho_hat,
-        })?;
+        plant.send(&command_of(f.tick, args.robot, &out))?;
     }
 }

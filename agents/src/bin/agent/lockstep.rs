@@ -3,6 +3,7 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use agents::wire::command_of;
 use agents::{Controller, LeaderShare, Observation, RobotSpec};
 use anyhow::{anyhow, Context as _};
 use bus_types::messages::{command_kind, FRAME_STOP, NO_ROBOT};
@@ -16,7 +17,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, PortFactory as _};
-use plant::{Measurement, OwnMeasurement, Sensed};
+use plant::wire::measurement_of;
 
 /// How often an agent not yet in a frame repeats its hello.
 const HELLO_EVERY: Duration = Duration::from_millis(50);
@@ -262,22 +263,6 @@ impl Ports {
     }
 }
 
-fn measurement_of(slot: &RobotMeasurement) -> Measurement {
-    Measurement {
-        own: OwnMeasurement {
-            x: slot.x_m,
-            y: slot.y_m,
-            theta: slot.theta_rad,
-            v: slot.v_mps,
-            w: slot.w_radps,
-        },
-        sensed: (slot.has_leader != 0).then_some(Sensed {
-            separation: slot.separation_m,
-            bearing: slot.bearing_rad,
-        }),
-    }
-}
-
 /// Runs robot `spec.id`'s controller until the plant stops the run.
 pub fn run(
     names: &ServiceNames,
@@ -325,21 +310,7 @@ pub fn run(
             let out = controller
                 .step(&Observation::new(k, t, &m, share))
                 .map_err(|e| anyhow!("tick {k}: {e}"))?;
-            let d = out.diagnostics;
-            ports.send_command(Command {
-                tick: k,
-                robot,
-                kind: command_kind::VOLTAGES,
-                pid: std::process::id(),
-                schema: SCHEMA_VERSION,
-                u_r_v: out.u[0],
-                u_l_v: out.u[1],
-                e: d.e,
-                vc: d.vc,
-                w1_norm: d.w1_norm,
-                w2_norm: d.w2_norm,
-                rho_hat: d.rho_hat,
-            })?;
+            ports.send_command(command_of(k, robot, &out))?;
         }
     })();
     match result {

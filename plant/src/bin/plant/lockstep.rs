@@ -16,6 +16,7 @@ use bus_types::{
 use iceoryx2::prelude::PortFactory as _;
 use nalgebra::Vector2;
 use plant::log::{AdaptationRow, RunLog};
+use plant::wire::slot_of;
 use plant::{slot_pose, Friction, LeaderLink, Measurement, Plant, PlantConfig, Pose};
 
 use crate::ports::{bus_err, Ports};
@@ -88,13 +89,7 @@ impl Bench {
         bus_types::bench::BenchReport {
             warmup_ticks: self.settings.warmup,
             ticks: ticks_done.saturating_sub(self.settings.warmup),
-            latency_ns: [
-                h.value_at_quantile(0.5),
-                h.value_at_quantile(0.9),
-                h.value_at_quantile(0.99),
-                h.value_at_quantile(0.999),
-                h.max(),
-            ],
+            latency_ns: bus_types::bench::percentiles(h),
             wall_s,
             cpu_s,
         }
@@ -194,9 +189,7 @@ pub fn run(
         log,
         bench: bench.map(|settings| Bench {
             settings,
-            // 1 ns to 100 s, 3 significant digits.
-            latency: hdrhistogram::Histogram::new_with_bounds(1, 100_000_000_000, 3)
-                .expect("valid histogram bounds"),
+            latency: bus_types::bench::latency_histogram(),
             started: None,
             pids: Vec::new(),
         }),
@@ -720,27 +713,6 @@ fn check_schema(c: &Command) -> Result<(), Halt> {
         c.pid,
         c.schema
     )))
-}
-
-/// Converts a measurement into its bus slot.
-fn slot_of(m: &Measurement, leader: u32, next_leader: u32) -> RobotMeasurement {
-    let (has_leader, separation_m, bearing_rad) = match m.sensed {
-        Some(s) => (1, s.separation, s.bearing),
-        None => (0, 0.0, 0.0),
-    };
-    RobotMeasurement {
-        active: 1,
-        has_leader,
-        leader,
-        next_leader,
-        x_m: m.own.x,
-        y_m: m.own.y,
-        theta_rad: m.own.theta,
-        v_mps: m.own.v,
-        w_radps: m.own.w,
-        separation_m,
-        bearing_rad,
-    }
 }
 
 /// After the stop frame: give the agents time to read it and close their ports.
