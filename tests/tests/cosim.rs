@@ -384,3 +384,78 @@ fn robots_must_match_the_scenario() {
         "{err}"
     );
 }
+
+#[test]
+fn a_killed_orchestrator_leaves_nothing_that_stops_the_next_run() {
+    let dir = scratch_dir("killed-orchestrator");
+    let sim = sim_name("killed-orchestrator");
+    let mut bg = Background::start(
+        &dir,
+        &[
+            "spawn",
+            "--robots",
+            "3",
+            "--wait",
+            "block",
+            "--duration",
+            "60",
+            "--sim",
+            &sim,
+            "--out",
+            s(&dir.join("a")),
+        ],
+    );
+    let kids = wait_for_children(&bg);
+    unsafe {
+        libc::kill(bg.pid() as i32, libc::SIGKILL);
+    }
+    let _ = bg.wait(Duration::from_secs(10));
+    // Its children are told to die with it.
+    let start = std::time::Instant::now();
+    while kids.iter().any(|(p, _)| process_alive(*p)) {
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "children outlived the orchestrator"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The next run of the same name cleans up what the dead one left, runs, and leaves nothing.
+    let out = orchestrator(&[
+        "spawn",
+        "--robots",
+        "3",
+        "--duration",
+        "1",
+        "--sim",
+        &sim,
+        "--out",
+        s(&dir.join("b")),
+    ]);
+    assert!(out.status.success(), "the name is free again");
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}
+
+#[test]
+fn more_robots_than_the_bus_holds_is_refused_before_anything_starts() {
+    let dir = scratch_dir("too-many");
+    let sim = sim_name("too-many");
+    let out = orchestrator(&[
+        "spawn",
+        "--robots",
+        "65",
+        "--formation",
+        "column",
+        "--sim",
+        &sim,
+        "--out",
+        s(&dir),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("robot id 64 is above the bus limit: a co-simulation holds robot ids 0 to 63"),
+        "{err}"
+    );
+    assert!(!dir.join("trajectory.csv").exists());
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}
