@@ -300,16 +300,17 @@ fn ctrl_c_flushes_the_log_and_exits_130() {
 fn two_names_run_side_by_side_and_a_taken_name_is_refused() {
     let dir = scratch_dir("names");
     let (a, b) = (sim_name("names-a"), sim_name("names-b"));
+    // The first runs until stopped, so it is surely running while the others start.
     let mut first = Background::start(
         &dir,
         &[
             "spawn",
             "--robots",
             "3",
-            "--wait",
-            "block",
+            "--realtime",
+            "1",
             "--duration",
-            "20",
+            "inf",
             "--sim",
             &a,
             "--out",
@@ -360,7 +361,10 @@ fn two_names_run_side_by_side_and_a_taken_name_is_refused() {
         !dir.join("c/trajectory.csv").exists(),
         "the refused run wrote nothing"
     );
-    assert!(first.wait(Duration::from_secs(120)).status.success());
+    unsafe {
+        libc::kill(first.pid() as i32, libc::SIGINT);
+    }
+    assert_eq!(first.wait(Duration::from_secs(20)).status.code(), Some(130));
     assert_eq!(bus_leftovers(&a), Vec::<String>::new());
     assert_eq!(bus_leftovers(&b), Vec::<String>::new());
 }
