@@ -151,6 +151,7 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
             .expect("an executable lives in a directory")
             .to_path_buf(),
     };
+    ensure_binaries(&bin_dir)?;
 
     let names = ServiceNames::new(&args.sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
@@ -274,6 +275,45 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         summary,
         message,
     })
+}
+
+/// Makes sure `plant` and `agent` are in `bin_dir`. Under `cargo run -p orchestrator` (which
+/// builds only this package) missing ones are built with the same cargo and profile first.
+fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
+    let missing: Vec<&str> = ["plant", "agent"]
+        .into_iter()
+        .filter(|b| !bin_dir.join(b).exists())
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    let hint = format!(
+        "{} missing in {}: build the workspace first (cargo build --release), or point --bin-dir at them",
+        missing.join(" and "),
+        bin_dir.display()
+    );
+    // `cargo run` sets CARGO; the profile is the name of the binaries' directory.
+    let Some(cargo) = std::env::var_os("CARGO") else {
+        anyhow::bail!(hint);
+    };
+    let mut cmd = Command::new(cargo);
+    cmd.args(["build", "-p", "plant", "-p", "agents"]);
+    match bin_dir.file_name().and_then(|n| n.to_str()) {
+        Some("release") => {
+            cmd.arg("--release");
+        }
+        Some("debug") => {}
+        Some(profile) => {
+            cmd.args(["--profile", profile]);
+        }
+        None => anyhow::bail!(hint),
+    }
+    eprintln!("orchestrator: {hint}; building them: {}", shell_line(&cmd));
+    let status = cmd.status().context("cannot run cargo")?;
+    if !status.success() || !bin_dir.join("plant").exists() || !bin_dir.join("agent").exists() {
+        anyhow::bail!(hint);
+    }
+    Ok(())
 }
 
 fn bad_input(msg: String) -> anyhow::Error {
