@@ -117,6 +117,15 @@ fn wait_for_children(bg: &Background) -> Vec<(u32, String)> {
     }
 }
 
+/// The pid of robot `robot`'s agent among `kids`: its command line names it.
+fn agent_of(kids: &[(u32, String)], robot: u32) -> u32 {
+    let flag = format!("--robot\u{0}{robot}\u{0}");
+    kids.iter()
+        .map(|(p, _)| *p)
+        .find(|p| read(std::path::Path::new(&format!("/proc/{p}/cmdline"))).contains(&flag))
+        .unwrap_or_else(|| panic!("no agent of robot {robot} among {kids:?}"))
+}
+
 #[test]
 fn plant_and_agents_are_separate_processes_and_all_end() {
     let dir = scratch_dir("processes");
@@ -177,14 +186,7 @@ fn a_killed_agent_stops_the_run_with_its_name_and_keeps_the_log() {
     );
     let kids = wait_for_children(&bg);
     std::thread::sleep(Duration::from_millis(300));
-    // The agent of robot 1: its command line names it.
-    let victim = kids
-        .iter()
-        .map(|(p, _)| *p)
-        .find(|p| {
-            read(std::path::Path::new(&format!("/proc/{p}/cmdline"))).contains("--robot\u{0}1\u{0}")
-        })
-        .expect("robot 1's agent");
+    let victim = agent_of(&kids, 1);
     unsafe {
         libc::kill(victim as i32, libc::SIGKILL);
     }
@@ -232,13 +234,7 @@ fn a_silent_agent_times_out_with_its_name() {
     );
     let kids = wait_for_children(&bg);
     std::thread::sleep(Duration::from_millis(300));
-    let victim = kids
-        .iter()
-        .map(|(p, _)| *p)
-        .find(|p| {
-            read(std::path::Path::new(&format!("/proc/{p}/cmdline"))).contains("--robot\u{0}2\u{0}")
-        })
-        .expect("robot 2's agent");
+    let victim = agent_of(&kids, 2);
     unsafe {
         libc::kill(victim as i32, libc::SIGSTOP);
     }
