@@ -14,8 +14,10 @@ use std::time::{Duration, Instant};
 /// How one process waits; every process of one simulation uses the same mode.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WaitMode {
-    /// Block on iceoryx2 events: every sample is followed by a notification. No CPU while
-    /// waiting; each wake-up is a datagram and a scheduler round trip.
+    /// Block on iceoryx2 events: every sample is followed by a notification. A wait first polls
+    /// with yields for [`BLOCK_SPIN`] (a peer on the same core usually answers in that time, and
+    /// a wake-up avoided is a context switch saved), then sleeps on the event: no CPU while
+    /// waiting longer.
     Block,
     /// Poll the subscriber, yielding the CPU between polls; no notifications are sent. 100 % CPU
     /// on every core while running, also between paced ticks.
@@ -27,6 +29,10 @@ pub enum WaitMode {
         budget_us: u32,
     },
 }
+
+/// How long a [`WaitMode::Block`] wait polls with yields before it sleeps (measured, 3 robots
+/// on one core: 31 µs per tick without it, 11 µs with it, and half the CPU per tick).
+pub const BLOCK_SPIN: Duration = Duration::from_micros(30);
 
 /// The spin budget of [`WaitPolicy::Auto`] per process beyond each core: a process may wait its
 /// turn on a shared core this long in a running lockstep, so the budget grows with the
@@ -190,6 +196,10 @@ impl Waiter {
                 return Ok(v);
             }
             match (self.mode, &self.listener) {
+                (WaitMode::Block, Some(_)) if start.elapsed() < BLOCK_SPIN => {
+                    std::thread::yield_now();
+                    continue;
+                }
                 (WaitMode::Block, Some(l)) => {
                     l.timed_wait(|_| {}, IDLE_CHECK)
                         .map_err(|e| listener_failed(format!("{e:?}")))?;

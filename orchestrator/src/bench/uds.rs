@@ -3,12 +3,13 @@
 //!
 //! Fair by construction: one socket per agent to the plant and one per leader-follower link
 //! (as the iceoryx2 share services), fixed-size messages written from and read into stack
-//! buffers (no allocation per message), and the same wait policies: `block` is a blocking read,
-//! `spin` a non-blocking read with `sched_yield` between attempts, `spin-nap` the same with naps
-//! past its budget; `block` keeps every process on one core while they are few, like the
-//! iceoryx2 lockstep. The plant side runs in the bench process (it is a separate process from
-//! the agents, as the iceoryx2 plant is), writes the same trajectory.csv, and is timed the same
-//! way: from its first frame write to its last command read.
+//! buffers (no allocation per message), and the same wait policies: `spin` is a non-blocking
+//! read with `sched_yield` between attempts, `spin-nap` the same with naps past its budget, and
+//! `block` polls with yields for `BLOCK_SPIN`, then sleeps in poll(2), keeping every process on
+//! one core while they are few, like the iceoryx2 lockstep. The plant side runs in the bench
+//! process (a separate process from the agents, as the iceoryx2 plant is), writes the same
+//! trajectory.csv and adaptation.csv, and is timed the same way: from its first frame write to
+//! its last command read.
 
 use std::io::{ErrorKind, Read, Write};
 use std::os::unix::net::{UnixListener, UnixStream};
@@ -20,7 +21,7 @@ use agents::wire::command_of;
 use agents::{build_controller, LeaderShare, Observation, Scenario};
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
-use bus_types::wait::{WaitMode, NAP};
+use bus_types::wait::{WaitMode, BLOCK_SPIN, NAP};
 use bus_types::{Command, LinkShare, RobotMeasurement};
 use nalgebra::Vector2;
 use plant::log::AdaptationRow;
@@ -65,8 +66,13 @@ struct Link {
 
 impl Link {
     fn new(s: UnixStream, mode: WaitMode) -> anyhow::Result<Self> {
-        s.set_nonblocking(mode != WaitMode::Block)?;
+        // Always non-blocking: block mode sleeps in poll(2) once its spin is over.
+        s.set_nonblocking(true)?;
         Ok(Self { s, mode })
+    }
+
+    fn fd(&self) -> std::os::fd::RawFd {
+        std::os::fd::AsRawFd::as_raw_fd(&self.s)
     }
 
     fn send<T: Wire>(&mut self, v: &T) -> anyhow::Result<()> {
@@ -106,14 +112,16 @@ impl Link {
             if self.poll_into(as_bytes_mut(&mut v), &mut got)? {
                 return Ok(v);
             }
-            backoff.pause();
+            backoff.pause(&[self.fd()]);
         }
     }
 }
 
-/// What happens between two polls of one wait: yields, then, for a spin-nap wait past its
-/// budget, naps (the clock is read every 64 polls, as in [`bus_types::wait::Waiter`]).
+/// What happens between two polls of one wait, as in [`bus_types::wait::Waiter`]: yields;
+/// then, for a spin-nap wait past its budget, naps (the clock is read every 64 polls); for a
+/// block wait past [`BLOCK_SPIN`], sleeps in poll(2) until a socket is readable.
 struct Backoff {
+    mode: WaitMode,
     budget: Option<Duration>,
     start: Instant,
     spins: u32,
@@ -123,6 +131,7 @@ struct Backoff {
 impl Backoff {
     fn new(mode: WaitMode) -> Self {
         Self {
+            mode,
             budget: mode.spin_budget(),
             start: Instant::now(),
             spins: 0,
@@ -130,7 +139,23 @@ impl Backoff {
         }
     }
 
-    fn pause(&mut self) {
+    fn pause(&mut self, fds: &[std::os::fd::RawFd]) {
+        if self.mode == WaitMode::Block && self.start.elapsed() >= BLOCK_SPIN {
+            let mut polls = [libc::pollfd {
+                fd: -1,
+                events: libc::POLLIN,
+                revents: 0,
+            }; bus_types::MAX_ROBOTS];
+            let n = fds.len().min(polls.len());
+            for (p, fd) in polls.iter_mut().zip(fds) {
+                p.fd = *fd;
+            }
+            // SAFETY: `polls[..n]` is a valid array of pollfd for the duration of the call.
+            unsafe {
+                libc::poll(polls.as_mut_ptr(), n as libc::nfds_t, 20);
+            }
+            return;
+        }
         if self.napping {
             std::thread::sleep(NAP);
             return;
@@ -197,6 +222,7 @@ pub fn run(
     let mut answers = vec![Command::default(); slots];
     let mut bufs = vec![Command::default(); n];
     let mut got = vec![0usize; n];
+    let mut fds = Vec::with_capacity(n);
     let cpu_now = || -> u64 {
         std::iter::once(std::process::id())
             .chain(pids.iter().copied())
@@ -220,25 +246,27 @@ pub fn run(
             measurements[*id as usize] = Some(m);
             link.send(&Frame { tick: k, slot })?;
         }
-        // Every command of tick k: blocking reads in turn, or polls across all sockets.
-        if mode == WaitMode::Block {
+        // Every command of tick k: polls across all sockets (sleeping in poll(2) in block mode).
+        got.iter_mut().for_each(|g| *g = 0);
+        let mut missing = n;
+        let mut backoff = Backoff::new(mode);
+        let size = std::mem::size_of::<Command>();
+        while missing > 0 {
             for (i, (_, link)) in links.iter_mut().enumerate() {
-                bufs[i] = link.recv::<Command>()?;
+                if got[i] < size && link.poll_into(as_bytes_mut(&mut bufs[i]), &mut got[i])? {
+                    missing -= 1;
+                }
             }
-        } else {
-            got.iter_mut().for_each(|g| *g = 0);
-            let mut missing = n;
-            let mut backoff = Backoff::new(mode);
-            while missing > 0 {
-                for (i, (_, link)) in links.iter_mut().enumerate() {
-                    let size = std::mem::size_of::<Command>();
-                    if got[i] < size && link.poll_into(as_bytes_mut(&mut bufs[i]), &mut got[i])? {
-                        missing -= 1;
-                    }
-                }
-                if missing > 0 {
-                    backoff.pause();
-                }
+            if missing > 0 {
+                fds.clear();
+                fds.extend(
+                    links
+                        .iter()
+                        .zip(&got)
+                        .filter(|(_, g)| **g < size)
+                        .map(|((_, l), _)| l.fd()),
+                );
+                backoff.pause(&fds);
             }
         }
         if k >= warmup {
