@@ -148,6 +148,11 @@ impl Membership {
         if m.state != State::Active {
             return Err(Refused(format!("robot {id} is already joining or leaving")));
         }
+        if self.active() == [id] {
+            return Err(Refused(format!(
+                "robot {id} is the last robot of the simulation; stop the run instead (Ctrl-C)"
+            )));
+        }
         let followers = self.followers_of(id);
         if followers.is_empty() {
             return Ok(());
