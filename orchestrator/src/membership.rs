@@ -223,5 +223,11 @@ mod tests {
             .unwrap_err()
             .0
             .contains("robot 7 is not in this simulation"));
+        let alone = Membership::new([(0, None)]);
+        assert!(alone
+            .check_remove(0, false)
+            .unwrap_err()
+            .0
+            .contains("the last robot"));
     }
 }
