@@ -21,17 +21,19 @@ pub fn build_controller(scenario: &Scenario, robot: &RobotSpec) -> Box<dyn Contr
     let model = ActuatorModel::new(&scenario.plant.body);
     let layer = RbfLayer::new(&scenario.rbf);
     let h = scenario.step;
+    let use_nn =
+        scenario.control.neural_network && robot.controller.as_deref() != Some("paper-no-nn");
     let voltage = |rates| {
         AdaptiveVoltage::new(
             layer.clone(),
             rates,
             model,
             h,
-            scenario.control.neural_network,
+            use_nn,
             scenario.control.voltage_limit,
         )
     };
-    // Only the paper's laws exist so far: `paper` picks by role.
+    // `paper` and `paper-no-nn` pick the leader or the follower law by role.
     match robot.link() {
         None => Box::new(LeaderLaw::new(
             scenario.leader_gains,

@@ -33,8 +33,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
 /// Largest robot id a scenario may use (ids index the plant's tables).
 pub const MAX_ROBOT_ID: u32 = 4095;
 
-/// Control laws a robot can select with `controller = "..."`.
-pub const LAWS: &[&str] = &["paper"];
+/// Control laws a robot can select with `controller = "..."`: `paper` (the paper's leader or
+/// follower law by role) and `paper-no-nn` (the same without the RBF estimate and the robust
+/// term in `u`, for this robot only; the scenario-wide switch is `control.neural_network`).
+pub const LAWS: &[&str] = &["paper", "paper-no-nn"];
 
 /// One simulation run, as a scenario file describes it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -115,3 +115,67 @@ fn a_bad_scenario_exits_2_naming_file_and_field() {
         "{err}"
     );
 }
+
+/// A law picked per robot in the scenario changes that robot only (robots do not interact),
+/// in the reference run and in the co-simulation alike.
+#[test]
+fn a_law_picked_for_one_robot_changes_only_that_robot() {
+    let dir = scratch_dir("per-robot-law");
+    let file = dir.join("mixed.toml");
+    let text = agents::scenario::BUILTIN[0].1.replace(
+        "bearing_deg = -120.0",
+        "bearing_deg = -120.0\ncontroller = \"paper-no-nn\"",
+    );
+    std::fs::write(&file, text).unwrap();
+    let (paper, mixed, cosim) = (dir.join("paper"), dir.join("mixed"), dir.join("cosim"));
+    assert!(
+        orchestrator(&["simulate", "--duration", "6", "--out", s(&paper)])
+            .status
+            .success()
+    );
+    assert!(orchestrator(&[
+        "simulate",
+        "--scenario",
+        s(&file),
+        "--duration",
+        "6",
+        "--out",
+        s(&mixed)
+    ])
+    .status
+    .success());
+    let sim = formation_tests::sim_name("per-robot-law");
+    assert!(orchestrator(&[
+        "spawn",
+        "--scenario",
+        s(&file),
+        "--duration",
+        "6",
+        "--sim",
+        &sim,
+        "--out",
+        s(&cosim)
+    ])
+    .status
+    .success());
+    let robot = |csv: &str, id: &str| -> Vec<String> {
+        csv.lines()
+            .filter(|l| l.split(',').nth(2) == Some(id))
+            .map(str::to_string)
+            .collect()
+    };
+    let (a, b) = (
+        read(&paper.join("trajectory.csv")),
+        read(&mixed.join("trajectory.csv")),
+    );
+    assert!(robot(&a, "0") == robot(&b, "0") && robot(&a, "1") == robot(&b, "1"));
+    assert!(
+        robot(&a, "2") != robot(&b, "2"),
+        "robot 2 runs without the NN"
+    );
+    assert!(
+        b == read(&cosim.join("trajectory.csv")),
+        "the co-simulation runs the same laws"
+    );
+    assert!(read(&mixed.join("scenario.toml")).contains("controller = \"paper-no-nn\""));
+}

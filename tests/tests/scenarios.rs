@@ -105,7 +105,7 @@ fn every_validation_rule_has_its_message() {
         (
             "an unknown controller",
             format!("{HEAD}{}", LEADER.replace("id = 0", "id = 0\ncontroller = \"pid\"")),
-            "bad.toml: robot 0: unknown controller `pid` (known: paper)",
+            "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn)",
         ),
         (
             "no robots",
