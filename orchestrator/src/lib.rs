@@ -7,6 +7,7 @@ pub mod children;
 pub mod cli;
 pub mod command;
 pub mod exit_codes;
+pub mod interrupt;
 pub mod membership;
 pub mod plot;
 pub mod progress;

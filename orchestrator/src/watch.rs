@@ -3,7 +3,6 @@
 
 use std::path::Path;
 use std::process::ExitStatus;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 use agents::scenario::generated_friction;
@@ -18,6 +17,7 @@ use crate::children::{describe, ChildProcess, Role};
 use crate::command::spawn::{JoinLink, Launcher, SpawnArgs};
 use crate::command::tool::{DONE, FAILED, REFUSED};
 use crate::exit_codes;
+use crate::interrupt::Interrupts;
 use crate::membership::{Membership, State};
 use crate::progress::{Pacing, Progress};
 use crate::simbus::SimBus;
@@ -41,7 +41,7 @@ pub struct Watch<'a> {
     bus: &'a mut SimBus,
     scenario: &'a Scenario,
     launcher: &'a Launcher,
-    interrupts: &'a AtomicUsize,
+    interrupts: &'a Interrupts,
     log: &'a Path,
     tick_timeout: f64,
     realtime: Option<f64>,
@@ -55,7 +55,7 @@ impl<'a> Watch<'a> {
         bus: &'a mut SimBus,
         scenario: &'a Scenario,
         launcher: &'a Launcher,
-        interrupts: &'a AtomicUsize,
+        interrupts: &'a Interrupts,
         log: &'a Path,
         args: &SpawnArgs,
     ) -> Self {
@@ -82,7 +82,7 @@ impl<'a> Watch<'a> {
         let mut pacing: Option<Pacing> = None;
         let mut permit = None;
         let end = loop {
-            if self.interrupts.load(Ordering::SeqCst) > 0 {
+            if self.interrupts.count() > 0 {
                 break End::Interrupted;
             }
             // Pace from the first tick on (the plant holds tick 0 until every agent is ready).
@@ -228,11 +228,11 @@ impl<'a> Watch<'a> {
     /// returns the tick it stopped at. A second Ctrl-C skips the wait.
     fn stop_plant(&mut self, plant: Option<&mut ChildProcess>) -> u64 {
         let _ = self.bus.request_stop();
-        let first = self.interrupts.load(Ordering::SeqCst);
+        let first = self.interrupts.count();
         if let Some(p) = plant {
             let start = Instant::now();
             while p.poll().is_none() && start.elapsed() < GRACE {
-                if self.interrupts.load(Ordering::SeqCst) > first.max(1) {
+                if self.interrupts.count() > first.max(1) {
                     p.kill();
                     break;
                 }

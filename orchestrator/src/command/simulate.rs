@@ -2,9 +2,6 @@
 
 use std::path::PathBuf;
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-
 use anyhow::Context as _;
 
 use crate::progress::{Pacing, Progress};
@@ -48,15 +45,11 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     let mut run = ReferenceRun::new(&scenario);
     let mut rows = Vec::new();
     let mut nn = Vec::new();
-    let interrupted = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupted.clone();
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    let interrupts = crate::interrupt::Interrupts::start();
     let progress = Progress::new(scenario.last_tick(), scenario.step);
     let pacing = args.realtime.map(|f| Pacing::new(f, scenario.step));
     loop {
-        if interrupted.load(Ordering::SeqCst) {
+        if interrupts.count() > 0 {
             break;
         }
         if let Some(p) = &pacing {
@@ -83,6 +76,6 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     out.write_summary(&summary)?;
     Ok(SimulateOutcome {
         summary,
-        interrupted: interrupted.load(Ordering::SeqCst),
+        interrupted: interrupts.count() > 0,
     })
 }

@@ -7,8 +7,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::atomic::AtomicUsize;
-use std::sync::Arc;
 
 use anyhow::Context as _;
 use bus_types::wait::{Placement, WaitPolicy};
@@ -173,14 +171,7 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
     std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
         .with_context(|| format!("cannot write {}", plant_toml.display()))?;
 
-    let interrupts = Arc::new(AtomicUsize::new(0));
-    {
-        let interrupts = interrupts.clone();
-        // One handler per process; a second `run` in the same process keeps the first.
-        let _ = ctrlc::set_handler(move || {
-            interrupts.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        });
-    }
+    let interrupts = crate::interrupt::Interrupts::start();
 
     let log = out.trajectory();
     let plant_cmd = {
