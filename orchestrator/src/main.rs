@@ -53,11 +53,19 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             );
             Ok(exit_codes::OK)
         }
-        Command::Report(args) => {
-            let path = command::report::run(&args)?;
-            println!("wrote {}", path.display());
-            Ok(exit_codes::OK)
-        }
+        Command::Report(args) => match command::report::run(&args)? {
+            Some(path) => {
+                println!("wrote {}", path.display());
+                Ok(exit_codes::OK)
+            }
+            None => {
+                eprintln!(
+                    "interrupted; {} was not written",
+                    args.out.join("report.md").display()
+                );
+                Ok(exit_codes::INTERRUPTED)
+            }
+        },
         Command::StringStability(args) => {
             let path = command::string_stability::run(&args)?;
             println!("wrote {}", path.display());

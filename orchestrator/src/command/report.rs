@@ -132,8 +132,8 @@ fn pct(a: f64, b: f64) -> f64 {
     }
 }
 
-/// Runs the experiments and writes the report; returns its path.
-pub fn run(args: &ReportArgs) -> anyhow::Result<PathBuf> {
+/// Runs the experiments and writes the report; returns its path, or `None` if Ctrl-C stopped it.
+pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut table = String::from(
@@ -161,6 +161,9 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<PathBuf> {
                 plot: false,
             };
             let outcome = simulate::run(&sim)?;
+            if outcome.interrupted {
+                return Ok(None);
+            }
             crate::plot::plot_dir(&dir)?;
             let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string())?;
             changes = reference_changes(&scenario);
@@ -231,7 +234,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<PathBuf> {
     );
     let path = args.out.join("report.md");
     std::fs::write(&path, page).with_context(|| format!("cannot write {}", path.display()))?;
-    Ok(path)
+    Ok(Some(path))
 }
 
 fn rel_path(base: &Path, p: &Path) -> String {
