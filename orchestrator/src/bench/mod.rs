@@ -180,6 +180,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     let mut results = Vec::new();
     let started = Instant::now();
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let interrupts = crate::interrupt::Interrupts::start();
     for &n in &args.robots {
         let scenario = scenario_for(n, args.ticks, args.warmup)?;
         let scenario_file = work.join(format!("scenario-{n}.toml"));
@@ -197,6 +198,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                 let mode = policy.map(|p| p.resolve(n as usize + 1, cores));
                 let mut reports = Vec::new();
                 for r in 0..args.repeat {
+                    if interrupts.count() > 0 {
+                        let _ = std::fs::remove_dir_all(&work);
+                        return Err(anyhow!("interrupted; no results written"));
+                    }
                     if tty {
                         eprint!(
                             "\rbench: {transport:<10} {wait_name:<5} N = {n:<3} run {}/{}  ({:.0} s)   ",

@@ -134,6 +134,7 @@ fn pct(a: f64, b: f64) -> f64 {
 
 /// Runs the experiments and writes the report; returns its path, or `None` if Ctrl-C stopped it.
 pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
+    let interrupts = crate::interrupt::Interrupts::start();
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut table = String::from(
@@ -161,10 +162,13 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
                 plot: false,
             };
             let outcome = simulate::run(&sim)?;
-            if outcome.interrupted {
+            if outcome.interrupted || interrupts.count() > 0 {
                 return Ok(None);
             }
             crate::plot::plot_dir(&dir)?;
+            if interrupts.count() > 0 {
+                return Ok(None);
+            }
             let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string())?;
             changes = reference_changes(&scenario);
             let text = std::fs::read_to_string(dir.join("trajectory.csv"))?;
