@@ -15,7 +15,8 @@ pub struct ScenarioFlags {
     /// Built-in scenario name (wedge-s-curve, wedge-right-angle) or path to a scenario TOML file.
     #[arg(long, value_name = "NAME|FILE", default_value = "wedge-s-curve")]
     pub scenario: String,
-    /// Override the scenario's duration, in s (must be a whole number of steps).
+    /// Override the scenario's duration, in s (a whole number of steps), or `inf` to run until
+    /// Ctrl-C.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
     /// The ablation of SPEC section 7: no RBF estimate and no robust term in the voltages.

@@ -15,7 +15,7 @@ pub struct SimulateArgs {
     /// Scenario and overrides.
     #[command(flatten)]
     pub scenario: ScenarioFlags,
-    /// Output directory: trajectory.csv, summary.json and scenario.toml are written there.
+    /// Output directory: trajectory.csv, adaptation.csv, summary.json and scenario.toml.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).

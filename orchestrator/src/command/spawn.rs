@@ -25,7 +25,8 @@ pub struct SpawnArgs {
     /// Scenario and overrides.
     #[command(flatten)]
     pub scenario: ScenarioFlags,
-    /// Output directory: trajectory.csv, summary.json, scenario.toml and plant.toml.
+    /// Output directory: trajectory.csv, adaptation.csv, summary.json, scenario.toml and
+    /// plant.toml.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Simulation name: the bus namespace, so that several simulations can run side by side.
