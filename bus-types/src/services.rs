@@ -318,3 +318,45 @@ impl Bus {
         self.pubsub(&self.names.status(), qos, access)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A binary of another schema version opens nothing: the attribute check fails loudly.
+    #[test]
+    fn a_service_of_another_schema_is_refused_by_name() {
+        let names = ServiceNames::new(&format!("schema-test-{}", std::process::id()));
+        let bus = Bus::new(names.clone(), "formation/schema-test").unwrap();
+        let attrs = AttributeSpecifier::new()
+            .define(&Bus::schema_key(), &"0".try_into().unwrap())
+            .unwrap();
+        let _stale = bus
+            .node
+            .service_builder(&ServiceName::new(&names.commands()).unwrap())
+            .publish_subscribe::<Command>()
+            .max_publishers(MAX_NODES)
+            .max_nodes(MAX_NODES)
+            .create_with_attributes(&attrs)
+            .unwrap();
+        match bus.commands(Access::Open) {
+            Err(BusError::SchemaMismatch { service, ours }) => {
+                assert_eq!(service, names.commands());
+                assert_eq!(ours, SCHEMA_VERSION);
+            }
+            Err(e) => panic!("wrong error: {e}"),
+            Ok(_) => panic!("a service of schema v0 was opened"),
+        }
+        // And the services of this schema open.
+        let _ok = bus.control(Access::Create).unwrap();
+        assert!(bus.control(Access::Open).is_ok());
+        assert!(matches!(
+            bus.control(Access::Create),
+            Err(BusError::AlreadyExists(_))
+        ));
+        assert!(matches!(
+            bus.status(Access::Open),
+            Err(BusError::DoesNotExist(_))
+        ));
+    }
+}
