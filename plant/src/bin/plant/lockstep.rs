@@ -187,6 +187,8 @@ pub fn run(
         permit: if settings.paced { 0 } else { u64::MAX },
         tick: 0,
         log,
+        pending: Vec::with_capacity(MAX_ROBOTS),
+        pending_done: 0,
         bench: bench.map(|settings| Bench {
             settings,
             latency: bus_types::bench::latency_histogram(),
@@ -217,10 +219,13 @@ pub fn run(
         ..MeasurementFrame::default()
     };
     let stop_sent = ports.publish(&frame);
+    // Rows of completed ticks still waiting to be formatted go out before the files close.
+    let pending_written = run.flush_pending();
     let flushed = run
         .log
         .finish()
-        .with_context(|| format!("cannot write {}", log_path.display()));
+        .with_context(|| format!("cannot write {}", log_path.display()))
+        .and(pending_written.map_err(|_| anyhow!("cannot write {}", log_path.display())));
     let (code, ph, robot) = match &outcome {
         Ok(()) => (exit::FINISHED, phase::FINISHED, 0),
         Err(Halt::Stopped) => (exit::STOPPED, phase::STOPPED, 0),
@@ -269,6 +274,10 @@ struct Lockstep<'a> {
     /// The tick being worked on.
     tick: u64,
     log: RunLog<BufWriter<File>>,
+    /// The previous tick's rows, written while the next tick's commands are awaited.
+    pending: Vec<(plant::log::TrajectoryRow, AdaptationRow)>,
+    /// How many of `pending` are written.
+    pending_done: usize,
     bench: Option<Bench>,
 }
 
@@ -381,7 +390,9 @@ impl Lockstep<'_> {
                 }
             }
 
-            // The log rows of tick k, in robot-id order.
+            // The log rows of tick k, in robot-id order: formatted while the next tick's commands
+            // are awaited; what is left of the previous tick's goes out first.
+            self.flush_pending()?;
             for &id in &self.ids {
                 let (m, c) = (
                     measurements[id as usize].as_ref().expect("measured"),
@@ -396,10 +407,11 @@ impl Lockstep<'_> {
                         w2_norm: c.w2_norm,
                         rho_hat: c.rho_hat,
                     };
-                    self.log
-                        .push(&row, &nn)
-                        .context("cannot write the trajectory log")?;
+                    self.pending.push((row, nn));
                 }
+            }
+            if self.last_tick == Some(k) {
+                self.flush_pending()?;
             }
 
             // 4. Integrate over [t_k, t_{k+1}], skipped at the last tick.
@@ -641,11 +653,24 @@ impl Lockstep<'_> {
         changed
     }
 
+    /// Writes every pending row.
+    fn flush_pending(&mut self) -> Result<(), Halt> {
+        for (row, nn) in &self.pending[self.pending_done..] {
+            self.log
+                .push(row, nn)
+                .context("cannot write the trajectory log")?;
+        }
+        self.pending.clear();
+        self.pending_done = 0;
+        Ok(())
+    }
+
     /// Waits for the command of tick `k` of every active robot.
     fn collect_commands(&mut self, k: u64, answers: &mut [Option<Command>]) -> Result<(), Halt> {
         let ports = self.ports;
         let (ids, stop, settings) = (&self.ids, self.stop, self.settings);
         let (hellos, deferred) = (&mut self.hellos, &mut self.deferred);
+        let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
         for &id in ids {
             answers[id as usize] = None;
         }
@@ -673,6 +698,14 @@ impl Lockstep<'_> {
                             }
                         }
                         _ => {}
+                    }
+                }
+                if missing > 0 {
+                    // Use the wait: format one row of the previous tick.
+                    if let Some((row, nn)) = pending.get(*done) {
+                        log.push(row, nn)
+                            .context("cannot write the trajectory log")?;
+                        *done += 1;
                     }
                 }
                 Ok((missing == 0).then_some(()))
