@@ -66,3 +66,52 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
         assert!((f("realtime_factor") - f("ticks_per_s") * 0.001).abs() < 1e-6 * f("ticks_per_s"));
     }
 }
+
+/// Every transport runs the same lockstep: each benchmarked run's log equals the reference run's.
+#[test]
+fn every_transport_writes_the_reference_log() {
+    let dir = scratch_dir("bench-logs");
+    let keep = dir.join("runs");
+    let out = orchestrator(&[
+        "bench",
+        "--robots",
+        "3",
+        "--ticks",
+        "90",
+        "--warmup",
+        "10",
+        "--repeat",
+        "1",
+        "--keep",
+        keep.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let reference = dir.join("reference");
+    // 100 ticks: 0 to 99.
+    assert!(orchestrator(&[
+        "simulate",
+        "--duration",
+        "0.099",
+        "--out",
+        reference.to_str().unwrap()
+    ])
+    .status
+    .success());
+    let want = read(&reference.join("trajectory.csv"));
+    let mut runs = 0;
+    for entry in std::fs::read_dir(&keep).unwrap().flatten() {
+        let path = entry.path();
+        if !path.is_dir() {
+            continue;
+        }
+        runs += 1;
+        let got = read(&path.join("trajectory.csv"));
+        assert!(
+            got == want,
+            "{} differs from the reference run",
+            path.display()
+        );
+        assert!(read(&path.join("adaptation.csv")) == read(&reference.join("adaptation.csv")));
+    }
+    assert_eq!(runs, 7, "3 iceoryx2 + 3 uds + 1 in-process runs");
+}

@@ -47,6 +47,9 @@ pub struct BenchArgs {
     /// Also write the results as JSON here.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Keep every run's directory (logs of each transport) under DIR instead of deleting it.
+    #[arg(long, value_name = "DIR")]
+    pub keep: Option<PathBuf>,
 }
 
 /// One configuration's figures (medians over the repeats).
@@ -173,7 +176,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                 .map_err(|e| anyhow!(e))
         })
         .collect::<Result<_, _>>()?;
-    let work = std::env::temp_dir().join(format!("formation-bench-{}", std::process::id()));
+    let work = args.keep.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("formation-bench-{}", std::process::id()))
+    });
     std::fs::create_dir_all(&work)?;
     let exe = std::env::current_exe()?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -228,7 +233,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                         }
                         _ => unreachable!("transports are checked above"),
                     };
-                    let _ = std::fs::remove_dir_all(&dir);
+                    if args.keep.is_none() {
+                        let _ = std::fs::remove_dir_all(&dir);
+                    }
                     reports.push(report);
                 }
                 results.push(summarize(
@@ -244,7 +251,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
         started.elapsed().as_secs_f64(),
         ""
     );
-    let _ = std::fs::remove_dir_all(&work);
+    if args.keep.is_none() {
+        let _ = std::fs::remove_dir_all(&work);
+    }
     let file = BenchFile {
         machine: Machine::read(),
         results,

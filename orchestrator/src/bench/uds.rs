@@ -223,6 +223,8 @@ pub fn run(
     let mut bufs = vec![Command::default(); n];
     let mut got = vec![0usize; n];
     let mut fds = Vec::with_capacity(n);
+    let mut pending = Vec::with_capacity(n);
+    let mut pending_done = 0usize;
     let cpu_now = || -> u64 {
         std::iter::once(std::process::id())
             .chain(pids.iter().copied())
@@ -258,6 +260,12 @@ pub fn run(
                 }
             }
             if missing > 0 {
+                // As the iceoryx2 plant: use the wait to format one row of the previous tick.
+                if let Some((row, nn)) = pending.get(pending_done) {
+                    log.push(row, nn)?;
+                    pending_done += 1;
+                    continue;
+                }
                 fds.clear();
                 fds.extend(
                     links
@@ -282,6 +290,11 @@ pub fn run(
             }
             answers[c.robot as usize] = *c;
         }
+        for (row, nn) in &pending[pending_done..] {
+            log.push(row, nn)?;
+        }
+        pending.clear();
+        pending_done = 0;
         for (id, _) in &links {
             let c = &answers[*id as usize];
             let m = measurements[*id as usize].as_ref().expect("measured");
@@ -294,7 +307,7 @@ pub fn run(
                     w2_norm: c.w2_norm,
                     rho_hat: c.rho_hat,
                 };
-                log.push(&row, &nn)?;
+                pending.push((row, nn));
             }
         }
         if k < last {
@@ -303,6 +316,9 @@ pub fn run(
                 Vector2::new(c.u_r_v, c.u_l_v)
             });
         }
+    }
+    for (row, nn) in &pending[pending_done..] {
+        log.push(row, nn)?;
     }
     let (wall_s, cpu_s) = started.map_or((0.0, 0.0), |(t0, c0)| {
         (
