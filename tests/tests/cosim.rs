@@ -117,6 +117,14 @@ fn wait_for_children(bg: &Background) -> Vec<(u32, String)> {
     }
 }
 
+/// Starts `orchestrator spawn --robots 3` on simulation `sim` into `dir/out`, with `extra` flags.
+fn spawn_3(dir: &std::path::Path, sim: &str, out: &str, extra: &[&str]) -> Background {
+    let out = dir.join(out);
+    let mut args = vec!["spawn", "--robots", "3", "--sim", sim, "--out", s(&out)];
+    args.extend_from_slice(extra);
+    Background::start(dir, &args)
+}
+
 /// The pid of robot `robot`'s agent among `kids`: its command line names it.
 fn agent_of(kids: &[(u32, String)], robot: u32) -> u32 {
     let flag = format!("--robot\u{0}{robot}\u{0}");
@@ -130,22 +138,7 @@ fn agent_of(kids: &[(u32, String)], robot: u32) -> u32 {
 fn plant_and_agents_are_separate_processes_and_all_end() {
     let dir = scratch_dir("processes");
     let sim = sim_name("processes");
-    let mut bg = Background::start(
-        &dir,
-        &[
-            "spawn",
-            "--robots",
-            "3",
-            "--wait",
-            "block",
-            "--duration",
-            "20",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
-        ],
-    );
+    let mut bg = spawn_3(&dir, &sim, "out", &["--wait", "block", "--duration", "20"]);
     let kids = wait_for_children(&bg);
     let pids: Vec<u32> = kids.iter().map(|(p, _)| *p).collect();
     assert_eq!(pids.len(), 4, "{kids:?}");
@@ -166,23 +159,11 @@ fn plant_and_agents_are_separate_processes_and_all_end() {
 fn a_killed_agent_stops_the_run_with_its_name_and_keeps_the_log() {
     let dir = scratch_dir("kill9");
     let sim = sim_name("kill9");
-    let mut bg = Background::start(
+    let mut bg = spawn_3(
         &dir,
-        &[
-            "spawn",
-            "--robots",
-            "3",
-            "--wait",
-            "block",
-            "--duration",
-            "60",
-            "--tick-timeout",
-            "2",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
-        ],
+        &sim,
+        "out",
+        &["--wait", "block", "--duration", "60", "--tick-timeout", "2"],
     );
     let kids = wait_for_children(&bg);
     std::thread::sleep(Duration::from_millis(300));
@@ -214,22 +195,17 @@ fn a_killed_agent_stops_the_run_with_its_name_and_keeps_the_log() {
 fn a_silent_agent_times_out_with_its_name() {
     let dir = scratch_dir("sigstop");
     let sim = sim_name("sigstop");
-    let mut bg = Background::start(
+    let mut bg = spawn_3(
         &dir,
+        &sim,
+        "out",
         &[
-            "spawn",
-            "--robots",
-            "3",
             "--wait",
             "spin",
             "--duration",
             "60",
             "--tick-timeout",
             "0.5",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
         ],
     );
     let kids = wait_for_children(&bg);
@@ -257,22 +233,7 @@ fn a_silent_agent_times_out_with_its_name() {
 fn ctrl_c_flushes_the_log_and_exits_130() {
     let dir = scratch_dir("ctrlc");
     let sim = sim_name("ctrlc");
-    let mut bg = Background::start(
-        &dir,
-        &[
-            "spawn",
-            "--robots",
-            "3",
-            "--wait",
-            "block",
-            "--duration",
-            "60",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
-        ],
-    );
+    let mut bg = spawn_3(&dir, &sim, "out", &["--wait", "block", "--duration", "60"]);
     let kids = wait_for_children(&bg);
     std::thread::sleep(Duration::from_millis(300));
     unsafe {
@@ -389,22 +350,7 @@ fn robots_must_match_the_scenario() {
 fn a_killed_orchestrator_leaves_nothing_that_stops_the_next_run() {
     let dir = scratch_dir("killed-orchestrator");
     let sim = sim_name("killed-orchestrator");
-    let mut bg = Background::start(
-        &dir,
-        &[
-            "spawn",
-            "--robots",
-            "3",
-            "--wait",
-            "block",
-            "--duration",
-            "60",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("a")),
-        ],
-    );
+    let mut bg = spawn_3(&dir, &sim, "a", &["--wait", "block", "--duration", "60"]);
     let kids = wait_for_children(&bg);
     unsafe {
         libc::kill(bg.pid() as i32, libc::SIGKILL);

@@ -6,17 +6,8 @@ fn s(p: &std::path::Path) -> &str {
     p.to_str().unwrap()
 }
 
-const FIGURES: [&str; 6] = [
-    "trajectory",
-    "separation",
-    "bearing",
-    "leader",
-    "voltages",
-    "adaptation",
-];
-
 fn assert_figures(dir: &std::path::Path) {
-    for fig in FIGURES {
+    for fig in orchestrator::plot::FIGURES {
         let png = std::fs::read(dir.join(format!("plots/{fig}.png"))).unwrap();
         assert!(png.len() > 10_000, "{fig}.png is {} bytes", png.len());
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png signature");
