@@ -432,6 +432,13 @@ impl Scenario {
             ("plant.body.inertia", b.inertia),
             ("rbf.width", self.rbf.width),
             ("leader_gains.k2", self.leader_gains.k2),
+            ("plant.sanity.max_voltage", self.plant.sanity.max_voltage),
+            ("plant.sanity.max_speed", self.plant.sanity.max_speed),
+            (
+                "plant.sanity.max_turn_rate",
+                self.plant.sanity.max_turn_rate,
+            ),
+            ("plant.sanity.max_distance", self.plant.sanity.max_distance),
         ] {
             positive(field, value)?;
         }

@@ -31,6 +31,13 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
                 orchestrator::plot::plot_dir(&args.out)?;
                 println!("figures in {}", args.out.join("plots").display());
             }
+            if let Some(f) = &outcome.fault {
+                eprintln!(
+                    "error: {f}; log kept in {}",
+                    args.out.join("trajectory.csv").display()
+                );
+                return Ok(exit_codes::RUN_FAILED);
+            }
             if outcome.interrupted {
                 eprintln!(
                     "interrupted after tick {}; log kept in {}",

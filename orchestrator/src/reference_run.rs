@@ -6,7 +6,18 @@
 use agents::{build_controller, ControlError, Controller, LeaderShare, Observation, Scenario};
 use nalgebra::Vector2;
 use plant::log::{AdaptationRow, TrajectoryRow};
-use plant::{Measurement, Plant};
+use plant::{Measurement, NumericalFault, Plant};
+
+/// Why the reference run stopped before its end.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A controller could not act.
+    #[error(transparent)]
+    Control(#[from] ControlError),
+    /// A state or a command went out of bounds (see [`plant::sanity`]).
+    #[error(transparent)]
+    Numerical(#[from] NumericalFault),
+}
 
 /// A whole run in one process.
 pub struct ReferenceRun {
@@ -16,6 +27,8 @@ pub struct ReferenceRun {
     tick: u64,
     measurements: Vec<Option<Measurement>>,
     voltages: Vec<Vector2<f64>>,
+    /// This tick's answers, in robot-id order.
+    outputs: Vec<(u32, Measurement, agents::ControlOutput)>,
 }
 
 impl ReferenceRun {
@@ -34,6 +47,7 @@ impl ReferenceRun {
             tick: 0,
             measurements: vec![None; slots],
             voltages: vec![Vector2::zeros(); slots],
+            outputs: Vec::new(),
         }
     }
 
@@ -44,8 +58,8 @@ impl ReferenceRun {
 
     /// Runs tick `k` (SPEC section 7) and appends its rows, in robot-id order, to `rows`.
     /// Returns whether there are more ticks.
-    pub fn step(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<bool, ControlError> {
-        self.measure();
+    pub fn step(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<bool, RunError> {
+        self.measure()?;
         self.control(rows, None)?;
         Ok(self.integrate())
     }
@@ -55,28 +69,32 @@ impl ReferenceRun {
         &mut self,
         rows: &mut Vec<TrajectoryRow>,
         nn: &mut Vec<AdaptationRow>,
-    ) -> Result<bool, ControlError> {
-        self.measure();
+    ) -> Result<bool, RunError> {
+        self.measure()?;
         self.control(rows, Some(nn))?;
         Ok(self.integrate())
     }
 
-    /// Step 1 of tick `k`: every robot's measurements at `t_k`.
-    pub fn measure(&mut self) {
+    /// Step 1 of tick `k`: every robot's measurements at `t_k`, of states that are sane.
+    pub fn measure(&mut self) -> Result<(), NumericalFault> {
+        self.plant.check_states(self.tick)?;
         for (id, _) in &self.controllers {
             self.measurements[*id as usize] = self.plant.measure(*id);
         }
+        Ok(())
     }
 
     /// Steps 2 and 3 of tick `k`: each controller computes `u_k` and updates its own state; the
-    /// rows of tick `k` are appended to `rows` (and the adaptive estimates to `nn`).
+    /// rows of tick `k` are appended to `rows` (and the adaptive estimates to `nn`) once every
+    /// robot's voltages are known to be sane, as the plant process does.
     pub fn control(
         &mut self,
         rows: &mut Vec<TrajectoryRow>,
         mut nn: Option<&mut Vec<AdaptationRow>>,
-    ) -> Result<(), ControlError> {
+    ) -> Result<(), RunError> {
         let k = self.tick;
         let t = k as f64 * self.scenario.step;
+        self.outputs.clear();
         for (id, controller) in &mut self.controllers {
             let m =
                 self.measurements[*id as usize].expect("every controlled robot is in the plant");
@@ -88,9 +106,15 @@ impl ReferenceRun {
                 .map(|lm| LeaderShare::of(&lm.own));
             let out = controller.step(&Observation::new(k, t, &m, share))?;
             self.voltages[*id as usize] = out.u;
+            self.outputs.push((*id, m, out));
+        }
+        for (id, _, out) in &self.outputs {
+            self.plant.check_voltages(*id, k, [out.u[0], out.u[1]])?;
+        }
+        for (id, m, out) in &self.outputs {
             rows.extend(
                 self.plant
-                    .row(k, t, *id, &m, [out.u[0], out.u[1]], out.diagnostics.e),
+                    .row(k, t, *id, m, [out.u[0], out.u[1]], out.diagnostics.e),
             );
             if let Some(nn) = nn.as_deref_mut() {
                 let d = &out.diagnostics;

@@ -138,13 +138,13 @@ impl<'a> Watch<'a> {
         plant: Option<&mut ChildProcess>,
         agents: &mut [ChildProcess],
     ) -> (u8, String) {
-        let where_log = format!("log kept in {}", self.log.display());
         match end {
             End::PlantExited(st) => {
                 if let Some(s) = self.bus.latest_status() {
                     self.status = s;
                 }
                 let plant_pid = plant.as_ref().map_or(0, |p| p.pid());
+                self.mend_log_if_killed(st);
                 match st.code() {
                     Some(0) => {
                         for a in agents.iter_mut() {
@@ -166,12 +166,21 @@ impl<'a> Watch<'a> {
                         )
                     }
                     Some(4) => self.timed_out(agents),
+                    // The plant printed the fault (robot, tick, quantity) as it stopped.
+                    Some(5) => (
+                        exit_codes::RUN_FAILED,
+                        format!(
+                            "error: the plant (pid {plant_pid}) stopped the run on the numerical fault above, before tick {} was logged; the other processes were stopped; {}",
+                            self.status.tick,
+                            self.where_log()
+                        ),
+                    ),
                     _ => (
                         exit_codes::RUN_FAILED,
                         format!(
-                            "error: the plant (pid {plant_pid}) {} at tick {}; the other processes were stopped; {where_log}",
+                            "error: the plant (pid {plant_pid}) {}; the other processes were stopped; {}",
                             describe(st),
-                            self.status.tick
+                            self.where_log()
                         ),
                     ),
                 }
@@ -185,8 +194,9 @@ impl<'a> Watch<'a> {
                 (
                     exit_codes::RUN_FAILED,
                     format!(
-                        "error: {role} (pid {pid}) {} at tick {tick}; the other processes were stopped; {where_log}",
-                        describe(st)
+                        "error: {role} (pid {pid}) {} at tick {tick}; the other processes were stopped; {}",
+                        describe(st),
+                        self.where_log()
                     ),
                 )
             }
@@ -201,10 +211,41 @@ impl<'a> Watch<'a> {
                 };
                 (
                     exit_codes::INTERRUPTED,
-                    format!("interrupted {done}; {where_log}"),
+                    format!("interrupted {done}; {}", self.where_log()),
                 )
             }
         }
+    }
+
+    /// A plant killed by a signal may have died inside a write: cut its logs back to whole ticks.
+    fn mend_log_if_killed(&self, plant: ExitStatus) {
+        use std::os::unix::process::ExitStatusExt as _;
+        if plant.signal().is_none() {
+            return;
+        }
+        for path in [
+            self.log.to_path_buf(),
+            self.log.with_file_name("adaptation.csv"),
+        ] {
+            match crate::repair::whole_ticks(&path) {
+                Ok(crate::repair::Mended::Intact) => {}
+                Ok(crate::repair::Mended::DroppedTick { tick, bytes }) => eprintln!(
+                    "orchestrator: the plant died writing tick {tick} to {}: its {bytes} bytes were cut off, the file ends with tick {}",
+                    path.display(),
+                    tick.saturating_sub(1)
+                ),
+                Err(e) => eprintln!("orchestrator: cannot mend {}: {e}", path.display()),
+            }
+        }
+    }
+
+    /// "log kept in FILE (ticks 0 to N)", from the log as it is now.
+    fn where_log(&self) -> String {
+        let ticks = match last_logged_tick(self.log) {
+            Some(n) => format!("ticks 0 to {n}"),
+            None => "no tick".to_string(),
+        };
+        format!("log kept in {} ({ticks})", self.log.display())
     }
 
     fn timed_out(&self, agents: &[ChildProcess]) -> (u8, String) {
@@ -216,10 +257,10 @@ impl<'a> Watch<'a> {
         (
             exit_codes::RUN_FAILED,
             format!(
-                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; log kept in {}",
+                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; {}",
                 self.status.tick,
                 self.tick_timeout,
-                self.log.display()
+                self.where_log()
             ),
         )
     }
@@ -241,7 +282,8 @@ impl<'a> Watch<'a> {
                 }
                 std::thread::sleep(Duration::from_millis(2));
             }
-            p.shutdown(Duration::ZERO);
+            let st = p.shutdown(Duration::ZERO);
+            self.mend_log_if_killed(st);
         }
         if let Some(s) = self.bus.latest_status() {
             self.status = s;
@@ -491,6 +533,20 @@ impl<'a> Watch<'a> {
                 .reply(Reply::new(nonce, FAILED, id, self.status.tick, why));
         }
     }
+}
+
+/// The tick of the last complete line of a `trajectory.csv`, read from its end.
+fn last_logged_tick(path: &Path) -> Option<u64> {
+    use std::io::{Read as _, Seek as _, SeekFrom};
+    let mut f = std::fs::File::open(path).ok()?;
+    let len = f.metadata().ok()?.len();
+    let from = len.saturating_sub(4096);
+    f.seek(SeekFrom::Start(from)).ok()?;
+    let mut tail = String::new();
+    f.read_to_string(&mut tail).ok()?;
+    let complete = &tail[..tail.rfind('\n')?];
+    let last = complete.rsplit('\n').next()?;
+    last.split(',').next()?.parse().ok()
 }
 
 fn is_over(p: u32) -> bool {

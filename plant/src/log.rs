@@ -51,11 +51,16 @@ impl TrajectoryRow {
 pub trait CsvRow {
     /// Appends the row and its newline to `out`.
     fn write_csv(&self, out: &mut Vec<u8>);
+    /// The tick the row belongs to.
+    fn tick(&self) -> u64;
 }
 
 impl CsvRow for TrajectoryRow {
     fn write_csv(&self, out: &mut Vec<u8>) {
         TrajectoryRow::write_csv(self, out)
+    }
+    fn tick(&self) -> u64 {
+        self.tick
     }
 }
 
@@ -88,13 +93,19 @@ impl CsvRow for AdaptationRow {
             self.tick, self.t, self.robot, self.w1_norm, self.w2_norm, self.rho_hat
         );
     }
+    fn tick(&self) -> u64 {
+        self.tick
+    }
 }
 
-/// Writes a CSV file in whole lines: rows are buffered and handed to the writer only as
-/// complete lines, so a log cut short by a crash or Ctrl-C still parses.
+/// Writes a CSV file in whole ticks: rows are buffered and handed to the writer (and flushed
+/// through it) only as every row of the ticks so far, so a log cut short by a crash, a
+/// `kill -9` or Ctrl-C still parses and ends with a complete tick.
 pub struct CsvLog<W: Write> {
     out: W,
     buf: Vec<u8>,
+    /// The tick of the last buffered row.
+    tick: Option<u64>,
 }
 
 /// Buffered bytes after which [`CsvLog::push`] writes them out.
@@ -104,18 +115,23 @@ impl<W: Write> CsvLog<W> {
     /// Starts a log on `out` by writing `header`.
     pub fn new(mut out: W, header: &str) -> io::Result<Self> {
         writeln!(out, "{header}")?;
+        out.flush()?;
         Ok(Self {
             out,
             buf: Vec::with_capacity(2 * FLUSH_AT),
+            tick: None,
         })
     }
 
-    /// Adds one row.
+    /// Adds one row; rows come in tick order. Once [`FLUSH_AT`] bytes are buffered, the first
+    /// row of a new tick writes out the ticks before it.
     pub fn push(&mut self, row: &impl CsvRow) -> io::Result<()> {
-        row.write_csv(&mut self.buf);
-        if self.buf.len() >= FLUSH_AT {
+        let tick = row.tick();
+        if self.buf.len() >= FLUSH_AT && self.tick != Some(tick) {
             self.flush()?;
         }
+        self.tick = Some(tick);
+        row.write_csv(&mut self.buf);
         Ok(())
     }
 
@@ -324,5 +340,55 @@ mod tests {
         let back = parse_trajectory(std::str::from_utf8(&text).unwrap()).unwrap();
         assert_eq!(back, vec![row, leader]);
         assert_eq!(back[0].state.v.to_bits(), (-0.0f64).to_bits());
+    }
+}
+
+#[cfg(test)]
+mod whole_ticks {
+    use super::*;
+
+    /// A writer that remembers the length of the file after every flush.
+    #[derive(Default)]
+    struct Flushes {
+        bytes: Vec<u8>,
+        at: Vec<usize>,
+    }
+
+    impl Write for Flushes {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            self.bytes.extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            self.at.push(self.bytes.len());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn every_flush_ends_with_a_complete_tick() {
+        let mut log = CsvLog::new(Flushes::default(), ADAPTATION_HEADER).unwrap();
+        for tick in 0..5000 {
+            for robot in 0..3 {
+                let row = AdaptationRow {
+                    tick,
+                    t: tick as f64 * 1e-3,
+                    robot,
+                    w1_norm: 0.1,
+                    w2_norm: 0.2,
+                    rho_hat: 1.0 / 3.0,
+                };
+                log.push(&row).unwrap();
+            }
+        }
+        let out = log.finish().unwrap();
+        assert!(out.at.len() > 3, "several flushes: {:?}", out.at);
+        for &end in &out.at {
+            // What a `kill -9` right after this flush would leave on disk.
+            let text = std::str::from_utf8(&out.bytes[..end]).unwrap();
+            let rows = parse_adaptation(text).unwrap();
+            assert_eq!(rows.len() % 3, 0, "cut inside a tick at byte {end}");
+            assert!(text.ends_with('\n'));
+        }
     }
 }

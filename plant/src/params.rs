@@ -140,6 +140,9 @@ pub struct PlantParams {
     pub load_change: Option<LoadChange>,
     /// The disturbance torque.
     pub disturbance: Disturbance,
+    /// Bounds past which the run stops as numerically broken (not the paper's; see
+    /// [`crate::sanity`]).
+    pub sanity: crate::sanity::SanityLimits,
 }
 
 impl Default for PlantParams {
@@ -148,6 +151,7 @@ impl Default for PlantParams {
             body: BodyParams::default(),
             load_change: Some(LoadChange::default()),
             disturbance: Disturbance::default(),
+            sanity: crate::sanity::SanityLimits::default(),
         }
     }
 }

@@ -153,6 +153,30 @@ impl Plant {
         })
     }
 
+    /// Checks every active robot's state at tick `tick`, in id order (see [`crate::sanity`]).
+    pub fn check_states(&self, tick: u64) -> Result<(), crate::sanity::NumericalFault> {
+        self.robots
+            .iter()
+            .enumerate()
+            .try_for_each(|(i, r)| match r {
+                Some(r) => self
+                    .params
+                    .sanity
+                    .check_state(i as u32, tick, &r.body.state),
+                None => Ok(()),
+            })
+    }
+
+    /// Checks the voltages robot `id`'s controller gave for tick `tick`.
+    pub fn check_voltages(
+        &self,
+        id: u32,
+        tick: u64,
+        u: [f64; 2],
+    ) -> Result<(), crate::sanity::NumericalFault> {
+        self.params.sanity.check_voltages(id, tick, u)
+    }
+
     /// Integrates every active robot over `[t_k, t_k + h]`; `u(id)` gives robot `id`'s voltages.
     pub fn step(&mut self, t_k: f64, h: f64, mut u: impl FnMut(u32) -> Vector2<f64>) {
         for (i, slot) in self.robots.iter_mut().enumerate() {

@@ -266,3 +266,100 @@ pub fn bus_leftovers(sim: &str) -> Vec<String> {
     });
     left
 }
+
+/// Checks that a (possibly partial) CSV log of a run of `robots` robots holds whole ticks only:
+/// it ends with a newline, and its rows are ticks `0, 1, ..., n-1` with every robot in each, in
+/// id order. Returns `n`.
+pub fn assert_whole_ticks(path: &Path, robots: &[u32]) -> u64 {
+    let text = read(path);
+    assert!(
+        text.ends_with('\n'),
+        "{} ends inside a line: {:?}",
+        path.display(),
+        &text[text.len().saturating_sub(80)..]
+    );
+    let ticks: Vec<(u64, u32)> = if path.file_name().is_some_and(|n| n == "adaptation.csv") {
+        plant::log::parse_adaptation(&text)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+            .iter()
+            .map(|r| (r.tick, r.robot))
+            .collect()
+    } else {
+        plant::log::parse_trajectory(&text)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+            .iter()
+            .map(|r| (r.tick, r.robot))
+            .collect()
+    };
+    assert_eq!(
+        ticks.len() % robots.len(),
+        0,
+        "{}: {} rows are not whole ticks of {} robots",
+        path.display(),
+        ticks.len(),
+        robots.len()
+    );
+    for (i, chunk) in ticks.chunks(robots.len()).enumerate() {
+        let want: Vec<(u64, u32)> = robots.iter().map(|r| (i as u64, *r)).collect();
+        assert_eq!(chunk, want.as_slice(), "{}: tick {i}", path.display());
+    }
+    (ticks.len() / robots.len()) as u64
+}
+
+/// A seeded random generator for a fault-injection test: the seed comes from `FAULT_SEED` or
+/// the clock, and is printed so that a failing run can be repeated.
+pub fn fault_rng(test: &str) -> fastrand::Rng {
+    let seed = std::env::var("FAULT_SEED")
+        .ok()
+        .and_then(|s| s.parse::<u64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        });
+    eprintln!("{test}: fault-injection seed {seed} (repeat with FAULT_SEED={seed})");
+    fastrand::Rng::with_seed(seed)
+}
+
+/// Waits until the orchestrator has its plant and three agents running; returns them.
+pub fn wait_for_children(bg: &Background) -> Vec<(u32, String)> {
+    let start = std::time::Instant::now();
+    loop {
+        let kids = children_of(bg.pid());
+        if kids.iter().filter(|(_, c)| c == "agent").count() == 3
+            && kids.iter().any(|(_, c)| c == "plant")
+        {
+            return kids;
+        }
+        assert!(
+            start.elapsed() < std::time::Duration::from_secs(20),
+            "children never appeared: {kids:?}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Starts `orchestrator spawn --robots 3` on simulation `sim` into `dir/out`, with `extra` flags.
+pub fn spawn_3(dir: &std::path::Path, sim: &str, out: &str, extra: &[&str]) -> Background {
+    let out = dir.join(out);
+    let mut args = vec![
+        "spawn",
+        "--robots",
+        "3",
+        "--sim",
+        sim,
+        "--out",
+        out.to_str().expect("UTF-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    Background::start(dir, &args)
+}
+
+/// The pid of robot `robot`'s agent among `kids`: its command line names it.
+pub fn agent_of(kids: &[(u32, String)], robot: u32) -> u32 {
+    let flag = format!("--robot\u{0}{robot}\u{0}");
+    kids.iter()
+        .map(|(p, _)| *p)
+        .find(|p| read(std::path::Path::new(&format!("/proc/{p}/cmdline"))).contains(&flag))
+        .unwrap_or_else(|| panic!("no agent of robot {robot} among {kids:?}"))
+}

@@ -316,7 +316,7 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
         }
         rows.clear();
         nn.clear();
-        run.measure();
+        run.measure()?;
         let t0 = Instant::now();
         run.control(&mut rows, Some(&mut nn))?;
         if k >= warmup {

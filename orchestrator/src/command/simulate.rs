@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 
 use crate::progress::{Pacing, Progress};
-use crate::reference_run::ReferenceRun;
+use crate::reference_run::{ReferenceRun, RunError};
 use crate::setup::{OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
 
@@ -32,6 +32,8 @@ pub struct SimulateOutcome {
     pub summary: crate::summary::Summary,
     /// Whether Ctrl-C ended the run early.
     pub interrupted: bool,
+    /// The numerical fault that stopped the run, if one did; the log holds every tick before it.
+    pub fault: Option<plant::NumericalFault>,
 }
 
 /// Runs the scenario in this process and writes the outputs.
@@ -48,6 +50,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     let interrupts = crate::interrupt::Interrupts::start();
     let progress = Progress::new(scenario.last_tick(), scenario.step);
     let pacing = args.realtime.map(|f| Pacing::new(f, scenario.step));
+    let mut fault = None;
     loop {
         if interrupts.count() > 0 {
             break;
@@ -57,7 +60,14 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
         }
         rows.clear();
         nn.clear();
-        let more = run.step_logged(&mut rows, &mut nn)?;
+        let more = match run.step_logged(&mut rows, &mut nn) {
+            Ok(more) => more,
+            Err(RunError::Numerical(f)) => {
+                fault = Some(f);
+                break;
+            }
+            Err(e) => return Err(e.into()),
+        };
         for (row, n) in rows.iter().zip(&nn) {
             log.push(row, n)?;
             summary.push(row);
@@ -77,5 +87,6 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     Ok(SimulateOutcome {
         summary,
         interrupted: interrupts.count() > 0,
+        fault,
     })
 }

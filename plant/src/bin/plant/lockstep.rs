@@ -31,6 +31,8 @@ pub mod exit {
     pub const STOPPED: u8 = 3;
     /// A robot sent no command within the tick timeout.
     pub const TIMED_OUT: u8 = 4;
+    /// A robot's state or command went non-finite or out of its sanity bounds.
+    pub const NUMERICAL_FAULT: u8 = 5;
 }
 
 /// How far behind its slot a joining follower starts by default, in m.
@@ -103,6 +105,8 @@ enum Halt {
     Stopped,
     /// `robot` did not answer in time.
     TimedOut { robot: u32 },
+    /// A state or command out of bounds.
+    Numerical(plant::NumericalFault),
     /// A bus or IO failure.
     Failed(anyhow::Error),
 }
@@ -110,6 +114,12 @@ enum Halt {
 impl From<anyhow::Error> for Halt {
     fn from(e: anyhow::Error) -> Self {
         Halt::Failed(e)
+    }
+}
+
+impl From<plant::NumericalFault> for Halt {
+    fn from(f: plant::NumericalFault) -> Self {
+        Halt::Numerical(f)
     }
 }
 
@@ -230,6 +240,7 @@ pub fn run(
         Ok(()) => (exit::FINISHED, phase::FINISHED, 0),
         Err(Halt::Stopped) => (exit::STOPPED, phase::STOPPED, 0),
         Err(Halt::TimedOut { robot }) => (exit::TIMED_OUT, phase::TIMED_OUT, *robot),
+        Err(Halt::Numerical(f)) => (exit::NUMERICAL_FAULT, phase::FAILED, f.robot),
         Err(Halt::Failed(_)) => (exit::FAILED, phase::FAILED, 0),
     };
     let (code, ph) = if flushed.is_err() {
@@ -243,6 +254,9 @@ pub fn run(
             "plant: robot {robot} sent no command for tick {tick} within {:?}",
             settings.tick_timeout
         );
+    }
+    if let Err(Halt::Numerical(f)) = &outcome {
+        eprintln!("plant: error: {f}");
     }
     if stop_sent.is_ok() {
         await_agents_leaving(&ports, Duration::from_secs(2));
@@ -354,7 +368,8 @@ impl Lockstep<'_> {
             // At the tick boundary: control, membership, signals, pacing.
             self.boundary(k)?;
 
-            // 1. Every robot's measurements at t_k.
+            // 1. Every robot's measurements at t_k, of states that are sane.
+            self.plant.check_states(k)?;
             let t = k as f64 * h;
             frame.tick = k;
             frame.t_s = t;
@@ -383,6 +398,10 @@ impl Lockstep<'_> {
 
             // 2.-3. happen in the agents; wait for every active robot's command of tick k.
             self.collect_commands(k, &mut answers)?;
+            for &id in &self.ids {
+                let c = answers[id as usize].as_ref().expect("answered");
+                self.plant.check_voltages(id, k, [c.u_r_v, c.u_l_v])?;
+            }
             if let Some(b) = &mut self.bench {
                 if k >= b.settings.warmup {
                     let ns = published.elapsed().as_nanos() as u64;

@@ -1,0 +1,331 @@
+//! Fault injection against the real processes: `kill -9` of agents, of the plant and of the
+//! orchestrator, a hung agent (SIGSTOP), Ctrl-C, at random ticks, seeded (the seed is printed;
+//! `FAULT_SEED=N` repeats a run). Every time: a clear end naming the process, nothing left
+//! running, nothing left on the bus, and a log of whole ticks.
+//!
+//! The tests of this file run one at a time: each checks how fast the run ends, which two cores
+//! shared with another co-simulation would blur.
+
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use formation_tests::{
+    agent_of, assert_whole_ticks, bus_leftovers, fault_rng, orchestrator, process_alive,
+    scratch_dir, sim_name, spawn_3, wait_for_children,
+};
+
+static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+const ROBOTS: [u32; 3] = [0, 1, 2];
+const WAITS: [&str; 3] = ["auto", "block", "spin"];
+
+fn s(p: &std::path::Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// What every fault must leave: no child running, nothing of `sim` on the bus, and logs of
+/// whole ticks. Returns the number of logged ticks.
+fn assert_clean_end(dir: &std::path::Path, sim: &str, kids: &[(u32, String)]) -> u64 {
+    for (pid, name) in kids {
+        assert!(!process_alive(*pid), "{name} (pid {pid}) outlived the run");
+    }
+    assert_eq!(bus_leftovers(sim), Vec::<String>::new(), "left on the bus");
+    assert_whole_ticks(&dir.join("adaptation.csv"), &ROBOTS);
+    assert_whole_ticks(&dir.join("trajectory.csv"), &ROBOTS)
+}
+
+/// The tick named in "... at tick T ..." of the orchestrator's message.
+fn tick_in(err: &str) -> Option<u64> {
+    let rest = &err[err.find(" at tick ")? + 9..];
+    rest.split(|c: char| !c.is_ascii_digit())
+        .next()?
+        .parse()
+        .ok()
+}
+
+#[test]
+fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
+    let _one = serial();
+    let mut rng = fault_rng("kill -9");
+    let dir = scratch_dir("faults-kill9");
+    // 16 agents and 8 plants, in random order.
+    let mut victims: Vec<Option<u32>> = (0..16).map(|_| Some(rng.u32(0..3))).collect();
+    victims.extend([None; 8]);
+    rng.shuffle(&mut victims);
+    let tick_timeout = 1.0;
+    let mut ticks = Vec::new();
+    for (i, victim) in victims.into_iter().enumerate() {
+        let sim = sim_name(&format!("kill9-{i}"));
+        let out = format!("run-{i}");
+        let wait = WAITS[rng.usize(0..WAITS.len())];
+        let delay = Duration::from_millis(rng.u64(0..700));
+        let mut bg = spawn_3(
+            &dir,
+            &sim,
+            &out,
+            &[
+                "--wait",
+                wait,
+                "--duration",
+                "600",
+                "--tick-timeout",
+                &tick_timeout.to_string(),
+            ],
+        );
+        let kids = wait_for_children(&bg);
+        std::thread::sleep(delay);
+        let (pid, name) = match victim {
+            Some(robot) => (agent_of(&kids, robot), format!("robot {robot}")),
+            None => {
+                let plant = kids.iter().find(|(_, c)| c == "plant").expect("a plant");
+                (plant.0, "the plant".to_string())
+            }
+        };
+        eprintln!("run {i}: {wait} wait, kill -9 {name} (pid {pid}) after {delay:?}");
+        let killed = Instant::now();
+        unsafe {
+            libc::kill(pid as i32, libc::SIGKILL);
+        }
+        let o = bg.wait(Duration::from_secs(30));
+        let took = killed.elapsed();
+        assert!(
+            took < Duration::from_secs_f64(tick_timeout + 1.0),
+            "run {i}: the orchestrator took {took:?} to end after the kill"
+        );
+        assert_eq!(o.status.code(), Some(1), "run {i}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!(
+                "{name} (pid {pid}) was killed by signal 9 (SIGKILL)"
+            )),
+            "run {i}: {err}"
+        );
+        assert!(err.contains("log kept in"), "run {i}: {err}");
+        let logged = assert_clean_end(&dir.join(&out), &sim, &kids);
+        if let Some(t) = tick_in(&err) {
+            // An agent's death is seen at the tick the plant is at, a plant's at its last status.
+            assert!(
+                logged <= t + 1,
+                "run {i}: {logged} ticks logged, died at {t}"
+            );
+        }
+        ticks.push(logged);
+    }
+    eprintln!("ticks logged before each kill: {ticks:?}");
+    assert!(
+        ticks.iter().any(|t| *t > 0),
+        "at least one kill landed mid-run"
+    );
+}
+
+#[test]
+fn a_hung_agent_is_named_after_the_tick_timeout() {
+    let _one = serial();
+    let mut rng = fault_rng("SIGSTOP");
+    let dir = scratch_dir("faults-sigstop");
+    let tick_timeout = 0.5;
+    for i in 0..4 {
+        let sim = sim_name(&format!("sigstop-{i}"));
+        let out = format!("run-{i}");
+        let robot = rng.u32(0..3);
+        let wait = WAITS[rng.usize(0..WAITS.len())];
+        let delay = Duration::from_millis(rng.u64(20..500));
+        let mut bg = spawn_3(
+            &dir,
+            &sim,
+            &out,
+            &[
+                "--wait",
+                wait,
+                "--duration",
+                "600",
+                "--tick-timeout",
+                &tick_timeout.to_string(),
+            ],
+        );
+        let kids = wait_for_children(&bg);
+        std::thread::sleep(delay);
+        let victim = agent_of(&kids, robot);
+        eprintln!("run {i}: {wait} wait, SIGSTOP robot {robot} (pid {victim}) after {delay:?}");
+        let stopped = Instant::now();
+        unsafe {
+            libc::kill(victim as i32, libc::SIGSTOP);
+        }
+        let o = bg.wait(Duration::from_secs(30));
+        let took = stopped.elapsed();
+        assert!(
+            took < Duration::from_secs_f64(tick_timeout + 1.0),
+            "run {i}: took {took:?}"
+        );
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!(
+                "robot {robot} (pid {victim}) sent no command for tick"
+            )),
+            "run {i}: {err}"
+        );
+        assert!(err.contains(&format!("within {tick_timeout} s")), "{err}");
+        assert_clean_end(&dir.join(&out), &sim, &kids);
+    }
+}
+
+#[test]
+fn ctrl_c_at_random_ticks_exits_130_with_whole_ticks() {
+    let _one = serial();
+    let mut rng = fault_rng("Ctrl-C");
+    let dir = scratch_dir("faults-ctrlc");
+    for i in 0..6 {
+        let sim = sim_name(&format!("ctrlc-{i}"));
+        let out = format!("run-{i}");
+        let wait = WAITS[rng.usize(0..WAITS.len())];
+        let delay = Duration::from_millis(rng.u64(0..600));
+        let mut bg = spawn_3(&dir, &sim, &out, &["--wait", wait, "--duration", "600"]);
+        let kids = wait_for_children(&bg);
+        std::thread::sleep(delay);
+        eprintln!("run {i}: {wait} wait, SIGINT after {delay:?}");
+        unsafe {
+            libc::kill(bg.pid() as i32, libc::SIGINT);
+        }
+        let o = bg.wait(Duration::from_secs(20));
+        assert_eq!(o.status.code(), Some(130), "run {i}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("interrupted "), "run {i}: {err}");
+        let logged = assert_clean_end(&dir.join(&out), &sim, &kids);
+        let said = match err.find("interrupted after tick ") {
+            Some(at) => err[at + 23..]
+                .split(|c: char| !c.is_ascii_digit())
+                .next()
+                .and_then(|t| t.parse::<u64>().ok())
+                .map(|t| t + 1),
+            None => Some(0),
+        };
+        assert_eq!(
+            said,
+            Some(logged),
+            "run {i}: the message names the last logged tick"
+        );
+    }
+}
+
+#[test]
+fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
+    let _one = serial();
+    let mut rng = fault_rng("kill -9 orchestrator");
+    let dir = scratch_dir("faults-orchestrator");
+    for i in 0..3 {
+        let sim = sim_name(&format!("orphans-{i}"));
+        let wait = WAITS[rng.usize(0..WAITS.len())];
+        let delay = Duration::from_millis(rng.u64(0..600));
+        let mut bg = spawn_3(&dir, &sim, "a", &["--wait", wait, "--duration", "600"]);
+        let kids = wait_for_children(&bg);
+        std::thread::sleep(delay);
+        eprintln!("run {i}: {wait} wait, kill -9 the orchestrator after {delay:?}");
+        unsafe {
+            libc::kill(bg.pid() as i32, libc::SIGKILL);
+        }
+        let _ = bg.wait(Duration::from_secs(10));
+        // Its children are told (SIGTERM) when it dies, and end by themselves.
+        let start = Instant::now();
+        while kids.iter().any(|(p, _)| process_alive(*p)) {
+            assert!(
+                start.elapsed() < Duration::from_secs(5),
+                "run {i}: children outlived the orchestrator by 5 s: {kids:?}"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        eprintln!("run {i}: children gone {:?} after", start.elapsed());
+        // The plant flushed the log on its way out.
+        assert_whole_ticks(&dir.join("a/trajectory.csv"), &ROBOTS);
+        // The next run of the same name cleans up what the dead one left, runs, leaves nothing.
+        let o = orchestrator(&[
+            "spawn",
+            "--robots",
+            "3",
+            "--duration",
+            "1",
+            "--sim",
+            &sim,
+            "--out",
+            s(&dir.join("b")),
+        ]);
+        assert!(o.status.success(), "run {i}: the name is free again");
+        assert_eq!(
+            assert_whole_ticks(&dir.join("b/trajectory.csv"), &ROBOTS),
+            1001
+        );
+        assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    }
+}
+
+#[test]
+fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity() {
+    let _one = serial();
+    let dir = scratch_dir("faults-numerical");
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    ))
+    .unwrap();
+    // Huge follower gains: robot 1's first command is absurd.
+    let huge = dir.join("huge-gains.toml");
+    std::fs::write(&huge, format!("{base}\n[follower_gains]\nk1 = 5e9\n")).unwrap();
+    // The same with the bounds lifted: the numbers overflow a few ticks later.
+    let unbounded = dir.join("unbounded.toml");
+    std::fs::write(
+        &unbounded,
+        format!(
+            "{base}\n[follower_gains]\nk1 = 5e9\n[plant.sanity]\nmax_voltage = 1e300\n\
+             max_speed = 1e300\nmax_turn_rate = 1e300\nmax_distance = 1e300\n"
+        ),
+    )
+    .unwrap();
+    for (file, fault, ticks) in [
+        (
+            &huge,
+            "numerical fault: robot 1 at tick 0: u_r = 2.3568507872943024e11 V is beyond the sanity bound of ±1e8 V (plant.sanity.max_voltage)",
+            0,
+        ),
+        (
+            &unbounded,
+            "numerical fault: robot 2 at tick 28: u_r = NaN is not a finite number",
+            28,
+        ),
+    ] {
+        let name = file.file_stem().unwrap().to_str().unwrap();
+        let reference = dir.join(format!("{name}-simulate"));
+        let o = orchestrator(&["simulate", "--scenario", s(file), "--out", s(&reference)]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(fault), "{err}");
+        assert_eq!(assert_whole_ticks(&reference.join("trajectory.csv"), &ROBOTS), ticks);
+
+        let sim = sim_name(&format!("numerical-{name}"));
+        let cosim = dir.join(format!("{name}-spawn"));
+        let o = orchestrator(&[
+            "spawn",
+            "--robots",
+            "3",
+            "--scenario",
+            s(file),
+            "--sim",
+            &sim,
+            "--out",
+            s(&cosim),
+        ]);
+        assert_eq!(o.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(&format!("plant: error: {fault}")), "{err}");
+        assert!(err.contains("stopped the run on the numerical fault above"), "{err}");
+        assert_eq!(
+            std::fs::read(cosim.join("trajectory.csv")).unwrap(),
+            std::fs::read(reference.join("trajectory.csv")).unwrap(),
+            "both runs log the same ticks before the fault"
+        );
+        assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    }
+}
