@@ -11,6 +11,7 @@ pub mod follower;
 pub mod formation;
 pub mod laws;
 pub mod leader;
+pub mod link;
 pub mod rbf;
 pub mod reference;
 pub mod scenario;
@@ -21,4 +22,5 @@ pub use controller::{
     Observation,
 };
 pub use laws::build_controller;
+pub use link::{LinkReceiver, LinkSettings};
 pub use scenario::{RobotSpec, Scenario, ScenarioError, ScenarioFileError};

@@ -54,8 +54,7 @@ impl LinkSettings {
         if self.drop_probability <= 0.0 {
             return false;
         }
-        let key = mix(mix(mix(self.seed) ^ u64::from(leader)) ^ (u64::from(follower) << 32))
-            ^ sent;
+        let key = mix(mix(mix(self.seed) ^ u64::from(leader)) ^ (u64::from(follower) << 32)) ^ sent;
         let uniform = (mix(key) >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
         uniform < self.drop_probability
     }
@@ -104,6 +103,10 @@ impl LinkReceiver {
     /// Tick `k`: leader `leader` sends `share` (its measurement at `t_k`). Returns the newest
     /// share that has arrived by tick `k`, if any. A change of leader starts a new link.
     pub fn hear(&mut self, k: u64, leader: u32, share: LeaderShare) -> Option<Heard> {
+        if self.settings.is_perfect() {
+            self.leader = Some(leader);
+            return Some(Heard { share, sent: k });
+        }
         if self.leader != Some(leader) {
             self.leader = Some(leader);
             self.in_flight.clear();
@@ -120,6 +123,21 @@ impl LinkReceiver {
             self.newest = Some(Heard { share, sent });
         }
         self.newest
+    }
+
+    /// [`hear`](Self::hear), with the policy for nothing heard applied: the share a follower
+    /// whose own measurement is `own` acts on at tick `k`, and the tick it was sent at.
+    pub fn receive(
+        &mut self,
+        k: u64,
+        leader: u32,
+        share: LeaderShare,
+        own: &OwnMeasurement,
+    ) -> (LeaderShare, Option<u64>) {
+        match self.hear(k, leader, share) {
+            Some(h) => (h.share, Some(h.sent)),
+            None => (assumed_share(own), None),
+        }
     }
 }
 
@@ -193,7 +211,17 @@ mod tests {
         let base = other(settings, 0, 1);
         assert_ne!(base, other(settings, 0, 2));
         assert_ne!(base, other(settings, 3, 1));
-        assert_ne!(base, other(LinkSettings { seed: 43, ..settings }, 0, 1));
+        assert_ne!(
+            base,
+            other(
+                LinkSettings {
+                    seed: 43,
+                    ..settings
+                },
+                0,
+                1
+            )
+        );
         // A lost share leaves the newest one heard in place.
         let mut rx = LinkReceiver::new(settings, 1);
         let mut newest = None;

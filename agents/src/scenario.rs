@@ -67,6 +67,9 @@ pub struct Scenario {
     /// Shape of the RBF network.
     #[serde(default)]
     pub rbf: RbfSettings,
+    /// The leader-follower link: delay and losses (default: the paper's perfect link).
+    #[serde(default)]
+    pub link: crate::link::LinkSettings,
     /// The virtual reference robot of the leaders.
     pub reference: ReferenceSpec,
     /// The robots, in any order.
@@ -458,6 +461,14 @@ impl Scenario {
                 field: "rbf.units".into(),
                 rule: ">= 1",
                 value: 0.0,
+            });
+        }
+        let p = self.link.drop_probability;
+        if !(0.0..=1.0).contains(&p) {
+            return Err(ScenarioError::OutOfRange {
+                field: "link.drop_probability".into(),
+                rule: "in [0, 1]",
+                value: p,
             });
         }
         if let Some(limit) = self.control.voltage_limit {

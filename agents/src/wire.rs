@@ -6,8 +6,9 @@ use bus_types::{Command, SCHEMA_VERSION};
 
 use crate::controller::ControlOutput;
 
-/// The command of robot `robot` for tick `tick`.
-pub fn command_of(tick: u64, robot: u32, out: &ControlOutput) -> Command {
+/// The command of robot `robot` for tick `tick`; `heard` is the tick of the leader's share a
+/// follower used (see [`crate::link`]).
+pub fn command_of(tick: u64, robot: u32, out: &ControlOutput, heard: Option<u64>) -> Command {
     let d = &out.diagnostics;
     Command {
         tick,
@@ -22,5 +23,6 @@ pub fn command_of(tick: u64, robot: u32, out: &ControlOutput) -> Command {
         w1_norm: d.w1_norm,
         w2_norm: d.w2_norm,
         rho_hat: d.rho_hat,
+        heard_tick: heard.unwrap_or(bus_types::NO_TICK),
     }
 }

@@ -126,7 +126,14 @@ pub struct Command {
     pub w2_norm: f64,
     /// `rho_hat`.
     pub rho_hat: f64,
+    /// For a follower, the tick its leader sent the share it used at tick `tick` (older than
+    /// `tick` over a delayed or lossy link); [`NO_TICK`] when it has heard none yet, or for a
+    /// robot without a leader.
+    pub heard_tick: u64,
 }
+
+/// "No tick" in a tick field.
+pub const NO_TICK: u64 = u64::MAX;
 
 /// Kind of a [`PlantControl`] message.
 pub mod control_kind {
@@ -325,7 +332,7 @@ const _: () = {
     assert!(size_of::<RobotMeasurement>() == 72 && align_of::<RobotMeasurement>() == 8);
     assert!(size_of::<MeasurementFrame>() == 24 + 72 * MAX_ROBOTS);
     assert!(size_of::<LinkShare>() == 40);
-    assert!(size_of::<Command>() == 104);
+    assert!(size_of::<Command>() == 112);
     assert!(size_of::<PlantControl>() == 104);
     assert!(size_of::<PlantEvent>() == 24);
     assert!(size_of::<Request>() == 72);

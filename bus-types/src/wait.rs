@@ -8,6 +8,7 @@
 //! `spin` and the `auto` default poll with yields; `block` sleeps on events and, while the
 //! lockstep is small, keeps all its processes on one core.
 
+use iceoryx2::port::listener::ListenerWaitError;
 use std::str::FromStr;
 use std::time::{Duration, Instant};
 
@@ -200,10 +201,12 @@ impl Waiter {
                     std::thread::yield_now();
                     continue;
                 }
-                (WaitMode::Block, Some(l)) => {
-                    l.timed_wait(|_| {}, IDLE_CHECK)
-                        .map_err(|e| listener_failed(format!("{e:?}")))?;
-                }
+                (WaitMode::Block, Some(l)) => match l.timed_wait(|_| {}, IDLE_CHECK) {
+                    // A signal (SIGTERM, SIGCONT after SIGSTOP) woke the sleep: the idle check
+                    // below sees a stop request; anything else waits on.
+                    Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                    Err(e) => return Err(listener_failed(format!("{e:?}"))),
+                },
                 _ if napping => std::thread::sleep(NAP),
                 _ => {
                     std::thread::yield_now();

@@ -1,11 +1,15 @@
 //! The single-process reference run: SPEC section 7, one tick in order, with no IPC.
 //!
 //! The co-simulation calls the same library code for every step (the plant's `measure` and
-//! `step`, the controllers' `step`, the row builder), so its log must equal this one byte for byte.
+//! `step`, the controllers' `step`, the follower's end of the link, the row builder), so its log
+//! must equal this one byte for byte.
 
-use agents::{build_controller, ControlError, Controller, LeaderShare, Observation, Scenario};
+use agents::{
+    build_controller, ControlError, ControlOutput, Controller, LeaderShare, LinkReceiver,
+    Observation, Scenario,
+};
 use nalgebra::Vector2;
-use plant::log::{AdaptationRow, TrajectoryRow};
+use plant::log::{AdaptationRow, LinkRow, TrajectoryRow};
 use plant::{Measurement, NumericalFault, Plant};
 
 /// Why the reference run stopped before its end.
@@ -19,16 +23,47 @@ pub enum RunError {
     Numerical(#[from] NumericalFault),
 }
 
+/// The rows one tick adds to each log, in robot-id order.
+#[derive(Debug, Default)]
+pub struct TickRows {
+    /// `trajectory.csv`.
+    pub trajectory: Vec<TrajectoryRow>,
+    /// `adaptation.csv`.
+    pub adaptation: Vec<AdaptationRow>,
+    /// `link.csv`: one row per follower.
+    pub link: Vec<LinkRow>,
+}
+
+impl TickRows {
+    /// Empties every list.
+    pub fn clear(&mut self) {
+        self.trajectory.clear();
+        self.adaptation.clear();
+        self.link.clear();
+    }
+}
+
+/// A robot's answer at one tick: its measurement, its controller's output, and for a follower
+/// its leader and the tick of the share it used.
+struct Answer {
+    id: u32,
+    measurement: Measurement,
+    out: ControlOutput,
+    link: Option<(u32, Option<u64>)>,
+}
+
 /// A whole run in one process.
 pub struct ReferenceRun {
     scenario: Scenario,
     plant: Plant,
     controllers: Vec<(u32, Box<dyn Controller>)>,
+    /// Each robot's end of its link to its leader, by id.
+    links: Vec<LinkReceiver>,
     tick: u64,
     measurements: Vec<Option<Measurement>>,
     voltages: Vec<Vector2<f64>>,
-    /// This tick's answers, in robot-id order.
-    outputs: Vec<(u32, Measurement, agents::ControlOutput)>,
+    answers: Vec<Answer>,
+    rows: TickRows,
 }
 
 impl ReferenceRun {
@@ -44,10 +79,14 @@ impl ReferenceRun {
             plant: scenario.plant_config().plant(),
             scenario: scenario.clone(),
             controllers,
+            links: (0..slots as u32)
+                .map(|id| LinkReceiver::new(scenario.link, id))
+                .collect(),
             tick: 0,
             measurements: vec![None; slots],
             voltages: vec![Vector2::zeros(); slots],
-            outputs: Vec::new(),
+            answers: Vec::new(),
+            rows: TickRows::default(),
         }
     }
 
@@ -56,22 +95,21 @@ impl ReferenceRun {
         self.tick
     }
 
-    /// Runs tick `k` (SPEC section 7) and appends its rows, in robot-id order, to `rows`.
-    /// Returns whether there are more ticks.
+    /// Runs tick `k` (SPEC section 7) and appends its trajectory rows, in robot-id order, to
+    /// `rows`. Returns whether there are more ticks.
     pub fn step(&mut self, rows: &mut Vec<TrajectoryRow>) -> Result<bool, RunError> {
-        self.measure()?;
-        self.control(rows, None)?;
-        Ok(self.integrate())
+        let mut tick = std::mem::take(&mut self.rows);
+        tick.clear();
+        let more = self.step_logged(&mut tick);
+        rows.append(&mut tick.trajectory);
+        self.rows = tick;
+        more
     }
 
-    /// [`step`](Self::step), also appending each robot's adaptive estimates to `nn`.
-    pub fn step_logged(
-        &mut self,
-        rows: &mut Vec<TrajectoryRow>,
-        nn: &mut Vec<AdaptationRow>,
-    ) -> Result<bool, RunError> {
+    /// Runs tick `k` and appends its rows to every log's list in `rows`.
+    pub fn step_logged(&mut self, rows: &mut TickRows) -> Result<bool, RunError> {
         self.measure()?;
-        self.control(rows, Some(nn))?;
+        self.control(rows)?;
         Ok(self.integrate())
     }
 
@@ -85,46 +123,54 @@ impl ReferenceRun {
     }
 
     /// Steps 2 and 3 of tick `k`: each controller computes `u_k` and updates its own state; the
-    /// rows of tick `k` are appended to `rows` (and the adaptive estimates to `nn`) once every
-    /// robot's voltages are known to be sane, as the plant process does.
-    pub fn control(
-        &mut self,
-        rows: &mut Vec<TrajectoryRow>,
-        mut nn: Option<&mut Vec<AdaptationRow>>,
-    ) -> Result<(), RunError> {
+    /// rows of tick `k` are appended to `rows` once every robot's voltages are known to be sane,
+    /// as the plant process does.
+    pub fn control(&mut self, rows: &mut TickRows) -> Result<(), RunError> {
         let k = self.tick;
         let t = k as f64 * self.scenario.step;
-        self.outputs.clear();
+        self.answers.clear();
         for (id, controller) in &mut self.controllers {
             let m =
                 self.measurements[*id as usize].expect("every controlled robot is in the plant");
-            let share = self
-                .plant
-                .robot(*id)
-                .and_then(|r| r.link)
-                .and_then(|l| self.measurements[l.leader as usize])
-                .map(|lm| LeaderShare::of(&lm.own));
-            let out = controller.step(&Observation::new(k, t, &m, share))?;
+            // What the leader sends at t_k, and what of it this follower has heard by now.
+            let link = self.plant.robot(*id).and_then(|r| r.link).and_then(|l| {
+                let lm = self.measurements[l.leader as usize]?;
+                let (share, sent) =
+                    self.links[*id as usize].receive(k, l.leader, LeaderShare::of(&lm.own), &m.own);
+                Some((l.leader, share, sent))
+            });
+            let out = controller.step(&Observation::new(k, t, &m, link.map(|l| l.1)))?;
             self.voltages[*id as usize] = out.u;
-            self.outputs.push((*id, m, out));
+            self.answers.push(Answer {
+                id: *id,
+                measurement: m,
+                out,
+                link: link.map(|(leader, _, sent)| (leader, sent)),
+            });
         }
-        for (id, _, out) in &self.outputs {
-            self.plant.check_voltages(*id, k, [out.u[0], out.u[1]])?;
+        for a in &self.answers {
+            self.plant
+                .check_voltages(a.id, k, [a.out.u[0], a.out.u[1]])?;
         }
-        for (id, m, out) in &self.outputs {
-            rows.extend(
-                self.plant
-                    .row(k, t, *id, m, [out.u[0], out.u[1]], out.diagnostics.e),
-            );
-            if let Some(nn) = nn.as_deref_mut() {
-                let d = &out.diagnostics;
-                nn.push(AdaptationRow {
+        for a in &self.answers {
+            let (u, d) = ([a.out.u[0], a.out.u[1]], &a.out.diagnostics);
+            rows.trajectory
+                .extend(self.plant.row(k, t, a.id, &a.measurement, u, d.e));
+            rows.adaptation.push(AdaptationRow {
+                tick: k,
+                t,
+                robot: a.id,
+                w1_norm: d.w1_norm,
+                w2_norm: d.w2_norm,
+                rho_hat: d.rho_hat,
+            });
+            if let Some((leader, sent)) = a.link {
+                rows.link.push(LinkRow {
                     tick: k,
                     t,
-                    robot: *id,
-                    w1_norm: d.w1_norm,
-                    w2_norm: d.w2_norm,
-                    rho_hat: d.rho_hat,
+                    robot: a.id,
+                    leader,
+                    sent,
                 });
             }
         }

@@ -36,6 +36,27 @@ pub struct ScenarioFlags {
     /// Spacing L of a generated formation, in m [default: 2, the paper's l_d].
     #[arg(long, value_name = "L", requires = "formation")]
     pub spacing: Option<f64>,
+    /// Delay of every leader-to-follower link, in ticks: a follower hears its leader's share of
+    /// tick k at tick k + TICKS [default: the scenario's link.delay_ticks, 0].
+    #[arg(long, value_name = "TICKS", allow_hyphen_values = true)]
+    pub link_delay: Option<u64>,
+    /// Probability that a leader's share is lost on its way to a follower, in [0, 1]; a
+    /// follower then uses the newest share it has (README, "Lossy links")
+    /// [default: the scenario's link.drop_probability, 0].
+    #[arg(long, value_name = "PROBABILITY", value_parser = parse_probability)]
+    pub link_drop: Option<f64>,
+    /// Seed of the --link-drop losses [default: the scenario's link.seed, 0].
+    #[arg(long, value_name = "S")]
+    pub seed: Option<u64>,
+}
+
+/// A probability in [0, 1].
+fn parse_probability(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        Ok(p) => Err(format!("{p} is not a probability in [0, 1]")),
+        Err(e) => Err(format!("`{s}` is not a number ({e})")),
+    }
 }
 
 /// A scenario error is bad input (exit code 2); this marks it in an `anyhow` chain.
@@ -82,6 +103,15 @@ impl ScenarioFlags {
         if self.no_load_change {
             s.plant.load_change = None;
         }
+        if let Some(d) = self.link_delay {
+            s.link.delay_ticks = d;
+        }
+        if let Some(p) = self.link_drop {
+            s.link.drop_probability = p;
+        }
+        if let Some(seed) = self.seed {
+            s.link.seed = seed;
+        }
         s.validate().map_err(bad)?;
         Ok(s)
     }
@@ -119,17 +149,26 @@ impl OutDir {
         self.dir.join("adaptation.csv")
     }
 
-    /// Opens `trajectory.csv` and `adaptation.csv` for writing.
-    pub fn run_log(&self) -> anyhow::Result<plant::log::RunLog<std::io::BufWriter<std::fs::File>>> {
+    /// `DIR/link.csv`.
+    pub fn link(&self) -> PathBuf {
+        self.dir.join("link.csv")
+    }
+
+    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv` for writing.
+    pub fn run_log(
+        &self,
+        link: bool,
+    ) -> anyhow::Result<plant::log::RunLog<std::io::BufWriter<std::fs::File>>> {
         let open = |p: PathBuf| {
             std::fs::File::create(&p)
                 .map(std::io::BufWriter::new)
                 .with_context(|| format!("cannot create {}", p.display()))
         };
-        Ok(plant::log::RunLog::new(
-            open(self.trajectory())?,
-            open(self.adaptation())?,
-        )?)
+        let log = plant::log::RunLog::new(open(self.trajectory())?, open(self.adaptation())?)?;
+        Ok(match link {
+            true => log.with_link(open(self.link())?)?,
+            false => log,
+        })
     }
 
     /// `DIR/scenario.toml`.

@@ -25,6 +25,9 @@ use crate::simbus::SimBus;
 /// How long children get to exit by themselves once told to.
 pub const GRACE: Duration = Duration::from_secs(3);
 
+/// How long a plant told to stop gets before it is sent SIGTERM.
+const STOP_BY_SIGNAL: Duration = Duration::from_millis(500);
+
 /// How long a started follower may take to be admitted before it is dropped.
 const JOIN_LIMIT: Duration = Duration::from_secs(15);
 
@@ -223,10 +226,11 @@ impl<'a> Watch<'a> {
         if plant.signal().is_none() {
             return;
         }
-        for path in [
-            self.log.to_path_buf(),
-            self.log.with_file_name("adaptation.csv"),
-        ] {
+        for file in ["trajectory.csv", "adaptation.csv", "link.csv"] {
+            let path = self.log.with_file_name(file);
+            if !path.exists() {
+                continue;
+            }
             match crate::repair::whole_ticks(&path) {
                 Ok(crate::repair::Mended::Intact) => {}
                 Ok(crate::repair::Mended::DroppedTick { tick, bytes }) => eprintln!(
@@ -272,10 +276,21 @@ impl<'a> Watch<'a> {
         let first = self.interrupts.count();
         if let Some(p) = plant {
             let start = Instant::now();
+            let (mut asked, mut termed) = (start, false);
             while p.poll().is_none() && start.elapsed() < GRACE {
                 if self.interrupts.count() > first.max(1) {
                     p.kill();
                     break;
+                }
+                // A plant still starting may not have its control port yet: ask again, and
+                // from STOP_BY_SIGNAL on, stop it by SIGTERM (it flushes the log the same way).
+                if asked.elapsed() >= Duration::from_millis(100) {
+                    let _ = self.bus.request_stop();
+                    asked = Instant::now();
+                }
+                if !termed && start.elapsed() >= STOP_BY_SIGNAL {
+                    p.signal(libc::SIGTERM);
+                    termed = true;
                 }
                 if let Some(s) = self.bus.latest_status() {
                     self.status = s;

@@ -98,6 +98,50 @@ impl CsvRow for AdaptationRow {
     }
 }
 
+/// The header line of `link.csv`, without the newline.
+pub const LINK_HEADER: &str = "tick,t,robot,leader,sent_tick,age_ticks";
+
+/// One row of `link.csv`, written when the leader-follower link is delayed or lossy: which of
+/// its leader's shares a follower acted on at tick `k` (not part of SPEC's log).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkRow {
+    /// Tick `k`.
+    pub tick: u64,
+    /// `t_k`, in s.
+    pub t: f64,
+    /// The follower.
+    pub robot: u32,
+    /// Its leader at tick `k`.
+    pub leader: u32,
+    /// The tick the share it used was sent at; `None` (empty cells) when it had heard none.
+    pub sent: Option<u64>,
+}
+
+impl CsvRow for LinkRow {
+    fn write_csv(&self, out: &mut Vec<u8>) {
+        let _ = match self.sent {
+            Some(s) => writeln!(
+                out,
+                "{},{},{},{},{},{}",
+                self.tick,
+                self.t,
+                self.robot,
+                self.leader,
+                s,
+                self.tick.saturating_sub(s)
+            ),
+            None => writeln!(
+                out,
+                "{},{},{},{},,",
+                self.tick, self.t, self.robot, self.leader
+            ),
+        };
+    }
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+}
+
 /// Writes a CSV file in whole ticks: rows are buffered and handed to the writer (and flushed
 /// through it) only as every row of the ticks so far, so a log cut short by a crash, a
 /// `kill -9` or Ctrl-C still parses and ends with a complete tick.
@@ -149,12 +193,15 @@ impl<W: Write> CsvLog<W> {
     }
 }
 
-/// The two logs of a run: `trajectory.csv` (SPEC section 8) and `adaptation.csv`.
+/// The logs of a run: `trajectory.csv` (SPEC section 8), `adaptation.csv`, and `link.csv` when
+/// the link is delayed or lossy.
 pub struct RunLog<W: Write> {
     /// `trajectory.csv`.
     pub trajectory: CsvLog<W>,
     /// `adaptation.csv`.
     pub adaptation: CsvLog<W>,
+    /// `link.csv`, if kept.
+    pub link: Option<CsvLog<W>>,
 }
 
 impl<W: Write> RunLog<W> {
@@ -163,19 +210,38 @@ impl<W: Write> RunLog<W> {
         Ok(Self {
             trajectory: CsvLog::new(trajectory, TRAJECTORY_HEADER)?,
             adaptation: CsvLog::new(adaptation, ADAPTATION_HEADER)?,
+            link: None,
         })
     }
 
-    /// Adds one robot's rows of one tick.
-    pub fn push(&mut self, row: &TrajectoryRow, nn: &AdaptationRow) -> io::Result<()> {
-        self.trajectory.push(row)?;
-        self.adaptation.push(nn)
+    /// Also keeps `link.csv` on `link`.
+    pub fn with_link(mut self, link: W) -> io::Result<Self> {
+        self.link = Some(CsvLog::new(link, LINK_HEADER)?);
+        Ok(self)
     }
 
-    /// Flushes both.
+    /// Adds one robot's rows of one tick (its link row only if `link.csv` is kept).
+    pub fn push(
+        &mut self,
+        row: &TrajectoryRow,
+        nn: &AdaptationRow,
+        link: Option<&LinkRow>,
+    ) -> io::Result<()> {
+        self.trajectory.push(row)?;
+        self.adaptation.push(nn)?;
+        match (&mut self.link, link) {
+            (Some(log), Some(l)) => log.push(l),
+            _ => Ok(()),
+        }
+    }
+
+    /// Flushes every log.
     pub fn finish(self) -> io::Result<()> {
         self.trajectory.finish()?;
         self.adaptation.finish()?;
+        if let Some(l) = self.link {
+            l.finish()?;
+        }
         Ok(())
     }
 }

@@ -278,18 +278,28 @@ pub fn assert_whole_ticks(path: &Path, robots: &[u32]) -> u64 {
         path.display(),
         &text[text.len().saturating_sub(80)..]
     );
-    let ticks: Vec<(u64, u32)> = if path.file_name().is_some_and(|n| n == "adaptation.csv") {
-        plant::log::parse_adaptation(&text)
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let ticks: Vec<(u64, u32)> = match name {
+        "trajectory.csv" => plant::log::parse_trajectory(&text)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
             .iter()
             .map(|r| (r.tick, r.robot))
-            .collect()
-    } else {
-        plant::log::parse_trajectory(&text)
+            .collect(),
+        "adaptation.csv" => plant::log::parse_adaptation(&text)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
             .iter()
             .map(|r| (r.tick, r.robot))
-            .collect()
+            .collect(),
+        // link.csv: tick and robot in cells 1 and 3, six cells a row.
+        _ => text
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                assert_eq!(c.len(), 6, "{}: `{l}`", path.display());
+                (c[0].parse().unwrap(), c[2].parse().unwrap())
+            })
+            .collect(),
     };
     assert_eq!(
         ticks.len() % robots.len(),

@@ -303,10 +303,9 @@ fn iceoryx2(
 /// voltages, the span the plant times in the co-simulation.
 fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<BenchReport> {
     let mut run = ReferenceRun::new(scenario);
-    let mut log = crate::setup::OutDir::create(dir)?.run_log()?;
+    let mut log = crate::setup::OutDir::create(dir)?.run_log(false)?;
     let mut latency = bus_types::bench::latency_histogram();
-    let mut rows = Vec::new();
-    let mut nn = Vec::new();
+    let mut rows = crate::reference_run::TickRows::default();
     let me = std::process::id();
     let mut started = None;
     loop {
@@ -315,15 +314,14 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
             started = Some((Instant::now(), cpu_time_ns(me).unwrap_or(0)));
         }
         rows.clear();
-        nn.clear();
         run.measure()?;
         let t0 = Instant::now();
-        run.control(&mut rows, Some(&mut nn))?;
+        run.control(&mut rows)?;
         if k >= warmup {
             latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
         }
-        for (r, n) in rows.iter().zip(&nn) {
-            log.push(r, n)?;
+        for (r, n) in rows.trajectory.iter().zip(&rows.adaptation) {
+            log.push(r, n, None)?;
         }
         if !run.integrate() {
             break;

@@ -214,7 +214,7 @@ pub fn run(
     let last = scenario
         .last_tick()
         .ok_or_else(|| anyhow!("a benchmark needs a finite duration"))?;
-    let mut log = crate::setup::OutDir::create(dir)?.run_log()?;
+    let mut log = crate::setup::OutDir::create(dir)?.run_log(false)?;
     let mut latency = bus_types::bench::latency_histogram();
     let n = links.len();
     let slots = links.iter().map(|(id, _)| *id).max().unwrap_or(0) as usize + 1;
@@ -262,7 +262,7 @@ pub fn run(
             if missing > 0 {
                 // As the iceoryx2 plant: use the wait to format one row of the previous tick.
                 if let Some((row, nn)) = pending.get(pending_done) {
-                    log.push(row, nn)?;
+                    log.push(row, nn, None)?;
                     pending_done += 1;
                     continue;
                 }
@@ -291,7 +291,7 @@ pub fn run(
             answers[c.robot as usize] = *c;
         }
         for (row, nn) in &pending[pending_done..] {
-            log.push(row, nn)?;
+            log.push(row, nn, None)?;
         }
         pending.clear();
         pending_done = 0;
@@ -318,7 +318,7 @@ pub fn run(
         }
     }
     for (row, nn) in &pending[pending_done..] {
-        log.push(row, nn)?;
+        log.push(row, nn, None)?;
     }
     let (wall_s, cpu_s) = started.map_or((0.0, 0.0), |(t0, c0)| {
         (
@@ -434,6 +434,8 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
             &m,
             from_leader,
         ))?;
-        plant.send(&command_of(f.tick, args.robot, &out))?;
+        // The baseline runs the paper's perfect link only (`bench` refuses others).
+        let heard = from_leader.map(|_| f.tick);
+        plant.send(&command_of(f.tick, args.robot, &out, heard))?;
     }
 }

@@ -216,6 +216,9 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
             read_out(reference, load_at, &changes, &by_variant)
         );
     }
+    let Some(links) = lossy_links(args, &interrupts)? else {
+        return Ok(None);
+    };
     let mut page = String::new();
     let _ = writeln!(
         page,
@@ -228,7 +231,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
          and bearing error `|psi_d - psi_ij|`; *settled*: the time from which the follower stays \
          within {} cm and {} deg until the first event (the load change or a reference change); \
          peaks over the {} s after the load change at {} s and after each reference change; \
-         control effort `∫ (u_r² + u_l²) dt`.\n\n## What the numbers show\n\n{reading}\n## Metrics\n\n{table}\n## Figures\n\n{figures}",
+         control effort `∫ (u_r² + u_l²) dt`.\n\n## What the numbers show\n\n{reading}\n## Metrics\n\n{table}\n{links}\n## Figures\n\n{figures}",
         args.out.display(),
         args.duration.map_or(String::new(), |d| format!(" --duration {d}")),
         BAND_SEPARATION * 100.0,
@@ -239,6 +242,76 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
     let path = args.out.join("report.md");
     std::fs::write(&path, page).with_context(|| format!("cannot write {}", path.display()))?;
     Ok(Some(path))
+}
+
+/// Link delays (ticks) and loss probabilities of the lossy-link table.
+const LINK_DELAYS: [u64; 5] = [0, 5, 20, 50, 100];
+const LINK_DROPS: [f64; 3] = [0.0, 0.5, 0.9];
+/// Seed of the losses in that table.
+const LINK_SEED: u64 = 1;
+/// Errors of the lossy-link table are taken from this time on, in s (after the start).
+const LINK_FROM: f64 = 2.0;
+
+/// The s-curve with the full controller over delayed and lossy links (beyond the paper's
+/// Assumption 2): how the followers' errors grow. `None` if Ctrl-C stopped it.
+fn lossy_links(
+    args: &ReportArgs,
+    interrupts: &crate::interrupt::Interrupts,
+) -> anyhow::Result<Option<String>> {
+    let reference = "wedge-s-curve";
+    let mut table = format!(
+        "## Lossy links\n\n\
+         Beyond the paper's Assumption 2 (a perfect link): {reference}, full controller, each \
+         follower hearing its leader's `v, w, theta` `--link-delay` ticks late and losing each \
+         share with probability `--link-drop` (seed {LINK_SEED}); a follower acts on the newest \
+         share it has. Errors of both followers over t >= {LINK_FROM} s; the ratio is to the \
+         perfect link.\n\n\
+         | delay (ticks) | delay (ms) | drop probability | RMS sep (m) | max sep (m) | RMS bearing (rad) | max bearing (rad) | RMS sep / perfect |\n\
+         |---|---|---|---|---|---|---|---|\n"
+    );
+    let mut perfect = None;
+    for delay in LINK_DELAYS {
+        for drop in LINK_DROPS {
+            if interrupts.count() > 0 {
+                return Ok(None);
+            }
+            let flags = ScenarioFlags {
+                scenario: reference.to_string(),
+                duration: args.duration,
+                link_delay: Some(delay),
+                link_drop: Some(drop),
+                seed: Some(LINK_SEED),
+                ..ScenarioFlags::default()
+            };
+            let scenario = flags.resolve()?;
+            let mut run = crate::reference_run::ReferenceRun::new(&scenario);
+            let mut rows = Vec::new();
+            while run.step(&mut rows)? {}
+            let (mut s2, mut b2, mut ms, mut mb, mut n) = (0.0, 0.0, 0.0f64, 0.0f64, 0usize);
+            for f in rows
+                .iter()
+                .filter(|r| r.t >= LINK_FROM)
+                .filter_map(|r| r.formation)
+            {
+                s2 += f.separation * f.separation;
+                b2 += f.bearing * f.bearing;
+                ms = ms.max(f.separation.abs());
+                mb = mb.max(f.bearing.abs());
+                n += 1;
+            }
+            let n = n.max(1) as f64;
+            let rms_sep = (s2 / n).sqrt();
+            let base = *perfect.get_or_insert(rms_sep);
+            let _ = writeln!(
+                table,
+                "| {delay} | {} | {drop} | {rms_sep:.3e} | {ms:.3e} | {:.3e} | {mb:.3e} | {:.2} |",
+                delay as f64 * scenario.step * 1e3,
+                (b2 / n).sqrt(),
+                rms_sep / base,
+            );
+        }
+    }
+    Ok(Some(table))
 }
 
 fn rel_path(base: &Path, p: &Path) -> String {

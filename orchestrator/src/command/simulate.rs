@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 
 use crate::progress::{Pacing, Progress};
-use crate::reference_run::{ReferenceRun, RunError};
+use crate::reference_run::{ReferenceRun, RunError, TickRows};
 use crate::setup::{OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
 
@@ -42,11 +42,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
     let out = OutDir::create(&args.out)?;
     out.write_scenario(&scenario)?;
     let path = out.trajectory();
-    let mut log = out.run_log()?;
+    let mut log = out.run_log(!scenario.link.is_perfect())?;
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(&scenario);
-    let mut rows = Vec::new();
-    let mut nn = Vec::new();
+    let mut rows = TickRows::default();
     let interrupts = crate::interrupt::Interrupts::start();
     let progress = Progress::new(scenario.last_tick(), scenario.step);
     let pacing = args.realtime.map(|f| Pacing::new(f, scenario.step));
@@ -59,8 +58,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
             std::thread::sleep(p.until(run.tick()));
         }
         rows.clear();
-        nn.clear();
-        let more = match run.step_logged(&mut rows, &mut nn) {
+        let more = match run.step_logged(&mut rows) {
             Ok(more) => more,
             Err(RunError::Numerical(f)) => {
                 fault = Some(f);
@@ -68,8 +66,10 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
             }
             Err(e) => return Err(e.into()),
         };
-        for (row, n) in rows.iter().zip(&nn) {
-            log.push(row, n)?;
+        let mut links = rows.link.iter().peekable();
+        for (row, n) in rows.trajectory.iter().zip(&rows.adaptation) {
+            let link = links.next_if(|l| l.robot == row.robot);
+            log.push(row, n, link)?;
             summary.push(row);
         }
         if run.tick().is_multiple_of(64) {

@@ -168,6 +168,9 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
 
     let out = OutDir::create(&args.out)?;
     out.write_scenario(&scenario)?;
+    // The logs exist (header only) from the start: a plant that dies before it opens them
+    // still leaves logs that parse. The plant writes them anew.
+    out.run_log(!scenario.link.is_perfect())?.finish()?;
     let plant_toml = out.dir.join("plant.toml");
     std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
         .with_context(|| format!("cannot write {}", plant_toml.display()))?;
@@ -192,6 +195,9 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
         }
         if args.realtime.is_some() {
             c.arg("--paced");
+        }
+        if !scenario.link.is_perfect() {
+            c.arg("--link-log").arg(out.link());
         }
         if let Some(b) = &args.bench_out {
             c.arg("--bench-out")

@@ -4,7 +4,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use agents::wire::command_of;
-use agents::{Controller, LeaderShare, Observation, RobotSpec};
+use agents::{Controller, LeaderShare, LinkReceiver, Observation, RobotSpec};
 use anyhow::{anyhow, Context as _};
 use bus_types::messages::{command_kind, FRAME_STOP, NO_ROBOT};
 use bus_types::services::{Access, Event, PubSub};
@@ -46,6 +46,8 @@ struct LeaderPort {
     _service: (PubSub<LinkShare>, Event),
     rx: Subscriber<ipc::Service, LinkShare, ()>,
     waiter: Waiter,
+    /// Whether a bad share was logged already.
+    warned: std::cell::Cell<bool>,
 }
 
 impl LeaderPort {
@@ -63,6 +65,7 @@ impl LeaderPort {
             _service: (service, event),
             rx,
             waiter,
+            warned: std::cell::Cell::new(false),
         })
     }
 }
@@ -78,6 +81,8 @@ fn listener(
 }
 
 struct Ports {
+    /// This agent's robot.
+    robot: u32,
     measurements: PubSub<MeasurementFrame>,
     _services: (PubSub<Command>, PubSub<LinkShare>, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
@@ -126,6 +131,7 @@ impl Ports {
         let events = vec![measurements_event, commands_event, share_event];
         let leader_rx = leader.map(|l| LeaderPort::open(bus, l, wait)).transpose()?;
         Ok(Self {
+            robot,
             measurements,
             _services: (commands, share, events),
             frame_rx,
@@ -228,7 +234,13 @@ impl Ports {
 
     /// The leader's share of tick `k`.
     fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<LeaderShare, End> {
-        let LeaderPort { rx, waiter, .. } = self
+        let LeaderPort {
+            id,
+            rx,
+            waiter,
+            warned,
+            ..
+        } = self
             .leader_rx
             .as_ref()
             .ok_or_else(|| anyhow!("tick {k}: no leader to follow"))?;
@@ -236,6 +248,15 @@ impl Ports {
             || -> Result<Option<_>, End> {
                 while let Some(s) = rx.receive().map_err(bus_err)? {
                     let p = s.payload();
+                    if p.robot != *id {
+                        if !warned.replace(true) {
+                            eprintln!(
+                                "robot {}: ignored a share on robot {id}'s link that says it is robot {}'s",
+                                self.robot, p.robot
+                            );
+                        }
+                        continue;
+                    }
                     if p.tick == k {
                         return Ok(Some(LeaderShare {
                             v: p.v_mps,
@@ -263,11 +284,13 @@ impl Ports {
     }
 }
 
-/// Runs robot `spec.id`'s controller until the plant stops the run.
+/// Runs robot `spec.id`'s controller until the plant stops the run; what it hears of its leader
+/// goes through its end of the simulated link (`link`).
 pub fn run(
     names: &ServiceNames,
     spec: &RobotSpec,
     mut controller: Box<dyn Controller>,
+    mut link: LinkReceiver,
     wait: WaitMode,
     stop: &AtomicBool,
 ) -> anyhow::Result<()> {
@@ -303,14 +326,17 @@ pub fn run(
                 w_radps: m.own.w,
                 theta_rad: m.own.theta,
             })?;
-            let share = match slot.has_leader {
+            let heard = match slot.has_leader {
                 0 => None,
-                _ => Some(ports.leader_share(k, stop)?),
+                _ => {
+                    let sent = ports.leader_share(k, stop)?;
+                    Some(link.receive(k, slot.leader, sent, &m.own))
+                }
             };
             let out = controller
-                .step(&Observation::new(k, t, &m, share))
+                .step(&Observation::new(k, t, &m, heard.map(|h| h.0)))
                 .map_err(|e| anyhow!("tick {k}: {e}"))?;
-            ports.send_command(command_of(k, robot, &out))?;
+            ports.send_command(command_of(k, robot, &out, heard.and_then(|h| h.1)))?;
         }
     })();
     match result {

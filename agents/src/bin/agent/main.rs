@@ -130,6 +130,7 @@ fn run(args: &Args, scenario: &Scenario, spec: &agents::RobotSpec) -> anyhow::Re
         &ServiceNames::new(&args.sim),
         spec,
         controller,
+        agents::LinkReceiver::new(scenario.link, spec.id),
         args.wait,
         &stop,
     )

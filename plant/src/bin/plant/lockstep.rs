@@ -8,14 +8,16 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::messages::{command_kind, control_kind, event_kind, phase, FRAME_STOP, NO_ROBOT};
+use bus_types::messages::{
+    command_kind, control_kind, event_kind, phase, FRAME_STOP, NO_ROBOT, NO_TICK,
+};
 use bus_types::{
     Bus, Command, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode,
     MAX_ROBOTS, SCHEMA_VERSION,
 };
 use iceoryx2::prelude::PortFactory as _;
 use nalgebra::Vector2;
-use plant::log::{AdaptationRow, RunLog};
+use plant::log::{AdaptationRow, LinkRow, RunLog};
 use plant::wire::slot_of;
 use plant::{slot_pose, Friction, LeaderLink, Measurement, Plant, PlantConfig, Pose};
 
@@ -159,6 +161,7 @@ pub fn run(
     config: &PlantConfig,
     log_path: &Path,
     adaptation_path: &Path,
+    link_path: Option<&Path>,
     settings: Settings,
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
@@ -178,6 +181,10 @@ pub fn run(
             .with_context(|| format!("cannot create {}", p.display()))
     };
     let log = RunLog::new(open(log_path)?, open(adaptation_path)?)?;
+    let log = match link_path {
+        Some(p) => log.with_link(open(p)?)?,
+        None => log,
+    };
     let plant = config.plant();
     let ids: Vec<u32> = plant.ids().collect();
     ports.status(0, phase::STARTING, 0, ids.len());
@@ -198,6 +205,7 @@ pub fn run(
         tick: 0,
         log,
         pending: Vec::with_capacity(MAX_ROBOTS),
+        rejected: Rejected::default(),
         pending_done: 0,
         bench: bench.map(|settings| Bench {
             settings,
@@ -255,6 +263,7 @@ pub fn run(
             settings.tick_timeout
         );
     }
+    run.rejected.report();
     if let Err(Halt::Numerical(f)) = &outcome {
         eprintln!("plant: error: {f}");
     }
@@ -288,8 +297,10 @@ struct Lockstep<'a> {
     /// The tick being worked on.
     tick: u64,
     log: RunLog<BufWriter<File>>,
+    /// Commands not acted on.
+    rejected: Rejected,
     /// The previous tick's rows, written while the next tick's commands are awaited.
-    pending: Vec<(plant::log::TrajectoryRow, AdaptationRow)>,
+    pending: Vec<(plant::log::TrajectoryRow, AdaptationRow, Option<LinkRow>)>,
     /// How many of `pending` are written.
     pending_done: usize,
     bench: Option<Bench>,
@@ -305,6 +316,7 @@ impl Lockstep<'_> {
         let mut missing = ids.len();
         let started = Instant::now();
         let deferred = &mut self.deferred;
+        let rejected = &mut self.rejected;
         let mut pids = Vec::new();
         let waited = ports.command_wait.wait(
             || -> Result<Option<()>, Halt> {
@@ -313,7 +325,10 @@ impl Lockstep<'_> {
                     if c.kind != command_kind::HELLO {
                         continue;
                     }
-                    check_schema(c)?;
+                    if let Err(why) = check_hello(c) {
+                        rejected.note(c, why);
+                        continue;
+                    }
                     let i = c.robot as usize;
                     if ids.contains(&c.robot) && !ready[i] {
                         ready[i] = true;
@@ -426,7 +441,18 @@ impl Lockstep<'_> {
                         w2_norm: c.w2_norm,
                         rho_hat: c.rho_hat,
                     };
-                    self.pending.push((row, nn));
+                    // A follower's row of link.csv (formatted only if the log is kept).
+                    let link = m.sensed.and_then(|_| {
+                        let leader = self.plant.robot(id)?.link?.leader;
+                        Some(LinkRow {
+                            tick: k,
+                            t,
+                            robot: id,
+                            leader,
+                            sent: (c.heard_tick != NO_TICK).then_some(c.heard_tick),
+                        })
+                    });
+                    self.pending.push((row, nn, link));
                 }
             }
             if self.last_tick == Some(k) {
@@ -674,9 +700,9 @@ impl Lockstep<'_> {
 
     /// Writes every pending row.
     fn flush_pending(&mut self) -> Result<(), Halt> {
-        for (row, nn) in &self.pending[self.pending_done..] {
+        for (row, nn, link) in &self.pending[self.pending_done..] {
             self.log
-                .push(row, nn)
+                .push(row, nn, link.as_ref())
                 .context("cannot write the trajectory log")?;
         }
         self.pending.clear();
@@ -689,6 +715,7 @@ impl Lockstep<'_> {
         let ports = self.ports;
         let (ids, stop, settings) = (&self.ids, self.stop, self.settings);
         let (hellos, deferred) = (&mut self.hellos, &mut self.deferred);
+        let rejected = &mut self.rejected;
         let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
         for &id in ids {
             answers[id as usize] = None;
@@ -699,30 +726,31 @@ impl Lockstep<'_> {
             || -> Result<Option<()>, Halt> {
                 while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
                     let c = *s.payload();
-                    let slot = c.robot as usize;
                     match c.kind {
-                        command_kind::VOLTAGES
-                            if c.tick == k
-                                && slot < MAX_ROBOTS
-                                && ids.contains(&c.robot)
-                                && answers[slot].is_none() =>
-                        {
-                            answers[slot] = Some(c);
-                            missing -= 1;
-                        }
-                        command_kind::HELLO => {
-                            check_schema(&c)?;
-                            if !ids.contains(&c.robot) && !hellos.contains(&c.robot) {
-                                hellos.push(c.robot);
+                        command_kind::VOLTAGES => match check_voltages(&c, k, ids, answers) {
+                            Ok(()) => {
+                                answers[c.robot as usize] = Some(c);
+                                missing -= 1;
                             }
-                        }
-                        _ => {}
+                            Err(why) => rejected.note(&c, why),
+                        },
+                        command_kind::HELLO => match check_hello(&c) {
+                            // An agent repeats its hello until it sees itself in a frame.
+                            Ok(()) if ids.contains(&c.robot) => {}
+                            Ok(()) => {
+                                if !hellos.contains(&c.robot) {
+                                    hellos.push(c.robot);
+                                }
+                            }
+                            Err(why) => rejected.note(&c, why),
+                        },
+                        other => rejected.note(&c, format!("unknown command kind {other}")),
                     }
                 }
                 if missing > 0 {
                     // Use the wait: format one row of the previous tick.
-                    if let Some((row, nn)) = pending.get(*done) {
-                        log.push(row, nn)
+                    if let Some((row, nn, link)) = pending.get(*done) {
+                        log.push(row, nn, link.as_ref())
                             .context("cannot write the trajectory log")?;
                         *done += 1;
                     }
@@ -755,16 +783,83 @@ impl Lockstep<'_> {
     }
 }
 
-fn check_schema(c: &Command) -> Result<(), Halt> {
-    if c.schema == SCHEMA_VERSION {
-        return Ok(());
+/// Why a command must not be acted on, if it must not.
+fn check_schema(c: &Command) -> Result<(), String> {
+    match c.schema {
+        SCHEMA_VERSION => Ok(()),
+        other => Err(format!(
+            "it speaks bus schema v{other}, the plant v{SCHEMA_VERSION} (rebuild every binary together)"
+        )),
     }
-    Err(Halt::Failed(anyhow!(
-        "robot {} (pid {}) speaks bus schema v{}, the plant v{SCHEMA_VERSION}: rebuild every binary together",
-        c.robot,
-        c.pid,
-        c.schema
-    )))
+}
+
+fn check_hello(c: &Command) -> Result<(), String> {
+    check_schema(c)?;
+    if c.robot as usize >= MAX_ROBOTS {
+        return Err(format!(
+            "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
+            c.robot
+        ));
+    }
+    Ok(())
+}
+
+fn check_voltages(
+    c: &Command,
+    k: u64,
+    ids: &[u32],
+    answers: &[Option<Command>],
+) -> Result<(), String> {
+    check_schema(c)?;
+    if !ids.contains(&c.robot) {
+        return Err(format!("robot {} is not in the simulation", c.robot));
+    }
+    if c.tick != k {
+        return Err(format!("it answers tick {} during tick {k}", c.tick));
+    }
+    if answers[c.robot as usize].is_some() {
+        return Err(format!(
+            "a second command for tick {k}; the first one counts"
+        ));
+    }
+    Ok(())
+}
+
+/// Commands the plant refused to act on: each distinct reason of each sender is logged once.
+#[derive(Default)]
+struct Rejected {
+    seen: Vec<(u32, u32, String)>,
+    repeats: u64,
+}
+
+impl Rejected {
+    fn note(&mut self, c: &Command, why: String) {
+        // The reason without its numbers, so that one bad sender is logged once.
+        let kind: String = why.chars().filter(|ch| !ch.is_ascii_digit()).collect();
+        if self
+            .seen
+            .iter()
+            .any(|(r, p, w)| (*r, *p) == (c.robot, c.pid) && *w == kind)
+        {
+            self.repeats += 1;
+            return;
+        }
+        eprintln!(
+            "plant: ignored a command from robot {} (pid {}): {why}",
+            c.robot, c.pid
+        );
+        self.seen.push((c.robot, c.pid, kind));
+    }
+
+    /// Says how many more were ignored.
+    fn report(&self) {
+        if self.repeats > 0 {
+            eprintln!(
+                "plant: ignored {} more such commands (logged once each above)",
+                self.repeats
+            );
+        }
+    }
 }
 
 /// After the stop frame: give the agents time to read it and close their ports.

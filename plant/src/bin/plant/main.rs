@@ -21,7 +21,8 @@ use plant::PlantConfig;
 /// measurements each tick, waits for every robot's voltages, integrates all bodies (RK4) and
 /// writes trajectory.csv.
 ///
-/// Exit codes: 0 finished, 1 failed, 3 stopped on request (log flushed), 4 a robot timed out.
+/// Exit codes: 0 finished, 1 failed, 3 stopped on request (log flushed), 4 a robot timed out,
+/// 5 a numerical fault (a state or command out of its sanity bounds; log flushed).
 #[derive(Debug, Parser)]
 #[command(name = "plant", version)]
 struct Args {
@@ -38,6 +39,10 @@ struct Args {
     /// beside --log].
     #[arg(long, value_name = "FILE")]
     adaptation_log: Option<PathBuf>,
+    /// Also write link.csv here: which of its leader's shares each follower used at each tick
+    /// (the orchestrator asks for it when the link is delayed or lossy).
+    #[arg(long, value_name = "FILE")]
+    link_log: Option<PathBuf>,
     /// How to wait for samples: block (events) or spin (poll and yield); every process of a
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
@@ -99,6 +104,7 @@ fn run(args: &Args) -> anyhow::Result<u8> {
             .adaptation_log
             .clone()
             .unwrap_or_else(|| args.log.with_file_name("adaptation.csv")),
+        args.link_log.as_deref(),
         settings,
         bench,
         &stop,

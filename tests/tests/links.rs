@@ -1,0 +1,208 @@
+//! Lossy leader-follower links (beyond the paper's Assumption 2): `--link-delay`,
+//! `--link-drop` and `--seed`, the same in both runs, byte for byte, with `link.csv` saying
+//! which share each follower used.
+
+use formation_tests::{
+    assert_whole_ticks, bus_leftovers, orchestrator, read, reference_rows, reference_rows_of,
+    scratch_dir, sim_name,
+};
+
+fn s(p: &std::path::Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// `(tick, robot, leader, sent)` of every row of a `link.csv`.
+fn link_rows(path: &std::path::Path) -> Vec<(u64, u32, u32, Option<u64>)> {
+    let text = read(path);
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("tick,t,robot,leader,sent_tick,age_ticks")
+    );
+    lines
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            assert_eq!(c.len(), 6, "{l}");
+            let sent = (!c[4].is_empty()).then(|| c[4].parse().unwrap());
+            if let Some(sent) = sent {
+                assert_eq!(
+                    c[5].parse::<u64>().unwrap(),
+                    c[0].parse::<u64>().unwrap() - sent
+                );
+            } else {
+                assert!(c[5].is_empty(), "{l}");
+            }
+            (
+                c[0].parse().unwrap(),
+                c[2].parse().unwrap(),
+                c[3].parse().unwrap(),
+                sent,
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_delayed_and_lossy_link_is_the_same_in_both_runs() {
+    let dir = scratch_dir("links-both-runs");
+    let sim = sim_name("links");
+    let flags = [
+        "--duration",
+        "5",
+        "--link-delay",
+        "20",
+        "--link-drop",
+        "0.3",
+        "--seed",
+        "11",
+    ];
+    let (a, b) = (dir.join("simulate"), dir.join("spawn"));
+    let mut sim_args = vec!["simulate", "--out", s(&a)];
+    sim_args.extend(flags);
+    assert!(orchestrator(&sim_args).status.success());
+    let mut spawn_args = vec!["spawn", "--robots", "3", "--sim", &sim, "--out", s(&b)];
+    spawn_args.extend(flags);
+    assert!(orchestrator(&spawn_args).status.success());
+    for f in [
+        "trajectory.csv",
+        "adaptation.csv",
+        "link.csv",
+        "summary.json",
+    ] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between simulate and spawn"
+        );
+    }
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    // The resolved scenario carries the link and reproduces the run.
+    let scenario = read(&a.join("scenario.toml"));
+    assert!(
+        scenario.contains("[link]\ndelay_ticks = 20\ndrop_probability = 0.3\nseed = 11\n"),
+        "{scenario}"
+    );
+    let c = dir.join("again");
+    assert!(orchestrator(&[
+        "simulate",
+        "--scenario",
+        s(&a.join("scenario.toml")),
+        "--out",
+        s(&c)
+    ])
+    .status
+    .success());
+    assert_eq!(read(&c.join("link.csv")), read(&a.join("link.csv")));
+    assert_whole_ticks(&a.join("link.csv"), &[1, 2]);
+
+    // What the followers heard: nothing for the first 20 ticks, then shares at least 20 ticks
+    // old; with 30 % lost, ages beyond 20 follow the geometric law: P(age > 20 + j) = 0.3^(j+1).
+    let rows = link_rows(&a.join("link.csv"));
+    assert_eq!(rows.len(), 2 * 5001);
+    let mut older = [0usize; 3];
+    let mut heard = 0usize;
+    for &(tick, robot, leader, sent) in &rows {
+        assert_eq!(leader, 0, "robot {robot} follows robot 0");
+        match sent {
+            None => assert!(tick < 20 + 30, "nothing heard at tick {tick}"),
+            Some(sent) => {
+                let age = tick - sent;
+                assert!(age >= 20, "tick {tick}: age {age} below the delay");
+                heard += 1;
+                for (j, n) in older.iter_mut().enumerate() {
+                    *n += usize::from(age > 20 + j as u64);
+                }
+            }
+        }
+    }
+    for (j, n) in older.iter().enumerate() {
+        let (got, want) = (*n as f64 / heard as f64, 0.3f64.powi(j as i32 + 1));
+        assert!(
+            (got - want).abs() < 0.02,
+            "P(age > {}) = {got}, expected {want}",
+            20 + j
+        );
+    }
+}
+
+#[test]
+fn a_perfect_link_is_the_paper_and_writes_no_link_log() {
+    let paper = reference_rows("wedge-s-curve", Some(2.0));
+    let explicit = reference_rows_of(&[
+        "--duration",
+        "2",
+        "--link-delay",
+        "0",
+        "--link-drop",
+        "0",
+        "--seed",
+        "5",
+    ]);
+    assert_eq!(paper, explicit);
+    let dir = scratch_dir("links-perfect");
+    assert!(
+        orchestrator(&["simulate", "--duration", "1", "--out", s(&dir)])
+            .status
+            .success()
+    );
+    assert!(!dir.join("link.csv").exists());
+}
+
+#[test]
+fn formation_error_grows_with_delay_and_losses() {
+    // RMS separation error of the followers over 2 <= t <= 20 s of the s-curve.
+    let rms = |flags: &[&str]| {
+        let rows = reference_rows_of(flags);
+        let errs: Vec<f64> = rows
+            .iter()
+            .filter(|r| r.t >= 2.0)
+            .filter_map(|r| r.formation.map(|f| f.separation))
+            .collect();
+        (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt()
+    };
+    let perfect = rms(&[]);
+    let delayed = [5, 20, 50].map(|d| rms(&["--link-delay", &d.to_string()]));
+    let lossy = [0.5, 0.9].map(|p| rms(&["--link-drop", &p.to_string(), "--seed", "1"]));
+    eprintln!("perfect {perfect:e}, delay 5/20/50 ticks {delayed:?}, drop 0.5/0.9 {lossy:?}");
+    assert!(perfect < delayed[0] && delayed[0] < delayed[1] && delayed[1] < delayed[2]);
+    assert!(perfect < lossy[0] && lossy[0] < lossy[1]);
+}
+
+#[test]
+fn bad_link_values_are_refused_naming_the_flag_or_field() {
+    let dir = scratch_dir("links-bad");
+    for (flags, want) in [
+        (
+            vec!["--link-drop", "1.5"],
+            "invalid value '1.5' for '--link-drop <PROBABILITY>': 1.5 is not a probability in [0, 1]",
+        ),
+        (
+            vec!["--link-drop", "NaN"],
+            "'--link-drop <PROBABILITY>': NaN is not a probability in [0, 1]",
+        ),
+        (
+            vec!["--link-delay", "-3"],
+            "invalid value '-3' for '--link-delay <TICKS>'",
+        ),
+        (vec!["--seed", "x"], "--seed <S>"),
+    ] {
+        let mut args = vec!["simulate", "--out", s(&dir)];
+        args.extend(flags);
+        let o = orchestrator(&args);
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(want), "{err}");
+    }
+    let file = dir.join("bad-link.toml");
+    let base = read(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    )));
+    std::fs::write(&file, format!("{base}\n[link]\ndrop_probability = -0.1\n")).unwrap();
+    let o = orchestrator(&["simulate", "--scenario", s(&file), "--out", s(&dir)]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("link.drop_probability: must be in [0, 1] (got -0.1)"),
+        "{err}"
+    );
+}
