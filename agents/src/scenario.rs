@@ -30,6 +30,9 @@ pub const BUILTIN: &[(&str, &str)] = &[
     ),
 ];
 
+/// Most Gaussian units an RBF network may have (the paper's has 7).
+pub const MAX_RBF_UNITS: usize = 10_000;
+
 /// Largest robot id a scenario may use (ids index the plant's tables).
 pub const MAX_ROBOT_ID: u32 = 4095;
 
@@ -259,6 +262,12 @@ pub enum ScenarioError {
         /// The value.
         value: f64,
     },
+    /// Body constants whose actuator model is singular or not finite.
+    #[error("plant.body: {constants} give a singular or non-finite actuator model (B, its inverse, a1, a2)")]
+    DegenerateBody {
+        /// The constants that enter the model, with their values.
+        constants: String,
+    },
     /// `h` does not divide `T`.
     #[error("step: {step} s does not divide duration {duration} s into whole ticks")]
     StepDoesNotDivide {
@@ -335,8 +344,8 @@ impl Scenario {
             origin: origin.to_string(),
             problem,
         };
-        let scenario: Scenario =
-            toml::from_str(text).map_err(|e| wrap(ScenarioError::Syntax(one_line(&e))))?;
+        let scenario: Scenario = serde_path_to_error::deserialize(toml::Deserializer::new(text))
+            .map_err(|e| wrap(ScenarioError::Syntax(one_line(&e, text))))?;
         scenario.validate().map_err(wrap)?;
         Ok(scenario.resolved())
     }
@@ -449,6 +458,19 @@ impl Scenario {
             "plant.body.inertia - mass * front_offset^2",
             b.inertia - b.mass * b.front_offset * b.front_offset,
         )?;
+        if plant::ActuatorModel::try_new(b).is_none() {
+            return Err(ScenarioError::DegenerateBody {
+                constants: format!(
+                    "wheel_spacing {}, wheel_radius {}, gear_ratio {}, armature_resistance {}, back_emf_constant {}, torque_constant {}",
+                    b.wheel_spacing,
+                    b.wheel_radius,
+                    b.gear_ratio,
+                    b.armature_resistance,
+                    b.back_emf_constant,
+                    b.torque_constant
+                ),
+            });
+        }
         if let Some(lc) = self.plant.load_change {
             positive("plant.load_change.mass", lc.mass)?;
             positive(
@@ -469,6 +491,13 @@ impl Scenario {
                 field: "link.drop_probability".into(),
                 rule: "in [0, 1]",
                 value: p,
+            });
+        }
+        if self.rbf.units > MAX_RBF_UNITS {
+            return Err(ScenarioError::OutOfRange {
+                field: "rbf.units".into(),
+                rule: "<= 10000",
+                value: self.rbf.units as f64,
             });
         }
         if let Some(limit) = self.control.voltage_limit {
@@ -624,21 +653,26 @@ fn check_schedule(field: &'static str, s: &[crate::reference::Piece]) -> Result<
     Ok(())
 }
 
-/// A TOML error on one line: the message, then where it is.
-fn one_line(e: &toml::de::Error) -> String {
-    let msg = e.message().trim().to_string();
-    match e.span() {
-        Some(_) => {
-            // toml's Display carries the line and column in its first line.
-            let full = e.to_string();
-            let at = full
-                .lines()
-                .next()
-                .unwrap_or("")
-                .trim_start_matches("TOML parse error ");
-            format!("{msg} ({at})")
+/// A TOML error on one line: the dotted path of the field it is about, the message, then where
+/// it is in the file.
+fn one_line(e: &serde_path_to_error::Error<toml::de::Error>, text: &str) -> String {
+    let inner = e.inner();
+    let msg = inner.message().trim();
+    let path = e.path().to_string();
+    let field = match path.as_str() {
+        "" | "." => String::new(),
+        p => format!("{p}: "),
+    };
+    match inner.span() {
+        Some(span) => {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            let line_start = text[..span.start.min(text.len())]
+                .rfind('\n')
+                .map_or(0, |i| i + 1);
+            let column = text[line_start..span.start.min(text.len())].chars().count() + 1;
+            format!("{field}{msg} (at line {line}, column {column})")
         }
-        None => msg,
+        None => format!("{field}{msg}"),
     }
 }
 

@@ -9,6 +9,22 @@ pub struct ServiceNames {
     sim: String,
 }
 
+/// Checks a `--sim` name: 1 to 64 ASCII letters, digits, `-`, `_` or `.`, so that every
+/// service name built from it is valid and no simulation's names are a prefix of another's.
+pub fn check_sim_name(sim: &str) -> Result<String, String> {
+    let ok = (1..=64).contains(&sim.len())
+        && sim
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_' | b'.'));
+    if ok {
+        Ok(sim.to_string())
+    } else {
+        Err(format!(
+            "`{sim}` is not a simulation name: use 1 to 64 letters, digits, `-`, `_` or `.`"
+        ))
+    }
+}
+
 impl ServiceNames {
     /// The names of simulation `sim` (the `--sim` flag, default `formation`).
     pub fn new(sim: &str) -> Self {

@@ -74,6 +74,14 @@ impl ScenarioFlags {
             problem,
         };
         match (self.formation, self.robots) {
+            (Some(_), Some(n)) if n > agents::scenario::MAX_ROBOT_ID + 1 => {
+                return Err(bad(ScenarioError::Syntax(format!(
+                    "--robots {n}: a scenario holds at most {} robots (ids 0 to {})",
+                    agents::scenario::MAX_ROBOT_ID + 1,
+                    agents::scenario::MAX_ROBOT_ID
+                )))
+                .into());
+            }
             (Some(shape), Some(n)) => {
                 let spacing = self.spacing.unwrap_or(DEFAULT_SPACING);
                 if n == 0 || !(spacing > 0.0 && spacing.is_finite()) {

@@ -192,16 +192,23 @@ pub struct ActuatorModel {
 }
 
 impl ActuatorModel {
-    /// The model of the given body.
+    /// The model of the given body; the body must be one [`try_new`](Self::try_new) accepts (a
+    /// validated scenario's is).
     pub fn new(p: &BodyParams) -> Self {
+        Self::try_new(p).expect("a validated body gives a regular actuator model")
+    }
+
+    /// The model of the given body, or `None` when its numbers make `B` singular or a constant
+    /// zero or non-finite (say, a wheel spacing of 1e-320 or a radius of 1e308).
+    pub fn try_new(p: &BodyParams) -> Option<Self> {
         let (r, big_r) = (p.wheel_radius, p.wheel_spacing);
         let b = Matrix2::new(1.0, 1.0, big_r, -big_r) / r;
         let x = Matrix2::new(1.0, big_r, 1.0, -big_r) / r;
-        let b_inv = b.try_inverse().expect("B is invertible for R != 0");
+        let b_inv = b.try_inverse()?;
         let a1 = p.gear_ratio * p.gear_ratio * p.torque_constant * p.back_emf_constant
             / p.armature_resistance;
         let a2 = p.gear_ratio * p.torque_constant / p.armature_resistance;
-        Self {
+        let m = Self {
             b,
             b_inv,
             x,
@@ -210,7 +217,15 @@ impl ActuatorModel {
             a2,
             alpha1: p.gear_ratio * p.back_emf_constant,
             alpha2: p.armature_resistance / (p.gear_ratio * p.torque_constant),
-        }
+        };
+        let regular = [m.a1, m.a2, m.alpha1, m.alpha2]
+            .iter()
+            .chain(m.b.iter())
+            .chain(m.b_inv.iter())
+            .chain(m.bx.iter())
+            .all(|v| v.is_finite())
+            && [m.a1, m.a2, m.alpha1, m.alpha2].iter().all(|v| *v != 0.0);
+        regular.then_some(m)
     }
 }
 

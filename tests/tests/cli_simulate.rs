@@ -97,7 +97,7 @@ fn a_bad_scenario_exits_2_naming_file_and_field() {
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("typo.toml: unknown field `bearing_dg`"),
+        err.contains("typo.toml: robots[2].bearing_dg: unknown field `bearing_dg`"),
         "{err}"
     );
 

@@ -130,7 +130,10 @@ fn unknown_fields_are_denied_with_their_name_and_line() {
         LEADER.replace("id = 0", "id = 0\nseperation = 2.0")
     );
     let e = error_of(&text);
-    assert!(e.starts_with("bad.toml: unknown field `seperation`"), "{e}");
+    assert!(
+        e.starts_with("bad.toml: robots[0].seperation: unknown field `seperation`"),
+        "{e}"
+    );
     assert!(e.contains("(at line 11, column 1)"), "{e}");
     let e = error_of(&format!(
         "{}{LEADER}",

@@ -30,7 +30,7 @@ pub struct SpawnArgs {
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Simulation name: the bus namespace, so that several simulations can run side by side.
-    #[arg(long, value_name = "NAME", default_value = "formation")]
+    #[arg(long, value_name = "NAME", default_value = "formation", value_parser = bus_types::names::check_sim_name)]
     pub sim: String,
     /// How processes wait for samples: block (events), spin (poll and yield), or auto (poll and
     /// yield, napping after a spin budget that grows with processes per core; block when paced
@@ -38,7 +38,7 @@ pub struct SpawnArgs {
     #[arg(long, value_name = "block|spin|auto", default_value = "auto")]
     pub wait: WaitPolicy,
     /// Seconds a robot may take to answer one tick before the run is stopped.
-    #[arg(long, value_name = "SECS", default_value_t = 2.0)]
+    #[arg(long, value_name = "SECS", default_value_t = 2.0, value_parser = parse_seconds)]
     pub tick_timeout: f64,
     /// Do not start this process (`plant` or a robot id): print its command line and wait for
     /// it to be started by hand (say, under a debugger). Repeatable.
@@ -312,6 +312,14 @@ fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
         anyhow::bail!(hint);
     }
     Ok(())
+}
+
+/// A positive, finite number of seconds, at most a day.
+fn parse_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 86_400.0 => Ok(v),
+        _ => Err(format!("`{s}` is not a number of seconds in (0, 86400]")),
+    }
 }
 
 fn bad_input(msg: String) -> anyhow::Error {

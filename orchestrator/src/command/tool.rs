@@ -14,7 +14,7 @@ use crate::exit_codes;
 #[derive(Clone, Debug, clap::Args)]
 pub struct AddFollowerArgs {
     /// Simulation name (the --sim of its orchestrator).
-    #[arg(long, value_name = "NAME", default_value = "formation")]
+    #[arg(long, value_name = "NAME", default_value = "formation", value_parser = bus_types::names::check_sim_name)]
     pub sim: String,
     /// Id of the robot to follow.
     #[arg(long, value_name = "ID")]
@@ -44,7 +44,7 @@ pub struct AddFollowerArgs {
 #[derive(Clone, Debug, clap::Args)]
 pub struct RemoveArgs {
     /// Simulation name (the --sim of its orchestrator).
-    #[arg(long, value_name = "NAME", default_value = "formation")]
+    #[arg(long, value_name = "NAME", default_value = "formation", value_parser = bus_types::names::check_sim_name)]
     pub sim: String,
     /// Id of the robot to remove.
     #[arg(long, value_name = "ID")]

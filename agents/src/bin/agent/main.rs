@@ -23,7 +23,7 @@ use clap::Parser;
 #[command(name = "agent", version)]
 struct Args {
     /// Simulation name: the bus namespace shared with the orchestrator and the plant.
-    #[arg(long, default_value = "formation")]
+    #[arg(long, default_value = "formation", value_parser = bus_types::names::check_sim_name)]
     sim: String,
     /// The resolved scenario (OUT/scenario.toml of the orchestrator) or a built-in name.
     #[arg(long, value_name = "NAME|FILE")]

@@ -155,13 +155,22 @@ fn read_control(ports: &Ports, deferred: &mut Vec<PlantControl>) -> Result<(), H
     Ok(())
 }
 
+/// Where the run's logs go.
+#[derive(Debug, Clone)]
+pub struct LogPaths {
+    /// `trajectory.csv` (SPEC section 8).
+    pub trajectory: std::path::PathBuf,
+    /// `adaptation.csv`.
+    pub adaptation: std::path::PathBuf,
+    /// `link.csv`, if kept.
+    pub link: Option<std::path::PathBuf>,
+}
+
 /// Runs the simulation; returns the exit code.
 pub fn run(
     names: &ServiceNames,
     config: &PlantConfig,
-    log_path: &Path,
-    adaptation_path: &Path,
-    link_path: Option<&Path>,
+    logs: &LogPaths,
     settings: Settings,
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
@@ -180,8 +189,9 @@ pub fn run(
             .map(BufWriter::new)
             .with_context(|| format!("cannot create {}", p.display()))
     };
-    let log = RunLog::new(open(log_path)?, open(adaptation_path)?)?;
-    let log = match link_path {
+    let log_path = logs.trajectory.as_path();
+    let log = RunLog::new(open(log_path)?, open(&logs.adaptation)?)?;
+    let log = match &logs.link {
         Some(p) => log.with_link(open(p)?)?,
         None => log,
     };

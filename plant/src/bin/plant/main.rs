@@ -27,7 +27,7 @@ use plant::PlantConfig;
 #[command(name = "plant", version)]
 struct Args {
     /// Simulation name: the bus namespace shared with the orchestrator and agents.
-    #[arg(long, default_value = "formation")]
+    #[arg(long, default_value = "formation", value_parser = bus_types::names::check_sim_name)]
     sim: String,
     /// Plant configuration (physics and robots), as written by the orchestrator to OUT/plant.toml.
     #[arg(long, value_name = "FILE")]
@@ -99,12 +99,14 @@ fn run(args: &Args) -> anyhow::Result<u8> {
     lockstep::run(
         &ServiceNames::new(&args.sim),
         &config,
-        &args.log,
-        &args
-            .adaptation_log
-            .clone()
-            .unwrap_or_else(|| args.log.with_file_name("adaptation.csv")),
-        args.link_log.as_deref(),
+        &lockstep::LogPaths {
+            trajectory: args.log.clone(),
+            adaptation: args
+                .adaptation_log
+                .clone()
+                .unwrap_or_else(|| args.log.with_file_name("adaptation.csv")),
+            link: args.link_log.clone(),
+        },
         settings,
         bench,
         &stop,
