@@ -92,6 +92,7 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
         }
         let o = bg.wait(Duration::from_secs(30));
         let took = killed.elapsed();
+        eprintln!("run {i}: the orchestrator ended {took:?} after the kill");
         assert!(
             took < Duration::from_secs_f64(tick_timeout + 1.0),
             "run {i}: the orchestrator took {took:?} to end after the kill"
@@ -157,6 +158,7 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
         }
         let o = bg.wait(Duration::from_secs(30));
         let took = stopped.elapsed();
+        eprintln!("run {i}: the orchestrator ended {took:?} after the SIGSTOP");
         assert!(
             took < Duration::from_secs_f64(tick_timeout + 1.0),
             "run {i}: took {took:?}"
