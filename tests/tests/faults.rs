@@ -38,6 +38,31 @@ fn assert_clean_end(dir: &std::path::Path, sim: &str, kids: &[(u32, String)]) ->
     assert_whole_ticks(&dir.join("trajectory.csv"), &ROBOTS)
 }
 
+/// Starts a 600 s run of the 3-robot wedge into `dir/out` and lets it run for `delay` after its
+/// processes are up; returns it and its children.
+fn long_run(
+    dir: &std::path::Path,
+    sim: &str,
+    out: &str,
+    wait: &str,
+    tick_timeout: f64,
+    delay: Duration,
+) -> (formation_tests::Background, Vec<(u32, String)>) {
+    let timeout = tick_timeout.to_string();
+    let args = [
+        "--wait",
+        wait,
+        "--duration",
+        "600",
+        "--tick-timeout",
+        &timeout,
+    ];
+    let bg = spawn_3(dir, sim, out, &args);
+    let kids = wait_for_children(&bg);
+    std::thread::sleep(delay);
+    (bg, kids)
+}
+
 /// The tick named in "... at tick T ..." of the orchestrator's message.
 fn tick_in(err: &str) -> Option<u64> {
     let rest = &err[err.find(" at tick ")? + 9..];
@@ -63,21 +88,7 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
         let out = format!("run-{i}");
         let wait = WAITS[rng.usize(0..WAITS.len())];
         let delay = Duration::from_millis(rng.u64(0..700));
-        let mut bg = spawn_3(
-            &dir,
-            &sim,
-            &out,
-            &[
-                "--wait",
-                wait,
-                "--duration",
-                "600",
-                "--tick-timeout",
-                &tick_timeout.to_string(),
-            ],
-        );
-        let kids = wait_for_children(&bg);
-        std::thread::sleep(delay);
+        let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, delay);
         let (pid, name) = match victim {
             Some(robot) => (agent_of(&kids, robot), format!("robot {robot}")),
             None => {
@@ -135,21 +146,7 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
         let robot = rng.u32(0..3);
         let wait = WAITS[rng.usize(0..WAITS.len())];
         let delay = Duration::from_millis(rng.u64(20..500));
-        let mut bg = spawn_3(
-            &dir,
-            &sim,
-            &out,
-            &[
-                "--wait",
-                wait,
-                "--duration",
-                "600",
-                "--tick-timeout",
-                &tick_timeout.to_string(),
-            ],
-        );
-        let kids = wait_for_children(&bg);
-        std::thread::sleep(delay);
+        let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, delay);
         let victim = agent_of(&kids, robot);
         eprintln!("run {i}: {wait} wait, SIGSTOP robot {robot} (pid {victim}) after {delay:?}");
         let stopped = Instant::now();
