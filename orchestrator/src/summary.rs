@@ -164,6 +164,9 @@ impl Summary {
     /// The summary as a small text table.
     pub fn table(&self) -> String {
         let mut s = String::new();
+        if self.robots.is_empty() {
+            return "no tick was logged\n".to_string();
+        }
         let _ = writeln!(
             s,
             "{:>5}  {:<8}  {:<15} {:>11} {:>11} {:>11} {:>11} {:>11} {:>9}",

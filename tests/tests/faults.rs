@@ -134,6 +134,20 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
     );
 }
 
+/// Kills a process that a failing test left stopped (a stopped process ignores the SIGTERM
+/// its dying orchestrator sends it).
+struct KillOnDrop(u32);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if process_alive(self.0) {
+            unsafe {
+                libc::kill(self.0 as i32, libc::SIGKILL);
+            }
+        }
+    }
+}
+
 #[test]
 fn a_hung_agent_is_named_after_the_tick_timeout() {
     let _one = serial();
@@ -148,6 +162,7 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
         let delay = Duration::from_millis(rng.u64(20..500));
         let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, delay);
         let victim = agent_of(&kids, robot);
+        let _guard = KillOnDrop(victim);
         eprintln!("run {i}: {wait} wait, SIGSTOP robot {robot} (pid {victim}) after {delay:?}");
         let stopped = Instant::now();
         unsafe {

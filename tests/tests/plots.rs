@@ -101,4 +101,24 @@ fn report_has_a_row_per_experiment_and_follower() {
     assert!(dir
         .join("wedge-s-curve-no-nn/plots/separation.png")
         .exists());
+
+    // The lossy-link table: delay x drop, the perfect link first. (That the error grows with the
+    // delay over the whole run is `links.rs`'s test; this one-second run is all transient.)
+    let links = &md[md.find("## Lossy links").expect("a lossy-link section")..];
+    let cells: Vec<Vec<&str>> = links
+        .lines()
+        .filter(|l| l.starts_with("| ") && l.chars().nth(2).is_some_and(|c| c.is_ascii_digit()))
+        .map(|l| l.trim_matches('|').split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(cells.len(), 5 * 3, "{links}");
+    assert_eq!((cells[0][0], cells[0][2], cells[0][7]), ("0", "0", "1.00"));
+    for row in &cells {
+        for cell in &row[3..] {
+            let v: f64 = cell
+                .parse()
+                .unwrap_or_else(|_| panic!("`{cell}` in {row:?}"));
+            assert!(v.is_finite() && v > 0.0, "{row:?}");
+        }
+    }
+    assert!(links.contains("Reading: "), "{links}");
 }

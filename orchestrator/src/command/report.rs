@@ -249,7 +249,8 @@ const LINK_DELAYS: [u64; 5] = [0, 5, 20, 50, 100];
 const LINK_DROPS: [f64; 3] = [0.0, 0.5, 0.9];
 /// Seed of the losses in that table.
 const LINK_SEED: u64 = 1;
-/// Errors of the lossy-link table are taken from this time on, in s (after the start).
+/// Errors of the lossy-link table are taken from this time on, in s (after the start; half the
+/// run for a run shorter than twice this).
 const LINK_FROM: f64 = 2.0;
 
 /// The s-curve with the full controller over delayed and lossy links (beyond the paper's
@@ -259,17 +260,23 @@ fn lossy_links(
     interrupts: &crate::interrupt::Interrupts,
 ) -> anyhow::Result<Option<String>> {
     let reference = "wedge-s-curve";
+    let duration = args
+        .duration
+        .unwrap_or(f64::INFINITY)
+        .min(Scenario::load(reference)?.duration);
+    let from = LINK_FROM.min(duration / 2.0);
     let mut table = format!(
         "## Lossy links\n\n\
          Beyond the paper's Assumption 2 (a perfect link): {reference}, full controller, each \
          follower hearing its leader's `v, w, theta` `--link-delay` ticks late and losing each \
          share with probability `--link-drop` (seed {LINK_SEED}); a follower acts on the newest \
-         share it has. Errors of both followers over t >= {LINK_FROM} s; the ratio is to the \
+         share it has. Errors of both followers over t >= {from} s; the ratio is to the \
          perfect link.\n\n\
          | delay (ticks) | delay (ms) | drop probability | RMS sep (m) | max sep (m) | RMS bearing (rad) | max bearing (rad) | RMS sep / perfect |\n\
          |---|---|---|---|---|---|---|---|\n"
     );
     let mut perfect = None;
+    let mut ratios = Vec::new();
     for delay in LINK_DELAYS {
         for drop in LINK_DROPS {
             if interrupts.count() > 0 {
@@ -277,7 +284,7 @@ fn lossy_links(
             }
             let flags = ScenarioFlags {
                 scenario: reference.to_string(),
-                duration: args.duration,
+                duration: Some(duration),
                 link_delay: Some(delay),
                 link_drop: Some(drop),
                 seed: Some(LINK_SEED),
@@ -290,7 +297,7 @@ fn lossy_links(
             let (mut s2, mut b2, mut ms, mut mb, mut n) = (0.0, 0.0, 0.0f64, 0.0f64, 0usize);
             for f in rows
                 .iter()
-                .filter(|r| r.t >= LINK_FROM)
+                .filter(|r| r.t >= from)
                 .filter_map(|r| r.formation)
             {
                 s2 += f.separation * f.separation;
@@ -302,6 +309,7 @@ fn lossy_links(
             let n = n.max(1) as f64;
             let rms_sep = (s2 / n).sqrt();
             let base = *perfect.get_or_insert(rms_sep);
+            ratios.push((delay, drop, rms_sep / base));
             let _ = writeln!(
                 table,
                 "| {delay} | {} | {drop} | {rms_sep:.3e} | {ms:.3e} | {:.3e} | {mb:.3e} | {:.2} |",
@@ -311,6 +319,40 @@ fn lossy_links(
             );
         }
     }
+    // A plain reading of the table, from its numbers.
+    let ratio = |d: u64, p: f64| {
+        ratios
+            .iter()
+            .find(|(rd, rp, _)| *rd == d && *rp == p)
+            .map_or(f64::NAN, |r| r.2)
+    };
+    let worst_drop = LINK_DROPS[LINK_DROPS.len() - 1];
+    let longest = LINK_DELAYS[LINK_DELAYS.len() - 1];
+    let doubled = ratios
+        .iter()
+        .filter(|(_, p, r)| *p == 0.0 && *r >= 2.0)
+        .map(|r| r.0)
+        .min();
+    let _ = writeln!(
+        table,
+        "\nReading: {} it is {:.1}x the perfect link's at a {longest}-tick delay. Losses matter far \
+         less than delay: losing {:.0} % of the shares without delay raises it {:.2}x, since a \
+         follower then acts on a share p/(1-p) = {:.0} ticks old on average (the newest it has); \
+         with the {longest}-tick delay, {:.0} % lost gives {:.2}x.",
+
+        doubled.map_or("The RMS separation error never doubles in this range;".to_string(), |d| {
+            format!(
+                "the RMS separation error doubles by a delay of {d} ticks ({} ms);",
+                d as f64 * 1e3 * Scenario::load(reference).map_or(1e-3, |s| s.step)
+            )
+        }),
+        ratio(longest, 0.0),
+        worst_drop * 100.0,
+        ratio(0, worst_drop),
+        worst_drop / (1.0 - worst_drop),
+        worst_drop * 100.0,
+        ratio(longest, worst_drop),
+    );
     Ok(Some(table))
 }
 
