@@ -305,7 +305,8 @@ pub mod phase {
     pub const STOPPED: u32 = 3;
     /// A robot sent no command within the tick timeout; `robot` names it, log flushed.
     pub const TIMED_OUT: u32 = 4;
-    /// The plant failed otherwise (see its stderr), log flushed as far as possible.
+    /// The plant failed otherwise (see its stderr, and `fault_quantity` for a numerical fault),
+    /// log flushed as far as possible.
     pub const FAILED: u32 = 5;
 }
 
@@ -322,8 +323,13 @@ pub struct PlantStatus {
     pub robot: u32,
     /// Active robots.
     pub active_robots: u32,
-    /// Explicit padding, 0.
-    pub _pad: u32,
+    /// For a numerical fault ([`phase::FAILED`] at tick `tick`, robot `robot`): the quantity's
+    /// code (`plant::Quantity::code`, 1 to 8); 0 for none.
+    pub fault_quantity: u32,
+    /// The faulty value.
+    pub fault_value: f64,
+    /// The bound it broke; NaN for a non-finite value.
+    pub fault_bound: f64,
 }
 
 // Layouts are pinned: a change here must bump SCHEMA_VERSION.
@@ -337,5 +343,5 @@ const _: () = {
     assert!(size_of::<PlantEvent>() == 24);
     assert!(size_of::<Request>() == 72);
     assert!(size_of::<Reply>() == 32 + REPLY_TEXT);
-    assert!(size_of::<PlantStatus>() == 24);
+    assert!(size_of::<PlantStatus>() == 40);
 };

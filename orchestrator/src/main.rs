@@ -33,16 +33,18 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             }
             if let Some(f) = &outcome.fault {
                 eprintln!(
-                    "error: {f}; log kept in {}",
-                    args.out.join("trajectory.csv").display()
+                    "error: {f}; log kept in {} ({})",
+                    args.out.join("trajectory.csv").display(),
+                    outcome.summary.logged()
                 );
                 return Ok(exit_codes::RUN_FAILED);
             }
             if outcome.interrupted {
                 eprintln!(
-                    "interrupted after tick {}; log kept in {}",
+                    "interrupted after tick {}; log kept in {} ({})",
                     outcome.summary.ticks.saturating_sub(1),
-                    args.out.join("trajectory.csv").display()
+                    args.out.join("trajectory.csv").display(),
+                    outcome.summary.logged()
                 );
                 return Ok(exit_codes::INTERRUPTED);
             }

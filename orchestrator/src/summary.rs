@@ -161,6 +161,11 @@ impl SummaryBuilder {
 }
 
 impl Summary {
+    /// What the log holds, for messages: "ticks 0 to N" or "no tick".
+    pub fn logged(&self) -> String {
+        logged_ticks(self.ticks.checked_sub(1))
+    }
+
     /// The summary as a small text table.
     pub fn table(&self) -> String {
         let mut s = String::new();
@@ -204,5 +209,13 @@ impl Summary {
             }
         }
         s
+    }
+}
+
+/// "ticks 0 to N" for a log whose last tick is `last`, "no tick" for an empty one.
+pub fn logged_ticks(last: Option<u64>) -> String {
+    match last {
+        Some(n) => format!("ticks 0 to {n}"),
+        None => "no tick".to_string(),
     }
 }

@@ -169,12 +169,15 @@ impl<'a> Watch<'a> {
                         )
                     }
                     Some(4) => self.timed_out(agents),
-                    // The plant printed the fault (robot, tick, quantity) as it stopped.
+                    // The plant published the fault (robot, tick, quantity) as it stopped.
                     Some(5) => (
                         exit_codes::RUN_FAILED,
                         format!(
-                            "error: the plant (pid {plant_pid}) stopped the run on the numerical fault above, before tick {} was logged; the other processes were stopped; {}",
-                            self.status.tick,
+                            "error: {}; the other processes were stopped; {}",
+                            fault_of(&self.status).map_or_else(
+                                || format!("the plant (pid {plant_pid}) stopped the run on a numerical fault at tick {}", self.status.tick),
+                                |f| f.to_string()
+                            ),
                             self.where_log()
                         ),
                     ),
@@ -245,11 +248,11 @@ impl<'a> Watch<'a> {
 
     /// "log kept in FILE (ticks 0 to N)", from the log as it is now.
     fn where_log(&self) -> String {
-        let ticks = match last_logged_tick(self.log) {
-            Some(n) => format!("ticks 0 to {n}"),
-            None => "no tick".to_string(),
-        };
-        format!("log kept in {} ({ticks})", self.log.display())
+        format!(
+            "log kept in {} ({})",
+            self.log.display(),
+            crate::summary::logged_ticks(last_logged_tick(self.log))
+        )
     }
 
     fn timed_out(&self, agents: &[ChildProcess]) -> (u8, String) {
@@ -548,6 +551,17 @@ impl<'a> Watch<'a> {
                 .reply(Reply::new(nonce, FAILED, id, self.status.tick, why));
         }
     }
+}
+
+/// The numerical fault a plant's last status reports, if any.
+fn fault_of(s: &PlantStatus) -> Option<plant::NumericalFault> {
+    Some(plant::NumericalFault {
+        robot: s.robot,
+        tick: s.tick,
+        quantity: plant::Quantity::from_code(s.fault_quantity)?,
+        value: s.fault_value,
+        bound: (!s.fault_bound.is_nan()).then_some(s.fault_bound),
+    })
 }
 
 /// The tick of the last complete line of a `trajectory.csv`, read from its end.

@@ -23,6 +23,6 @@ pub use body::{Body, Pose};
 pub use config::{PlantConfig, PlantRobotConfig};
 pub use dynamics::{BodyState, StepInput};
 pub use params::{ActuatorModel, BodyParams, Disturbance, Friction, LoadChange, PlantParams};
-pub use sanity::{NumericalFault, SanityLimits};
+pub use sanity::{NumericalFault, Quantity, SanityLimits};
 pub use sensors::{slot_pose, FormationError, OwnMeasurement, Sensed};
 pub use world::{LeaderLink, Measurement, Plant, PlantRobot};

@@ -36,6 +36,89 @@ impl Default for SanityLimits {
     }
 }
 
+/// A checked quantity of a robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Quantity {
+    /// Axle midpoint `x`.
+    X,
+    /// Axle midpoint `y`.
+    Y,
+    /// Heading `theta`.
+    Theta,
+    /// Linear velocity `v`.
+    V,
+    /// Angular velocity `omega`.
+    Omega,
+    /// Distance of the axle midpoint from the origin.
+    Distance,
+    /// Right motor voltage `u_r`.
+    Ur,
+    /// Left motor voltage `u_l`.
+    Ul,
+}
+
+impl Quantity {
+    const ALL: [Quantity; 8] = [
+        Quantity::X,
+        Quantity::Y,
+        Quantity::Theta,
+        Quantity::V,
+        Quantity::Omega,
+        Quantity::Distance,
+        Quantity::Ur,
+        Quantity::Ul,
+    ];
+
+    /// Its name, as the log's header names it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Quantity::X => "x",
+            Quantity::Y => "y",
+            Quantity::Theta => "theta",
+            Quantity::V => "v",
+            Quantity::Omega => "omega",
+            Quantity::Distance => "distance from the origin",
+            Quantity::Ur => "u_r",
+            Quantity::Ul => "u_l",
+        }
+    }
+
+    /// Its unit.
+    pub fn unit(self) -> &'static str {
+        match self {
+            Quantity::X | Quantity::Y | Quantity::Distance => "m",
+            Quantity::Theta => "rad",
+            Quantity::V => "m/s",
+            Quantity::Omega => "rad/s",
+            Quantity::Ur | Quantity::Ul => "V",
+        }
+    }
+
+    /// The key of `[plant.sanity]` that bounds it, if one does.
+    pub fn bound_key(self) -> Option<&'static str> {
+        match self {
+            Quantity::V => Some("max_speed"),
+            Quantity::Omega => Some("max_turn_rate"),
+            Quantity::Distance => Some("max_distance"),
+            Quantity::Ur | Quantity::Ul => Some("max_voltage"),
+            Quantity::X | Quantity::Y | Quantity::Theta => None,
+        }
+    }
+
+    /// A number for the bus (1 to 8; 0 means none).
+    pub fn code(self) -> u32 {
+        Self::ALL
+            .iter()
+            .position(|q| *q == self)
+            .map_or(0, |i| i as u32 + 1)
+    }
+
+    /// The quantity of a [`code`](Self::code).
+    pub fn from_code(code: u32) -> Option<Self> {
+        Self::ALL.get((code as usize).checked_sub(1)?).copied()
+    }
+}
+
 /// A quantity of a robot that went out of bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NumericalFault {
@@ -43,33 +126,30 @@ pub struct NumericalFault {
     pub robot: u32,
     /// The tick at which it was found.
     pub tick: u64,
-    /// The quantity, as the log names it (`u_r`, `v`, `x`, ...).
-    pub quantity: &'static str,
-    /// Its unit.
-    pub unit: &'static str,
+    /// The quantity.
+    pub quantity: Quantity,
     /// Its value.
     pub value: f64,
-    /// The bound it broke and the scenario key that sets it; `None` for a non-finite value.
-    pub limit: Option<(f64, &'static str)>,
+    /// The bound it broke; `None` for a non-finite value.
+    pub bound: Option<f64>,
 }
 
 impl std::fmt::Display for NumericalFault {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let Self {
-            robot,
-            tick,
-            quantity,
-            unit,
-            value,
-            limit,
-        } = self;
-        write!(f, "numerical fault: robot {robot} at tick {tick}: ")?;
-        match limit {
-            None => write!(f, "{quantity} = {value} is not a finite number"),
-            Some((bound, key)) => write!(
+        let (q, unit) = (self.quantity.name(), self.quantity.unit());
+        write!(
+            f,
+            "numerical fault: robot {} at tick {}: ",
+            self.robot, self.tick
+        )?;
+        match self.bound {
+            None => write!(f, "{q} = {} is not a finite number", self.value),
+            Some(bound) => write!(
                 f,
-                "{quantity} = {value:e} {unit} is beyond the sanity bound of ±{bound:e} {unit} \
-                 (plant.sanity.{key}); the run was stopped before this tick was logged"
+                "{q} = {:e} {unit} is beyond the sanity bound of ±{bound:e} {unit} \
+                 (plant.sanity.{}); the run was stopped before this tick was logged",
+                self.value,
+                self.quantity.bound_key().unwrap_or("?")
             ),
         }
     }
@@ -80,39 +160,31 @@ impl std::error::Error for NumericalFault {}
 impl SanityLimits {
     /// Checks robot `robot`'s state at tick `tick` (before it is measured and logged).
     pub fn check_state(&self, robot: u32, tick: u64, s: &BodyState) -> Result<(), NumericalFault> {
-        let fault = |quantity, unit, value, limit| NumericalFault {
+        let fault = |quantity, value, bound| NumericalFault {
             robot,
             tick,
             quantity,
-            unit,
             value,
-            limit,
+            bound,
         };
-        for (q, unit, v) in [
-            ("x", "m", s.x),
-            ("y", "m", s.y),
-            ("theta", "rad", s.theta),
-            ("v", "m/s", s.v),
-            ("omega", "rad/s", s.w),
+        for (q, v) in [
+            (Quantity::X, s.x),
+            (Quantity::Y, s.y),
+            (Quantity::Theta, s.theta),
+            (Quantity::V, s.v),
+            (Quantity::Omega, s.w),
         ] {
             if !v.is_finite() {
-                return Err(fault(q, unit, v, None));
+                return Err(fault(q, v, None));
             }
         }
-        let distance = s.x.hypot(s.y);
-        for (q, unit, v, bound, key) in [
-            ("v", "m/s", s.v, self.max_speed, "max_speed"),
-            ("omega", "rad/s", s.w, self.max_turn_rate, "max_turn_rate"),
-            (
-                "distance from the origin",
-                "m",
-                distance,
-                self.max_distance,
-                "max_distance",
-            ),
+        for (q, v, bound) in [
+            (Quantity::V, s.v, self.max_speed),
+            (Quantity::Omega, s.w, self.max_turn_rate),
+            (Quantity::Distance, s.x.hypot(s.y), self.max_distance),
         ] {
             if v.abs() > bound {
-                return Err(fault(q, unit, v, Some((bound, key))));
+                return Err(fault(q, v, Some(bound)));
             }
         }
         Ok(())
@@ -120,21 +192,20 @@ impl SanityLimits {
 
     /// Checks the voltages `u = [u_r, u_l]` robot `robot`'s controller gave for tick `tick`.
     pub fn check_voltages(&self, robot: u32, tick: u64, u: [f64; 2]) -> Result<(), NumericalFault> {
-        for (q, v) in [("u_r", u[0]), ("u_l", u[1])] {
-            let limit = if !v.is_finite() {
+        for (quantity, value) in [(Quantity::Ur, u[0]), (Quantity::Ul, u[1])] {
+            let bound = if !value.is_finite() {
                 None
-            } else if v.abs() > self.max_voltage {
-                Some((self.max_voltage, "max_voltage"))
+            } else if value.abs() > self.max_voltage {
+                Some(self.max_voltage)
             } else {
                 continue;
             };
             return Err(NumericalFault {
                 robot,
                 tick,
-                quantity: q,
-                unit: "V",
-                value: v,
-                limit,
+                quantity,
+                value,
+                bound,
             });
         }
         Ok(())
@@ -168,13 +239,13 @@ mod tests {
         let mut s = state(1.0);
         s.theta = f64::NAN;
         let e = l.check_state(2, 41, &s).unwrap_err();
-        assert_eq!((e.robot, e.tick, e.quantity), (2, 41, "theta"));
+        assert_eq!((e.robot, e.tick, e.quantity), (2, 41, Quantity::Theta));
         assert_eq!(
             e.to_string(),
             "numerical fault: robot 2 at tick 41: theta = NaN is not a finite number"
         );
         let e = l.check_voltages(1, 7, [1.0, f64::INFINITY]).unwrap_err();
-        assert_eq!((e.quantity, e.limit), ("u_l", None));
+        assert_eq!((e.quantity, e.bound), (Quantity::Ul, None));
     }
 
     #[test]
@@ -187,12 +258,21 @@ mod tests {
              (plant.sanity.max_voltage); the run was stopped before this tick was logged"
         );
         let e = l.check_state(0, 9, &state(-1e7)).unwrap_err();
-        assert_eq!((e.quantity, e.limit), ("v", Some((1e6, "max_speed"))));
+        assert_eq!((e.quantity, e.bound), (Quantity::V, Some(1e6)));
         let mut far = state(0.0);
         far.x = 3e9;
         assert_eq!(
             l.check_state(0, 9, &far).unwrap_err().quantity,
-            "distance from the origin"
+            Quantity::Distance
         );
+    }
+
+    #[test]
+    fn quantities_survive_their_bus_code() {
+        for q in Quantity::ALL {
+            assert_eq!(Quantity::from_code(q.code()), Some(q));
+        }
+        assert_eq!(Quantity::from_code(0), None);
+        assert_eq!(Quantity::from_code(9), None);
     }
 }

@@ -334,7 +334,15 @@ fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity() {
         assert_eq!(o.status.code(), Some(1));
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains(&format!("plant: error: {fault}")), "{err}");
-        assert!(err.contains("stopped the run on the numerical fault above"), "{err}");
+        // The orchestrator's last word says it all by itself.
+        let last = err.lines().last().unwrap_or("");
+        assert!(last.starts_with(&format!("error: {fault}")), "{err}");
+        assert!(last.contains("the other processes were stopped; log kept in"), "{last}");
+        let range = match ticks {
+            0 => "(no tick)".to_string(),
+            n => format!("(ticks 0 to {})", n - 1),
+        };
+        assert!(last.ends_with(&range), "{last}");
         assert_eq!(
             std::fs::read(cosim.join("trajectory.csv")).unwrap(),
             std::fs::read(reference.join("trajectory.csv")).unwrap(),

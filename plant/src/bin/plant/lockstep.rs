@@ -266,7 +266,10 @@ pub fn run(
     } else {
         (code, ph)
     };
-    ports.status(tick, ph, robot, active);
+    match &outcome {
+        Err(Halt::Numerical(f)) if flushed.is_ok() => ports.fault(f, active),
+        _ => ports.status(tick, ph, robot, active),
+    }
     if let Err(Halt::TimedOut { robot }) = &outcome {
         eprintln!(
             "plant: robot {robot} sent no command for tick {tick} within {:?}",

@@ -111,7 +111,20 @@ impl Ports {
             phase,
             robot,
             active_robots: active as u32,
-            _pad: 0,
+            ..PlantStatus::default()
+        });
+    }
+
+    /// Publishes the numerical fault that stopped the run.
+    pub fn fault(&self, f: &plant::NumericalFault, active: usize) {
+        let _ = self.status_tx.send_copy(PlantStatus {
+            tick: f.tick,
+            phase: bus_types::messages::phase::FAILED,
+            robot: f.robot,
+            active_robots: active as u32,
+            fault_quantity: f.quantity.code(),
+            fault_value: f.value,
+            fault_bound: f.bound.unwrap_or(f64::NAN),
         });
     }
 
