@@ -408,6 +408,20 @@ impl Scenario {
 
     /// Checks every rule of a scenario; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        // TOML integers are signed: a larger number could not be written to scenario.toml.
+        for (field, value) in [
+            ("friction_seed", self.friction_seed),
+            ("link.seed", self.link.seed),
+            ("link.delay_ticks", self.link.delay_ticks),
+        ] {
+            if value > i64::MAX as u64 {
+                return Err(ScenarioError::OutOfRange {
+                    field: field.into(),
+                    rule: "<= 9223372036854775807 (a TOML integer)",
+                    value: value as f64,
+                });
+            }
+        }
         check_finite(self)?;
         let positive = |field: &str, value: f64| {
             if value > 0.0 {
@@ -659,9 +673,13 @@ fn one_line(e: &serde_path_to_error::Error<toml::de::Error>, text: &str) -> Stri
     let inner = e.inner();
     let msg = inner.message().trim();
     let path = e.path().to_string();
-    let field = match path.as_str() {
-        "" | "." => String::new(),
-        p => format!("{p}: "),
+    let field = match (path.as_str(), inner.span()) {
+        // A parse error (before serde saw a field): the key on the line, if there is one.
+        ("" | ".", Some(span)) => key_before(text, span.start)
+            .filter(|k| !msg.contains(&format!("`{k}`")))
+            .map_or(String::new(), |k| format!("`{k}`: ")),
+        ("" | ".", None) => String::new(),
+        (p, _) => format!("{p}: "),
     };
     match inner.span() {
         Some(span) => {
@@ -674,6 +692,21 @@ fn one_line(e: &serde_path_to_error::Error<toml::de::Error>, text: &str) -> Stri
         }
         None => format!("{field}{msg}"),
     }
+}
+
+/// The key whose value starts at byte `at` of `text`: the bare key before the nearest `=` on
+/// the same line, left of `at`.
+fn key_before(text: &str, at: usize) -> Option<&str> {
+    let at = (0..=at.min(text.len()))
+        .rev()
+        .find(|i| text.is_char_boundary(*i))?;
+    let line_start = text[..at].rfind('\n').map_or(0, |i| i + 1);
+    let left = &text[line_start..at];
+    let key = left[..left.rfind('=')?].trim_end();
+    let start = key
+        .rfind(|c: char| !(c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+        .map_or(0, |i| i + 1);
+    Some(&key[start..]).filter(|k| !k.is_empty())
 }
 
 /// The friction of a robot without a `friction` table: `mu1..mu4` uniform on `[0, 1)`, drawn

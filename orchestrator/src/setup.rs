@@ -38,7 +38,7 @@ pub struct ScenarioFlags {
     pub spacing: Option<f64>,
     /// Delay of every leader-to-follower link, in ticks: a follower hears its leader's share of
     /// tick k at tick k + TICKS [default: the scenario's link.delay_ticks, 0].
-    #[arg(long, value_name = "TICKS", allow_hyphen_values = true)]
+    #[arg(long, value_name = "TICKS", allow_hyphen_values = true, value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
     pub link_delay: Option<u64>,
     /// Probability that a leader's share is lost on its way to a follower, in [0, 1]; a
     /// follower then uses the newest share it has (README, "Lossy links")
@@ -46,7 +46,7 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "PROBABILITY", value_parser = parse_probability)]
     pub link_drop: Option<f64>,
     /// Seed of the --link-drop losses [default: the scenario's link.seed, 0].
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
     pub seed: Option<u64>,
 }
 

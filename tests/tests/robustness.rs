@@ -52,6 +52,7 @@ fn replacement() -> impl Strategy<Value = String> {
             f => format!("{f:?}"),
         }),
         any::<i64>().prop_map(|i| i.to_string()),
+        any::<u64>().prop_map(|u| u.to_string()),
         Just("0".to_string()),
         Just("-1".to_string()),
         Just("1e308".to_string()),
@@ -139,6 +140,7 @@ proptest! {
         value in prop_oneof![
             any::<f64>().prop_map(|f| f.to_string()),
             any::<i64>().prop_map(|i| i.to_string()),
+            any::<u64>().prop_map(|u| u.to_string()),
             "[ -~]{0,12}",
         ],
     ) {
