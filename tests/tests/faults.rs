@@ -63,6 +63,20 @@ fn long_run(
     (bg, kids)
 }
 
+/// Waits until the plant has logged rows: the run is past its start-up (a hang before the first
+/// tick is the start-up timeout's, see below).
+fn wait_for_rows(log: &std::path::Path) {
+    let start = Instant::now();
+    while std::fs::read(log).map_or(0, |b| b.iter().filter(|c| **c == b'\n').count()) < 2 {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "{} never got a row",
+            log.display()
+        );
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
 /// The tick named in "... at tick T ..." of the orchestrator's message.
 fn tick_in(err: &str) -> Option<u64> {
     let rest = &err[err.find(" at tick ")? + 9..];
@@ -159,8 +173,10 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
         let out = format!("run-{i}");
         let robot = rng.u32(0..3);
         let wait = WAITS[rng.usize(0..WAITS.len())];
-        let delay = Duration::from_millis(rng.u64(20..500));
-        let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, delay);
+        let delay = Duration::from_millis(rng.u64(0..500));
+        let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, Duration::ZERO);
+        wait_for_rows(&dir.join(&out).join("trajectory.csv"));
+        std::thread::sleep(delay);
         let victim = agent_of(&kids, robot);
         let _guard = KillOnDrop(victim);
         eprintln!("run {i}: {wait} wait, SIGSTOP robot {robot} (pid {victim}) after {delay:?}");
@@ -186,6 +202,36 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
         assert!(err.contains(&format!("within {tick_timeout} s")), "{err}");
         assert_clean_end(&dir.join(&out), &sim, &kids);
     }
+}
+
+#[test]
+fn an_agent_that_never_comes_up_is_named_after_the_startup_timeout() {
+    let _one = serial();
+    let dir = scratch_dir("faults-startup");
+    let sim = sim_name("startup");
+    // Robot 1 is left to be started by hand, and never is.
+    let started = Instant::now();
+    let o = orchestrator(&[
+        "spawn",
+        "--robots",
+        "3",
+        "--external",
+        "1",
+        "--startup-timeout",
+        "1",
+        "--sim",
+        &sim,
+        "--out",
+        s(&dir),
+    ]);
+    let took = started.elapsed();
+    assert!(took < Duration::from_secs(3), "took {took:?}");
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no hello from robot(s) 1 within 1s"), "{err}");
+    assert!(err.contains("(no tick)"), "{err}");
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    assert_eq!(assert_whole_ticks(&dir.join("trajectory.csv"), &ROBOTS), 0);
 }
 
 #[test]

@@ -282,6 +282,7 @@ fn iceoryx2(
         sim: format!("bench-{}", std::process::id()),
         wait: wait.parse().map_err(|e: String| anyhow!(e))?,
         tick_timeout: 10.0,
+        startup_timeout: None,
         external: Vec::new(),
         realtime: None,
         plot: false,

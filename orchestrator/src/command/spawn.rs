@@ -40,6 +40,10 @@ pub struct SpawnArgs {
     /// Seconds a robot may take to answer one tick before the run is stopped.
     #[arg(long, value_name = "SECS", default_value_t = 2.0, value_parser = parse_seconds)]
     pub tick_timeout: f64,
+    /// Seconds every robot's agent may take to come up (its hello) before tick 0; a hang before
+    /// the first tick is named after this [default: 30, or a day with --external].
+    #[arg(long, value_name = "SECS", value_parser = parse_seconds)]
+    pub startup_timeout: Option<f64>,
     /// Do not start this process (`plant` or a robot id): print its command line and wait for
     /// it to be started by hand (say, under a debugger). Repeatable.
     #[arg(long, value_name = "plant|ID")]
@@ -190,8 +194,13 @@ pub fn run(args: &SpawnArgs) -> anyhow::Result<SpawnOutcome> {
             .arg(wait.to_string())
             .arg("--tick-timeout")
             .arg(args.tick_timeout.to_string());
-        if externals.any() {
-            c.arg("--startup-timeout").arg("86400");
+        let startup = match (args.startup_timeout, externals.any()) {
+            (Some(s), _) => Some(s),
+            (None, true) => Some(86_400.0),
+            (None, false) => None,
+        };
+        if let Some(s) = startup {
+            c.arg("--startup-timeout").arg(s.to_string());
         }
         if args.realtime.is_some() {
             c.arg("--paced");
