@@ -132,12 +132,17 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
         );
         assert!(err.contains("log kept in"), "run {i}: {err}");
         let logged = assert_clean_end(&dir.join(&out), &sim, &kids);
-        if let Some(t) = tick_in(&err) {
-            // An agent's death is seen at the tick the plant is at, a plant's at its last status.
-            assert!(
-                logged <= t + 1,
-                "run {i}: {logged} ticks logged, died at {t}"
-            );
+        let range = match logged {
+            0 => "(no tick)".to_string(),
+            n => format!("(ticks 0 to {})", n - 1),
+        };
+        assert!(
+            err.contains(&range),
+            "run {i}: the message names {range}: {err}"
+        );
+        if victim.is_some() {
+            // The plant stopped at the tick the dead agent did not answer.
+            assert_eq!(tick_in(&err), Some(logged), "run {i}: {err}");
         }
         ticks.push(logged);
     }
