@@ -1,4 +1,5 @@
-//! Mending the log of a plant that was killed mid-write.
+//! Reading the end of a run's log: its last tick, and mending the log of a plant that was
+//! killed mid-write.
 //!
 //! The plant writes its CSV files in whole ticks, but a `kill -9` can land inside a `write(2)`
 //! of a large buffer, and Linux then keeps the pages written so far: the file may end inside a
@@ -32,11 +33,7 @@ pub enum Mended {
 /// then dropped with it: still whole ticks).
 pub fn whole_ticks(path: &Path) -> io::Result<Mended> {
     let mut f = OpenOptions::new().read(true).write(true).open(path)?;
-    let len = f.metadata()?.len();
-    let from = len.saturating_sub(TAIL);
-    f.seek(SeekFrom::Start(from))?;
-    let mut tail = Vec::new();
-    f.read_to_end(&mut tail)?;
+    let (len, from, tail) = read_tail(&mut f)?;
     let Some(keep) = cut_point(&tail) else {
         return Ok(Mended::Intact);
     };
@@ -47,6 +44,26 @@ pub fn whole_ticks(path: &Path) -> io::Result<Mended> {
         tick,
         bytes: len - from - at as u64,
     })
+}
+
+/// The file's length, where its tail starts, and the tail (at most [`TAIL`] bytes).
+fn read_tail(f: &mut std::fs::File) -> io::Result<(u64, u64, Vec<u8>)> {
+    let len = f.metadata()?.len();
+    let from = len.saturating_sub(TAIL);
+    f.seek(SeekFrom::Start(from))?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail)?;
+    Ok((len, from, tail))
+}
+
+/// The tick of the last complete row of a log whose rows start with their tick; `None` for a
+/// log without rows (or that cannot be read).
+pub fn last_tick(path: &Path) -> Option<u64> {
+    let (_, _, tail) = read_tail(&mut std::fs::File::open(path).ok()?).ok()?;
+    let complete = &tail[..tail.iter().rposition(|b| *b == b'\n')?];
+    let last = complete.rsplit(|b| *b == b'\n').next()?;
+    let cell = last.split(|b| *b == b',').next()?;
+    std::str::from_utf8(cell).ok()?.parse().ok()
 }
 
 /// Where to cut `tail` (the end of a log) and the tick that goes; `None` when it ends with a
@@ -98,6 +115,21 @@ mod tests {
         std::fs::write(&p, text).unwrap();
         let m = whole_ticks(&p).unwrap();
         (std::fs::read_to_string(&p).unwrap(), m)
+    }
+
+    #[test]
+    fn the_last_tick_is_that_of_the_last_complete_row() {
+        let dir = std::env::temp_dir().join(format!("repair-last-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("log.csv");
+        for (text, want) in [
+            (LOG, Some(2)),
+            (&LOG[..LOG.len() - 2], Some(2)), // "2,2\n" cut to "2,": row 2,1 is the last whole
+            ("tick,robot\n", None),
+        ] {
+            std::fs::write(&p, text).unwrap();
+            assert_eq!(last_tick(&p), want, "{text:?}");
+        }
     }
 
     #[test]

@@ -251,7 +251,7 @@ impl<'a> Watch<'a> {
         format!(
             "log kept in {} ({})",
             self.log.display(),
-            crate::summary::logged_ticks(last_logged_tick(self.log))
+            crate::summary::logged_ticks(crate::repair::last_tick(self.log))
         )
     }
 
@@ -562,20 +562,6 @@ fn fault_of(s: &PlantStatus) -> Option<plant::NumericalFault> {
         value: s.fault_value,
         bound: (!s.fault_bound.is_nan()).then_some(s.fault_bound),
     })
-}
-
-/// The tick of the last complete line of a `trajectory.csv`, read from its end.
-fn last_logged_tick(path: &Path) -> Option<u64> {
-    use std::io::{Read as _, Seek as _, SeekFrom};
-    let mut f = std::fs::File::open(path).ok()?;
-    let len = f.metadata().ok()?.len();
-    let from = len.saturating_sub(4096);
-    f.seek(SeekFrom::Start(from)).ok()?;
-    let mut tail = String::new();
-    f.read_to_string(&mut tail).ok()?;
-    let complete = &tail[..tail.rfind('\n')?];
-    let last = complete.rsplit('\n').next()?;
-    last.split(',').next()?.parse().ok()
 }
 
 fn is_over(p: u32) -> bool {

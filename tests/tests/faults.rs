@@ -97,7 +97,12 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
     rng.shuffle(&mut victims);
     let tick_timeout = 1.0;
     let mut ticks = Vec::new();
+    // Entries of iceoryx2's node records, to report what it could not clean (README, "What
+    // happens when something fails": a limit of iceoryx2 0.10, not asserted).
+    let records = || std::fs::read_dir("/tmp/iceoryx2/nodes").map_or(0, |d| d.count());
+    let mut stale = Vec::new();
     for (i, victim) in victims.into_iter().enumerate() {
+        let records_before = records();
         let sim = sim_name(&format!("kill9-{i}"));
         let out = format!("run-{i}");
         let wait = WAITS[rng.usize(0..WAITS.len())];
@@ -145,8 +150,15 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
             assert_eq!(tick_in(&err), Some(logged), "run {i}: {err}");
         }
         ticks.push(logged);
+        if records() > records_before {
+            stale.push(format!("run {i} ({name} after {delay:?}, {logged} ticks)"));
+        }
     }
     eprintln!("ticks logged before each kill: {ticks:?}");
+    eprintln!(
+        "kills after which iceoryx2 left a node record it cannot remove: {} of 24 {stale:?}",
+        stale.len()
+    );
     assert!(
         ticks.iter().any(|t| *t > 0),
         "at least one kill landed mid-run"
