@@ -2,14 +2,14 @@
 //! state saved and restored at tick boundaries.
 
 use nalgebra::Vector2;
-use plant::{OwnMeasurement, Sensed};
+use plant::{LeaderSensing, OwnMeasurement};
 
 /// What a follower knows of its leader at tick `k`: its own sensing, and what the leader shares
 /// over the wireless link (Assumptions 2-3, zero delay).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LeaderObservation {
     /// Separation `l_ij` and bearing `psi_ij`, sensed by the follower.
-    pub sensed: Sensed,
+    pub sensed: LeaderSensing,
     /// The leader's measured linear velocity `v_i`, in m/s.
     pub v: f64,
     /// The leader's measured angular velocity `w_i`, in rad/s.
@@ -97,8 +97,8 @@ pub trait Controller: Send {
 
 /// What a robot shares with its followers over the wireless link at tick `k` (Assumptions 2-3):
 /// its own measured `v, w, theta`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LeaderShare {
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Share {
     /// Measured linear velocity, in m/s.
     pub v: f64,
     /// Measured angular velocity, in rad/s.
@@ -107,7 +107,7 @@ pub struct LeaderShare {
     pub theta: f64,
 }
 
-impl LeaderShare {
+impl Share {
     /// What a robot with this measurement shares.
     pub fn of(own: &OwnMeasurement) -> Self {
         Self {
@@ -121,12 +121,7 @@ impl LeaderShare {
 impl Observation {
     /// The observation of tick `tick` from the plant's measurement and, for a follower, what its
     /// leader shared. A follower whose sensing or share is missing gets no leader observation.
-    pub fn new(
-        tick: u64,
-        t: f64,
-        measurement: &plant::Measurement,
-        share: Option<LeaderShare>,
-    ) -> Self {
+    pub fn new(tick: u64, t: f64, measurement: &plant::Measurement, share: Option<Share>) -> Self {
         let leader = match (measurement.sensed, share) {
             (Some(sensed), Some(s)) => Some(LeaderObservation {
                 sensed,

@@ -18,7 +18,7 @@ use std::collections::VecDeque;
 use plant::OwnMeasurement;
 use serde::{Deserialize, Serialize};
 
-use crate::controller::LeaderShare;
+use crate::controller::Share;
 
 /// The link settings of a scenario's `[link]` table (and of `--link-delay`, `--link-drop`,
 /// `--seed`).
@@ -71,9 +71,9 @@ fn mix(x: u64) -> u64 {
 
 /// A share as the follower heard it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Heard {
+pub struct HeardShare {
     /// What the leader shared.
-    pub share: LeaderShare,
+    pub share: Share,
     /// The tick it was sent at; its age at tick `k` is `k - sent`.
     pub sent: u64,
 }
@@ -84,8 +84,8 @@ pub struct LinkReceiver {
     settings: LinkSettings,
     follower: u32,
     leader: Option<u32>,
-    in_flight: VecDeque<(u64, LeaderShare)>,
-    newest: Option<Heard>,
+    in_flight: VecDeque<(u64, Share)>,
+    newest: Option<HeardShare>,
 }
 
 impl LinkReceiver {
@@ -102,10 +102,10 @@ impl LinkReceiver {
 
     /// Tick `k`: leader `leader` sends `share` (its measurement at `t_k`). Returns the newest
     /// share that has arrived by tick `k`, if any. A change of leader starts a new link.
-    pub fn hear(&mut self, k: u64, leader: u32, share: LeaderShare) -> Option<Heard> {
+    pub fn hear(&mut self, k: u64, leader: u32, share: Share) -> Option<HeardShare> {
         if self.settings.is_perfect() {
             self.leader = Some(leader);
-            return Some(Heard { share, sent: k });
+            return Some(HeardShare { share, sent: k });
         }
         if self.leader != Some(leader) {
             self.leader = Some(leader);
@@ -120,7 +120,7 @@ impl LinkReceiver {
                 break;
             }
             self.in_flight.pop_front();
-            self.newest = Some(Heard { share, sent });
+            self.newest = Some(HeardShare { share, sent });
         }
         self.newest
     }
@@ -131,9 +131,9 @@ impl LinkReceiver {
         &mut self,
         k: u64,
         leader: u32,
-        share: LeaderShare,
+        share: Share,
         own: &OwnMeasurement,
-    ) -> (LeaderShare, Option<u64>) {
+    ) -> (Share, Option<u64>) {
         match self.hear(k, leader, share) {
             Some(h) => (h.share, Some(h.sent)),
             None => (assumed_share(own), None),
@@ -143,8 +143,8 @@ impl LinkReceiver {
 
 /// What a follower that has heard nothing yet assumes of its leader: at rest, with the
 /// follower's own heading (see the module's policy).
-pub fn assumed_share(own: &OwnMeasurement) -> LeaderShare {
-    LeaderShare {
+pub fn assumed_share(own: &OwnMeasurement) -> Share {
+    Share {
         v: 0.0,
         w: 0.0,
         theta: own.theta,
@@ -155,8 +155,8 @@ pub fn assumed_share(own: &OwnMeasurement) -> LeaderShare {
 mod tests {
     use super::*;
 
-    fn share(k: u64) -> LeaderShare {
-        LeaderShare {
+    fn share(k: u64) -> Share {
+        Share {
             v: k as f64,
             w: 0.5,
             theta: -(k as f64),
@@ -169,7 +169,7 @@ mod tests {
         for k in 0..100 {
             assert_eq!(
                 rx.hear(k, 0, share(k)),
-                Some(Heard {
+                Some(HeardShare {
                     share: share(k),
                     sent: k
                 })

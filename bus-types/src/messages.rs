@@ -73,8 +73,8 @@ impl Default for MeasurementFrame {
 /// its own measured `v, w, theta`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("formation::LinkShare")]
-pub struct LinkShare {
+#[type_name("formation::Share")]
+pub struct Share {
     /// Tick `k`.
     pub tick: u64,
     /// The sharing robot's id.
@@ -337,7 +337,7 @@ const _: () = {
     use core::mem::{align_of, size_of};
     assert!(size_of::<RobotMeasurement>() == 72 && align_of::<RobotMeasurement>() == 8);
     assert!(size_of::<MeasurementFrame>() == 24 + 72 * MAX_ROBOTS);
-    assert!(size_of::<LinkShare>() == 40);
+    assert!(size_of::<Share>() == 40);
     assert!(size_of::<Command>() == 112);
     assert!(size_of::<PlantControl>() == 104);
     assert!(size_of::<PlantEvent>() == 24);

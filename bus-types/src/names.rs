@@ -52,7 +52,7 @@ impl ServiceNames {
         self.name("commands")
     }
 
-    /// Robot `id` to its followers: [`crate::LinkShare`] (pub-sub) and its wake-up (event).
+    /// Robot `id` to its followers: [`crate::Share`] (pub-sub) and its wake-up (event).
     pub fn share(&self, id: u32) -> String {
         self.name(&format!("robot/{id}/share"))
     }

@@ -15,7 +15,7 @@ use iceoryx2::service::builder::publish_subscribe::{
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::messages::{
-    Command, LinkShare, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
+    Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request, Share,
 };
 use crate::names::ServiceNames;
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
@@ -248,8 +248,8 @@ impl Bus {
         self.event(&self.names.commands(), access)
     }
 
-    /// [`LinkShare`]s of robot `id` to its followers.
-    pub fn share(&self, id: u32, access: Access) -> Result<PubSub<LinkShare>, BusError> {
+    /// [`Share`]s of robot `id` to its followers.
+    pub fn share(&self, id: u32, access: Access) -> Result<PubSub<Share>, BusError> {
         let qos = Qos {
             publishers: 2,
             subscribers: MAX_NODES,

@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use agents::formation::{generate, Shape};
-use agents::{Scenario, ScenarioError, ScenarioFileError};
+use scenario::formation::{generate, Shape};
+use scenario::{Scenario, ScenarioError, ScenarioFileError};
 
 /// Default `--spacing` of a generated formation, in m: the paper's `l_d`.
 pub const DEFAULT_SPACING: f64 = 2.0;
@@ -74,11 +74,11 @@ impl ScenarioFlags {
             problem,
         };
         match (self.formation, self.robots) {
-            (Some(_), Some(n)) if n > agents::scenario::MAX_ROBOT_ID + 1 => {
+            (Some(_), Some(n)) if n > scenario::scenario::MAX_ROBOT_ID + 1 => {
                 return Err(bad(ScenarioError::Syntax(format!(
                     "--robots {n}: a scenario holds at most {} robots (ids 0 to {})",
-                    agents::scenario::MAX_ROBOT_ID + 1,
-                    agents::scenario::MAX_ROBOT_ID
+                    scenario::scenario::MAX_ROBOT_ID + 1,
+                    scenario::scenario::MAX_ROBOT_ID
                 )))
                 .into());
             }
@@ -166,13 +166,13 @@ impl OutDir {
     pub fn run_log(
         &self,
         link: bool,
-    ) -> anyhow::Result<plant::log::RunLog<std::io::BufWriter<std::fs::File>>> {
+    ) -> anyhow::Result<lockstep::log::RunLog<std::io::BufWriter<std::fs::File>>> {
         let open = |p: PathBuf| {
             std::fs::File::create(&p)
                 .map(std::io::BufWriter::new)
                 .with_context(|| format!("cannot create {}", p.display()))
         };
-        let log = plant::log::RunLog::new(open(self.trajectory())?, open(self.adaptation())?)?;
+        let log = lockstep::log::RunLog::new(open(self.trajectory())?, open(self.adaptation())?)?;
         Ok(match link {
             true => log.with_link(open(self.link())?)?,
             false => log,

@@ -4,7 +4,7 @@
 use bus_types::messages::{control_kind, PlantEvent, Reply, Request};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
-    Bus, BusError, Command, LinkShare, MeasurementFrame, PlantControl, PlantStatus, ServiceNames,
+    Bus, BusError, Command, MeasurementFrame, PlantControl, PlantStatus, ServiceNames, Share,
 };
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::notifier::Notifier;
@@ -43,7 +43,7 @@ pub struct SimBus {
     /// The orchestrator's node.
     pub bus: Bus,
     _services: StaticServices,
-    shares: Vec<(u32, PubSub<LinkShare>, Event)>,
+    shares: Vec<(u32, PubSub<Share>, Event)>,
     control_tx: Publisher<ipc::Service, PlantControl, ()>,
     control_wake: Notifier<ipc::Service>,
     status_rx: Subscriber<ipc::Service, PlantStatus, ()>,

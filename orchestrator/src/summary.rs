@@ -7,7 +7,7 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use plant::log::TrajectoryRow;
+use lockstep::log::TrajectoryRow;
 use serde::Serialize;
 
 /// Time from which the "settled" statistics are taken, in s.

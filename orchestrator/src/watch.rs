@@ -5,13 +5,13 @@ use std::path::Path;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
-use agents::scenario::generated_friction;
-use agents::Scenario;
 use bus_types::messages::{
     control_kind, event_kind, phase, request_kind, PlantControl, PlantEvent, Reply, Request,
     NO_ROBOT,
 };
 use bus_types::PlantStatus;
+use scenario::scenario::generated_friction;
+use scenario::Scenario;
 
 use crate::children::{describe, ChildProcess, Role};
 use crate::command::spawn::{JoinLink, Launcher, SpawnArgs};

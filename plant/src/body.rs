@@ -3,9 +3,10 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::{derivative, BodyState, StepInput};
+use crate::dynamics::{derivative, StepInput};
 use crate::params::{ActuatorModel, Friction, PlantParams};
 use crate::rk4::rk4_step;
+use crate::state::BodyState;
 
 /// An axle-midpoint pose.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::body::Pose;
 use crate::params::{Friction, PlantParams};
-use crate::world::{LeaderLink, Plant};
+use crate::plant::{Plant, Slot};
 
 /// One robot body and, for a follower, its desired place (for the logged formation error).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -21,7 +21,7 @@ pub struct PlantRobotConfig {
     pub friction: Friction,
     /// Leader and desired separation (m) and bearing (rad), for a follower.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub link: Option<LeaderLink>,
+    pub slot: Option<Slot>,
 }
 
 /// Everything the plant process needs.
@@ -44,7 +44,7 @@ impl PlantConfig {
     pub fn plant(&self) -> Plant {
         let mut plant = Plant::new(self.params);
         for r in &self.robots {
-            plant.add_robot(r.id, r.pose, r.friction, r.link);
+            plant.add_robot(r.id, r.pose, r.friction, r.slot);
         }
         plant
     }

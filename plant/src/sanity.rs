@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::dynamics::BodyState;
+use crate::state::BodyState;
 
 /// Bounds past which a run is stopped as numerically broken. They mark where the numbers, not
 /// the robots, have broken down: the paper's wedge stays below 2e3 V and 6 m/s, and even a

@@ -34,7 +34,7 @@ impl OwnMeasurement {
 
 /// What a follower `j` senses of its leader `i`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sensed {
+pub struct LeaderSensing {
     /// Separation `l_ij = |p_j - c_i|` (leader axle midpoint to follower front point), in m.
     pub separation: f64,
     /// Bearing `psi_ij = wrap(atan2(p_j - c_i) - theta_i)` of the follower in the leader's frame,
@@ -42,7 +42,7 @@ pub struct Sensed {
     pub bearing: f64,
 }
 
-impl Sensed {
+impl LeaderSensing {
     /// Separation and bearing of `follower` to `leader`; `d` is the front-point offset.
     ///
     /// With this definition `p_j = c_i + l_ij e(theta_i + psi_ij)`, and the derivatives (6) and
@@ -69,7 +69,7 @@ pub struct FormationError {
 
 impl FormationError {
     /// The error of `sensed` against the desired separation `l_d` (m) and bearing `psi_d` (rad).
-    pub fn new(sensed: &Sensed, separation_d: f64, bearing_d: f64) -> Self {
+    pub fn new(sensed: &LeaderSensing, separation_d: f64, bearing_d: f64) -> Self {
         Self {
             separation: separation_d - sensed.separation,
             bearing: wrap(bearing_d - sensed.bearing),

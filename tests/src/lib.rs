@@ -4,9 +4,9 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use agents::Scenario;
+use lockstep::log::TrajectoryRow;
 use orchestrator::reference_run::ReferenceRun;
-use plant::log::TrajectoryRow;
+use scenario::Scenario;
 
 /// Every row of a scenario run in this process, optionally shortened to `duration` s.
 pub fn reference_rows(scenario: &str, duration: Option<f64>) -> Vec<TrajectoryRow> {
@@ -88,7 +88,8 @@ pub fn read(path: &Path) -> String {
 
 /// Rows of a `trajectory.csv`.
 pub fn read_rows(path: &Path) -> Vec<TrajectoryRow> {
-    plant::log::parse_trajectory(&read(path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+    lockstep::log::parse_trajectory(&read(path))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 /// `|a - b| / max(1, |b|)`, the scaled difference the issue asks for.
@@ -280,12 +281,12 @@ pub fn assert_whole_ticks(path: &Path, robots: &[u32]) -> u64 {
     );
     let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
     let ticks: Vec<(u64, u32)> = match name {
-        "trajectory.csv" => plant::log::parse_trajectory(&text)
+        "trajectory.csv" => lockstep::log::parse_trajectory(&text)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
             .iter()
             .map(|r| (r.tick, r.robot))
             .collect(),
-        "adaptation.csv" => plant::log::parse_adaptation(&text)
+        "adaptation.csv" => lockstep::log::parse_adaptation(&text)
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
             .iter()
             .map(|r| (r.tick, r.robot))

@@ -83,7 +83,7 @@ fn simulate_writes_outputs_and_the_resolved_scenario_reproduces_them() {
 fn a_bad_scenario_exits_2_naming_file_and_field() {
     let dir = scratch_dir("simulate_bad");
     let file = dir.join("typo.toml");
-    let text = agents::scenario::BUILTIN[0]
+    let text = scenario::scenario::BUILTIN[0]
         .1
         .replace("bearing_deg = -120.0", "bearing_dg = -120.0");
     std::fs::write(&file, text).unwrap();
@@ -122,7 +122,7 @@ fn a_bad_scenario_exits_2_naming_file_and_field() {
 fn a_law_picked_for_one_robot_changes_only_that_robot() {
     let dir = scratch_dir("per-robot-law");
     let file = dir.join("mixed.toml");
-    let text = agents::scenario::BUILTIN[0].1.replace(
+    let text = scenario::scenario::BUILTIN[0].1.replace(
         "bearing_deg = -120.0",
         "bearing_deg = -120.0\ncontroller = \"paper-no-nn\"",
     );

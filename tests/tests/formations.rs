@@ -9,7 +9,7 @@ use formation_tests::{
     bin, bus_leftovers, children_of, orchestrator, read, read_rows, reference_rows_of, run,
     scratch_dir, sim_name, Background,
 };
-use plant::log::TrajectoryRow;
+use lockstep::log::TrajectoryRow;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

@@ -2,7 +2,7 @@
 //! paper's derivatives (6) and (7), and the error bounds of the paper's runs.
 
 use formation_tests::{reference_rows, scaled_diff};
-use plant::log::TrajectoryRow;
+use lockstep::log::TrajectoryRow;
 use plant::wrap;
 
 fn row(rows: &[TrajectoryRow], tick: u64, robot: u32) -> &TrajectoryRow {
@@ -65,7 +65,7 @@ fn first_ticks_match_spec_vectors() {
             include_str!("../data/wedge-right-angle-ticks-0-20.csv"),
         ),
     ] {
-        let want = plant::log::parse_trajectory(file).expect("vectors parse");
+        let want = lockstep::log::parse_trajectory(file).expect("vectors parse");
         let got = reference_rows(name, Some(0.1));
         assert_eq!(want.len(), 63);
         for w in &want {

@@ -4,7 +4,6 @@
 
 use std::time::Duration;
 
-use agents::Scenario;
 use clap::Parser as _;
 use formation_tests::{
     bus_leftovers, read, read_rows, reference_rows, scratch_dir, sim_name, spawn_3,
@@ -12,6 +11,7 @@ use formation_tests::{
 };
 use orchestrator::reference_run::ReferenceRun;
 use proptest::prelude::*;
+use scenario::Scenario;
 
 /// The resolved s-curve scenario: every key written out.
 fn base_text() -> String {

@@ -11,11 +11,11 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use agents::formation::{generate, Shape};
-use agents::Scenario;
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::wait::{Placement, WaitMode, WaitPolicy};
+use scenario::formation::{generate, Shape};
+use scenario::Scenario;
 use serde::Serialize;
 
 use crate::children::current_cpu;
@@ -306,7 +306,7 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
     let mut run = ReferenceRun::new(scenario);
     let mut log = crate::setup::OutDir::create(dir)?.run_log(false)?;
     let mut latency = bus_types::bench::latency_histogram();
-    let mut rows = crate::reference_run::TickRows::default();
+    let mut rows = lockstep::TickRows::default();
     let me = std::process::id();
     let mut started = None;
     loop {
@@ -317,14 +317,15 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
         rows.clear();
         run.measure()?;
         let t0 = Instant::now();
-        run.control(&mut rows)?;
+        run.control()?;
         if k >= warmup {
             latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
         }
-        for (r, n) in rows.trajectory.iter().zip(&rows.adaptation) {
+        let more = run.finish(&mut rows)?;
+        for (r, n, _) in rows.iter() {
             log.push(r, n, None)?;
         }
-        if !run.integrate() {
+        if !more {
             break;
         }
     }

@@ -1,5 +1,6 @@
-//! The Unix-domain-socket baseline: the same lockstep, the same controllers and the same plant
-//! code, with every sample a `write`/`read` on a stream socket instead of an iceoryx2 sample.
+//! The Unix-domain-socket baseline: the same tick core ([`lockstep::TickCore`] on the plant side,
+//! [`lockstep::Agent`] in each agent), with every sample a `write`/`read` on a stream socket
+//! instead of an iceoryx2 sample.
 //!
 //! Fair by construction: one socket per agent to the plant and one per leader-follower link
 //! (as the iceoryx2 share services), fixed-size messages written from and read into stack
@@ -17,16 +18,12 @@ use std::path::{Path, PathBuf};
 use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
-use agents::wire::command_of;
-use agents::{build_controller, LeaderShare, Observation, Scenario};
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::wait::{WaitMode, BLOCK_SPIN, NAP};
-use bus_types::{Command, LinkShare, RobotMeasurement};
-use nalgebra::Vector2;
-use plant::log::AdaptationRow;
-use plant::wire::{measurement_of, slot_of};
-use plant::Measurement;
+use bus_types::{Command, RobotMeasurement, Share};
+use lockstep::{Agent, TickCore, TickRows};
+use scenario::{build_controller, Scenario};
 
 use crate::children::{ChildProcess, Role};
 
@@ -45,7 +42,7 @@ const STOP_TICK: u64 = u64::MAX;
 trait Wire: Copy + Default {}
 impl Wire for Frame {}
 impl Wire for Command {}
-impl Wire for LinkShare {}
+impl Wire for Share {}
 
 fn as_bytes<T: Wire>(v: &T) -> &[u8] {
     // SAFETY: T is repr(C) plain data without padding-dependent invariants; any byte pattern
@@ -209,20 +206,17 @@ pub fn run(
     }
     links.sort_by_key(|(id, _)| *id);
 
-    let mut plant = scenario.plant_config().plant();
-    let h = scenario.step;
-    let last = scenario
-        .last_tick()
-        .ok_or_else(|| anyhow!("a benchmark needs a finite duration"))?;
+    let mut core = TickCore::new(&scenario.plant_config(), bus_types::MAX_ROBOTS as u32);
+    if scenario.last_tick().is_none() {
+        return Err(anyhow!("a benchmark needs a finite duration"));
+    }
     let mut log = crate::setup::OutDir::create(dir)?.run_log(false)?;
     let mut latency = bus_types::bench::latency_histogram();
     let n = links.len();
-    let slots = links.iter().map(|(id, _)| *id).max().unwrap_or(0) as usize + 1;
-    let mut measurements: Vec<Option<Measurement>> = vec![None; slots];
-    let mut answers = vec![Command::default(); slots];
     let mut bufs = vec![Command::default(); n];
     let mut got = vec![0usize; n];
     let mut fds = Vec::with_capacity(n);
+    let mut rows = TickRows::default();
     let mut pending = Vec::with_capacity(n);
     let mut pending_done = 0usize;
     let cpu_now = || -> u64 {
@@ -232,21 +226,19 @@ pub fn run(
             .sum()
     };
     let mut started = None;
-    for k in 0..=last {
+    loop {
+        let k = core.tick();
         if k == warmup {
             started = Some((Instant::now(), cpu_now()));
         }
-        let t = k as f64 * h;
         let t0 = Instant::now();
-        for (id, link) in &mut links {
-            let m = plant.measure(*id).expect("a robot of the scenario");
-            let leader = plant
-                .robot(*id)
-                .and_then(|r| r.link)
-                .map_or(u32::MAX, |l| l.leader);
-            let slot = slot_of(&m, leader, leader);
-            measurements[*id as usize] = Some(m);
-            link.send(&Frame { tick: k, slot })?;
+        let measured = core.measure()?;
+        for ((id, link), m) in links.iter_mut().zip(measured) {
+            debug_assert_eq!(*id, m.robot);
+            link.send(&Frame {
+                tick: k,
+                slot: RobotMeasurement::from_domain(m),
+            })?;
         }
         // Every command of tick k: polls across all sockets (sleeping in poll(2) in block mode).
         got.iter_mut().for_each(|g| *g = 0);
@@ -281,45 +273,25 @@ pub fn run(
             latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
         }
         for c in &bufs {
-            if c.tick != k {
-                return Err(anyhow!(
-                    "robot {} answered tick {} during tick {k}",
-                    c.robot,
-                    c.tick
-                ));
-            }
-            answers[c.robot as usize] = *c;
+            core.accept(c.to_domain())
+                .map_err(|e| anyhow!("robot {}: {e}", c.robot))?;
         }
         for (row, nn) in &pending[pending_done..] {
             log.push(row, nn, None)?;
         }
         pending.clear();
         pending_done = 0;
-        for (id, _) in &links {
-            let c = &answers[*id as usize];
-            let m = measurements[*id as usize].as_ref().expect("measured");
-            if let Some(row) = plant.row(k, t, *id, m, [c.u_r_v, c.u_l_v], c.e) {
-                let nn = AdaptationRow {
-                    tick: k,
-                    t,
-                    robot: *id,
-                    w1_norm: c.w1_norm,
-                    w2_norm: c.w2_norm,
-                    rho_hat: c.rho_hat,
-                };
-                pending.push((row, nn));
-            }
-        }
-        if k < last {
-            plant.step(t, h, |id| {
-                let c = &answers[id as usize];
-                Vector2::new(c.u_r_v, c.u_l_v)
-            });
+        let more = core.finish(&mut rows)?;
+        pending.extend(rows.iter().map(|(row, nn, _)| (*row, *nn)));
+        rows.clear();
+        if !more {
+            break;
         }
     }
     for (row, nn) in &pending[pending_done..] {
         log.push(row, nn, None)?;
     }
+    let last = core.tick();
     let (wall_s, cpu_s) = started.map_or((0.0, 0.0), |(t0, c0)| {
         (
             t0.elapsed().as_secs_f64(),
@@ -371,7 +343,7 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
         .ok_or_else(|| anyhow!("no robot {}", args.robot))?
         .clone();
     let mode = args.wait;
-    let mut controller = build_controller(&scenario, &spec);
+    let mut agent = Agent::new(spec.id, build_controller(&scenario, &spec), scenario.link);
     // Links: bind for the followers, connect to the leader, accept the followers, then the plant.
     let me = UnixListener::bind(sock(&args.dir, &format!("robot-{}", args.robot)))?;
     let mut leader = match spec.leader {
@@ -404,38 +376,17 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
         if f.tick == STOP_TICK {
             return Ok(());
         }
-        let s = f.slot;
-        let m = measurement_of(&s);
-        let share = LinkShare {
-            tick: f.tick,
-            robot: args.robot,
-            _pad: 0,
-            v_mps: s.v_mps,
-            w_radps: s.w_radps,
-            theta_rad: s.theta_rad,
-        };
+        let m = f.slot.to_domain(args.robot);
+        let share = Share::from_domain(f.tick, args.robot, &Agent::share(&m));
         for link in &mut followers {
             link.send(&share)?;
         }
-        let from_leader = match &mut leader {
-            Some(l) => {
-                let sh: LinkShare = l.recv()?;
-                Some(LeaderShare {
-                    v: sh.v_mps,
-                    w: sh.w_radps,
-                    theta: sh.theta_rad,
-                })
-            }
+        let leader_share = match &mut leader {
+            Some(l) => Some(l.recv::<Share>()?.to_domain()),
             None => None,
         };
-        let out = controller.step(&Observation::new(
-            f.tick,
-            f.tick as f64 * scenario.step,
-            &m,
-            from_leader,
-        ))?;
-        // The baseline runs the paper's perfect link only (`bench` refuses others).
-        let heard = from_leader.map(|_| f.tick);
-        plant.send(&command_of(f.tick, args.robot, &out, heard))?;
+        let t = f.tick as f64 * scenario.step;
+        let command = agent.step(f.tick, t, &m, leader_share)?;
+        plant.send(&Command::from_domain(&command, std::process::id()))?;
     }
 }

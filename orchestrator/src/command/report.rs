@@ -5,9 +5,9 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use agents::Scenario;
 use anyhow::Context as _;
-use plant::log::TrajectoryRow;
+use lockstep::log::TrajectoryRow;
+use scenario::Scenario;
 
 use crate::command::simulate::{self, SimulateArgs};
 use crate::setup::ScenarioFlags;
@@ -172,7 +172,8 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
             let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string())?;
             changes = reference_changes(&scenario);
             let text = std::fs::read_to_string(dir.join("trajectory.csv"))?;
-            let rows = plant::log::parse_trajectory(&text).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let rows =
+                lockstep::log::parse_trajectory(&text).map_err(|e| anyhow::anyhow!("{e}"))?;
             let ms: Vec<Metrics> = outcome
                 .summary
                 .robots

@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use anyhow::Context as _;
 
 use crate::progress::{Pacing, Progress};
-use crate::reference_run::{ReferenceRun, RunError, TickRows};
+use lockstep::TickRows;
+
+use crate::reference_run::{ReferenceRun, RunError};
 use crate::setup::{OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
 
@@ -66,9 +68,7 @@ pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
             }
             Err(e) => return Err(e.into()),
         };
-        let mut links = rows.link.iter().peekable();
-        for (row, n) in rows.trajectory.iter().zip(&rows.adaptation) {
-            let link = links.next_if(|l| l.robot == row.robot);
+        for (row, n, link) in rows.iter() {
             log.push(row, n, link)?;
             summary.push(row);
         }

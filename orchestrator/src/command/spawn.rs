@@ -304,7 +304,7 @@ fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
         anyhow::bail!(hint);
     };
     let mut cmd = Command::new(cargo);
-    cmd.args(["build", "-p", "plant", "-p", "agents"]);
+    cmd.args(["build", "-p", "plant-process", "-p", "agent-runtime"]);
     match bin_dir.file_name().and_then(|n| n.to_str()) {
         Some("release") => {
             cmd.arg("--release");
@@ -332,9 +332,9 @@ fn parse_seconds(s: &str) -> Result<f64, String> {
 }
 
 fn bad_input(msg: String) -> anyhow::Error {
-    anyhow::Error::new(BadInput(agents::ScenarioFileError {
+    anyhow::Error::new(BadInput(scenario::ScenarioFileError {
         origin: "command line".into(),
-        problem: agents::ScenarioError::Syntax(msg),
+        problem: scenario::ScenarioError::Syntax(msg),
     }))
 }
 
@@ -354,7 +354,7 @@ fn shell_line(c: &Command) -> String {
 /// The summary of a (possibly partial) log.
 fn summarize(log: &Path, name: &str) -> Option<crate::summary::Summary> {
     let text = std::fs::read_to_string(log).ok()?;
-    let rows = plant::log::parse_trajectory(&text).ok()?;
+    let rows = lockstep::log::parse_trajectory(&text).ok()?;
     let mut b = SummaryBuilder::default();
     rows.iter().for_each(|r| b.push(r));
     Some(b.finish(name))
@@ -367,7 +367,7 @@ struct Externals {
 }
 
 impl Externals {
-    fn parse(flags: &[String], scenario: &agents::Scenario) -> anyhow::Result<Self> {
+    fn parse(flags: &[String], scenario: &scenario::Scenario) -> anyhow::Result<Self> {
         let mut e = Externals {
             plant: false,
             robots: Vec::new(),

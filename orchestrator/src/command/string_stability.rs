@@ -6,10 +6,10 @@
 use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use agents::formation::{generate, Shape};
-use agents::Scenario;
 use anyhow::Context as _;
-use plant::log::TrajectoryRow;
+use lockstep::log::TrajectoryRow;
+use scenario::formation::{generate, Shape};
+use scenario::Scenario;
 
 use crate::reference_run::ReferenceRun;
 use crate::setup::DEFAULT_SPACING;
@@ -147,7 +147,7 @@ pub fn run(args: &StringStabilityArgs) -> anyhow::Result<PathBuf> {
             .join(","),
         sc = args.scenario,
         dur = base.duration,
-        behind = agents::formation::START_BEHIND,
+        behind = scenario::formation::START_BEHIND,
         rev = REVERSAL,
         a = AFTER_START,
         settled = SETTLED,

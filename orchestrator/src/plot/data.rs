@@ -4,9 +4,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use agents::reference::{ReferencePose, ReferenceSpec};
-use agents::Scenario;
 use anyhow::{anyhow, Context as _};
-use plant::log::{parse_adaptation, parse_trajectory, AdaptationRow, TrajectoryRow};
+use lockstep::log::{parse_adaptation, parse_trajectory, AdaptationRow, TrajectoryRow};
+use scenario::Scenario;
 
 /// One robot's logged rows.
 pub struct RobotSeries {

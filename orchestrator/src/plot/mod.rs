@@ -163,7 +163,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
         }
         "adaptation" => {
             let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
-            let nn = |r: &RobotSeries, f: fn(&plant::log::AdaptationRow) -> f64| {
+            let nn = |r: &RobotSeries, f: fn(&lockstep::log::AdaptationRow) -> f64| {
                 r.nn.iter().map(|n| (n.t, f(n))).collect::<Vec<_>>()
             };
             let mut w = Vec::new();
@@ -195,7 +195,10 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
     }
 }
 
-fn pick(r: &RobotSeries, f: impl Fn(&plant::log::TrajectoryRow) -> Option<f64>) -> Vec<(f64, f64)> {
+fn pick(
+    r: &RobotSeries,
+    f: impl Fn(&lockstep::log::TrajectoryRow) -> Option<f64>,
+) -> Vec<(f64, f64)> {
     r.rows
         .iter()
         .filter_map(|row| f(row).map(|y| (row.t, y)))

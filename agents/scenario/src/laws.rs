@@ -6,12 +6,12 @@
 
 use plant::ActuatorModel;
 
-use crate::adaptation::AdaptiveVoltage;
-use crate::controller::Controller;
-use crate::follower::FollowerLaw;
-use crate::leader::LeaderLaw;
-use crate::rbf::RbfLayer;
 use crate::scenario::{RobotSpec, Scenario};
+use agents::adaptation::AdaptiveVoltage;
+use agents::follower::FollowerLaw;
+use agents::leader::LeaderLaw;
+use agents::rbf::RbfLayer;
+use agents::Controller;
 
 /// Builds the controller of `robot` at its first tick.
 ///
@@ -34,7 +34,7 @@ pub fn build_controller(scenario: &Scenario, robot: &RobotSpec) -> Box<dyn Contr
         )
     };
     // `paper` and `paper-no-nn` pick the leader or the follower law by role.
-    match robot.link() {
+    match robot.slot() {
         None => Box::new(LeaderLaw::new(
             scenario.leader_gains,
             scenario.reference.clone(),
@@ -55,8 +55,8 @@ pub fn build_controller(scenario: &Scenario, robot: &RobotSpec) -> Box<dyn Contr
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::controller::{LeaderShare, Observation};
-    use plant::{Measurement, OwnMeasurement, Sensed};
+    use agents::{Observation, Share};
+    use plant::{LeaderSensing, Measurement, OwnMeasurement};
 
     fn obs(k: u64, follower: bool) -> Observation {
         let t = k as f64 * 0.001;
@@ -68,12 +68,12 @@ mod tests {
                 v: 2.0 + t,
                 w: 0.3 - t,
             },
-            sensed: follower.then_some(Sensed {
+            sensed: follower.then_some(LeaderSensing {
                 separation: 2.1 - t,
                 bearing: 2.0 + 0.01 * t,
             }),
         };
-        let share = follower.then_some(LeaderShare {
+        let share = follower.then_some(Share {
             v: 4.0,
             w: 0.5,
             theta: 0.1 + t,

@@ -3,16 +3,15 @@
 //! Normally started by `orchestrator spawn`; to start one by hand (say, under a debugger), run an
 //! orchestrator with `--external ID` and use the command line it prints.
 
-mod lockstep;
-
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
-use agents::Scenario;
 use anyhow::Context as _;
 use bus_types::{ServiceNames, WaitMode};
 use clap::Parser;
+use lockstep::Agent;
+use scenario::Scenario;
 
 /// One robot's controller in the formation co-simulation: each tick it reads its measurements,
 /// shares its own v, w, theta with its followers, reads its leader's, and answers the plant with
@@ -72,13 +71,13 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
         (Some(r), None) => Some(r.clone()),
-        (None, Some(leader)) => Some(agents::RobotSpec {
+        (None, Some(leader)) => Some(scenario::RobotSpec {
             id: args.robot,
             leader: Some(leader),
             separation: args.separation,
             bearing_deg: args.bearing_deg,
             // The controller does not use the pose; the plant holds the body.
-            pose: agents::scenario::PoseSpec {
+            pose: scenario::PoseSpec {
                 x: 0.0,
                 y: 0.0,
                 theta_deg: 0.0,
@@ -108,7 +107,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn run(args: &Args, scenario: &Scenario, spec: &agents::RobotSpec) -> anyhow::Result<()> {
+fn run(args: &Args, scenario: &Scenario, spec: &scenario::RobotSpec) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -125,12 +124,15 @@ fn run(args: &Args, scenario: &Scenario, spec: &agents::RobotSpec) -> anyhow::Re
             std::thread::sleep(std::time::Duration::from_millis(ms));
         }
     }
-    let controller = agents::build_controller(scenario, spec);
-    lockstep::run(
+    let agent = Agent::new(
+        spec.id,
+        scenario::build_controller(scenario, spec),
+        scenario.link,
+    );
+    agent_runtime::run(
         &ServiceNames::new(&args.sim),
-        spec,
-        controller,
-        agents::LinkReceiver::new(scenario.link, spec.id),
+        agent,
+        spec.leader,
         args.wait,
         &stop,
     )

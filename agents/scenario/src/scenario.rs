@@ -10,23 +10,23 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::fmt;
 use std::path::Path;
 
-use plant::{Friction, LeaderLink, PlantConfig, PlantParams, PlantRobotConfig, Pose};
+use plant::{Friction, PlantConfig, PlantParams, PlantRobotConfig, Pose, Slot};
 use serde::{Deserialize, Serialize};
 
-use crate::follower::FollowerGains;
-use crate::leader::LeaderGains;
-use crate::rbf::RbfSettings;
-use crate::reference::ReferenceSpec;
+use agents::follower::FollowerGains;
+use agents::leader::LeaderGains;
+use agents::rbf::RbfSettings;
+use agents::reference::ReferenceSpec;
 
 /// The built-in scenarios, selectable by name: `(name, TOML text)`.
 pub const BUILTIN: &[(&str, &str)] = &[
     (
         "wedge-s-curve",
-        include_str!("../../scenarios/wedge-s-curve.toml"),
+        include_str!("../../../scenarios/wedge-s-curve.toml"),
     ),
     (
         "wedge-right-angle",
-        include_str!("../../scenarios/wedge-right-angle.toml"),
+        include_str!("../../../scenarios/wedge-right-angle.toml"),
     ),
 ];
 
@@ -72,7 +72,7 @@ pub struct Scenario {
     pub rbf: RbfSettings,
     /// The leader-follower link: delay and losses (default: the paper's perfect link).
     #[serde(default)]
-    pub link: crate::link::LinkSettings,
+    pub link: agents::link::LinkSettings,
     /// The virtual reference robot of the leaders.
     pub reference: ReferenceSpec,
     /// The robots, in any order.
@@ -154,9 +154,9 @@ pub struct RobotSpec {
 }
 
 impl RobotSpec {
-    /// The leader link of a follower, bearing in radians.
-    pub fn link(&self) -> Option<LeaderLink> {
-        Some(LeaderLink {
+    /// The slot of a follower (its leader, separation and bearing), bearing in radians.
+    pub fn slot(&self) -> Option<Slot> {
+        Some(Slot {
             leader: self.leader?,
             separation: self.separation?,
             bearing: self.bearing_deg?.to_radians(),
@@ -387,7 +387,7 @@ impl Scenario {
                     id: r.id,
                     pose: r.pose.to_pose(),
                     friction: r.friction.expect("a resolved scenario has every friction"),
-                    link: r.link(),
+                    slot: r.slot(),
                 })
                 .collect(),
         }
@@ -644,7 +644,10 @@ fn check_finite(s: &Scenario) -> Result<(), ScenarioError> {
     walk(&value, "")
 }
 
-fn check_schedule(field: &'static str, s: &[crate::reference::Piece]) -> Result<(), ScenarioError> {
+fn check_schedule(
+    field: &'static str,
+    s: &[agents::reference::Piece],
+) -> Result<(), ScenarioError> {
     let bad = |problem: String| Err(ScenarioError::BadSchedule { field, problem });
     let Some(last) = s.last() else {
         return bad("needs at least one piece".into());

@@ -1,16 +1,17 @@
-//! All robot bodies of a run, keyed by robot id, and their leader links: the physics the `plant`
-//! process and the single-process reference run share.
+//! All robot bodies of a run, keyed by robot id, and each follower's slot: the physics every
+//! runner of the tick core shares.
 
 use nalgebra::Vector2;
 
 use crate::body::{Body, Pose};
 use crate::params::{ActuatorModel, Friction, PlantParams};
-use crate::sensors::{FormationError, OwnMeasurement, Sensed};
+use crate::sensors::{FormationError, LeaderSensing, OwnMeasurement};
 
-/// A follower's leader and its desired place (SPEC section 4).
+/// A follower's slot: its leader and its desired separation `l_d` and bearing `psi_d` in the
+/// leader's frame (SPEC section 4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct LeaderLink {
+pub struct Slot {
     /// Robot id of the leader `i`.
     pub leader: u32,
     /// Desired separation `l_d`, in m.
@@ -24,8 +25,8 @@ pub struct LeaderLink {
 pub struct PlantRobot {
     /// The body.
     pub body: Body,
-    /// Its leader, for a follower.
-    pub link: Option<LeaderLink>,
+    /// Its slot, for a follower.
+    pub slot: Option<Slot>,
 }
 
 /// Everything a robot measures at one tick (SPEC section 1, Sensors).
@@ -34,7 +35,7 @@ pub struct Measurement {
     /// Own pose and velocities.
     pub own: OwnMeasurement,
     /// Separation and bearing to the leader, for a follower.
-    pub sensed: Option<Sensed>,
+    pub sensed: Option<LeaderSensing>,
 }
 
 /// The bodies of every active robot.
@@ -45,6 +46,8 @@ pub struct Plant {
     params: PlantParams,
     model: ActuatorModel,
     robots: Vec<Option<PlantRobot>>,
+    /// Ids of the robots in `robots`, ascending.
+    ids: Vec<u32>,
 }
 
 impl Plant {
@@ -54,6 +57,7 @@ impl Plant {
             model: ActuatorModel::new(&params.body),
             params,
             robots: Vec::new(),
+            ids: Vec::new(),
         }
     }
 
@@ -63,29 +67,33 @@ impl Plant {
     }
 
     /// Adds robot `id` at rest at `pose`; replaces a robot of the same id.
-    pub fn add_robot(&mut self, id: u32, pose: Pose, friction: Friction, link: Option<LeaderLink>) {
+    pub fn add_robot(&mut self, id: u32, pose: Pose, friction: Friction, slot: Option<Slot>) {
         let i = id as usize;
         if self.robots.len() <= i {
             self.robots.resize(i + 1, None);
         }
         self.robots[i] = Some(PlantRobot {
             body: Body::at_rest(pose, friction),
-            link,
+            slot,
         });
+        if let Err(at) = self.ids.binary_search(&id) {
+            self.ids.insert(at, id);
+        }
     }
 
     /// Removes robot `id`; returns whether it was there.
     pub fn remove_robot(&mut self, id: u32) -> bool {
+        self.ids.retain(|i| *i != id);
         self.robots
             .get_mut(id as usize)
             .and_then(Option::take)
             .is_some()
     }
 
-    /// Gives robot `id` a new leader link.
-    pub fn set_link(&mut self, id: u32, link: Option<LeaderLink>) {
+    /// Gives robot `id` a new slot.
+    pub fn set_slot(&mut self, id: u32, slot: Option<Slot>) {
         if let Some(Some(r)) = self.robots.get_mut(id as usize) {
-            r.link = link;
+            r.slot = slot;
         }
     }
 
@@ -95,12 +103,21 @@ impl Plant {
     }
 
     /// Ids of the active robots, ascending.
-    pub fn ids(&self) -> impl Iterator<Item = u32> + '_ {
-        self.robots
+    pub fn ids(&self) -> &[u32] {
+        &self.ids
+    }
+
+    /// The leader of robot `id`, if it is an active follower.
+    pub fn leader_of(&self, id: u32) -> Option<u32> {
+        self.robot(id)?.slot.map(|s| s.leader)
+    }
+
+    /// The active robots whose leader is `id`, ascending.
+    pub fn followers_of(&self, id: u32) -> impl Iterator<Item = u32> + '_ {
+        self.ids
             .iter()
-            .enumerate()
-            .filter(|(_, r)| r.is_some())
-            .map(|(i, _)| i as u32)
+            .copied()
+            .filter(move |f| self.leader_of(*f) == Some(id))
     }
 
     /// What robot `id` measures now; `None` if it is not active.
@@ -108,9 +125,9 @@ impl Plant {
     /// A follower whose leader is not active senses nothing.
     pub fn measure(&self, id: u32) -> Option<Measurement> {
         let robot = self.robot(id)?;
-        let sensed = robot.link.and_then(|link| {
-            let leader = self.robot(link.leader)?;
-            Some(Sensed::between(
+        let sensed = robot.slot.and_then(|slot| {
+            let leader = self.robot(slot.leader)?;
+            Some(LeaderSensing::between(
                 &robot.body,
                 &leader.body,
                 self.params.body.front_offset,
@@ -122,35 +139,12 @@ impl Plant {
         })
     }
 
-    /// The formation error of robot `id` against its link (SPEC section 8); `None` for a robot
+    /// The formation error of robot `id` against its slot (SPEC section 8); `None` for a robot
     /// without a leader.
     pub fn formation_error(&self, id: u32, measurement: &Measurement) -> Option<FormationError> {
-        let link = self.robot(id)?.link?;
+        let slot = self.robot(id)?.slot?;
         let sensed = measurement.sensed?;
-        Some(FormationError::new(&sensed, link.separation, link.bearing))
-    }
-
-    /// The log row of robot `id` at tick `tick` (SPEC section 8): its state at `t_k` (the state
-    /// `measurement` was taken from), the voltages `u_k` and its controller's errors `e`.
-    pub fn row(
-        &self,
-        tick: u64,
-        t: f64,
-        id: u32,
-        measurement: &Measurement,
-        u: [f64; 2],
-        e: [f64; 3],
-    ) -> Option<crate::log::TrajectoryRow> {
-        let robot = self.robot(id)?;
-        Some(crate::log::TrajectoryRow {
-            tick,
-            t,
-            robot: id,
-            state: robot.body.state,
-            u,
-            formation: self.formation_error(id, measurement),
-            e,
-        })
+        Some(FormationError::new(&sensed, slot.separation, slot.bearing))
     }
 
     /// Checks every active robot's state at tick `tick`, in id order (see [`crate::sanity`]).

@@ -169,7 +169,7 @@ mod tests {
         let leader = s.robots[0].pose.to_pose();
         let slot = slot_pose(&leader, 2.0, std::f64::consts::PI, 0.25, 0.0);
         let f = s.robots[1].friction.unwrap();
-        p.add_robot(1, slot, f, s.robots[1].link());
+        p.add_robot(1, slot, f, s.robots[1].slot());
         let m = p.measure(1).unwrap();
         let e = p.formation_error(1, &m).unwrap();
         assert!(

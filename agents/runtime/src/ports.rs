@@ -1,23 +1,23 @@
-//! The agent's side of the lockstep (SPEC section 7, steps 2 and 3 for one robot).
+//! One robot's agent over iceoryx2: it drives the robot's side of the tick core
+//! ([`lockstep::Agent`], SPEC section 7, steps 2 and 3) with the frames, shares and commands of
+//! the bus. The order inside a tick is the core's; this file only moves bytes.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use agents::wire::command_of;
-use agents::{Controller, LeaderShare, LinkReceiver, Observation, RobotSpec};
 use anyhow::{anyhow, Context as _};
 use bus_types::messages::{command_kind, FRAME_STOP, NO_ROBOT};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
-    Bus, Command, LinkShare, MeasurementFrame, RobotMeasurement, ServiceNames, WaitMode,
-    MAX_ROBOTS, SCHEMA_VERSION,
+    Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, WaitMode, MAX_ROBOTS,
+    SCHEMA_VERSION,
 };
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, PortFactory as _};
-use plant::wire::measurement_of;
+use lockstep::Agent;
 
 /// How often an agent not yet in a frame repeats its hello.
 const HELLO_EVERY: Duration = Duration::from_millis(50);
@@ -43,8 +43,8 @@ impl From<anyhow::Error> for End {
 /// The subscription to a leader's share.
 struct LeaderPort {
     id: u32,
-    _service: (PubSub<LinkShare>, Event),
-    rx: Subscriber<ipc::Service, LinkShare, ()>,
+    _service: (PubSub<Share>, Event),
+    rx: Subscriber<ipc::Service, Share, ()>,
     waiter: Waiter,
     /// Whether a bad share was logged already.
     warned: std::cell::Cell<bool>,
@@ -84,12 +84,12 @@ struct Ports {
     /// This agent's robot.
     robot: u32,
     measurements: PubSub<MeasurementFrame>,
-    _services: (PubSub<Command>, PubSub<LinkShare>, Vec<Event>),
+    _services: (PubSub<Command>, PubSub<Share>, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
     frame_wait: Waiter,
     command_tx: Publisher<ipc::Service, Command, ()>,
     command_wake: Notifier<ipc::Service>,
-    share_tx: Publisher<ipc::Service, LinkShare, ()>,
+    share_tx: Publisher<ipc::Service, Share, ()>,
     share_wake: Notifier<ipc::Service>,
     /// The leader's share this robot reads now.
     leader_rx: Option<LeaderPort>,
@@ -177,7 +177,7 @@ impl Ports {
         Ok(())
     }
 
-    fn send_share(&self, s: LinkShare) -> anyhow::Result<()> {
+    fn send_share(&self, s: Share) -> anyhow::Result<()> {
         self.share_tx
             .send_copy(s)
             .map_err(bus_err)
@@ -188,7 +188,7 @@ impl Ports {
         Ok(())
     }
 
-    /// The next frame: `(tick, t, flags, my slot)`.
+    /// The next frame: `(tick, t, flags, this robot's entry)`.
     fn next_frame(
         &self,
         robot: u32,
@@ -233,7 +233,7 @@ impl Ports {
     }
 
     /// The leader's share of tick `k`.
-    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<LeaderShare, End> {
+    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<agents::Share, End> {
         let LeaderPort {
             id,
             rx,
@@ -258,11 +258,7 @@ impl Ports {
                         continue;
                     }
                     if p.tick == k {
-                        return Ok(Some(LeaderShare {
-                            v: p.v_mps,
-                            w: p.w_radps,
-                            theta: p.theta_rad,
-                        }));
+                        return Ok(Some(p.to_domain()));
                     }
                 }
                 Ok(None)
@@ -284,30 +280,31 @@ impl Ports {
     }
 }
 
-/// Runs robot `spec.id`'s controller until the plant stops the run; what it hears of its leader
-/// goes through its end of the simulated link (`link`).
+/// Runs `agent`'s robot until the plant stops the run. `leader` is the robot's leader at its
+/// start: its share is subscribed to before the hello, so that the share of the robot's first
+/// tick cannot be missed.
 pub fn run(
     names: &ServiceNames,
-    spec: &RobotSpec,
-    mut controller: Box<dyn Controller>,
-    mut link: LinkReceiver,
+    mut agent: Agent,
+    leader: Option<u32>,
     wait: WaitMode,
     stop: &AtomicBool,
 ) -> anyhow::Result<()> {
-    let robot = spec.id;
+    let robot = agent.robot();
     if robot as usize >= MAX_ROBOTS {
         anyhow::bail!("robot id {robot} is above the bus limit of {MAX_ROBOTS} robots");
     }
     let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
-    let mut ports = Ports::open(&bus, robot, spec.leader, wait)?;
+    let mut ports = Ports::open(&bus, robot, leader, wait)?;
+    let pid = std::process::id();
     let mut admitted = false;
     let result = (|| -> Result<(), End> {
         loop {
-            let (k, t, flags, slot) = ports.next_frame(robot, admitted, stop)?;
+            let (k, t, flags, entry) = ports.next_frame(robot, admitted, stop)?;
             if flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);
             }
-            if slot.active == 0 {
+            if entry.active == 0 {
                 if admitted {
                     eprintln!("robot {robot}: left the simulation before tick {k}");
                     return Err(End::Stopped);
@@ -315,28 +312,18 @@ pub fn run(
                 continue;
             }
             admitted = true;
-            ports.track_leader(&bus, &slot)?;
-            let m = measurement_of(&slot);
+            ports.track_leader(&bus, &entry)?;
+            let m = entry.to_domain(robot);
             // Share own v, w, theta first: the followers need it for this same tick.
-            ports.send_share(LinkShare {
-                tick: k,
-                robot,
-                _pad: 0,
-                v_mps: m.own.v,
-                w_radps: m.own.w,
-                theta_rad: m.own.theta,
-            })?;
-            let heard = match slot.has_leader {
-                0 => None,
-                _ => {
-                    let sent = ports.leader_share(k, stop)?;
-                    Some(link.receive(k, slot.leader, sent, &m.own))
-                }
+            ports.send_share(Share::from_domain(k, robot, &Agent::share(&m)))?;
+            let leader_share = match Agent::leader(&m) {
+                Some(_) => Some(ports.leader_share(k, stop)?),
+                None => None,
             };
-            let out = controller
-                .step(&Observation::new(k, t, &m, heard.map(|h| h.0)))
+            let command = agent
+                .step(k, t, &m, leader_share)
                 .map_err(|e| anyhow!("tick {k}: {e}"))?;
-            ports.send_command(command_of(k, robot, &out, heard.and_then(|h| h.1)))?;
+            ports.send_command(Command::from_domain(&command, pid))?;
         }
     })();
     match result {

@@ -2,8 +2,8 @@
 
 use std::io::{self, Write};
 
-use crate::dynamics::BodyState;
-use crate::sensors::FormationError;
+use plant::BodyState;
+use plant::FormationError;
 
 /// The header line of `trajectory.csv` (SPEC section 8), without the newline.
 pub const TRAJECTORY_HEADER: &str =

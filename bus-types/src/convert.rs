@@ -1,0 +1,192 @@
+//! Every bus message to and from its domain type, the one conversion every runner shares: the
+//! plant process, the agent runtime and the socket baseline.
+
+use agents::{ControlOutput, Diagnostics};
+use nalgebra::Vector2;
+use plant::{LeaderSensing, Measurement, OwnMeasurement};
+
+use crate::messages::command_kind;
+use crate::messages::{Command, RobotMeasurement, Share, NO_ROBOT, NO_TICK};
+use crate::SCHEMA_VERSION;
+
+fn id_or_none(id: Option<u32>) -> u32 {
+    id.unwrap_or(NO_ROBOT)
+}
+
+fn some_id(id: u32) -> Option<u32> {
+    (id != NO_ROBOT).then_some(id)
+}
+
+impl RobotMeasurement {
+    /// The wire form of a robot's measurement at one tick.
+    pub fn from_domain(m: &lockstep::RobotMeasurement) -> Self {
+        let own = &m.measurement.own;
+        let (has_leader, separation_m, bearing_rad) = match m.measurement.sensed {
+            Some(s) => (1, s.separation, s.bearing),
+            None => (0, 0.0, 0.0),
+        };
+        Self {
+            active: 1,
+            has_leader,
+            leader: id_or_none(m.leader),
+            next_leader: id_or_none(m.next_leader),
+            x_m: own.x,
+            y_m: own.y,
+            theta_rad: own.theta,
+            v_mps: own.v,
+            w_radps: own.w,
+            separation_m,
+            bearing_rad,
+        }
+    }
+
+    /// The measurement of robot `robot` this entry carries.
+    pub fn to_domain(&self, robot: u32) -> lockstep::RobotMeasurement {
+        lockstep::RobotMeasurement {
+            robot,
+            measurement: Measurement {
+                own: OwnMeasurement {
+                    x: self.x_m,
+                    y: self.y_m,
+                    theta: self.theta_rad,
+                    v: self.v_mps,
+                    w: self.w_radps,
+                },
+                sensed: (self.has_leader != 0).then_some(LeaderSensing {
+                    separation: self.separation_m,
+                    bearing: self.bearing_rad,
+                }),
+            },
+            leader: some_id(self.leader),
+            next_leader: some_id(self.next_leader),
+        }
+    }
+}
+
+impl Command {
+    /// The wire form of a robot's answer, sent by process `pid`.
+    pub fn from_domain(c: &lockstep::Command, pid: u32) -> Self {
+        let d = &c.output.diagnostics;
+        Self {
+            tick: c.tick,
+            robot: c.robot,
+            kind: command_kind::VOLTAGES,
+            pid,
+            schema: SCHEMA_VERSION,
+            u_r_v: c.output.u[0],
+            u_l_v: c.output.u[1],
+            e: d.e,
+            vc: d.vc,
+            w1_norm: d.w1_norm,
+            w2_norm: d.w2_norm,
+            rho_hat: d.rho_hat,
+            heard_tick: c.heard.unwrap_or(NO_TICK),
+        }
+    }
+
+    /// The answer a voltages command carries.
+    pub fn to_domain(&self) -> lockstep::Command {
+        lockstep::Command {
+            tick: self.tick,
+            robot: self.robot,
+            output: ControlOutput {
+                u: Vector2::new(self.u_r_v, self.u_l_v),
+                diagnostics: Diagnostics {
+                    e: self.e,
+                    vc: self.vc,
+                    w1_norm: self.w1_norm,
+                    w2_norm: self.w2_norm,
+                    rho_hat: self.rho_hat,
+                },
+            },
+            heard: (self.heard_tick != NO_TICK).then_some(self.heard_tick),
+        }
+    }
+}
+
+impl Share {
+    /// The wire form of what robot `robot` shares at tick `tick`.
+    pub fn from_domain(tick: u64, robot: u32, s: &agents::Share) -> Self {
+        Self {
+            tick,
+            robot,
+            _pad: 0,
+            v_mps: s.v,
+            w_radps: s.w,
+            theta_rad: s.theta,
+        }
+    }
+
+    /// What the share carries.
+    pub fn to_domain(&self) -> agents::Share {
+        agents::Share {
+            v: self.v_mps,
+            w: self.w_radps,
+            theta: self.theta_rad,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn measurement(sensed: bool) -> lockstep::RobotMeasurement {
+        lockstep::RobotMeasurement {
+            robot: 3,
+            measurement: Measurement {
+                own: OwnMeasurement {
+                    x: 0.1,
+                    y: -2.0,
+                    theta: 1.0 / 3.0,
+                    v: 5.0,
+                    w: -0.0,
+                },
+                sensed: sensed.then_some(LeaderSensing {
+                    separation: 2.0,
+                    bearing: -2.1,
+                }),
+            },
+            leader: sensed.then_some(1),
+            next_leader: sensed.then_some(0),
+        }
+    }
+
+    #[test]
+    fn a_measurement_survives_the_bus_bit_for_bit() {
+        for sensed in [true, false] {
+            let m = measurement(sensed);
+            assert_eq!(RobotMeasurement::from_domain(&m).to_domain(3), m);
+        }
+    }
+
+    #[test]
+    fn a_command_and_a_share_survive_the_bus_bit_for_bit() {
+        let c = lockstep::Command {
+            tick: 7,
+            robot: 2,
+            output: ControlOutput {
+                u: Vector2::new(1.0 / 7.0, -3e300),
+                diagnostics: Diagnostics {
+                    e: [1.0, -0.0, 3.0],
+                    vc: [0.5, 0.25],
+                    w1_norm: 1e-300,
+                    w2_norm: 2.0,
+                    rho_hat: 0.1,
+                },
+            },
+            heard: Some(5),
+        };
+        let wire = Command::from_domain(&c, 42);
+        assert_eq!((wire.pid, wire.schema), (42, SCHEMA_VERSION));
+        assert_eq!(wire.to_domain(), c);
+        let none = lockstep::Command { heard: None, ..c };
+        assert_eq!(Command::from_domain(&none, 1).to_domain(), none);
+        let s = agents::Share {
+            v: 4.0,
+            w: -0.5,
+            theta: 12.0,
+        };
+        assert_eq!(Share::from_domain(7, 2, &s).to_domain(), s);
+    }
+}

@@ -1,0 +1,267 @@
+//! The plant's side of SPEC section 7: one tick, in order, for every runner.
+
+use std::time::Instant;
+
+use plant::{NumericalFault, Plant, PlantConfig};
+
+use crate::command::{Command, RobotMeasurement};
+use crate::log::{AdaptationRow, LinkRow, TrajectoryRow};
+use crate::membership::{Change, JoinRequest, Leave, Membership, Refusal};
+use crate::rows::TickRows;
+
+/// Why a robot's command for a tick was not accepted.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum Rejection {
+    /// The robot is not in the simulation.
+    #[error("robot {robot} is not in the simulation")]
+    NotInSimulation {
+        /// The robot the command claims.
+        robot: u32,
+    },
+    /// The command answers another tick.
+    #[error("it answers tick {got} during tick {current}")]
+    WrongTick {
+        /// The tick it answers.
+        got: u64,
+        /// The tick being run.
+        current: u64,
+    },
+    /// No tick is being measured (before tick 0, or between two ticks).
+    #[error("no command is expected before tick {tick} is measured")]
+    NotExpected {
+        /// The next tick.
+        tick: u64,
+    },
+    /// The robot already answered this tick.
+    #[error("a second command for tick {tick}; the first one counts")]
+    Duplicate {
+        /// The tick.
+        tick: u64,
+    },
+}
+
+/// The plant's side of the lockstep: the bodies, who is in the run, and where tick `k` is.
+///
+/// A driver runs, for every tick: [`boundary`](TickCore::boundary) (membership changes),
+/// [`measure`](TickCore::measure) (step 1: the measurements it hands to the agents),
+/// [`accept`](TickCore::accept) for every robot's [`Command`] (steps 2-3 happen in the agents),
+/// and once [`missing`](TickCore::missing) is 0, [`finish`](TickCore::finish) (the log rows of
+/// tick `k`, then step 4: integrate to `t_{k+1}`).
+#[derive(Clone, Debug)]
+pub struct TickCore {
+    plant: Plant,
+    step: f64,
+    last_tick: Option<u64>,
+    tick: u64,
+    membership: Membership,
+    /// The measurements of the current tick, in robot-id order.
+    frame: Vec<RobotMeasurement>,
+    /// The commands of the current tick, by robot id.
+    commands: Vec<Option<Command>>,
+    missing: usize,
+    /// Between [`measure`](TickCore::measure) and [`finish`](TickCore::finish).
+    measuring: bool,
+}
+
+impl TickCore {
+    /// The run of `config` at tick 0; joins take ids below `id_limit`.
+    pub fn new(config: &PlantConfig, id_limit: u32) -> Self {
+        let plant = config.plant();
+        Self {
+            membership: Membership::new(&plant, id_limit),
+            commands: vec![None; plant.ids().last().map_or(0, |m| *m as usize + 1)],
+            frame: Vec::with_capacity(plant.ids().len()),
+            plant,
+            step: config.step,
+            last_tick: config.last_tick,
+            tick: 0,
+            missing: 0,
+            measuring: false,
+        }
+    }
+
+    /// The tick being run, `k`.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// `t_k = k h`, in s.
+    pub fn t(&self) -> f64 {
+        self.tick as f64 * self.step
+    }
+
+    /// Whether the current tick is the run's last.
+    pub fn is_last(&self) -> bool {
+        self.last_tick == Some(self.tick)
+    }
+
+    /// The bodies.
+    pub fn plant(&self) -> &Plant {
+        &self.plant
+    }
+
+    /// Ids of the robots in the run, ascending.
+    pub fn ids(&self) -> &[u32] {
+        self.plant.ids()
+    }
+
+    /// The robots of the start that have not said hello yet.
+    pub fn awaiting_hello(&self) -> &[u32] {
+        self.membership.awaiting_hello()
+    }
+
+    /// Robot `robot`'s agent said hello; returns whether it was news.
+    pub fn hello(&mut self, robot: u32) -> bool {
+        self.membership.hello(&self.plant, robot)
+    }
+
+    /// Asks for a follower to join (see [`crate::membership`]).
+    pub fn request_join(&mut self, request: JoinRequest, now: Instant) -> Result<(), Refusal> {
+        self.membership.request_join(&self.plant, request, now)
+    }
+
+    /// Asks for `robot` to leave after the current tick (see [`crate::membership`]).
+    pub fn request_leave(&mut self, robot: u32, reassign: bool) -> Result<Leave, Refusal> {
+        self.membership
+            .request_leave(&self.plant, robot, reassign, self.tick)
+    }
+
+    /// At the boundary before tick `k`: applies the membership changes that are due and
+    /// returns every change since the last boundary.
+    pub fn boundary(&mut self, now: Instant) -> Vec<Change> {
+        self.membership.boundary(&mut self.plant, self.tick, now)
+    }
+
+    /// Step 1 of tick `k`: every robot's measurements at `t_k`, of states that are sane (see
+    /// [`plant::sanity`]), in robot-id order.
+    pub fn measure(&mut self) -> Result<&[RobotMeasurement], NumericalFault> {
+        let k = self.tick;
+        self.plant.check_states(k)?;
+        if let Some(&max) = self.plant.ids().last() {
+            if self.commands.len() <= max as usize {
+                self.commands.resize(max as usize + 1, None);
+            }
+        }
+        self.frame.clear();
+        for &robot in self.plant.ids() {
+            let measurement = self.plant.measure(robot).expect("an id of the plant");
+            let leader = self.plant.leader_of(robot);
+            self.frame.push(RobotMeasurement {
+                robot,
+                measurement,
+                leader,
+                next_leader: leader.map(|l| self.membership.next_leader(&self.plant, l, k)),
+            });
+            self.commands[robot as usize] = None;
+        }
+        self.missing = self.frame.len();
+        self.measuring = true;
+        Ok(&self.frame)
+    }
+
+    /// The measurements of the current tick (after [`measure`](TickCore::measure)).
+    pub fn frame(&self) -> &[RobotMeasurement] {
+        &self.frame
+    }
+
+    /// Accepts a robot's command for the current tick.
+    pub fn accept(&mut self, command: Command) -> Result<(), Rejection> {
+        let (robot, k) = (command.robot, self.tick);
+        if self.plant.robot(robot).is_none() {
+            return Err(Rejection::NotInSimulation { robot });
+        }
+        if command.tick != k {
+            return Err(Rejection::WrongTick {
+                got: command.tick,
+                current: k,
+            });
+        }
+        if !self.measuring {
+            return Err(Rejection::NotExpected { tick: k });
+        }
+        let slot = &mut self.commands[robot as usize];
+        if slot.is_some() {
+            return Err(Rejection::Duplicate { tick: k });
+        }
+        *slot = Some(command);
+        self.missing -= 1;
+        Ok(())
+    }
+
+    /// How many robots have not answered the current tick.
+    pub fn missing(&self) -> usize {
+        self.missing
+    }
+
+    /// The first robot, by id, that has not answered the current tick.
+    pub fn first_missing(&self) -> Option<u32> {
+        self.frame
+            .iter()
+            .map(|m| m.robot)
+            .find(|id| self.commands[*id as usize].is_none())
+    }
+
+    /// Ends tick `k` once every robot answered: checks every voltage (see [`plant::sanity`]),
+    /// appends the rows of tick `k` to `rows` in robot-id order, and integrates every robot over
+    /// `[t_k, t_{k+1}]` with `u_k` (step 4), except at the last tick. Returns whether there are
+    /// more ticks.
+    ///
+    /// # Panics
+    /// If a robot has not answered.
+    pub fn finish(&mut self, rows: &mut TickRows) -> Result<bool, NumericalFault> {
+        assert_eq!(
+            self.missing, 0,
+            "tick {}: a robot has not answered",
+            self.tick
+        );
+        self.measuring = false;
+        let (k, t, h) = (self.tick, self.t(), self.step);
+        let commands = &self.commands;
+        let command = |id: u32| {
+            commands[id as usize]
+                .as_ref()
+                .expect("every robot answered")
+        };
+        for m in &self.frame {
+            let u = command(m.robot).output.u;
+            self.plant.check_voltages(m.robot, k, [u[0], u[1]])?;
+        }
+        for m in &self.frame {
+            let c = command(m.robot);
+            let (u, d) = (c.output.u, &c.output.diagnostics);
+            let robot = self.plant.robot(m.robot).expect("measured this tick");
+            rows.trajectory.push(TrajectoryRow {
+                tick: k,
+                t,
+                robot: m.robot,
+                state: robot.body.state,
+                u: [u[0], u[1]],
+                formation: self.plant.formation_error(m.robot, &m.measurement),
+                e: d.e,
+            });
+            rows.adaptation.push(AdaptationRow {
+                tick: k,
+                t,
+                robot: m.robot,
+                w1_norm: d.w1_norm,
+                w2_norm: d.w2_norm,
+                rho_hat: d.rho_hat,
+            });
+            if let (Some(_), Some(slot)) = (m.measurement.sensed, robot.slot) {
+                rows.link.push(LinkRow {
+                    tick: k,
+                    t,
+                    robot: m.robot,
+                    leader: slot.leader,
+                    sent: c.heard,
+                });
+            }
+        }
+        if self.is_last() {
+            return Ok(false);
+        }
+        self.plant.step(t, h, |id| command(id).output.u);
+        self.tick += 1;
+        Ok(true)
+    }
+}

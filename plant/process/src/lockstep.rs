@@ -1,0 +1,625 @@
+//! The plant process's driver of the tick core ([`lockstep::TickCore`]) over iceoryx2: it
+//! publishes each tick's measurements, collects the agents' commands, applies the
+//! orchestrator's control messages at tick boundaries, and writes the logs. The order inside a
+//! tick and the membership rules are the core's; this file only moves bytes.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Context as _};
+use bus_types::messages::{command_kind, control_kind, event_kind, phase, FRAME_STOP, NO_ROBOT};
+use bus_types::{
+    Bus, Command, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode,
+    MAX_ROBOTS, SCHEMA_VERSION,
+};
+use iceoryx2::prelude::PortFactory as _;
+use lockstep::log::{AdaptationRow, LinkRow, RunLog, TrajectoryRow};
+use lockstep::membership::DropReason;
+use lockstep::{Change, JoinRequest, TickCore, TickRows};
+use plant::{Friction, PlantConfig, Pose, Slot};
+
+use crate::ports::{bus_err, Ports};
+
+/// Exit codes of the plant process.
+pub mod exit {
+    /// Every tick done.
+    pub const FINISHED: u8 = 0;
+    /// A failure (see stderr).
+    pub const FAILED: u8 = 1;
+    /// Stopped on request (orchestrator, SIGINT or SIGTERM).
+    pub const STOPPED: u8 = 3;
+    /// A robot sent no command within the tick timeout.
+    pub const TIMED_OUT: u8 = 4;
+    /// A robot's state or command went non-finite or out of its sanity bounds.
+    pub const NUMERICAL_FAULT: u8 = 5;
+}
+
+/// How the plant runs.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings {
+    /// Wait policy of the simulation.
+    pub wait: WaitMode,
+    /// Longest wait for one tick's commands.
+    pub tick_timeout: Duration,
+    /// Longest wait for the agents' hellos.
+    pub startup_timeout: Duration,
+    /// Start with a tick budget of zero (the orchestrator paces the run).
+    pub paced: bool,
+}
+
+/// What `--bench-out` asks for.
+#[derive(Debug, Clone)]
+pub struct BenchSettings {
+    /// Where to write the report.
+    pub out: std::path::PathBuf,
+    /// Ticks before timing starts.
+    pub warmup: u64,
+}
+
+/// Timing of a benchmarked run.
+struct Bench {
+    settings: BenchSettings,
+    latency: hdrhistogram::Histogram<u64>,
+    started: Option<(Instant, u64)>,
+    pids: Vec<u32>,
+}
+
+impl Bench {
+    fn cpu_now(&self) -> u64 {
+        std::iter::once(std::process::id())
+            .chain(self.pids.iter().copied())
+            .filter_map(bus_types::bench::cpu_time_ns)
+            .sum()
+    }
+
+    fn report(&self, ticks_done: u64) -> bus_types::bench::BenchReport {
+        let (wall_s, cpu_s) = match self.started {
+            Some((t0, c0)) => (
+                t0.elapsed().as_secs_f64(),
+                self.cpu_now().saturating_sub(c0) as f64 * 1e-9,
+            ),
+            None => (0.0, 0.0),
+        };
+        let h = &self.latency;
+        bus_types::bench::BenchReport {
+            warmup_ticks: self.settings.warmup,
+            ticks: ticks_done.saturating_sub(self.settings.warmup),
+            latency_ns: bus_types::bench::percentiles(h),
+            wall_s,
+            cpu_s,
+        }
+    }
+}
+
+/// Why the tick loop ended early.
+#[derive(Debug)]
+enum Halt {
+    /// Stop requested.
+    Stopped,
+    /// `robot` did not answer in time.
+    TimedOut { robot: u32 },
+    /// A state or command out of bounds.
+    Numerical(plant::NumericalFault),
+    /// A bus or IO failure.
+    Failed(anyhow::Error),
+}
+
+impl From<anyhow::Error> for Halt {
+    fn from(e: anyhow::Error) -> Self {
+        Halt::Failed(e)
+    }
+}
+
+impl From<plant::NumericalFault> for Halt {
+    fn from(f: plant::NumericalFault) -> Self {
+        Halt::Numerical(f)
+    }
+}
+
+/// Reads control messages; a stop request ends the wait at once, the others are kept for the
+/// next tick boundary.
+fn read_control(ports: &Ports, deferred: &mut Vec<PlantControl>) -> Result<(), Halt> {
+    while let Some(s) = ports.control_rx.receive().map_err(bus_err)? {
+        let c = *s.payload();
+        if c.kind == control_kind::STOP {
+            return Err(Halt::Stopped);
+        }
+        deferred.push(c);
+    }
+    Ok(())
+}
+
+/// Where the run's logs go.
+#[derive(Debug, Clone)]
+pub struct LogPaths {
+    /// `trajectory.csv` (SPEC section 8).
+    pub trajectory: std::path::PathBuf,
+    /// `adaptation.csv`.
+    pub adaptation: std::path::PathBuf,
+    /// `link.csv`, if kept.
+    pub link: Option<std::path::PathBuf>,
+}
+
+/// Runs the simulation; returns the exit code.
+pub fn run(
+    names: &ServiceNames,
+    config: &PlantConfig,
+    logs: &LogPaths,
+    settings: Settings,
+    bench: Option<BenchSettings>,
+    stop: &AtomicBool,
+) -> anyhow::Result<u8> {
+    if let Some(r) = config.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+        anyhow::bail!(
+            "robot id {} is above the bus limit of {} robots",
+            r.id,
+            MAX_ROBOTS
+        );
+    }
+    let bus = Bus::new(names.clone(), &names.plant_node())?;
+    let ports = Ports::open(&bus, settings.wait)?;
+    let open = |p: &Path| {
+        File::create(p)
+            .map(BufWriter::new)
+            .with_context(|| format!("cannot create {}", p.display()))
+    };
+    let log_path = logs.trajectory.as_path();
+    let log = RunLog::new(open(log_path)?, open(&logs.adaptation)?)?;
+    let log = match &logs.link {
+        Some(p) => log.with_link(open(p)?)?,
+        None => log,
+    };
+    let core = TickCore::new(config, MAX_ROBOTS as u32);
+    ports.status(0, phase::STARTING, 0, core.ids().len());
+
+    let mut run = Lockstep {
+        ports: &ports,
+        core,
+        last_tick: config.last_tick,
+        settings,
+        stop,
+        deferred: Vec::new(),
+        permit: if settings.paced { 0 } else { u64::MAX },
+        log,
+        rows: TickRows::default(),
+        pending: Vec::with_capacity(MAX_ROBOTS),
+        pending_done: 0,
+        rejected: Rejected::default(),
+        hello_pids: Vec::new(),
+        bench: bench.map(|settings| Bench {
+            settings,
+            latency: bus_types::bench::latency_histogram(),
+            started: None,
+            pids: Vec::new(),
+        }),
+    };
+    let outcome = match run.await_hellos() {
+        Ok(()) => run.run_ticks(),
+        Err(halt) => Err(halt),
+    };
+    let tick = run.core.tick();
+    let active = run.core.ids().len();
+    if let Some(b) = &run.bench {
+        let report = b.report(tick + u64::from(outcome.is_ok()));
+        std::fs::write(
+            &b.settings.out,
+            serde_json::to_string_pretty(&report)? + "\n",
+        )
+        .with_context(|| format!("cannot write {}", b.settings.out.display()))?;
+    }
+
+    // Tell the agents, keep the log, report.
+    let frame = MeasurementFrame {
+        tick,
+        t_s: run.core.t(),
+        flags: FRAME_STOP,
+        ..MeasurementFrame::default()
+    };
+    let stop_sent = ports.publish(&frame);
+    // Rows of completed ticks still waiting to be formatted go out before the files close.
+    let pending_written = run.flush_pending();
+    let flushed = run
+        .log
+        .finish()
+        .with_context(|| format!("cannot write {}", log_path.display()))
+        .and(pending_written.map_err(|_| anyhow!("cannot write {}", log_path.display())));
+    let (code, ph, robot) = match &outcome {
+        Ok(()) => (exit::FINISHED, phase::FINISHED, 0),
+        Err(Halt::Stopped) => (exit::STOPPED, phase::STOPPED, 0),
+        Err(Halt::TimedOut { robot }) => (exit::TIMED_OUT, phase::TIMED_OUT, *robot),
+        Err(Halt::Numerical(f)) => (exit::NUMERICAL_FAULT, phase::FAILED, f.robot),
+        Err(Halt::Failed(_)) => (exit::FAILED, phase::FAILED, 0),
+    };
+    let (code, ph) = if flushed.is_err() {
+        (exit::FAILED, phase::FAILED)
+    } else {
+        (code, ph)
+    };
+    match &outcome {
+        Err(Halt::Numerical(f)) if flushed.is_ok() => ports.fault(f, active),
+        _ => ports.status(tick, ph, robot, active),
+    }
+    if let Err(Halt::TimedOut { robot }) = &outcome {
+        eprintln!(
+            "plant: robot {robot} sent no command for tick {tick} within {:?}",
+            settings.tick_timeout
+        );
+    }
+    run.rejected.report();
+    if let Err(Halt::Numerical(f)) = &outcome {
+        eprintln!("plant: error: {f}");
+    }
+    if stop_sent.is_ok() {
+        await_agents_leaving(&ports, Duration::from_secs(2));
+    }
+    flushed?;
+    if let Err(Halt::Failed(e)) = outcome {
+        return Err(e);
+    }
+    Ok(code)
+}
+
+/// What a wait for commands waits for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Awaited {
+    /// Every robot of the start said hello.
+    Hellos,
+    /// Every robot in the run answered the current tick.
+    Commands,
+}
+
+/// The tick core and the ports it is driven through.
+struct Lockstep<'a> {
+    ports: &'a Ports,
+    core: TickCore,
+    last_tick: Option<u64>,
+    settings: Settings,
+    stop: &'a AtomicBool,
+    /// Control messages read mid-tick, applied at the next boundary.
+    deferred: Vec<PlantControl>,
+    permit: u64,
+    log: RunLog<BufWriter<File>>,
+    /// The rows of the tick just finished.
+    rows: TickRows,
+    /// The previous tick's rows, written while the next tick's commands are awaited.
+    pending: Vec<(TrajectoryRow, AdaptationRow, Option<LinkRow>)>,
+    /// How many of `pending` are written.
+    pending_done: usize,
+    /// Commands not acted on.
+    rejected: Rejected,
+    /// Pids of the robots of the start, from their hellos.
+    hello_pids: Vec<u32>,
+    bench: Option<Bench>,
+}
+
+impl Lockstep<'_> {
+    /// Waits until every robot of the configuration said hello (its ports exist, so it will see
+    /// tick 0).
+    fn await_hellos(&mut self) -> Result<(), Halt> {
+        match self.await_commands(Awaited::Hellos, self.settings.startup_timeout) {
+            Err(Halt::TimedOut { .. }) => {
+                let absent: Vec<String> = self
+                    .core
+                    .awaiting_hello()
+                    .iter()
+                    .map(u32::to_string)
+                    .collect();
+                Err(Halt::Failed(anyhow!(
+                    "no hello from robot(s) {} within {:?}",
+                    absent.join(", "),
+                    self.settings.startup_timeout
+                )))
+            }
+            other => {
+                if let Some(b) = &mut self.bench {
+                    b.pids = std::mem::take(&mut self.hello_pids);
+                }
+                other
+            }
+        }
+    }
+
+    fn run_ticks(&mut self) -> Result<(), Halt> {
+        let mut frame = MeasurementFrame::default();
+        loop {
+            // At the tick boundary: control, membership, signals, pacing.
+            self.boundary()?;
+            let k = self.core.tick();
+
+            // 1. Every robot's measurements at t_k, of states that are sane.
+            frame.tick = k;
+            frame.t_s = self.core.t();
+            frame.robots = [RobotMeasurement::default(); MAX_ROBOTS];
+            let measured = self.core.measure()?;
+            frame.active_robots = measured.len() as u32;
+            for m in measured {
+                frame.robots[m.robot as usize] = RobotMeasurement::from_domain(m);
+            }
+            if let Some(b) = &mut self.bench {
+                if k == b.settings.warmup {
+                    b.started = Some((Instant::now(), b.cpu_now()));
+                }
+            }
+            let published = Instant::now();
+            self.ports.publish(&frame)?;
+
+            // 2.-3. happen in the agents; wait for every robot's command of tick k.
+            self.await_commands(Awaited::Commands, self.settings.tick_timeout)?;
+            if let Some(b) = &mut self.bench {
+                if k >= b.settings.warmup {
+                    let ns = published.elapsed().as_nanos() as u64;
+                    b.latency.saturating_record(ns.max(1));
+                }
+            }
+
+            // What is left of the previous tick's rows goes out first; the rows of tick k are
+            // formatted while the next tick's commands are awaited. 4. Integrate.
+            self.flush_pending()?;
+            let more = self.core.finish(&mut self.rows)?;
+            self.pending.extend(
+                self.rows
+                    .iter()
+                    .map(|(row, nn, link)| (*row, *nn, link.copied())),
+            );
+            self.rows.clear();
+            if !more || self.last_tick == Some(k) {
+                self.flush_pending()?;
+                return Ok(());
+            }
+            if self.core.tick().is_multiple_of(128) {
+                self.ports
+                    .status(self.core.tick(), phase::RUNNING, 0, self.core.ids().len());
+            }
+        }
+    }
+
+    /// Everything that happens between two ticks, before tick `k`'s measurements.
+    fn boundary(&mut self) -> Result<(), Halt> {
+        read_control(self.ports, &mut self.deferred)?;
+        if self.stop.load(Ordering::Relaxed) {
+            return Err(Halt::Stopped);
+        }
+        for c in std::mem::take(&mut self.deferred) {
+            self.apply_control(&c);
+        }
+        let k = self.core.tick();
+        let mut changed = false;
+        for change in self.core.boundary(Instant::now()) {
+            let (kind, robot, leader) = match change {
+                Change::Joined { robot, leader } => (event_kind::JOINED, robot, leader),
+                Change::Left { robot } => (event_kind::LEFT, robot, NO_ROBOT),
+                Change::Relinked { robot, leader } => (event_kind::RELINKED, robot, leader),
+                Change::JoinDropped { robot, reason } => {
+                    if reason != DropReason::Cancelled {
+                        eprintln!("plant: dropping the join of robot {robot}: {reason}");
+                    }
+                    (event_kind::JOIN_DROPPED, robot, NO_ROBOT)
+                }
+            };
+            changed |= kind != event_kind::JOIN_DROPPED;
+            self.ports.event(kind, robot, k, leader);
+        }
+        if changed {
+            self.ports
+                .status(k, phase::RUNNING, 0, self.core.ids().len());
+        }
+        if k > self.permit {
+            let ports = self.ports;
+            let stop = self.stop;
+            let (permit, deferred) = (&mut self.permit, &mut self.deferred);
+            ports.control_wait.wait(
+                || -> Result<Option<()>, Halt> {
+                    read_control(ports, deferred)?;
+                    deferred.retain(|c| {
+                        if c.kind == control_kind::RUN_UNTIL {
+                            *permit = c.tick;
+                            false
+                        } else {
+                            true
+                        }
+                    });
+                    Ok((k <= *permit).then_some(()))
+                },
+                || {
+                    if stop.load(Ordering::Relaxed) {
+                        Err(Halt::Stopped)
+                    } else {
+                        Ok(())
+                    }
+                },
+                |e| Halt::Failed(anyhow!("control listener failed: {e}")),
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Applies one control message at the boundary: pacing, or a membership request for the
+    /// core.
+    fn apply_control(&mut self, c: &PlantControl) {
+        let refused = match c.kind {
+            control_kind::RUN_UNTIL => {
+                self.permit = c.tick;
+                Ok(())
+            }
+            control_kind::ADD_ROBOT => self.core.request_join(join_request(c), Instant::now()),
+            control_kind::REMOVE_ROBOT => self
+                .core
+                .request_leave(c.robot, c.reassign != 0)
+                .map(|_| ()),
+            other => {
+                eprintln!("plant: ignoring unknown control message kind {other}");
+                Ok(())
+            }
+        };
+        if let Err(why) = refused {
+            eprintln!("plant: {why}");
+        }
+    }
+
+    /// Writes every pending row.
+    fn flush_pending(&mut self) -> Result<(), Halt> {
+        for (row, nn, link) in &self.pending[self.pending_done..] {
+            self.log
+                .push(row, nn, link.as_ref())
+                .context("cannot write the trajectory log")?;
+        }
+        self.pending.clear();
+        self.pending_done = 0;
+        Ok(())
+    }
+
+    /// Receives commands until `awaited` holds: hellos go to the core's membership, voltages to
+    /// the current tick; the rest is refused and noted. Waits at most `timeout`, formatting a
+    /// pending log row between polls.
+    fn await_commands(&mut self, awaited: Awaited, timeout: Duration) -> Result<(), Halt> {
+        let ports = self.ports;
+        let stop = self.stop;
+        let (core, deferred, rejected) = (&mut self.core, &mut self.deferred, &mut self.rejected);
+        let hello_pids = &mut self.hello_pids;
+        let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
+        let started = Instant::now();
+        let waited = ports.command_wait.wait(
+            || -> Result<Option<()>, Halt> {
+                while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
+                    let c = *s.payload();
+                    if let Err(why) = check_schema(&c) {
+                        rejected.note(&c, why);
+                        continue;
+                    }
+                    match c.kind {
+                        command_kind::VOLTAGES => {
+                            if let Err(why) = core.accept(c.to_domain()) {
+                                rejected.note(&c, why.to_string());
+                            }
+                        }
+                        command_kind::HELLO => {
+                            if c.robot as usize >= MAX_ROBOTS {
+                                rejected.note(
+                                    &c,
+                                    format!(
+                                        "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
+                                        c.robot
+                                    ),
+                                );
+                            } else if core.hello(c.robot) && core.plant().robot(c.robot).is_some() {
+                                hello_pids.push(c.pid);
+                            }
+                        }
+                        other => rejected.note(&c, format!("unknown command kind {other}")),
+                    }
+                }
+                let done_waiting = match awaited {
+                    Awaited::Hellos => core.awaiting_hello().is_empty(),
+                    Awaited::Commands => core.missing() == 0,
+                };
+                if !done_waiting {
+                    // Use the wait: format one row of the previous tick.
+                    if let Some((row, nn, link)) = pending.get(*done) {
+                        log.push(row, nn, link.as_ref())
+                            .context("cannot write the trajectory log")?;
+                        *done += 1;
+                    }
+                }
+                Ok(done_waiting.then_some(()))
+            },
+            || {
+                if stop.load(Ordering::Relaxed) {
+                    return Err(Halt::Stopped);
+                }
+                read_control(ports, deferred)?;
+                if started.elapsed() > timeout {
+                    return Err(Halt::TimedOut { robot: NO_ROBOT });
+                }
+                Ok(())
+            },
+            |e| Halt::Failed(anyhow!("command listener failed: {e}")),
+        );
+        match waited {
+            Err(Halt::TimedOut { .. }) => Err(Halt::TimedOut {
+                robot: self.core.first_missing().unwrap_or(NO_ROBOT),
+            }),
+            other => other,
+        }
+    }
+}
+
+/// The join an ADD_ROBOT control message asks for.
+fn join_request(c: &PlantControl) -> JoinRequest {
+    JoinRequest {
+        robot: c.robot,
+        slot: Slot {
+            leader: c.leader,
+            separation: c.separation_m,
+            bearing: c.bearing_rad,
+        },
+        friction: Friction {
+            mu1: c.friction[0],
+            mu2: c.friction[1],
+            mu3: c.friction[2],
+            mu4: c.friction[3],
+        },
+        pose: (c.has_pose != 0).then_some(Pose {
+            x: c.pose[0],
+            y: c.pose[1],
+            theta: c.pose[2],
+        }),
+    }
+}
+
+/// Why a command must not be acted on, if it must not.
+fn check_schema(c: &Command) -> Result<(), String> {
+    match c.schema {
+        SCHEMA_VERSION => Ok(()),
+        other => Err(format!(
+            "it speaks bus schema v{other}, the plant v{SCHEMA_VERSION} (rebuild every binary together)"
+        )),
+    }
+}
+
+/// Commands the plant refused to act on: each distinct reason of each sender is logged once.
+#[derive(Default)]
+struct Rejected {
+    seen: Vec<(u32, u32, String)>,
+    repeats: u64,
+}
+
+impl Rejected {
+    fn note(&mut self, c: &Command, why: String) {
+        // The reason without its numbers, so that one bad sender is logged once.
+        let kind: String = why.chars().filter(|ch| !ch.is_ascii_digit()).collect();
+        if self
+            .seen
+            .iter()
+            .any(|(r, p, w)| (*r, *p) == (c.robot, c.pid) && *w == kind)
+        {
+            self.repeats += 1;
+            return;
+        }
+        eprintln!(
+            "plant: ignored a command from robot {} (pid {}): {why}",
+            c.robot, c.pid
+        );
+        self.seen.push((c.robot, c.pid, kind));
+    }
+
+    /// Says how many more were ignored.
+    fn report(&self) {
+        if self.repeats > 0 {
+            eprintln!(
+                "plant: ignored {} more such commands (logged once each above)",
+                self.repeats
+            );
+        }
+    }
+}
+
+/// After the stop frame: give the agents time to read it and close their ports.
+fn await_agents_leaving(ports: &Ports, grace: Duration) {
+    let started = Instant::now();
+    while ports.commands.dynamic_config().number_of_publishers() > 0 && started.elapsed() < grace {
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
