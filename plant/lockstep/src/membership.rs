@@ -54,6 +54,12 @@ pub enum Refusal {
         /// The id.
         robot: u32,
     },
+    /// The robot to remove is leaving already.
+    #[error("ignoring the removal of robot {robot}: it is leaving already")]
+    AlreadyLeaving {
+        /// The id.
+        robot: u32,
+    },
     /// The robot to remove leads others, and they would be left without a leader.
     #[error("ignoring the removal of robot {robot}: its followers would have no leader")]
     Orphans {
@@ -235,6 +241,9 @@ impl Membership {
         if plant.robot(robot).is_none() {
             return Err(Refusal::NotActive { robot });
         }
+        if self.leaving.iter().any(|l| l.robot == robot) {
+            return Err(Refusal::AlreadyLeaving { robot });
+        }
         let leads = plant.followers_of(robot).next().is_some();
         if leads && (!reassign || plant.leader_of(robot).is_none()) {
             return Err(Refusal::Orphans { robot });
@@ -334,5 +343,356 @@ impl Membership {
                 (false, _) => self.joins.push(j),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use plant::{PlantConfig, PlantParams, PlantRobotConfig};
+
+    const T0: Duration = Duration::ZERO;
+
+    fn slot(leader: u32) -> Slot {
+        Slot {
+            leader,
+            separation: 2.0,
+            bearing: 120f64.to_radians(),
+        }
+    }
+
+    fn friction() -> Friction {
+        Friction {
+            mu1: 0.1,
+            mu2: 0.2,
+            mu3: 0.3,
+            mu4: 0.4,
+        }
+    }
+
+    /// Robot 0 leads 1, 1 leads 2 (a column), all at rest.
+    fn column() -> Plant {
+        let robot = |id: u32, leader: Option<u32>| PlantRobotConfig {
+            id,
+            pose: Pose {
+                x: -3.0 * id as f64,
+                y: 0.0,
+                theta: 0.25,
+            },
+            friction: friction(),
+            slot: leader.map(slot),
+        };
+        PlantConfig {
+            step: 0.001,
+            last_tick: None,
+            params: PlantParams::default(),
+            robots: vec![robot(0, None), robot(1, Some(0)), robot(2, Some(1))],
+        }
+        .plant()
+    }
+
+    fn join(robot: u32, leader: u32) -> JoinRequest {
+        JoinRequest {
+            robot,
+            slot: slot(leader),
+            friction: friction(),
+            pose: None,
+        }
+    }
+
+    struct Run {
+        plant: Plant,
+        members: Membership,
+        start: Instant,
+    }
+
+    impl Run {
+        fn new() -> Self {
+            let plant = column();
+            let members = Membership::new(&plant, 64);
+            Self {
+                plant,
+                members,
+                start: Instant::now(),
+            }
+        }
+
+        fn boundary(&mut self, k: u64, after: Duration) -> Vec<Change> {
+            self.members
+                .boundary(&mut self.plant, k, self.start + after)
+        }
+
+        fn request_join(&mut self, r: JoinRequest) -> Result<(), Refusal> {
+            self.members.request_join(&self.plant, r, self.start)
+        }
+
+        fn hello(&mut self, robot: u32) -> bool {
+            self.members.hello(&self.plant, robot)
+        }
+
+        fn leave(&mut self, robot: u32, reassign: bool, k: u64) -> Result<Leave, Refusal> {
+            self.members.request_leave(&self.plant, robot, reassign, k)
+        }
+    }
+
+    #[test]
+    fn every_robot_of_the_start_must_say_hello_once() {
+        let mut run = Run::new();
+        assert_eq!(run.members.awaiting_hello(), [0, 1, 2]);
+        assert!(run.hello(1));
+        assert!(!run.hello(1), "a repeated hello is no news");
+        assert_eq!(run.members.awaiting_hello(), [0, 2]);
+        assert!(run.hello(0) && run.hello(2));
+        assert!(run.members.awaiting_hello().is_empty());
+        assert!(!run.hello(2), "an active robot's hello is no news");
+    }
+
+    #[test]
+    fn a_join_is_admitted_at_the_first_boundary_after_its_hello() {
+        let mut run = Run::new();
+        run.request_join(join(3, 2)).unwrap();
+        assert_eq!(run.boundary(10, T0), [], "no hello yet: still pending");
+        assert!(run.plant.robot(3).is_none());
+        assert!(run.hello(3));
+        assert!(!run.hello(3), "repeated until admitted, recorded once");
+        assert_eq!(
+            run.boundary(11, T0),
+            [Change::Joined {
+                robot: 3,
+                leader: 2
+            }]
+        );
+        assert_eq!(run.plant.ids(), [0, 1, 2, 3]);
+        assert_eq!(run.plant.robot(3).unwrap().slot, Some(slot(2)));
+    }
+
+    #[test]
+    fn a_hello_before_the_request_counts() {
+        let mut run = Run::new();
+        assert!(run.hello(5));
+        run.request_join(join(5, 0)).unwrap();
+        assert_eq!(
+            run.boundary(1, T0),
+            [Change::Joined {
+                robot: 5,
+                leader: 0
+            }]
+        );
+    }
+
+    #[test]
+    fn a_joiner_starts_behind_its_slot_with_its_leaders_heading_unless_a_pose_is_given() {
+        let mut run = Run::new();
+        let d = run.plant.params().body.front_offset;
+        let leader = run.plant.robot(2).unwrap().body.state;
+        run.request_join(join(3, 2)).unwrap();
+        let pose = Pose {
+            x: 7.0,
+            y: -1.0,
+            theta: 0.5,
+        };
+        run.request_join(JoinRequest {
+            pose: Some(pose),
+            ..join(4, 0)
+        })
+        .unwrap();
+        run.hello(3);
+        run.hello(4);
+        run.boundary(1, T0);
+        let want = slot_pose(
+            &Pose {
+                x: leader.x,
+                y: leader.y,
+                theta: leader.theta,
+            },
+            2.0,
+            120f64.to_radians(),
+            d,
+            JOIN_BEHIND,
+        );
+        let got = run.plant.robot(3).unwrap().body.state;
+        assert_eq!((got.x, got.y, got.theta), (want.x, want.y, want.theta));
+        assert_eq!((got.v, got.w), (0.0, 0.0), "at rest");
+        let got = run.plant.robot(4).unwrap().body.state;
+        assert_eq!((got.x, got.y, got.theta), (7.0, -1.0, 0.5));
+    }
+
+    #[test]
+    fn a_join_whose_leader_is_gone_is_dropped() {
+        let mut run = Run::new();
+        run.request_join(join(3, 9)).unwrap();
+        run.hello(3);
+        assert_eq!(
+            run.boundary(1, T0),
+            [Change::JoinDropped {
+                robot: 3,
+                reason: DropReason::LeaderGone { leader: 9 }
+            }]
+        );
+        assert!(run.plant.robot(3).is_none());
+    }
+
+    #[test]
+    fn a_join_without_a_hello_is_dropped_after_the_join_timeout_only() {
+        let mut run = Run::new();
+        run.request_join(join(3, 0)).unwrap();
+        assert_eq!(run.boundary(1, JOIN_TIMEOUT), []);
+        assert_eq!(
+            run.boundary(2, JOIN_TIMEOUT + Duration::from_millis(1)),
+            [Change::JoinDropped {
+                robot: 3,
+                reason: DropReason::NoHello
+            }]
+        );
+        assert_eq!(run.boundary(3, JOIN_TIMEOUT * 2), [], "reported once");
+    }
+
+    #[test]
+    fn a_join_of_an_id_in_use_pending_or_too_large_is_refused() {
+        let mut run = Run::new();
+        assert_eq!(
+            run.request_join(join(2, 0)),
+            Err(Refusal::IdTaken { robot: 2 })
+        );
+        run.request_join(join(3, 0)).unwrap();
+        assert_eq!(
+            run.request_join(join(3, 1)),
+            Err(Refusal::IdTaken { robot: 3 })
+        );
+        assert_eq!(
+            run.request_join(join(64, 0)),
+            Err(Refusal::IdTaken { robot: 64 })
+        );
+        assert!(!run.hello(64), "hellos beyond the id limit are not kept");
+    }
+
+    #[test]
+    fn an_id_of_a_dropped_join_can_be_requested_again() {
+        let mut run = Run::new();
+        run.request_join(join(3, 9)).unwrap();
+        run.hello(3);
+        run.boundary(1, T0);
+        run.request_join(join(3, 0)).unwrap();
+        run.hello(3);
+        assert_eq!(
+            run.boundary(2, T0),
+            [Change::Joined {
+                robot: 3,
+                leader: 0
+            }]
+        );
+    }
+
+    #[test]
+    fn a_robot_asked_to_leave_takes_part_in_the_tick_and_is_removed_at_the_next_boundary() {
+        let mut run = Run::new();
+        assert_eq!(run.leave(2, false, 7), Ok(Leave::AtNextBoundary));
+        assert_eq!(run.members.next_leader(&run.plant, 1, 7), 1);
+        assert_eq!(run.boundary(7, T0), []);
+        assert!(run.plant.robot(2).is_some(), "still in tick 7");
+        assert_eq!(run.boundary(8, T0), [Change::Left { robot: 2 }]);
+        assert_eq!(run.plant.ids(), [0, 1]);
+    }
+
+    #[test]
+    fn a_second_removal_of_a_leaving_robot_is_refused() {
+        let mut run = Run::new();
+        run.leave(2, false, 7).unwrap();
+        assert_eq!(
+            run.leave(2, false, 7),
+            Err(Refusal::AlreadyLeaving { robot: 2 })
+        );
+        assert_eq!(run.boundary(8, T0), [Change::Left { robot: 2 }]);
+        assert_eq!(run.leave(2, false, 8), Err(Refusal::NotActive { robot: 2 }));
+    }
+
+    #[test]
+    fn removing_a_pending_join_cancels_it() {
+        let mut run = Run::new();
+        run.request_join(join(3, 0)).unwrap();
+        assert_eq!(run.leave(3, false, 4), Ok(Leave::JoinCancelled));
+        run.hello(3);
+        assert_eq!(
+            run.boundary(4, T0),
+            [Change::JoinDropped {
+                robot: 3,
+                reason: DropReason::Cancelled
+            }]
+        );
+        assert!(run.plant.robot(3).is_none());
+    }
+
+    #[test]
+    fn a_leader_leaves_only_with_reassign_and_a_leader_of_its_own() {
+        let mut run = Run::new();
+        assert_eq!(run.leave(1, false, 3), Err(Refusal::Orphans { robot: 1 }));
+        assert_eq!(run.leave(0, true, 3), Err(Refusal::Orphans { robot: 0 }));
+        assert!(run.plant.robot(0).is_some() && run.plant.robot(1).is_some());
+    }
+
+    #[test]
+    fn a_reassignment_is_announced_one_tick_ahead_and_keeps_the_slot() {
+        let mut run = Run::new();
+        run.leave(1, true, 3).unwrap();
+        assert_eq!(
+            run.members.next_leader(&run.plant, 1, 3),
+            0,
+            "frame 3 tells robot 2 its next leader"
+        );
+        assert_eq!(run.members.next_leader(&run.plant, 1, 2), 1);
+        assert_eq!(run.boundary(3, T0), []);
+        assert_eq!(
+            run.boundary(4, T0),
+            [
+                Change::Relinked {
+                    robot: 2,
+                    leader: 0
+                },
+                Change::Left { robot: 1 }
+            ]
+        );
+        assert_eq!(
+            run.plant.robot(2).unwrap().slot,
+            Some(Slot {
+                leader: 0,
+                ..slot(1)
+            })
+        );
+    }
+
+    #[test]
+    fn a_join_behind_a_robot_that_leaves_at_the_same_boundary_is_dropped() {
+        // The race of a join request and its leader's removal: leaves go first.
+        let mut run = Run::new();
+        run.leave(2, false, 5).unwrap();
+        run.request_join(join(3, 2)).unwrap();
+        run.hello(3);
+        assert_eq!(
+            run.boundary(5, T0),
+            [Change::Joined {
+                robot: 3,
+                leader: 2
+            }],
+            "at boundary 5 robot 2 is still in"
+        );
+        assert_eq!(
+            run.leave(2, false, 5),
+            Err(Refusal::AlreadyLeaving { robot: 2 })
+        );
+        let mut run = Run::new();
+        run.leave(2, false, 5).unwrap();
+        run.boundary(5, T0);
+        run.request_join(join(3, 2)).unwrap();
+        run.hello(3);
+        assert_eq!(
+            run.boundary(6, T0),
+            [
+                Change::Left { robot: 2 },
+                Change::JoinDropped {
+                    robot: 3,
+                    reason: DropReason::LeaderGone { leader: 2 }
+                }
+            ]
+        );
     }
 }

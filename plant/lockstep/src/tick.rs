@@ -265,3 +265,167 @@ impl TickCore {
         Ok(true)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agents::{ControlOutput, Diagnostics};
+    use nalgebra::Vector2;
+    use plant::{Friction, PlantParams, PlantRobotConfig, Pose, Slot};
+
+    fn config(last_tick: Option<u64>) -> PlantConfig {
+        let robot = |id: u32, leader: Option<u32>| PlantRobotConfig {
+            id,
+            pose: Pose {
+                x: -2.0 * id as f64,
+                y: 0.0,
+                theta: 0.0,
+            },
+            friction: Friction {
+                mu1: 0.0,
+                mu2: 0.0,
+                mu3: 0.0,
+                mu4: 0.0,
+            },
+            slot: leader.map(|leader| Slot {
+                leader,
+                separation: 2.0,
+                bearing: std::f64::consts::PI,
+            }),
+        };
+        PlantConfig {
+            step: 0.001,
+            last_tick,
+            params: PlantParams::default(),
+            robots: vec![robot(0, None), robot(2, Some(0))],
+        }
+    }
+
+    fn command(tick: u64, robot: u32, u: f64) -> Command {
+        Command {
+            tick,
+            robot,
+            output: ControlOutput {
+                u: Vector2::new(u, u),
+                diagnostics: Diagnostics::default(),
+            },
+            heard: (robot == 2).then_some(tick),
+        }
+    }
+
+    #[test]
+    fn a_command_is_accepted_once_for_its_own_tick_while_the_tick_is_measured() {
+        let mut core = TickCore::new(&config(None), 64);
+        assert_eq!(
+            core.accept(command(0, 0, 1.0)),
+            Err(Rejection::NotExpected { tick: 0 })
+        );
+        assert_eq!(core.measure().unwrap().len(), 2);
+        assert_eq!(
+            core.accept(command(0, 1, 1.0)),
+            Err(Rejection::NotInSimulation { robot: 1 })
+        );
+        assert_eq!(
+            core.accept(command(3, 0, 1.0)),
+            Err(Rejection::WrongTick { got: 3, current: 0 })
+        );
+        assert_eq!(core.first_missing(), Some(0));
+        core.accept(command(0, 0, 1.0)).unwrap();
+        assert_eq!(
+            core.accept(command(0, 0, 2.0)),
+            Err(Rejection::Duplicate { tick: 0 })
+        );
+        assert_eq!((core.missing(), core.first_missing()), (1, Some(2)));
+        core.accept(command(0, 2, 1.0)).unwrap();
+        assert_eq!(core.missing(), 0);
+    }
+
+    #[test]
+    fn a_tick_logs_every_robot_in_id_order_then_integrates_except_at_the_last_tick() {
+        let mut core = TickCore::new(&config(Some(1)), 64);
+        let mut rows = TickRows::default();
+        for k in 0..2 {
+            let frame = core.measure().unwrap();
+            assert_eq!(frame[1].leader, Some(0));
+            assert!(frame[1].measurement.sensed.is_some());
+            for id in [2, 0] {
+                core.accept(command(k, id, 12.0)).unwrap();
+            }
+            assert_eq!(core.finish(&mut rows).unwrap(), k == 0);
+        }
+        assert_eq!(core.tick(), 1, "the last tick is not integrated");
+        let order: Vec<_> = rows.trajectory.iter().map(|r| (r.tick, r.robot)).collect();
+        assert_eq!(order, [(0, 0), (0, 2), (1, 0), (1, 2)]);
+        assert_eq!(rows.adaptation.len(), 4);
+        let links: Vec<_> = rows
+            .link
+            .iter()
+            .map(|l| (l.tick, l.robot, l.sent))
+            .collect();
+        assert_eq!(links, [(0, 2, Some(0)), (1, 2, Some(1))], "followers only");
+        assert!(rows.trajectory[0].formation.is_none());
+        assert!(rows.trajectory[1].formation.is_some());
+        // Tick 0 at rest, tick 1 after one step with positive voltages.
+        assert_eq!(rows.trajectory[0].state.v, 0.0);
+        assert!(rows.trajectory[2].state.v > 0.0);
+        assert_eq!(rows.trajectory[2].t, 0.001);
+    }
+
+    #[test]
+    fn a_voltage_beyond_its_bound_stops_the_tick_before_any_row() {
+        let mut core = TickCore::new(&config(None), 64);
+        let mut rows = TickRows::default();
+        core.measure().unwrap();
+        core.accept(command(0, 0, 1.0)).unwrap();
+        core.accept(command(0, 2, f64::NAN)).unwrap();
+        let fault = core.finish(&mut rows).unwrap_err();
+        assert_eq!((fault.robot, fault.tick), (2, 0));
+        assert!(rows.is_empty());
+    }
+
+    #[test]
+    fn a_joiner_is_measured_and_awaited_from_its_first_tick() {
+        let mut core = TickCore::new(&config(None), 64);
+        let mut rows = TickRows::default();
+        let now = Instant::now();
+        for id in [0, 2] {
+            core.hello(id);
+        }
+        assert!(core.awaiting_hello().is_empty());
+        core.measure().unwrap();
+        core.accept(command(0, 0, 1.0)).unwrap();
+        core.accept(command(0, 2, 1.0)).unwrap();
+        core.finish(&mut rows).unwrap();
+        core.request_join(
+            crate::JoinRequest {
+                robot: 5,
+                slot: Slot {
+                    leader: 2,
+                    separation: 2.0,
+                    bearing: 2.0,
+                },
+                friction: Friction {
+                    mu1: 0.1,
+                    mu2: 0.1,
+                    mu3: 0.1,
+                    mu4: 0.1,
+                },
+                pose: None,
+            },
+            now,
+        )
+        .unwrap();
+        core.hello(5);
+        assert_eq!(
+            core.boundary(now),
+            [Change::Joined {
+                robot: 5,
+                leader: 2
+            }]
+        );
+        let ids: Vec<u32> = core.measure().unwrap().iter().map(|m| m.robot).collect();
+        assert_eq!(ids, [0, 2, 5]);
+        assert_eq!(core.missing(), 3);
+        assert_eq!(core.first_missing(), Some(0));
+    }
+}
