@@ -25,7 +25,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<u8> {
     match cli.command {
         Command::Simulate(args) => {
-            let outcome = command::simulate::run(&args)?;
+            let outcome = command::simulate::run(&args.config()?)?;
             print!("{}", outcome.summary.table());
             if args.plot {
                 orchestrator::plot::plot_dir(&args.out)?;
@@ -93,7 +93,7 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             Ok(exit_codes::OK)
         }
         Command::Spawn(args) => {
-            let outcome = command::spawn::run(&args)?;
+            let outcome = command::spawn::run(&args.config()?)?;
             if let Some(s) = &outcome.summary {
                 print!("{}", s.table());
                 if args.plot {

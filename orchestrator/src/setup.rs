@@ -5,9 +5,10 @@ use std::path::{Path, PathBuf};
 use scenario::formation::{generate, Shape};
 use scenario::{Scenario, ScenarioError, ScenarioFileError};
 
+use anyhow::Context as _;
+
 /// Default `--spacing` of a generated formation, in m: the paper's `l_d`.
 pub const DEFAULT_SPACING: f64 = 2.0;
-use anyhow::Context as _;
 
 /// Flags that change a scenario, shared by `simulate` and `spawn`.
 #[derive(Clone, Debug, Default, clap::Args)]
@@ -63,6 +64,16 @@ fn parse_probability(s: &str) -> Result<f64, String> {
 #[derive(Debug, thiserror::Error)]
 #[error(transparent)]
 pub struct BadInput(#[from] pub ScenarioFileError);
+
+impl BadInput {
+    /// A bad command-line value, with the message for the user.
+    pub fn flag(message: String) -> Self {
+        BadInput(ScenarioFileError {
+            origin: "command line".into(),
+            problem: ScenarioError::Syntax(message),
+        })
+    }
+}
 
 impl ScenarioFlags {
     /// Loads the scenario and applies the overrides; errors are [`BadInput`].
@@ -177,6 +188,11 @@ impl OutDir {
             true => log.with_link(open(self.link())?)?,
             false => log,
         })
+    }
+
+    /// `DIR/plant.toml`: the plant process's configuration.
+    pub fn plant_config(&self) -> PathBuf {
+        self.dir.join("plant.toml")
     }
 
     /// `DIR/scenario.toml`.

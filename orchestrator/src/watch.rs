@@ -14,12 +14,13 @@ use scenario::scenario::generated_friction;
 use scenario::Scenario;
 
 use crate::children::{describe, ChildProcess, Role};
-use crate::command::spawn::{JoinLink, Launcher, SpawnArgs};
 use crate::command::tool::{DONE, FAILED, REFUSED};
 use crate::exit_codes;
 use crate::interrupt::Interrupts;
+use crate::launcher::{JoinSlot, Launcher};
 use crate::membership::{Membership, State};
 use crate::progress::{Pacing, Progress};
+use crate::run_config::SpawnConfig;
 use crate::simbus::SimBus;
 
 /// How long children get to exit by themselves once told to.
@@ -46,30 +47,30 @@ pub struct Watch<'a> {
     launcher: &'a Launcher,
     interrupts: &'a Interrupts,
     log: &'a Path,
-    tick_timeout: f64,
+    tick_timeout: Duration,
     realtime: Option<f64>,
     membership: Membership,
     status: PlantStatus,
 }
 
 impl<'a> Watch<'a> {
-    /// A watch over the simulation of `scenario` started with `args`.
+    /// A watch over the simulation of `config`, logging into `log`.
     pub fn new(
         bus: &'a mut SimBus,
-        scenario: &'a Scenario,
+        config: &'a SpawnConfig,
         launcher: &'a Launcher,
         interrupts: &'a Interrupts,
         log: &'a Path,
-        args: &SpawnArgs,
     ) -> Self {
+        let scenario = &config.run.scenario;
         Self {
             bus,
             scenario,
             launcher,
             interrupts,
             log,
-            tick_timeout: args.tick_timeout,
-            realtime: args.realtime,
+            tick_timeout: config.tick_timeout,
+            realtime: config.run.realtime,
             membership: Membership::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
             status: PlantStatus::default(),
         }
@@ -266,7 +267,7 @@ impl<'a> Watch<'a> {
             format!(
                 "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; {}",
                 self.status.tick,
-                self.tick_timeout,
+                self.tick_timeout.as_secs_f64(),
                 self.where_log()
             ),
         )
@@ -507,7 +508,7 @@ impl<'a> Watch<'a> {
         agents: &mut Vec<ChildProcess>,
     ) -> anyhow::Result<()> {
         self.bus.add_share(id)?;
-        let join = JoinLink {
+        let join = JoinSlot {
             leader: r.leader,
             separation: r.separation_m,
             bearing_deg: r.bearing_deg,

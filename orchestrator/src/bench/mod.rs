@@ -9,7 +9,7 @@ pub mod uds;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
@@ -19,9 +19,10 @@ use scenario::Scenario;
 use serde::Serialize;
 
 use crate::children::current_cpu;
-use crate::command::spawn::{self, SpawnArgs};
+use crate::command::spawn;
 use crate::reference_run::ReferenceRun;
-use crate::setup::{ScenarioFlags, DEFAULT_SPACING};
+use crate::run_config::{own_bin_dir, BenchOutput, RunConfig, SpawnConfig};
+use crate::setup::DEFAULT_SPACING;
 
 /// Flags of `bench`.
 #[derive(Clone, Debug, clap::Args)]
@@ -219,9 +220,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                     std::fs::create_dir_all(&dir)?;
                     let report = match (transport.as_str(), mode) {
                         ("in-process", _) => in_process(&scenario, args.warmup, &dir)?,
-                        ("iceoryx2", Some(_)) => {
-                            iceoryx2(&scenario_file, &wait_name, args.warmup, &dir)?
-                        }
+                        ("iceoryx2", Some(_)) => iceoryx2(
+                            &scenario,
+                            policy.expect("a transport with a wait"),
+                            args.warmup,
+                            &dir,
+                        )?,
                         ("uds", Some(m)) => {
                             let cpu = match Placement::of(m, n as usize + 1) {
                                 Placement::OneCore => Some(current_cpu()),
@@ -267,31 +271,24 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
 
 /// The iceoryx2 lockstep through the real `spawn` path, timed by the plant.
 fn iceoryx2(
-    scenario_file: &Path,
-    wait: &str,
+    scenario: &Scenario,
+    wait: WaitPolicy,
     warmup: u64,
     dir: &Path,
 ) -> anyhow::Result<BenchReport> {
     let report_file = dir.join("bench.json");
-    let args = SpawnArgs {
-        scenario: ScenarioFlags {
-            scenario: scenario_file.display().to_string(),
-            ..ScenarioFlags::default()
-        },
-        out: dir.to_path_buf(),
-        sim: format!("bench-{}", std::process::id()),
-        wait: wait.parse().map_err(|e: String| anyhow!(e))?,
-        tick_timeout: 10.0,
-        startup_timeout: None,
-        external: Vec::new(),
-        realtime: None,
-        plot: false,
-        bin_dir: None,
-        bench_out: Some(report_file.clone()),
-        warmup,
+    let run = RunConfig::new(scenario.clone(), dir.to_path_buf());
+    let config = SpawnConfig {
+        wait,
+        tick_timeout: Duration::from_secs(10),
+        bench: Some(BenchOutput {
+            report: report_file.clone(),
+            warmup,
+        }),
         quiet: true,
+        ..SpawnConfig::new(run, format!("bench-{}", std::process::id()), own_bin_dir()?)
     };
-    let outcome = spawn::run(&args)?;
+    let outcome = spawn::run(&config)?;
     if outcome.code != crate::exit_codes::OK {
         return Err(anyhow!("the benchmarked run failed: {}", outcome.message));
     }

@@ -9,7 +9,8 @@ use anyhow::Context as _;
 use lockstep::log::TrajectoryRow;
 use scenario::Scenario;
 
-use crate::command::simulate::{self, SimulateArgs};
+use crate::command::simulate;
+use crate::run_config::RunConfig;
 use crate::setup::ScenarioFlags;
 
 /// Flags of `report`.
@@ -149,19 +150,14 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
         let mut changes = Vec::new();
         for (variant, label) in VARIANTS {
             let dir = args.out.join(format!("{reference}-{variant}"));
-            let sim = SimulateArgs {
-                scenario: ScenarioFlags {
-                    scenario: reference.to_string(),
-                    duration: args.duration.map(|d| d.min(base.duration)),
-                    no_nn: variant == "no-nn",
-                    no_load_change: variant == "no-load-change",
-                    ..ScenarioFlags::default()
-                },
-                out: dir.clone(),
-                realtime: None,
-                plot: false,
+            let flags = ScenarioFlags {
+                scenario: reference.to_string(),
+                duration: args.duration.map(|d| d.min(base.duration)),
+                no_nn: variant == "no-nn",
+                no_load_change: variant == "no-load-change",
+                ..ScenarioFlags::default()
             };
-            let outcome = simulate::run(&sim)?;
+            let outcome = simulate::run(&RunConfig::new(flags.resolve()?, dir.clone()))?;
             if outcome.interrupted || interrupts.count() > 0 {
                 return Ok(None);
             }

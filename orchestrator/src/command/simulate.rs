@@ -8,6 +8,7 @@ use crate::progress::{Pacing, Progress};
 use lockstep::TickRows;
 
 use crate::reference_run::{ReferenceRun, RunError};
+use crate::run_config::RunConfig;
 use crate::setup::{OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
 
@@ -28,6 +29,15 @@ pub struct SimulateArgs {
     pub plot: bool,
 }
 
+impl SimulateArgs {
+    /// The run these flags describe, validated.
+    pub fn config(&self) -> Result<RunConfig, crate::setup::BadInput> {
+        let mut run = RunConfig::new(self.scenario.resolve()?, self.out.clone());
+        run.realtime = self.realtime;
+        Ok(run)
+    }
+}
+
 /// A finished (or interrupted) reference run.
 pub struct SimulateOutcome {
     /// The summary of what was logged.
@@ -39,18 +49,18 @@ pub struct SimulateOutcome {
 }
 
 /// Runs the scenario in this process and writes the outputs.
-pub fn run(args: &SimulateArgs) -> anyhow::Result<SimulateOutcome> {
-    let scenario = args.scenario.resolve()?;
-    let out = OutDir::create(&args.out)?;
-    out.write_scenario(&scenario)?;
+pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
+    let scenario = &config.scenario;
+    let out = OutDir::create(&config.out)?;
+    out.write_scenario(scenario)?;
     let path = out.trajectory();
     let mut log = out.run_log(!scenario.link.is_perfect())?;
     let mut summary = SummaryBuilder::default();
-    let mut run = ReferenceRun::new(&scenario);
+    let mut run = ReferenceRun::new(scenario);
     let mut rows = TickRows::default();
     let interrupts = crate::interrupt::Interrupts::start();
     let progress = Progress::new(scenario.last_tick(), scenario.step);
-    let pacing = args.realtime.map(|f| Pacing::new(f, scenario.step));
+    let pacing = config.realtime.map(|f| Pacing::new(f, scenario.step));
     let mut fault = None;
     loop {
         if interrupts.count() > 0 {

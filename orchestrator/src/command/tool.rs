@@ -36,8 +36,8 @@ pub struct AddFollowerArgs {
     #[arg(long, value_name = "X,Y,THETA", value_parser = parse_pose, allow_hyphen_values = true)]
     pub pose: Option<[f64; 3]>,
     /// Seconds to wait for the robot to be in.
-    #[arg(long, value_name = "SECS", default_value_t = 20.0)]
-    pub timeout: f64,
+    #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
+    pub timeout: Duration,
 }
 
 /// Flags of `remove`.
@@ -54,8 +54,8 @@ pub struct RemoveArgs {
     #[arg(long)]
     pub reassign: bool,
     /// Seconds to wait for the robot to be out.
-    #[arg(long, value_name = "SECS", default_value_t = 20.0)]
-    pub timeout: f64,
+    #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
+    pub timeout: Duration,
 }
 
 fn parse_pose(s: &str) -> Result<[f64; 3], String> {
@@ -126,7 +126,7 @@ fn outcome(reply: &Reply) -> (u8, String) {
 }
 
 /// Sends `req` to simulation `sim`'s orchestrator and waits for its answer.
-fn ask(sim: &str, mut req: Request, timeout: f64) -> anyhow::Result<Reply> {
+fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Reply> {
     let names = ServiceNames::new(sim);
     let bus = Bus::new(names.clone(), &names.tool_node(std::process::id()))?;
     let not_running = |e: BusError| {
@@ -151,15 +151,17 @@ fn ask(sim: &str, mut req: Request, timeout: f64) -> anyhow::Result<Reply> {
     tx.send_copy(req)
         .map_err(|e| anyhow!("cannot send the request: {e:?}"))?;
     let start = Instant::now();
-    let limit = Duration::from_secs_f64(timeout.max(0.0));
     loop {
         while let Ok(Some(s)) = rx.receive() {
             if s.payload().nonce == req.nonce {
                 return Ok(*s.payload());
             }
         }
-        if start.elapsed() > limit {
-            anyhow::bail!("simulation `{sim}` did not answer within {timeout} s");
+        if start.elapsed() > timeout {
+            anyhow::bail!(
+                "simulation `{sim}` did not answer within {} s",
+                timeout.as_secs_f64()
+            );
         }
         std::thread::sleep(Duration::from_millis(5));
     }

@@ -1,0 +1,144 @@
+//! The command lines of a co-simulation's processes, and the binaries behind them.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use bus_types::WaitMode;
+
+use crate::run_config::SpawnConfig;
+use crate::setup::OutDir;
+
+/// How a joining follower is placed: leader, separation (m), bearing (deg).
+#[derive(Debug, Clone, Copy)]
+pub struct JoinSlot {
+    /// The leader's id.
+    pub leader: u32,
+    /// Desired separation, in m.
+    pub separation: f64,
+    /// Desired bearing, in degrees.
+    pub bearing_deg: f64,
+}
+
+/// The command lines of the plant and the agents of one simulation.
+#[derive(Debug, Clone)]
+pub struct Launcher {
+    bin_dir: PathBuf,
+    sim: String,
+    scenario: PathBuf,
+    wait: WaitMode,
+    /// The one CPU every process runs on, when the placement says so.
+    pub cpu: Option<usize>,
+}
+
+impl Launcher {
+    /// The launcher of `config`'s processes, which wait in `wait` mode (on `cpu`, if one).
+    pub fn new(config: &SpawnConfig, out: &OutDir, wait: WaitMode, cpu: Option<usize>) -> Self {
+        Self {
+            bin_dir: config.bin_dir.clone(),
+            sim: config.sim.clone(),
+            scenario: out.scenario(),
+            wait,
+            cpu,
+        }
+    }
+
+    /// The plant of `config`, writing its logs into `out`.
+    pub fn plant(&self, config: &SpawnConfig, out: &OutDir) -> Command {
+        let mut c = Command::new(self.bin_dir.join("plant"));
+        c.arg("--sim")
+            .arg(&self.sim)
+            .arg("--config")
+            .arg(out.plant_config())
+            .arg("--log")
+            .arg(out.trajectory())
+            .arg("--wait")
+            .arg(self.wait.to_string())
+            .arg("--tick-timeout")
+            .arg(config.tick_timeout.as_secs_f64().to_string());
+        if let Some(s) = config.plant_startup_timeout() {
+            c.arg("--startup-timeout").arg(s.as_secs_f64().to_string());
+        }
+        if config.run.realtime.is_some() {
+            c.arg("--paced");
+        }
+        if !config.run.scenario.link.is_perfect() {
+            c.arg("--link-log").arg(out.link());
+        }
+        if let Some(b) = &config.bench {
+            c.arg("--bench-out")
+                .arg(&b.report)
+                .arg("--warmup")
+                .arg(b.warmup.to_string());
+        }
+        c
+    }
+
+    /// The agent of robot `id`; a robot not in the scenario joins with `join`.
+    pub fn agent(&self, id: u32, join: Option<JoinSlot>) -> Command {
+        let mut c = Command::new(self.bin_dir.join("agent"));
+        c.arg("--sim")
+            .arg(&self.sim)
+            .arg("--scenario")
+            .arg(&self.scenario)
+            .arg("--robot")
+            .arg(id.to_string())
+            .arg("--wait")
+            .arg(self.wait.to_string());
+        if let Some(j) = join {
+            c.arg("--leader")
+                .arg(j.leader.to_string())
+                .arg("--separation")
+                .arg(j.separation.to_string())
+                .arg("--bearing-deg")
+                .arg(j.bearing_deg.to_string());
+        }
+        c
+    }
+}
+
+/// A command as a user would type it.
+pub fn shell_line(c: &Command) -> String {
+    let mut parts = vec![c.get_program().to_string_lossy().into_owned()];
+    parts.extend(c.get_args().map(|a| a.to_string_lossy().into_owned()));
+    parts.join(" ")
+}
+
+/// Makes sure `plant` and `agent` are in `bin_dir`. Under `cargo run -p orchestrator` (which
+/// builds only this package) missing ones are built with the same cargo and profile first.
+pub fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    let missing: Vec<&str> = ["plant", "agent"]
+        .into_iter()
+        .filter(|b| !bin_dir.join(b).exists())
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    let hint = format!(
+        "{} missing in {}: build the workspace first (cargo build --release), or point --bin-dir at them",
+        missing.join(" and "),
+        bin_dir.display()
+    );
+    // `cargo run` sets CARGO; the profile is the name of the binaries' directory.
+    let Some(cargo) = std::env::var_os("CARGO") else {
+        anyhow::bail!(hint);
+    };
+    let mut cmd = Command::new(cargo);
+    cmd.args(["build", "-p", "plant-process", "-p", "agent-runtime"]);
+    match bin_dir.file_name().and_then(|n| n.to_str()) {
+        Some("release") => {
+            cmd.arg("--release");
+        }
+        Some("debug") => {}
+        Some(profile) => {
+            cmd.args(["--profile", profile]);
+        }
+        None => anyhow::bail!(hint),
+    }
+    eprintln!("orchestrator: {hint}; building them: {}", shell_line(&cmd));
+    let status = cmd.status().context("cannot run cargo")?;
+    if !status.success() || !bin_dir.join("plant").exists() || !bin_dir.join("agent").exists() {
+        anyhow::bail!(hint);
+    }
+    Ok(())
+}
