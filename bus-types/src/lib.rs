@@ -8,11 +8,16 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod codes;
 pub mod messages;
 pub mod names;
 pub mod services;
 pub mod wait;
 
+pub use codes::{
+    AgentExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
+    ReplyStatus, RequestKind, UnknownCode,
+};
 pub use messages::*;
 pub use names::ServiceNames;
 pub use services::{Bus, BusError};

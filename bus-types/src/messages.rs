@@ -2,6 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
+use crate::codes::{CommandKind, ControlKind, EventKind, Phase, RequestKind};
 use crate::MAX_ROBOTS;
 
 /// What the plant measures of one robot at tick `k` (SPEC section 1, Sensors).
@@ -89,12 +90,13 @@ pub struct LinkShare {
     pub theta_rad: f64,
 }
 
-/// Kind of a [`Command`] sample.
+/// Kind of a [`Command`] sample; prefer [`codes::CommandKind`](crate::codes::CommandKind).
 pub mod command_kind {
-    /// The voltages of tick `tick`.
-    pub const VOLTAGES: u32 = 0;
-    /// "I am ready": the agent's ports exist; repeated until the robot is in a frame.
-    pub const HELLO: u32 = 1;
+    use super::CommandKind;
+    /// [`CommandKind::Voltages`].
+    pub const VOLTAGES: u32 = CommandKind::Voltages as u32;
+    /// [`CommandKind::Hello`].
+    pub const HELLO: u32 = CommandKind::Hello as u32;
 }
 
 /// An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics.
@@ -106,7 +108,7 @@ pub struct Command {
     pub tick: u64,
     /// The robot's id.
     pub robot: u32,
-    /// One of [`command_kind`].
+    /// A [`CommandKind`].
     pub kind: u32,
     /// Process id of the agent.
     pub pid: u32,
@@ -135,18 +137,17 @@ pub struct Command {
 /// "No tick" in a tick field.
 pub const NO_TICK: u64 = u64::MAX;
 
-/// Kind of a [`PlantControl`] message.
+/// Kind of a [`PlantControl`] message; prefer [`codes::ControlKind`](crate::codes::ControlKind).
 pub mod control_kind {
-    /// Run every tick up to and including `tick` (`u64::MAX`: no limit); used for pacing.
-    pub const RUN_UNTIL: u32 = 0;
-    /// Stop at the next tick boundary: flush the log, tell the agents, exit.
-    pub const STOP: u32 = 1;
-    /// A follower will join: admit `robot` at the first tick boundary after its hello, with
-    /// `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
-    pub const ADD_ROBOT: u32 = 2;
-    /// `robot` leaves (after the current tick, or, while its join is pending, at once); with
-    /// `reassign` = 1 its followers then follow its own leader at the same separation and bearing.
-    pub const REMOVE_ROBOT: u32 = 3;
+    use super::ControlKind;
+    /// [`ControlKind::RunUntil`].
+    pub const RUN_UNTIL: u32 = ControlKind::RunUntil as u32;
+    /// [`ControlKind::Stop`].
+    pub const STOP: u32 = ControlKind::Stop as u32;
+    /// [`ControlKind::AddRobot`].
+    pub const ADD_ROBOT: u32 = ControlKind::AddRobot as u32;
+    /// [`ControlKind::RemoveRobot`].
+    pub const REMOVE_ROBOT: u32 = ControlKind::RemoveRobot as u32;
 }
 
 /// Orchestrator to plant.
@@ -154,7 +155,7 @@ pub mod control_kind {
 #[repr(C)]
 #[type_name("formation::PlantControl")]
 pub struct PlantControl {
-    /// One of [`control_kind`].
+    /// A [`ControlKind`].
     pub kind: u32,
     /// The robot of ADD_ROBOT / REMOVE_ROBOT.
     pub robot: u32,
@@ -178,16 +179,17 @@ pub struct PlantControl {
     pub _pad: u32,
 }
 
-/// Kind of a [`PlantEvent`].
+/// Kind of a [`PlantEvent`]; prefer [`codes::EventKind`](crate::codes::EventKind).
 pub mod event_kind {
-    /// `robot` is in the simulation from tick `tick` on.
-    pub const JOINED: u32 = 0;
-    /// `robot` left; its last logged tick is `tick - 1`.
-    pub const LEFT: u32 = 1;
-    /// `robot`'s pending join was cancelled before it was admitted.
-    pub const JOIN_DROPPED: u32 = 2;
-    /// `robot` now follows `leader` (a reassignment), from tick `tick` on.
-    pub const RELINKED: u32 = 3;
+    use super::EventKind;
+    /// [`EventKind::Joined`].
+    pub const JOINED: u32 = EventKind::Joined as u32;
+    /// [`EventKind::Left`].
+    pub const LEFT: u32 = EventKind::Left as u32;
+    /// [`EventKind::JoinDropped`].
+    pub const JOIN_DROPPED: u32 = EventKind::JoinDropped as u32;
+    /// [`EventKind::Relinked`].
+    pub const RELINKED: u32 = EventKind::Relinked as u32;
 }
 
 /// Plant to orchestrator: a change of membership, at a tick boundary.
@@ -195,24 +197,25 @@ pub mod event_kind {
 #[repr(C)]
 #[type_name("formation::PlantEvent")]
 pub struct PlantEvent {
-    /// One of [`event_kind`].
+    /// An [`EventKind`].
     pub kind: u32,
     /// The robot.
     pub robot: u32,
     /// The tick boundary.
     pub tick: u64,
-    /// RELINKED: the new leader.
+    /// JOINED: its leader; RELINKED: the new leader; else [`NO_ROBOT`].
     pub leader: u32,
     /// Explicit padding, 0.
     pub _pad: u32,
 }
 
-/// Kind of a [`Request`].
+/// Kind of a [`Request`]; prefer [`codes::RequestKind`](crate::codes::RequestKind).
 pub mod request_kind {
-    /// Start one more follower.
-    pub const ADD_FOLLOWER: u32 = 0;
-    /// Remove a robot.
-    pub const REMOVE: u32 = 1;
+    use super::RequestKind;
+    /// [`RequestKind::AddFollower`].
+    pub const ADD_FOLLOWER: u32 = RequestKind::AddFollower as u32;
+    /// [`RequestKind::Remove`].
+    pub const REMOVE: u32 = RequestKind::Remove as u32;
 }
 
 /// A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
@@ -222,7 +225,7 @@ pub mod request_kind {
 pub struct Request {
     /// Matches the reply to the request.
     pub nonce: u64,
-    /// One of [`request_kind`].
+    /// A [`RequestKind`].
     pub kind: u32,
     /// REMOVE: the robot.
     pub robot: u32,
@@ -254,7 +257,7 @@ pub struct Reply {
     pub nonce: u64,
     /// The tick at which it took effect.
     pub tick: u64,
-    /// 0 done, 1 refused (bad request), 2 failed.
+    /// A [`ReplyStatus`](crate::codes::ReplyStatus).
     pub status: u32,
     /// The robot concerned (the new id for ADD_FOLLOWER).
     pub robot: u32,
@@ -293,21 +296,21 @@ impl Reply {
     }
 }
 
-/// Phase of a [`PlantStatus`].
+/// Phase of a [`PlantStatus`]; prefer [`codes::Phase`](crate::codes::Phase).
 pub mod phase {
-    /// Waiting for every agent's hello.
-    pub const STARTING: u32 = 0;
-    /// Ticking.
-    pub const RUNNING: u32 = 1;
-    /// Every tick done, log flushed.
-    pub const FINISHED: u32 = 2;
-    /// Stopped on request before the end, log flushed.
-    pub const STOPPED: u32 = 3;
-    /// A robot sent no command within the tick timeout; `robot` names it, log flushed.
-    pub const TIMED_OUT: u32 = 4;
-    /// The plant failed otherwise (see its stderr, and `fault_quantity` for a numerical fault),
-    /// log flushed as far as possible.
-    pub const FAILED: u32 = 5;
+    use super::Phase;
+    /// [`Phase::Starting`].
+    pub const STARTING: u32 = Phase::Starting as u32;
+    /// [`Phase::Running`].
+    pub const RUNNING: u32 = Phase::Running as u32;
+    /// [`Phase::Finished`].
+    pub const FINISHED: u32 = Phase::Finished as u32;
+    /// [`Phase::Stopped`].
+    pub const STOPPED: u32 = Phase::Stopped as u32;
+    /// [`Phase::TimedOut`].
+    pub const TIMED_OUT: u32 = Phase::TimedOut as u32;
+    /// [`Phase::Failed`].
+    pub const FAILED: u32 = Phase::Failed as u32;
 }
 
 /// Plant to orchestrator: where the run is.
@@ -317,13 +320,13 @@ pub mod phase {
 pub struct PlantStatus {
     /// The tick being worked on (measurements published, commands awaited or done).
     pub tick: u64,
-    /// One of [`phase`].
+    /// A [`Phase`].
     pub phase: u32,
-    /// For [`phase::TIMED_OUT`], the first robot that did not answer.
+    /// For [`Phase::TimedOut`], the first robot that did not answer.
     pub robot: u32,
     /// Active robots.
     pub active_robots: u32,
-    /// For a numerical fault ([`phase::FAILED`] at tick `tick`, robot `robot`): the quantity's
+    /// For a numerical fault ([`Phase::Failed`] at tick `tick`, robot `robot`): the quantity's
     /// code (`plant::Quantity::code`, 1 to 8); 0 for none.
     pub fault_quantity: u32,
     /// The faulty value.
