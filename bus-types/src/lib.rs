@@ -9,6 +9,7 @@
 
 pub mod bench;
 pub mod codes;
+pub mod layout;
 pub mod messages;
 pub mod names;
 pub mod services;

@@ -1,5 +1,7 @@
 //! Every service and node name of a simulation, built here and nowhere else.
 
+use std::fmt::Display;
+
 /// Prefix of every name of this project on the bus.
 pub const PREFIX: &str = "formation";
 
@@ -54,6 +56,11 @@ impl ServiceNames {
 
     /// Robot `id` to its followers: [`crate::LinkShare`] (pub-sub) and its wake-up (event).
     pub fn share(&self, id: u32) -> String {
+        self.share_of(id)
+    }
+
+    /// [`Self::share`] of any id text (`{id}` gives the pattern).
+    pub(crate) fn share_of(&self, id: impl Display) -> String {
         self.name(&format!("robot/{id}/share"))
     }
 
@@ -84,6 +91,11 @@ impl ServiceNames {
 
     /// Node name of a tool process (`add-follower`, `remove`).
     pub fn tool_node(&self, pid: u32) -> String {
+        self.tool_node_of(pid)
+    }
+
+    /// [`Self::tool_node`] of any pid text.
+    pub(crate) fn tool_node_of(&self, pid: impl Display) -> String {
         self.name(&format!("tool/{pid}"))
     }
 
@@ -99,6 +111,11 @@ impl ServiceNames {
 
     /// Node name of robot `id`'s agent.
     pub fn agent_node(&self, id: u32) -> String {
+        self.agent_node_of(id)
+    }
+
+    /// [`Self::agent_node`] of any id text.
+    pub(crate) fn agent_node_of(&self, id: impl Display) -> String {
         self.name(&format!("robot/{id}"))
     }
 }

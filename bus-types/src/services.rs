@@ -86,12 +86,90 @@ pub struct Bus {
     pub names: ServiceNames,
 }
 
-/// Limits of a pub-sub service.
-#[derive(Debug, Clone, Copy)]
-struct Qos {
-    publishers: usize,
-    subscribers: usize,
-    buffer: usize,
+/// Limits of a pub-sub service, as its creator (the orchestrator) fixes them. Every pub-sub
+/// service also has `max_nodes` = [`MAX_NODES`], [`MAX_BORROWED_SAMPLES`], [`HISTORY_SIZE`] and
+/// [`SAFE_OVERFLOW`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Qos {
+    /// Most publisher ports at once (`max_publishers`).
+    pub publishers: usize,
+    /// Most subscriber ports at once (`max_subscribers`).
+    pub subscribers: usize,
+    /// Samples a subscriber's queue holds per publisher (`subscriber_max_buffer_size`).
+    pub buffer: usize,
+}
+
+impl Qos {
+    /// [`MeasurementFrame`]s, plant to agents.
+    pub const MEASUREMENTS: Qos = Qos {
+        publishers: 2,
+        subscribers: MAX_NODES,
+        buffer: 2,
+    };
+    /// [`Command`]s, agents to plant.
+    pub const COMMANDS: Qos = Qos {
+        publishers: MAX_NODES,
+        subscribers: 2,
+        buffer: 4,
+    };
+    /// [`LinkShare`]s of one robot to its followers.
+    pub const SHARE: Qos = Qos {
+        publishers: 2,
+        subscribers: MAX_NODES,
+        buffer: 2,
+    };
+    /// [`PlantControl`], orchestrator to plant.
+    pub const CONTROL: Qos = Qos {
+        publishers: 4,
+        subscribers: 2,
+        buffer: 16,
+    };
+    /// [`PlantEvent`]s, plant to orchestrator.
+    pub const EVENTS: Qos = Qos {
+        publishers: 2,
+        subscribers: 4,
+        buffer: 64,
+    };
+    /// [`Request`]s, tools to orchestrator.
+    pub const REQUESTS: Qos = Qos {
+        publishers: 8,
+        subscribers: 2,
+        buffer: 8,
+    };
+    /// [`Reply`]s, orchestrator to tools.
+    pub const REPLIES: Qos = Qos {
+        publishers: 2,
+        subscribers: 8,
+        buffer: 8,
+    };
+    /// [`PlantStatus`], plant to orchestrator.
+    pub const STATUS: Qos = Qos {
+        publishers: 2,
+        subscribers: 8,
+        buffer: 4,
+    };
+}
+
+/// Samples one subscriber may hold at once (`subscriber_max_borrowed_samples`), on every pub-sub
+/// service.
+pub const MAX_BORROWED_SAMPLES: usize = 2;
+
+/// Samples a new subscriber receives from before it connected (`history_size`): none, on every
+/// pub-sub service.
+pub const HISTORY_SIZE: usize = 0;
+
+/// Whether a full subscriber queue drops its oldest sample to take a new one
+/// (`enable_safe_overflow`), on every pub-sub service.
+pub const SAFE_OVERFLOW: bool = true;
+
+/// Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also
+/// its `max_nodes`).
+pub const EVENT_PORTS: usize = MAX_NODES;
+
+/// The value of the attribute [`SCHEMA_KEY`] on every pub-sub service: [`SCHEMA_VERSION`] in
+/// decimal.
+pub fn schema_value() -> String {
+    SCHEMA_VERSION.to_string()
 }
 
 impl Bus {
@@ -125,8 +203,7 @@ impl Bus {
     }
 
     fn schema_value() -> AttributeValue {
-        SCHEMA_VERSION
-            .to_string()
+        schema_value()
             .as_str()
             .try_into()
             .expect("a number is a valid attribute value")
@@ -159,9 +236,9 @@ impl Bus {
                     .max_subscribers(qos.subscribers)
                     .max_nodes(MAX_NODES)
                     .subscriber_max_buffer_size(qos.buffer)
-                    .subscriber_max_borrowed_samples(2)
-                    .history_size(0)
-                    .enable_safe_overflow(true)
+                    .subscriber_max_borrowed_samples(MAX_BORROWED_SAMPLES)
+                    .history_size(HISTORY_SIZE)
+                    .enable_safe_overflow(SAFE_OVERFLOW)
                     .create_with_attributes(&attrs)
                     .map_err(|e| match e {
                         PublishSubscribeCreateError::AlreadyExists => {
@@ -203,9 +280,9 @@ impl Bus {
         };
         match access {
             Access::Create => builder
-                .max_notifiers(MAX_NODES)
-                .max_listeners(MAX_NODES)
-                .max_nodes(MAX_NODES)
+                .max_notifiers(EVENT_PORTS)
+                .max_listeners(EVENT_PORTS)
+                .max_nodes(EVENT_PORTS)
                 .create()
                 .map_err(|e| match e {
                     EventCreateError::AlreadyExists => BusError::AlreadyExists(name.to_string()),
@@ -220,12 +297,7 @@ impl Bus {
 
     /// [`MeasurementFrame`]s, plant to agents.
     pub fn measurements(&self, access: Access) -> Result<PubSub<MeasurementFrame>, BusError> {
-        let qos = Qos {
-            publishers: 2,
-            subscribers: MAX_NODES,
-            buffer: 2,
-        };
-        self.pubsub(&self.names.measurements(), qos, access)
+        self.pubsub(&self.names.measurements(), Qos::MEASUREMENTS, access)
     }
 
     /// Wake-up of the agents after a frame.
@@ -235,12 +307,7 @@ impl Bus {
 
     /// [`Command`]s, agents to plant.
     pub fn commands(&self, access: Access) -> Result<PubSub<Command>, BusError> {
-        let qos = Qos {
-            publishers: MAX_NODES,
-            subscribers: 2,
-            buffer: 4,
-        };
-        self.pubsub(&self.names.commands(), qos, access)
+        self.pubsub(&self.names.commands(), Qos::COMMANDS, access)
     }
 
     /// Wake-up of the plant after a command.
@@ -250,12 +317,7 @@ impl Bus {
 
     /// [`LinkShare`]s of robot `id` to its followers.
     pub fn share(&self, id: u32, access: Access) -> Result<PubSub<LinkShare>, BusError> {
-        let qos = Qos {
-            publishers: 2,
-            subscribers: MAX_NODES,
-            buffer: 2,
-        };
-        self.pubsub(&self.names.share(id), qos, access)
+        self.pubsub(&self.names.share(id), Qos::SHARE, access)
     }
 
     /// Wake-up of robot `id`'s followers after its share.
@@ -265,12 +327,7 @@ impl Bus {
 
     /// [`PlantControl`], orchestrator to plant.
     pub fn control(&self, access: Access) -> Result<PubSub<PlantControl>, BusError> {
-        let qos = Qos {
-            publishers: 4,
-            subscribers: 2,
-            buffer: 16,
-        };
-        self.pubsub(&self.names.control(), qos, access)
+        self.pubsub(&self.names.control(), Qos::CONTROL, access)
     }
 
     /// Wake-up of the plant after a control message.
@@ -280,42 +337,22 @@ impl Bus {
 
     /// [`PlantEvent`]s, plant to orchestrator.
     pub fn events(&self, access: Access) -> Result<PubSub<PlantEvent>, BusError> {
-        let qos = Qos {
-            publishers: 2,
-            subscribers: 4,
-            buffer: 64,
-        };
-        self.pubsub(&self.names.events(), qos, access)
+        self.pubsub(&self.names.events(), Qos::EVENTS, access)
     }
 
     /// [`Request`]s, tools to orchestrator.
     pub fn requests(&self, access: Access) -> Result<PubSub<Request>, BusError> {
-        let qos = Qos {
-            publishers: 8,
-            subscribers: 2,
-            buffer: 8,
-        };
-        self.pubsub(&self.names.requests(), qos, access)
+        self.pubsub(&self.names.requests(), Qos::REQUESTS, access)
     }
 
     /// [`Reply`]s, orchestrator to tools.
     pub fn replies(&self, access: Access) -> Result<PubSub<Reply>, BusError> {
-        let qos = Qos {
-            publishers: 2,
-            subscribers: 8,
-            buffer: 8,
-        };
-        self.pubsub(&self.names.replies(), qos, access)
+        self.pubsub(&self.names.replies(), Qos::REPLIES, access)
     }
 
     /// [`PlantStatus`], plant to orchestrator.
     pub fn status(&self, access: Access) -> Result<PubSub<PlantStatus>, BusError> {
-        let qos = Qos {
-            publishers: 2,
-            subscribers: 8,
-            buffer: 4,
-        };
-        self.pubsub(&self.names.status(), qos, access)
+        self.pubsub(&self.names.status(), Qos::STATUS, access)
     }
 }
 
@@ -358,5 +395,132 @@ mod tests {
             bus.status(Access::Open),
             Err(BusError::DoesNotExist(_))
         ));
+    }
+
+    /// What `crate::layout` (and so docs/protocol.md) says of each service is what iceoryx2
+    /// records when the services are created: limits, payload type, user header, attributes, and
+    /// which names also have an event service.
+    #[test]
+    fn the_services_are_created_as_the_layout_describes_them() {
+        use crate::layout;
+        let sim = format!("layout-test-{}", std::process::id());
+        let names = ServiceNames::new(&sim);
+        let bus = Bus::new(names.clone(), "formation/layout-test").unwrap();
+        let robot = 3;
+        let key = Bus::schema_key();
+        for s in layout::services() {
+            let name = s
+                .name
+                .replace("{sim}", &sim)
+                .replace("{id}", &robot.to_string());
+            fn parts<T: Debug + ZeroCopySend>(
+                f: PubSub<T>,
+                event: Option<Event>,
+            ) -> (
+                iceoryx2::service::static_config::publish_subscribe::StaticConfig,
+                iceoryx2::service::attribute::AttributeSet,
+                Option<Event>,
+            ) {
+                (*f.static_config(), f.attributes().clone(), event)
+            }
+            let create = Access::Create;
+            let (config, attributes, event) = match s.method {
+                "measurements" => parts(
+                    bus.measurements(create).unwrap(),
+                    Some(bus.measurements_event(create).unwrap()),
+                ),
+                "commands" => parts(
+                    bus.commands(create).unwrap(),
+                    Some(bus.commands_event(create).unwrap()),
+                ),
+                "share" => parts(
+                    bus.share(robot, create).unwrap(),
+                    Some(bus.share_event(robot, create).unwrap()),
+                ),
+                "control" => parts(
+                    bus.control(create).unwrap(),
+                    Some(bus.control_event(create).unwrap()),
+                ),
+                "status" => parts(bus.status(create).unwrap(), None),
+                "events" => parts(bus.events(create).unwrap(), None),
+                "requests" => parts(bus.requests(create).unwrap(), None),
+                "replies" => parts(bus.replies(create).unwrap(), None),
+                other => panic!("layout names a service `{other}` that this test cannot create"),
+            };
+            let limits = (
+                config.max_publishers(),
+                config.max_subscribers(),
+                config.subscriber_max_buffer_size(),
+                config.subscriber_max_borrowed_samples(),
+                config.history_size(),
+                config.has_safe_overflow(),
+                config.max_nodes(),
+            );
+            let want = (
+                s.qos.publishers,
+                s.qos.subscribers,
+                s.qos.buffer,
+                MAX_BORROWED_SAMPLES,
+                HISTORY_SIZE,
+                SAFE_OVERFLOW,
+                MAX_NODES,
+            );
+            assert_eq!(limits, want, "limits of {name}");
+            let types = config.message_type_details();
+            let payload = (
+                types.payload.type_name().to_string(),
+                types.payload.size(),
+                types.payload.alignment(),
+            );
+            let p = &s.payload;
+            assert_eq!(
+                payload,
+                (p.type_name.to_string(), p.size, p.align),
+                "payload of {name}"
+            );
+            let header = &types.user_header;
+            assert_eq!(
+                (
+                    header.type_name().to_string(),
+                    header.size(),
+                    header.alignment()
+                ),
+                ("()".to_string(), 0, 1),
+                "user header of {name}"
+            );
+            assert_eq!(attributes.number_of_attributes(), 1, "attributes of {name}");
+            assert_eq!(
+                attributes.key_value(&key, 0).map(|v| v.to_string()),
+                Some(schema_value()),
+                "schema attribute of {name}"
+            );
+            assert_eq!(name, pubsub_name(&names, s.method, robot));
+            assert_eq!(event.is_some(), s.event, "event service of {name}");
+            if let Some(e) = event {
+                let c = e.static_config();
+                let limits = (c.max_notifiers(), c.max_listeners(), c.max_nodes());
+                assert_eq!(
+                    limits,
+                    (EVENT_PORTS, EVENT_PORTS, EVENT_PORTS),
+                    "event {name}"
+                );
+                assert_eq!(e.attributes().number_of_attributes(), 0, "event {name}");
+                assert_eq!(e.name().as_str(), name, "event {name}");
+            }
+        }
+    }
+
+    fn pubsub_name(names: &ServiceNames, method: &str, robot: u32) -> String {
+        match method {
+            "measurements" => names.measurements(),
+            "commands" => names.commands(),
+            "share" => names.share(robot),
+            "control" => names.control(),
+            "status" => names.status(),
+            "events" => names.events(),
+            "requests" => names.requests(),
+            "replies" => names.replies(),
+            other => panic!("no service method `{other}`"),
+        }
     }
 }
