@@ -155,7 +155,8 @@ bus_code!(CommandKind, "command kind", [Voltages, Hello]);
 pub enum ControlKind {
     /// Run every tick up to and including `tick` (`u64::MAX`: no limit); used for pacing.
     RunUntil = 0,
-    /// Stop at the next tick boundary: flush the log, tell the agents, exit.
+    /// Stop: at the next tick boundary, or at once while the plant waits for commands (the tick
+    /// in progress is then not logged); flush the log, tell the agents, exit.
     Stop = 1,
     /// A follower will join: admit `robot` at the first tick boundary after its hello, with
     /// `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.

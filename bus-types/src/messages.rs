@@ -10,7 +10,8 @@ use crate::MAX_ROBOTS;
 #[repr(C)]
 #[type_name("formation::RobotMeasurement")]
 pub struct RobotMeasurement {
-    /// 1 if the robot is in the simulation at this tick, 0 for an empty slot.
+    /// 1 if the robot is in the simulation at this tick, 0 for an empty slot (all of whose
+    /// fields are 0).
     pub active: u32,
     /// 1 if `separation_m` and `bearing_rad` hold the sensing of a leader, else 0.
     pub has_leader: u32,
