@@ -1,0 +1,559 @@
+/* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
+ * bus schema v2, for agents and tools written in C. docs/protocol.md says how they are used.
+ *
+ * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
+ *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
+ * Do not edit: edit those and regenerate. */
+#pragma once
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* ---- Constants ---- */
+
+/* Version of the message layouts; bump it with any change to `messages`. */
+#define FORMATION_SCHEMA_VERSION UINT32_C(2)
+/* Attribute key holding `SCHEMA_VERSION`. */
+#define FORMATION_SCHEMA_KEY "formation.schema"
+/* Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
+ * from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
+ */
+#define FORMATION_MAX_ROBOTS 64
+/* Processes that may open one service: every agent, the plant, the orchestrator, and a few
+ * short-lived tools (`add-follower`, `remove`, monitors).
+ */
+#define FORMATION_MAX_NODES 72
+/* Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
+ * `max_nodes`).
+ */
+#define FORMATION_EVENT_PORTS 72
+/* "No robot" in a robot-id field. */
+#define FORMATION_NO_ROBOT UINT32_C(4294967295)
+/* "No tick" in a tick field. */
+#define FORMATION_NO_TICK UINT64_C(18446744073709551615)
+/* Flag of `MeasurementFrame::flags`: the run is over; agents exit. */
+#define FORMATION_FRAME_STOP UINT32_C(1)
+/* Longest `Reply` message, in bytes. */
+#define FORMATION_REPLY_TEXT 240
+/* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
+#define FORMATION_SCHEMA_VALUE "2"
+
+/* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
+ * (or a pid) ---- */
+
+/* Plant to agents: `MeasurementFrame` (pub-sub) and its wake-up (event). */
+#define FORMATION_SERVICE_MEASUREMENTS "formation/%s/measurements"
+/* Agents to plant: `Command` (pub-sub) and its wake-up (event). */
+#define FORMATION_SERVICE_COMMANDS "formation/%s/commands"
+/* Robot `id` to its followers: `LinkShare` (pub-sub) and its wake-up (event). */
+#define FORMATION_SERVICE_SHARE "formation/%s/robot/%u/share"
+/* Orchestrator to plant: `PlantControl` (pub-sub) and its wake-up (event). */
+#define FORMATION_SERVICE_CONTROL "formation/%s/control"
+/* Plant to orchestrator: `PlantStatus` (pub-sub). */
+#define FORMATION_SERVICE_STATUS "formation/%s/status"
+/* Plant to orchestrator: `PlantEvent` (pub-sub). */
+#define FORMATION_SERVICE_EVENTS "formation/%s/events"
+/* Tools to orchestrator: `Request` (pub-sub). */
+#define FORMATION_SERVICE_REQUESTS "formation/%s/requests"
+/* Orchestrator to tools: `Reply` (pub-sub). */
+#define FORMATION_SERVICE_REPLIES "formation/%s/replies"
+/* Node name of the orchestrator. */
+#define FORMATION_NODE_ORCHESTRATOR "formation/%s/orchestrator"
+/* Node name of the plant. */
+#define FORMATION_NODE_PLANT "formation/%s/plant"
+/* Node name of robot `id`'s agent. */
+#define FORMATION_NODE_AGENT "formation/%s/robot/%u"
+/* Node name of a tool process (`add-follower`, `remove`). */
+#define FORMATION_NODE_TOOL "formation/%s/tool/%u"
+
+/* ---- Codes ---- */
+
+/* CommandKind: Kind of a `Command` sample (field `kind`). */
+/* The voltages of tick `tick`: the agent's answer to that tick's frame. */
+#define FORMATION_COMMAND_KIND_VOLTAGES UINT32_C(0)
+/* "I am ready": the agent's ports exist. Repeated every 50 ms until the robot is active in a frame;
+ * only `robot`, `pid` and `schema` are read.
+ */
+#define FORMATION_COMMAND_KIND_HELLO UINT32_C(1)
+
+/* ControlKind: Kind of a `PlantControl` message (field `kind`). */
+/* Run every tick up to and including `tick` (`u64::MAX`: no limit); used for pacing. */
+#define FORMATION_CONTROL_KIND_RUN_UNTIL UINT32_C(0)
+/* Stop: at the next tick boundary, or at once while the plant waits for commands (the tick in
+ * progress is then not logged); flush the log, tell the agents, exit.
+ */
+#define FORMATION_CONTROL_KIND_STOP UINT32_C(1)
+/* A follower will join: admit `robot` at the first tick boundary after its hello, with `leader`,
+ * `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+ */
+#define FORMATION_CONTROL_KIND_ADD_ROBOT UINT32_C(2)
+/* `robot` leaves (after the current tick, or, while its join is pending, at once); with `reassign`
+ * = 1 its followers then follow its own leader at the same separation and bearing.
+ */
+#define FORMATION_CONTROL_KIND_REMOVE_ROBOT UINT32_C(3)
+
+/* EventKind: Kind of a `PlantEvent` (field `kind`). */
+/* `robot` is in the simulation from tick `tick` on, following `leader`. */
+#define FORMATION_EVENT_KIND_JOINED UINT32_C(0)
+/* `robot` left; its last logged tick is `tick - 1`. */
+#define FORMATION_EVENT_KIND_LEFT UINT32_C(1)
+/* `robot`'s pending join was cancelled before it was admitted. */
+#define FORMATION_EVENT_KIND_JOIN_DROPPED UINT32_C(2)
+/* `robot` now follows `leader` (a reassignment), from tick `tick` on. */
+#define FORMATION_EVENT_KIND_RELINKED UINT32_C(3)
+
+/* RequestKind: Kind of a `Request` (field `kind`). */
+/* Start one more follower (`orchestrator add-follower`). */
+#define FORMATION_REQUEST_KIND_ADD_FOLLOWER UINT32_C(0)
+/* Remove a robot (`orchestrator remove`). */
+#define FORMATION_REQUEST_KIND_REMOVE UINT32_C(1)
+
+/* Phase: Phase of a `PlantStatus` (field `phase`). */
+/* Waiting for every agent's hello. */
+#define FORMATION_PHASE_STARTING UINT32_C(0)
+/* Ticking. */
+#define FORMATION_PHASE_RUNNING UINT32_C(1)
+/* Every tick done, log flushed. */
+#define FORMATION_PHASE_FINISHED UINT32_C(2)
+/* Stopped on request before the end, log flushed. */
+#define FORMATION_PHASE_STOPPED UINT32_C(3)
+/* A robot sent no command within the tick timeout; `robot` names it, log flushed. */
+#define FORMATION_PHASE_TIMED_OUT UINT32_C(4)
+/* The plant failed otherwise (see its stderr, and `fault_quantity` for a numerical fault), log
+ * flushed as far as possible.
+ */
+#define FORMATION_PHASE_FAILED UINT32_C(5)
+
+/* ReplyStatus: Status of a `Reply` (field `status`). */
+/* Done: the robot joined or left at tick `tick`. */
+#define FORMATION_REPLY_STATUS_DONE UINT32_C(0)
+/* Refused: a bad request (unknown leader or robot, bad numbers, no id left); nothing changed. */
+#define FORMATION_REPLY_STATUS_REFUSED UINT32_C(1)
+/* Tried and failed (the agent did not start or was not admitted, the run ended). */
+#define FORMATION_REPLY_STATUS_FAILED UINT32_C(2)
+
+/* PlantExit: Exit code of the `plant` process. */
+/* Every tick done, log flushed. */
+#define FORMATION_PLANT_EXIT_FINISHED 0
+/* A failure (see stderr): a bus or IO error, no hello within the startup timeout. */
+#define FORMATION_PLANT_EXIT_FAILED 1
+/* The command line was refused (clap's usage error); the plant did not start. */
+#define FORMATION_PLANT_EXIT_USAGE 2
+/* Stopped on request (orchestrator, SIGINT or SIGTERM), log flushed. */
+#define FORMATION_PLANT_EXIT_STOPPED 3
+/* A robot sent no command within the tick timeout, log flushed. */
+#define FORMATION_PLANT_EXIT_TIMED_OUT 4
+/* A robot's state or command went non-finite or out of its sanity bounds, log flushed. */
+#define FORMATION_PLANT_EXIT_NUMERICAL_FAULT 5
+
+/* AgentExit: Exit code of an `agent` process. */
+/* The run ended normally: the plant's stop frame, the robot's removal, SIGINT or SIGTERM. */
+#define FORMATION_AGENT_EXIT_OK 0
+/* A failure (see stderr): a bus error, the plant gone, a controller error. */
+#define FORMATION_AGENT_EXIT_FAILED 1
+/* Bad input: the scenario cannot be loaded, the robot id is not in it (and no `--leader`), or the
+ * command line was refused.
+ */
+#define FORMATION_AGENT_EXIT_BAD_INPUT 2
+
+/* OrchestratorExit: Exit code of the `orchestrator`. */
+/* The run finished and every output was written. */
+#define FORMATION_ORCHESTRATOR_EXIT_OK 0
+/* The run failed: a child process died or stopped answering, or an output could not be written. */
+#define FORMATION_ORCHESTRATOR_EXIT_RUN_FAILED 1
+/* Bad input: a malformed or invalid scenario, or bad command-line flags. */
+#define FORMATION_ORCHESTRATOR_EXIT_BAD_INPUT 2
+/* Another orchestrator is already running a simulation of the same `--sim` name. */
+#define FORMATION_ORCHESTRATOR_EXIT_SIM_NAME_IN_USE 3
+/* Stopped by Ctrl-C (SIGINT) or SIGTERM; the partial log was kept. */
+#define FORMATION_ORCHESTRATOR_EXIT_INTERRUPTED 130
+
+/* ---- Payloads ---- */
+
+/* What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type name
+ * "formation::RobotMeasurement", 72 bytes, alignment 8.
+ */
+#define FORMATION_ROBOT_MEASUREMENT_TYPE_NAME "formation::RobotMeasurement"
+typedef struct FormationRobotMeasurement {
+    /* 1 if the robot is in the simulation at this tick, 0 for an empty slot (all of whose fields
+     * are 0).
+     */
+    uint32_t active;
+    /* 1 if `separation_m` and `bearing_rad` hold the sensing of a leader, else 0. */
+    uint32_t has_leader;
+    /* The leader sensed at this tick (`NO_ROBOT` for none). */
+    uint32_t leader;
+    /* The leader from the next tick on: differs from `leader` one tick before a reassignment, so
+     * that the follower can subscribe to its new leader's share in time.
+     */
+    uint32_t next_leader;
+    /* Axle midpoint `x`, in m. */
+    double x_m;
+    /* Axle midpoint `y`, in m. */
+    double y_m;
+    /* Heading `theta` (unwrapped), in rad. */
+    double theta_rad;
+    /* Linear velocity `v`, in m/s. */
+    double v_mps;
+    /* Angular velocity `w`, in rad/s. */
+    double w_radps;
+    /* Separation `l_ij` to the leader, in m. */
+    double separation_m;
+    /* Bearing `psi_ij` in the leader's frame, in rad. */
+    double bearing_rad;
+} FormationRobotMeasurement;
+_Static_assert(sizeof(FormationRobotMeasurement) == 72, "FormationRobotMeasurement: size");
+_Static_assert(_Alignof(FormationRobotMeasurement) == 8, "FormationRobotMeasurement: alignment");
+_Static_assert(offsetof(FormationRobotMeasurement, active) == 0, "FormationRobotMeasurement.active: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->active) == 4, "FormationRobotMeasurement.active: size");
+_Static_assert(offsetof(FormationRobotMeasurement, has_leader) == 4, "FormationRobotMeasurement.has_leader: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->has_leader) == 4, "FormationRobotMeasurement.has_leader: size");
+_Static_assert(offsetof(FormationRobotMeasurement, leader) == 8, "FormationRobotMeasurement.leader: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->leader) == 4, "FormationRobotMeasurement.leader: size");
+_Static_assert(offsetof(FormationRobotMeasurement, next_leader) == 12, "FormationRobotMeasurement.next_leader: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->next_leader) == 4, "FormationRobotMeasurement.next_leader: size");
+_Static_assert(offsetof(FormationRobotMeasurement, x_m) == 16, "FormationRobotMeasurement.x_m: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->x_m) == 8, "FormationRobotMeasurement.x_m: size");
+_Static_assert(offsetof(FormationRobotMeasurement, y_m) == 24, "FormationRobotMeasurement.y_m: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->y_m) == 8, "FormationRobotMeasurement.y_m: size");
+_Static_assert(offsetof(FormationRobotMeasurement, theta_rad) == 32, "FormationRobotMeasurement.theta_rad: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->theta_rad) == 8, "FormationRobotMeasurement.theta_rad: size");
+_Static_assert(offsetof(FormationRobotMeasurement, v_mps) == 40, "FormationRobotMeasurement.v_mps: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->v_mps) == 8, "FormationRobotMeasurement.v_mps: size");
+_Static_assert(offsetof(FormationRobotMeasurement, w_radps) == 48, "FormationRobotMeasurement.w_radps: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->w_radps) == 8, "FormationRobotMeasurement.w_radps: size");
+_Static_assert(offsetof(FormationRobotMeasurement, separation_m) == 56, "FormationRobotMeasurement.separation_m: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->separation_m) == 8, "FormationRobotMeasurement.separation_m: size");
+_Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 64, "FormationRobotMeasurement.bearing_rad: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->bearing_rad) == 8, "FormationRobotMeasurement.bearing_rad: size");
+
+/* One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
+ * iceoryx2 type name "formation::MeasurementFrame", 4632 bytes, alignment 8.
+ */
+#define FORMATION_MEASUREMENT_FRAME_TYPE_NAME "formation::MeasurementFrame"
+typedef struct FormationMeasurementFrame {
+    /* Tick `k`. */
+    uint64_t tick;
+    /* `t_k = k h`, in s. */
+    double t_s;
+    /* `FRAME_STOP` or 0. */
+    uint32_t flags;
+    /* Number of active robots. */
+    uint32_t active_robots;
+    /* One slot per robot id. */
+    FormationRobotMeasurement robots[FORMATION_MAX_ROBOTS];
+} FormationMeasurementFrame;
+_Static_assert(sizeof(FormationMeasurementFrame) == 4632, "FormationMeasurementFrame: size");
+_Static_assert(_Alignof(FormationMeasurementFrame) == 8, "FormationMeasurementFrame: alignment");
+_Static_assert(offsetof(FormationMeasurementFrame, tick) == 0, "FormationMeasurementFrame.tick: offset");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->tick) == 8, "FormationMeasurementFrame.tick: size");
+_Static_assert(offsetof(FormationMeasurementFrame, t_s) == 8, "FormationMeasurementFrame.t_s: offset");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->t_s) == 8, "FormationMeasurementFrame.t_s: size");
+_Static_assert(offsetof(FormationMeasurementFrame, flags) == 16, "FormationMeasurementFrame.flags: offset");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->flags) == 4, "FormationMeasurementFrame.flags: size");
+_Static_assert(offsetof(FormationMeasurementFrame, active_robots) == 20, "FormationMeasurementFrame.active_robots: offset");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->active_robots) == 4, "FormationMeasurementFrame.active_robots: size");
+_Static_assert(offsetof(FormationMeasurementFrame, robots) == 24, "FormationMeasurementFrame.robots: offset");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 4608, "FormationMeasurementFrame.robots: size");
+
+/* What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3): its
+ * own measured `v, w, theta`. iceoryx2 type name "formation::LinkShare", 40 bytes, alignment 8.
+ */
+#define FORMATION_LINK_SHARE_TYPE_NAME "formation::LinkShare"
+typedef struct FormationLinkShare {
+    /* Tick `k`. */
+    uint64_t tick;
+    /* The sharing robot's id. */
+    uint32_t robot;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
+    /* Measured `v`, in m/s. */
+    double v_mps;
+    /* Measured `w`, in rad/s. */
+    double w_radps;
+    /* Measured `theta` (unwrapped), in rad. */
+    double theta_rad;
+} FormationLinkShare;
+_Static_assert(sizeof(FormationLinkShare) == 40, "FormationLinkShare: size");
+_Static_assert(_Alignof(FormationLinkShare) == 8, "FormationLinkShare: alignment");
+_Static_assert(offsetof(FormationLinkShare, tick) == 0, "FormationLinkShare.tick: offset");
+_Static_assert(sizeof(((FormationLinkShare *)0)->tick) == 8, "FormationLinkShare.tick: size");
+_Static_assert(offsetof(FormationLinkShare, robot) == 8, "FormationLinkShare.robot: offset");
+_Static_assert(sizeof(((FormationLinkShare *)0)->robot) == 4, "FormationLinkShare.robot: size");
+_Static_assert(offsetof(FormationLinkShare, _pad) == 12, "FormationLinkShare._pad: offset");
+_Static_assert(sizeof(((FormationLinkShare *)0)->_pad) == 4, "FormationLinkShare._pad: size");
+_Static_assert(offsetof(FormationLinkShare, v_mps) == 16, "FormationLinkShare.v_mps: offset");
+_Static_assert(sizeof(((FormationLinkShare *)0)->v_mps) == 8, "FormationLinkShare.v_mps: size");
+_Static_assert(offsetof(FormationLinkShare, w_radps) == 24, "FormationLinkShare.w_radps: offset");
+_Static_assert(sizeof(((FormationLinkShare *)0)->w_radps) == 8, "FormationLinkShare.w_radps: size");
+_Static_assert(offsetof(FormationLinkShare, theta_rad) == 32, "FormationLinkShare.theta_rad: offset");
+_Static_assert(sizeof(((FormationLinkShare *)0)->theta_rad) == 8, "FormationLinkShare.theta_rad: size");
+
+/* An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2 type
+ * name "formation::Command", 112 bytes, alignment 8.
+ */
+#define FORMATION_COMMAND_TYPE_NAME "formation::Command"
+typedef struct FormationCommand {
+    /* Tick `k` this answers (unused for a hello). */
+    uint64_t tick;
+    /* The robot's id. */
+    uint32_t robot;
+    /* A `CommandKind`. */
+    uint32_t kind;
+    /* Process id of the agent. */
+    uint32_t pid;
+    /* `SCHEMA_VERSION` of the agent. */
+    uint32_t schema;
+    /* `u_r`, right motor voltage, in V. */
+    double u_r_v;
+    /* `u_l`, left motor voltage, in V. */
+    double u_l_v;
+    /* The controller's errors `e1, e2, e3` (m, m, rad). */
+    double e[3];
+    /* `V_c = [v_c; w_c]`, in m/s and rad/s. */
+    double vc[2];
+    /* `|W1_hat|_2`. */
+    double w1_norm;
+    /* `|W2_hat|_2`. */
+    double w2_norm;
+    /* `rho_hat`. */
+    double rho_hat;
+    /* For a follower, the tick its leader sent the share it used at tick `tick` (older than `tick`
+     * over a delayed or lossy link); `NO_TICK` when it has heard none yet, or for a robot without a
+     * leader.
+     */
+    uint64_t heard_tick;
+} FormationCommand;
+_Static_assert(sizeof(FormationCommand) == 112, "FormationCommand: size");
+_Static_assert(_Alignof(FormationCommand) == 8, "FormationCommand: alignment");
+_Static_assert(offsetof(FormationCommand, tick) == 0, "FormationCommand.tick: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->tick) == 8, "FormationCommand.tick: size");
+_Static_assert(offsetof(FormationCommand, robot) == 8, "FormationCommand.robot: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->robot) == 4, "FormationCommand.robot: size");
+_Static_assert(offsetof(FormationCommand, kind) == 12, "FormationCommand.kind: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->kind) == 4, "FormationCommand.kind: size");
+_Static_assert(offsetof(FormationCommand, pid) == 16, "FormationCommand.pid: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->pid) == 4, "FormationCommand.pid: size");
+_Static_assert(offsetof(FormationCommand, schema) == 20, "FormationCommand.schema: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->schema) == 4, "FormationCommand.schema: size");
+_Static_assert(offsetof(FormationCommand, u_r_v) == 24, "FormationCommand.u_r_v: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->u_r_v) == 8, "FormationCommand.u_r_v: size");
+_Static_assert(offsetof(FormationCommand, u_l_v) == 32, "FormationCommand.u_l_v: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->u_l_v) == 8, "FormationCommand.u_l_v: size");
+_Static_assert(offsetof(FormationCommand, e) == 40, "FormationCommand.e: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->e) == 24, "FormationCommand.e: size");
+_Static_assert(offsetof(FormationCommand, vc) == 64, "FormationCommand.vc: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->vc) == 16, "FormationCommand.vc: size");
+_Static_assert(offsetof(FormationCommand, w1_norm) == 80, "FormationCommand.w1_norm: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->w1_norm) == 8, "FormationCommand.w1_norm: size");
+_Static_assert(offsetof(FormationCommand, w2_norm) == 88, "FormationCommand.w2_norm: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->w2_norm) == 8, "FormationCommand.w2_norm: size");
+_Static_assert(offsetof(FormationCommand, rho_hat) == 96, "FormationCommand.rho_hat: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->rho_hat) == 8, "FormationCommand.rho_hat: size");
+_Static_assert(offsetof(FormationCommand, heard_tick) == 104, "FormationCommand.heard_tick: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->heard_tick) == 8, "FormationCommand.heard_tick: size");
+
+/* Orchestrator to plant. iceoryx2 type name "formation::PlantControl", 104 bytes, alignment 8. */
+#define FORMATION_PLANT_CONTROL_TYPE_NAME "formation::PlantControl"
+typedef struct FormationPlantControl {
+    /* A `ControlKind`. */
+    uint32_t kind;
+    /* The robot of ADD_ROBOT / REMOVE_ROBOT. */
+    uint32_t robot;
+    /* Tick argument of RUN_UNTIL. */
+    uint64_t tick;
+    /* ADD_ROBOT: the leader. */
+    uint32_t leader;
+    /* ADD_ROBOT: 1 if `pose` is given, else the plant starts the body 1 m behind its slot. */
+    uint32_t has_pose;
+    /* ADD_ROBOT: desired separation `l_d`, in m. */
+    double separation_m;
+    /* ADD_ROBOT: desired bearing `psi_d`, in rad. */
+    double bearing_rad;
+    /* ADD_ROBOT: initial `x, y` (m) and `theta` (rad) when `has_pose`. */
+    double pose[3];
+    /* ADD_ROBOT: friction `mu1..mu4`. */
+    double friction[4];
+    /* REMOVE_ROBOT: 1 to hand the robot's followers to its leader. */
+    uint32_t reassign;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
+} FormationPlantControl;
+_Static_assert(sizeof(FormationPlantControl) == 104, "FormationPlantControl: size");
+_Static_assert(_Alignof(FormationPlantControl) == 8, "FormationPlantControl: alignment");
+_Static_assert(offsetof(FormationPlantControl, kind) == 0, "FormationPlantControl.kind: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->kind) == 4, "FormationPlantControl.kind: size");
+_Static_assert(offsetof(FormationPlantControl, robot) == 4, "FormationPlantControl.robot: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->robot) == 4, "FormationPlantControl.robot: size");
+_Static_assert(offsetof(FormationPlantControl, tick) == 8, "FormationPlantControl.tick: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->tick) == 8, "FormationPlantControl.tick: size");
+_Static_assert(offsetof(FormationPlantControl, leader) == 16, "FormationPlantControl.leader: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->leader) == 4, "FormationPlantControl.leader: size");
+_Static_assert(offsetof(FormationPlantControl, has_pose) == 20, "FormationPlantControl.has_pose: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->has_pose) == 4, "FormationPlantControl.has_pose: size");
+_Static_assert(offsetof(FormationPlantControl, separation_m) == 24, "FormationPlantControl.separation_m: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->separation_m) == 8, "FormationPlantControl.separation_m: size");
+_Static_assert(offsetof(FormationPlantControl, bearing_rad) == 32, "FormationPlantControl.bearing_rad: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->bearing_rad) == 8, "FormationPlantControl.bearing_rad: size");
+_Static_assert(offsetof(FormationPlantControl, pose) == 40, "FormationPlantControl.pose: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->pose) == 24, "FormationPlantControl.pose: size");
+_Static_assert(offsetof(FormationPlantControl, friction) == 64, "FormationPlantControl.friction: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->friction) == 32, "FormationPlantControl.friction: size");
+_Static_assert(offsetof(FormationPlantControl, reassign) == 96, "FormationPlantControl.reassign: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->reassign) == 4, "FormationPlantControl.reassign: size");
+_Static_assert(offsetof(FormationPlantControl, _pad) == 100, "FormationPlantControl._pad: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->_pad) == 4, "FormationPlantControl._pad: size");
+
+/* Plant to orchestrator: a change of membership, at a tick boundary. iceoryx2 type name
+ * "formation::PlantEvent", 24 bytes, alignment 8.
+ */
+#define FORMATION_PLANT_EVENT_TYPE_NAME "formation::PlantEvent"
+typedef struct FormationPlantEvent {
+    /* An `EventKind`. */
+    uint32_t kind;
+    /* The robot. */
+    uint32_t robot;
+    /* The tick boundary. */
+    uint64_t tick;
+    /* JOINED: its leader; RELINKED: the new leader; else `NO_ROBOT`. */
+    uint32_t leader;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
+} FormationPlantEvent;
+_Static_assert(sizeof(FormationPlantEvent) == 24, "FormationPlantEvent: size");
+_Static_assert(_Alignof(FormationPlantEvent) == 8, "FormationPlantEvent: alignment");
+_Static_assert(offsetof(FormationPlantEvent, kind) == 0, "FormationPlantEvent.kind: offset");
+_Static_assert(sizeof(((FormationPlantEvent *)0)->kind) == 4, "FormationPlantEvent.kind: size");
+_Static_assert(offsetof(FormationPlantEvent, robot) == 4, "FormationPlantEvent.robot: offset");
+_Static_assert(sizeof(((FormationPlantEvent *)0)->robot) == 4, "FormationPlantEvent.robot: size");
+_Static_assert(offsetof(FormationPlantEvent, tick) == 8, "FormationPlantEvent.tick: offset");
+_Static_assert(sizeof(((FormationPlantEvent *)0)->tick) == 8, "FormationPlantEvent.tick: size");
+_Static_assert(offsetof(FormationPlantEvent, leader) == 16, "FormationPlantEvent.leader: offset");
+_Static_assert(sizeof(((FormationPlantEvent *)0)->leader) == 4, "FormationPlantEvent.leader: size");
+_Static_assert(offsetof(FormationPlantEvent, _pad) == 20, "FormationPlantEvent._pad: offset");
+_Static_assert(sizeof(((FormationPlantEvent *)0)->_pad) == 4, "FormationPlantEvent._pad: size");
+
+/* A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator. iceoryx2
+ * type name "formation::Request", 72 bytes, alignment 8.
+ */
+#define FORMATION_REQUEST_TYPE_NAME "formation::Request"
+typedef struct FormationRequest {
+    /* Matches the reply to the request. */
+    uint64_t nonce;
+    /* A `RequestKind`. */
+    uint32_t kind;
+    /* REMOVE: the robot. */
+    uint32_t robot;
+    /* ADD_FOLLOWER: the leader. */
+    uint32_t leader;
+    /* ADD_FOLLOWER: 1 if `pose` is given. */
+    uint32_t has_pose;
+    /* ADD_FOLLOWER: desired separation, in m. */
+    double separation_m;
+    /* ADD_FOLLOWER: desired bearing, in **degrees**. */
+    double bearing_deg;
+    /* ADD_FOLLOWER: initial `x, y` (m) and `theta` (**degrees**). */
+    double pose[3];
+    /* REMOVE: 1 to hand the robot's followers to its leader. */
+    uint32_t reassign;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
+} FormationRequest;
+_Static_assert(sizeof(FormationRequest) == 72, "FormationRequest: size");
+_Static_assert(_Alignof(FormationRequest) == 8, "FormationRequest: alignment");
+_Static_assert(offsetof(FormationRequest, nonce) == 0, "FormationRequest.nonce: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->nonce) == 8, "FormationRequest.nonce: size");
+_Static_assert(offsetof(FormationRequest, kind) == 8, "FormationRequest.kind: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->kind) == 4, "FormationRequest.kind: size");
+_Static_assert(offsetof(FormationRequest, robot) == 12, "FormationRequest.robot: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->robot) == 4, "FormationRequest.robot: size");
+_Static_assert(offsetof(FormationRequest, leader) == 16, "FormationRequest.leader: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->leader) == 4, "FormationRequest.leader: size");
+_Static_assert(offsetof(FormationRequest, has_pose) == 20, "FormationRequest.has_pose: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->has_pose) == 4, "FormationRequest.has_pose: size");
+_Static_assert(offsetof(FormationRequest, separation_m) == 24, "FormationRequest.separation_m: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->separation_m) == 8, "FormationRequest.separation_m: size");
+_Static_assert(offsetof(FormationRequest, bearing_deg) == 32, "FormationRequest.bearing_deg: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->bearing_deg) == 8, "FormationRequest.bearing_deg: size");
+_Static_assert(offsetof(FormationRequest, pose) == 40, "FormationRequest.pose: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->pose) == 24, "FormationRequest.pose: size");
+_Static_assert(offsetof(FormationRequest, reassign) == 64, "FormationRequest.reassign: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->reassign) == 4, "FormationRequest.reassign: size");
+_Static_assert(offsetof(FormationRequest, _pad) == 68, "FormationRequest._pad: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->_pad) == 4, "FormationRequest._pad: size");
+
+/* The orchestrator's answer to a `Request`. iceoryx2 type name "formation::Reply", 272 bytes,
+ * alignment 8.
+ */
+#define FORMATION_REPLY_TYPE_NAME "formation::Reply"
+typedef struct FormationReply {
+    /* The request's nonce. */
+    uint64_t nonce;
+    /* The tick at which it took effect. */
+    uint64_t tick;
+    /* A `ReplyStatus`. */
+    uint32_t status;
+    /* The robot concerned (the new id for ADD_FOLLOWER). */
+    uint32_t robot;
+    /* Length of `text`. */
+    uint32_t text_len;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
+    /* A message for the user, UTF-8. */
+    uint8_t text[FORMATION_REPLY_TEXT];
+} FormationReply;
+_Static_assert(sizeof(FormationReply) == 272, "FormationReply: size");
+_Static_assert(_Alignof(FormationReply) == 8, "FormationReply: alignment");
+_Static_assert(offsetof(FormationReply, nonce) == 0, "FormationReply.nonce: offset");
+_Static_assert(sizeof(((FormationReply *)0)->nonce) == 8, "FormationReply.nonce: size");
+_Static_assert(offsetof(FormationReply, tick) == 8, "FormationReply.tick: offset");
+_Static_assert(sizeof(((FormationReply *)0)->tick) == 8, "FormationReply.tick: size");
+_Static_assert(offsetof(FormationReply, status) == 16, "FormationReply.status: offset");
+_Static_assert(sizeof(((FormationReply *)0)->status) == 4, "FormationReply.status: size");
+_Static_assert(offsetof(FormationReply, robot) == 20, "FormationReply.robot: offset");
+_Static_assert(sizeof(((FormationReply *)0)->robot) == 4, "FormationReply.robot: size");
+_Static_assert(offsetof(FormationReply, text_len) == 24, "FormationReply.text_len: offset");
+_Static_assert(sizeof(((FormationReply *)0)->text_len) == 4, "FormationReply.text_len: size");
+_Static_assert(offsetof(FormationReply, _pad) == 28, "FormationReply._pad: offset");
+_Static_assert(sizeof(((FormationReply *)0)->_pad) == 4, "FormationReply._pad: size");
+_Static_assert(offsetof(FormationReply, text) == 32, "FormationReply.text: offset");
+_Static_assert(sizeof(((FormationReply *)0)->text) == 240, "FormationReply.text: size");
+
+/* Plant to orchestrator: where the run is. iceoryx2 type name "formation::PlantStatus", 40 bytes,
+ * alignment 8.
+ */
+#define FORMATION_PLANT_STATUS_TYPE_NAME "formation::PlantStatus"
+typedef struct FormationPlantStatus {
+    /* The tick being worked on (measurements published, commands awaited or done). */
+    uint64_t tick;
+    /* A `Phase`. */
+    uint32_t phase;
+    /* For `Phase::TimedOut`, the first robot that did not answer. */
+    uint32_t robot;
+    /* Active robots. */
+    uint32_t active_robots;
+    /* For a numerical fault (`Phase::Failed` at tick `tick`, robot `robot`): the quantity's code
+     * (`plant::Quantity::code`, 1 to 8); 0 for none.
+     */
+    uint32_t fault_quantity;
+    /* The faulty value. */
+    double fault_value;
+    /* The bound it broke; NaN for a non-finite value. */
+    double fault_bound;
+} FormationPlantStatus;
+_Static_assert(sizeof(FormationPlantStatus) == 40, "FormationPlantStatus: size");
+_Static_assert(_Alignof(FormationPlantStatus) == 8, "FormationPlantStatus: alignment");
+_Static_assert(offsetof(FormationPlantStatus, tick) == 0, "FormationPlantStatus.tick: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->tick) == 8, "FormationPlantStatus.tick: size");
+_Static_assert(offsetof(FormationPlantStatus, phase) == 8, "FormationPlantStatus.phase: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->phase) == 4, "FormationPlantStatus.phase: size");
+_Static_assert(offsetof(FormationPlantStatus, robot) == 12, "FormationPlantStatus.robot: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->robot) == 4, "FormationPlantStatus.robot: size");
+_Static_assert(offsetof(FormationPlantStatus, active_robots) == 16, "FormationPlantStatus.active_robots: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->active_robots) == 4, "FormationPlantStatus.active_robots: size");
+_Static_assert(offsetof(FormationPlantStatus, fault_quantity) == 20, "FormationPlantStatus.fault_quantity: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->fault_quantity) == 4, "FormationPlantStatus.fault_quantity: size");
+_Static_assert(offsetof(FormationPlantStatus, fault_value) == 24, "FormationPlantStatus.fault_value: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->fault_value) == 8, "FormationPlantStatus.fault_value: size");
+_Static_assert(offsetof(FormationPlantStatus, fault_bound) == 32, "FormationPlantStatus.fault_bound: offset");
+_Static_assert(sizeof(((FormationPlantStatus *)0)->fault_bound) == 8, "FormationPlantStatus.fault_bound: size");
