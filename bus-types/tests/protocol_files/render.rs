@@ -77,6 +77,22 @@ fn md_value(v: Value) -> String {
     }
 }
 
+/// `text` wrapped at 100 columns, as one Markdown paragraph followed by a blank line.
+fn paragraph(out: &mut String, text: &str) {
+    let mut line = String::new();
+    for word in text.split_whitespace() {
+        if !line.is_empty() && line.len() + 1 + word.len() > 100 {
+            writeln!(out, "{line}").unwrap();
+            line.clear();
+        }
+        if !line.is_empty() {
+            line.push(' ');
+        }
+        line.push_str(word);
+    }
+    writeln!(out, "{line}\n").unwrap();
+}
+
 /// The services that carry payload `p`.
 fn carriers(p: &Payload) -> Vec<String> {
     layout::services()
@@ -112,8 +128,7 @@ pub fn markdown(docs: &Docs) -> String {
     }
 
     writeln!(w, "\n### Services\n").unwrap();
-    writeln!(
-        w,
+    let text = format!(
         "`{{sim}}` is the simulation name, `{{id}}` a robot id. Each name is a publish-subscribe \
          service, created by the orchestrator with the attribute `{SCHEMA_KEY}` = `\"{}\"` \
          (every opener requires it), no user header (`()`: 0 bytes, alignment 1), `max_nodes` \
@@ -121,15 +136,15 @@ pub fn markdown(docs: &Docs) -> String {
          {HISTORY_SIZE} and safe overflow {}. Where *event* says yes, an event service of the \
          same name ({EVENT_PORTS} notifiers, listeners and nodes; no attributes) carries the \
          wake-ups of block mode. *publishers* and *subscribers* are the most ports at once, \
-         *buffer* the samples a subscriber queues per publisher.\n",
+         *buffer* the samples a subscriber queues per publisher.",
         schema_value(),
         if SAFE_OVERFLOW {
             "on (a full subscriber queue drops its oldest sample)"
         } else {
             "off"
         }
-    )
-    .unwrap();
+    );
+    paragraph(w, &text);
     writeln!(
         w,
         "| service | payload type name | size | align | event | publishers | subscribers | buffer | what |"
@@ -159,30 +174,28 @@ pub fn markdown(docs: &Docs) -> String {
     }
 
     writeln!(w, "\n### Payloads\n").unwrap();
-    writeln!(
+    paragraph(
         w,
         "Little-endian, naturally aligned, no implicit padding (`_pad` fields are explicit and 0). \
-         Offsets and sizes in bytes.\n"
-    )
-    .unwrap();
+         Offsets and sizes in bytes.",
+    );
     for p in layout::payloads() {
         writeln!(w, "#### `{}`\n", p.name).unwrap();
-        writeln!(w, "{}\n", docs.of_type(p.name).doc).unwrap();
+        paragraph(w, &docs.of_type(p.name).doc);
         let on = carriers(&p);
         let on = if on.is_empty() {
             "not sent alone".to_string()
         } else {
             format!("on {}", on.join(", "))
         };
-        writeln!(
-            w,
-            "Type name `{}`, {} bytes, alignment {}, C `{}`; {on}.\n",
+        let text = format!(
+            "Type name `{}`, {} bytes, alignment {}, C `{}`; {on}.",
             p.type_name,
             p.size,
             p.align,
             c_struct(p.name)
-        )
-        .unwrap();
+        );
+        paragraph(w, &text);
         writeln!(w, "| offset | size | field | C type | meaning |").unwrap();
         writeln!(w, "|---:|---:|---|---|---|").unwrap();
         for f in p.fields {
@@ -208,7 +221,7 @@ pub fn markdown(docs: &Docs) -> String {
             ("u8", "exit status")
         };
         writeln!(w, "#### `{}` ({ty}, {note})\n", c.name).unwrap();
-        writeln!(w, "{}\n", docs.of_type(c.name).doc).unwrap();
+        paragraph(w, &docs.of_type(c.name).doc);
         writeln!(w, "| value | variant | C macro | meaning |").unwrap();
         writeln!(w, "|---:|---|---|---|").unwrap();
         for (variant, value) in &c.variants {
