@@ -1,8 +1,9 @@
-//! The generated protocol files (`cargo test -p bus-types --test protocol_files`): the tables of docs/protocol.md (between its `generated`
+//! The generated protocol files: the tables of docs/protocol.md (between its `generated`
 //! markers) and bus-types/include/formation_bus.h are rendered from `bus_types::layout` and the
 //! doc comments of bus-types/src. These tests fail when a committed file differs from what the
-//! code gives; `UPDATE_PROTOCOL=1` writes them instead. The header is also compiled with the
-//! system C compiler, so that its static asserts check every size and offset.
+//! code gives; `UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files` writes them
+//! instead. The header is also compiled with the system C compiler, so that its static asserts
+//! check every size and offset.
 
 mod docs;
 mod render;
