@@ -5,7 +5,7 @@ use agents::{ControlOutput, Diagnostics};
 use nalgebra::Vector2;
 use plant::{LeaderSensing, Measurement, OwnMeasurement};
 
-use crate::messages::command_kind;
+use crate::codes::CommandKind;
 use crate::messages::{Command, RobotMeasurement, Share, NO_ROBOT, NO_TICK};
 use crate::SCHEMA_VERSION;
 
@@ -70,7 +70,7 @@ impl Command {
         Self {
             tick: c.tick,
             robot: c.robot,
-            kind: command_kind::VOLTAGES,
+            kind: CommandKind::Voltages as u32,
             pid,
             schema: SCHEMA_VERSION,
             u_r_v: c.output.u[0],
