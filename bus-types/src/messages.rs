@@ -2,7 +2,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::codes::{CommandKind, ControlKind, EventKind, Phase, RequestKind};
+use crate::codes::ReplyStatus;
 use crate::MAX_ROBOTS;
 
 /// What the plant measures of one robot at tick `k` (SPEC section 1, Sensors).
@@ -91,15 +91,6 @@ pub struct Share {
     pub theta_rad: f64,
 }
 
-/// Kind of a [`Command`] sample; prefer [`codes::CommandKind`](crate::codes::CommandKind).
-pub mod command_kind {
-    use super::CommandKind;
-    /// [`CommandKind::Voltages`].
-    pub const VOLTAGES: u32 = CommandKind::Voltages as u32;
-    /// [`CommandKind::Hello`].
-    pub const HELLO: u32 = CommandKind::Hello as u32;
-}
-
 /// An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -109,7 +100,7 @@ pub struct Command {
     pub tick: u64,
     /// The robot's id.
     pub robot: u32,
-    /// A [`CommandKind`].
+    /// A [`CommandKind`](crate::codes::CommandKind).
     pub kind: u32,
     /// Process id of the agent.
     pub pid: u32,
@@ -138,25 +129,12 @@ pub struct Command {
 /// "No tick" in a tick field.
 pub const NO_TICK: u64 = u64::MAX;
 
-/// Kind of a [`PlantControl`] message; prefer [`codes::ControlKind`](crate::codes::ControlKind).
-pub mod control_kind {
-    use super::ControlKind;
-    /// [`ControlKind::RunUntil`].
-    pub const RUN_UNTIL: u32 = ControlKind::RunUntil as u32;
-    /// [`ControlKind::Stop`].
-    pub const STOP: u32 = ControlKind::Stop as u32;
-    /// [`ControlKind::AddRobot`].
-    pub const ADD_ROBOT: u32 = ControlKind::AddRobot as u32;
-    /// [`ControlKind::RemoveRobot`].
-    pub const REMOVE_ROBOT: u32 = ControlKind::RemoveRobot as u32;
-}
-
 /// Orchestrator to plant.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::PlantControl")]
 pub struct PlantControl {
-    /// A [`ControlKind`].
+    /// A [`ControlKind`](crate::codes::ControlKind).
     pub kind: u32,
     /// The robot of ADD_ROBOT / REMOVE_ROBOT.
     pub robot: u32,
@@ -180,25 +158,12 @@ pub struct PlantControl {
     pub _pad: u32,
 }
 
-/// Kind of a [`PlantEvent`]; prefer [`codes::EventKind`](crate::codes::EventKind).
-pub mod event_kind {
-    use super::EventKind;
-    /// [`EventKind::Joined`].
-    pub const JOINED: u32 = EventKind::Joined as u32;
-    /// [`EventKind::Left`].
-    pub const LEFT: u32 = EventKind::Left as u32;
-    /// [`EventKind::JoinDropped`].
-    pub const JOIN_DROPPED: u32 = EventKind::JoinDropped as u32;
-    /// [`EventKind::Relinked`].
-    pub const RELINKED: u32 = EventKind::Relinked as u32;
-}
-
 /// Plant to orchestrator: a change of membership, at a tick boundary.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::PlantEvent")]
 pub struct PlantEvent {
-    /// An [`EventKind`].
+    /// An [`EventKind`](crate::codes::EventKind).
     pub kind: u32,
     /// The robot.
     pub robot: u32,
@@ -210,15 +175,6 @@ pub struct PlantEvent {
     pub _pad: u32,
 }
 
-/// Kind of a [`Request`]; prefer [`codes::RequestKind`](crate::codes::RequestKind).
-pub mod request_kind {
-    use super::RequestKind;
-    /// [`RequestKind::AddFollower`].
-    pub const ADD_FOLLOWER: u32 = RequestKind::AddFollower as u32;
-    /// [`RequestKind::Remove`].
-    pub const REMOVE: u32 = RequestKind::Remove as u32;
-}
-
 /// A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -226,7 +182,7 @@ pub mod request_kind {
 pub struct Request {
     /// Matches the reply to the request.
     pub nonce: u64,
-    /// A [`RequestKind`].
+    /// A [`RequestKind`](crate::codes::RequestKind).
     pub kind: u32,
     /// REMOVE: the robot.
     pub robot: u32,
@@ -272,7 +228,7 @@ pub struct Reply {
 
 impl Reply {
     /// A reply with `text` (cut at [`REPLY_TEXT`] bytes, on a character boundary).
-    pub fn new(nonce: u64, status: u32, robot: u32, tick: u64, text: &str) -> Self {
+    pub fn new(nonce: u64, status: ReplyStatus, robot: u32, tick: u64, text: &str) -> Self {
         let mut end = text.len().min(REPLY_TEXT);
         while !text.is_char_boundary(end) {
             end -= 1;
@@ -282,7 +238,7 @@ impl Reply {
         Self {
             nonce,
             tick,
-            status,
+            status: status.as_u32(),
             robot,
             text_len: end as u32,
             _pad: 0,
@@ -297,23 +253,6 @@ impl Reply {
     }
 }
 
-/// Phase of a [`PlantStatus`]; prefer [`codes::Phase`](crate::codes::Phase).
-pub mod phase {
-    use super::Phase;
-    /// [`Phase::Starting`].
-    pub const STARTING: u32 = Phase::Starting as u32;
-    /// [`Phase::Running`].
-    pub const RUNNING: u32 = Phase::Running as u32;
-    /// [`Phase::Finished`].
-    pub const FINISHED: u32 = Phase::Finished as u32;
-    /// [`Phase::Stopped`].
-    pub const STOPPED: u32 = Phase::Stopped as u32;
-    /// [`Phase::TimedOut`].
-    pub const TIMED_OUT: u32 = Phase::TimedOut as u32;
-    /// [`Phase::Failed`].
-    pub const FAILED: u32 = Phase::Failed as u32;
-}
-
 /// Plant to orchestrator: where the run is.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -321,13 +260,13 @@ pub mod phase {
 pub struct PlantStatus {
     /// The tick being worked on (measurements published, commands awaited or done).
     pub tick: u64,
-    /// A [`Phase`].
+    /// A [`Phase`](crate::codes::Phase).
     pub phase: u32,
-    /// For [`Phase::TimedOut`], the first robot that did not answer.
+    /// For [`Phase::TimedOut`](crate::codes::Phase::TimedOut), the first robot that did not answer.
     pub robot: u32,
     /// Active robots.
     pub active_robots: u32,
-    /// For a numerical fault ([`Phase::Failed`] at tick `tick`, robot `robot`): the quantity's
+    /// For a numerical fault ([`Phase::Failed`](crate::codes::Phase::Failed) at tick `tick`, robot `robot`): the quantity's
     /// code (`plant::Quantity::code`, 1 to 8); 0 for none.
     pub fault_quantity: u32,
     /// The faulty value.

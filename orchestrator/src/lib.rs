@@ -6,7 +6,6 @@ pub mod bench;
 pub mod children;
 pub mod cli;
 pub mod command;
-pub mod exit_codes;
 pub mod interrupt;
 pub mod launcher;
 pub mod membership;

@@ -1,9 +1,9 @@
 use std::process::ExitCode;
 
+use bus_types::codes::OrchestratorExit;
 use clap::Parser as _;
 use orchestrator::cli::{Cli, Command};
 use orchestrator::command;
-use orchestrator::exit_codes;
 use orchestrator::setup::BadInput;
 
 fn main() -> ExitCode {
@@ -13,16 +13,16 @@ fn main() -> ExitCode {
         Err(err) => {
             eprintln!("error: {err:#}");
             let code = if err.downcast_ref::<BadInput>().is_some() {
-                exit_codes::BAD_INPUT
+                OrchestratorExit::BadInput
             } else {
-                exit_codes::RUN_FAILED
+                OrchestratorExit::RunFailed
             };
             ExitCode::from(code)
         }
     }
 }
 
-fn run(cli: Cli) -> anyhow::Result<u8> {
+fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
     match cli.command {
         Command::Simulate(args) => {
             let outcome = command::simulate::run(&args.config()?)?;
@@ -37,7 +37,7 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
                     args.out.join("trajectory.csv").display(),
                     outcome.summary.logged()
                 );
-                return Ok(exit_codes::RUN_FAILED);
+                return Ok(OrchestratorExit::RunFailed);
             }
             if outcome.interrupted {
                 eprintln!(
@@ -46,10 +46,10 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
                     args.out.join("trajectory.csv").display(),
                     outcome.summary.logged()
                 );
-                return Ok(exit_codes::INTERRUPTED);
+                return Ok(OrchestratorExit::Interrupted);
             }
             println!("wrote {}", args.out.display());
-            Ok(exit_codes::OK)
+            Ok(OrchestratorExit::Ok)
         }
         Command::AddFollower(args) => tool_result(command::tool::add_follower(&args)?),
         Command::Remove(args) => tool_result(command::tool::remove(&args)?),
@@ -60,25 +60,25 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
                 files.len(),
                 args.dir.join("plots").display()
             );
-            Ok(exit_codes::OK)
+            Ok(OrchestratorExit::Ok)
         }
         Command::Report(args) => match command::report::run(&args)? {
             Some(path) => {
                 println!("wrote {}", path.display());
-                Ok(exit_codes::OK)
+                Ok(OrchestratorExit::Ok)
             }
             None => {
                 eprintln!(
                     "interrupted; {} was not written",
                     args.out.join("report.md").display()
                 );
-                Ok(exit_codes::INTERRUPTED)
+                Ok(OrchestratorExit::Interrupted)
             }
         },
         Command::StringStability(args) => {
             let path = command::string_stability::run(&args)?;
             println!("wrote {}", path.display());
-            Ok(exit_codes::OK)
+            Ok(OrchestratorExit::Ok)
         }
         Command::Bench(args) => {
             let file = orchestrator::bench::run(&args)?;
@@ -86,11 +86,11 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             if let Some(p) = &args.json {
                 println!("wrote {}", p.display());
             }
-            Ok(exit_codes::OK)
+            Ok(OrchestratorExit::Ok)
         }
         Command::BenchUdsAgent(args) => {
             orchestrator::bench::uds::agent(&args)?;
-            Ok(exit_codes::OK)
+            Ok(OrchestratorExit::Ok)
         }
         Command::Spawn(args) => {
             let outcome = command::spawn::run(&args.config()?)?;
@@ -101,7 +101,7 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
                     println!("figures in {}", args.out.join("plots").display());
                 }
             }
-            if outcome.code == exit_codes::OK {
+            if outcome.code == OrchestratorExit::Ok {
                 println!("{}", outcome.message);
             } else {
                 eprintln!("{}", outcome.message);
@@ -111,8 +111,8 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
     }
 }
 
-fn tool_result((code, message): (u8, String)) -> anyhow::Result<u8> {
-    if code == exit_codes::OK {
+fn tool_result((code, message): (OrchestratorExit, String)) -> anyhow::Result<OrchestratorExit> {
+    if code == OrchestratorExit::Ok {
         println!("{message}");
     } else {
         eprintln!("{message}");

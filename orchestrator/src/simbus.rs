@@ -1,7 +1,8 @@
 //! The orchestrator's side of the bus: it creates every service of a simulation up front, sized
 //! for the run, and owns them until every child is gone.
 
-use bus_types::messages::{control_kind, PlantEvent, Reply, Request};
+use bus_types::codes::ControlKind;
+use bus_types::messages::{PlantEvent, Reply, Request};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
     Bus, BusError, Command, MeasurementFrame, PlantControl, PlantStatus, ServiceNames, Share,
@@ -145,9 +146,9 @@ impl SimBus {
     }
 
     /// Sends a control message of `kind` with argument `tick` to the plant.
-    pub fn send_control(&self, kind: u32, tick: u64) -> Result<(), BusError> {
+    pub fn send_control(&self, kind: ControlKind, tick: u64) -> Result<(), BusError> {
         self.send(PlantControl {
-            kind,
+            kind: kind.as_u32(),
             tick,
             ..PlantControl::default()
         })
@@ -167,7 +168,7 @@ impl SimBus {
 
     /// Asks the plant to stop at the next tick boundary.
     pub fn request_stop(&self) -> Result<(), BusError> {
-        self.send_control(control_kind::STOP, 0)
+        self.send_control(ControlKind::Stop, 0)
     }
 
     /// The newest status the plant has published since the last call, if any.

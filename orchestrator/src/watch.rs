@@ -5,17 +5,15 @@ use std::path::Path;
 use std::process::ExitStatus;
 use std::time::{Duration, Instant};
 
-use bus_types::messages::{
-    control_kind, event_kind, phase, request_kind, PlantControl, PlantEvent, Reply, Request,
-    NO_ROBOT,
+use bus_types::codes::{
+    ControlKind, EventKind, OrchestratorExit, Phase, PlantExit, ReplyStatus, RequestKind,
 };
+use bus_types::messages::{PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
 use bus_types::PlantStatus;
 use scenario::scenario::generated_friction;
 use scenario::Scenario;
 
 use crate::children::{describe, ChildProcess, Role};
-use crate::command::tool::{DONE, FAILED, REFUSED};
-use crate::exit_codes;
 use crate::interrupt::Interrupts;
 use crate::launcher::{JoinSlot, Launcher};
 use crate::membership::{Membership, State};
@@ -81,7 +79,7 @@ impl<'a> Watch<'a> {
         &mut self,
         mut plant: Option<&mut ChildProcess>,
         agents: &mut Vec<ChildProcess>,
-    ) -> (u8, String) {
+    ) -> (OrchestratorExit, String) {
         let progress = Progress::new(self.scenario.last_tick(), self.scenario.step);
         let mut pacing: Option<Pacing> = None;
         let mut permit = None;
@@ -95,14 +93,14 @@ impl<'a> Watch<'a> {
                 let now = p.permitted_tick();
                 if permit != Some(now) {
                     permit = Some(now);
-                    let _ = self.bus.send_control(control_kind::RUN_UNTIL, now);
+                    let _ = self.bus.send_control(ControlKind::RunUntil, now);
                 }
             }
             if let Some(s) = self.bus.latest_status() {
                 self.status = s;
             }
             progress.update(self.status.tick, self.status.active_robots as usize);
-            if self.status.phase == phase::TIMED_OUT {
+            if phase_of(&self.status) == Some(Phase::TimedOut) {
                 break End::TimedOut(self.status);
             }
             match plant.as_deref_mut() {
@@ -111,7 +109,7 @@ impl<'a> Watch<'a> {
                         break End::PlantExited(st);
                     }
                 }
-                None if is_over(self.status.phase)
+                None if phase_of(&self.status).is_some_and(Phase::is_over)
                     && agents.iter_mut().all(|a| a.poll().is_some()) =>
                 {
                     break End::PlantExited(success());
@@ -141,7 +139,7 @@ impl<'a> Watch<'a> {
         end: End,
         plant: Option<&mut ChildProcess>,
         agents: &mut [ChildProcess],
-    ) -> (u8, String) {
+    ) -> (OrchestratorExit, String) {
         match end {
             End::PlantExited(st) => {
                 if let Some(s) = self.bus.latest_status() {
@@ -149,8 +147,8 @@ impl<'a> Watch<'a> {
                 }
                 let plant_pid = plant.as_ref().map_or(0, |p| p.pid());
                 self.mend_log_if_killed(st);
-                match st.code() {
-                    Some(0) => {
+                match st.code().map(PlantExit::try_from) {
+                    Some(Ok(PlantExit::Finished)) => {
                         for a in agents.iter_mut() {
                             if a.wait_for(GRACE).is_none() {
                                 eprintln!(
@@ -161,7 +159,7 @@ impl<'a> Watch<'a> {
                             }
                         }
                         (
-                            exit_codes::OK,
+                            OrchestratorExit::Ok,
                             format!(
                                 "finished at tick {}; wrote {}",
                                 self.status.tick,
@@ -169,10 +167,10 @@ impl<'a> Watch<'a> {
                             ),
                         )
                     }
-                    Some(4) => self.timed_out(agents),
+                    Some(Ok(PlantExit::TimedOut)) => self.timed_out(agents),
                     // The plant published the fault (robot, tick, quantity) as it stopped.
-                    Some(5) => (
-                        exit_codes::RUN_FAILED,
+                    Some(Ok(PlantExit::NumericalFault)) => (
+                        OrchestratorExit::RunFailed,
                         format!(
                             "error: {}; the other processes were stopped; {}",
                             fault_of(&self.status).map_or_else(
@@ -183,7 +181,7 @@ impl<'a> Watch<'a> {
                         ),
                     ),
                     _ => (
-                        exit_codes::RUN_FAILED,
+                        OrchestratorExit::RunFailed,
                         format!(
                             "error: the plant (pid {plant_pid}) {}; the other processes were stopped; {}",
                             describe(st),
@@ -199,7 +197,7 @@ impl<'a> Watch<'a> {
             End::ChildDied(role, pid, st) => {
                 let tick = self.stop_plant(plant);
                 (
-                    exit_codes::RUN_FAILED,
+                    OrchestratorExit::RunFailed,
                     format!(
                         "error: {role} (pid {pid}) {} at tick {tick}; the other processes were stopped; {}",
                         describe(st),
@@ -217,7 +215,7 @@ impl<'a> Watch<'a> {
                     t => format!("after tick {}", t - 1),
                 };
                 (
-                    exit_codes::INTERRUPTED,
+                    OrchestratorExit::Interrupted,
                     format!("interrupted {done}; {}", self.where_log()),
                 )
             }
@@ -256,14 +254,14 @@ impl<'a> Watch<'a> {
         )
     }
 
-    fn timed_out(&self, agents: &[ChildProcess]) -> (u8, String) {
+    fn timed_out(&self, agents: &[ChildProcess]) -> (OrchestratorExit, String) {
         let robot = self.status.robot;
         let pid = agents
             .iter()
             .find(|a| a.role == Role::Robot(robot))
             .map_or("external".to_string(), |a| a.pid().to_string());
         (
-            exit_codes::RUN_FAILED,
+            OrchestratorExit::RunFailed,
             format!(
                 "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; {}",
                 self.status.tick,
@@ -365,14 +363,14 @@ impl<'a> Watch<'a> {
 
     fn cancel_join(&mut self, id: u32, nonce: u64, why: &str) {
         let _ = self.bus.send(PlantControl {
-            kind: control_kind::REMOVE_ROBOT,
+            kind: ControlKind::RemoveRobot.as_u32(),
             robot: id,
             ..PlantControl::default()
         });
         self.membership.remove(id);
         self.bus.reply(Reply::new(
             nonce,
-            FAILED,
+            ReplyStatus::Failed,
             id,
             self.status.tick,
             &format!("robot {id} did not join: {why}"),
@@ -387,8 +385,8 @@ impl<'a> Watch<'a> {
                 .find(|a| a.role == Role::Robot(id))
                 .map_or("external".to_string(), |a| a.pid().to_string())
         };
-        match e.kind {
-            event_kind::JOINED => {
+        match EventKind::try_from(e.kind) {
+            Ok(EventKind::Joined) => {
                 if let Some(m) = self.membership.get_mut(e.robot) {
                     if let State::Joining { nonce, .. } = m.state {
                         m.state = State::Active;
@@ -400,12 +398,17 @@ impl<'a> Watch<'a> {
                             e.leader
                         );
                         eprintln!("orchestrator: {text}");
-                        self.bus
-                            .reply(Reply::new(nonce, DONE, e.robot, e.tick, &text));
+                        self.bus.reply(Reply::new(
+                            nonce,
+                            ReplyStatus::Done,
+                            e.robot,
+                            e.tick,
+                            &text,
+                        ));
                     }
                 }
             }
-            event_kind::JOIN_DROPPED => {
+            Ok(EventKind::JoinDropped) => {
                 if let Some(State::Joining { nonce, .. }) =
                     self.membership.get(e.robot).map(|m| m.state)
                 {
@@ -416,14 +419,14 @@ impl<'a> Watch<'a> {
                     self.membership.remove(e.robot);
                     self.bus.reply(Reply::new(
                         nonce,
-                        FAILED,
+                        ReplyStatus::Failed,
                         e.robot,
                         e.tick,
                         &format!("robot {} did not join: the plant dropped it", e.robot),
                     ));
                 }
             }
-            event_kind::LEFT => {
+            Ok(EventKind::Left) => {
                 let text = format!(
                     "robot {} left the simulation after tick {}",
                     e.robot,
@@ -434,10 +437,10 @@ impl<'a> Watch<'a> {
                     self.membership.remove(e.robot).map(|m| m.state)
                 {
                     self.bus
-                        .reply(Reply::new(nonce, DONE, e.robot, e.tick, &text));
+                        .reply(Reply::new(nonce, ReplyStatus::Done, e.robot, e.tick, &text));
                 }
             }
-            event_kind::RELINKED => {
+            Ok(EventKind::Relinked) => {
                 eprintln!(
                     "orchestrator: robot {} follows robot {} from tick {} on",
                     e.robot, e.leader, e.tick
@@ -446,17 +449,23 @@ impl<'a> Watch<'a> {
                     m.leader = Some(e.leader);
                 }
             }
-            other => eprintln!("orchestrator: unknown plant event kind {other}"),
+            Err(unknown) => eprintln!("orchestrator: {unknown}"),
         }
     }
 
     /// A request of `add-follower` or `remove`.
     fn on_request(&mut self, r: &Request, agents: &mut Vec<ChildProcess>) {
         let refuse = |bus: &SimBus, text: String| {
-            bus.reply(Reply::new(r.nonce, REFUSED, NO_ROBOT, 0, &text));
+            bus.reply(Reply::new(
+                r.nonce,
+                ReplyStatus::Refused,
+                NO_ROBOT,
+                0,
+                &text,
+            ));
         };
-        match r.kind {
-            request_kind::ADD_FOLLOWER => {
+        match RequestKind::try_from(r.kind) {
+            Ok(RequestKind::AddFollower) => {
                 let finite = r.separation_m.is_finite()
                     && r.bearing_deg.is_finite()
                     && r.pose.iter().all(|p| p.is_finite());
@@ -474,14 +483,14 @@ impl<'a> Watch<'a> {
                     self.membership.remove(id);
                     self.bus.reply(Reply::new(
                         r.nonce,
-                        FAILED,
+                        ReplyStatus::Failed,
                         id,
                         self.status.tick,
                         &format!("cannot start robot {id}: {e:#}"),
                     ));
                 }
             }
-            request_kind::REMOVE => {
+            Ok(RequestKind::Remove) => {
                 let reassign = r.reassign != 0;
                 if let Err(e) = self.membership.check_remove(r.robot, reassign) {
                     return refuse(self.bus, e.0);
@@ -490,13 +499,13 @@ impl<'a> Watch<'a> {
                     m.state = State::Leaving { nonce: r.nonce };
                 }
                 let _ = self.bus.send(PlantControl {
-                    kind: control_kind::REMOVE_ROBOT,
+                    kind: ControlKind::RemoveRobot.as_u32(),
                     robot: r.robot,
                     reassign: reassign as u32,
                     ..PlantControl::default()
                 });
             }
-            other => refuse(self.bus, format!("unknown request kind {other}")),
+            Err(unknown) => refuse(self.bus, unknown.to_string()),
         }
     }
 
@@ -528,7 +537,7 @@ impl<'a> Watch<'a> {
         agents.push(child);
         let f = generated_friction(self.scenario.friction_seed, id);
         self.bus.send(PlantControl {
-            kind: control_kind::ADD_ROBOT,
+            kind: ControlKind::AddRobot.as_u32(),
             robot: id,
             leader: r.leader,
             separation_m: r.separation_m,
@@ -548,8 +557,13 @@ impl<'a> Watch<'a> {
                 Some(State::Joining { nonce, .. }) | Some(State::Leaving { nonce }) => nonce,
                 _ => continue,
             };
-            self.bus
-                .reply(Reply::new(nonce, FAILED, id, self.status.tick, why));
+            self.bus.reply(Reply::new(
+                nonce,
+                ReplyStatus::Failed,
+                id,
+                self.status.tick,
+                why,
+            ));
         }
     }
 }
@@ -565,11 +579,9 @@ fn fault_of(s: &PlantStatus) -> Option<plant::NumericalFault> {
     })
 }
 
-fn is_over(p: u32) -> bool {
-    matches!(
-        p,
-        phase::FINISHED | phase::STOPPED | phase::TIMED_OUT | phase::FAILED
-    )
+/// The phase a status reports; `None` for a number no phase has.
+fn phase_of(s: &PlantStatus) -> Option<Phase> {
+    Phase::try_from(s.phase).ok()
 }
 
 fn success() -> ExitStatus {

@@ -175,7 +175,7 @@ proptest! {
 
 #[test]
 fn bad_bus_messages_are_logged_and_not_acted_on() {
-    use bus_types::messages::command_kind;
+    use bus_types::codes::CommandKind;
     use bus_types::services::Access;
     use bus_types::{Bus, Command, ServiceNames, SCHEMA_VERSION};
 
@@ -204,7 +204,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
         let voltages = |robot, schema, tick| Command {
             tick,
             robot,
-            kind: command_kind::VOLTAGES,
+            kind: CommandKind::Voltages.as_u32(),
             pid,
             schema,
             u_r_v: 1e3,
@@ -223,7 +223,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
             voltages(2, SCHEMA_VERSION, k + 10_000),
             // A hello of another schema, and an unknown kind.
             Command {
-                kind: command_kind::HELLO,
+                kind: CommandKind::Hello.as_u32(),
                 robot: 7,
                 pid,
                 schema: 0,

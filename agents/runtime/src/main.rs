@@ -8,6 +8,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 
 use anyhow::Context as _;
+use bus_types::codes::AgentExit;
 use bus_types::{ServiceNames, WaitMode};
 use clap::Parser;
 use lockstep::Agent;
@@ -59,7 +60,7 @@ fn main() -> ExitCode {
         Ok(s) => s,
         Err(e) => {
             eprintln!("robot {}: error: {e}", args.robot);
-            return ExitCode::from(2);
+            return ExitCode::from(AgentExit::BadInput);
         }
     };
     let spec = match (scenario.robot(args.robot), args.leader) {
@@ -68,7 +69,7 @@ fn main() -> ExitCode {
                 "robot {}: error: robot {} is in the scenario; --leader is only for a robot that joins",
                 args.robot, args.robot
             );
-            return ExitCode::from(2);
+            return ExitCode::from(AgentExit::BadInput);
         }
         (Some(r), None) => Some(r.clone()),
         (None, Some(leader)) => Some(scenario::RobotSpec {
@@ -96,13 +97,13 @@ fn main() -> ExitCode {
             args.robot,
             ids.join(", ")
         );
-        return ExitCode::from(2);
+        return ExitCode::from(AgentExit::BadInput);
     };
     match run(&args, &scenario, &spec) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => ExitCode::from(AgentExit::Ok),
         Err(e) => {
             eprintln!("robot {}: error: {e:#}", args.robot);
-            ExitCode::FAILURE
+            ExitCode::from(AgentExit::Failed)
         }
     }
 }

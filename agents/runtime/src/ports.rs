@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::messages::{command_kind, FRAME_STOP, NO_ROBOT};
+use bus_types::codes::CommandKind;
+use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
@@ -197,7 +198,7 @@ impl Ports {
     ) -> Result<(u64, f64, u32, RobotMeasurement), End> {
         let hello = Command {
             robot,
-            kind: command_kind::HELLO,
+            kind: CommandKind::Hello.as_u32(),
             pid: std::process::id(),
             schema: SCHEMA_VERSION,
             ..Command::default()

@@ -289,7 +289,7 @@ fn iceoryx2(
         ..SpawnConfig::new(run, format!("bench-{}", std::process::id()), own_bin_dir()?)
     };
     let outcome = spawn::run(&config)?;
-    if outcome.code != crate::exit_codes::OK {
+    if outcome.code != bus_types::codes::OrchestratorExit::Ok {
         return Err(anyhow!("the benchmarked run failed: {}", outcome.message));
     }
     let text = std::fs::read_to_string(&report_file)

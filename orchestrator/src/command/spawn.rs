@@ -9,11 +9,11 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::Context as _;
+use bus_types::codes::OrchestratorExit;
 use bus_types::wait::{Placement, WaitPolicy};
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
 use crate::children::{current_cpu, ChildProcess, Role};
-use crate::exit_codes;
 use crate::launcher::{ensure_binaries, shell_line, Launcher};
 use crate::run_config::{own_bin_dir, parse_seconds, Externals, RunConfig, SpawnConfig};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
@@ -85,7 +85,7 @@ impl SpawnArgs {
 /// How a co-simulation ended.
 pub struct SpawnOutcome {
     /// Exit code for the orchestrator.
-    pub code: u8,
+    pub code: OrchestratorExit,
     /// The summary of what was logged, if the log could be read.
     pub summary: Option<crate::summary::Summary>,
     /// What to tell the user.
@@ -123,7 +123,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         Ok(b) => b,
         Err(e @ SimBusError::InUse { .. }) => {
             return Ok(SpawnOutcome {
-                code: exit_codes::SIM_NAME_IN_USE,
+                code: OrchestratorExit::SimNameInUse,
                 summary: None,
                 message: format!("error: {e}"),
             })

@@ -4,11 +4,10 @@
 use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
-use bus_types::messages::{request_kind, Reply, Request};
+use bus_types::codes::{OrchestratorExit, ReplyStatus, RequestKind};
+use bus_types::messages::{Reply, Request};
 use bus_types::services::Access;
 use bus_types::{Bus, BusError, ServiceNames};
-
-use crate::exit_codes;
 
 /// Flags of `add-follower`.
 #[derive(Clone, Debug, clap::Args)]
@@ -75,10 +74,10 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
 }
 
 /// Runs `add-follower`; returns the exit code and the message.
-pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(u8, String)> {
+pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit, String)> {
     if !(args.separation > 0.0 && args.separation.is_finite() && args.bearing.is_finite()) {
         return Ok((
-            exit_codes::BAD_INPUT,
+            OrchestratorExit::BadInput,
             format!(
                 "error: --separation must be > 0 m and --bearing finite (got {} and {})",
                 args.separation, args.bearing
@@ -86,7 +85,7 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(u8, String)> {
         ));
     }
     let req = Request {
-        kind: request_kind::ADD_FOLLOWER,
+        kind: RequestKind::AddFollower.as_u32(),
         leader: args.leader,
         separation_m: args.separation,
         bearing_deg: args.bearing,
@@ -99,9 +98,9 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(u8, String)> {
 }
 
 /// Runs `remove`; returns the exit code and the message.
-pub fn remove(args: &RemoveArgs) -> anyhow::Result<(u8, String)> {
+pub fn remove(args: &RemoveArgs) -> anyhow::Result<(OrchestratorExit, String)> {
     let req = Request {
-        kind: request_kind::REMOVE,
+        kind: RequestKind::Remove.as_u32(),
         robot: args.robot,
         reassign: args.reassign as u32,
         ..Request::default()
@@ -110,18 +109,17 @@ pub fn remove(args: &RemoveArgs) -> anyhow::Result<(u8, String)> {
     Ok(outcome(&reply))
 }
 
-/// Reply status: done.
-pub const DONE: u32 = 0;
-/// Reply status: refused (a bad request).
-pub const REFUSED: u32 = 1;
-/// Reply status: tried and failed.
-pub const FAILED: u32 = 2;
-
-fn outcome(reply: &Reply) -> (u8, String) {
-    match reply.status {
-        DONE => (exit_codes::OK, reply.text().to_string()),
-        REFUSED => (exit_codes::BAD_INPUT, format!("error: {}", reply.text())),
-        _ => (exit_codes::RUN_FAILED, format!("error: {}", reply.text())),
+fn outcome(reply: &Reply) -> (OrchestratorExit, String) {
+    match ReplyStatus::try_from(reply.status) {
+        Ok(ReplyStatus::Done) => (OrchestratorExit::Ok, reply.text().to_string()),
+        Ok(ReplyStatus::Refused) => (
+            OrchestratorExit::BadInput,
+            format!("error: {}", reply.text()),
+        ),
+        _ => (
+            OrchestratorExit::RunFailed,
+            format!("error: {}", reply.text()),
+        ),
     }
 }
 

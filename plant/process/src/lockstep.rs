@@ -10,7 +10,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::messages::{command_kind, control_kind, event_kind, phase, FRAME_STOP, NO_ROBOT};
+use bus_types::codes::{CommandKind, ControlKind, EventKind, Phase, PlantExit};
+use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::{
     Bus, Command, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode,
     MAX_ROBOTS, SCHEMA_VERSION,
@@ -22,20 +23,6 @@ use lockstep::{Change, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
 
 use crate::ports::{bus_err, Ports};
-
-/// Exit codes of the plant process.
-pub mod exit {
-    /// Every tick done.
-    pub const FINISHED: u8 = 0;
-    /// A failure (see stderr).
-    pub const FAILED: u8 = 1;
-    /// Stopped on request (orchestrator, SIGINT or SIGTERM).
-    pub const STOPPED: u8 = 3;
-    /// A robot sent no command within the tick timeout.
-    pub const TIMED_OUT: u8 = 4;
-    /// A robot's state or command went non-finite or out of its sanity bounds.
-    pub const NUMERICAL_FAULT: u8 = 5;
-}
 
 /// How the plant runs.
 #[derive(Debug, Clone, Copy)]
@@ -124,7 +111,7 @@ impl From<plant::NumericalFault> for Halt {
 fn read_control(ports: &Ports, deferred: &mut Vec<PlantControl>) -> Result<(), Halt> {
     while let Some(s) = ports.control_rx.receive().map_err(bus_err)? {
         let c = *s.payload();
-        if c.kind == control_kind::STOP {
+        if c.kind == ControlKind::Stop.as_u32() {
             return Err(Halt::Stopped);
         }
         deferred.push(c);
@@ -151,7 +138,7 @@ pub fn run(
     settings: Settings,
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
-) -> anyhow::Result<u8> {
+) -> anyhow::Result<PlantExit> {
     if let Some(r) = config.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
         anyhow::bail!(
             "robot id {} is above the bus limit of {} robots",
@@ -173,7 +160,7 @@ pub fn run(
         None => log,
     };
     let core = TickCore::new(config, MAX_ROBOTS as u32);
-    ports.status(0, phase::STARTING, 0, core.ids().len());
+    ports.status(0, Phase::Starting, 0, core.ids().len());
 
     let mut run = Lockstep {
         ports: &ports,
@@ -227,14 +214,14 @@ pub fn run(
         .with_context(|| format!("cannot write {}", log_path.display()))
         .and(pending_written.map_err(|_| anyhow!("cannot write {}", log_path.display())));
     let (code, ph, robot) = match &outcome {
-        Ok(()) => (exit::FINISHED, phase::FINISHED, 0),
-        Err(Halt::Stopped) => (exit::STOPPED, phase::STOPPED, 0),
-        Err(Halt::TimedOut { robot }) => (exit::TIMED_OUT, phase::TIMED_OUT, *robot),
-        Err(Halt::Numerical(f)) => (exit::NUMERICAL_FAULT, phase::FAILED, f.robot),
-        Err(Halt::Failed(_)) => (exit::FAILED, phase::FAILED, 0),
+        Ok(()) => (PlantExit::Finished, Phase::Finished, 0),
+        Err(Halt::Stopped) => (PlantExit::Stopped, Phase::Stopped, 0),
+        Err(Halt::TimedOut { robot }) => (PlantExit::TimedOut, Phase::TimedOut, *robot),
+        Err(Halt::Numerical(f)) => (PlantExit::NumericalFault, Phase::Failed, f.robot),
+        Err(Halt::Failed(_)) => (PlantExit::Failed, Phase::Failed, 0),
     };
     let (code, ph) = if flushed.is_err() {
-        (exit::FAILED, phase::FAILED)
+        (PlantExit::Failed, Phase::Failed)
     } else {
         (code, ph)
     };
@@ -371,7 +358,7 @@ impl Lockstep<'_> {
             }
             if self.core.tick().is_multiple_of(128) {
                 self.ports
-                    .status(self.core.tick(), phase::RUNNING, 0, self.core.ids().len());
+                    .status(self.core.tick(), Phase::Running, 0, self.core.ids().len());
             }
         }
     }
@@ -389,22 +376,22 @@ impl Lockstep<'_> {
         let mut changed = false;
         for change in self.core.boundary(Instant::now()) {
             let (kind, robot, leader) = match change {
-                Change::Joined { robot, leader } => (event_kind::JOINED, robot, leader),
-                Change::Left { robot } => (event_kind::LEFT, robot, NO_ROBOT),
-                Change::Relinked { robot, leader } => (event_kind::RELINKED, robot, leader),
+                Change::Joined { robot, leader } => (EventKind::Joined, robot, leader),
+                Change::Left { robot } => (EventKind::Left, robot, NO_ROBOT),
+                Change::Relinked { robot, leader } => (EventKind::Relinked, robot, leader),
                 Change::JoinDropped { robot, reason } => {
                     if reason != DropReason::Cancelled {
                         eprintln!("plant: dropping the join of robot {robot}: {reason}");
                     }
-                    (event_kind::JOIN_DROPPED, robot, NO_ROBOT)
+                    (EventKind::JoinDropped, robot, NO_ROBOT)
                 }
             };
-            changed |= kind != event_kind::JOIN_DROPPED;
+            changed |= kind != EventKind::JoinDropped;
             self.ports.event(kind, robot, k, leader);
         }
         if changed {
             self.ports
-                .status(k, phase::RUNNING, 0, self.core.ids().len());
+                .status(k, Phase::Running, 0, self.core.ids().len());
         }
         if k > self.permit {
             let ports = self.ports;
@@ -414,7 +401,7 @@ impl Lockstep<'_> {
                 || -> Result<Option<()>, Halt> {
                     read_control(ports, deferred)?;
                     deferred.retain(|c| {
-                        if c.kind == control_kind::RUN_UNTIL {
+                        if c.kind == ControlKind::RunUntil.as_u32() {
                             *permit = c.tick;
                             false
                         } else {
@@ -439,18 +426,20 @@ impl Lockstep<'_> {
     /// Applies one control message at the boundary: pacing, or a membership request for the
     /// core.
     fn apply_control(&mut self, c: &PlantControl) {
-        let refused = match c.kind {
-            control_kind::RUN_UNTIL => {
+        let refused = match ControlKind::try_from(c.kind) {
+            Ok(ControlKind::RunUntil) => {
                 self.permit = c.tick;
                 Ok(())
             }
-            control_kind::ADD_ROBOT => self.core.request_join(join_request(c), Instant::now()),
-            control_kind::REMOVE_ROBOT => self
+            Ok(ControlKind::AddRobot) => self.core.request_join(join_request(c), Instant::now()),
+            Ok(ControlKind::RemoveRobot) => self
                 .core
                 .request_leave(c.robot, c.reassign != 0)
                 .map(|_| ()),
-            other => {
-                eprintln!("plant: ignoring unknown control message kind {other}");
+            // A stop never waits for a boundary (see `read_control`).
+            Ok(ControlKind::Stop) => Ok(()),
+            Err(unknown) => {
+                eprintln!("plant: ignoring a control message: {unknown}");
                 Ok(())
             }
         };
@@ -489,13 +478,13 @@ impl Lockstep<'_> {
                         rejected.note(&c, why);
                         continue;
                     }
-                    match c.kind {
-                        command_kind::VOLTAGES => {
+                    match CommandKind::try_from(c.kind) {
+                        Ok(CommandKind::Voltages) => {
                             if let Err(why) = core.accept(c.to_domain()) {
                                 rejected.note(&c, why.to_string());
                             }
                         }
-                        command_kind::HELLO => {
+                        Ok(CommandKind::Hello) => {
                             if c.robot as usize >= MAX_ROBOTS {
                                 rejected.note(
                                     &c,
@@ -508,7 +497,7 @@ impl Lockstep<'_> {
                                 hello_pids.push(c.pid);
                             }
                         }
-                        other => rejected.note(&c, format!("unknown command kind {other}")),
+                        Err(unknown) => rejected.note(&c, unknown.to_string()),
                     }
                 }
                 let done_waiting = match awaited {

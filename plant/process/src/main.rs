@@ -70,12 +70,12 @@ fn main() -> ExitCode {
         Ok(code) => ExitCode::from(code),
         Err(e) => {
             eprintln!("plant: error: {e:#}");
-            ExitCode::from(lockstep::exit::FAILED)
+            ExitCode::from(bus_types::codes::PlantExit::Failed)
         }
     }
 }
 
-fn run(args: &Args) -> anyhow::Result<u8> {
+fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
     let text = std::fs::read_to_string(&args.config)
         .with_context(|| format!("cannot read {}", args.config.display()))?;
     let config: PlantConfig = toml::from_str(&text)

@@ -1,6 +1,7 @@
 //! The plant process's ports on the bus.
 
 use anyhow::{anyhow, Context as _};
+use bus_types::codes::{EventKind, Phase};
 use bus_types::messages::PlantEvent;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
@@ -105,10 +106,10 @@ impl Ports {
 
     /// Publishes where the run is. Advisory: a full or missing orchestrator must not stop the
     /// physics, so failures are ignored.
-    pub fn status(&self, tick: u64, phase: u32, robot: u32, active: usize) {
+    pub fn status(&self, tick: u64, phase: Phase, robot: u32, active: usize) {
         let _ = self.status_tx.send_copy(PlantStatus {
             tick,
-            phase,
+            phase: phase.as_u32(),
             robot,
             active_robots: active as u32,
             ..PlantStatus::default()
@@ -119,7 +120,7 @@ impl Ports {
     pub fn fault(&self, f: &plant::NumericalFault, active: usize) {
         let _ = self.status_tx.send_copy(PlantStatus {
             tick: f.tick,
-            phase: bus_types::messages::phase::FAILED,
+            phase: Phase::Failed.as_u32(),
             robot: f.robot,
             active_robots: active as u32,
             fault_quantity: f.quantity.code(),
@@ -129,9 +130,9 @@ impl Ports {
     }
 
     /// Publishes a membership change.
-    pub fn event(&self, kind: u32, robot: u32, tick: u64, leader: u32) {
+    pub fn event(&self, kind: EventKind, robot: u32, tick: u64, leader: u32) {
         let _ = self.event_tx.send_copy(PlantEvent {
-            kind,
+            kind: kind.as_u32(),
             robot,
             tick,
             leader,
