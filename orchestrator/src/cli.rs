@@ -2,6 +2,7 @@
 
 use clap::{Parser, Subcommand};
 
+use crate::bench::bare::BareAgentArgs;
 use crate::bench::uds::UdsAgentArgs;
 use crate::bench::BenchArgs;
 use crate::command::simulate::SimulateArgs;
@@ -43,11 +44,15 @@ pub enum Command {
     /// docs/string-stability.md.
     StringStability(StringStabilityArgs),
     /// Latency and throughput of the lockstep (plant -> N controller processes -> plant) over
-    /// iceoryx2, against Unix sockets and an in-process baseline measured in the same run.
+    /// iceoryx2, against the bare iceoryx2 lockstep (no maths, no logging), Unix sockets and an
+    /// in-process baseline measured in the same run.
     Bench(BenchArgs),
     /// One agent of the Unix-socket baseline (started by `bench`).
     #[command(hide = true)]
     BenchUdsAgent(UdsAgentArgs),
+    /// One agent of the bare iceoryx2 lockstep (started by `bench`).
+    #[command(hide = true)]
+    BenchBareAgent(BareAgentArgs),
 }
 
 /// Flags of `plot`.

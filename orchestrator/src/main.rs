@@ -92,6 +92,10 @@ fn run(cli: Cli) -> anyhow::Result<u8> {
             orchestrator::bench::uds::agent(&args)?;
             Ok(exit_codes::OK)
         }
+        Command::BenchBareAgent(args) => {
+            orchestrator::bench::bare::agent(&args)?;
+            Ok(exit_codes::OK)
+        }
         Command::Spawn(args) => {
             let outcome = command::spawn::run(&args)?;
             if let Some(s) = &outcome.summary {

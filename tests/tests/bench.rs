@@ -33,13 +33,15 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
     }
     assert!(m["cores"].as_u64().unwrap() >= 1);
     let results = v["results"].as_array().unwrap();
-    // 2 robot counts x (iceoryx2 and uds in 3 wait policies, plus in-process).
-    assert_eq!(results.len(), 2 * 7);
+    // 2 robot counts x (iceoryx2, bare and uds in 3 wait policies, plus in-process).
+    assert_eq!(results.len(), 2 * 10);
     for r in results {
         for key in ["transport", "wait"] {
             assert!(r[key].is_string(), "{key} in {r}");
         }
-        assert!(["iceoryx2", "uds", "in-process"].contains(&r["transport"].as_str().unwrap()));
+        assert!(
+            ["iceoryx2", "bare", "uds", "in-process"].contains(&r["transport"].as_str().unwrap())
+        );
         assert_eq!(r["ticks"], 50);
         assert!(r["robots"].as_u64().unwrap() >= 1);
         let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} in {r}"));
@@ -67,7 +69,8 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
     }
 }
 
-/// Every transport runs the same lockstep: each benchmarked run's log equals the reference run's.
+/// Every transport runs the same lockstep: each benchmarked run's log equals the reference run's
+/// (the bare transport, which has no maths, writes none).
 #[test]
 fn every_transport_writes_the_reference_log() {
     let dir = scratch_dir("bench-logs");
@@ -102,6 +105,14 @@ fn every_transport_writes_the_reference_log() {
     for entry in std::fs::read_dir(&keep).unwrap().flatten() {
         let path = entry.path();
         if !path.is_dir() {
+            continue;
+        }
+        if entry.file_name().to_string_lossy().starts_with("bare-") {
+            assert!(
+                !path.join("trajectory.csv").exists(),
+                "{} has a log",
+                path.display()
+            );
             continue;
         }
         runs += 1;

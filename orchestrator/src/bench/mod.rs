@@ -1,10 +1,12 @@
 //! `orchestrator bench`: latency and throughput of the whole lockstep (plant -> N controller
 //! processes -> plant, the paper's controllers), against baselines measured in the same run.
 //!
-//! Transports: `iceoryx2` (the product), `uds` (the same lockstep over Unix domain sockets) and
-//! `in-process` (everything in one process, no IPC: the floor). For N = 3 the paper's
+//! Transports: `iceoryx2` (the product), `bare` (the same iceoryx2 lockstep with no maths and no
+//! logging: what the transport alone costs), `uds` (the same lockstep over Unix domain sockets)
+//! and `in-process` (everything in one process, no IPC: the floor). For N = 3 the paper's
 //! `wedge-s-curve`; for other N the generated `wedge` on the same reference.
 
+pub mod bare;
 pub mod uds;
 
 use std::fmt::Write as _;
@@ -38,8 +40,8 @@ pub struct BenchArgs {
     /// Wait policies to measure (in-process has none).
     #[arg(long, value_name = "block,spin,auto", value_delimiter = ',', default_values = ["block", "spin", "auto"])]
     pub wait: Vec<String>,
-    /// Transports to measure.
-    #[arg(long, value_name = "iceoryx2,uds,in-process", value_delimiter = ',', default_values = ["iceoryx2", "uds", "in-process"])]
+    /// Transports to measure (`bare`: the iceoryx2 lockstep without maths or logging).
+    #[arg(long, value_name = "iceoryx2,bare,uds,in-process", value_delimiter = ',', default_values = TRANSPORTS)]
     pub transport: Vec<String>,
     /// Runs per configuration; every figure reported is the median over them.
     #[arg(long, value_name = "R", default_value_t = 3)]
@@ -52,10 +54,13 @@ pub struct BenchArgs {
     pub keep: Option<PathBuf>,
 }
 
+/// Every transport `bench` knows, in the default order.
+pub const TRANSPORTS: [&str; 4] = ["iceoryx2", "bare", "uds", "in-process"];
+
 /// One configuration's figures (medians over the repeats).
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchResult {
-    /// `iceoryx2`, `uds` or `in-process`.
+    /// `iceoryx2`, `bare`, `uds` or `in-process`.
     pub transport: String,
     /// The `--wait` policy (`-` for in-process).
     pub wait: String,
@@ -161,9 +166,10 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
         return Err(anyhow!("--ticks and --repeat must be at least 1"));
     }
     for t in &args.transport {
-        if !["iceoryx2", "uds", "in-process"].contains(&t.as_str()) {
+        if !TRANSPORTS.contains(&t.as_str()) {
             return Err(anyhow!(
-                "unknown transport `{t}` (known: iceoryx2, uds, in-process)"
+                "unknown transport `{t}` (known: {})",
+                TRANSPORTS.join(", ")
             ));
         }
     }
@@ -222,13 +228,23 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                         ("iceoryx2", Some(_)) => {
                             iceoryx2(&scenario_file, &wait_name, args.warmup, &dir)?
                         }
-                        ("uds", Some(m)) => {
+                        (t @ ("uds" | "bare"), Some(m)) => {
+                            // The placement spawn gives the iceoryx2 row.
                             let cpu = match Placement::of(m, n as usize + 1) {
                                 Placement::OneCore => Some(current_cpu()),
                                 Placement::Spread => None,
                             };
-                            with_affinity(cpu, || {
-                                uds::run(&scenario, &scenario_file, &dir, m, cpu, args.warmup, &exe)
+                            with_affinity(cpu, || match t {
+                                "uds" => uds::run(
+                                    &scenario,
+                                    &scenario_file,
+                                    &dir,
+                                    m,
+                                    cpu,
+                                    args.warmup,
+                                    &exe,
+                                ),
+                                _ => bare::run(&scenario, m, cpu, args.warmup, &exe, &interrupts),
                             })?
                         }
                         _ => unreachable!("transports are checked above"),

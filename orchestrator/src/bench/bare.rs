@@ -1,0 +1,643 @@
+//! The bare transport row: the iceoryx2 lockstep with nothing else in it.
+//!
+//! The same processes (a plant side and one agent process per robot), the same messages
+//! ([`MeasurementFrame`] from the plant side, each agent's [`LinkShare`] published before it
+//! reads its leader's, then its [`Command`]), the same services (opened through [`Bus`], with the
+//! same names and QoS, on a simulation of its own, `bench-bare-PID`), the same waits
+//! ([`Waiter`] in the resolved [`WaitMode`], the same [`Placement`](bus_types::wait::Placement)) and the same lockstep
+//! (the plant side waits for all N commands of tick k before it publishes tick k + 1; a follower
+//! waits for its leader's share of tick k), the same leader-follower topology as the scenario
+//! the iceoryx2 row runs, and the same timing: from just before tick k's frame is published to
+//! the last command of tick k received.
+//!
+//! What it leaves out is everything of ours: no plant integration, no controller, no log, no
+//! status or control traffic; the payloads hold the tick and constants. So the iceoryx2 row
+//! minus this row is what the stack's maths, logging and bookkeeping cost per tick.
+//!
+//! The plant side runs in the bench process, which creates every service before the agents
+//! start and removes them all when the run ends; the agents are the hidden `bench-bare-agent`
+//! subcommand of the orchestrator binary.
+
+use std::path::Path;
+use std::process::Command as Process;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use agents::Scenario;
+use anyhow::{anyhow, Context as _};
+use bus_types::bench::{cpu_time_ns, BenchReport};
+use bus_types::messages::{command_kind, FRAME_STOP, NO_ROBOT};
+use bus_types::services::{Access, Event, PubSub};
+use bus_types::wait::{WaitMode, Waiter};
+use bus_types::{
+    Bus, Command, LinkShare, MeasurementFrame, RobotMeasurement, ServiceNames, MAX_ROBOTS,
+    SCHEMA_VERSION,
+};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::{ipc, PortFactory as _};
+
+use crate::children::{describe, ChildProcess, Role};
+use crate::interrupt::Interrupts;
+
+/// Longest wait for one tick's commands, as the iceoryx2 row's `--tick-timeout`.
+const TICK_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Longest wait for every agent's hello.
+const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// How long the agents get to exit after the stop frame.
+const GRACE: Duration = Duration::from_secs(3);
+
+/// Ticks between two looks at the interrupt counter (an atomic load; rare, to keep the loop bare).
+const INTERRUPT_CHECK: u64 = 256;
+
+/// How often an agent repeats its hello until it sees a frame.
+const HELLO_EVERY: Duration = Duration::from_millis(50);
+
+/// The simulation name of the bare runs of this bench process.
+pub fn sim_name() -> String {
+    format!("bench-bare-{}", std::process::id())
+}
+
+fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
+    anyhow!("{e:?}")
+}
+
+fn listener(e: &Event, mode: WaitMode) -> anyhow::Result<Option<Listener<ipc::Service>>> {
+    Ok(match mode {
+        WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
+        WaitMode::Spin | WaitMode::SpinNap { .. } => None,
+    })
+}
+
+/// The bench process as the plant: it creates every service of the run and holds the
+/// plant's ports. Dropping it removes what agents killed on the way left on the bus, then
+/// the services.
+struct PlantSide {
+    bus: Bus,
+    _services: (PubSub<MeasurementFrame>, PubSub<Command>, Vec<Event>),
+    _shares: Vec<(PubSub<LinkShare>, Event)>,
+    frames: Publisher<ipc::Service, MeasurementFrame, ()>,
+    frame_wake: Notifier<ipc::Service>,
+    command_rx: Subscriber<ipc::Service, Command, ()>,
+    command_wait: Waiter,
+    mode: WaitMode,
+}
+
+impl PlantSide {
+    fn create(names: &ServiceNames, ids: &[u32], mode: WaitMode) -> anyhow::Result<Self> {
+        let bus = Bus::new(names.clone(), &names.plant_node())?;
+        let measurements = bus.measurements(Access::Create)?;
+        let measurements_event = bus.measurements_event(Access::Create)?;
+        let commands = bus.commands(Access::Create)?;
+        let commands_event = bus.commands_event(Access::Create)?;
+        let shares = ids
+            .iter()
+            .map(|&id| {
+                Ok((
+                    bus.share(id, Access::Create)?,
+                    bus.share_event(id, Access::Create)?,
+                ))
+            })
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let frames = measurements
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement publisher")?;
+        let frame_wake = measurements_event
+            .notifier_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement notifier")?;
+        let command_rx = commands
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the command subscriber")?;
+        let command_wait = Waiter::new(mode, listener(&commands_event, mode)?);
+        Ok(Self {
+            bus,
+            _services: (
+                measurements,
+                commands,
+                vec![measurements_event, commands_event],
+            ),
+            _shares: shares,
+            frames,
+            frame_wake,
+            command_rx,
+            command_wait,
+            mode,
+        })
+    }
+
+    /// Publishes a frame and, in block mode, wakes the agents (as the plant's `Ports::publish`).
+    fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
+        let sample = self
+            .frames
+            .loan_uninit()
+            .map_err(bus_err)
+            .context("cannot loan a frame")?;
+        sample
+            .write_payload(*frame)
+            .send()
+            .map_err(bus_err)
+            .context("cannot send a frame")?;
+        if self.mode == WaitMode::Block {
+            self.frame_wake
+                .notify()
+                .map_err(bus_err)
+                .context("cannot notify the agents")?;
+        }
+        Ok(())
+    }
+
+    /// Waits until every robot in `want` (a bit per robot id) sent a command of `kind` (and,
+    /// for voltages, of tick `k`). `idle` runs at every idle check of the wait.
+    fn collect(
+        &self,
+        kind: u32,
+        k: u64,
+        want: u64,
+        timeout: Duration,
+        mut idle: impl FnMut() -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        let got = std::cell::Cell::new(0u64);
+        let started = Instant::now();
+        self.command_wait.wait(
+            || -> anyhow::Result<Option<()>> {
+                while let Some(s) = self.command_rx.receive().map_err(bus_err)? {
+                    let c = s.payload();
+                    if c.kind == kind && (kind != command_kind::VOLTAGES || c.tick == k) {
+                        got.set(got.get() | (1u64.checked_shl(c.robot).unwrap_or(0) & want));
+                    }
+                }
+                Ok((got.get() == want).then_some(()))
+            },
+            || {
+                idle()?;
+                if started.elapsed() > timeout {
+                    let missing: Vec<String> = (0..MAX_ROBOTS as u32)
+                        .filter(|i| ((want & !got.get()) >> i) & 1 == 1)
+                        .map(|i| i.to_string())
+                        .collect();
+                    let what = if kind == command_kind::HELLO {
+                        "hello".to_string()
+                    } else {
+                        format!("command for tick {k}")
+                    };
+                    return Err(anyhow!(
+                        "robot(s) {} sent no {what} within {timeout:?}",
+                        missing.join(", ")
+                    ));
+                }
+                Ok(())
+            },
+            |e| anyhow!("command listener failed: {e}"),
+        )
+    }
+}
+
+impl Drop for PlantSide {
+    fn drop(&mut self) {
+        // Agents killed on a failure path leave their ports; remove them before our services go.
+        let _ = self.bus.node.try_cleanup_dead_nodes();
+    }
+}
+
+/// An error if an agent has exited (during the run, every agent must be there).
+fn check_alive(agents: &mut [ChildProcess]) -> anyhow::Result<()> {
+    for a in agents {
+        if let Some(s) = a.poll() {
+            return Err(anyhow!("{} (pid {}) {}", a.role, a.pid(), describe(s)));
+        }
+    }
+    Ok(())
+}
+
+/// Runs one bare lockstep of `scenario`'s robots and topology, `warmup` ticks untimed, in
+/// wait mode `mode`, every process on `cpu` if given; returns the plant side's report. A
+/// Ctrl-C or SIGTERM (`interrupts`) ends it within [`INTERRUPT_CHECK`] ticks.
+pub fn run(
+    scenario: &Scenario,
+    mode: WaitMode,
+    cpu: Option<usize>,
+    warmup: u64,
+    exe: &Path,
+    interrupts: &Interrupts,
+) -> anyhow::Result<BenchReport> {
+    if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+        return Err(anyhow!(
+            "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
+            r.id
+        ));
+    }
+    let last = scenario
+        .last_tick()
+        .ok_or_else(|| anyhow!("a benchmark needs a finite duration"))?;
+    let sim = sim_name();
+    let names = ServiceNames::new(&sim);
+    let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
+    let side = PlantSide::create(&names, &ids, mode)
+        .with_context(|| format!("cannot set up the bare lockstep on simulation `{sim}`"))?;
+    // Declared after `side`, so dropped first: agents still running on an error are killed
+    // before the services go.
+    let mut agents = Vec::with_capacity(ids.len());
+    for r in &scenario.robots {
+        let mut c = Process::new(exe);
+        c.arg("bench-bare-agent")
+            .arg("--sim")
+            .arg(&sim)
+            .arg("--robot")
+            .arg(r.id.to_string())
+            .arg("--wait")
+            .arg(mode.to_string());
+        if let Some(l) = r.leader {
+            c.arg("--leader").arg(l.to_string());
+        }
+        agents.push(ChildProcess::spawn(Role::Robot(r.id), c, cpu)?);
+    }
+    let result = lockstep(&side, &mut agents, scenario, warmup, last, interrupts);
+
+    // The stop frame ends the agents, also after a failure; then every one is reaped.
+    let stop = MeasurementFrame {
+        flags: FRAME_STOP,
+        ..MeasurementFrame::default()
+    };
+    let _ = side.publish(&stop);
+    let mut failed = Vec::new();
+    for a in &mut agents {
+        let status = match a.wait_for(GRACE) {
+            Some(s) => s,
+            None => {
+                failed.push(format!("{} (pid {}) did not stop", a.role, a.pid()));
+                a.shutdown(Duration::from_secs(1))
+            }
+        };
+        if !status.success() && result.is_ok() {
+            failed.push(format!("{} (pid {}) {}", a.role, a.pid(), describe(status)));
+        }
+    }
+    drop(agents);
+    drop(side);
+    let report = result?;
+    if !failed.is_empty() {
+        return Err(anyhow!("bare lockstep: {}", failed.join("; ")));
+    }
+    Ok(report)
+}
+
+/// The timed loop of the plant side.
+fn lockstep(
+    side: &PlantSide,
+    agents: &mut [ChildProcess],
+    scenario: &Scenario,
+    warmup: u64,
+    last: u64,
+    interrupts: &Interrupts,
+) -> anyhow::Result<BenchReport> {
+    let want = scenario.robots.iter().fold(0u64, |m, r| m | 1u64 << r.id);
+    side.collect(command_kind::HELLO, 0, want, STARTUP_TIMEOUT, || {
+        check_alive(agents)
+    })?;
+    let pids: Vec<u32> = agents.iter().map(ChildProcess::pid).collect();
+    let cpu_now = || -> u64 {
+        std::iter::once(std::process::id())
+            .chain(pids.iter().copied())
+            .filter_map(cpu_time_ns)
+            .sum()
+    };
+    // The frame: constants in every robot's slot, the topology of the scenario.
+    let mut frame = MeasurementFrame {
+        active_robots: scenario.robots.len() as u32,
+        ..MeasurementFrame::default()
+    };
+    for r in &scenario.robots {
+        let leader = r.leader.unwrap_or(NO_ROBOT);
+        frame.robots[r.id as usize] = RobotMeasurement {
+            active: 1,
+            has_leader: u32::from(r.leader.is_some()),
+            leader,
+            next_leader: leader,
+            x_m: 1.0,
+            y_m: 2.0,
+            theta_rad: 0.5,
+            v_mps: 0.25,
+            w_radps: 0.125,
+            separation_m: 1.5,
+            bearing_rad: 2.0,
+        };
+    }
+    let mut latency = bus_types::bench::latency_histogram();
+    let mut started = None;
+    for k in 0..=last {
+        if k == warmup {
+            started = Some((Instant::now(), cpu_now()));
+        }
+        if k % INTERRUPT_CHECK == 0 && interrupts.count() > 0 {
+            return Err(anyhow!("interrupted; no results written"));
+        }
+        frame.tick = k;
+        frame.t_s = k as f64 * scenario.step;
+        let published = Instant::now();
+        side.publish(&frame)?;
+        side.collect(command_kind::VOLTAGES, k, want, TICK_TIMEOUT, || {
+            check_alive(agents)
+        })?;
+        if k >= warmup {
+            latency.saturating_record((published.elapsed().as_nanos() as u64).max(1));
+        }
+    }
+    let (wall_s, cpu_s) = started.map_or((0.0, 0.0), |(t0, c0)| {
+        (
+            t0.elapsed().as_secs_f64(),
+            cpu_now().saturating_sub(c0) as f64 * 1e-9,
+        )
+    });
+    Ok(BenchReport {
+        warmup_ticks: warmup,
+        ticks: (last + 1).saturating_sub(warmup),
+        latency_ns: bus_types::bench::percentiles(&latency),
+        wall_s,
+        cpu_s,
+    })
+}
+
+/// Flags of the hidden `bench-bare-agent` subcommand: one agent of the bare lockstep.
+#[derive(Clone, Debug, clap::Args)]
+pub struct BareAgentArgs {
+    /// Simulation name of the run.
+    #[arg(long, value_parser = bus_types::names::check_sim_name)]
+    pub sim: String,
+    /// Robot id.
+    #[arg(long)]
+    pub robot: u32,
+    /// The robot's leader, if it follows one.
+    #[arg(long)]
+    pub leader: Option<u32>,
+    /// Wait mode (resolved).
+    #[arg(long)]
+    pub wait: WaitMode,
+}
+
+/// Why an agent's loop ends.
+enum End {
+    /// The stop frame or a signal: a normal end.
+    Stopped,
+    /// A failure.
+    Failed(anyhow::Error),
+}
+
+impl From<anyhow::Error> for End {
+    fn from(e: anyhow::Error) -> Self {
+        End::Failed(e)
+    }
+}
+
+/// One agent's ports, opened on the services the plant side created.
+struct AgentPorts {
+    robot: u32,
+    measurements: PubSub<MeasurementFrame>,
+    _services: (PubSub<Command>, PubSub<LinkShare>, Vec<Event>),
+    frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
+    frame_wait: Waiter,
+    command_tx: Publisher<ipc::Service, Command, ()>,
+    command_wake: Notifier<ipc::Service>,
+    share_tx: Publisher<ipc::Service, LinkShare, ()>,
+    share_wake: Notifier<ipc::Service>,
+    leader: Option<LeaderPort>,
+    mode: WaitMode,
+}
+
+/// The subscription to the leader's share.
+struct LeaderPort {
+    id: u32,
+    _service: (PubSub<LinkShare>, Event),
+    rx: Subscriber<ipc::Service, LinkShare, ()>,
+    waiter: Waiter,
+}
+
+impl AgentPorts {
+    fn open(bus: &Bus, robot: u32, leader: Option<u32>, mode: WaitMode) -> anyhow::Result<Self> {
+        let measurements = bus.measurements(Access::Open)?;
+        let measurements_event = bus.measurements_event(Access::Open)?;
+        let commands = bus.commands(Access::Open)?;
+        let commands_event = bus.commands_event(Access::Open)?;
+        let share = bus.share(robot, Access::Open)?;
+        let share_event = bus.share_event(robot, Access::Open)?;
+        let frame_rx = measurements
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement subscriber")?;
+        let frame_wait = Waiter::new(mode, listener(&measurements_event, mode)?);
+        let command_tx = commands
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the command publisher")?;
+        let command_wake = commands_event
+            .notifier_builder()
+            .create()
+            .map_err(bus_err)?;
+        let share_tx = share
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the share publisher")?;
+        let share_wake = share_event.notifier_builder().create().map_err(bus_err)?;
+        let leader = match leader {
+            Some(l) => {
+                let service = bus.share(l, Access::Open)?;
+                let event = bus.share_event(l, Access::Open)?;
+                let rx = service
+                    .subscriber_builder()
+                    .create()
+                    .map_err(bus_err)
+                    .with_context(|| format!("cannot subscribe to robot {l}'s share"))?;
+                let waiter = Waiter::new(mode, listener(&event, mode)?);
+                Some(LeaderPort {
+                    id: l,
+                    _service: (service, event),
+                    rx,
+                    waiter,
+                })
+            }
+            None => None,
+        };
+        Ok(Self {
+            robot,
+            measurements,
+            _services: (
+                commands,
+                share,
+                vec![measurements_event, commands_event, share_event],
+            ),
+            frame_rx,
+            frame_wait,
+            command_tx,
+            command_wake,
+            share_tx,
+            share_wake,
+            leader,
+            mode,
+        })
+    }
+
+    fn send_command(&self, c: Command) -> anyhow::Result<()> {
+        self.command_tx
+            .send_copy(c)
+            .map_err(bus_err)
+            .context("cannot send a command")?;
+        if self.mode == WaitMode::Block {
+            self.command_wake.notify().map_err(bus_err)?;
+        }
+        Ok(())
+    }
+
+    fn send_share(&self, s: LinkShare) -> anyhow::Result<()> {
+        self.share_tx
+            .send_copy(s)
+            .map_err(bus_err)
+            .context("cannot send the share")?;
+        if self.mode == WaitMode::Block {
+            self.share_wake.notify().map_err(bus_err)?;
+        }
+        Ok(())
+    }
+
+    /// The next frame's tick, flags and this robot's slot. Before the first frame (`greet`) it
+    /// repeats its hello every [`HELLO_EVERY`], as the agent does until it is admitted.
+    fn next_frame(
+        &self,
+        greet: bool,
+        stop: &AtomicBool,
+    ) -> Result<(u64, u32, RobotMeasurement), End> {
+        let mut last_hello: Option<Instant> = None;
+        let greeting = Command {
+            robot: self.robot,
+            kind: command_kind::HELLO,
+            pid: std::process::id(),
+            schema: SCHEMA_VERSION,
+            ..Command::default()
+        };
+        self.frame_wait.wait(
+            || -> Result<Option<_>, End> {
+                if greet && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
+                    self.send_command(greeting)?;
+                    last_hello = Some(Instant::now());
+                }
+                let Some(s) = self.frame_rx.receive().map_err(bus_err)? else {
+                    return Ok(None);
+                };
+                let f = s.payload();
+                Ok(Some((f.tick, f.flags, f.robots[self.robot as usize])))
+            },
+            || self.idle(stop),
+            |e| End::Failed(anyhow!("measurement listener failed: {e}")),
+        )
+    }
+
+    /// The leader's share of tick `k`, if this robot has a leader.
+    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<Option<LinkShare>, End> {
+        let Some(LeaderPort { id, rx, waiter, .. }) = &self.leader else {
+            return Ok(None);
+        };
+        waiter
+            .wait(
+                || -> Result<Option<_>, End> {
+                    while let Some(s) = rx.receive().map_err(bus_err)? {
+                        let p = s.payload();
+                        if p.robot == *id && p.tick == k {
+                            return Ok(Some(*p));
+                        }
+                    }
+                    Ok(None)
+                },
+                || {
+                    self.idle(stop)?;
+                    // While the leader is silent the plant side may have stopped the run.
+                    if let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
+                        if s.payload().flags & FRAME_STOP != 0 {
+                            return Err(End::Stopped);
+                        }
+                    }
+                    Ok(())
+                },
+                |e| End::Failed(anyhow!("share listener failed: {e}")),
+            )
+            .map(Some)
+    }
+
+    /// The idle check of every wait: a signal ends the agent, and so does a plant side gone.
+    fn idle(&self, stop: &AtomicBool) -> Result<(), End> {
+        if stop.load(Ordering::Relaxed) {
+            return Err(End::Stopped);
+        }
+        if self.measurements.dynamic_config().number_of_publishers() == 0 {
+            return Err(End::Failed(anyhow!("the plant side is gone")));
+        }
+        Ok(())
+    }
+}
+
+/// One agent of the bare lockstep: each tick it reads the frame, shares its slot's
+/// `v, w, theta`, reads its leader's share of the same tick, and answers with a constant
+/// command of that tick. No controller.
+pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
+    let robot = args.robot;
+    if robot as usize >= MAX_ROBOTS {
+        anyhow::bail!("robot id {robot} is above the bus limit of {MAX_ROBOTS} robots");
+    }
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("cannot install the SIGINT/SIGTERM handler")?;
+    }
+    let names = ServiceNames::new(&args.sim);
+    let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
+    let ports = AgentPorts::open(&bus, robot, args.leader, args.wait)?;
+    let mut command = Command {
+        robot,
+        kind: command_kind::VOLTAGES,
+        pid: std::process::id(),
+        schema: SCHEMA_VERSION,
+        u_r_v: 1.0,
+        u_l_v: 1.0,
+        heard_tick: bus_types::messages::NO_TICK,
+        ..Command::default()
+    };
+    let mut greet = true;
+    let result = (|| -> Result<(), End> {
+        loop {
+            let (k, flags, slot) = ports.next_frame(greet, &stop)?;
+            greet = false;
+            if flags & FRAME_STOP != 0 {
+                return Err(End::Stopped);
+            }
+            // Share first: the followers need it for this same tick.
+            ports.send_share(LinkShare {
+                tick: k,
+                robot,
+                _pad: 0,
+                v_mps: slot.v_mps,
+                w_radps: slot.w_radps,
+                theta_rad: slot.theta_rad,
+            })?;
+            let heard = ports.leader_share(k, &stop)?;
+            command.tick = k;
+            command.heard_tick = heard.map_or(bus_types::messages::NO_TICK, |s| s.tick);
+            ports.send_command(command)?;
+        }
+    })();
+    match result {
+        Ok(()) | Err(End::Stopped) => Ok(()),
+        Err(End::Failed(e)) => Err(e.context(format!("robot {robot}"))),
+    }
+}
