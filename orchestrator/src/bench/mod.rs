@@ -462,5 +462,45 @@ pub fn table(file: &BenchFile) -> String {
             r.ticks, r.warmup_ticks, r.repeats
         );
     }
+    let overhead = stack_overhead(file);
+    if !overhead.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nStack overhead over the bare transport (iceoryx2 row minus bare row of the same run: our maths, logging and bookkeeping), medians:\n\n| wait | N | p50 µs | p99 µs | CPU µs/tick | ticks/s (iceoryx2 / bare) |\n|---|---|---|---|---|---|"
+        );
+        for (stack, bare) in overhead {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {:+.1} ({:.1} - {:.1}) | {:+.1} ({:.1} - {:.1}) | {:+.1} ({:.1} - {:.1}) | {:.0} / {:.0} |",
+                stack.wait,
+                stack.robots,
+                stack.p50_us - bare.p50_us,
+                stack.p50_us,
+                bare.p50_us,
+                stack.p99_us - bare.p99_us,
+                stack.p99_us,
+                bare.p99_us,
+                (stack.cpu_s_per_tick - bare.cpu_s_per_tick) * 1e6,
+                stack.cpu_s_per_tick * 1e6,
+                bare.cpu_s_per_tick * 1e6,
+                stack.ticks_per_s,
+                bare.ticks_per_s
+            );
+        }
+    }
     s
+}
+
+/// The iceoryx2 and bare results of each (wait, N) that has both, in the order of the results.
+pub fn stack_overhead(file: &BenchFile) -> Vec<(&BenchResult, &BenchResult)> {
+    file.results
+        .iter()
+        .filter(|r| r.transport == "iceoryx2")
+        .filter_map(|stack| {
+            file.results
+                .iter()
+                .find(|b| b.transport == "bare" && b.wait == stack.wait && b.robots == stack.robots)
+                .map(|bare| (stack, bare))
+        })
+        .collect()
 }
