@@ -1,7 +1,9 @@
 //! `orchestrator bench` on a tiny configuration: the JSON has its shape and sane numbers.
 //! No timing is asserted (speed belongs to the bench command itself).
 
-use formation_tests::{orchestrator, read, scratch_dir};
+use std::time::Duration;
+
+use formation_tests::{bus_leftovers, orchestrator, read, scratch_dir, Background};
 
 #[test]
 fn a_tiny_bench_writes_every_field_positive_and_ordered() {
@@ -125,4 +127,58 @@ fn every_transport_writes_the_reference_log() {
         assert!(read(&path.join("adaptation.csv")) == read(&reference.join("adaptation.csv")));
     }
     assert_eq!(runs, 7, "3 iceoryx2 + 3 uds + 1 in-process runs");
+}
+
+/// The bare row (the iceoryx2 lockstep without maths or logging) is measured beside the
+/// iceoryx2 row, and its run removes every service and node of its simulation
+/// (`bench-bare-PID`; the iceoryx2 row's is `bench-PID`), and with them their /dev/shm segments.
+#[test]
+fn the_bare_row_is_measured_and_leaves_nothing_on_the_bus() {
+    let dir = scratch_dir("bench-bare");
+    let json = dir.join("bench.json");
+    let mut bench = Background::start(
+        &dir,
+        &[
+            "bench",
+            "--robots",
+            "3",
+            "--transport",
+            "bare,iceoryx2",
+            "--ticks",
+            "200",
+            "--warmup",
+            "20",
+            "--repeat",
+            "1",
+            "--wait",
+            "spin",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let out = bench.wait(Duration::from_secs(120));
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("| bare | spin | 3 |"), "{table}");
+    assert!(table.contains("Stack overhead"), "{table}");
+    let v: serde_json::Value = serde_json::from_str(&read(&json)).unwrap();
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2, "{results:?}");
+    let bare = results
+        .iter()
+        .find(|r| r["transport"] == "bare")
+        .unwrap_or_else(|| panic!("no bare row in {results:?}"));
+    assert_eq!(bare["robots"], 3);
+    assert_eq!(bare["wait"], "spin");
+    assert_eq!(bare["ticks"], 200);
+    assert_eq!(bare["warmup_ticks"], 20);
+    let p50 = bare["p50_us"].as_f64().unwrap();
+    assert!(p50 > 0.0, "bare p50 = {p50}");
+    for k in ["ticks_per_s", "cpu_s_per_tick"] {
+        assert!(bare[k].as_f64().unwrap() > 0.0, "{k} in {bare}");
+    }
+    let pid = bench.pid();
+    for sim in [format!("bench-bare-{pid}"), format!("bench-{pid}")] {
+        assert_eq!(bus_leftovers(&sim), Vec::<String>::new(), "left by `{sim}`");
+    }
 }
