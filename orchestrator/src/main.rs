@@ -92,6 +92,10 @@ fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
             orchestrator::bench::uds::agent(&args)?;
             Ok(OrchestratorExit::Ok)
         }
+        Command::BenchBareAgent(args) => {
+            orchestrator::bench::bare::agent(&args)?;
+            Ok(OrchestratorExit::Ok)
+        }
         Command::Spawn(args) => {
             let outcome = command::spawn::run(&args.config()?)?;
             if let Some(s) = &outcome.summary {

@@ -1,7 +1,9 @@
 //! `orchestrator bench` on a tiny configuration: the JSON has its shape and sane numbers.
 //! No timing is asserted (speed belongs to the bench command itself).
 
-use formation_tests::{orchestrator, read, scratch_dir};
+use std::time::Duration;
+
+use formation_tests::{bus_leftovers, orchestrator, read, scratch_dir, Background};
 
 #[test]
 fn a_tiny_bench_writes_every_field_positive_and_ordered() {
@@ -33,13 +35,15 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
     }
     assert!(m["cores"].as_u64().unwrap() >= 1);
     let results = v["results"].as_array().unwrap();
-    // 2 robot counts x (iceoryx2 and uds in 3 wait policies, plus in-process).
-    assert_eq!(results.len(), 2 * 7);
+    // 2 robot counts x (iceoryx2, bare and uds in 3 wait policies, plus in-process).
+    assert_eq!(results.len(), 2 * 10);
     for r in results {
         for key in ["transport", "wait"] {
             assert!(r[key].is_string(), "{key} in {r}");
         }
-        assert!(["iceoryx2", "uds", "in-process"].contains(&r["transport"].as_str().unwrap()));
+        assert!(
+            ["iceoryx2", "bare", "uds", "in-process"].contains(&r["transport"].as_str().unwrap())
+        );
         assert_eq!(r["ticks"], 50);
         assert!(r["robots"].as_u64().unwrap() >= 1);
         let f = |k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k} in {r}"));
@@ -67,7 +71,8 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
     }
 }
 
-/// Every transport runs the same lockstep: each benchmarked run's log equals the reference run's.
+/// Every transport runs the same lockstep: each benchmarked run's log equals the reference run's
+/// (the bare transport, which has no maths, writes none).
 #[test]
 fn every_transport_writes_the_reference_log() {
     let dir = scratch_dir("bench-logs");
@@ -104,6 +109,14 @@ fn every_transport_writes_the_reference_log() {
         if !path.is_dir() {
             continue;
         }
+        if entry.file_name().to_string_lossy().starts_with("bare-") {
+            assert!(
+                !path.join("trajectory.csv").exists(),
+                "{} has a log",
+                path.display()
+            );
+            continue;
+        }
         runs += 1;
         let got = read(&path.join("trajectory.csv"));
         assert!(
@@ -114,4 +127,58 @@ fn every_transport_writes_the_reference_log() {
         assert!(read(&path.join("adaptation.csv")) == read(&reference.join("adaptation.csv")));
     }
     assert_eq!(runs, 7, "3 iceoryx2 + 3 uds + 1 in-process runs");
+}
+
+/// The bare row (the iceoryx2 lockstep without maths or logging) is measured beside the
+/// iceoryx2 row, and its run removes every service and node of its simulation
+/// (`bench-bare-PID`; the iceoryx2 row's is `bench-PID`), and with them their /dev/shm segments.
+#[test]
+fn the_bare_row_is_measured_and_leaves_nothing_on_the_bus() {
+    let dir = scratch_dir("bench-bare");
+    let json = dir.join("bench.json");
+    let mut bench = Background::start(
+        &dir,
+        &[
+            "bench",
+            "--robots",
+            "3",
+            "--transport",
+            "bare,iceoryx2",
+            "--ticks",
+            "200",
+            "--warmup",
+            "20",
+            "--repeat",
+            "1",
+            "--wait",
+            "spin",
+            "--json",
+            json.to_str().unwrap(),
+        ],
+    );
+    let out = bench.wait(Duration::from_secs(120));
+    assert!(out.status.success());
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("| bare | spin | 3 |"), "{table}");
+    assert!(table.contains("Stack overhead"), "{table}");
+    let v: serde_json::Value = serde_json::from_str(&read(&json)).unwrap();
+    let results = v["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2, "{results:?}");
+    let bare = results
+        .iter()
+        .find(|r| r["transport"] == "bare")
+        .unwrap_or_else(|| panic!("no bare row in {results:?}"));
+    assert_eq!(bare["robots"], 3);
+    assert_eq!(bare["wait"], "spin");
+    assert_eq!(bare["ticks"], 200);
+    assert_eq!(bare["warmup_ticks"], 20);
+    let p50 = bare["p50_us"].as_f64().unwrap();
+    assert!(p50 > 0.0, "bare p50 = {p50}");
+    for k in ["ticks_per_s", "cpu_s_per_tick"] {
+        assert!(bare[k].as_f64().unwrap() > 0.0, "{k} in {bare}");
+    }
+    let pid = bench.pid();
+    for sim in [format!("bench-bare-{pid}"), format!("bench-{pid}")] {
+        assert_eq!(bus_leftovers(&sim), Vec::<String>::new(), "left by `{sim}`");
+    }
 }
