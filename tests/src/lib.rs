@@ -4,6 +4,10 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod gate;
+
+pub use gate::{exclusive, Exclusive};
+
 use agents::Scenario;
 use orchestrator::reference_run::ReferenceRun;
 use plant::log::TrajectoryRow;
@@ -70,6 +74,7 @@ pub fn orchestrator(args: &[&str]) -> Output {
 
 /// Runs a command, printing it and, afterwards, everything it wrote.
 pub fn run(cmd: &mut Command) -> Output {
+    let _turn = gate::shared();
     eprintln!("$ {cmd:?}");
     let out = cmd.output().expect("command starts");
     eprintln!(
@@ -110,6 +115,8 @@ pub struct Background {
     stderr_path: PathBuf,
     stdout_path: PathBuf,
     done: Option<Output>,
+    /// Held while the orchestrator may run.
+    turn: Option<gate::Shared>,
 }
 
 impl Background {
@@ -129,12 +136,14 @@ impl Background {
             .stdout(std::fs::File::create(&stdout_path).unwrap())
             .stderr(std::fs::File::create(&stderr_path).unwrap())
             .process_group(0);
+        let turn = gate::shared();
         eprintln!("$ {cmd:?} &");
         Self {
             child: cmd.spawn().expect("orchestrator starts"),
             stderr_path,
             stdout_path,
             done: None,
+            turn: Some(turn),
         }
     }
 
@@ -167,6 +176,7 @@ impl Background {
             String::from_utf8_lossy(&out.stderr)
         );
         self.done = Some(out.clone());
+        self.turn = None;
         out
     }
 

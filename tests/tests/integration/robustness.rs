@@ -12,6 +12,7 @@ use formation_tests::{
 };
 use orchestrator::reference_run::ReferenceRun;
 use proptest::prelude::*;
+use proptest::test_runner::FileFailurePersistence;
 
 /// The resolved s-curve scenario: every key written out.
 fn base_text() -> String {
@@ -76,7 +77,16 @@ fn run_a_few_ticks(s: &Scenario) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 2000,
+        // Failing cases are kept beside this file, in robustness.proptest-regressions. (The
+        // default, `SourceParallel`, would keep them in ../proptest-regressions/robustness.txt:
+        // it climbs to the first folder with a main.rs, this binary's.)
+        failure_persistence: Some(Box::new(FileFailurePersistence::WithSource(
+            "proptest-regressions"
+        ))),
+        ..ProptestConfig::default()
+    })]
 
     /// One value of a valid scenario replaced: accepted, or refused with the key named.
     #[test]

@@ -3,22 +3,15 @@
 //! `FAULT_SEED=N` repeats a run). Every time: a clear end naming the process, nothing left
 //! running, nothing left on the bus, and a log of whole ticks.
 //!
-//! The tests of this file run one at a time: each checks how fast the run ends, which two cores
-//! shared with another co-simulation would blur.
+//! Each test of this file runs alone ([`exclusive`]): each checks how fast the run ends, which
+//! two cores shared with another co-simulation would blur.
 
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    agent_of, assert_whole_ticks, bus_leftovers, fault_rng, orchestrator, process_alive,
+    agent_of, assert_whole_ticks, bus_leftovers, exclusive, fault_rng, orchestrator, process_alive,
     scratch_dir, sim_name, spawn_3, wait_for_children,
 };
-
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-fn serial() -> std::sync::MutexGuard<'static, ()> {
-    ONE_AT_A_TIME.lock().unwrap_or_else(|p| p.into_inner())
-}
 
 const ROBOTS: [u32; 3] = [0, 1, 2];
 const WAITS: [&str; 3] = ["auto", "block", "spin"];
@@ -88,7 +81,7 @@ fn tick_in(err: &str) -> Option<u64> {
 
 #[test]
 fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
-    let _one = serial();
+    let _alone = exclusive();
     let mut rng = fault_rng("kill -9");
     let dir = scratch_dir("faults-kill9");
     // 16 agents and 8 plants, in random order.
@@ -181,7 +174,7 @@ impl Drop for KillOnDrop {
 
 #[test]
 fn a_hung_agent_is_named_after_the_tick_timeout() {
-    let _one = serial();
+    let _alone = exclusive();
     let mut rng = fault_rng("SIGSTOP");
     let dir = scratch_dir("faults-sigstop");
     let tick_timeout = 0.5;
@@ -223,7 +216,7 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
 
 #[test]
 fn an_agent_that_never_comes_up_is_named_after_the_startup_timeout() {
-    let _one = serial();
+    let _alone = exclusive();
     let dir = scratch_dir("faults-startup");
     let sim = sim_name("startup");
     // Robot 1 is left to be started by hand, and never is.
@@ -253,7 +246,7 @@ fn an_agent_that_never_comes_up_is_named_after_the_startup_timeout() {
 
 #[test]
 fn ctrl_c_at_random_ticks_exits_130_with_whole_ticks() {
-    let _one = serial();
+    let _alone = exclusive();
     let mut rng = fault_rng("Ctrl-C");
     let dir = scratch_dir("faults-ctrlc");
     for i in 0..6 {
@@ -291,7 +284,7 @@ fn ctrl_c_at_random_ticks_exits_130_with_whole_ticks() {
 
 #[test]
 fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
-    let _one = serial();
+    let _alone = exclusive();
     let mut rng = fault_rng("kill -9 orchestrator");
     let dir = scratch_dir("faults-orchestrator");
     for i in 0..3 {
@@ -341,7 +334,7 @@ fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
 
 #[test]
 fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity() {
-    let _one = serial();
+    let _alone = exclusive();
     let dir = scratch_dir("faults-numerical");
     let base = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -58,11 +58,11 @@ fn first_ticks_match_spec_vectors() {
     for (name, file) in [
         (
             "wedge-s-curve",
-            include_str!("../data/wedge-s-curve-ticks-0-20.csv"),
+            include_str!("../../data/wedge-s-curve-ticks-0-20.csv"),
         ),
         (
             "wedge-right-angle",
-            include_str!("../data/wedge-right-angle-ticks-0-20.csv"),
+            include_str!("../../data/wedge-right-angle-ticks-0-20.csv"),
         ),
     ] {
         let want = plant::log::parse_trajectory(file).expect("vectors parse");

@@ -1,0 +1,20 @@
+//! The cross-crate integration tests, one test binary with a module per subject (the shape of
+//! nextest's `integration-tests/tests/integration/main.rs`): one build and link instead of
+//! twelve. A test is named `module::name`; run one module with a filter, e.g.
+//! `cargo test --release -p formation-tests --test integration faults::`.
+//!
+//! The helpers the modules share, and the workspace's types they use, are in `formation_tests`
+//! (`tests/src/lib.rs`). Tests of one binary run side by side, so the tests that time how fast a
+//! run ends (`faults`) take `formation_tests::exclusive()`: no other test's processes run then.
+
+mod bench;
+mod cli_simulate;
+mod cosim;
+mod faults;
+mod formations;
+mod links;
+mod paper;
+mod plots;
+mod robustness;
+mod scenarios;
+mod security;
