@@ -5,8 +5,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 mod gate;
+mod wait;
 
 pub use gate::{exclusive, Exclusive};
+pub use wait::wait_until;
 
 use agents::Scenario;
 use orchestrator::reference_run::ReferenceRun;
@@ -147,23 +149,11 @@ impl Background {
         }
     }
 
-    /// Waits for the orchestrator to exit, at most `limit` (then it is killed and the test
-    /// fails); returns its output.
+    /// Waits for the orchestrator to exit, at most `limit` (then the test fails, and dropping
+    /// `self` kills it); returns its output.
     pub fn wait(&mut self, limit: std::time::Duration) -> Output {
-        let start = std::time::Instant::now();
-        let status = loop {
-            if let Some(s) = self.child.try_wait().unwrap() {
-                break s;
-            }
-            if start.elapsed() > limit {
-                let _ = self.child.kill();
-                panic!(
-                    "orchestrator did not exit within {limit:?}:\n{}",
-                    read(&self.stderr_path)
-                );
-            }
-            std::thread::sleep(std::time::Duration::from_millis(10));
-        };
+        let what = format!("the orchestrator (pid {}) to exit", self.pid());
+        let status = wait_until(&what, limit, || self.child.try_wait().unwrap());
         let out = Output {
             status,
             stdout: std::fs::read(&self.stdout_path).unwrap_or_default(),
@@ -187,13 +177,33 @@ impl Background {
 }
 
 impl Drop for Background {
+    /// The last line of defence, for a test that failed with the run going: kills the
+    /// orchestrator (its children are told to stop when it dies), then any child still there
+    /// (a stopped one ignores that), sweeps the bus, and shows the orchestrator's stderr.
     fn drop(&mut self) {
-        if self.done.is_none() && self.child.try_wait().ok().flatten().is_none() {
-            let _ = self.child.kill();
-            let _ = self.child.wait();
-            std::thread::sleep(std::time::Duration::from_millis(300));
-            sweep_dead_nodes();
+        if self.done.is_some() || self.child.try_wait().ok().flatten().is_some() {
+            return;
         }
+        let kids = children_of(self.pid());
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        let survivors: Vec<_> = kids.iter().filter(|(p, _)| process_alive(*p)).collect();
+        for (pid, _) in &survivors {
+            unsafe {
+                libc::kill(*pid as i32, libc::SIGKILL);
+            }
+        }
+        if !survivors.is_empty() {
+            std::thread::sleep(std::time::Duration::from_millis(100));
+        }
+        sweep_dead_nodes();
+        eprintln!(
+            "killed the orchestrator (pid {}) of a failed test, then {survivors:?} of its \
+             children {kids:?}; swept the bus; its stderr:\n{}",
+            self.child.id(),
+            String::from_utf8_lossy(&std::fs::read(&self.stderr_path).unwrap_or_default())
+        );
     }
 }
 
@@ -343,20 +353,13 @@ pub fn fault_rng(test: &str) -> fastrand::Rng {
 
 /// Waits until the orchestrator has its plant and three agents running; returns them.
 pub fn wait_for_children(bg: &Background) -> Vec<(u32, String)> {
-    let start = std::time::Instant::now();
-    loop {
-        let kids = children_of(bg.pid());
-        if kids.iter().filter(|(_, c)| c == "agent").count() == 3
-            && kids.iter().any(|(_, c)| c == "plant")
-        {
-            return kids;
-        }
-        assert!(
-            start.elapsed() < std::time::Duration::from_secs(20),
-            "children never appeared: {kids:?}"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let pid = bg.pid();
+    let what = format!("the plant and 3 agents of the orchestrator (pid {pid})");
+    wait_until(&what, std::time::Duration::from_secs(20), || {
+        let kids = children_of(pid);
+        let agents = kids.iter().filter(|(_, c)| c == "agent").count();
+        (agents == 3 && kids.iter().any(|(_, c)| c == "plant")).then_some(kids)
+    })
 }
 
 /// Starts `orchestrator spawn --robots 3` on simulation `sim` into `dir/out`, with `extra` flags.

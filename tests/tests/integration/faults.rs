@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     agent_of, assert_whole_ticks, bus_leftovers, exclusive, fault_rng, orchestrator, process_alive,
-    scratch_dir, sim_name, spawn_3, wait_for_children,
+    scratch_dir, sim_name, spawn_3, wait_for_children, wait_until,
 };
 
 const ROBOTS: [u32; 3] = [0, 1, 2];
@@ -59,15 +59,11 @@ fn long_run(
 /// Waits until the plant has logged rows: the run is past its start-up (a hang before the first
 /// tick is the start-up timeout's, see below).
 fn wait_for_rows(log: &std::path::Path) {
-    let start = Instant::now();
-    while std::fs::read(log).map_or(0, |b| b.iter().filter(|c| **c == b'\n').count()) < 2 {
-        assert!(
-            start.elapsed() < Duration::from_secs(20),
-            "{} never got a row",
-            log.display()
-        );
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    let lines = || std::fs::read(log).map_or(0, |b| b.iter().filter(|c| **c == b'\n').count());
+    let what = format!("a row in {}", log.display());
+    wait_until(&what, Duration::from_secs(20), || {
+        (lines() >= 2).then_some(())
+    });
 }
 
 /// The tick named in "... at tick T ..." of the orchestrator's message.
@@ -301,13 +297,10 @@ fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
         let _ = bg.wait(Duration::from_secs(10));
         // Its children are told (SIGTERM) when it dies, and end by themselves.
         let start = Instant::now();
-        while kids.iter().any(|(p, _)| process_alive(*p)) {
-            assert!(
-                start.elapsed() < Duration::from_secs(5),
-                "run {i}: children outlived the orchestrator by 5 s: {kids:?}"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        let what = format!("run {i}: the children {kids:?} of the killed orchestrator to end");
+        wait_until(&what, Duration::from_secs(5), || {
+            (!kids.iter().any(|(p, _)| process_alive(*p))).then_some(())
+        });
         eprintln!("run {i}: children gone {:?} after", start.elapsed());
         // The plant flushed the log on its way out.
         assert_whole_ticks(&dir.join("a/trajectory.csv"), &ROBOTS);

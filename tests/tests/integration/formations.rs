@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use formation_tests::{
     bin, bus_leftovers, children_of, orchestrator, read, read_rows, reference_rows_of, run,
-    scratch_dir, sim_name, Background,
+    scratch_dir, sim_name, wait_until, Background,
 };
 use plant::log::TrajectoryRow;
 
@@ -289,21 +289,16 @@ fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
     add.args(["add-follower", "--sim", &sim, "--leader", "0"]);
     let adder = std::thread::spawn(move || run(&mut add));
     // The joiner: the agent started with --leader.
-    let start = std::time::Instant::now();
-    let joiner = loop {
-        let found = children_of(bg.pid()).into_iter().map(|(p, _)| p).find(|p| {
-            std::fs::read_to_string(format!("/proc/{p}/cmdline"))
-                .is_ok_and(|c| c.contains("--leader"))
-        });
-        if let Some(p) = found {
-            break p;
-        }
-        assert!(
-            start.elapsed() < Duration::from_secs(10),
-            "the joiner never started"
-        );
-        std::thread::sleep(Duration::from_millis(5));
-    };
+    let joiner = wait_until(
+        "the joiner (an agent started with --leader)",
+        Duration::from_secs(10),
+        || {
+            children_of(bg.pid()).into_iter().map(|(p, _)| p).find(|p| {
+                std::fs::read_to_string(format!("/proc/{p}/cmdline"))
+                    .is_ok_and(|c| c.contains("--leader"))
+            })
+        },
+    );
     unsafe {
         libc::kill(joiner as i32, libc::SIGKILL);
     }

@@ -1,0 +1,31 @@
+//! The one way the tests wait: poll until a condition holds, with a deadline that fails the test
+//! (never a bare loop, never a maximum duration asserted of a correct run: iceoryx2's
+//! BEST_PRACTICES.md, "Timing tests").
+
+use std::time::{Duration, Instant};
+
+/// The first and the longest pause between two polls: short at first, so that what is awaited
+/// is seen within a millisecond or two, then backing off so that polling (say, scanning /proc)
+/// does not take a core from the processes awaited.
+const FIRST_PAUSE: Duration = Duration::from_millis(1);
+const LONGEST_PAUSE: Duration = Duration::from_millis(20);
+
+/// Polls `poll` until it returns `Some`, and returns its value; panics when `deadline` has
+/// passed first, naming `what` was awaited and the deadline.
+///
+/// Deadlines are generous (a loaded two-core machine must pass): derive them from the timeouts
+/// the run was given, plus a margin.
+pub fn wait_until<T>(what: &str, deadline: Duration, mut poll: impl FnMut() -> Option<T>) -> T {
+    let start = Instant::now();
+    let mut pause = FIRST_PAUSE;
+    loop {
+        if let Some(value) = poll() {
+            return value;
+        }
+        if start.elapsed() > deadline {
+            panic!("timed out after {deadline:?} waiting for {what}");
+        }
+        std::thread::sleep(pause);
+        pause = (pause * 2).min(LONGEST_PAUSE);
+    }
+}
