@@ -1,7 +1,7 @@
 //! `orchestrator bench` on a tiny configuration: the JSON has its shape and sane numbers.
 //! No timing is asserted (speed belongs to the bench command itself).
 
-use formation_tests::{orchestrator, read, scratch_dir};
+use formation_tests::{orchestrator, read, scratch_dir, Run};
 
 #[test]
 fn a_tiny_bench_writes_every_field_positive_and_ordered() {
@@ -20,8 +20,8 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
         "--json",
         json.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
-    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(out.success());
+    let table = &out.stdout;
     assert!(table.contains("| transport | wait | N | p50 µs"), "{table}");
     let v: serde_json::Value = serde_json::from_str(&read(&json)).unwrap();
     let m = &v["machine"];
@@ -85,19 +85,10 @@ fn every_transport_writes_the_reference_log() {
         "--keep",
         keep.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
-    let reference = dir.join("reference");
+    assert!(out.success());
     // 100 ticks: 0 to 99.
-    assert!(orchestrator(&[
-        "simulate",
-        "--duration",
-        "0.099",
-        "--out",
-        reference.to_str().unwrap()
-    ])
-    .status
-    .success());
-    let want = read(&reference.join("trajectory.csv"));
+    let reference = Run::simulate("bench-logs/reference").duration(0.099).run();
+    let want = reference.file("trajectory.csv");
     let mut runs = 0;
     for entry in std::fs::read_dir(&keep).unwrap().flatten() {
         let path = entry.path();
@@ -111,7 +102,7 @@ fn every_transport_writes_the_reference_log() {
             "{} differs from the reference run",
             path.display()
         );
-        assert!(read(&path.join("adaptation.csv")) == read(&reference.join("adaptation.csv")));
+        assert!(read(&path.join("adaptation.csv")) == reference.file("adaptation.csv"));
     }
     assert_eq!(runs, 7, "3 iceoryx2 + 3 uds + 1 in-process runs");
 }

@@ -9,49 +9,44 @@
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    agent_of, assert_whole_ticks, bus_leftovers, exclusive, fault_rng, orchestrator, process_alive,
-    scratch_dir, sim_name, spawn_3, wait_for_children, wait_until,
+    agent_of, assert_whole_ticks, bus_leftovers, exclusive, fault_rng, process_alive, scratch_dir,
+    wait_until, Background, Finished, Run,
 };
 
 const ROBOTS: [u32; 3] = [0, 1, 2];
 const WAITS: [&str; 3] = ["auto", "block", "spin"];
 
-fn s(p: &std::path::Path) -> &str {
-    p.to_str().unwrap()
-}
-
-/// What every fault must leave: no child running, nothing of `sim` on the bus, and logs of
+/// What every fault must leave: no child running, nothing of the run on the bus, and logs of
 /// whole ticks. Returns the number of logged ticks.
-fn assert_clean_end(dir: &std::path::Path, sim: &str, kids: &[(u32, String)]) -> u64 {
+fn assert_clean_end(run: &Finished, kids: &[(u32, String)]) -> u64 {
     for (pid, name) in kids {
         assert!(!process_alive(*pid), "{name} (pid {pid}) outlived the run");
     }
-    assert_eq!(bus_leftovers(sim), Vec::<String>::new(), "left on the bus");
-    assert_whole_ticks(&dir.join("adaptation.csv"), &ROBOTS);
-    assert_whole_ticks(&dir.join("trajectory.csv"), &ROBOTS)
+    assert_eq!(
+        bus_leftovers(run.sim()),
+        Vec::<String>::new(),
+        "left on the bus"
+    );
+    assert_whole_ticks(&run.path("adaptation.csv"), &ROBOTS);
+    assert_whole_ticks(&run.path("trajectory.csv"), &ROBOTS)
 }
 
-/// Starts a 600 s run of the 3-robot wedge into `dir/out` and lets it run for `delay` after its
+/// Starts run `name`, 600 s of the 3-robot wedge, and lets it run for `delay` after its
 /// processes are up; returns it and its children.
 fn long_run(
-    dir: &std::path::Path,
-    sim: &str,
-    out: &str,
+    name: &str,
     wait: &str,
     tick_timeout: f64,
     delay: Duration,
-) -> (formation_tests::Background, Vec<(u32, String)>) {
-    let timeout = tick_timeout.to_string();
-    let args = [
-        "--wait",
-        wait,
-        "--duration",
-        "600",
-        "--tick-timeout",
-        &timeout,
-    ];
-    let bg = spawn_3(dir, sim, out, &args);
-    let kids = wait_for_children(&bg);
+) -> (Background, Vec<(u32, String)>) {
+    let bg = Run::spawn(name)
+        .robots(3)
+        .wait(wait)
+        .duration(600.0)
+        .tick_timeout(tick_timeout)
+        .unchecked()
+        .start();
+    let kids = bg.wait_for_children();
     std::thread::sleep(delay);
     (bg, kids)
 }
@@ -79,7 +74,7 @@ fn tick_in(err: &str) -> Option<u64> {
 fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
     let _alone = exclusive();
     let mut rng = fault_rng("kill -9");
-    let dir = scratch_dir("faults-kill9");
+    scratch_dir("faults-kill9");
     // 16 agents and 8 plants, in random order.
     let mut victims: Vec<Option<u32>> = (0..16).map(|_| Some(rng.u32(0..3))).collect();
     victims.extend([None; 8]);
@@ -92,11 +87,10 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
     let mut stale = Vec::new();
     for (i, victim) in victims.into_iter().enumerate() {
         let records_before = records();
-        let sim = sim_name(&format!("kill9-{i}"));
-        let out = format!("run-{i}");
         let wait = WAITS[rng.usize(0..WAITS.len())];
         let delay = Duration::from_millis(rng.u64(0..700));
-        let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, delay);
+        let run = format!("faults-kill9/run-{i}");
+        let (mut bg, kids) = long_run(&run, wait, tick_timeout, delay);
         let (pid, name) = match victim {
             Some(robot) => (agent_of(&kids, robot), format!("robot {robot}")),
             None => {
@@ -116,8 +110,8 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
             took < Duration::from_secs_f64(tick_timeout + 1.0),
             "run {i}: the orchestrator took {took:?} to end after the kill"
         );
-        assert_eq!(o.status.code(), Some(1), "run {i}");
-        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.code(), Some(1), "run {i}");
+        let err = &o.stderr;
         assert!(
             err.contains(&format!(
                 "{name} (pid {pid}) was killed by signal 9 (SIGKILL)"
@@ -125,7 +119,7 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
             "run {i}: {err}"
         );
         assert!(err.contains("log kept in"), "run {i}: {err}");
-        let logged = assert_clean_end(&dir.join(&out), &sim, &kids);
+        let logged = assert_clean_end(&o, &kids);
         let range = match logged {
             0 => "(no tick)".to_string(),
             n => format!("(ticks 0 to {})", n - 1),
@@ -136,7 +130,7 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
         );
         if victim.is_some() {
             // The plant stopped at the tick the dead agent did not answer.
-            assert_eq!(tick_in(&err), Some(logged), "run {i}: {err}");
+            assert_eq!(tick_in(err), Some(logged), "run {i}: {err}");
         }
         ticks.push(logged);
         if records() > records_before {
@@ -172,16 +166,15 @@ impl Drop for KillOnDrop {
 fn a_hung_agent_is_named_after_the_tick_timeout() {
     let _alone = exclusive();
     let mut rng = fault_rng("SIGSTOP");
-    let dir = scratch_dir("faults-sigstop");
+    scratch_dir("faults-sigstop");
     let tick_timeout = 0.5;
     for i in 0..4 {
-        let sim = sim_name(&format!("sigstop-{i}"));
-        let out = format!("run-{i}");
         let robot = rng.u32(0..3);
         let wait = WAITS[rng.usize(0..WAITS.len())];
         let delay = Duration::from_millis(rng.u64(0..500));
-        let (mut bg, kids) = long_run(&dir, &sim, &out, wait, tick_timeout, Duration::ZERO);
-        wait_for_rows(&dir.join(&out).join("trajectory.csv"));
+        let run = format!("faults-sigstop/run-{i}");
+        let (mut bg, kids) = long_run(&run, wait, tick_timeout, Duration::ZERO);
+        wait_for_rows(&bg.out().join("trajectory.csv"));
         std::thread::sleep(delay);
         let victim = agent_of(&kids, robot);
         let _guard = KillOnDrop(victim);
@@ -197,8 +190,8 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
             took < Duration::from_secs_f64(tick_timeout + 1.0),
             "run {i}: took {took:?}"
         );
-        assert_eq!(o.status.code(), Some(1));
-        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.code(), Some(1));
+        let err = &o.stderr;
         assert!(
             err.contains(&format!(
                 "robot {robot} (pid {victim}) sent no command for tick"
@@ -206,62 +199,54 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
             "run {i}: {err}"
         );
         assert!(err.contains(&format!("within {tick_timeout} s")), "{err}");
-        assert_clean_end(&dir.join(&out), &sim, &kids);
+        assert_clean_end(&o, &kids);
     }
 }
 
 #[test]
 fn an_agent_that_never_comes_up_is_named_after_the_startup_timeout() {
     let _alone = exclusive();
-    let dir = scratch_dir("faults-startup");
-    let sim = sim_name("startup");
     // Robot 1 is left to be started by hand, and never is.
+    let run = Run::spawn("faults-startup")
+        .robots(3)
+        .external(1)
+        .startup_timeout(1.0)
+        .unchecked();
     let started = Instant::now();
-    let o = orchestrator(&[
-        "spawn",
-        "--robots",
-        "3",
-        "--external",
-        "1",
-        "--startup-timeout",
-        "1",
-        "--sim",
-        &sim,
-        "--out",
-        s(&dir),
-    ]);
+    let o = run.run();
     let took = started.elapsed();
     assert!(took < Duration::from_secs(3), "took {took:?}");
-    assert_eq!(o.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.code(), Some(1));
+    let err = &o.stderr;
     assert!(err.contains("no hello from robot(s) 1 within 1s"), "{err}");
     assert!(err.contains("(no tick)"), "{err}");
-    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
-    assert_eq!(assert_whole_ticks(&dir.join("trajectory.csv"), &ROBOTS), 0);
+    assert_eq!(bus_leftovers(o.sim()), Vec::<String>::new());
+    assert_eq!(assert_whole_ticks(&o.path("trajectory.csv"), &ROBOTS), 0);
 }
 
 #[test]
 fn ctrl_c_at_random_ticks_exits_130_with_whole_ticks() {
     let _alone = exclusive();
     let mut rng = fault_rng("Ctrl-C");
-    let dir = scratch_dir("faults-ctrlc");
+    scratch_dir("faults-ctrlc");
     for i in 0..6 {
-        let sim = sim_name(&format!("ctrlc-{i}"));
-        let out = format!("run-{i}");
         let wait = WAITS[rng.usize(0..WAITS.len())];
         let delay = Duration::from_millis(rng.u64(0..600));
-        let mut bg = spawn_3(&dir, &sim, &out, &["--wait", wait, "--duration", "600"]);
-        let kids = wait_for_children(&bg);
+        let mut bg = Run::spawn(&format!("faults-ctrlc/run-{i}"))
+            .robots(3)
+            .wait(wait)
+            .duration(600.0)
+            .unchecked()
+            .start();
+        let kids = bg.wait_for_children();
         std::thread::sleep(delay);
         eprintln!("run {i}: {wait} wait, SIGINT after {delay:?}");
-        unsafe {
-            libc::kill(bg.pid() as i32, libc::SIGINT);
-        }
+        bg.signal(libc::SIGINT);
         let o = bg.wait(Duration::from_secs(20));
-        assert_eq!(o.status.code(), Some(130), "run {i}");
-        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.code(), Some(130), "run {i}");
+        let err = &o.stderr;
         assert!(err.contains("interrupted "), "run {i}: {err}");
-        let logged = assert_clean_end(&dir.join(&out), &sim, &kids);
+        let logged = assert_clean_end(&o, &kids);
         let said = match err.find("interrupted after tick ") {
             Some(at) => err[at + 23..]
                 .split(|c: char| !c.is_ascii_digit())
@@ -282,19 +267,21 @@ fn ctrl_c_at_random_ticks_exits_130_with_whole_ticks() {
 fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
     let _alone = exclusive();
     let mut rng = fault_rng("kill -9 orchestrator");
-    let dir = scratch_dir("faults-orchestrator");
+    scratch_dir("faults-orchestrator");
     for i in 0..3 {
-        let sim = sim_name(&format!("orphans-{i}"));
         let wait = WAITS[rng.usize(0..WAITS.len())];
         let delay = Duration::from_millis(rng.u64(0..600));
-        let mut bg = spawn_3(&dir, &sim, "a", &["--wait", wait, "--duration", "600"]);
-        let kids = wait_for_children(&bg);
+        let mut bg = Run::spawn(&format!("faults-orchestrator/run-{i}-a"))
+            .robots(3)
+            .wait(wait)
+            .duration(600.0)
+            .unchecked()
+            .start();
+        let kids = bg.wait_for_children();
         std::thread::sleep(delay);
         eprintln!("run {i}: {wait} wait, kill -9 the orchestrator after {delay:?}");
-        unsafe {
-            libc::kill(bg.pid() as i32, libc::SIGKILL);
-        }
-        let _ = bg.wait(Duration::from_secs(10));
+        bg.signal(libc::SIGKILL);
+        let a = bg.wait(Duration::from_secs(10));
         // Its children are told (SIGTERM) when it dies, and end by themselves.
         let start = Instant::now();
         let what = format!("run {i}: the children {kids:?} of the killed orchestrator to end");
@@ -303,25 +290,16 @@ fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
         });
         eprintln!("run {i}: children gone {:?} after", start.elapsed());
         // The plant flushed the log on its way out.
-        assert_whole_ticks(&dir.join("a/trajectory.csv"), &ROBOTS);
-        // The next run of the same name cleans up what the dead one left, runs, leaves nothing.
-        let o = orchestrator(&[
-            "spawn",
-            "--robots",
-            "3",
-            "--duration",
-            "1",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("b")),
-        ]);
-        assert!(o.status.success(), "run {i}: the name is free again");
-        assert_eq!(
-            assert_whole_ticks(&dir.join("b/trajectory.csv"), &ROBOTS),
-            1001
-        );
-        assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+        assert_whole_ticks(&a.path("trajectory.csv"), &ROBOTS);
+        // The next run of the same name cleans up what the dead one left, runs (the name is
+        // free again: the run fails the test unless it exits 0), leaves nothing.
+        let b = Run::spawn(&format!("faults-orchestrator/run-{i}-b"))
+            .sim(a.sim())
+            .robots(3)
+            .duration(1.0)
+            .run();
+        assert_eq!(assert_whole_ticks(&b.path("trajectory.csv"), &ROBOTS), 1001);
+        assert_eq!(bus_leftovers(b.sim()), Vec::<String>::new());
     }
 }
 
@@ -360,28 +338,22 @@ fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity() {
         ),
     ] {
         let name = file.file_stem().unwrap().to_str().unwrap();
-        let reference = dir.join(format!("{name}-simulate"));
-        let o = orchestrator(&["simulate", "--scenario", s(file), "--out", s(&reference)]);
-        assert_eq!(o.status.code(), Some(1));
-        let err = String::from_utf8_lossy(&o.stderr);
+        let reference = Run::simulate(&format!("faults-numerical/{name}-simulate"))
+            .scenario(file)
+            .unchecked()
+            .run();
+        assert_eq!(reference.code(), Some(1));
+        let err = &reference.stderr;
         assert!(err.contains(fault), "{err}");
-        assert_eq!(assert_whole_ticks(&reference.join("trajectory.csv"), &ROBOTS), ticks);
+        assert_eq!(assert_whole_ticks(&reference.path("trajectory.csv"), &ROBOTS), ticks);
 
-        let sim = sim_name(&format!("numerical-{name}"));
-        let cosim = dir.join(format!("{name}-spawn"));
-        let o = orchestrator(&[
-            "spawn",
-            "--robots",
-            "3",
-            "--scenario",
-            s(file),
-            "--sim",
-            &sim,
-            "--out",
-            s(&cosim),
-        ]);
-        assert_eq!(o.status.code(), Some(1));
-        let err = String::from_utf8_lossy(&o.stderr);
+        let cosim = Run::spawn(&format!("faults-numerical/{name}-spawn"))
+            .robots(3)
+            .scenario(file)
+            .unchecked()
+            .run();
+        assert_eq!(cosim.code(), Some(1));
+        let err = &cosim.stderr;
         assert!(err.contains(&format!("plant: error: {fault}")), "{err}");
         // The orchestrator's last word says it all by itself.
         let last = err.lines().last().unwrap_or("");
@@ -393,10 +365,10 @@ fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity() {
         };
         assert!(last.ends_with(&range), "{last}");
         assert_eq!(
-            std::fs::read(cosim.join("trajectory.csv")).unwrap(),
-            std::fs::read(reference.join("trajectory.csv")).unwrap(),
+            std::fs::read(cosim.path("trajectory.csv")).unwrap(),
+            std::fs::read(reference.path("trajectory.csv")).unwrap(),
             "both runs log the same ticks before the fault"
         );
-        assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+        assert_eq!(bus_leftovers(cosim.sim()), Vec::<String>::new());
     }
 }

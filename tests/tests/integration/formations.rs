@@ -1,46 +1,28 @@
 //! N-robot formations and a changing membership: generated formations are exact in the
 //! co-simulation, the wedge holds, and followers join and leave a running simulation.
 
-use std::path::Path;
-use std::process::Command;
 use std::time::Duration;
 
 use formation_tests::{
-    bin, bus_leftovers, children_of, orchestrator, read, read_rows, reference_rows_of, run,
-    scratch_dir, sim_name, wait_until, Background,
+    bus_leftovers, children_of, orchestrator, reference_rows_of, wait_until, Run, TrajectoryRow,
 };
-use plant::log::TrajectoryRow;
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 fn spawn_equals_simulate_16(shape: &str) {
     let test = format!("n16-{shape}");
-    let dir = scratch_dir(&test);
-    let sim = sim_name(&test);
-    let common = ["--robots", "16", "--formation", shape, "--duration", "3"];
-    let (sim_out, spawn_out) = (dir.join("simulate"), dir.join("spawn"));
-    let mut a = vec!["simulate", "--out", s(&sim_out)];
-    a.extend(common);
-    assert!(orchestrator(&a).status.success());
-    let mut b = vec!["spawn", "--sim", &sim, "--out", s(&spawn_out)];
-    b.extend(common);
-    assert!(orchestrator(&b).status.success());
+    let n16 = |run: Run| run.robots(16).formation(shape).duration(3.0).run();
+    let simulate = n16(Run::simulate(&format!("{test}/simulate")));
+    let spawn = n16(Run::spawn(&format!("{test}/spawn")));
     let (x, y) = (
-        read(&dir.join("simulate/trajectory.csv")),
-        read(&dir.join("spawn/trajectory.csv")),
+        simulate.file("trajectory.csv"),
+        spawn.file("trajectory.csv"),
     );
     assert_eq!(x.lines().count(), 1 + 16 * 3001);
     assert!(
         x == y,
         "{shape}: spawn's trajectory.csv differs from simulate's"
     );
-    assert_eq!(
-        read(&dir.join("simulate/scenario.toml")),
-        read(&dir.join("spawn/scenario.toml"))
-    );
-    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    assert_eq!(simulate.file("scenario.toml"), spawn.file("scenario.toml"));
+    assert_eq!(bus_leftovers(spawn.sim()), Vec::<String>::new());
 }
 
 #[test]
@@ -98,26 +80,13 @@ fn lines_of(csv: &str, ids: &[u32]) -> Vec<String> {
 
 #[test]
 fn a_follower_joins_a_paced_run_and_takes_its_place() {
-    let dir = scratch_dir("join");
-    let sim = sim_name("join");
-    let mut bg = Background::start(
-        &dir,
-        &[
-            "spawn",
-            "--robots",
-            "3",
-            "--duration",
-            "8",
-            "--realtime",
-            "2",
-            "--wait",
-            "block",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
-        ],
-    );
+    let mut bg = Run::spawn("join")
+        .robots(3)
+        .duration(8.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    let sim = bg.sim().to_string();
     // About t = 2 s of simulated time: 1 s of wall time at twice real time.
     std::thread::sleep(Duration::from_millis(1000));
     let add = orchestrator(&[
@@ -129,16 +98,15 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
         "--bearing",
         "-120",
     ]);
-    assert!(add.status.success());
-    let said = String::from_utf8_lossy(&add.stdout);
+    assert!(add.success());
+    let said = &add.stdout;
     assert!(
         said.contains("robot 3 (pid") && said.contains("joined at tick"),
         "{said}"
     );
     let out = bg.wait(Duration::from_secs(60));
-    assert!(out.status.success());
 
-    let rows = read_rows(&dir.join("out/trajectory.csv"));
+    let rows = out.rows();
     let joiner = rows_of(&rows, 3);
     let join_tick = joiner[0].tick;
     assert!(
@@ -164,8 +132,7 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
         settled.t - joiner[0].t
     );
 
-    let summary: serde_json::Value =
-        serde_json::from_str(&read(&dir.join("out/summary.json"))).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&out.file("summary.json")).unwrap();
     let r3 = summary["robots"]
         .as_array()
         .unwrap()
@@ -175,64 +142,41 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
     assert_eq!(r3["first_tick"], join_tick);
 
     // The others are untouched by its arrival: same lines as a run without it.
-    let alone = dir.join("alone");
-    assert!(
-        orchestrator(&["simulate", "--duration", "8", "--out", s(&alone)])
-            .status
-            .success()
-    );
-    let (with, without) = (
-        read(&dir.join("out/trajectory.csv")),
-        read(&alone.join("trajectory.csv")),
-    );
+    let alone = Run::simulate("join/alone").duration(8.0).run();
+    let (with, without) = (out.file("trajectory.csv"), alone.file("trajectory.csv"));
     assert!(lines_of(&with, &[0, 1, 2]) == lines_of(&without, &[0, 1, 2]));
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
 }
 
 #[test]
 fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
-    let dir = scratch_dir("remove");
-    let sim = sim_name("remove");
-    let mut bg = Background::start(
-        &dir,
-        &[
-            "spawn",
-            "--robots",
-            "4",
-            "--formation",
-            "column",
-            "--duration",
-            "10",
-            "--realtime",
-            "2",
-            "--wait",
-            "block",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
-        ],
-    );
+    let mut bg = Run::spawn("remove")
+        .robots(4)
+        .formation("column")
+        .duration(10.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    let sim = bg.sim().to_string();
     std::thread::sleep(Duration::from_millis(1000));
     let refused = orchestrator(&["remove", "--sim", &sim, "--robot", "1"]);
-    assert_eq!(refused.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.code(), Some(2));
+    let err = &refused.stderr;
     assert!(
         err.contains("robot 1 leads robot(s) 2: refused; add --reassign"),
         "{err}"
     );
     let leaf = orchestrator(&["remove", "--sim", &sim, "--robot", "3"]);
-    assert!(leaf.status.success());
+    assert!(leaf.success());
     let unknown = orchestrator(&["remove", "--sim", &sim, "--robot", "3"]);
-    assert_eq!(unknown.status.code(), Some(2), "robot 3 is gone");
+    assert_eq!(unknown.code(), Some(2), "robot 3 is gone");
     let reassign = orchestrator(&["remove", "--sim", &sim, "--robot", "1", "--reassign"]);
-    assert!(reassign.status.success());
+    assert!(reassign.success());
     let out = bg.wait(Duration::from_secs(60));
-    assert!(out.status.success());
-    let log = String::from_utf8_lossy(&out.stderr);
+    let log = &out.stderr;
     assert!(log.contains("robot 2 follows robot 0 from tick"), "{log}");
 
-    let rows = read_rows(&dir.join("out/trajectory.csv"));
+    let rows = out.rows();
     let (r1, r2, r3) = (rows_of(&rows, 1), rows_of(&rows, 2), rows_of(&rows, 3));
     assert!(
         r3.last().unwrap().tick < r1.last().unwrap().tick,
@@ -249,8 +193,7 @@ fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
             r.t
         );
     }
-    let summary: serde_json::Value =
-        serde_json::from_str(&read(&dir.join("out/summary.json"))).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(&out.file("summary.json")).unwrap();
     let s1 = summary["robots"]
         .as_array()
         .unwrap()
@@ -263,31 +206,17 @@ fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
 
 #[test]
 fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
-    let dir = scratch_dir("join-kill");
-    let sim = sim_name("join-kill");
-    let mut bg = Background::start_with_env(
-        &dir,
-        &[
-            "spawn",
-            "--robots",
-            "3",
-            "--duration",
-            "6",
-            "--realtime",
-            "2",
-            "--wait",
-            "block",
-            "--sim",
-            &sim,
-            "--out",
-            s(&dir.join("out")),
-        ],
-        &[("FORMATION_JOIN_DELAY_MS", "5000")],
-    );
+    let mut bg = Run::spawn("join-kill")
+        .robots(3)
+        .duration(6.0)
+        .realtime(2.0)
+        .wait("block")
+        .env("FORMATION_JOIN_DELAY_MS", "5000")
+        .start();
     std::thread::sleep(Duration::from_millis(500));
-    let mut add = Command::new(bin("orchestrator"));
-    add.args(["add-follower", "--sim", &sim, "--leader", "0"]);
-    let adder = std::thread::spawn(move || run(&mut add));
+    let sim = bg.sim().to_string();
+    let adder =
+        std::thread::spawn(move || orchestrator(&["add-follower", "--sim", &sim, "--leader", "0"]));
     // The joiner: the agent started with --leader.
     let joiner = wait_until(
         "the joiner (an agent started with --leader)",
@@ -303,13 +232,13 @@ fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
         libc::kill(joiner as i32, libc::SIGKILL);
     }
     let add = adder.join().unwrap();
-    assert_eq!(add.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&add.stderr).contains("robot 3 did not join"));
+    assert_eq!(add.code(), Some(1));
+    assert!(add.stderr.contains("robot 3 did not join"));
+    // The run goes on to its end (and fails the test unless it exits 0).
     let out = bg.wait(Duration::from_secs(60));
-    assert!(out.status.success(), "the run goes on to its end");
-    let log = String::from_utf8_lossy(&out.stderr);
+    let log = &out.stderr;
     assert!(log.contains(&format!("robot 3 (pid {joiner}) was killed by signal 9 (SIGKILL) during its handshake; dropped, the run goes on")), "{log}");
-    let rows = read_rows(&dir.join("out/trajectory.csv"));
+    let rows = out.rows();
     assert_eq!(rows.len(), 3 * 6001);
-    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
 }

@@ -3,13 +3,8 @@
 //! which share each follower used.
 
 use formation_tests::{
-    assert_whole_ticks, bus_leftovers, orchestrator, read, reference_rows, reference_rows_of,
-    scratch_dir, sim_name,
+    assert_whole_ticks, bus_leftovers, read, reference_rows, reference_rows_of, Run,
 };
-
-fn s(p: &std::path::Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// `(tick, robot, leader, sent)` of every row of a `link.csv`.
 fn link_rows(path: &std::path::Path) -> Vec<(u64, u32, u32, Option<u64>)> {
@@ -44,25 +39,15 @@ fn link_rows(path: &std::path::Path) -> Vec<(u64, u32, u32, Option<u64>)> {
 
 #[test]
 fn a_delayed_and_lossy_link_is_the_same_in_both_runs() {
-    let dir = scratch_dir("links-both-runs");
-    let sim = sim_name("links");
-    let flags = [
-        "--duration",
-        "5",
-        "--link-delay",
-        "20",
-        "--link-drop",
-        "0.3",
-        "--seed",
-        "11",
-    ];
-    let (a, b) = (dir.join("simulate"), dir.join("spawn"));
-    let mut sim_args = vec!["simulate", "--out", s(&a)];
-    sim_args.extend(flags);
-    assert!(orchestrator(&sim_args).status.success());
-    let mut spawn_args = vec!["spawn", "--robots", "3", "--sim", &sim, "--out", s(&b)];
-    spawn_args.extend(flags);
-    assert!(orchestrator(&spawn_args).status.success());
+    let lossy = |run: Run| {
+        run.duration(5.0)
+            .link_delay(20)
+            .link_drop(0.3)
+            .seed(11)
+            .run()
+    };
+    let a = lossy(Run::simulate("links-both-runs/simulate"));
+    let b = lossy(Run::spawn("links-both-runs/spawn").robots(3));
     for f in [
         "trajectory.csv",
         "adaptation.csv",
@@ -70,33 +55,26 @@ fn a_delayed_and_lossy_link_is_the_same_in_both_runs() {
         "summary.json",
     ] {
         assert!(
-            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            std::fs::read(a.path(f)).unwrap() == std::fs::read(b.path(f)).unwrap(),
             "{f} differs between simulate and spawn"
         );
     }
-    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    assert_eq!(bus_leftovers(b.sim()), Vec::<String>::new());
     // The resolved scenario carries the link and reproduces the run.
-    let scenario = read(&a.join("scenario.toml"));
+    let scenario = a.file("scenario.toml");
     assert!(
         scenario.contains("[link]\ndelay_ticks = 20\ndrop_probability = 0.3\nseed = 11\n"),
         "{scenario}"
     );
-    let c = dir.join("again");
-    assert!(orchestrator(&[
-        "simulate",
-        "--scenario",
-        s(&a.join("scenario.toml")),
-        "--out",
-        s(&c)
-    ])
-    .status
-    .success());
-    assert_eq!(read(&c.join("link.csv")), read(&a.join("link.csv")));
-    assert_whole_ticks(&a.join("link.csv"), &[1, 2]);
+    let c = Run::simulate("links-both-runs/again")
+        .scenario(a.path("scenario.toml"))
+        .run();
+    assert_eq!(c.file("link.csv"), a.file("link.csv"));
+    assert_whole_ticks(&a.path("link.csv"), &[1, 2]);
 
     // What the followers heard: nothing for the first 20 ticks, then shares at least 20 ticks
     // old; with 30 % lost, ages beyond 20 follow the geometric law: P(age > 20 + j) = 0.3^(j+1).
-    let rows = link_rows(&a.join("link.csv"));
+    let rows = link_rows(&a.path("link.csv"));
     assert_eq!(rows.len(), 2 * 5001);
     let mut older = [0usize; 3];
     let mut heard = 0usize;
@@ -138,13 +116,8 @@ fn a_perfect_link_is_the_paper_and_writes_no_link_log() {
         "5",
     ]);
     assert_eq!(paper, explicit);
-    let dir = scratch_dir("links-perfect");
-    assert!(
-        orchestrator(&["simulate", "--duration", "1", "--out", s(&dir)])
-            .status
-            .success()
-    );
-    assert!(!dir.join("link.csv").exists());
+    let run = Run::simulate("links-perfect").duration(1.0).run();
+    assert!(!run.path("link.csv").exists());
 }
 
 #[test]
@@ -169,8 +142,7 @@ fn formation_error_grows_with_delay_and_losses() {
 
 #[test]
 fn bad_link_values_are_refused_naming_the_flag_or_field() {
-    let dir = scratch_dir("links-bad");
-    for (flags, want) in [
+    for (i, (flags, want)) in [
         (
             vec!["--link-drop", "1.5"],
             "invalid value '1.5' for '--link-drop <PROBABILITY>': 1.5 is not a probability in [0, 1]",
@@ -184,23 +156,28 @@ fn bad_link_values_are_refused_naming_the_flag_or_field() {
             "invalid value '-3' for '--link-delay <TICKS>'",
         ),
         (vec!["--seed", "x"], "--seed <S>"),
-    ] {
-        let mut args = vec!["simulate", "--out", s(&dir)];
-        args.extend(flags);
-        let o = orchestrator(&args);
-        assert_eq!(o.status.code(), Some(2));
-        let err = String::from_utf8_lossy(&o.stderr);
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let o = Run::simulate(&format!("links-bad/flag-{i}"))
+            .arg(flags[0], flags[1])
+            .unchecked()
+            .run();
+        assert_eq!(o.code(), Some(2));
+        let err = &o.stderr;
         assert!(err.contains(want), "{err}");
     }
-    let file = dir.join("bad-link.toml");
+    let run = Run::simulate("links-bad/file").unchecked();
+    let file = run.dir().join("bad-link.toml");
     let base = read(std::path::Path::new(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/wedge-s-curve.toml"
     )));
     std::fs::write(&file, format!("{base}\n[link]\ndrop_probability = -0.1\n")).unwrap();
-    let o = orchestrator(&["simulate", "--scenario", s(&file), "--out", s(&dir)]);
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
+    let o = run.scenario(&file).run();
+    assert_eq!(o.code(), Some(2));
+    let err = &o.stderr;
     assert!(
         err.contains("link.drop_probability: must be in [0, 1] (got -0.1)"),
         "{err}"

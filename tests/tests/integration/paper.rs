@@ -1,9 +1,7 @@
 //! The implementation against SPEC.md: its check values, the first ticks of both paper runs, the
 //! paper's derivatives (6) and (7), and the error bounds of the paper's runs.
 
-use formation_tests::{reference_rows, scaled_diff};
-use plant::log::TrajectoryRow;
-use plant::wrap;
+use formation_tests::{parse_trajectory, reference_rows, scaled_diff, wrap, TrajectoryRow};
 
 fn row(rows: &[TrajectoryRow], tick: u64, robot: u32) -> &TrajectoryRow {
     rows.iter()
@@ -65,7 +63,7 @@ fn first_ticks_match_spec_vectors() {
             include_str!("../../data/wedge-right-angle-ticks-0-20.csv"),
         ),
     ] {
-        let want = plant::log::parse_trajectory(file).expect("vectors parse");
+        let want = parse_trajectory(file).expect("vectors parse");
         let got = reference_rows(name, Some(0.1));
         assert_eq!(want.len(), 63);
         for w in &want {

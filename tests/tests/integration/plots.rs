@@ -1,13 +1,13 @@
 //! `orchestrator plot` and `orchestrator report` as a user runs them.
 
-use formation_tests::{orchestrator, read, scratch_dir};
+use formation_tests::{orchestrator, read, scratch_dir, Run, FIGURES};
 
 fn s(p: &std::path::Path) -> &str {
     p.to_str().unwrap()
 }
 
 fn assert_figures(dir: &std::path::Path) {
-    for fig in orchestrator::plot::FIGURES {
+    for fig in FIGURES {
         let png = std::fs::read(dir.join(format!("plots/{fig}.png"))).unwrap();
         assert!(png.len() > 10_000, "{fig}.png is {} bytes", png.len());
         assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{fig}.png signature");
@@ -30,32 +30,24 @@ fn assert_figures(dir: &std::path::Path) {
 
 #[test]
 fn plot_writes_every_figure_as_png_and_svg() {
-    let dir = scratch_dir("plot");
-    let run = dir.join("run");
-    assert!(
-        orchestrator(&["simulate", "--duration", "2", "--out", s(&run)])
-            .status
-            .success()
-    );
-    let out = orchestrator(&["plot", s(&run)]);
-    assert!(out.status.success());
-    assert_figures(&run);
+    let run = Run::simulate("plot/run").duration(2.0).run();
+    let out = orchestrator(&["plot", s(&run.out)]);
+    assert!(out.success());
+    assert_figures(&run.out);
     // --plot on simulate does the same.
-    let again = dir.join("again");
-    assert!(
-        orchestrator(&["simulate", "--duration", "1", "--out", s(&again), "--plot"])
-            .status
-            .success()
-    );
-    assert_figures(&again);
+    let again = Run::simulate("plot/again")
+        .duration(1.0)
+        .flag("--plot")
+        .run();
+    assert_figures(&again.out);
 }
 
 #[test]
 fn plot_refuses_a_missing_or_malformed_log_clearly() {
     let dir = scratch_dir("plot-bad");
     let out = orchestrator(&["plot", s(&dir.join("nothing"))]);
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.code(), Some(1));
+    let err = &out.stderr;
     assert!(
         err.contains("nothing/trajectory.csv") && err.contains("cannot read"),
         "{err}"
@@ -69,8 +61,8 @@ fn plot_refuses_a_missing_or_malformed_log_clearly() {
     )
     .unwrap();
     let out = orchestrator(&["plot", s(&bad)]);
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.code(), Some(1));
+    let err = &out.stderr;
     assert!(
         err.contains("bad/trajectory.csv: line 2: 6 cells, expected 15"),
         "{err}"
@@ -81,7 +73,7 @@ fn plot_refuses_a_missing_or_malformed_log_clearly() {
 fn report_has_a_row_per_experiment_and_follower() {
     let dir = scratch_dir("report");
     let out = orchestrator(&["report", "--out", s(&dir), "--duration", "1"]);
-    assert!(out.status.success());
+    assert!(out.success());
     let md = read(&dir.join("report.md"));
     let rows: Vec<&str> = md.lines().filter(|l| l.starts_with("| wedge-")).collect();
     // 2 references x 3 variants x 2 followers.

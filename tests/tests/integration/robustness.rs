@@ -4,13 +4,7 @@
 
 use std::time::Duration;
 
-use agents::Scenario;
-use clap::Parser as _;
-use formation_tests::{
-    bus_leftovers, read, read_rows, reference_rows, scratch_dir, sim_name, spawn_3,
-    wait_for_children,
-};
-use orchestrator::reference_run::ReferenceRun;
+use formation_tests::{bus_leftovers, reference_rows, resolve_flags, ReferenceRun, Run, Scenario};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
@@ -154,7 +148,7 @@ proptest! {
             "[ -~]{0,12}",
         ],
     ) {
-        let mut argv = vec!["orchestrator", "spawn"];
+        let mut argv = vec![];
         // --spacing needs --formation, which needs --robots.
         match flag {
             "--spacing" => argv.extend(["--robots", "5", "--formation", "column"]),
@@ -164,17 +158,12 @@ proptest! {
         }
         let arg = format!("{flag}={value}");
         argv.push(&arg);
-        match orchestrator::cli::Cli::try_parse_from(&argv) {
-            Err(e) => {
-                let msg = e.to_string();
+        match resolve_flags("spawn", &argv) {
+            Err(msg) => {
                 prop_assert!(msg.contains(flag), "{argv:?}: {msg}");
             }
-            Ok(cli) => {
-                let orchestrator::cli::Command::Spawn(args) = cli.command else {
-                    unreachable!()
-                };
-                if let Err(e) = args.scenario.resolve() {
-                    let msg = e.to_string();
+            Ok(resolved) => {
+                if let Err(msg) = resolved {
                     let field = flag.trim_start_matches("--");
                     prop_assert!(msg.contains(flag) || msg.contains(field), "{argv:?}: {msg}");
                 }
@@ -189,12 +178,14 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
     use bus_types::services::Access;
     use bus_types::{Bus, Command, ServiceNames, SCHEMA_VERSION};
 
-    let dir = scratch_dir("rogue");
-    let sim = sim_name("rogue");
     // Paced, so that the rogue messages land mid-run.
-    let mut bg = spawn_3(&dir, &sim, "out", &["--duration", "2", "--realtime", "1"]);
-    wait_for_children(&bg);
-    let names = ServiceNames::new(&sim);
+    let mut bg = Run::spawn("rogue")
+        .robots(3)
+        .duration(2.0)
+        .realtime(1.0)
+        .start();
+    bg.wait_for_children();
+    let names = ServiceNames::new(bg.sim());
     let bus = Bus::new(names, "rogue").expect("a node on the simulation's bus");
     let commands = bus.commands(Access::Open).expect("the command service");
     let frames = bus
@@ -251,9 +242,9 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
         sent += 1;
     }
     drop((tx, rx, commands, frames, bus));
+    // The run is not disturbed: it fails the test unless it exits 0.
     let out = bg.wait(Duration::from_secs(60));
-    assert!(out.status.success(), "the run is not disturbed");
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = &out.stderr;
     for why in [
         format!(
             "plant: ignored a command from robot 1 (pid {pid}): it speaks bus schema v{}, the plant v{SCHEMA_VERSION}",
@@ -275,10 +266,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
     );
     assert!(err.contains("more such commands"), "{err}");
     // Not acted on: the log is the reference run's, bit for bit.
-    assert_eq!(
-        read_rows(&dir.join("out/trajectory.csv")),
-        reference_rows("wedge-s-curve", Some(2.0))
-    );
-    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
-    let _ = read(&dir.join("out/summary.json"));
+    assert_eq!(out.rows(), reference_rows("wedge-s-curve", Some(2.0)));
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
+    let _ = out.file("summary.json");
 }

@@ -1,6 +1,6 @@
 //! Every scenario validation rule, each bad scenario beside the message it must produce.
 
-use agents::Scenario;
+use formation_tests::Scenario;
 
 const HEAD: &str = r#"
 name = "t"

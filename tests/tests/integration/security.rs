@@ -5,7 +5,7 @@ use std::collections::BTreeSet;
 use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};
 use std::path::{Path, PathBuf};
 
-use formation_tests::{bus_leftovers, scratch_dir, sim_name, spawn_3, wait_for_children};
+use formation_tests::{bus_leftovers, Run};
 
 /// Every entry under the places iceoryx2 keeps its state, recursively.
 fn bus_entries() -> BTreeSet<PathBuf> {
@@ -33,11 +33,14 @@ fn bus_entries() -> BTreeSet<PathBuf> {
 
 #[test]
 fn the_bus_of_a_simulation_is_closed_to_other_users() {
-    let dir = scratch_dir("security");
-    let sim = sim_name("security");
+    let run = Run::spawn("security")
+        .robots(3)
+        .duration(f64::INFINITY)
+        .realtime(1.0)
+        .unchecked();
     let before = bus_entries();
-    let mut bg = spawn_3(&dir, &sim, "out", &["--duration", "inf", "--realtime", "1"]);
-    wait_for_children(&bg);
+    let mut bg = run.start();
+    bg.wait_for_children();
     std::thread::sleep(std::time::Duration::from_millis(500));
     let during = bus_entries();
     let me = unsafe { libc::geteuid() };
@@ -77,12 +80,10 @@ fn the_bus_of_a_simulation_is_closed_to_other_users() {
         "{} new entries, all the user's own, none open to others",
         new.len()
     );
-    unsafe {
-        libc::kill(bg.pid() as i32, libc::SIGINT);
-    }
+    bg.signal(libc::SIGINT);
     assert_eq!(
-        bg.wait(std::time::Duration::from_secs(20)).status.code(),
+        bg.wait(std::time::Duration::from_secs(20)).code(),
         Some(130)
     );
-    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+    assert_eq!(bus_leftovers(bg.sim()), Vec::<String>::new());
 }

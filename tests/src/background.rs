@@ -1,0 +1,151 @@
+//! A run in the background ([`Run::start`](crate::Run::start)): its handle owns the
+//! orchestrator, waits for it with a deadline, and, dropped by a failing test, ends it, its
+//! children and what they left on the bus.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::time::Duration;
+
+use crate::{children_of, gate, process_alive, sweep_dead_nodes, wait_until, Exit, Finished};
+
+/// An `orchestrator` started in the background, in a process group of its own. Dropping it
+/// before [`wait`](Self::wait) returned (a failing test) kills the orchestrator, whose children
+/// are told to stop when it dies, then any child left, and sweeps what they left on the bus.
+pub struct Background {
+    child: Child,
+    what: String,
+    out: PathBuf,
+    sim: Option<String>,
+    agents: u32,
+    checked: bool,
+    stdout_path: PathBuf,
+    stderr_path: PathBuf,
+    done: bool,
+    /// Held while the orchestrator may run.
+    turn: Option<gate::Shared>,
+}
+
+impl Background {
+    /// Starts `cmd` with stdout and stderr going to files in `dir`.
+    pub(crate) fn start(
+        mut cmd: Command,
+        dir: &Path,
+        what: String,
+        out: PathBuf,
+        sim: Option<String>,
+        agents: u32,
+        checked: bool,
+    ) -> Self {
+        use std::os::unix::process::CommandExt as _;
+        let stdout_path = dir.join("orchestrator.stdout");
+        let stderr_path = dir.join("orchestrator.stderr");
+        cmd.stdout(std::fs::File::create(&stdout_path).unwrap())
+            .stderr(std::fs::File::create(&stderr_path).unwrap())
+            .process_group(0);
+        let turn = gate::shared();
+        eprintln!("$ {cmd:?} &");
+        Self {
+            child: cmd.spawn().expect("orchestrator starts"),
+            what,
+            out,
+            sim,
+            agents,
+            checked,
+            stdout_path,
+            stderr_path,
+            done: false,
+            turn: Some(turn),
+        }
+    }
+
+    /// Process id of the orchestrator.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// The `--sim` name of the run.
+    pub fn sim(&self) -> &str {
+        self.sim.as_deref().expect("`simulate` has no --sim name")
+    }
+
+    /// The run's `--out` directory.
+    pub fn out(&self) -> &Path {
+        &self.out
+    }
+
+    /// Sends `signal` (`libc::SIGINT`, say) to the orchestrator.
+    pub fn signal(&self, signal: libc::c_int) {
+        unsafe {
+            libc::kill(self.pid() as i32, signal);
+        }
+    }
+
+    /// Waits until the orchestrator has its plant and its agents running (as many as the run's
+    /// `--robots`, else the built-in wedge's 3), at most 20 s; returns `(pid, command name)` of
+    /// each.
+    pub fn wait_for_children(&self) -> Vec<(u32, String)> {
+        let (pid, agents) = (self.pid(), self.agents as usize);
+        let what = format!("the plant and {agents} agents of the orchestrator (pid {pid})");
+        wait_until(&what, Duration::from_secs(20), || {
+            let kids = children_of(pid);
+            let running = kids.iter().filter(|(_, c)| c == "agent").count();
+            (running == agents && kids.iter().any(|(_, c)| c == "plant")).then_some(kids)
+        })
+    }
+
+    /// Waits for the orchestrator to exit, at most `limit` (then the test fails, and dropping
+    /// `self` kills it); returns how the run ended. Fails the test when it did not exit 0,
+    /// unless the run was [`unchecked`](crate::Run::unchecked).
+    pub fn wait(&mut self, limit: Duration) -> Finished {
+        let what = format!(
+            "the orchestrator (pid {}) of {} to exit",
+            self.pid(),
+            self.what
+        );
+        let status = wait_until(&what, limit, || self.child.try_wait().unwrap());
+        let exit = Exit {
+            status,
+            stdout: String::from_utf8_lossy(&std::fs::read(&self.stdout_path).unwrap_or_default())
+                .into_owned(),
+            stderr: String::from_utf8_lossy(&std::fs::read(&self.stderr_path).unwrap_or_default())
+                .into_owned(),
+        };
+        exit.show();
+        self.done = true;
+        self.turn = None;
+        let what = std::mem::take(&mut self.what);
+        Finished::check(exit, what, self.out.clone(), self.sim.clone(), self.checked)
+    }
+}
+
+impl Drop for Background {
+    /// The last line of defence, for a test that failed with the run going: kills the
+    /// orchestrator (its children are told to stop when it dies), then any child still there
+    /// (a stopped one ignores that), sweeps the bus, and shows the orchestrator's stderr.
+    fn drop(&mut self) {
+        if self.done || self.child.try_wait().ok().flatten().is_some() {
+            return;
+        }
+        let kids = children_of(self.pid());
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        std::thread::sleep(Duration::from_millis(300));
+        let survivors: Vec<_> = kids.iter().filter(|(p, _)| process_alive(*p)).collect();
+        for (pid, _) in &survivors {
+            unsafe {
+                libc::kill(*pid as i32, libc::SIGKILL);
+            }
+        }
+        if !survivors.is_empty() {
+            std::thread::sleep(Duration::from_millis(100));
+        }
+        sweep_dead_nodes();
+        eprintln!(
+            "killed the orchestrator (pid {}) of {} left running by a failed test, then \
+             {survivors:?} of its children {kids:?}; swept the bus; its stderr:\n{}",
+            self.child.id(),
+            self.what,
+            String::from_utf8_lossy(&std::fs::read(&self.stderr_path).unwrap_or_default())
+        );
+    }
+}

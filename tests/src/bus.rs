@@ -1,0 +1,45 @@
+//! The iceoryx2 bus as the tests see it: what a simulation left on it, and the sweep of what dead
+//! processes left.
+
+use crate::BUS_PREFIX;
+
+/// Removes what dead processes left on the bus (creating a node does that).
+pub fn sweep_dead_nodes() {
+    use iceoryx2::prelude::*;
+    set_log_level_from_env_or(LogLevel::Error);
+    if let Ok(node) = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+    {
+        let _ = node.try_cleanup_dead_nodes();
+    }
+}
+
+/// Every iceoryx2 service and node of simulation `sim` that still exists.
+pub fn bus_leftovers(sim: &str) -> Vec<String> {
+    use iceoryx2::node::NodeView as _;
+    use iceoryx2::prelude::*;
+    set_log_level_from_env_or(LogLevel::Error);
+    let prefix = format!("{BUS_PREFIX}/{sim}/");
+    let config = Config::global_config();
+    let mut left = Vec::new();
+    let _ = ipc::Service::list(config, |s| {
+        let name = s.static_details.name().as_str().to_string();
+        if name.starts_with(&prefix) {
+            left.push(format!("service {name}"));
+        }
+        CallbackProgression::Continue
+    });
+    let _ = Node::<ipc::Service>::list(config, |n| {
+        let name = match &n {
+            NodeState::Alive(v) => v.details().as_ref().map(|d| d.name().as_str().to_string()),
+            NodeState::Dead(v) => v.details().as_ref().map(|d| d.name().as_str().to_string()),
+            _ => None,
+        };
+        if let Some(name) = name.filter(|n| n.starts_with(&prefix)) {
+            left.push(format!("node {name}"));
+        }
+        CallbackProgression::Continue
+    });
+    left
+}

@@ -1,0 +1,69 @@
+//! The processes of a co-simulation, read from /proc, and the seeded randomness of the fault
+//! tests that pick among them.
+
+use std::path::Path;
+
+use crate::read;
+
+/// `(pid, command name)` of every process whose parent is `parent`.
+pub fn children_of(parent: u32) -> Vec<(u32, String)> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...
+        let (Some(open), Some(close)) = (stat.find('('), stat.rfind(')')) else {
+            continue;
+        };
+        let comm = stat[open + 1..close].to_string();
+        let ppid = stat[close + 2..]
+            .split(' ')
+            .nth(1)
+            .and_then(|p| p.parse::<u32>().ok());
+        if ppid == Some(parent) {
+            out.push((pid, comm));
+        }
+    }
+    out
+}
+
+/// Whether process `pid` exists (and is not a zombie).
+pub fn process_alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+/// The pid of robot `robot`'s agent among `kids`: its command line names it.
+pub fn agent_of(kids: &[(u32, String)], robot: u32) -> u32 {
+    let flag = format!("--robot\u{0}{robot}\u{0}");
+    kids.iter()
+        .map(|(p, _)| *p)
+        .find(|p| read(Path::new(&format!("/proc/{p}/cmdline"))).contains(&flag))
+        .unwrap_or_else(|| panic!("no agent of robot {robot} among {kids:?}"))
+}
+
+/// A seeded random generator for a fault-injection test: the seed comes from `FAULT_SEED` or
+/// the clock, and is printed so that a failing run can be repeated.
+pub fn fault_rng(test: &str) -> fastrand::Rng {
+    let seed = std::env::var("FAULT_SEED")
+        .ok()
+        .and_then(|s| s.parse::<u64>().ok())
+        .unwrap_or_else(|| {
+            std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(1, |d| d.as_nanos() as u64)
+        });
+    eprintln!("{test}: fault-injection seed {seed} (repeat with FAULT_SEED={seed})");
+    fastrand::Rng::with_seed(seed)
+}

@@ -1,0 +1,375 @@
+//! The real `orchestrator` binary driven as a user runs it: [`Run`] builds a `spawn` or
+//! `simulate` command line from typed settings, with a scratch directory and a `--sim` name of
+//! its own, prints it, and returns how it ended ([`Finished`]); [`orchestrator`] runs any other
+//! verb.
+
+use std::ffi::{OsStr, OsString};
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitStatus};
+
+use crate::background::Background;
+use crate::{gate, read, read_rows, TrajectoryRow};
+
+/// Directory holding the workspace's binaries (`target/debug` or `target/release`): the test
+/// executable lives in its `deps/` subfolder.
+fn bin_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable path");
+    let deps = exe.parent().expect("deps dir");
+    deps.parent().expect("profile dir").to_path_buf()
+}
+
+/// Path of a workspace binary; panics with a hint when it was not built.
+fn bin(name: &str) -> PathBuf {
+    let p = bin_dir().join(name);
+    assert!(
+        p.exists(),
+        "{} is missing: build the workspace first (cargo build --workspace, or run the tests with cargo test --workspace)",
+        p.display()
+    );
+    p
+}
+
+/// A fresh, empty scratch directory, `test-scratch/<name>` under the target directory. `name`
+/// may have `/` in it: `test/run` is a run's own folder inside its test's.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let d = bin_dir().join("test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create scratch dir");
+    d
+}
+
+/// A unique `--sim` name for `name` (a test or a run of one), so that tests running at once
+/// never share a bus: `t-<name>-<pid>`, with `/` made `-`.
+pub fn sim_name(name: &str) -> String {
+    let sim = format!("t-{}-{}", name.replace('/', "-"), std::process::id());
+    assert!(
+        sim.len() <= 64,
+        "--sim name `{sim}` is longer than the 64 characters allowed: shorten `{name}`"
+    );
+    sim
+}
+
+/// How a finished command ended, and everything it wrote to stdout and stderr.
+#[derive(Debug)]
+pub struct Exit {
+    /// The exit status.
+    pub status: ExitStatus,
+    /// All of stdout, lossily decoded.
+    pub stdout: String,
+    /// All of stderr, lossily decoded.
+    pub stderr: String,
+}
+
+impl Exit {
+    /// The exit code (`None` when a signal ended it).
+    pub fn code(&self) -> Option<i32> {
+        self.status.code()
+    }
+
+    /// Whether it exited 0.
+    pub fn success(&self) -> bool {
+        self.status.success()
+    }
+
+    /// Prints the exit and everything written: the test's output shows it when the test fails.
+    pub(crate) fn show(&self) {
+        eprintln!(
+            "exit: {:?}\n--- stdout\n{}--- stderr\n{}---",
+            self.status, self.stdout, self.stderr
+        );
+    }
+}
+
+/// Runs `orchestrator args` (any verb), printing the command and, afterwards, everything it
+/// wrote; returns how it ended, whatever that was.
+pub fn orchestrator(args: &[&str]) -> Exit {
+    let mut cmd = Command::new(bin("orchestrator"));
+    cmd.args(args);
+    run(&mut cmd)
+}
+
+/// Runs `cmd` in a shared turn ([`gate`]), printing it and, afterwards, everything it wrote.
+fn run(cmd: &mut Command) -> Exit {
+    let _turn = gate::shared();
+    eprintln!("$ {cmd:?}");
+    let out = cmd.output().expect("command starts");
+    let exit = Exit {
+        status: out.status,
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    exit.show();
+    exit
+}
+
+/// One `orchestrator spawn` or `orchestrator simulate` run, built from typed settings. Each run
+/// has a fresh scratch directory (`test-scratch/<name>`, emptied when the run is built), writes
+/// into its `out/` folder, and a `spawn` gets a `--sim` name of its own ([`sim_name`]).
+///
+/// [`run`](Self::run) runs it to its end, [`start`](Self::start) in the background. A run is
+/// expected to exit 0, and the test fails, showing its output, when it does not; say
+/// [`unchecked`](Self::unchecked) for a run that is meant to fail, then check its exit.
+///
+/// ```no_run
+/// # use formation_tests::Run;
+/// let done = Run::spawn("cosim/spin")
+///     .robots(3)
+///     .scenario("wedge-s-curve")
+///     .duration(2.0)
+///     .wait("spin")
+///     .tick_timeout(1.0)
+///     .flag("--no-nn")
+///     .run();
+/// assert_eq!(done.rows().len(), 3 * 2001);
+/// ```
+#[must_use = "a run does nothing until `run` or `start`"]
+#[derive(Debug)]
+pub struct Run {
+    verb: &'static str,
+    name: String,
+    dir: PathBuf,
+    sim: Option<String>,
+    args: Vec<OsString>,
+    env: Vec<(String, String)>,
+    robots: Option<u32>,
+    checked: bool,
+}
+
+impl Run {
+    /// An `orchestrator spawn` run (the multi-process co-simulation) named `name`.
+    pub fn spawn(name: &str) -> Self {
+        Self::new("spawn", name, Some(sim_name(name)))
+    }
+
+    /// An `orchestrator simulate` run (the single-process reference run) named `name`.
+    pub fn simulate(name: &str) -> Self {
+        Self::new("simulate", name, None)
+    }
+
+    fn new(verb: &'static str, name: &str, sim: Option<String>) -> Self {
+        Self {
+            verb,
+            name: name.to_string(),
+            dir: scratch_dir(name),
+            sim,
+            args: Vec::new(),
+            env: Vec::new(),
+            robots: None,
+            checked: true,
+        }
+    }
+
+    /// `--robots N`.
+    pub fn robots(mut self, n: u32) -> Self {
+        self.robots = Some(n);
+        self.arg("--robots", n.to_string())
+    }
+
+    /// `--scenario`: a built-in scenario's name or a file.
+    pub fn scenario(self, scenario: impl AsRef<OsStr>) -> Self {
+        self.arg("--scenario", scenario)
+    }
+
+    /// `--duration`, in s (`f64::INFINITY`: until stopped).
+    pub fn duration(self, s: f64) -> Self {
+        self.arg("--duration", s.to_string())
+    }
+
+    /// `--wait`: `block`, `spin` or `auto`.
+    pub fn wait(self, mode: &str) -> Self {
+        self.arg("--wait", mode)
+    }
+
+    /// `--tick-timeout`, in s.
+    pub fn tick_timeout(self, s: f64) -> Self {
+        self.arg("--tick-timeout", s.to_string())
+    }
+
+    /// `--startup-timeout`, in s.
+    pub fn startup_timeout(self, s: f64) -> Self {
+        self.arg("--startup-timeout", s.to_string())
+    }
+
+    /// `--realtime`: paced at `factor` times real time.
+    pub fn realtime(self, factor: f64) -> Self {
+        self.arg("--realtime", factor.to_string())
+    }
+
+    /// `--formation`: a generated formation's shape.
+    pub fn formation(self, shape: &str) -> Self {
+        self.arg("--formation", shape)
+    }
+
+    /// `--external`: robot `robot`'s agent is left to be started by hand.
+    pub fn external(self, robot: u32) -> Self {
+        self.arg("--external", robot.to_string())
+    }
+
+    /// `--link-delay`, in ticks.
+    pub fn link_delay(self, ticks: u64) -> Self {
+        self.arg("--link-delay", ticks.to_string())
+    }
+
+    /// `--link-drop`: the probability that a leader's share is lost.
+    pub fn link_drop(self, probability: f64) -> Self {
+        self.arg("--link-drop", probability.to_string())
+    }
+
+    /// `--seed` of the link losses.
+    pub fn seed(self, seed: u64) -> Self {
+        self.arg("--seed", seed.to_string())
+    }
+
+    /// A flag without a value, such as `--no-nn` or `--plot`.
+    pub fn flag(mut self, flag: &str) -> Self {
+        self.args.push(flag.into());
+        self
+    }
+
+    /// `flag value`, as given: for values that no typed setting can say (a malformed one).
+    pub fn arg(mut self, flag: &str, value: impl AsRef<OsStr>) -> Self {
+        self.args.push(flag.into());
+        self.args.push(value.as_ref().to_owned());
+        self
+    }
+
+    /// An environment variable of the orchestrator (and so of its children).
+    pub fn env(mut self, key: &str, value: &str) -> Self {
+        self.env.push((key.to_string(), value.to_string()));
+        self
+    }
+
+    /// Runs on the bus named `sim` (another run's, say) instead of a name of its own.
+    pub fn sim(mut self, sim: &str) -> Self {
+        assert!(self.sim.is_some(), "`simulate` has no --sim name");
+        self.sim = Some(sim.to_string());
+        self
+    }
+
+    /// The run may end as it will: the test checks its exit.
+    pub fn unchecked(mut self) -> Self {
+        self.checked = false;
+        self
+    }
+
+    /// The run's scratch directory, for its input files.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// The `--sim` name of a `spawn` run.
+    pub fn sim_name(&self) -> &str {
+        self.sim.as_deref().expect("`simulate` has no --sim name")
+    }
+
+    fn out(&self) -> PathBuf {
+        self.dir.join("out")
+    }
+
+    fn command(&self) -> Command {
+        let mut cmd = Command::new(bin("orchestrator"));
+        cmd.arg(self.verb);
+        if let Some(sim) = &self.sim {
+            cmd.args(["--sim", sim]);
+        }
+        cmd.arg("--out")
+            .arg(self.out())
+            .args(&self.args)
+            .envs(self.env.iter().map(|(k, v)| (k, v)));
+        cmd
+    }
+
+    /// Runs to its end; returns how it ended. Fails the test, showing the run's output, when it
+    /// did not exit 0 (unless [`unchecked`](Self::unchecked)).
+    pub fn run(self) -> Finished {
+        let exit = run(&mut self.command());
+        Finished::check(exit, self.describe(), self.out(), self.sim, self.checked)
+    }
+
+    /// Starts the run in the background, in a process group of its own; stdout and stderr go to
+    /// files in its scratch directory. See [`Background`].
+    pub fn start(self) -> Background {
+        let cmd = self.command();
+        Background::start(
+            cmd,
+            &self.dir,
+            self.describe(),
+            self.out(),
+            self.sim,
+            self.robots.unwrap_or(3),
+            self.checked,
+        )
+    }
+
+    fn describe(&self) -> String {
+        format!("{} run `{}`", self.verb, self.name)
+    }
+}
+
+/// A `spawn` or `simulate` run that has ended: its exit, what it printed, and where it wrote.
+#[derive(Debug)]
+pub struct Finished {
+    /// The exit status.
+    pub status: ExitStatus,
+    /// All of stdout, lossily decoded.
+    pub stdout: String,
+    /// All of stderr, lossily decoded.
+    pub stderr: String,
+    /// The run's `--out` directory.
+    pub out: PathBuf,
+    sim: Option<String>,
+}
+
+impl Finished {
+    pub(crate) fn check(
+        exit: Exit,
+        what: String,
+        out: PathBuf,
+        sim: Option<String>,
+        checked: bool,
+    ) -> Self {
+        assert!(
+            !checked || exit.success(),
+            "{what} ended with {} (expected exit 0); stderr:\n{}",
+            exit.status,
+            exit.stderr
+        );
+        Self {
+            status: exit.status,
+            stdout: exit.stdout,
+            stderr: exit.stderr,
+            out,
+            sim,
+        }
+    }
+
+    /// The exit code (`None` when a signal ended it).
+    pub fn code(&self) -> Option<i32> {
+        self.status.code()
+    }
+
+    /// Whether it exited 0.
+    pub fn success(&self) -> bool {
+        self.status.success()
+    }
+
+    /// The `--sim` name of a `spawn` run.
+    pub fn sim(&self) -> &str {
+        self.sim.as_deref().expect("`simulate` has no --sim name")
+    }
+
+    /// The path of `file` in the output directory.
+    pub fn path(&self, file: &str) -> PathBuf {
+        self.out.join(file)
+    }
+
+    /// The text of `file` in the output directory.
+    pub fn file(&self, file: &str) -> String {
+        read(&self.path(file))
+    }
+
+    /// The rows of its `trajectory.csv`.
+    pub fn rows(&self) -> Vec<TrajectoryRow> {
+        read_rows(&self.path("trajectory.csv"))
+    }
+}
