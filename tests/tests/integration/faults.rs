@@ -12,6 +12,8 @@ use formation_tests::{
     agent_of, assert_whole_ticks, bus_leftovers, exclusive, fault_rng, process_alive, scratch_dir,
     wait_until, Background, Finished, Run,
 };
+use indoc::indoc;
+use test_case::test_case;
 
 const ROBOTS: [u32; 3] = [0, 1, 2];
 const WAITS: [&str; 3] = ["auto", "block", "spin"];
@@ -303,72 +305,83 @@ fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
     }
 }
 
-#[test]
-fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity() {
+#[test_case(
+    "huge-gains",
+    indoc! {"
+        [follower_gains]
+        k1 = 5e9
+    "},
+    "numerical fault: robot 1 at tick 0: u_r = 2.3568507872943024e11 V is beyond the sanity bound of ±1e8 V (plant.sanity.max_voltage)",
+    0
+    ; "huge follower gains make the first command absurd"
+)]
+#[test_case(
+    "unbounded",
+    indoc! {"
+        [follower_gains]
+        k1 = 5e9
+        [plant.sanity]
+        max_voltage = 1e300
+        max_speed = 1e300
+        max_turn_rate = 1e300
+        max_distance = 1e300
+    "},
+    "numerical fault: robot 2 at tick 28: u_r = NaN is not a finite number",
+    28
+    ; "with the bounds lifted the numbers overflow a few ticks later"
+)]
+fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity(
+    name: &str,
+    lines: &str,
+    fault: &str,
+    ticks: u64,
+) {
     let _alone = exclusive();
-    let dir = scratch_dir("faults-numerical");
     let base = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/wedge-s-curve.toml"
     ))
     .unwrap();
-    // Huge follower gains: robot 1's first command is absurd.
-    let huge = dir.join("huge-gains.toml");
-    std::fs::write(&huge, format!("{base}\n[follower_gains]\nk1 = 5e9\n")).unwrap();
-    // The same with the bounds lifted: the numbers overflow a few ticks later.
-    let unbounded = dir.join("unbounded.toml");
-    std::fs::write(
-        &unbounded,
-        format!(
-            "{base}\n[follower_gains]\nk1 = 5e9\n[plant.sanity]\nmax_voltage = 1e300\n\
-             max_speed = 1e300\nmax_turn_rate = 1e300\nmax_distance = 1e300\n"
-        ),
-    )
-    .unwrap();
-    for (file, fault, ticks) in [
-        (
-            &huge,
-            "numerical fault: robot 1 at tick 0: u_r = 2.3568507872943024e11 V is beyond the sanity bound of ±1e8 V (plant.sanity.max_voltage)",
-            0,
-        ),
-        (
-            &unbounded,
-            "numerical fault: robot 2 at tick 28: u_r = NaN is not a finite number",
-            28,
-        ),
-    ] {
-        let name = file.file_stem().unwrap().to_str().unwrap();
-        let reference = Run::simulate(&format!("faults-numerical/{name}-simulate"))
-            .scenario(file)
-            .unchecked()
-            .run();
-        assert_eq!(reference.code(), Some(1));
-        let err = &reference.stderr;
-        assert!(err.contains(fault), "{err}");
-        assert_eq!(assert_whole_ticks(&reference.path("trajectory.csv"), &ROBOTS), ticks);
+    // The s-curve with `lines` appended.
+    let dir = format!("faults-numerical/{name}");
+    let file = scratch_dir(&dir).join(format!("{name}.toml"));
+    std::fs::write(&file, format!("{base}\n{lines}")).unwrap();
+    let reference = Run::simulate(&format!("{dir}/simulate"))
+        .scenario(&file)
+        .unchecked()
+        .run();
+    assert_eq!(reference.code(), Some(1));
+    let err = &reference.stderr;
+    assert!(err.contains(fault), "{err}");
+    assert_eq!(
+        assert_whole_ticks(&reference.path("trajectory.csv"), &ROBOTS),
+        ticks
+    );
 
-        let cosim = Run::spawn(&format!("faults-numerical/{name}-spawn"))
-            .robots(3)
-            .scenario(file)
-            .unchecked()
-            .run();
-        assert_eq!(cosim.code(), Some(1));
-        let err = &cosim.stderr;
-        assert!(err.contains(&format!("plant: error: {fault}")), "{err}");
-        // The orchestrator's last word says it all by itself.
-        let last = err.lines().last().unwrap_or("");
-        assert!(last.starts_with(&format!("error: {fault}")), "{err}");
-        assert!(last.contains("the other processes were stopped; log kept in"), "{last}");
-        let range = match ticks {
-            0 => "(no tick)".to_string(),
-            n => format!("(ticks 0 to {})", n - 1),
-        };
-        assert!(last.ends_with(&range), "{last}");
-        assert_eq!(
-            std::fs::read(cosim.path("trajectory.csv")).unwrap(),
-            std::fs::read(reference.path("trajectory.csv")).unwrap(),
-            "both runs log the same ticks before the fault"
-        );
-        assert_eq!(bus_leftovers(cosim.sim()), Vec::<String>::new());
-    }
+    let cosim = Run::spawn(&format!("{dir}/spawn"))
+        .robots(3)
+        .scenario(&file)
+        .unchecked()
+        .run();
+    assert_eq!(cosim.code(), Some(1));
+    let err = &cosim.stderr;
+    assert!(err.contains(&format!("plant: error: {fault}")), "{err}");
+    // The orchestrator's last word says it all by itself.
+    let last = err.lines().last().unwrap_or("");
+    assert!(last.starts_with(&format!("error: {fault}")), "{err}");
+    assert!(
+        last.contains("the other processes were stopped; log kept in"),
+        "{last}"
+    );
+    let range = match ticks {
+        0 => "(no tick)".to_string(),
+        n => format!("(ticks 0 to {})", n - 1),
+    };
+    assert!(last.ends_with(&range), "{last}");
+    assert_eq!(
+        std::fs::read(cosim.path("trajectory.csv")).unwrap(),
+        std::fs::read(reference.path("trajectory.csv")).unwrap(),
+        "both runs log the same ticks before the fault"
+    );
+    assert_eq!(bus_leftovers(cosim.sim()), Vec::<String>::new());
 }

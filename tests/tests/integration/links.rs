@@ -5,6 +5,8 @@
 use formation_tests::{
     assert_whole_ticks, bus_leftovers, read, reference_rows, reference_rows_of, Run,
 };
+use indoc::indoc;
+use test_case::test_case;
 
 /// `(tick, robot, leader, sent)` of every row of a `link.csv`.
 fn link_rows(path: &std::path::Path) -> Vec<(u64, u32, u32, Option<u64>)> {
@@ -140,46 +142,56 @@ fn formation_error_grows_with_delay_and_losses() {
     assert!(perfect < lossy[0] && lossy[0] < lossy[1]);
 }
 
-#[test]
-fn bad_link_values_are_refused_naming_the_flag_or_field() {
-    for (i, (flags, want)) in [
-        (
-            vec!["--link-drop", "1.5"],
-            "invalid value '1.5' for '--link-drop <PROBABILITY>': 1.5 is not a probability in [0, 1]",
-        ),
-        (
-            vec!["--link-drop", "NaN"],
-            "'--link-drop <PROBABILITY>': NaN is not a probability in [0, 1]",
-        ),
-        (
-            vec!["--link-delay", "-3"],
-            "invalid value '-3' for '--link-delay <TICKS>'",
-        ),
-        (vec!["--seed", "x"], "--seed <S>"),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        let o = Run::simulate(&format!("links-bad/flag-{i}"))
-            .arg(flags[0], flags[1])
-            .unchecked()
-            .run();
-        assert_eq!(o.code(), Some(2));
-        let err = &o.stderr;
-        assert!(err.contains(want), "{err}");
-    }
-    let run = Run::simulate("links-bad/file").unchecked();
-    let file = run.dir().join("bad-link.toml");
-    let base = read(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenarios/wedge-s-curve.toml"
-    )));
-    std::fs::write(&file, format!("{base}\n[link]\ndrop_probability = -0.1\n")).unwrap();
-    let o = run.scenario(&file).run();
+/// Where a bad link value is given.
+enum Bad {
+    /// A flag and its value.
+    Flag(&'static str, &'static str),
+    /// Lines appended to the s-curve scenario file.
+    InScenario(&'static str),
+}
+
+#[test_case(
+    Bad::Flag("--link-drop", "1.5"),
+    "invalid value '1.5' for '--link-drop <PROBABILITY>': 1.5 is not a probability in [0, 1]"
+    ; "a drop probability above 1"
+)]
+#[test_case(
+    Bad::Flag("--link-drop", "NaN"),
+    "'--link-drop <PROBABILITY>': NaN is not a probability in [0, 1]"
+    ; "a drop probability of NaN"
+)]
+#[test_case(
+    Bad::Flag("--link-delay", "-3"),
+    "invalid value '-3' for '--link-delay <TICKS>'"
+    ; "a negative delay"
+)]
+#[test_case(Bad::Flag("--seed", "x"), "--seed <S>" ; "a seed that is not a number")]
+#[test_case(
+    Bad::InScenario(indoc! {"
+        [link]
+        drop_probability = -0.1
+    "}),
+    "link.drop_probability: must be in [0, 1] (got -0.1)"
+    ; "a negative drop probability in the scenario file"
+)]
+fn bad_link_values_are_refused_naming_the_flag_or_field(bad: Bad, want: &str) {
+    let o = match bad {
+        Bad::Flag(flag, value) => {
+            let name = format!("links-bad/{}-{value}", flag.trim_start_matches("--"));
+            Run::simulate(&name).arg(flag, value).unchecked().run()
+        }
+        Bad::InScenario(lines) => {
+            let run = Run::simulate("links-bad/scenario").unchecked();
+            let file = run.dir().join("bad-link.toml");
+            let base = read(std::path::Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../scenarios/wedge-s-curve.toml"
+            )));
+            std::fs::write(&file, format!("{base}\n{lines}")).unwrap();
+            run.scenario(&file).run()
+        }
+    };
     assert_eq!(o.code(), Some(2));
     let err = &o.stderr;
-    assert!(
-        err.contains("link.drop_probability: must be in [0, 1] (got -0.1)"),
-        "{err}"
-    );
+    assert!(err.contains(want), "{err}");
 }

@@ -1,6 +1,8 @@
 //! Every scenario validation rule, each bad scenario beside the message it must produce.
 
 use formation_tests::Scenario;
+use indoc::indoc;
+use test_case::test_case;
 
 const HEAD: &str = r#"
 name = "t"
@@ -44,83 +46,285 @@ fn a_good_scenario_loads_and_fills_defaults() {
     assert_eq!(Scenario::from_toml(&s.to_toml(), "again").unwrap(), s);
 }
 
-#[test]
-fn every_validation_rule_has_its_message() {
-    let cases: Vec<(&str, String, &str)> = vec![
-        (
-            "an unknown leader id",
-            format!("{HEAD}{LEADER}{}", follower(1, 7)),
-            "bad.toml: robot 1: leader 7 is not a robot (robots: 0, 1)",
-        ),
-        (
-            "a duplicate robot id",
-            format!("{HEAD}{LEADER}{LEADER}"),
-            "bad.toml: robots: robot id 0 appears more than once",
-        ),
-        (
-            "a robot following itself",
-            format!("{HEAD}{LEADER}{}", follower(1, 1)),
-            "bad.toml: robot 1: a robot cannot follow itself (leader = 1)",
-        ),
-        (
-            "a cycle in the leader graph",
-            format!("{HEAD}{LEADER}{}{}", follower(1, 2), follower(2, 1)),
-            "bad.toml: robots: the leader graph has a cycle: 1 -> 2 -> 1",
-        ),
-        (
-            "no leader-less robot",
-            format!("{HEAD}{}{}", follower(1, 2), follower(2, 1)),
-            "bad.toml: robots: every robot has a leader, so none tracks the reference (leave `leader` out of one)",
-        ),
-        (
-            "h <= 0",
-            format!("{}{LEADER}", HEAD.replace("duration = 1.0", "duration = 1.0\nstep = 0.0")),
-            "bad.toml: step: must be > 0 (got 0)",
-        ),
-        (
-            "h not dividing the duration",
-            format!("{}{LEADER}", HEAD.replace("duration = 1.0", "duration = 1.0\nstep = 0.3")),
-            "bad.toml: step: 0.3 s does not divide duration 1 s into whole ticks",
-        ),
-        (
-            "a non-finite number",
-            format!("{HEAD}{}", LEADER.replace("x = 0.0", "x = nan")),
-            "bad.toml: robots[0].pose.x: must be a finite number (got NaN)",
-        ),
-        (
-            "an infinite gain",
-            format!("{HEAD}[leader_gains]\nk1 = inf\n{LEADER}"),
-            "bad.toml: leader_gains.k1: must be a finite number (got inf)",
-        ),
-        (
-            "a follower without separation",
-            format!("{HEAD}{LEADER}{}", follower(1, 0).replace("separation = 2.0\n", "")),
-            "bad.toml: robot 1: a follower needs `separation`",
-        ),
-        (
-            "a bearing on a leader",
-            format!("{HEAD}{}", LEADER.replace("id = 0", "id = 0\nbearing_deg = 10.0")),
-            "bad.toml: robot 0: `bearing_deg` is set but the robot has no `leader`",
-        ),
-        (
-            "an unknown controller",
-            format!("{HEAD}{}", LEADER.replace("id = 0", "id = 0\ncontroller = \"pid\"")),
-            "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn)",
-        ),
-        (
-            "no robots",
-            HEAD.replace("duration = 1.0", "duration = 1.0\nrobots = []"),
-            "bad.toml: robots: the scenario has no robot",
-        ),
-        (
-            "a reference schedule whose last piece ends",
-            format!("{}{LEADER}", HEAD.replace("turn_rate = [{ value = 0.5 }]", "turn_rate = [{ value = 0.5, until = 3.0 }]")),
-            "bad.toml: reference.turn_rate: the last piece must have no `until` (it holds to the end)",
-        ),
-    ];
-    for (case, text, want) in &cases {
-        assert_eq!(&error_of(text), want, "case: {case}");
-    }
+/// One test per validation rule: each bad scenario, inline, and the message it must produce.
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 7
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: leader 7 is not a robot (robots: 0, 1)"
+    ; "an unknown leader id"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots: robot id 0 appears more than once"
+    ; "a duplicate robot id"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 1
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: a robot cannot follow itself (leader = 1)"
+    ; "a robot following itself"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 2
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 2
+        leader = 1
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots: the leader graph has a cycle: 1 -> 2 -> 1"
+    ; "a cycle in the leader graph"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 1
+        leader = 2
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 2
+        leader = 1
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots: every robot has a leader, so none tracks the reference (leave `leader` out of one)"
+    ; "no robot without a leader"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        step = 0.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: step: must be > 0 (got 0)"
+    ; "a step of zero"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        step = 0.3
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: step: 0.3 s does not divide duration 1 s into whole ticks"
+    ; "a step that does not divide the duration"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = nan, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots[0].pose.x: must be a finite number (got NaN)"
+    ; "a non-finite number"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [leader_gains]
+        k1 = inf
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: leader_gains.k1: must be a finite number (got inf)"
+    ; "an infinite gain"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: a follower needs `separation`"
+    ; "a follower without separation"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        bearing_deg = 10.0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: `bearing_deg` is set but the robot has no `leader`"
+    ; "a bearing on a leader"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        controller = "pid"
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn)"
+    ; "an unknown controller"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        robots = []
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+    "#},
+    "bad.toml: robots: the scenario has no robot"
+    ; "no robots"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5, until = 3.0 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: reference.turn_rate: the last piece must have no `until` (it holds to the end)"
+    ; "a reference schedule whose last piece ends"
+)]
+fn every_validation_rule_has_its_message(text: &str, want: &str) {
+    assert_eq!(error_of(text), want);
 }
 
 #[test]
