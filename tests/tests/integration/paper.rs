@@ -1,9 +1,7 @@
 //! The implementation against SPEC.md: its check values, the first ticks of both paper runs, the
 //! paper's derivatives (6) and (7), and the error bounds of the paper's runs.
 
-use formation_tests::{reference_rows, scaled_diff};
-use lockstep::log::TrajectoryRow;
-use plant::wrap;
+use formation_tests::{parse_trajectory, reference_rows, scaled_diff, wrap, TrajectoryRow};
 
 fn row(rows: &[TrajectoryRow], tick: u64, robot: u32) -> &TrajectoryRow {
     rows.iter()
@@ -58,14 +56,14 @@ fn first_ticks_match_spec_vectors() {
     for (name, file) in [
         (
             "wedge-s-curve",
-            include_str!("../data/wedge-s-curve-ticks-0-20.csv"),
+            include_str!("../../data/wedge-s-curve-ticks-0-20.csv"),
         ),
         (
             "wedge-right-angle",
-            include_str!("../data/wedge-right-angle-ticks-0-20.csv"),
+            include_str!("../../data/wedge-right-angle-ticks-0-20.csv"),
         ),
     ] {
-        let want = lockstep::log::parse_trajectory(file).expect("vectors parse");
+        let want = parse_trajectory(file).expect("vectors parse");
         let got = reference_rows(name, Some(0.1));
         assert_eq!(want.len(), 63);
         for w in &want {

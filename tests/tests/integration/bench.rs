@@ -1,9 +1,7 @@
 //! `orchestrator bench` on a tiny configuration: the JSON has its shape and sane numbers.
 //! No timing is asserted (speed belongs to the bench command itself).
 
-use std::time::Duration;
-
-use formation_tests::{bus_leftovers, orchestrator, read, scratch_dir, Background};
+use formation_tests::{bus_leftovers, orchestrator, orchestrator_with_pid, read, scratch_dir, Run};
 
 #[test]
 fn a_tiny_bench_writes_every_field_positive_and_ordered() {
@@ -22,8 +20,8 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
         "--json",
         json.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
-    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(out.success());
+    let table = &out.stdout;
     assert!(table.contains("| transport | wait | N | p50 µs"), "{table}");
     let v: serde_json::Value = serde_json::from_str(&read(&json)).unwrap();
     let m = &v["machine"];
@@ -90,19 +88,10 @@ fn every_transport_writes_the_reference_log() {
         "--keep",
         keep.to_str().unwrap(),
     ]);
-    assert!(out.status.success());
-    let reference = dir.join("reference");
+    assert!(out.success());
     // 100 ticks: 0 to 99.
-    assert!(orchestrator(&[
-        "simulate",
-        "--duration",
-        "0.099",
-        "--out",
-        reference.to_str().unwrap()
-    ])
-    .status
-    .success());
-    let want = read(&reference.join("trajectory.csv"));
+    let reference = Run::simulate("bench-logs/reference").duration(0.099).run();
+    let want = reference.file("trajectory.csv");
     let mut runs = 0;
     for entry in std::fs::read_dir(&keep).unwrap().flatten() {
         let path = entry.path();
@@ -124,7 +113,7 @@ fn every_transport_writes_the_reference_log() {
             "{} differs from the reference run",
             path.display()
         );
-        assert!(read(&path.join("adaptation.csv")) == read(&reference.join("adaptation.csv")));
+        assert!(read(&path.join("adaptation.csv")) == reference.file("adaptation.csv"));
     }
     assert_eq!(runs, 7, "3 iceoryx2 + 3 uds + 1 in-process runs");
 }
@@ -136,29 +125,25 @@ fn every_transport_writes_the_reference_log() {
 fn the_bare_row_is_measured_and_leaves_nothing_on_the_bus() {
     let dir = scratch_dir("bench-bare");
     let json = dir.join("bench.json");
-    let mut bench = Background::start(
-        &dir,
-        &[
-            "bench",
-            "--robots",
-            "3",
-            "--transport",
-            "bare,iceoryx2",
-            "--ticks",
-            "200",
-            "--warmup",
-            "20",
-            "--repeat",
-            "1",
-            "--wait",
-            "spin",
-            "--json",
-            json.to_str().unwrap(),
-        ],
-    );
-    let out = bench.wait(Duration::from_secs(120));
-    assert!(out.status.success());
-    let table = String::from_utf8_lossy(&out.stdout);
+    let (pid, out) = orchestrator_with_pid(&[
+        "bench",
+        "--robots",
+        "3",
+        "--transport",
+        "bare,iceoryx2",
+        "--ticks",
+        "200",
+        "--warmup",
+        "20",
+        "--repeat",
+        "1",
+        "--wait",
+        "spin",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(out.success());
+    let table = &out.stdout;
     assert!(table.contains("| bare | spin | 3 |"), "{table}");
     assert!(table.contains("Stack overhead"), "{table}");
     let v: serde_json::Value = serde_json::from_str(&read(&json)).unwrap();
@@ -177,7 +162,6 @@ fn the_bare_row_is_measured_and_leaves_nothing_on_the_bus() {
     for k in ["ticks_per_s", "cpu_s_per_tick"] {
         assert!(bare[k].as_f64().unwrap() > 0.0, "{k} in {bare}");
     }
-    let pid = bench.pid();
     for sim in [format!("bench-bare-{pid}"), format!("bench-{pid}")] {
         assert_eq!(bus_leftovers(&sim), Vec::<String>::new(), "left by `{sim}`");
     }

@@ -1,0 +1,360 @@
+//! Every scenario validation rule, each bad scenario beside the message it must produce.
+
+use formation_tests::Scenario;
+use indoc::indoc;
+use test_case::test_case;
+
+const HEAD: &str = r#"
+name = "t"
+duration = 1.0
+[reference]
+mode = "turn-rate"
+speed = [{ value = 5.0 }]
+turn_rate = [{ value = 0.5 }]
+"#;
+
+const LEADER: &str = r#"
+[[robots]]
+id = 0
+pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+"#;
+
+fn follower(id: u32, leader: u32) -> String {
+    format!(
+        "[[robots]]\nid = {id}\nleader = {leader}\nseparation = 2.0\nbearing_deg = 120.0\npose = {{ x = -1.0, y = 0.0, theta_deg = 0.0 }}\n"
+    )
+}
+
+fn error_of(text: &str) -> String {
+    match Scenario::from_toml(text, "bad.toml") {
+        Ok(_) => panic!("scenario was accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn a_good_scenario_loads_and_fills_defaults() {
+    let s = Scenario::from_toml(&format!("{HEAD}{LEADER}{}", follower(1, 0)), "good.toml").unwrap();
+    assert_eq!(s.step, 0.001);
+    assert_eq!(s.plant.body.mass, 4.0);
+    let f = s.robots[1].friction.expect("friction drawn");
+    for mu in f.to_array() {
+        assert!((0.0..1.0).contains(&mu));
+    }
+    assert_eq!(s.robots[1].controller.as_deref(), Some("paper"));
+    // The resolved text reads back to the same scenario.
+    assert_eq!(Scenario::from_toml(&s.to_toml(), "again").unwrap(), s);
+}
+
+/// One test per validation rule: each bad scenario, inline, and the message it must produce.
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 7
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: leader 7 is not a robot (robots: 0, 1)"
+    ; "an unknown leader id"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots: robot id 0 appears more than once"
+    ; "a duplicate robot id"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 1
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: a robot cannot follow itself (leader = 1)"
+    ; "a robot following itself"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 2
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 2
+        leader = 1
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots: the leader graph has a cycle: 1 -> 2 -> 1"
+    ; "a cycle in the leader graph"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 1
+        leader = 2
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 2
+        leader = 1
+        separation = 2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots: every robot has a leader, so none tracks the reference (leave `leader` out of one)"
+    ; "no robot without a leader"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        step = 0.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: step: must be > 0 (got 0)"
+    ; "a step of zero"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        step = 0.3
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: step: 0.3 s does not divide duration 1 s into whole ticks"
+    ; "a step that does not divide the duration"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = nan, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots[0].pose.x: must be a finite number (got NaN)"
+    ; "a non-finite number"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [leader_gains]
+        k1 = inf
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: leader_gains.k1: must be a finite number (got inf)"
+    ; "an infinite gain"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: a follower needs `separation`"
+    ; "a follower without separation"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        bearing_deg = 10.0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: `bearing_deg` is set but the robot has no `leader`"
+    ; "a bearing on a leader"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        controller = "pid"
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn)"
+    ; "an unknown controller"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        robots = []
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+    "#},
+    "bad.toml: robots: the scenario has no robot"
+    ; "no robots"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5, until = 3.0 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: reference.turn_rate: the last piece must have no `until` (it holds to the end)"
+    ; "a reference schedule whose last piece ends"
+)]
+fn every_validation_rule_has_its_message(text: &str, want: &str) {
+    assert_eq!(error_of(text), want);
+}
+
+#[test]
+fn unknown_fields_are_denied_with_their_name_and_line() {
+    let text = format!(
+        "{HEAD}{}",
+        LEADER.replace("id = 0", "id = 0\nseperation = 2.0")
+    );
+    let e = error_of(&text);
+    assert!(
+        e.starts_with("bad.toml: robots[0].seperation: unknown field `seperation`"),
+        "{e}"
+    );
+    assert!(e.contains("(at line 11, column 1)"), "{e}");
+    let e = error_of(&format!(
+        "{}{LEADER}",
+        HEAD.replace("duration", "durration")
+    ));
+    assert!(e.contains("unknown field `durration`"), "{e}");
+}
+
+#[test]
+fn a_missing_file_names_the_built_in_scenarios() {
+    let e = Scenario::load("no/such/file.toml").unwrap_err().to_string();
+    assert!(
+        e.starts_with("no/such/file.toml: cannot read the file"),
+        "{e}"
+    );
+    assert!(
+        e.contains("built-in: wedge-s-curve, wedge-right-angle"),
+        "{e}"
+    );
+}
