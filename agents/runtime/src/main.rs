@@ -85,6 +85,7 @@ fn main() -> ExitCode {
             },
             friction: None,
             controller: None,
+            agent: None,
         }),
         (None, None) => None,
     };

@@ -89,6 +89,7 @@ pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario
         pose: apex,
         friction: base.robot(0).and_then(|r| r.friction),
         controller: None,
+        agent: None,
     }];
     for k in 1..n {
         let (leader, units, bearing_deg) = shape.link(k);
@@ -116,6 +117,7 @@ pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario
             },
             friction: base.robot(k).and_then(|r| r.friction),
             controller: None,
+            agent: None,
         });
     }
     Scenario {

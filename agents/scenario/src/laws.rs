@@ -1,28 +1,148 @@
-//! The registry of control laws a scenario can pick with `controller = "..."`.
+//! The registry of the built-in control laws a scenario can pick with `controller = "NAME"` or
+//! `controller = { law = "NAME", ... }`.
 //!
-//! To add a law: implement [`Controller`], give it a name in [`crate::scenario::LAWS`], and build
-//! it in [`build_controller`]. The co-simulation and the reference run both build controllers
-//! here, so a new law runs in both unchanged.
+//! Each law parses and validates its own parameter table (an unknown key is an error naming the
+//! robot and the key). To add a law to the built-in agent: implement [`Controller`] and add an
+//! entry to [`LAWS`]; `simulate` and `spawn` both build controllers here. A law outside this
+//! workspace needs no entry: its own agent process (the `agent-runtime` SDK, or any process that
+//! speaks `docs/protocol.md`) is named by the robot's `agent = { command = [...] }`.
 
 use plant::ActuatorModel;
+use serde::Deserialize;
 
+use crate::control::ControllerSpec;
 use crate::scenario::{RobotSpec, Scenario};
 use agents::adaptation::AdaptiveVoltage;
-use agents::follower::FollowerLaw;
-use agents::leader::LeaderLaw;
+use agents::follower::{FollowerGains, FollowerLaw};
+use agents::leader::{LeaderGains, LeaderLaw};
 use agents::rbf::RbfLayer;
 use agents::Controller;
 
-/// Builds the controller of `robot` at its first tick.
+/// A built-in law.
+pub struct Law {
+    /// Its name in scenarios.
+    pub name: &'static str,
+    /// What it is, for humans.
+    pub summary: &'static str,
+    build: fn(&Scenario, &RobotSpec, &toml::Table) -> Result<Box<dyn Controller>, String>,
+}
+
+/// The built-in laws.
+pub const LAWS: &[Law] = &[
+    Law {
+        name: "paper",
+        summary: "the paper's leader law (28)-(33) or follower law (4)-(18) by role, with the RBF \
+                  network and robust term (13)-(18); parameters: neural_network (bool), k1, k2, \
+                  k3, eta1, eta2, eta3 (override the role's gains)",
+        build: paper,
+    },
+    Law {
+        name: "paper-no-nn",
+        summary: "`paper` without the RBF estimate and the robust term in u (this robot only)",
+        build: paper_no_nn,
+    },
+];
+
+/// The built-in law named `name`.
+pub fn law(name: &str) -> Option<&'static Law> {
+    LAWS.iter().find(|l| l.name == name)
+}
+
+/// The names of the built-in laws, for messages.
+pub fn names() -> String {
+    LAWS.iter().map(|l| l.name).collect::<Vec<_>>().join(", ")
+}
+
+/// The controller `robot`'s law asks for, at its first tick; the error names the law and the
+/// problem with its parameters. `robot` need not be one of `scenario.robots` (a follower
+/// joining a running simulation), but the scenario gives the gains, network and step.
+pub fn try_build_controller(
+    scenario: &Scenario,
+    robot: &RobotSpec,
+) -> Result<Box<dyn Controller>, String> {
+    let spec = robot
+        .controller
+        .clone()
+        .unwrap_or_else(|| ControllerSpec::named(LAWS[0].name));
+    let law = law(&spec.law).ok_or_else(|| {
+        format!(
+            "unknown controller `{}` (known: {}; a law of your own needs `agent = {{ command = [...] }}`)",
+            spec.law,
+            names()
+        )
+    })?;
+    (law.build)(scenario, robot, &spec.params)
+        .map_err(|e| format!("controller `{}`: {e}", law.name))
+}
+
+/// [`try_build_controller`] for a validated scenario.
 ///
-/// `robot` need not be one of `scenario.robots` (a follower joining a running simulation), but
-/// the scenario gives the gains, network and step. The scenario must be validated.
+/// # Panics
+/// If the robot's law is not built in or its parameters are invalid (validation refuses both).
 pub fn build_controller(scenario: &Scenario, robot: &RobotSpec) -> Box<dyn Controller> {
+    try_build_controller(scenario, robot)
+        .unwrap_or_else(|e| panic!("robot {}: {e} (the scenario was not validated)", robot.id))
+}
+
+/// The parameters of `paper`: each overrides the scenario's value for this robot only.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PaperParams {
+    neural_network: Option<bool>,
+    k1: Option<f64>,
+    k2: Option<f64>,
+    k3: Option<f64>,
+    eta1: Option<f64>,
+    eta2: Option<f64>,
+    eta3: Option<f64>,
+}
+
+fn params<T: for<'de> Deserialize<'de>>(t: &toml::Table) -> Result<T, String> {
+    toml::Value::Table(t.clone())
+        .try_into()
+        .map_err(|e: toml::de::Error| e.message().to_string())
+}
+
+fn paper(s: &Scenario, r: &RobotSpec, t: &toml::Table) -> Result<Box<dyn Controller>, String> {
+    paper_law(s, r, params(t)?)
+}
+
+fn paper_no_nn(
+    s: &Scenario,
+    r: &RobotSpec,
+    t: &toml::Table,
+) -> Result<Box<dyn Controller>, String> {
+    let mut p: PaperParams = params(t)?;
+    if p.neural_network == Some(true) {
+        return Err("`neural_network = true` contradicts the law's name".into());
+    }
+    p.neural_network = Some(false);
+    paper_law(s, r, p)
+}
+
+fn paper_law(
+    scenario: &Scenario,
+    robot: &RobotSpec,
+    p: PaperParams,
+) -> Result<Box<dyn Controller>, String> {
+    for (key, v) in [
+        ("k1", p.k1),
+        ("k2", p.k2),
+        ("k3", p.k3),
+        ("eta1", p.eta1),
+        ("eta2", p.eta2),
+        ("eta3", p.eta3),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("`{key}` must be a finite number >= 0 (got {v})"));
+            }
+        }
+    }
     let model = ActuatorModel::new(&scenario.plant.body);
     let layer = RbfLayer::new(&scenario.rbf);
     let h = scenario.step;
-    let use_nn =
-        scenario.control.neural_network && robot.controller.as_deref() != Some("paper-no-nn");
+    let use_nn = scenario.control.neural_network && p.neural_network != Some(false);
     let voltage = |rates| {
         AdaptiveVoltage::new(
             layer.clone(),
@@ -33,23 +153,45 @@ pub fn build_controller(scenario: &Scenario, robot: &RobotSpec) -> Box<dyn Contr
             scenario.control.voltage_limit,
         )
     };
-    // `paper` and `paper-no-nn` pick the leader or the follower law by role.
-    match robot.slot() {
-        None => Box::new(LeaderLaw::new(
-            scenario.leader_gains,
-            scenario.reference.clone(),
-            h,
-            voltage(scenario.leader_gains.rates()),
-        )),
-        Some(link) => Box::new(FollowerLaw::new(
-            scenario.follower_gains,
-            link.separation,
-            link.bearing,
-            scenario.plant.body.front_offset,
-            h,
-            voltage(scenario.follower_gains.rates()),
-        )),
-    }
+    // The leader or the follower law by role.
+    Ok(match robot.slot() {
+        None => {
+            let g = scenario.leader_gains;
+            let g = LeaderGains {
+                k1: p.k1.unwrap_or(g.k1),
+                k2: p.k2.unwrap_or(g.k2),
+                k3: p.k3.unwrap_or(g.k3),
+                eta1: p.eta1.unwrap_or(g.eta1),
+                eta2: p.eta2.unwrap_or(g.eta2),
+                eta3: p.eta3.unwrap_or(g.eta3),
+            };
+            Box::new(LeaderLaw::new(
+                g,
+                scenario.reference.clone(),
+                h,
+                voltage(g.rates()),
+            ))
+        }
+        Some(slot) => {
+            let g = scenario.follower_gains;
+            let g = FollowerGains {
+                k1: p.k1.unwrap_or(g.k1),
+                k2: p.k2.unwrap_or(g.k2),
+                k3: p.k3.unwrap_or(g.k3),
+                eta1: p.eta1.unwrap_or(g.eta1),
+                eta2: p.eta2.unwrap_or(g.eta2),
+                eta3: p.eta3.unwrap_or(g.eta3),
+            };
+            Box::new(FollowerLaw::new(
+                g,
+                slot.separation,
+                slot.bearing,
+                scenario.plant.body.front_offset,
+                h,
+                voltage(g.rates()),
+            ))
+        }
+    })
 }
 
 #[cfg(test)]

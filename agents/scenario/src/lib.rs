@@ -6,12 +6,14 @@
 //! builds a robot's controller from it, and the plant's configuration is derived from it.
 #![warn(missing_docs)]
 
+pub mod control;
 pub mod formation;
 pub mod laws;
 pub mod scenario;
 
-pub use laws::build_controller;
+pub use control::{AgentCommand, ControllerSpec};
+pub use laws::{build_controller, try_build_controller, LAWS};
 pub use scenario::{
     generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
-    ScenarioFileError, LAWS,
+    ScenarioFileError,
 };

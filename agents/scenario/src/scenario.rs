@@ -13,6 +13,8 @@ use std::path::Path;
 use plant::{Friction, PlantConfig, PlantParams, PlantRobotConfig, Pose, Slot};
 use serde::{Deserialize, Serialize};
 
+use crate::control::{AgentCommand, ControllerSpec};
+
 use agents::follower::FollowerGains;
 use agents::leader::LeaderGains;
 use agents::rbf::RbfSettings;
@@ -35,11 +37,6 @@ pub const MAX_RBF_UNITS: usize = 10_000;
 
 /// Largest robot id a scenario may use (ids index the plant's tables).
 pub const MAX_ROBOT_ID: u32 = 4095;
-
-/// Control laws a robot can select with `controller = "..."`: `paper` (the paper's leader or
-/// follower law by role) and `paper-no-nn` (the same without the RBF estimate and the robust
-/// term in `u`, for this robot only; the scenario-wide switch is `control.neural_network`).
-pub const LAWS: &[&str] = &["paper", "paper-no-nn"];
 
 /// One simulation run, as a scenario file describes it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -148,9 +145,14 @@ pub struct RobotSpec {
     /// Friction; drawn from the seeded generator when absent (see [`generated_friction`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub friction: Option<Friction>,
-    /// Control law, one of [`LAWS`]. Default `paper`.
+    /// Control law: a name, or a table `{ law = "NAME", ... }` with the law's parameters (see
+    /// [`crate::laws`]). Default `paper`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub controller: Option<String>,
+    pub controller: Option<ControllerSpec>,
+    /// The process that runs this robot's controller instead of the built-in `agent` (see
+    /// [`AgentCommand`]); only `spawn` can run it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agent: Option<AgentCommand>,
 }
 
 impl RobotSpec {
@@ -234,15 +236,13 @@ pub enum ScenarioError {
         /// The key.
         field: &'static str,
     },
-    /// An unknown control law.
-    #[error("robot {robot}: unknown controller `{name}` (known: {known})")]
-    UnknownController {
+    /// A law that is not built in, or bad parameters of a law; or an empty agent command.
+    #[error("robot {robot}: {problem}")]
+    Controller {
         /// The robot.
         robot: u32,
-        /// The name given.
-        name: String,
-        /// The known laws.
-        known: String,
+        /// What is wrong, naming the law and the key.
+        problem: String,
     },
     /// A number that is NaN or infinite.
     #[error("{field}: must be a finite number (got {value})")]
@@ -361,7 +361,8 @@ impl Scenario {
         for r in &mut self.robots {
             r.friction
                 .get_or_insert_with(|| generated_friction(seed, r.id));
-            r.controller.get_or_insert_with(|| LAWS[0].to_string());
+            r.controller
+                .get_or_insert_with(|| ControllerSpec::named(crate::laws::LAWS[0].name));
         }
         self.robots.sort_by_key(|r| r.id);
         self
@@ -541,13 +542,22 @@ impl Scenario {
         }
         let known = IdList(leaders.keys().copied().collect());
         for r in &self.robots {
-            if let Some(name) = &r.controller {
-                if !LAWS.contains(&name.as_str()) {
-                    return Err(ScenarioError::UnknownController {
+            match &r.agent {
+                Some(a) if a.command.first().is_none_or(|p| p.is_empty()) => {
+                    return Err(ScenarioError::Controller {
                         robot: r.id,
-                        name: name.clone(),
-                        known: LAWS.join(", "),
+                        problem: "`agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])".into(),
                     });
+                }
+                // Its own process builds and checks its law.
+                Some(_) => {}
+                None => {
+                    if let Err(problem) = crate::laws::try_build_controller(self, r) {
+                        return Err(ScenarioError::Controller {
+                            robot: r.id,
+                            problem,
+                        });
+                    }
                 }
             }
             match r.leader {

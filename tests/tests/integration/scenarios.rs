@@ -41,7 +41,10 @@ fn a_good_scenario_loads_and_fills_defaults() {
     for mu in f.to_array() {
         assert!((0.0..1.0).contains(&mu));
     }
-    assert_eq!(s.robots[1].controller.as_deref(), Some("paper"));
+    assert_eq!(
+        s.robots[1].controller.as_ref().map(|c| c.law.as_str()),
+        Some("paper")
+    );
     // The resolved text reads back to the same scenario.
     assert_eq!(Scenario::from_toml(&s.to_toml(), "again").unwrap(), s);
 }
@@ -291,8 +294,76 @@ fn a_good_scenario_loads_and_fills_defaults() {
         controller = "pid"
         pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
     "#},
-    "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn)"
+    "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn; a law of your own needs `agent = { command = [...] }`)"
     ; "an unknown controller"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        controller = { law = "paper", kp = 2.0 }
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: controller `paper`: unknown field `kp`, expected one of `neural_network`, `k1`, `k2`, `k3`, `eta1`, `eta2`, `eta3`"
+    ; "an unknown key of a law"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        controller = { law = "paper", k1 = -1.0 }
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: controller `paper`: `k1` must be a finite number >= 0 (got -1)"
+    ; "a negative gain of a law"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        controller = { k1 = 1.0 }
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robots[0].controller: a controller table needs `law = \"NAME\"` besides the law's parameters (at line 10, column 14)"
+    ; "a controller table without a law"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        agent = { command = [] }
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: `agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])"
+    ; "an agent without a command"
 )]
 #[test_case(
     indoc! {r#"
