@@ -31,18 +31,26 @@ pub struct Observation {
     pub leader: Option<LeaderObservation>,
 }
 
-/// What a controller reports besides its voltages, for the log and the plots.
+/// What a controller reports besides its voltages, for the log and the plots. A law reports
+/// what it has: what it leaves `None` stays empty in the logs, never made up.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Diagnostics {
-    /// The law's errors `e1, e2, e3` (SPEC sections 3 and 4).
-    pub e: [f64; 3],
+    /// The law's own errors `e1, e2, e3` (for the paper's laws: SPEC sections 3 and 4).
+    pub e: Option<[f64; 3]>,
     /// The velocity command `V_c(k) = [v_c; w_c]`, in m/s and rad/s.
-    pub vc: [f64; 2],
-    /// `|W1_hat|_2` after this tick.
+    pub vc: Option<[f64; 2]>,
+    /// The adaptive estimates after this tick, for an adaptive law.
+    pub adaptation: Option<AdaptationDiagnostics>,
+}
+
+/// An adaptive law's estimates after a tick (SPEC section 5).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AdaptationDiagnostics {
+    /// `|W1_hat|_2`.
     pub w1_norm: f64,
-    /// `|W2_hat|_2` after this tick.
+    /// `|W2_hat|_2`.
     pub w2_norm: f64,
-    /// `rho_hat` after this tick.
+    /// `rho_hat`.
     pub rho_hat: f64,
 }
 

@@ -5,7 +5,9 @@ use plant::wrap;
 use serde::{Deserialize, Serialize};
 
 use crate::adaptation::{AdaptationRates, AdaptiveVoltage};
-use crate::controller::{ControlError, ControlOutput, Controller, Diagnostics, Observation};
+use crate::controller::{
+    AdaptationDiagnostics, ControlError, ControlOutput, Controller, Diagnostics, Observation,
+};
 
 /// Gains of the follower law; the defaults are the paper's (SPEC section 4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -154,11 +156,13 @@ impl Controller for FollowerLaw {
         Ok(ControlOutput {
             u,
             diagnostics: Diagnostics {
-                e: kin.e,
-                vc: [kin.vc[0], kin.vc[1]],
-                w1_norm: nn.w1_norm,
-                w2_norm: nn.w2_norm,
-                rho_hat: nn.rho_hat,
+                e: Some(kin.e),
+                vc: Some([kin.vc[0], kin.vc[1]]),
+                adaptation: Some(AdaptationDiagnostics {
+                    w1_norm: nn.w1_norm,
+                    w2_norm: nn.w2_norm,
+                    rho_hat: nn.rho_hat,
+                }),
             },
         })
     }

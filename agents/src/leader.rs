@@ -5,7 +5,9 @@ use plant::wrap;
 use serde::{Deserialize, Serialize};
 
 use crate::adaptation::{AdaptationRates, AdaptiveVoltage};
-use crate::controller::{ControlError, ControlOutput, Controller, Diagnostics, Observation};
+use crate::controller::{
+    AdaptationDiagnostics, ControlError, ControlOutput, Controller, Diagnostics, Observation,
+};
 use crate::reference::{ReferencePose, ReferenceSpec};
 
 /// Gains of the leader law; the defaults are the paper's (SPEC section 3).
@@ -112,11 +114,13 @@ impl Controller for LeaderLaw {
         Ok(ControlOutput {
             u,
             diagnostics: Diagnostics {
-                e,
-                vc: [vc[0], vc[1]],
-                w1_norm: nn.w1_norm,
-                w2_norm: nn.w2_norm,
-                rho_hat: nn.rho_hat,
+                e: Some(e),
+                vc: Some([vc[0], vc[1]]),
+                adaptation: Some(AdaptationDiagnostics {
+                    w1_norm: nn.w1_norm,
+                    w2_norm: nn.w2_norm,
+                    rho_hat: nn.rho_hat,
+                }),
             },
         })
     }

@@ -16,6 +16,7 @@ pub mod rbf;
 pub mod reference;
 
 pub use controller::{
-    ControlError, ControlOutput, Controller, Diagnostics, LeaderObservation, Observation, Share,
+    AdaptationDiagnostics, ControlError, ControlOutput, Controller, Diagnostics, LeaderObservation,
+    Observation, Share,
 };
 pub use link::{HeardShare, LinkReceiver, LinkSettings};

@@ -1,5 +1,5 @@
 /* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
- * bus schema v3, for agents and tools written in C. docs/protocol.md says how they are used.
+ * bus schema v4, for agents and tools written in C. docs/protocol.md says how they are used.
  *
  * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
  *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
@@ -12,7 +12,7 @@
 /* ---- Constants ---- */
 
 /* Version of the message layouts; bump it with any change to `messages`. */
-#define FORMATION_SCHEMA_VERSION UINT32_C(3)
+#define FORMATION_SCHEMA_VERSION UINT32_C(4)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
 /* Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
@@ -33,10 +33,18 @@
 #define FORMATION_NO_TICK UINT64_C(18446744073709551615)
 /* Flag of `MeasurementFrame::flags`: the run is over; agents exit. */
 #define FORMATION_FRAME_STOP UINT32_C(1)
+/* Flag of `Command::diagnostics`: `e` holds the law's errors. */
+#define FORMATION_HAS_E UINT32_C(1)
+/* Flag of `Command::diagnostics`: `vc` holds the velocity command. */
+#define FORMATION_HAS_VC UINT32_C(2)
+/* Flag of `Command::diagnostics`: `w1_norm`, `w2_norm`, `rho_hat` hold adaptive estimates. */
+#define FORMATION_HAS_ADAPTATION UINT32_C(4)
 /* Longest `Reply` message, in bytes. */
 #define FORMATION_REPLY_TEXT 240
+/* Longest agent command of a `Request`, in bytes. */
+#define FORMATION_REQUEST_COMMAND 1024
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
-#define FORMATION_SCHEMA_VALUE "3"
+#define FORMATION_SCHEMA_VALUE "4"
 
 /* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
  * (or a pid) ---- */
@@ -290,7 +298,7 @@ _Static_assert(offsetof(FormationShare, theta_rad) == 32, "FormationShare.theta_
 _Static_assert(sizeof(((FormationShare *)0)->theta_rad) == 8, "FormationShare.theta_rad: size");
 
 /* An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2 type
- * name "formation::Command", 112 bytes, alignment 8.
+ * name "formation::Command", 120 bytes, alignment 8.
  */
 #define FORMATION_COMMAND_TYPE_NAME "formation::Command"
 typedef struct FormationCommand {
@@ -323,8 +331,14 @@ typedef struct FormationCommand {
      * leader.
      */
     uint64_t heard_tick;
+    /* Which diagnostics the law reports: `HAS_E`, `HAS_VC`, `HAS_ADAPTATION` or'd; the fields of
+     * the others are 0 and logged as empty cells.
+     */
+    uint32_t diagnostics;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
 } FormationCommand;
-_Static_assert(sizeof(FormationCommand) == 112, "FormationCommand: size");
+_Static_assert(sizeof(FormationCommand) == 120, "FormationCommand: size");
 _Static_assert(_Alignof(FormationCommand) == 8, "FormationCommand: alignment");
 _Static_assert(offsetof(FormationCommand, tick) == 0, "FormationCommand.tick: offset");
 _Static_assert(sizeof(((FormationCommand *)0)->tick) == 8, "FormationCommand.tick: size");
@@ -352,6 +366,10 @@ _Static_assert(offsetof(FormationCommand, rho_hat) == 96, "FormationCommand.rho_
 _Static_assert(sizeof(((FormationCommand *)0)->rho_hat) == 8, "FormationCommand.rho_hat: size");
 _Static_assert(offsetof(FormationCommand, heard_tick) == 104, "FormationCommand.heard_tick: offset");
 _Static_assert(sizeof(((FormationCommand *)0)->heard_tick) == 8, "FormationCommand.heard_tick: size");
+_Static_assert(offsetof(FormationCommand, diagnostics) == 112, "FormationCommand.diagnostics: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->diagnostics) == 4, "FormationCommand.diagnostics: size");
+_Static_assert(offsetof(FormationCommand, _pad) == 116, "FormationCommand._pad: offset");
+_Static_assert(sizeof(((FormationCommand *)0)->_pad) == 4, "FormationCommand._pad: size");
 
 /* Orchestrator to plant. iceoryx2 type name "formation::PlantControl", 104 bytes, alignment 8. */
 #define FORMATION_PLANT_CONTROL_TYPE_NAME "formation::PlantControl"
@@ -434,7 +452,7 @@ _Static_assert(offsetof(FormationPlantEvent, _pad) == 20, "FormationPlantEvent._
 _Static_assert(sizeof(((FormationPlantEvent *)0)->_pad) == 4, "FormationPlantEvent._pad: size");
 
 /* A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator. iceoryx2
- * type name "formation::Request", 72 bytes, alignment 8.
+ * type name "formation::Request", 1096 bytes, alignment 8.
  */
 #define FORMATION_REQUEST_TYPE_NAME "formation::Request"
 typedef struct FormationRequest {
@@ -456,10 +474,14 @@ typedef struct FormationRequest {
     double pose[3];
     /* REMOVE: 1 to hand the robot's followers to its leader. */
     uint32_t reassign;
-    /* Explicit padding, 0. */
-    uint32_t _pad;
+    /* ADD_FOLLOWER: length of `command`, 0 for the built-in agent. */
+    uint32_t command_len;
+    /* ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a NUL
+     * byte, UTF-8.
+     */
+    uint8_t command[FORMATION_REQUEST_COMMAND];
 } FormationRequest;
-_Static_assert(sizeof(FormationRequest) == 72, "FormationRequest: size");
+_Static_assert(sizeof(FormationRequest) == 1096, "FormationRequest: size");
 _Static_assert(_Alignof(FormationRequest) == 8, "FormationRequest: alignment");
 _Static_assert(offsetof(FormationRequest, nonce) == 0, "FormationRequest.nonce: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->nonce) == 8, "FormationRequest.nonce: size");
@@ -479,8 +501,10 @@ _Static_assert(offsetof(FormationRequest, pose) == 40, "FormationRequest.pose: o
 _Static_assert(sizeof(((FormationRequest *)0)->pose) == 24, "FormationRequest.pose: size");
 _Static_assert(offsetof(FormationRequest, reassign) == 64, "FormationRequest.reassign: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->reassign) == 4, "FormationRequest.reassign: size");
-_Static_assert(offsetof(FormationRequest, _pad) == 68, "FormationRequest._pad: offset");
-_Static_assert(sizeof(((FormationRequest *)0)->_pad) == 4, "FormationRequest._pad: size");
+_Static_assert(offsetof(FormationRequest, command_len) == 68, "FormationRequest.command_len: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->command_len) == 4, "FormationRequest.command_len: size");
+_Static_assert(offsetof(FormationRequest, command) == 72, "FormationRequest.command: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->command) == 1024, "FormationRequest.command: size");
 
 /* The orchestrator's answer to a `Request`. iceoryx2 type name "formation::Reply", 272 bytes,
  * alignment 8.

@@ -1,12 +1,14 @@
 //! Every bus message to and from its domain type, the one conversion every runner shares: the
 //! plant process, the agent runtime and the socket baseline.
 
-use agents::{ControlOutput, Diagnostics};
+use agents::{AdaptationDiagnostics, ControlOutput, Diagnostics};
 use nalgebra::Vector2;
 use plant::{LeaderSensing, Measurement, OwnMeasurement};
 
 use crate::codes::CommandKind;
-use crate::messages::{Command, RobotMeasurement, Share, NO_ROBOT, NO_TICK};
+use crate::messages::{
+    Command, RobotMeasurement, Share, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
+};
 use crate::SCHEMA_VERSION;
 
 fn id_or_none(id: Option<u32>) -> u32 {
@@ -67,6 +69,8 @@ impl Command {
     /// The wire form of a robot's answer, sent by process `pid`.
     pub fn from_domain(c: &lockstep::Command, pid: u32) -> Self {
         let d = &c.output.diagnostics;
+        let nn = d.adaptation;
+        let flag = |on: bool, f: u32| if on { f } else { 0 };
         Self {
             tick: c.tick,
             robot: c.robot,
@@ -75,13 +79,21 @@ impl Command {
             schema: SCHEMA_VERSION,
             u_r_v: c.output.u[0],
             u_l_v: c.output.u[1],
-            e: d.e,
-            vc: d.vc,
-            w1_norm: d.w1_norm,
-            w2_norm: d.w2_norm,
-            rho_hat: d.rho_hat,
+            e: d.e.unwrap_or_default(),
+            vc: d.vc.unwrap_or_default(),
+            w1_norm: nn.map_or(0.0, |a| a.w1_norm),
+            w2_norm: nn.map_or(0.0, |a| a.w2_norm),
+            rho_hat: nn.map_or(0.0, |a| a.rho_hat),
             heard_tick: c.heard.unwrap_or(NO_TICK),
+            diagnostics: flag(d.e.is_some(), HAS_E)
+                | flag(d.vc.is_some(), HAS_VC)
+                | flag(nn.is_some(), HAS_ADAPTATION),
+            _pad: 0,
         }
+    }
+
+    fn has(&self, flag: u32) -> bool {
+        self.diagnostics & flag != 0
     }
 
     /// The answer a voltages command carries.
@@ -92,11 +104,13 @@ impl Command {
             output: ControlOutput {
                 u: Vector2::new(self.u_r_v, self.u_l_v),
                 diagnostics: Diagnostics {
-                    e: self.e,
-                    vc: self.vc,
-                    w1_norm: self.w1_norm,
-                    w2_norm: self.w2_norm,
-                    rho_hat: self.rho_hat,
+                    e: self.has(HAS_E).then_some(self.e),
+                    vc: self.has(HAS_VC).then_some(self.vc),
+                    adaptation: self.has(HAS_ADAPTATION).then_some(AdaptationDiagnostics {
+                        w1_norm: self.w1_norm,
+                        w2_norm: self.w2_norm,
+                        rho_hat: self.rho_hat,
+                    }),
                 },
             },
             heard: (self.heard_tick != NO_TICK).then_some(self.heard_tick),
@@ -168,11 +182,13 @@ mod tests {
             output: ControlOutput {
                 u: Vector2::new(1.0 / 7.0, -3e300),
                 diagnostics: Diagnostics {
-                    e: [1.0, -0.0, 3.0],
-                    vc: [0.5, 0.25],
-                    w1_norm: 1e-300,
-                    w2_norm: 2.0,
-                    rho_hat: 0.1,
+                    e: Some([1.0, -0.0, 3.0]),
+                    vc: Some([0.5, 0.25]),
+                    adaptation: Some(AdaptationDiagnostics {
+                        w1_norm: 1e-300,
+                        w2_norm: 2.0,
+                        rho_hat: 0.1,
+                    }),
                 },
             },
             heard: Some(5),
@@ -182,6 +198,9 @@ mod tests {
         assert_eq!(wire.to_domain(), c);
         let none = lockstep::Command { heard: None, ..c };
         assert_eq!(Command::from_domain(&none, 1).to_domain(), none);
+        let mut quiet = c;
+        quiet.output.diagnostics = Diagnostics::default();
+        assert_eq!(Command::from_domain(&quiet, 1).to_domain(), quiet);
         let s = agents::Share {
             v: 4.0,
             w: -0.5,

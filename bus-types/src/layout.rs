@@ -19,7 +19,8 @@ use crate::codes::{
 };
 use crate::messages::{
     Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
-    RobotMeasurement, Share, FRAME_STOP, NO_ROBOT, NO_TICK, REPLY_TEXT,
+    RobotMeasurement, Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
+    REPLY_TEXT, REQUEST_COMMAND,
 };
 use crate::names::ServiceNames;
 use crate::services::{Qos, EVENT_PORTS, MAX_NODES, SCHEMA_KEY};
@@ -213,6 +214,8 @@ wire_struct!(Command {
     w2_norm,
     rho_hat,
     heard_tick,
+    diagnostics,
+    _pad,
 });
 wire_struct!(PlantControl {
     kind,
@@ -244,7 +247,8 @@ wire_struct!(Request {
     bearing_deg,
     pose,
     reassign,
-    _pad,
+    command_len,
+    command[REQUEST_COMMAND],
 });
 wire_struct!(Reply {
     nonce,
@@ -345,7 +349,11 @@ pub fn constants() -> Vec<Constant> {
         c("NO_ROBOT", Value::U32(NO_ROBOT)),
         c("NO_TICK", Value::U64(NO_TICK)),
         c("FRAME_STOP", Value::U32(FRAME_STOP)),
+        c("HAS_E", Value::U32(HAS_E)),
+        c("HAS_VC", Value::U32(HAS_VC)),
+        c("HAS_ADAPTATION", Value::U32(HAS_ADAPTATION)),
         c("REPLY_TEXT", Value::Count(REPLY_TEXT)),
+        c("REQUEST_COMMAND", Value::Count(REQUEST_COMMAND)),
     ]
 }
 
@@ -549,10 +557,10 @@ mod tests {
                     8
                 ),
                 ("Share", "formation::Share", 40, 8),
-                ("Command", "formation::Command", 112, 8),
+                ("Command", "formation::Command", 120, 8),
                 ("PlantControl", "formation::PlantControl", 104, 8),
                 ("PlantEvent", "formation::PlantEvent", 24, 8),
-                ("Request", "formation::Request", 72, 8),
+                ("Request", "formation::Request", 72 + REQUEST_COMMAND, 8),
                 ("Reply", "formation::Reply", 32 + REPLY_TEXT, 8),
                 ("PlantStatus", "formation::PlantStatus", 40, 8),
             ]

@@ -124,7 +124,19 @@ pub struct Command {
     /// `tick` over a delayed or lossy link); [`NO_TICK`] when it has heard none yet, or for a
     /// robot without a leader.
     pub heard_tick: u64,
+    /// Which diagnostics the law reports: [`HAS_E`], [`HAS_VC`], [`HAS_ADAPTATION`] or'd; the
+    /// fields of the others are 0 and logged as empty cells.
+    pub diagnostics: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
 }
+
+/// Flag of [`Command::diagnostics`]: `e` holds the law's errors.
+pub const HAS_E: u32 = 1;
+/// Flag of [`Command::diagnostics`]: `vc` holds the velocity command.
+pub const HAS_VC: u32 = 2;
+/// Flag of [`Command::diagnostics`]: `w1_norm`, `w2_norm`, `rho_hat` hold adaptive estimates.
+pub const HAS_ADAPTATION: u32 = 4;
 
 /// "No tick" in a tick field.
 pub const NO_TICK: u64 = u64::MAX;
@@ -176,7 +188,7 @@ pub struct PlantEvent {
 }
 
 /// A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::Request")]
 pub struct Request {
@@ -198,8 +210,65 @@ pub struct Request {
     pub pose: [f64; 3],
     /// REMOVE: 1 to hand the robot's followers to its leader.
     pub reassign: u32,
-    /// Explicit padding, 0.
-    pub _pad: u32,
+    /// ADD_FOLLOWER: length of `command`, 0 for the built-in agent.
+    pub command_len: u32,
+    /// ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
+    /// NUL byte, UTF-8.
+    pub command: [u8; REQUEST_COMMAND],
+}
+
+impl Default for Request {
+    fn default() -> Self {
+        Self {
+            nonce: 0,
+            kind: 0,
+            robot: 0,
+            leader: 0,
+            has_pose: 0,
+            separation_m: 0.0,
+            bearing_deg: 0.0,
+            pose: [0.0; 3],
+            reassign: 0,
+            command_len: 0,
+            command: [0; REQUEST_COMMAND],
+        }
+    }
+}
+
+/// Longest agent command of a [`Request`], in bytes.
+pub const REQUEST_COMMAND: usize = 1024;
+
+impl Request {
+    /// Sets the joiner's agent command; `None` if it does not fit in [`REQUEST_COMMAND`] bytes
+    /// or an argument holds a NUL byte.
+    pub fn with_command(mut self, argv: &[String]) -> Option<Self> {
+        let mut at = 0;
+        for a in argv {
+            let b = a.as_bytes();
+            if b.contains(&0) || at + b.len() + 1 > REQUEST_COMMAND {
+                return None;
+            }
+            self.command[at..at + b.len()].copy_from_slice(b);
+            at += b.len() + 1;
+        }
+        self.command_len = at as u32;
+        Some(self)
+    }
+
+    /// The joiner's agent command, if one was given (and is readable).
+    pub fn command(&self) -> Option<Vec<String>> {
+        let n = (self.command_len as usize).min(REQUEST_COMMAND);
+        if n == 0 {
+            return None;
+        }
+        let text = std::str::from_utf8(&self.command[..n]).ok()?;
+        Some(
+            text.strip_suffix('\0')?
+                .split('\0')
+                .map(str::to_string)
+                .collect(),
+        )
+    }
 }
 
 /// Longest [`Reply`] message, in bytes.
@@ -281,10 +350,10 @@ const _: () = {
     assert!(size_of::<RobotMeasurement>() == 72 && align_of::<RobotMeasurement>() == 8);
     assert!(size_of::<MeasurementFrame>() == 24 + 72 * MAX_ROBOTS);
     assert!(size_of::<Share>() == 40);
-    assert!(size_of::<Command>() == 112);
+    assert!(size_of::<Command>() == 120);
     assert!(size_of::<PlantControl>() == 104);
     assert!(size_of::<PlantEvent>() == 24);
-    assert!(size_of::<Request>() == 72);
+    assert!(size_of::<Request>() == 72 + REQUEST_COMMAND);
     assert!(size_of::<Reply>() == 32 + REPLY_TEXT);
     assert!(size_of::<PlantStatus>() == 40);
 };

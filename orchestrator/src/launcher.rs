@@ -3,7 +3,10 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use std::collections::BTreeMap;
+
 use bus_types::WaitMode;
+use scenario::AgentCommand;
 
 use crate::run_config::SpawnConfig;
 use crate::setup::OutDir;
@@ -26,6 +29,8 @@ pub struct Launcher {
     sim: String,
     scenario: PathBuf,
     wait: WaitMode,
+    /// The robots of the scenario that name their own agent process.
+    own: BTreeMap<u32, AgentCommand>,
     /// The one CPU every process runs on, when the placement says so.
     pub cpu: Option<usize>,
 }
@@ -38,6 +43,13 @@ impl Launcher {
             sim: config.sim.clone(),
             scenario: out.scenario(),
             wait,
+            own: config
+                .run
+                .scenario
+                .robots
+                .iter()
+                .filter_map(|r| Some((r.id, r.agent.clone()?)))
+                .collect(),
             cpu,
         }
     }
@@ -73,9 +85,19 @@ impl Launcher {
         c
     }
 
-    /// The agent of robot `id`; a robot not in the scenario joins with `join`.
-    pub fn agent(&self, id: u32, join: Option<JoinSlot>) -> Command {
-        let mut c = Command::new(self.bin_dir.join("agent"));
+    /// The agent of robot `id`: the process its scenario robot names, or `own` (a joiner's), or
+    /// the built-in `agent`; a robot not in the scenario joins with `join`. Every agent gets the
+    /// same arguments.
+    pub fn agent(&self, id: u32, join: Option<JoinSlot>, own: Option<&AgentCommand>) -> Command {
+        let mut c = match own.or_else(|| self.own.get(&id)) {
+            Some(a) => {
+                // A program without a `/` is looked up in PATH by `Command` itself.
+                let mut c = Command::new(&a.command[0]);
+                c.args(&a.command[1..]).envs(&a.env);
+                c
+            }
+            None => Command::new(self.bin_dir.join("agent")),
+        };
         c.arg("--sim")
             .arg(&self.sim)
             .arg("--scenario")

@@ -122,9 +122,12 @@ impl SummaryBuilder {
                 acc.a.push(row.t, f.separation);
                 acc.b.push(row.t, f.bearing);
             }
+            // A leader's own errors, when its law reports them.
             None => {
-                acc.a.push(row.t, row.e[0].hypot(row.e[1]));
-                acc.b.push(row.t, row.e[2].abs());
+                if let Some(e) = row.e {
+                    acc.a.push(row.t, e[0].hypot(e[1]));
+                    acc.b.push(row.t, e[2].abs());
+                }
             }
         }
         acc.max_u = acc.max_u.max(row.u[0].abs()).max(row.u[1].abs());

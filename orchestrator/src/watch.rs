@@ -517,6 +517,10 @@ impl<'a> Watch<'a> {
         agents: &mut Vec<ChildProcess>,
     ) -> anyhow::Result<()> {
         self.bus.add_share(id)?;
+        let own = r.command().map(|command| scenario::AgentCommand {
+            command,
+            env: Default::default(),
+        });
         let join = JoinSlot {
             leader: r.leader,
             separation: r.separation_m,
@@ -524,7 +528,7 @@ impl<'a> Watch<'a> {
         };
         let child = ChildProcess::spawn(
             Role::Robot(id),
-            self.launcher.agent(id, Some(join)),
+            self.launcher.agent(id, Some(join), own.as_ref()),
             self.launcher.cpu,
         )?;
         eprintln!(

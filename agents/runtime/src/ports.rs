@@ -284,7 +284,7 @@ impl Ports {
 /// Runs `agent`'s robot until the plant stops the run. `leader` is the robot's leader at its
 /// start: its share is subscribed to before the hello, so that the share of the robot's first
 /// tick cannot be missed.
-pub fn run(
+pub fn run_on_bus(
     names: &ServiceNames,
     mut agent: Agent,
     leader: Option<u32>,

@@ -51,6 +51,19 @@ pub struct SimulateOutcome {
 /// Runs the scenario in this process and writes the outputs.
 pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
     let scenario = &config.scenario;
+    // A robot's own agent process is a program `simulate` cannot call: refuse rather than run
+    // another law in its place.
+    if let Some(r) = scenario.robots.iter().find(|r| r.agent.is_some()) {
+        let command = r
+            .agent
+            .as_ref()
+            .map_or(String::new(), |a| a.command.join(" "));
+        return Err(crate::setup::BadInput::flag(format!(
+            "robot {} is controlled by its own process (`{command}`); `simulate` runs the built-in laws only: run this scenario with `spawn`",
+            r.id
+        ))
+        .into());
+    }
     let out = OutDir::create(&config.out)?;
     out.write_scenario(scenario)?;
     let path = out.trajectory();

@@ -157,12 +157,12 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         if externals.robots.contains(&id) {
             println!(
                 "start robot {id} yourself:\n  {}",
-                shell_line(&launcher.agent(id, None))
+                shell_line(&launcher.agent(id, None, None))
             );
         } else {
             agents.push(ChildProcess::spawn(
                 Role::Robot(id),
-                launcher.agent(id, None),
+                launcher.agent(id, None, None),
                 cpu,
             )?);
         }

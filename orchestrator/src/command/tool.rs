@@ -34,6 +34,12 @@ pub struct AddFollowerArgs {
     /// at rest, with the leader's heading].
     #[arg(long, value_name = "X,Y,THETA", value_parser = parse_pose, allow_hyphen_values = true)]
     pub pose: Option<[f64; 3]>,
+    /// The joiner's own agent process instead of the built-in `agent`, as one shell-quoted
+    /// command line (e.g. "python3 -m formation_agent.paper"); it gets the same arguments as
+    /// every agent. The program is looked up in this shell's PATH (an activated virtual
+    /// environment counts) and started by the running orchestrator, with its environment.
+    #[arg(long, value_name = "COMMAND LINE")]
+    pub command: Option<String>,
     /// Seconds to wait for the robot to be in.
     #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
     pub timeout: Duration,
@@ -84,6 +90,13 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
             ),
         ));
     }
+    let command = match &args.command {
+        Some(line) => match agent_command(line) {
+            Ok(argv) => Some(argv),
+            Err(e) => return Ok((OrchestratorExit::BadInput, format!("error: --command: {e}"))),
+        },
+        None => None,
+    };
     let req = Request {
         kind: RequestKind::AddFollower.as_u32(),
         leader: args.leader,
@@ -93,8 +106,56 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
         pose: args.pose.unwrap_or_default(),
         ..Request::default()
     };
+    let req = match &command {
+        Some(argv) => match req.with_command(argv) {
+            Some(r) => r,
+            None => {
+                return Ok((
+                    OrchestratorExit::BadInput,
+                    format!(
+                        "error: --command: longer than {} bytes",
+                        bus_types::messages::REQUEST_COMMAND
+                    ),
+                ))
+            }
+        },
+        None => req,
+    };
     let reply = ask(&args.sim, req, args.timeout)?;
     Ok(outcome(&reply))
+}
+
+/// A shell-quoted command line as argv, its program resolved through this process's PATH (so
+/// that the orchestrator, whose PATH may differ, starts the program the user means).
+fn agent_command(line: &str) -> Result<Vec<String>, String> {
+    let mut argv =
+        shlex::split(line).ok_or_else(|| format!("`{line}` is not a valid command line"))?;
+    let Some(program) = argv.first_mut() else {
+        return Err("the command line is empty".into());
+    };
+    if !program.contains('/') {
+        let found = std::env::var_os("PATH").and_then(|paths| {
+            std::env::split_paths(&paths)
+                .map(|d| d.join(&*program))
+                .find(|p| p.is_file())
+        });
+        // Absolute, but not resolved: a virtual environment's `python3` is a symlink that must
+        // stay one.
+        match found.and_then(|p| std::path::absolute(p).ok()) {
+            Some(p) => *program = p.display().to_string(),
+            None => return Err(format!("`{program}` is not in PATH")),
+        }
+    } else {
+        let p = std::path::Path::new(program.as_str());
+        if !p.is_file() {
+            return Err(format!("`{program}` is not a file"));
+        }
+        *program = std::path::absolute(p)
+            .map_err(|e| format!("`{program}`: {e}"))?
+            .display()
+            .to_string();
+    }
+    Ok(argv)
 }
 
 /// Runs `remove`; returns the exit code and the message.

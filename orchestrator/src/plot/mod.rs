@@ -122,7 +122,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 for (i, name) in ["e1 (m)", "e2 (m)", "e3 (rad)"].iter().enumerate() {
                     series.push((
                         format!("{}: {name}", r.label()),
-                        pick(r, |row| Some(row.e[i])),
+                        pick(r, |row| row.e.map(|e| e[i])),
                     ));
                 }
             }
@@ -163,8 +163,11 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
         }
         "adaptation" => {
             let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
-            let nn = |r: &RobotSeries, f: fn(&lockstep::log::AdaptationRow) -> f64| {
-                r.nn.iter().map(|n| (n.t, f(n))).collect::<Vec<_>>()
+            // A law without adaptation leaves these cells empty: no points.
+            let nn = |r: &RobotSeries, f: fn(&lockstep::log::AdaptationRow) -> Option<f64>| {
+                r.nn.iter()
+                    .filter_map(|n| Some((n.t, f(n)?)))
+                    .collect::<Vec<_>>()
             };
             let mut w = Vec::new();
             for r in &d.robots {

@@ -24,8 +24,9 @@ pub struct TrajectoryRow {
     pub u: [f64; 2],
     /// Formation error for a follower; empty cells for a robot without a leader.
     pub formation: Option<FormationError>,
-    /// The robot's own controller errors `e1, e2, e3` (SPEC sections 3 and 4).
-    pub e: [f64; 3],
+    /// The robot's own controller errors `e1, e2, e3` (SPEC sections 3 and 4); empty cells
+    /// for a law that reports none.
+    pub e: Option<[f64; 3]>,
 }
 
 impl TrajectoryRow {
@@ -43,7 +44,10 @@ impl TrajectoryRow {
             Some(f) => write!(out, "{},{},", f.separation, f.bearing),
             None => write!(out, ",,"),
         };
-        let _ = writeln!(out, "{},{},{}", self.e[0], self.e[1], self.e[2]);
+        let _ = match self.e {
+            Some(e) => writeln!(out, "{},{},{}", e[0], e[1], e[2]),
+            None => writeln!(out, ",,"),
+        };
     }
 }
 
@@ -77,12 +81,24 @@ pub struct AdaptationRow {
     pub t: f64,
     /// Robot id.
     pub robot: u32,
-    /// `|W1_hat|_2`.
-    pub w1_norm: f64,
-    /// `|W2_hat|_2`.
-    pub w2_norm: f64,
-    /// `rho_hat`.
-    pub rho_hat: f64,
+    /// `|W1_hat|_2`; empty for a law without adaptation.
+    pub w1_norm: Option<f64>,
+    /// `|W2_hat|_2`; empty for a law without adaptation.
+    pub w2_norm: Option<f64>,
+    /// `rho_hat`; empty for a law without adaptation.
+    pub rho_hat: Option<f64>,
+}
+
+/// A number, or an empty cell.
+struct Cell(Option<f64>);
+
+impl std::fmt::Display for Cell {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.0 {
+            Some(v) => write!(f, "{v}"),
+            None => Ok(()),
+        }
+    }
 }
 
 impl CsvRow for AdaptationRow {
@@ -90,7 +106,12 @@ impl CsvRow for AdaptationRow {
         let _ = writeln!(
             out,
             "{},{},{},{},{},{}",
-            self.tick, self.t, self.robot, self.w1_norm, self.w2_norm, self.rho_hat
+            self.tick,
+            self.t,
+            self.robot,
+            Cell(self.w1_norm),
+            Cell(self.w2_norm),
+            Cell(self.rho_hat)
         );
     }
     fn tick(&self) -> u64 {
@@ -321,7 +342,11 @@ pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
             },
             u: [num(8)?, num(9)?],
             formation,
-            e: [num(12)?, num(13)?, num(14)?],
+            e: if cells[12..15].iter().all(|c| c.is_empty()) {
+                None
+            } else {
+                Some([num(12)?, num(13)?, num(14)?])
+            },
         });
     }
     Ok(rows)
@@ -356,6 +381,10 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
                 c[j].parse::<f64>()
                     .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, c[j])))
             };
+            let opt = |j: usize| match c[j] {
+                "" => Ok(None),
+                _ => num(j).map(Some),
+            };
             Ok(AdaptationRow {
                 tick: c[0]
                     .parse()
@@ -364,9 +393,9 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
                 robot: c[2]
                     .parse()
                     .map_err(|e| bad(format!("robot `{}`: {e}", c[2])))?,
-                w1_norm: num(3)?,
-                w2_norm: num(4)?,
-                rho_hat: num(5)?,
+                w1_norm: opt(3)?,
+                w2_norm: opt(4)?,
+                rho_hat: opt(5)?,
             })
         })
         .collect()
@@ -394,17 +423,23 @@ mod tests {
                 separation: 0.1 + 0.2,
                 bearing: -std::f64::consts::PI,
             }),
-            e: [1.0, 2.0, 3.0],
+            e: Some([1.0, 2.0, 3.0]),
         };
         let leader = TrajectoryRow {
             formation: None,
             ..row
         };
+        let quiet = TrajectoryRow { e: None, ..row };
         let mut text = format!("{TRAJECTORY_HEADER}\n").into_bytes();
         row.write_csv(&mut text);
         leader.write_csv(&mut text);
+        quiet.write_csv(&mut text);
+        assert!(
+            String::from_utf8_lossy(&text).ends_with(",,\n"),
+            "no errors: empty cells"
+        );
         let back = parse_trajectory(std::str::from_utf8(&text).unwrap()).unwrap();
-        assert_eq!(back, vec![row, leader]);
+        assert_eq!(back, vec![row, leader, quiet]);
         assert_eq!(back[0].state.v.to_bits(), (-0.0f64).to_bits());
     }
 }
@@ -440,9 +475,9 @@ mod whole_ticks {
                     tick,
                     t: tick as f64 * 1e-3,
                     robot,
-                    w1_norm: 0.1,
-                    w2_norm: 0.2,
-                    rho_hat: 1.0 / 3.0,
+                    w1_norm: Some(0.1),
+                    w2_norm: Some(0.2),
+                    rho_hat: Some(1.0 / 3.0),
                 };
                 log.push(&row).unwrap();
             }

@@ -239,13 +239,14 @@ impl TickCore {
                 formation: self.plant.formation_error(m.robot, &m.measurement),
                 e: d.e,
             });
+            let nn = d.adaptation;
             rows.adaptation.push(AdaptationRow {
                 tick: k,
                 t,
                 robot: m.robot,
-                w1_norm: d.w1_norm,
-                w2_norm: d.w2_norm,
-                rho_hat: d.rho_hat,
+                w1_norm: nn.map(|a| a.w1_norm),
+                w2_norm: nn.map(|a| a.w2_norm),
+                rho_hat: nn.map(|a| a.rho_hat),
             });
             if let (Some(_), Some(slot)) = (m.measurement.sensed, robot.slot) {
                 rows.link.push(LinkRow {

@@ -76,9 +76,9 @@ fn first_ticks_match_spec_vectors() {
                 ("omega", g.state.w, w.state.w),
                 ("u_r", g.u[0], w.u[0]),
                 ("u_l", g.u[1], w.u[1]),
-                ("e1", g.e[0], w.e[0]),
-                ("e2", g.e[1], w.e[1]),
-                ("e3", g.e[2], w.e[2]),
+                ("e1", g.e.unwrap()[0], w.e.unwrap()[0]),
+                ("e2", g.e.unwrap()[1], w.e.unwrap()[1]),
+                ("e3", g.e.unwrap()[2], w.e.unwrap()[2]),
             ];
             for (col, a, b) in pairs {
                 assert!(
@@ -203,7 +203,7 @@ fn follower_errors_obey_equation_7() {
             let (vi, wi, vj, wj) = (l.state.v, l.state.w, f.state.v, f.state.w);
             let theta_ij = l.state.theta - f.state.theta;
             let gamma_d = psi_d + theta_ij;
-            let [e1, e2, e3] = f.e;
+            let [e1, e2, e3] = f.e.unwrap();
             let theta_jr = f.state.theta + e3;
             let theta_jr_dot =
                 (wi * l_d * gamma_d.cos() + vi * wrap(l.state.theta - theta_jr).sin() + k2 * e2)
@@ -214,9 +214,9 @@ fn follower_errors_obey_equation_7() {
                 theta_jr_dot - wj,
             ];
             let fd = [
-                (fnx.e[0] - fp.e[0]) / (2.0 * H),
-                (fnx.e[1] - fp.e[1]) / (2.0 * H),
-                wrap(fnx.e[2] - fp.e[2]) / (2.0 * H),
+                (fnx.e.unwrap()[0] - fp.e.unwrap()[0]) / (2.0 * H),
+                (fnx.e.unwrap()[1] - fp.e.unwrap()[1]) / (2.0 * H),
+                wrap(fnx.e.unwrap()[2] - fp.e.unwrap()[2]) / (2.0 * H),
             ];
             for i in 0..3 {
                 diffs[i].push(scaled_diff(fd[i], e_dot[i]));
@@ -254,7 +254,7 @@ fn s_curve_formation_holds_between_2_and_10_s() {
                 );
             }
             None => {
-                let pos = r.e[0].hypot(r.e[1]);
+                let pos = r.e.unwrap()[0].hypot(r.e.unwrap()[1]);
                 assert!(pos < 0.02, "t = {} leader position error {pos}", r.t);
             }
         }
@@ -267,7 +267,7 @@ fn right_angle_errors_are_small_at_10_s() {
     let last: Vec<_> = rows.iter().filter(|r| r.tick == 10_000).collect();
     assert_eq!(last.len(), 3);
     for r in last {
-        let mut errors = r.e.to_vec();
+        let mut errors = r.e.unwrap().to_vec();
         if let Some(f) = r.formation {
             errors.extend([f.separation, f.bearing]);
         }

@@ -1,0 +1,222 @@
+//! The SDK: a complete agent process around any [`Controller`], in one call.
+//!
+//! ```no_run
+//! use agent_runtime::Robot;
+//! # struct MyLaw;
+//! # impl MyLaw { fn new(_: &Robot) -> Self { MyLaw } }
+//! # impl agents::Controller for MyLaw {
+//! #     fn law(&self) -> &'static str { "mine" }
+//! #     fn step(&mut self, _: &agents::Observation) -> Result<agents::ControlOutput, agents::ControlError> { unimplemented!() }
+//! #     fn save(&self) -> Vec<f64> { Vec::new() }
+//! #     fn restore(&mut self, _: &[f64]) -> Result<(), agents::ControlError> { Ok(()) }
+//! # }
+//! fn main() -> std::process::ExitCode {
+//!     agent_runtime::run(|robot| MyLaw::new(robot))
+//! }
+//! ```
+//!
+//! The process takes the arguments `spawn` gives every agent (`--sim NAME --scenario FILE
+//! --robot ID --wait MODE`, and for a robot that joins a running simulation `--leader ID
+//! --separation M --bearing-deg DEG`), loads the resolved scenario, builds the controller, and
+//! runs the lockstep (hello, frames, shares, commands) until the plant ends the run, Ctrl-C or
+//! SIGTERM; then it exits with an [`AgentExit`] code.
+
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+use agents::Controller;
+use anyhow::Context as _;
+use bus_types::codes::AgentExit;
+use bus_types::{ServiceNames, WaitMode};
+use clap::Parser;
+use lockstep::Agent;
+use plant::Slot;
+use scenario::{RobotSpec, Scenario};
+
+/// What a controller is built from: the robot, as the scenario (or a join) describes it, and
+/// the whole resolved scenario (step, gains, plant, reference).
+#[derive(Debug, Clone, Copy)]
+pub struct Robot<'a> {
+    /// The robot, with its law's parameters (`spec.controller`).
+    pub spec: &'a RobotSpec,
+    /// The resolved scenario of the run.
+    pub scenario: &'a Scenario,
+}
+
+impl Robot<'_> {
+    /// The robot's id.
+    pub fn id(&self) -> u32 {
+        self.spec.id
+    }
+
+    /// Its slot (leader, separation, bearing in rad), for a follower.
+    pub fn slot(&self) -> Option<Slot> {
+        self.spec.slot()
+    }
+
+    /// The step `h`, in s.
+    pub fn step(&self) -> f64 {
+        self.scenario.step
+    }
+
+    /// The parameters of its law (`controller = { law = "...", ... }`), empty if none.
+    pub fn params(&self) -> toml::Table {
+        self.spec
+            .controller
+            .as_ref()
+            .map(|c| c.params.clone())
+            .unwrap_or_default()
+    }
+}
+
+/// Runs a complete agent process for the controller `make` builds; returns the exit code for
+/// `main`.
+pub fn run<C: Controller + 'static>(make: impl FnOnce(&Robot) -> C) -> ExitCode {
+    try_run(|robot| Ok(Box::new(make(robot))))
+}
+
+/// [`run`] for a controller that may refuse the robot (bad parameters, a role it cannot play):
+/// the message is printed naming the robot and the process exits with
+/// [`AgentExit::BadInput`].
+pub fn try_run(make: impl FnOnce(&Robot) -> Result<Box<dyn Controller>, String>) -> ExitCode {
+    let args = Args::parse();
+    let scenario = match Scenario::load(&args.scenario) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("robot {}: error: {e}", args.robot);
+            return AgentExit::BadInput.into();
+        }
+    };
+    let spec = match robot_spec(&args, &scenario) {
+        Ok(spec) => spec,
+        Err(e) => {
+            eprintln!("robot {}: error: {e}", args.robot);
+            return AgentExit::BadInput.into();
+        }
+    };
+    let controller = match make(&Robot {
+        spec: &spec,
+        scenario: &scenario,
+    }) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("robot {}: error: {e}", args.robot);
+            return AgentExit::BadInput.into();
+        }
+    };
+    match serve(&args, &scenario, &spec, controller) {
+        Ok(()) => AgentExit::Ok.into(),
+        Err(e) => {
+            eprintln!("robot {}: error: {e:#}", args.robot);
+            AgentExit::Failed.into()
+        }
+    }
+}
+
+/// One robot's agent in the formation co-simulation: each tick it reads its measurements,
+/// shares its own v, w, theta with its followers, reads its leader's, and answers the plant with
+/// its motor voltages.
+///
+/// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario, robot id or law.
+#[derive(Debug, Parser)]
+#[command(version)]
+struct Args {
+    /// Simulation name: the bus namespace shared with the orchestrator and the plant.
+    #[arg(long, default_value = "formation", value_parser = bus_types::names::check_sim_name)]
+    sim: String,
+    /// The resolved scenario (OUT/scenario.toml of the orchestrator) or a built-in name.
+    #[arg(long, value_name = "NAME|FILE")]
+    scenario: String,
+    /// This agent's robot id in the scenario.
+    #[arg(long, value_name = "ID")]
+    robot: u32,
+    /// How to wait for samples: block (events) or spin (poll and yield); every process of a
+    /// simulation must use the same.
+    #[arg(long, default_value = "block")]
+    wait: WaitMode,
+    /// For a robot that joins a running simulation (not in the scenario): its leader's id.
+    #[arg(long, value_name = "ID", requires_all = ["separation", "bearing_deg"])]
+    leader: Option<u32>,
+    /// For a joining robot: desired separation l_d to the leader, in m.
+    #[arg(long, value_name = "M", requires = "leader")]
+    separation: Option<f64>,
+    /// For a joining robot: desired bearing psi_d in the leader's frame, in degrees.
+    #[arg(
+        long,
+        value_name = "DEG",
+        requires = "leader",
+        allow_hyphen_values = true
+    )]
+    bearing_deg: Option<f64>,
+}
+
+/// Milliseconds a joining agent waits before it opens its ports (tests only).
+const JOIN_DELAY_ENV: &str = "FORMATION_JOIN_DELAY_MS";
+
+/// The robot this process runs: one of the scenario's, or a joiner described by `--leader`,
+/// `--separation`, `--bearing-deg`.
+fn robot_spec(args: &Args, scenario: &Scenario) -> Result<RobotSpec, String> {
+    match (scenario.robot(args.robot), args.leader) {
+        (Some(_), Some(_)) => Err(format!(
+            "robot {} is in the scenario; --leader is only for a robot that joins",
+            args.robot
+        )),
+        (Some(r), None) => Ok(r.clone()),
+        (None, Some(leader)) => Ok(RobotSpec {
+            id: args.robot,
+            leader: Some(leader),
+            separation: args.separation,
+            bearing_deg: args.bearing_deg,
+            // The controller does not use the pose; the plant holds the body.
+            pose: scenario::PoseSpec {
+                x: 0.0,
+                y: 0.0,
+                theta_deg: 0.0,
+            },
+            friction: None,
+            controller: None,
+            agent: None,
+        }),
+        (None, None) => {
+            let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.to_string()).collect();
+            Err(format!(
+                "{} has no robot {} (robots: {}); a joining robot needs --leader, --separation and --bearing-deg",
+                args.scenario,
+                args.robot,
+                ids.join(", ")
+            ))
+        }
+    }
+}
+
+fn serve(
+    args: &Args,
+    scenario: &Scenario,
+    spec: &RobotSpec,
+    controller: Box<dyn Controller>,
+) -> anyhow::Result<()> {
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
+            .context("cannot install the SIGINT/SIGTERM handler")?;
+    }
+    // Fault injection for tests: a joiner that is slow to come up, so that it can be killed in
+    // the middle of its handshake.
+    if args.leader.is_some() {
+        if let Some(ms) = std::env::var(JOIN_DELAY_ENV)
+            .ok()
+            .and_then(|v| v.parse::<u64>().ok())
+        {
+            std::thread::sleep(std::time::Duration::from_millis(ms));
+        }
+    }
+    crate::ports::run_on_bus(
+        &ServiceNames::new(&args.sim),
+        Agent::new(spec.id, controller, scenario.link),
+        spec.leader,
+        args.wait,
+        &stop,
+    )
+}
