@@ -49,6 +49,10 @@ pub struct Watch<'a> {
     realtime: Option<f64>,
     membership: Membership,
     status: PlantStatus,
+    /// Whether the plant has published a status (its ports exist).
+    plant_up: bool,
+    /// Requests of tools that wait for the plant's ports.
+    queued: Vec<Request>,
 }
 
 impl<'a> Watch<'a> {
@@ -71,6 +75,8 @@ impl<'a> Watch<'a> {
             realtime: config.run.realtime,
             membership: Membership::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
             status: PlantStatus::default(),
+            plant_up: false,
+            queued: Vec::new(),
         }
     }
 
@@ -98,6 +104,7 @@ impl<'a> Watch<'a> {
             }
             if let Some(s) = self.bus.latest_status() {
                 self.status = s;
+                self.plant_up = true;
             }
             progress.update(self.status.tick, self.status.active_robots as usize);
             if phase_of(&self.status) == Some(Phase::TimedOut) {
@@ -119,8 +126,13 @@ impl<'a> Watch<'a> {
             for e in self.bus.events() {
                 self.on_event(&e, agents);
             }
-            for r in self.bus.requests() {
-                self.on_request(&r, agents);
+            // A request that arrives before the plant has its ports waits for them: a control
+            // message sent before its subscriber exists would be lost.
+            self.queued.extend(self.bus.requests());
+            if self.plant_up {
+                for r in std::mem::take(&mut self.queued) {
+                    self.on_request(&r, agents);
+                }
             }
             if let Some(end) = self.reap(agents) {
                 break end;
@@ -556,6 +568,15 @@ impl<'a> Watch<'a> {
 
     /// Answers every request still waiting.
     fn answer_pending(&mut self, why: &str) {
+        for r in std::mem::take(&mut self.queued) {
+            self.bus.reply(Reply::new(
+                r.nonce,
+                ReplyStatus::Failed,
+                NO_ROBOT,
+                self.status.tick,
+                why,
+            ));
+        }
         for id in 0..bus_types::MAX_ROBOTS as u32 {
             let nonce = match self.membership.get(id).map(|m| m.state) {
                 Some(State::Joining { nonce, .. }) | Some(State::Leaving { nonce }) => nonce,

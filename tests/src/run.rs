@@ -18,6 +18,32 @@ fn bin_dir() -> PathBuf {
     deps.parent().expect("profile dir").to_path_buf()
 }
 
+/// The example agent `agents/examples/slot-tracker` (a crate outside the workspace, built as
+/// a user builds one), built into this target directory on first use.
+pub fn slot_tracker() -> PathBuf {
+    static BUILT: std::sync::Once = std::sync::Once::new();
+    let exe = bin_dir().join("slot-tracker");
+    BUILT.call_once(|| {
+        let manifest = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../agents/examples/slot-tracker/Cargo.toml");
+        let profile = bin_dir();
+        let target = profile.parent().expect("target dir");
+        let mut cmd = Command::new(option_env!("CARGO").unwrap_or("cargo"));
+        cmd.arg("build")
+            .arg("--manifest-path")
+            .arg(&manifest)
+            .env("CARGO_TARGET_DIR", target);
+        if profile.file_name().is_some_and(|n| n == "release") {
+            cmd.arg("--release");
+        }
+        eprintln!("$ {cmd:?}");
+        let status = cmd.status().expect("cargo runs");
+        assert!(status.success(), "the example agent does not build");
+    });
+    assert!(exe.exists(), "{} was not built", exe.display());
+    exe
+}
+
 /// Path of a workspace binary; panics with a hint when it was not built.
 fn bin(name: &str) -> PathBuf {
     let p = bin_dir().join(name);

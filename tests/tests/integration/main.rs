@@ -13,6 +13,7 @@ mod cosim;
 mod faults;
 mod formations;
 mod links;
+mod own_controllers;
 mod paper;
 mod plots;
 mod robustness;

@@ -1,0 +1,182 @@
+//! Controllers that users write: a law outside this workspace (the example crate
+//! `agents/examples/slot-tracker`, built on the agent SDK) controls a robot of the paper's wedge
+//! through `spawn`, in the same lockstep; `simulate` refuses it by name.
+
+use std::path::Path;
+use std::time::Duration;
+
+use formation_tests::{
+    orchestrator, read, scratch_dir, slot_tracker, wait_until, wrap, Run, TrajectoryRow,
+};
+
+const FRONT_OFFSET: f64 = 0.25;
+
+/// The paper's s-curve wedge, `duration` s long, with robot 2 run by the slot tracker.
+fn wedge_with_slot_tracker(dir: &Path, duration: f64) -> std::path::PathBuf {
+    let text = read(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    )));
+    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
+    assert!(text.contains(robot2), "robot 2 of the paper's wedge");
+    let text = text
+        .replace("duration = 20.0", &format!("duration = {duration}"))
+        .replace(
+            robot2,
+            &format!(
+                "{robot2}\ncontroller = {{ law = \"slot-tracker\", k = 4.0 }}\nagent = {{ command = [\"{}\"] }}",
+                slot_tracker().display()
+            ),
+        );
+    let path = dir.join("wedge-slot-tracker.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The slot error of a follower with slot `(separation, bearing)`, in its own frame, from the
+/// logged states of it and its leader: `p* - p_j` with `p* = c_i + l_d e(theta_i + psi_d)` and
+/// `p_j = c_j + d e(theta_j)`.
+fn slot_error(leader: &TrajectoryRow, follower: &TrajectoryRow, bearing: f64) -> [f64; 2] {
+    let (l, f) = (&leader.state, &follower.state);
+    let ex = l.x + 2.0 * (l.theta + bearing).cos() - (f.x + FRONT_OFFSET * f.theta.cos());
+    let ey = l.y + 2.0 * (l.theta + bearing).sin() - (f.y + FRONT_OFFSET * f.theta.sin());
+    [
+        f.theta.cos() * ex + f.theta.sin() * ey,
+        -f.theta.sin() * ex + f.theta.cos() * ey,
+    ]
+}
+
+#[test]
+fn a_law_written_outside_the_workspace_runs_in_the_wedge_and_does_what_it_should() {
+    let dir = scratch_dir("own-slot-tracker-scenario");
+    let scenario = wedge_with_slot_tracker(&dir, 6.0);
+    let run = Run::spawn("own-slot-tracker")
+        .scenario(&scenario)
+        .tick_timeout(5.0)
+        .run();
+    let rows = run.rows();
+    assert_eq!(rows.len(), 3 * 6001, "every robot, every tick");
+    let bearing = (-120f64).to_radians();
+    let mut worst_late = 0.0f64;
+    for tick in rows.chunks(3) {
+        let (leader, follower) = (&tick[0], &tick[2]);
+        assert_eq!((leader.robot, follower.robot), (0, 2));
+        // What the law logs is its slot error, as the geometry of the logged states gives it.
+        let want = slot_error(leader, follower, bearing);
+        let e = follower.e.expect("the slot tracker reports its errors");
+        assert!((e[0] - want[0]).abs() < 1e-9, "tick {}: e1", follower.tick);
+        assert!((e[1] - want[1]).abs() < 1e-9, "tick {}: e2", follower.tick);
+        let heading = wrap(leader.state.theta - follower.state.theta);
+        assert!((e[2] - heading).abs() < 1e-9, "tick {}: e3", follower.tick);
+        if follower.t >= 2.0 {
+            worst_late = worst_late.max(want[0].hypot(want[1]));
+        }
+    }
+    // It holds its slot: measured 4 mm at worst from t = 2 s on (1.2 m at the start).
+    assert!(worst_late < 0.02, "slot error after 2 s: {worst_late} m");
+    // The other robots keep the paper's law.
+    assert!(rows[0].e.is_some() && rows[1].e.is_some());
+    // It reports no adaptive estimates: its adaptation.csv cells stay empty.
+    let adaptation = run.file("adaptation.csv");
+    let mine: Vec<&str> = adaptation
+        .lines()
+        .filter(|l| l.split(',').nth(2) == Some("2"))
+        .collect();
+    assert_eq!(mine.len(), 6001);
+    assert!(mine.iter().all(|l| l.ends_with(",,,")), "{}", mine[0]);
+    // The resolved scenario keeps the robot's law, parameters and process.
+    let resolved = run.file("scenario.toml");
+    assert!(resolved.contains("slot-tracker"), "{resolved}");
+}
+
+#[test]
+fn simulate_refuses_a_robot_that_runs_in_its_own_process() {
+    let dir = scratch_dir("own-simulate");
+    let scenario = wedge_with_slot_tracker(&dir, 1.0);
+    let out = orchestrator(&[
+        "simulate",
+        "--scenario",
+        scenario.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(out.code(), Some(2), "bad input");
+    assert!(
+        out.stderr
+            .contains("robot 2 is controlled by its own process")
+            && out.stderr.contains("run this scenario with `spawn`"),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn a_law_the_built_in_agent_does_not_know_is_refused_without_an_agent_command() {
+    let dir = scratch_dir("own-unknown-law");
+    let text = read(&wedge_with_slot_tracker(&dir, 1.0));
+    let without_agent: String = text
+        .lines()
+        .filter(|l| !l.starts_with("agent = "))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let path = dir.join("no-agent.toml");
+    std::fs::write(&path, without_agent).unwrap();
+    let out = orchestrator(&[
+        "spawn",
+        "--scenario",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(out.code(), Some(2));
+    assert!(
+        out.stderr
+            .contains("robot 2: unknown controller `slot-tracker` (known: paper, paper-no-nn; a law of your own needs `agent = { command = [...] }`)"),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn a_follower_of_its_own_process_joins_a_running_simulation_with_add_follower_command() {
+    let tracker = slot_tracker();
+    // 5 s of wall time: room for the join and for the joiner to settle.
+    let mut bg = Run::spawn("own-join")
+        .robots(3)
+        .duration(10.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    let sim = bg.sim().to_string();
+    // The simulation answers once its orchestrator has created the services.
+    let add = wait_until("the simulation answers", Duration::from_secs(30), || {
+        let add = orchestrator(&[
+            "add-follower",
+            "--sim",
+            &sim,
+            "--leader",
+            "1",
+            "--bearing",
+            "180",
+            "--command",
+            tracker.to_str().unwrap(),
+        ]);
+        (!add.stderr.contains("is running (start one")).then_some(add)
+    });
+    assert!(add.success(), "{}", add.stderr);
+    assert!(add.stdout.contains("robot 3 (pid"), "{}", add.stdout);
+    let out = bg.wait(Duration::from_secs(60));
+    let joiner: Vec<TrajectoryRow> = out.rows().into_iter().filter(|r| r.robot == 3).collect();
+    assert!(!joiner.is_empty(), "the joiner is logged");
+    // Its own law's errors are logged, and it takes its place behind robot 1.
+    assert!(joiner.iter().all(|r| r.e.is_some()));
+    let settled = joiner
+        .iter()
+        .find(|r| r.formation.unwrap().separation.abs() < 0.02)
+        .expect("the joiner settles");
+    assert!(
+        settled.t - joiner[0].t < 3.0,
+        "took {} s",
+        settled.t - joiner[0].t
+    );
+}
