@@ -1,11 +1,14 @@
 //! The generated protocol files: the tables of docs/protocol.md (between its `generated`
-//! markers) and bus-types/include/formation_bus.h are rendered from `bus_types::layout` and the
-//! doc comments of bus-types/src. These tests fail when a committed file differs from what the
-//! code gives; `UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files` writes them
-//! instead. The header is also compiled with the system C compiler, so that its static asserts
-//! check every size and offset.
+//! markers), bus-types/include/formation_bus.h and python/src/formation_agent/bus.py are
+//! rendered from `bus_types::layout` and the doc comments of bus-types/src. These tests fail
+//! when a committed file differs from what the code gives;
+//! `UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files` writes them instead. The
+//! header is also compiled with the system C compiler, so that its static asserts check every
+//! size and offset, and the Python module is loaded by `python3` (when there is one), which
+//! checks every ctypes offset, size and alignment against the Rust layout.
 
 mod docs;
+mod python;
 mod render;
 
 use std::path::{Path, PathBuf};
@@ -26,6 +29,15 @@ fn protocol_md() -> PathBuf {
 
 fn header() -> PathBuf {
     crate_dir().join("include/formation_bus.h")
+}
+
+fn python_module() -> PathBuf {
+    crate_dir().join("..").join(python::PATH)
+}
+
+/// The layout checker the Python package's tests use too.
+fn python_checker() -> PathBuf {
+    crate_dir().join("../python/tests/check_layout.py")
 }
 
 fn docs() -> Docs {
@@ -117,6 +129,75 @@ fn c_header_is_fresh() {
         "bus-types/include/formation_bus.h",
         &committed,
         &want,
+    );
+}
+
+#[test]
+fn python_module_is_fresh() {
+    let path = python_module();
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    let want = python::python_module(&docs());
+    check_or_update(&path, python::PATH, &committed, &want);
+}
+
+/// Runs python/tests/check_layout.py on `module` (the text of a bus.py); `None` when there is
+/// no `python3`.
+fn check_with_python(module: &str, tag: &str) -> Option<std::process::Output> {
+    let dir = std::env::temp_dir().join(format!("formation-bus-py-{}-{tag}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("bus.py");
+    std::fs::write(&file, module).unwrap();
+    let run = Command::new("python3")
+        .arg(python_checker())
+        .arg(&file)
+        .output();
+    let _ = std::fs::remove_dir_all(&dir);
+    match run {
+        Ok(out) => Some(out),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            println!("note: no `python3` on PATH; bus.py was not checked");
+            None
+        }
+        Err(e) => panic!("cannot run python3: {e}"),
+    }
+}
+
+/// The Python module as generated has, for every structure, ctypes' size, alignment and field
+/// offsets equal to Rust's (which iceoryx2 would not notice otherwise).
+#[test]
+fn python_mirrors_have_the_rust_layout() {
+    let Some(out) = check_with_python(&python::python_module(&docs()), "good") else {
+        return;
+    };
+    assert!(
+        out.status.success(),
+        "python3 check_layout.py rejects bus.py ({}):\n{}{}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// The check is live: a module with two fields swapped (same size, so iceoryx2 would accept
+/// it) is refused, naming the field.
+#[test]
+fn python_check_catches_a_misplaced_field() {
+    let good = python::python_module(&docs());
+    let (a, b) = (
+        "        (\"robot\", ctypes.c_uint32),\n",
+        "        (\"kind\", ctypes.c_uint32),\n",
+    );
+    let pair = format!("{a}        # A `CommandKind`.\n{b}");
+    assert!(good.contains(&pair), "bus.py has no `{pair}`");
+    let bad = good.replace(&pair, &format!("{b}        # The robot's id.\n{a}"));
+    let Some(out) = check_with_python(&bad, "bad") else {
+        return;
+    };
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        !out.status.success() && stdout.contains("Command.robot: offset 12"),
+        "check_layout.py accepted swapped fields ({}):\n{stdout}",
+        out.status
     );
 }
 

@@ -1,0 +1,658 @@
+"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v3, as
+ctypes structures for agents written in Python. docs/protocol.md says how they are used.
+
+Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
+    UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
+Do not edit: edit those and regenerate.
+
+iceoryx2 checks only a payload's type name, size and alignment when a service is opened;
+`LAYOUT` holds every field offset as Rust computes it, and the package's tests check each
+structure below against it.
+"""
+
+import ctypes
+import enum
+
+# ---- Constants ----
+
+SCHEMA_VERSION = 3
+"""Version of the message layouts; bump it with any change to `messages`."""
+SCHEMA_KEY = "formation.schema"
+"""Attribute key holding `SCHEMA_VERSION`."""
+MAX_ROBOTS = 64
+"""Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
+from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
+"""
+MAX_NODES = 72
+"""Processes that may open one service: every agent, the plant, the orchestrator, and a few
+short-lived tools (`add-follower`, `remove`, monitors).
+"""
+EVENT_PORTS = 72
+"""Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
+`max_nodes`).
+"""
+NO_ROBOT = 4294967295
+""""No robot" in a robot-id field."""
+NO_TICK = 18446744073709551615
+""""No tick" in a tick field."""
+FRAME_STOP = 1
+"""Flag of `MeasurementFrame::flags`: the run is over; agents exit."""
+REPLY_TEXT = 240
+"""Longest `Reply` message, in bytes."""
+SCHEMA_VALUE = "3"
+"""The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal."""
+
+# ---- Codes ----
+
+
+class CommandKind(enum.IntEnum):
+    """Kind of a `Command` sample (field `kind`); a `u32` on the bus."""
+
+    VOLTAGES = 0
+    """The voltages of tick `tick`: the agent's answer to that tick's frame."""
+
+    HELLO = 1
+    """"I am ready": the agent's ports exist. Repeated every 50 ms until the robot is active in a
+    frame; only `robot`, `pid` and `schema` are read.
+    """
+
+
+class ControlKind(enum.IntEnum):
+    """Kind of a `PlantControl` message (field `kind`); a `u32` on the bus."""
+
+    RUN_UNTIL = 0
+    """Run every tick up to and including `tick` (`u64::MAX`: no limit); used for pacing."""
+
+    STOP = 1
+    """Stop: at the next tick boundary, or at once while the plant waits for commands (the tick in
+    progress is then not logged); flush the log, tell the agents, exit.
+    """
+
+    ADD_ROBOT = 2
+    """A follower will join: admit `robot` at the first tick boundary after its hello, with
+    `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+    """
+
+    REMOVE_ROBOT = 3
+    """`robot` leaves (after the current tick, or, while its join is pending, at once); with
+    `reassign` = 1 its followers then follow its own leader at the same separation and bearing.
+    """
+
+
+class EventKind(enum.IntEnum):
+    """Kind of a `PlantEvent` (field `kind`); a `u32` on the bus."""
+
+    JOINED = 0
+    """`robot` is in the simulation from tick `tick` on, following `leader`."""
+
+    LEFT = 1
+    """`robot` left; its last logged tick is `tick - 1`."""
+
+    JOIN_DROPPED = 2
+    """`robot`'s pending join was cancelled before it was admitted."""
+
+    RELINKED = 3
+    """`robot` now follows `leader` (a reassignment), from tick `tick` on."""
+
+
+class RequestKind(enum.IntEnum):
+    """Kind of a `Request` (field `kind`); a `u32` on the bus."""
+
+    ADD_FOLLOWER = 0
+    """Start one more follower (`orchestrator add-follower`)."""
+
+    REMOVE = 1
+    """Remove a robot (`orchestrator remove`)."""
+
+
+class Phase(enum.IntEnum):
+    """Phase of a `PlantStatus` (field `phase`); a `u32` on the bus."""
+
+    STARTING = 0
+    """Waiting for every agent's hello."""
+
+    RUNNING = 1
+    """Ticking."""
+
+    FINISHED = 2
+    """Every tick done, log flushed."""
+
+    STOPPED = 3
+    """Stopped on request before the end, log flushed."""
+
+    TIMED_OUT = 4
+    """A robot sent no command within the tick timeout; `robot` names it, log flushed."""
+
+    FAILED = 5
+    """The plant failed otherwise (see its stderr, and `fault_quantity` for a numerical fault), log
+    flushed as far as possible.
+    """
+
+
+class ReplyStatus(enum.IntEnum):
+    """Status of a `Reply` (field `status`); a `u32` on the bus."""
+
+    DONE = 0
+    """Done: the robot joined or left at tick `tick`."""
+
+    REFUSED = 1
+    """Refused: a bad request (unknown leader or robot, bad numbers, no id left); nothing changed.
+    """
+
+    FAILED = 2
+    """Tried and failed (the agent did not start or was not admitted, the run ended)."""
+
+
+class PlantExit(enum.IntEnum):
+    """Exit code of the `plant` process; a process exit status (`u8`)."""
+
+    FINISHED = 0
+    """Every tick done, log flushed."""
+
+    FAILED = 1
+    """A failure (see stderr): a bus or IO error, no hello within the startup timeout."""
+
+    USAGE = 2
+    """The command line was refused (clap's usage error); the plant did not start."""
+
+    STOPPED = 3
+    """Stopped on request (orchestrator, SIGINT or SIGTERM), log flushed."""
+
+    TIMED_OUT = 4
+    """A robot sent no command within the tick timeout, log flushed."""
+
+    NUMERICAL_FAULT = 5
+    """A robot's state or command went non-finite or out of its sanity bounds, log flushed."""
+
+
+class AgentExit(enum.IntEnum):
+    """Exit code of an `agent` process; a process exit status (`u8`)."""
+
+    OK = 0
+    """The run ended normally: the plant's stop frame, the robot's removal, SIGINT or SIGTERM."""
+
+    FAILED = 1
+    """A failure (see stderr): a bus error, the plant gone, a controller error."""
+
+    BAD_INPUT = 2
+    """Bad input: the scenario cannot be loaded, the robot id is not in it (and no `--leader`), or
+    the command line was refused.
+    """
+
+
+class OrchestratorExit(enum.IntEnum):
+    """Exit code of the `orchestrator`; a process exit status (`u8`)."""
+
+    OK = 0
+    """The run finished and every output was written."""
+
+    RUN_FAILED = 1
+    """The run failed: a child process died or stopped answering, or an output could not be written.
+    """
+
+    BAD_INPUT = 2
+    """Bad input: a malformed or invalid scenario, or bad command-line flags."""
+
+    SIM_NAME_IN_USE = 3
+    """Another orchestrator is already running a simulation of the same `--sim` name."""
+
+    INTERRUPTED = 130
+    """Stopped by Ctrl-C (SIGINT) or SIGTERM; the partial log was kept."""
+
+
+# ---- Service and node names ----
+
+
+class ServiceNames:
+    """The names of one simulation's services and nodes, from its `--sim` name."""
+
+    def __init__(self, sim: str) -> None:
+        self.sim = sim
+
+    def measurements(self) -> str:
+        """Plant to agents: `MeasurementFrame` (pub-sub) and its wake-up (event)."""
+        return "formation/{sim}/measurements".format(sim=self.sim)
+
+    def commands(self) -> str:
+        """Agents to plant: `Command` (pub-sub) and its wake-up (event)."""
+        return "formation/{sim}/commands".format(sim=self.sim)
+
+    def share(self, id: int) -> str:
+        """Robot `id` to its followers: `Share` (pub-sub) and its wake-up (event)."""
+        return "formation/{sim}/robot/{id}/share".format(sim=self.sim, id=id)
+
+    def control(self) -> str:
+        """Orchestrator to plant: `PlantControl` (pub-sub) and its wake-up (event)."""
+        return "formation/{sim}/control".format(sim=self.sim)
+
+    def status(self) -> str:
+        """Plant to orchestrator: `PlantStatus` (pub-sub)."""
+        return "formation/{sim}/status".format(sim=self.sim)
+
+    def events(self) -> str:
+        """Plant to orchestrator: `PlantEvent` (pub-sub)."""
+        return "formation/{sim}/events".format(sim=self.sim)
+
+    def requests(self) -> str:
+        """Tools to orchestrator: `Request` (pub-sub)."""
+        return "formation/{sim}/requests".format(sim=self.sim)
+
+    def replies(self) -> str:
+        """Orchestrator to tools: `Reply` (pub-sub)."""
+        return "formation/{sim}/replies".format(sim=self.sim)
+
+    def orchestrator_node(self) -> str:
+        """Node name of the orchestrator."""
+        return "formation/{sim}/orchestrator".format(sim=self.sim)
+
+    def plant_node(self) -> str:
+        """Node name of the plant."""
+        return "formation/{sim}/plant".format(sim=self.sim)
+
+    def agent_node(self, id: int) -> str:
+        """Node name of robot `id`'s agent."""
+        return "formation/{sim}/robot/{id}".format(sim=self.sim, id=id)
+
+    def tool_node(self, pid: int) -> str:
+        """Node name of a tool process (`add-follower`, `remove`)."""
+        return "formation/{sim}/tool/{pid}".format(sim=self.sim, pid=pid)
+
+
+SERVICES = (
+    # (ServiceNames method, name pattern, payload type name, has an event service of the same name)
+    ("measurements", "formation/{sim}/measurements", "formation::MeasurementFrame", True),
+    ("commands", "formation/{sim}/commands", "formation::Command", True),
+    ("share", "formation/{sim}/robot/{id}/share", "formation::Share", True),
+    ("control", "formation/{sim}/control", "formation::PlantControl", True),
+    ("status", "formation/{sim}/status", "formation::PlantStatus", False),
+    ("events", "formation/{sim}/events", "formation::PlantEvent", False),
+    ("requests", "formation/{sim}/requests", "formation::Request", False),
+    ("replies", "formation/{sim}/replies", "formation::Reply", False),
+)
+"""Every service of a simulation, as the orchestrator creates them: pub-sub services with the
+attribute `SCHEMA_KEY` = `SCHEMA_VALUE`, no user header.
+"""
+
+# ---- Payloads ----
+
+
+class RobotMeasurement(ctypes.Structure):
+    """What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type
+    name `formation::RobotMeasurement`, 72 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # 1 if the robot is in the simulation at this tick, 0 for an empty slot (all of whose fields
+        # are 0).
+        ("active", ctypes.c_uint32),
+        # 1 if `separation_m` and `bearing_rad` hold the sensing of a leader, else 0.
+        ("has_leader", ctypes.c_uint32),
+        # The leader sensed at this tick (`NO_ROBOT` for none).
+        ("leader", ctypes.c_uint32),
+        # The leader from the next tick on: differs from `leader` one tick before a reassignment, so
+        # that the follower can subscribe to its new leader's share in time.
+        ("next_leader", ctypes.c_uint32),
+        # Axle midpoint `x`, in m.
+        ("x_m", ctypes.c_double),
+        # Axle midpoint `y`, in m.
+        ("y_m", ctypes.c_double),
+        # Heading `theta` (unwrapped), in rad.
+        ("theta_rad", ctypes.c_double),
+        # Linear velocity `v`, in m/s.
+        ("v_mps", ctypes.c_double),
+        # Angular velocity `w`, in rad/s.
+        ("w_radps", ctypes.c_double),
+        # Separation `l_ij` to the leader, in m.
+        ("separation_m", ctypes.c_double),
+        # Bearing `psi_ij` in the leader's frame, in rad.
+        ("bearing_rad", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::RobotMeasurement"
+
+
+class MeasurementFrame(ctypes.Structure):
+    """One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
+    iceoryx2 type name `formation::MeasurementFrame`, 4632 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # Tick `k`.
+        ("tick", ctypes.c_uint64),
+        # `t_k = k h`, in s.
+        ("t_s", ctypes.c_double),
+        # `FRAME_STOP` or 0.
+        ("flags", ctypes.c_uint32),
+        # Number of active robots.
+        ("active_robots", ctypes.c_uint32),
+        # One slot per robot id.
+        ("robots", RobotMeasurement * MAX_ROBOTS),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::MeasurementFrame"
+
+
+class Share(ctypes.Structure):
+    """What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3):
+    its own measured `v, w, theta`. iceoryx2 type name `formation::Share`, 40 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # Tick `k`.
+        ("tick", ctypes.c_uint64),
+        # The sharing robot's id.
+        ("robot", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
+        # Measured `v`, in m/s.
+        ("v_mps", ctypes.c_double),
+        # Measured `w`, in rad/s.
+        ("w_radps", ctypes.c_double),
+        # Measured `theta` (unwrapped), in rad.
+        ("theta_rad", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::Share"
+
+
+class Command(ctypes.Structure):
+    """An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2
+    type name `formation::Command`, 112 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # Tick `k` this answers (unused for a hello).
+        ("tick", ctypes.c_uint64),
+        # The robot's id.
+        ("robot", ctypes.c_uint32),
+        # A `CommandKind`.
+        ("kind", ctypes.c_uint32),
+        # Process id of the agent.
+        ("pid", ctypes.c_uint32),
+        # `SCHEMA_VERSION` of the agent.
+        ("schema", ctypes.c_uint32),
+        # `u_r`, right motor voltage, in V.
+        ("u_r_v", ctypes.c_double),
+        # `u_l`, left motor voltage, in V.
+        ("u_l_v", ctypes.c_double),
+        # The controller's errors `e1, e2, e3` (m, m, rad).
+        ("e", ctypes.c_double * 3),
+        # `V_c = [v_c; w_c]`, in m/s and rad/s.
+        ("vc", ctypes.c_double * 2),
+        # `|W1_hat|_2`.
+        ("w1_norm", ctypes.c_double),
+        # `|W2_hat|_2`.
+        ("w2_norm", ctypes.c_double),
+        # `rho_hat`.
+        ("rho_hat", ctypes.c_double),
+        # For a follower, the tick its leader sent the share it used at tick `tick` (older than
+        # `tick` over a delayed or lossy link); `NO_TICK` when it has heard none yet, or for a robot
+        # without a leader.
+        ("heard_tick", ctypes.c_uint64),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::Command"
+
+
+class PlantControl(ctypes.Structure):
+    """Orchestrator to plant. iceoryx2 type name `formation::PlantControl`, 104 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # A `ControlKind`.
+        ("kind", ctypes.c_uint32),
+        # The robot of ADD_ROBOT / REMOVE_ROBOT.
+        ("robot", ctypes.c_uint32),
+        # Tick argument of RUN_UNTIL.
+        ("tick", ctypes.c_uint64),
+        # ADD_ROBOT: the leader.
+        ("leader", ctypes.c_uint32),
+        # ADD_ROBOT: 1 if `pose` is given, else the plant starts the body 1 m behind its slot.
+        ("has_pose", ctypes.c_uint32),
+        # ADD_ROBOT: desired separation `l_d`, in m.
+        ("separation_m", ctypes.c_double),
+        # ADD_ROBOT: desired bearing `psi_d`, in rad.
+        ("bearing_rad", ctypes.c_double),
+        # ADD_ROBOT: initial `x, y` (m) and `theta` (rad) when `has_pose`.
+        ("pose", ctypes.c_double * 3),
+        # ADD_ROBOT: friction `mu1..mu4`.
+        ("friction", ctypes.c_double * 4),
+        # REMOVE_ROBOT: 1 to hand the robot's followers to its leader.
+        ("reassign", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::PlantControl"
+
+
+class PlantEvent(ctypes.Structure):
+    """Plant to orchestrator: a change of membership, at a tick boundary. iceoryx2 type name
+    `formation::PlantEvent`, 24 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # An `EventKind`.
+        ("kind", ctypes.c_uint32),
+        # The robot.
+        ("robot", ctypes.c_uint32),
+        # The tick boundary.
+        ("tick", ctypes.c_uint64),
+        # JOINED: its leader; RELINKED: the new leader; else `NO_ROBOT`.
+        ("leader", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::PlantEvent"
+
+
+class Request(ctypes.Structure):
+    """A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
+    iceoryx2 type name `formation::Request`, 72 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # Matches the reply to the request.
+        ("nonce", ctypes.c_uint64),
+        # A `RequestKind`.
+        ("kind", ctypes.c_uint32),
+        # REMOVE: the robot.
+        ("robot", ctypes.c_uint32),
+        # ADD_FOLLOWER: the leader.
+        ("leader", ctypes.c_uint32),
+        # ADD_FOLLOWER: 1 if `pose` is given.
+        ("has_pose", ctypes.c_uint32),
+        # ADD_FOLLOWER: desired separation, in m.
+        ("separation_m", ctypes.c_double),
+        # ADD_FOLLOWER: desired bearing, in **degrees**.
+        ("bearing_deg", ctypes.c_double),
+        # ADD_FOLLOWER: initial `x, y` (m) and `theta` (**degrees**).
+        ("pose", ctypes.c_double * 3),
+        # REMOVE: 1 to hand the robot's followers to its leader.
+        ("reassign", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::Request"
+
+
+class Reply(ctypes.Structure):
+    """The orchestrator's answer to a `Request`. iceoryx2 type name `formation::Reply`, 272 bytes,
+    alignment 8.
+    """
+
+    _fields_ = [
+        # The request's nonce.
+        ("nonce", ctypes.c_uint64),
+        # The tick at which it took effect.
+        ("tick", ctypes.c_uint64),
+        # A `ReplyStatus`.
+        ("status", ctypes.c_uint32),
+        # The robot concerned (the new id for ADD_FOLLOWER).
+        ("robot", ctypes.c_uint32),
+        # Length of `text`.
+        ("text_len", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
+        # A message for the user, UTF-8.
+        ("text", ctypes.c_uint8 * REPLY_TEXT),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::Reply"
+
+
+class PlantStatus(ctypes.Structure):
+    """Plant to orchestrator: where the run is. iceoryx2 type name `formation::PlantStatus`, 40
+    bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # The tick being worked on (measurements published, commands awaited or done).
+        ("tick", ctypes.c_uint64),
+        # A `Phase`.
+        ("phase", ctypes.c_uint32),
+        # For `Phase::TimedOut`, the first robot that did not answer.
+        ("robot", ctypes.c_uint32),
+        # Active robots.
+        ("active_robots", ctypes.c_uint32),
+        # For a numerical fault (`Phase::Failed` at tick `tick`, robot `robot`): the quantity's code
+        # (`plant::Quantity::code`, 1 to 8); 0 for none.
+        ("fault_quantity", ctypes.c_uint32),
+        # The faulty value.
+        ("fault_value", ctypes.c_double),
+        # The bound it broke; NaN for a non-finite value.
+        ("fault_bound", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::PlantStatus"
+
+
+# ---- The layout as Rust computes it ----
+
+LAYOUT = {
+    "RobotMeasurement": ("formation::RobotMeasurement", 72, 8, (
+        ("active", 0, 4),
+        ("has_leader", 4, 4),
+        ("leader", 8, 4),
+        ("next_leader", 12, 4),
+        ("x_m", 16, 8),
+        ("y_m", 24, 8),
+        ("theta_rad", 32, 8),
+        ("v_mps", 40, 8),
+        ("w_radps", 48, 8),
+        ("separation_m", 56, 8),
+        ("bearing_rad", 64, 8),
+    )),
+    "MeasurementFrame": ("formation::MeasurementFrame", 4632, 8, (
+        ("tick", 0, 8),
+        ("t_s", 8, 8),
+        ("flags", 16, 4),
+        ("active_robots", 20, 4),
+        ("robots", 24, 4608),
+    )),
+    "Share": ("formation::Share", 40, 8, (
+        ("tick", 0, 8),
+        ("robot", 8, 4),
+        ("_pad", 12, 4),
+        ("v_mps", 16, 8),
+        ("w_radps", 24, 8),
+        ("theta_rad", 32, 8),
+    )),
+    "Command": ("formation::Command", 112, 8, (
+        ("tick", 0, 8),
+        ("robot", 8, 4),
+        ("kind", 12, 4),
+        ("pid", 16, 4),
+        ("schema", 20, 4),
+        ("u_r_v", 24, 8),
+        ("u_l_v", 32, 8),
+        ("e", 40, 24),
+        ("vc", 64, 16),
+        ("w1_norm", 80, 8),
+        ("w2_norm", 88, 8),
+        ("rho_hat", 96, 8),
+        ("heard_tick", 104, 8),
+    )),
+    "PlantControl": ("formation::PlantControl", 104, 8, (
+        ("kind", 0, 4),
+        ("robot", 4, 4),
+        ("tick", 8, 8),
+        ("leader", 16, 4),
+        ("has_pose", 20, 4),
+        ("separation_m", 24, 8),
+        ("bearing_rad", 32, 8),
+        ("pose", 40, 24),
+        ("friction", 64, 32),
+        ("reassign", 96, 4),
+        ("_pad", 100, 4),
+    )),
+    "PlantEvent": ("formation::PlantEvent", 24, 8, (
+        ("kind", 0, 4),
+        ("robot", 4, 4),
+        ("tick", 8, 8),
+        ("leader", 16, 4),
+        ("_pad", 20, 4),
+    )),
+    "Request": ("formation::Request", 72, 8, (
+        ("nonce", 0, 8),
+        ("kind", 8, 4),
+        ("robot", 12, 4),
+        ("leader", 16, 4),
+        ("has_pose", 20, 4),
+        ("separation_m", 24, 8),
+        ("bearing_deg", 32, 8),
+        ("pose", 40, 24),
+        ("reassign", 64, 4),
+        ("_pad", 68, 4),
+    )),
+    "Reply": ("formation::Reply", 272, 8, (
+        ("nonce", 0, 8),
+        ("tick", 8, 8),
+        ("status", 16, 4),
+        ("robot", 20, 4),
+        ("text_len", 24, 4),
+        ("_pad", 28, 4),
+        ("text", 32, 240),
+    )),
+    "PlantStatus": ("formation::PlantStatus", 40, 8, (
+        ("tick", 0, 8),
+        ("phase", 8, 4),
+        ("robot", 12, 4),
+        ("active_robots", 16, 4),
+        ("fault_quantity", 20, 4),
+        ("fault_value", 24, 8),
+        ("fault_bound", 32, 8),
+    )),
+}
+"""Per payload: `(type name, size_of, align_of, ((field, offset_of!, size), ...))`, in bytes, from
+the Rust types; the structures above must have exactly these.
+"""
