@@ -1,0 +1,135 @@
+"""The command line every Python agent takes, the same as the Rust `agent`'s:
+
+    --sim NAME --scenario OUT/scenario.toml --robot ID --wait block|spin|spin-nap:US
+    [--leader ID --separation M --bearing-deg DEG]   (a robot that joins a running simulation)
+
+and `main`, which parses it, loads the scenario, builds the user's controller and runs it on the
+bus, exiting with the agent's exit codes (`bus.AgentExit`): 0 the run ended normally, 1 failed
+(bus error, plant gone, controller error), 2 bad input.
+"""
+
+import argparse
+import math
+import sys
+from dataclasses import dataclass
+from typing import Callable, Optional, Sequence
+
+from . import bus
+from .controller import Controller
+from .runtime import AgentFailed, run
+from .scenario import RobotSpec, Scenario, ScenarioError, load
+from .wait import WaitMode
+
+
+@dataclass(frozen=True)
+class AgentContext:
+    """What a controller factory gets: the robot (from the scenario, or from the join flags),
+    the scenario, and the parsed flags."""
+
+    robot: RobotSpec
+    scenario: Scenario
+    args: argparse.Namespace
+
+
+ControllerFactory = Callable[[AgentContext], Controller]
+"""Builds a robot's controller at its first tick."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # exit code 2, as the Rust agent's clap does
+        self.print_usage(sys.stderr)
+        self.exit(int(bus.AgentExit.BAD_INPUT), f"{self.prog}: error: {message}\n")
+
+
+def _sim_name(text: str) -> str:
+    ok = 1 <= len(text) <= 64 and all(c.isascii() and (c.isalnum() or c in "-_.") for c in text)
+    if not ok:
+        raise argparse.ArgumentTypeError(
+            f"`{text}` is not a simulation name: use 1 to 64 letters, digits, `-`, `_` or `.`"
+        )
+    return text
+
+
+def _wait(text: str) -> WaitMode:
+    try:
+        return WaitMode.parse(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"`{text}` is not a number") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"`{text}` is not a finite number")
+    return v
+
+
+def parser(prog: str, description: str) -> argparse.ArgumentParser:
+    """The agent command line."""
+    p = _Parser(prog=prog, description=description)
+    p.add_argument("--sim", default="formation", type=_sim_name, metavar="NAME",
+                   help="simulation name: the bus namespace shared with the orchestrator and the plant")
+    p.add_argument("--scenario", required=True, metavar="FILE",
+                   help="the resolved scenario (OUT/scenario.toml of the orchestrator)")
+    p.add_argument("--robot", required=True, type=int, metavar="ID", help="this agent's robot id")
+    p.add_argument("--wait", default=WaitMode("block"), type=_wait, metavar="MODE",
+                   help="how to wait for samples: block, spin or spin-nap:US (as every process of the simulation)")
+    p.add_argument("--leader", type=int, metavar="ID", help="for a robot that joins: its leader's id")
+    p.add_argument("--separation", type=_finite, metavar="M", help="for a joining robot: desired separation l_d, in m")
+    p.add_argument("--bearing-deg", type=_finite, metavar="DEG",
+                   help="for a joining robot: desired bearing psi_d in the leader's frame, in degrees")
+    return p
+
+
+def _robot_spec(args: argparse.Namespace, scenario: Scenario) -> RobotSpec:
+    """The robot to run, or a bad-input message (`ValueError`)."""
+    spec = scenario.robot(args.robot)
+    joining = args.leader is not None
+    if joining and (args.separation is None or args.bearing_deg is None):
+        raise ValueError("--leader needs --separation and --bearing-deg")
+    if not joining and (args.separation is not None or args.bearing_deg is not None):
+        raise ValueError("--separation and --bearing-deg need --leader")
+    if spec is not None and joining:
+        raise ValueError(f"robot {args.robot} is in the scenario; --leader is only for a robot that joins")
+    if spec is not None:
+        return spec
+    if joining:
+        return RobotSpec(id=args.robot, leader=args.leader, separation=args.separation, bearing_deg=args.bearing_deg)
+    ids = ", ".join(str(r.id) for r in scenario.robots)
+    raise ValueError(
+        f"{args.scenario} has no robot {args.robot} (robots: {ids}); a joining robot needs "
+        "--leader, --separation and --bearing-deg"
+    )
+
+
+def main(
+    factory: ControllerFactory,
+    argv: Optional[Sequence[str]] = None,
+    prog: str = "formation-agent",
+    description: str = "One robot's controller in the formation co-simulation, in Python.",
+) -> int:
+    """Runs one agent: parses `argv` (default: `sys.argv[1:]`), loads the scenario, builds the
+    controller with `factory` and runs it until the run ends for this robot. Returns the exit
+    code (`bus.AgentExit`); use as `sys.exit(main(factory))`."""
+    args = parser(prog, description).parse_args(argv)
+    who = f"robot {args.robot}"
+    try:
+        scenario = load(args.scenario)
+        spec = _robot_spec(args, scenario)
+    except (ScenarioError, ValueError) as e:
+        print(f"{who}: error: {e}", file=sys.stderr)
+        return int(bus.AgentExit.BAD_INPUT)
+    try:
+        controller = factory(AgentContext(robot=spec, scenario=scenario, args=args))
+    except (ScenarioError, ValueError) as e:
+        print(f"{who}: error: {e}", file=sys.stderr)
+        return int(bus.AgentExit.BAD_INPUT)
+    try:
+        run(args.sim, spec.id, controller, spec.leader, args.wait, scenario.link)
+    except AgentFailed as e:
+        print(f"{who}: error: {e}", file=sys.stderr)
+        return int(bus.AgentExit.FAILED)
+    return int(bus.AgentExit.OK)
