@@ -54,7 +54,9 @@ def mismatches(bus: ModuleType) -> list[str]:
                     f"{name}.{field}: offset {descriptor.offset} in ctypes, {offset} in Rust"
                 )
             if descriptor.size != field_size:
-                bad.append(f"{name}.{field}: size {descriptor.size} in ctypes, {field_size} in Rust")
+                bad.append(
+                    f"{name}.{field}: size {descriptor.size} in ctypes, {field_size} in Rust"
+                )
     return bad
 
 

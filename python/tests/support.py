@@ -77,11 +77,14 @@ def compare_logs(ours: Path, reference: Path) -> Comparison:
     a, b = read_csv(ours), read_csv(reference)
     assert len(a) == len(b), f"{ours} has {len(a)} rows, {reference} has {len(b)}"
     worst, where, first = 0.0, "", None
-    for i, (ra, rb) in enumerate(zip(a, b)):
+    for i, (ra, rb) in enumerate(zip(a, b, strict=True)):
         assert ra.keys() == rb.keys(), f"{ours}: columns {list(ra)} vs {list(rb)}"
         for col in ra:
             x, y = cell(ra[col]), cell(rb[col])
-            label = f"{ours.name} row {i + 1} (tick {rb.get('tick')}, robot {rb.get('robot')}) column {col}: {ra[col]} vs {rb[col]}"
+            label = (
+                f"{ours.name} row {i + 1} (tick {rb.get('tick')}, robot {rb.get('robot')}) "
+                f"column {col}: {ra[col]} vs {rb[col]}"
+            )
             if (x is None) != (y is None):
                 return Comparison(len(a), math.inf, label, label)
             if x is None:
@@ -138,7 +141,9 @@ def simulate(out: Path, *flags: str) -> Path:
         text=True,
         timeout=120,
     )
-    assert run.returncode == 0, f"simulate {' '.join(flags)} failed ({run.returncode}):\n{run.stderr}"
+    assert run.returncode == 0, (
+        f"simulate {' '.join(flags)} failed ({run.returncode}):\n{run.stderr}"
+    )
     return out
 
 
@@ -208,8 +213,8 @@ def python_agent(args: list[str], module: str = "formation_agent.paper") -> list
 
 
 def printed_command(line: str) -> list[str]:
-    """The arguments of a command line spawn printed, without the program."""
-    return shlex.split(line)[1:]
+    """A command line spawn printed, program first."""
+    return shlex.split(line)
 
 
 def wait_for(proc: subprocess.Popen, deadline: float, what: str) -> int:

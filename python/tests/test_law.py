@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from formation_agent import scenario as scenario_mod
-from formation_agent.controller import LeaderObservation, Observation, Own
+from formation_agent.angle import to_radians
+from formation_agent.controller import ControllerError, LeaderObservation, Observation, Own
 from formation_agent.link import LinkReceiver, Share
 from formation_agent.paper import build_controller
 from formation_agent.scenario import Scenario
@@ -49,18 +50,29 @@ def replay(run: Path, check_link: bool = False) -> dict[str, int]:
                 leader = LeaderObservation(sep, bearing, share.v, share.w, share.theta, r.leader)
             out = laws[r.id].step(Observation(k, row["t"], r.id, own, leader))
             got = {
-                "u_r": out.u_r, "u_l": out.u_l, "e1": out.e[0], "e2": out.e[1], "e3": out.e[2],
-                "w1_norm": out.w1_norm, "w2_norm": out.w2_norm, "rho_hat": out.rho_hat,
+                "u_r": out.u_r,
+                "u_l": out.u_l,
+                "e1": out.e[0],
+                "e2": out.e[1],
+                "e3": out.e[2],
+                "w1_norm": out.w1_norm,
+                "w2_norm": out.w2_norm,
+                "rho_hat": out.rho_hat,
             }
-            want = {**{c: row[c] for c in ("u_r", "u_l", "e1", "e2", "e3")},
-                    **{c: adapt[k][r.id][c] for c in ("w1_norm", "w2_norm", "rho_hat")}}
+            want = {
+                **{c: row[c] for c in ("u_r", "u_l", "e1", "e2", "e3")},
+                **{c: adapt[k][r.id][c] for c in ("w1_norm", "w2_norm", "rho_hat")},
+            }
             for c, v in got.items():
                 compared += 1
                 if struct_bits(v) != struct_bits(want[c]):
                     differing += 1
                     scaled = abs(v - want[c]) / max(1.0, abs(want[c]))
                     if scaled > worst[0]:
-                        worst = (scaled, f"tick {k} robot {r.id} {c}: python {v!r}, rust {want[c]!r}")
+                        worst = (
+                            scaled,
+                            f"tick {k} robot {r.id} {c}: python {v!r}, rust {want[c]!r}",
+                        )
             if check_link and r.leader is not None:
                 logged = link_log[k][r.id]
                 assert logged["sent_tick"] == (None if heard_tick is None else float(heard_tick)), (
@@ -89,7 +101,15 @@ def test_the_python_laws_replay_a_rust_run_bit_for_bit(case, tmp_path):
 
 def test_a_delayed_lossy_link_is_heard_as_the_rust_agents_hear_it(tmp_path):
     run = simulate(
-        tmp_path / "run", "--duration", "2", "--link-delay", "3", "--link-drop", "0.2", "--seed", "7"
+        tmp_path / "run",
+        "--duration",
+        "2",
+        "--link-delay",
+        "3",
+        "--link-drop",
+        "0.2",
+        "--seed",
+        "7",
     )
     result = replay(run, check_link=True)
     assert result["differing"] == 0, result
@@ -109,8 +129,11 @@ def test_tick_0_gives_the_voltages_of_spec_section_8():
     poses = {}
     for r in sc.raw["robots"]:
         p = r["pose"]
-        poses[r["id"]] = {"x": float(p["x"]), "y": float(p["y"]),
-                          "theta": scenario_mod.to_radians(float(p["theta_deg"]))}
+        poses[r["id"]] = {
+            "x": float(p["x"]),
+            "y": float(p["y"]),
+            "theta": to_radians(float(p["theta_deg"])),
+        }
     for r in sc.robots:
         me = poses[r.id]
         own = Own(me["x"], me["y"], me["theta"], 0.0, 0.0)
@@ -120,14 +143,14 @@ def test_tick_0_gives_the_voltages_of_spec_section_8():
             sep, bearing = sensing(me, lp, sc.body.front_offset)
             leader = LeaderObservation(sep, bearing, 0.0, 0.0, lp["theta"], r.leader)
         out = build_controller(sc, r).step(Observation(0, 0.0, r.id, own, leader))
-        for got, want in zip((out.u_r, out.u_l), SPEC_TICK_0[r.id]):
+        for got, want in zip((out.u_r, out.u_l), SPEC_TICK_0[r.id], strict=True):
             assert abs(got - want) <= 1e-9 * abs(want), f"robot {r.id}: {got} vs SPEC's {want}"
 
 
 def test_a_follower_without_its_leader_is_refused_with_the_tick():
     sc = scenario_mod.load(str(SCENARIOS / "wedge-s-curve.toml"))
     law = build_controller(sc, sc.robot(1))
-    with pytest.raises(Exception, match="tick 7"):
+    with pytest.raises(ControllerError, match="tick 7"):
         law.step(Observation(7, 0.007, 1, Own(0.0, 0.0, 0.0, 0.0, 0.0), None))
 
 
@@ -135,10 +158,18 @@ def test_save_and_restore_continue_exactly(tmp_path):
     sc = scenario_mod.load(str(SCENARIOS / "wedge-s-curve.toml"))
     for r in sc.robots:
         a, b = build_controller(sc, r), build_controller(sc, r)
-        def obs(k):
+
+        def obs(k, r=r):
             t = k * 0.001
-            leader = LeaderObservation(2.1 - t, 2.0 + 0.01 * t, 4.0, 0.5, 0.1 + t) if r.leader is not None else None
-            return Observation(k, t, r.id, Own(-1.0 + t, 0.1 * t, -0.5 + t, 2.0 + t, 0.3 - t), leader)
+            leader = (
+                LeaderObservation(2.1 - t, 2.0 + 0.01 * t, 4.0, 0.5, 0.1 + t)
+                if r.leader is not None
+                else None
+            )
+            return Observation(
+                k, t, r.id, Own(-1.0 + t, 0.1 * t, -0.5 + t, 2.0 + t, 0.3 - t), leader
+            )
+
         for k in range(50):
             a.step(obs(k))
         b.restore(a.save())

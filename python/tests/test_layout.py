@@ -48,12 +48,18 @@ def protocol_tables():
     tables = {}
     for m in re.finditer(r"^#### `(\w+)`\n\n(.*?)(?=^#### |^### |\Z)", text, re.S | re.M):
         name, body = m.group(1), m.group(2)
-        head = re.search(r"Type name `([^`]+)`, (\d+) bytes, alignment (\d+)", body.replace("\n", " "))
+        head = re.search(
+            r"Type name `([^`]+)`, (\d+) bytes, alignment (\d+)", body.replace("\n", " ")
+        )
         if head is None:
             continue  # a code table
         rows = re.findall(r"^\| (\d+) \| (\d+) \| `(\w+)` \|", body, re.M)
-        tables[name] = (head.group(1), int(head.group(2)), int(head.group(3)),
-                        [(int(o), int(s), f) for o, s, f in rows])
+        tables[name] = (
+            head.group(1),
+            int(head.group(2)),
+            int(head.group(3)),
+            [(int(o), int(s), f) for o, s, f in rows],
+        )
     return tables
 
 
@@ -62,7 +68,11 @@ def test_every_structure_matches_docs_protocol_md():
     assert set(tables) == set(bus.LAYOUT), "payloads in docs/protocol.md and bus.py"
     for name, (type_name, size, align, rows) in tables.items():
         cls = getattr(bus, name)
-        assert (cls.type_name(), ctypes.sizeof(cls), ctypes.alignment(cls)) == (type_name, size, align), name
+        assert (cls.type_name(), ctypes.sizeof(cls), ctypes.alignment(cls)) == (
+            type_name,
+            size,
+            align,
+        ), name
         assert [f[0] for f in cls._fields_] == [r[2] for r in rows], f"{name}: field order"
         for offset, field_size, field in rows:
             d = getattr(cls, field)
@@ -81,8 +91,13 @@ def test_constants_and_codes_match_docs_protocol_md():
         assert getattr(bus, name) == want, name
     codes = re.findall(r"^\| (\d+) \| `(\w+)` \| `FORMATION_([A-Z_]+)` \|", text, re.M)
     assert codes, "no code tables in docs/protocol.md"
-    enums = [getattr(bus, n) for n in dir(bus) if isinstance(getattr(bus, n), type)
-             and issubclass(getattr(bus, n), bus.enum.IntEnum) and getattr(bus, n) is not bus.enum.IntEnum]
+    enums = [
+        getattr(bus, n)
+        for n in dir(bus)
+        if isinstance(getattr(bus, n), type)
+        and issubclass(getattr(bus, n), bus.enum.IntEnum)
+        and getattr(bus, n) is not bus.enum.IntEnum
+    ]
     by_macro = {}
     for e in enums:
         prefix = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", "_", e.__name__).upper()

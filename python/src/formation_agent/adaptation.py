@@ -130,13 +130,22 @@ class AdaptiveVoltage:
         """The adaptive state as flat numbers: `has_prev, prev_vc (2), rho, W1 (n), W2 (n)`, as
         the Rust law saves it."""
         prev = self.prev_vc or (0.0, 0.0)
-        return [1.0 if self.prev_vc is not None else 0.0, prev[0], prev[1], self.rho, *self.w1, *self.w2]
+        return [
+            1.0 if self.prev_vc is not None else 0.0,
+            prev[0],
+            prev[1],
+            self.rho,
+            *self.w1,
+            *self.w2,
+        ]
 
     def restore(self, state: list[float]) -> None:
         """Restores what `save` wrote."""
         n = len(self.layer)
         if len(state) != 4 + 2 * n:
-            raise ValueError(f"cannot restore an adaptive law of {n} units from {len(state)} numbers")
+            raise ValueError(
+                f"cannot restore an adaptive law of {n} units from {len(state)} numbers"
+            )
         self.prev_vc = (state[1], state[2]) if state[0] != 0.0 else None
         self.rho = state[3]
         self.w1 = list(state[4 : 4 + n])

@@ -70,17 +70,42 @@ def _finite(text: str) -> float:
 def parser(prog: str, description: str) -> argparse.ArgumentParser:
     """The agent command line."""
     p = _Parser(prog=prog, description=description)
-    p.add_argument("--sim", default="formation", type=_sim_name, metavar="NAME",
-                   help="simulation name: the bus namespace shared with the orchestrator and the plant")
-    p.add_argument("--scenario", required=True, metavar="FILE",
-                   help="the resolved scenario (OUT/scenario.toml of the orchestrator)")
+    p.add_argument(
+        "--sim",
+        default="formation",
+        type=_sim_name,
+        metavar="NAME",
+        help="simulation name: the bus namespace shared with the orchestrator and the plant",
+    )
+    p.add_argument(
+        "--scenario",
+        required=True,
+        metavar="FILE",
+        help="the resolved scenario (OUT/scenario.toml of the orchestrator)",
+    )
     p.add_argument("--robot", required=True, type=int, metavar="ID", help="this agent's robot id")
-    p.add_argument("--wait", default=WaitMode("block"), type=_wait, metavar="MODE",
-                   help="how to wait for samples: block, spin or spin-nap:US (as every process of the simulation)")
-    p.add_argument("--leader", type=int, metavar="ID", help="for a robot that joins: its leader's id")
-    p.add_argument("--separation", type=_finite, metavar="M", help="for a joining robot: desired separation l_d, in m")
-    p.add_argument("--bearing-deg", type=_finite, metavar="DEG",
-                   help="for a joining robot: desired bearing psi_d in the leader's frame, in degrees")
+    p.add_argument(
+        "--wait",
+        default=WaitMode("block"),
+        type=_wait,
+        metavar="MODE",
+        help="how to wait for samples: block, spin or spin-nap:US (as every process of the run)",
+    )
+    p.add_argument(
+        "--leader", type=int, metavar="ID", help="for a robot that joins: its leader's id"
+    )
+    p.add_argument(
+        "--separation",
+        type=_finite,
+        metavar="M",
+        help="for a joining robot: desired separation l_d, in m",
+    )
+    p.add_argument(
+        "--bearing-deg",
+        type=_finite,
+        metavar="DEG",
+        help="for a joining robot: desired bearing psi_d in the leader's frame, in degrees",
+    )
     return p
 
 
@@ -93,11 +118,18 @@ def _robot_spec(args: argparse.Namespace, scenario: Scenario) -> RobotSpec:
     if not joining and (args.separation is not None or args.bearing_deg is not None):
         raise ValueError("--separation and --bearing-deg need --leader")
     if spec is not None and joining:
-        raise ValueError(f"robot {args.robot} is in the scenario; --leader is only for a robot that joins")
+        raise ValueError(
+            f"robot {args.robot} is in the scenario; --leader is only for a robot that joins"
+        )
     if spec is not None:
         return spec
     if joining:
-        return RobotSpec(id=args.robot, leader=args.leader, separation=args.separation, bearing_deg=args.bearing_deg)
+        return RobotSpec(
+            id=args.robot,
+            leader=args.leader,
+            separation=args.separation,
+            bearing_deg=args.bearing_deg,
+        )
     ids = ", ".join(str(r.id) for r in scenario.robots)
     raise ValueError(
         f"{args.scenario} has no robot {args.robot} (robots: {ids}); a joining robot needs "

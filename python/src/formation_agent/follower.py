@@ -61,7 +61,8 @@ class FollowerLaw(Controller):
         leader = obs.leader
         if leader is None:
             raise ControllerError(
-                f"the follower law needs its leader's observation at tick {obs.tick}, and none was given"
+                f"the follower law needs its leader's observation at tick {obs.tick}, "
+                "and none was given"
             )
         own = obs.own
         if self.theta_jr is None:
@@ -69,13 +70,13 @@ class FollowerLaw(Controller):
         theta_jr = self.theta_jr
         g = self.gains
         l_d, psi_d, d = self.separation_d, self.bearing_d, self.d
-        l, psi = leader.separation, leader.bearing
+        l_ij, psi = leader.separation, leader.bearing
 
         # Eqs. (4), (5) and (8).
         theta_ij = leader.theta - own.theta
         gamma_d = psi_d + theta_ij
-        e1 = l_d * math.cos(gamma_d) - l * math.cos(psi + theta_ij)
-        e2 = l_d * math.sin(gamma_d) - l * math.sin(psi + theta_ij)
+        e1 = l_d * math.cos(gamma_d) - l_ij * math.cos(psi + theta_ij)
+        e2 = l_d * math.sin(gamma_d) - l_ij * math.sin(psi + theta_ij)
         e3 = wrap(theta_jr - own.theta)
         # Eq. (5), with theta_ijr wrapped; the paper's mu_j uses the leader's v_i (SPEC [typo]).
         theta_jr_dot = (

@@ -98,7 +98,9 @@ class LinkReceiver:
             self.newest = HeardShare(sh, sent)
         return self.newest
 
-    def receive(self, k: int, leader: int, share: Share, own_theta: float) -> tuple[Share, Optional[int]]:
+    def receive(
+        self, k: int, leader: int, share: Share, own_theta: float
+    ) -> tuple[Share, Optional[int]]:
         """`hear`, with the policy for nothing heard applied: the share a follower with heading
         `own_theta` acts on at tick `k`, and the tick it was sent at (None: assumed)."""
         heard = self.hear(k, leader, share)

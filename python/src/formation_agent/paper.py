@@ -38,7 +38,9 @@ def build_controller(scenario: Scenario, robot: RobotSpec) -> Controller:
         g = scenario.leader_gains
         return LeaderLaw(g, scenario.reference, h, voltage(g.rates()))
     g = scenario.follower_gains
-    return FollowerLaw(g, robot.separation, robot.bearing, scenario.body.front_offset, h, voltage(g.rates()))
+    return FollowerLaw(
+        g, robot.separation, robot.bearing, scenario.body.front_offset, h, voltage(g.rates())
+    )
 
 
 def factory(ctx: AgentContext) -> Controller:
@@ -52,7 +54,8 @@ def entry() -> None:
         main(
             factory,
             prog="python -m formation_agent.paper",
-            description="The paper's leader and follower laws (SPEC sections 3-5), ported to Python, "
+            description="The paper's leader and follower laws (SPEC sections 3-5), ported to "
+            "Python, "
             "as one robot's agent in the formation co-simulation.",
         )
     )

@@ -28,7 +28,7 @@ def dot(w: list[float], h: list[float]) -> float:
     (it starts from the integer 0 and, from Python 3.12 on, compensates the rounding).
     """
     acc = -0.0
-    for a, b in zip(w, h):
+    for a, b in zip(w, h, strict=True):
         acc += a * b
     return acc
 

@@ -35,6 +35,8 @@ from .wait import Waiter, WaitMode
 
 HELLO_EVERY = 0.050
 """Seconds between two hellos of an agent not yet in a frame."""
+DEAD_NODE_SWEEP = 1.0
+"""Seconds between two sweeps of the measurement service's dead nodes, while idle."""
 
 
 class Stopped(Exception):
@@ -76,11 +78,13 @@ def _open_pubsub(node: Any, name: str, payload: type) -> Any:
         reason = e.args[0] if e.args else repr(e)
         if "DoesNotExist" in str(reason):
             raise AgentFailed(
-                f"service `{name}` does not exist: is an orchestrator running this simulation (`--sim`)?"
+                f"service `{name}` does not exist: "
+                "is an orchestrator running this simulation (`--sim`)?"
             ) from None
         if any(r in str(reason) for r in ("IncompatibleTypes", "IncompatibleAttributes")):
             raise AgentFailed(
-                f"service `{name}` speaks another bus schema than this package (v{bus.SCHEMA_VERSION}): "
+                f"service `{name}` speaks another bus schema than this package "
+                f"(v{bus.SCHEMA_VERSION}): "
                 "install the formation-agent package of the same checkout as the binaries"
             ) from None
         raise AgentFailed(f"cannot open service `{name}`: {reason}") from None
@@ -93,7 +97,8 @@ def _open_event(node: Any, name: str) -> Any:
         reason = e.args[0] if e.args else repr(e)
         if "DoesNotExist" in str(reason):
             raise AgentFailed(
-                f"event service `{name}` does not exist: is an orchestrator running this simulation (`--sim`)?"
+                f"event service `{name}` does not exist: "
+                "is an orchestrator running this simulation (`--sim`)?"
             ) from None
         raise AgentFailed(f"cannot open event service `{name}`: {reason}") from None
 
@@ -121,7 +126,9 @@ class LeaderPort:
 class Ports:
     """Every port of one agent."""
 
-    def __init__(self, names: bus.ServiceNames, robot: int, leader: Optional[int], wait: WaitMode) -> None:
+    def __init__(
+        self, names: bus.ServiceNames, robot: int, leader: Optional[int], wait: WaitMode
+    ) -> None:
         iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         self.names = names
         self.robot = robot
@@ -134,7 +141,9 @@ class Ports:
                 .create(iox2.ServiceType.Ipc)
             )
         except Exception as e:  # iceoryx2 raises its own exception types
-            raise AgentFailed(f"cannot create the iceoryx2 node `{names.agent_node(robot)}`: {e!r}") from None
+            raise AgentFailed(
+                f"cannot create the iceoryx2 node `{names.agent_node(robot)}`: {e!r}"
+            ) from None
         node = self.node
         self.measurements = _open_pubsub(node, names.measurements(), bus.MeasurementFrame)
         self.measurements_event = _open_event(node, names.measurements())
@@ -144,7 +153,9 @@ class Ports:
         self.share_event = _open_event(node, names.share(robot))
         notifies = wait.notifies()
         self.frame_rx = self.measurements.subscriber_builder().create()
-        self.frame_listener = self.measurements_event.listener_builder().create() if notifies else None
+        self.frame_listener = (
+            self.measurements_event.listener_builder().create() if notifies else None
+        )
         self.frame_wait = Waiter(wait, self.frame_listener)
         self.command_tx = self.commands.publisher_builder().create()
         self.command_wake = self.commands_event.notifier_builder().create()
@@ -154,6 +165,7 @@ class Ports:
             LeaderPort(node, names, leader, wait) if leader is not None else None
         )
         self.next_leader_rx: Optional[LeaderPort] = None
+        self._last_sweep = time.monotonic()
 
     def close(self) -> None:
         """Deletes every port, so that the plant sees this agent's publishers go at once."""
@@ -161,7 +173,14 @@ class Ports:
             if lp is not None:
                 lp.close()
         self.leader_rx = self.next_leader_rx = None
-        for port in (self.frame_rx, self.frame_listener, self.command_tx, self.command_wake, self.share_tx, self.share_wake):
+        for port in (
+            self.frame_rx,
+            self.frame_listener,
+            self.command_tx,
+            self.command_wake,
+            self.share_tx,
+            self.share_wake,
+        ):
             if port is not None:
                 port.delete()
         self.frame_rx = self.frame_listener = self.command_tx = None
@@ -184,14 +203,18 @@ class Ports:
             else:
                 if pending is not None:
                     pending.close()
-                self.leader_rx = LeaderPort(self.node, self.names, now, self.wait) if now is not None else None
+                self.leader_rx = (
+                    LeaderPort(self.node, self.names, now, self.wait) if now is not None else None
+                )
             if old is not None:
                 old.close()
         pending_id = self.next_leader_rx.id if self.next_leader_rx is not None else None
         if nxt != now and nxt != pending_id:
             if self.next_leader_rx is not None:
                 self.next_leader_rx.close()
-            self.next_leader_rx = LeaderPort(self.node, self.names, nxt, self.wait) if nxt is not None else None
+            self.next_leader_rx = (
+                LeaderPort(self.node, self.names, nxt, self.wait) if nxt is not None else None
+            )
 
     def send_command(self, c: bus.Command) -> None:
         self.command_tx.send_copy(c)
@@ -205,9 +228,21 @@ class Ports:
 
     def plant_gone(self, seen: list[bool]) -> bool:
         """Whether the measurement service had a publisher and has none left; `seen` holds
-        whether one was ever seen."""
+        whether one was ever seen.
+
+        A plant killed by a signal leaves its publisher registered until someone removes its
+        dead node (the Rust agent waits for the orchestrator to); this agent also sweeps the
+        service's dead nodes itself, at most every `DEAD_NODE_SWEEP`, so that it notices.
+        """
         publishers = self.measurements.dynamic_config.number_of_publishers
         seen[0] = seen[0] or publishers > 0
+        if seen[0] and publishers > 0 and time.monotonic() - self._last_sweep >= DEAD_NODE_SWEEP:
+            self._last_sweep = time.monotonic()
+            try:
+                self.measurements.try_cleanup_dead_nodes()
+            except Exception:  # a sweep that fails changes nothing; the next one retries
+                pass
+            publishers = self.measurements.dynamic_config.number_of_publishers
         return seen[0] and publishers == 0
 
     def next_frame(self, admitted: bool, stop: "StopFlag") -> Slot:
@@ -221,7 +256,9 @@ class Ports:
         plant_seen = [False]
 
         def poll() -> Optional[Slot]:
-            if not admitted and (last_hello[0] is None or time.monotonic() - last_hello[0] >= HELLO_EVERY):
+            if not admitted and (
+                last_hello[0] is None or time.monotonic() - last_hello[0] >= HELLO_EVERY
+            ):
                 self.send_command(hello)
                 last_hello[0] = time.monotonic()
             sample = self.frame_rx.receive()
@@ -272,7 +309,8 @@ class Ports:
                         if not lp.warned:
                             lp.warned = True
                             print(
-                                f"robot {self.robot}: ignored a share on robot {lp.id}'s link that says it is robot {p.robot}'s",
+                                f"robot {self.robot}: ignored a share on robot {lp.id}'s link "
+                                f"that says it is robot {p.robot}'s",
                                 file=sys.stderr,
                             )
                         continue
@@ -318,7 +356,7 @@ def run(
     controller: Controller,
     leader: Optional[int],
     wait: WaitMode,
-    link: LinkSettings = LinkSettings(),
+    link: Optional[LinkSettings] = None,
     stop: Optional[StopFlag] = None,
 ) -> None:
     """Runs `controller` as robot `robot` of simulation `sim` until the run ends for it.
@@ -334,11 +372,14 @@ def run(
         stop.install()
     names = bus.ServiceNames(sim)
     ports = Ports(names, robot, leader, wait)
-    receiver = LinkReceiver(link, robot)
+    receiver = LinkReceiver(link or LinkSettings(), robot)
     pid = os.getpid()
     admitted = False
     try:
         while True:
+            # Waits see a signal only when they idle 20 ms; a running lockstep never does.
+            if stop.set:
+                return
             slot = ports.next_frame(admitted, stop)
             k = slot.tick
             if slot.flags & bus.FRAME_STOP:
@@ -399,4 +440,3 @@ def run(
         return
     finally:
         ports.close()
-

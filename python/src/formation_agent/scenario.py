@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any, Optional
 
 from .actuator import BodyParams
-from .angle import to_radians  # noqa: F401 (re-exported for tests)
+from .angle import to_radians
 from .follower import FollowerGains
 from .leader import LeaderGains
 from .link import LinkSettings
@@ -141,7 +141,9 @@ def _reference(raw: dict[str, Any], origin: str) -> ReferenceSpec:
             speed=_schedule(ref.get("speed"), "speed", origin),
             heading_deg=_schedule(ref.get("heading_deg"), "heading_deg", origin),
         )
-    raise ScenarioError(f"{origin}: reference.mode: unknown mode {mode!r} (known: turn-rate, heading)")
+    raise ScenarioError(
+        f"{origin}: reference.mode: unknown mode {mode!r} (known: turn-rate, heading)"
+    )
 
 
 def _robots(raw: dict[str, Any], origin: str) -> tuple[RobotSpec, ...]:
@@ -154,7 +156,9 @@ def _robots(raw: dict[str, Any], origin: str) -> tuple[RobotSpec, ...]:
         leader = r.get("leader")
         separation, bearing = r.get("separation"), r.get("bearing_deg")
         if leader is not None and (separation is None or bearing is None):
-            raise ScenarioError(f"{origin}: robot {rid}: a follower needs `separation` and `bearing_deg`")
+            raise ScenarioError(
+                f"{origin}: robot {rid}: a follower needs `separation` and `bearing_deg`"
+            )
         robots.append(
             RobotSpec(
                 id=rid,

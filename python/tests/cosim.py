@@ -1,0 +1,175 @@
+"""Co-simulations with Python agents: `orchestrator spawn` with robots left out (`--external`),
+their agents started by the test with the command line spawn prints, every process in the test's
+own iceoryx2 domain (see `support.Domain`)."""
+
+import itertools
+import os
+import queue
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+from typing import Optional
+
+import pytest
+
+from support import ORCHESTRATOR, Domain, need_binaries, printed_command, python_agent
+
+RUN_BUDGET = 120.0
+"""Seconds a short run may take on a loaded 2-core machine before a test gives up; a stalled run
+ends sooner, by the plant's tick timeout."""
+
+_runs = itertools.count()
+
+
+def deadline_for(tick_timeout: float) -> float:
+    """The monotonic deadline of a run whose plant stops on a `tick_timeout` stall."""
+    return time.monotonic() + RUN_BUDGET + 3 * tick_timeout
+
+
+class Process:
+    """A process the test started, in its own session, its output collected by threads."""
+
+    def __init__(self, args: list[str], cwd: Path, env: Optional[dict[str, str]] = None) -> None:
+        self.args = args
+        self.proc = subprocess.Popen(
+            args,
+            cwd=cwd,
+            env={**os.environ, **(env or {})},
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            start_new_session=True,
+        )
+        self.pid = self.proc.pid
+        self.stdout: list[str] = []
+        self.stderr: list[str] = []
+        self.lines: "queue.Queue[Optional[str]]" = queue.Queue()
+        self._threads = [
+            threading.Thread(
+                target=self._pump, args=(self.proc.stdout, self.stdout, True), daemon=True
+            ),
+            threading.Thread(
+                target=self._pump, args=(self.proc.stderr, self.stderr, False), daemon=True
+            ),
+        ]
+        for t in self._threads:
+            t.start()
+
+    def _pump(self, stream, sink: list[str], lines: bool) -> None:
+        for line in stream:
+            sink.append(line)
+            if lines:
+                self.lines.put(line)
+        if lines:
+            self.lines.put(None)
+
+    def wait(self, deadline: float) -> int:
+        """The exit code, waiting until `deadline`; fails (after killing it) past it."""
+        try:
+            code = self.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            self.kill()
+            pytest.fail(f"{self.args[0]} did not end before its deadline:\n{self.output()}")
+        for t in self._threads:
+            t.join(timeout=5)
+        return code
+
+    def signal(self, sig: int) -> None:
+        """Sends `sig` to this process."""
+        if self.proc.poll() is None:
+            os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        """Kills this process's group (the orchestrator's children are in it), if still there."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            self.proc.wait()
+
+    def output(self) -> str:
+        out, err = "".join(self.stdout), "".join(self.stderr)
+        return f"$ {' '.join(self.args)}\n--- stdout\n{out}--- stderr\n{err}"
+
+
+class Spawn(Process):
+    """`orchestrator spawn` with `externals` left out; `commands` are the printed lines."""
+
+    def __init__(
+        self,
+        domain: Domain,
+        out: Path,
+        *flags: str,
+        externals: tuple[str, ...] = (),
+        tick_timeout: float = 2.0,
+        bin_dir: Optional[Path] = None,
+    ) -> None:
+        need_binaries()
+        self.sim = f"pyt{os.getpid()}-{next(_runs)}"
+        self.out = out
+        self.tick_timeout = tick_timeout
+        self.deadline = deadline_for(tick_timeout)
+        args = [
+            str(ORCHESTRATOR),
+            "spawn",
+            "--sim",
+            self.sim,
+            "--out",
+            str(out),
+            "--tick-timeout",
+            str(tick_timeout),
+            *flags,
+        ]
+        if bin_dir is not None:
+            args += ["--bin-dir", str(bin_dir)]
+        for e in externals:
+            args += ["--external", e]
+        super().__init__(args, domain.cwd)
+        self.domain = domain
+        self.commands = self._read_commands(len(externals)) if externals else {}
+
+    def _read_commands(self, n: int) -> dict[str, list[str]]:
+        """`{"plant" or robot id: command line}` of the `n` processes spawn asks the user to
+        start."""
+        found: dict[str, list[str]] = {}
+        waiting_for: Optional[str] = None
+        while len(found) < n:
+            try:
+                line = self.lines.get(timeout=max(0.0, self.deadline - time.monotonic()))
+            except queue.Empty:
+                line = None
+            if line is None:
+                self.kill()
+                pytest.fail(f"spawn printed {len(found)} of {n} command lines:\n{self.output()}")
+            line = line.strip()
+            if waiting_for is not None:
+                found[waiting_for] = printed_command(line)
+                waiting_for = None
+            elif line.startswith("start robot ") and line.endswith(" yourself:"):
+                waiting_for = line[len("start robot ") : -len(" yourself:")]
+            elif line == "start the plant yourself:":
+                waiting_for = "plant"
+        return found
+
+    def start_plant(self) -> Process:
+        """Starts the plant with the printed command line."""
+        return Process(self.commands["plant"], self.domain.cwd)
+
+    def start_python(
+        self,
+        robot: str,
+        module: str = "formation_agent.paper",
+        script: Optional[Path] = None,
+        env: Optional[dict[str, str]] = None,
+    ) -> Process:
+        """Starts robot `robot`'s agent in Python with the printed arguments."""
+        args = self.commands[robot][1:]
+        cmd = (
+            [python_agent(args, module)[0], str(script), *args]
+            if script
+            else python_agent(args, module)
+        )
+        return Process(cmd, self.domain.cwd, env)

@@ -1,0 +1,104 @@
+"""The agent command line and its bad inputs: each refused with exit code 2 and a message that
+names the robot and the problem, before anything touches the bus."""
+
+import pytest
+
+from formation_agent import bus, main
+from formation_agent.controller import Output, as_output
+from formation_agent.link import LinkSettings, mix
+from formation_agent.wait import WaitMode
+
+from support import SCENARIOS
+
+WEDGE = str(SCENARIOS / "wedge-s-curve.toml")
+
+
+def never(ctx):
+    raise AssertionError("the controller must not be built")
+
+
+BAD = {
+    "a robot the scenario does not have": (
+        ["--scenario", WEDGE, "--robot", "7"],
+        "robot 7: error: "
+        + WEDGE
+        + " has no robot 7 (robots: 0, 1, 2); a joining robot needs --leader",
+    ),
+    "a joiner flag on a scenario robot": (
+        [
+            "--scenario",
+            WEDGE,
+            "--robot",
+            "1",
+            "--leader",
+            "0",
+            "--separation",
+            "2",
+            "--bearing-deg",
+            "90",
+        ],
+        "robot 1: error: robot 1 is in the scenario; --leader is only for a robot that joins",
+    ),
+    "a joiner without its slot": (
+        ["--scenario", WEDGE, "--robot", "5", "--leader", "0"],
+        "robot 5: error: --leader needs --separation and --bearing-deg",
+    ),
+    "a scenario file that does not exist": (
+        ["--scenario", "/nonexistent/scenario.toml", "--robot", "0"],
+        "robot 0: error: /nonexistent/scenario.toml: cannot read the file",
+    ),
+    "a built-in scenario name": (
+        ["--scenario", "wedge-s-curve", "--robot", "0"],
+        "not built-in names: pass the orchestrator's OUT/scenario.toml",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", BAD, ids=list(BAD))
+def test_bad_input_exits_2_naming_the_problem(case, capsys):
+    argv, message = BAD[case]
+    assert main(never, argv) == bus.AgentExit.BAD_INPUT
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "flags", [["--wait", "auto"], ["--wait", "fast"], ["--sim", "a/b"], ["--robot", "x"]]
+)
+def test_a_refused_flag_exits_2(flags, capsys):
+    argv = ["--scenario", WEDGE, "--robot", "0", *flags]
+    with pytest.raises(SystemExit) as e:
+        main(never, argv)
+    assert e.value.code == bus.AgentExit.BAD_INPUT
+    assert "error:" in capsys.readouterr().err
+
+
+def test_a_bad_scenario_is_refused_with_its_file(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[reference]\nmode = "zigzag"\n[[robots]]\nid = 0\n')
+    assert main(never, ["--scenario", str(bad), "--robot", "0"]) == bus.AgentExit.BAD_INPUT
+    assert (
+        f"{bad}: reference.mode: unknown mode 'zigzag' (known: turn-rate, heading)"
+        in capsys.readouterr().err
+    )
+
+
+def test_wait_modes_parse_as_the_orchestrator_prints_them():
+    for text in ["block", "spin", "spin-nap:1000"]:
+        assert str(WaitMode.parse(text)) == text
+    assert WaitMode.parse("block").notifies() and not WaitMode.parse("spin").notifies()
+
+
+def test_a_step_may_return_voltages_only():
+    assert as_output((1, 2.5)) == Output(1.0, 2.5)
+    with pytest.raises(
+        TypeError, match="must return an Output or a \\(u_r, u_l\\) tuple, not list"
+    ):
+        as_output([1.0, 2.0])
+
+
+def test_the_link_hash_is_splitmix64():
+    # SplitMix64 seeded with 0: its first output is mix(0) with the state advanced once.
+    assert mix(0) == 0xE220A8397B1DCDAF
+    lossy = LinkSettings(drop_probability=0.3, seed=42)
+    rate = sum(lossy.lost(0, 1, k) for k in range(20000)) / 20000
+    assert abs(rate - 0.3) < 0.02

@@ -1,0 +1,200 @@
+"""Python agents in a co-simulation, against the Rust reference run.
+
+Each test runs `orchestrator spawn` with one or more robots left out (`--external`), starts
+their agents in Python (the paper's laws, `formation_agent.paper`) with the command line spawn
+prints, waits with a deadline, and compares the logs with `orchestrator simulate` of the same
+scenario: every column of every tick within a scaled difference of 1e-9, and bit for bit.
+"""
+
+import signal
+import sys
+import time
+
+import pytest
+
+from cosim import Process, Spawn
+from support import BIN_DIR, ORCHESTRATOR, REPO, compare_logs, processes_mentioning, simulate
+
+SCENARIO = ("--scenario", "wedge-s-curve", "--duration", "2")
+
+
+def assert_same_run(out, reference, logs=("trajectory.csv", "adaptation.csv")):
+    for log in logs:
+        c = compare_logs(out / log, reference / log)
+        assert c.within(), f"{log}: scaled difference {c.max_scaled:.3g} at {c.worst}"
+        assert c.bit_identical(), (
+            f"{log}: within 1e-9 but not bit for bit, first at {c.first_bit_difference}"
+        )
+
+
+def assert_nothing_left(spawn: Spawn):
+    assert processes_mentioning(spawn.sim) == [], "processes of the run still running"
+    assert spawn.domain.shm_leftovers() == [], "iceoryx2 files left in /dev/shm"
+    assert spawn.domain.record_leftovers() == [], "iceoryx2 service or node records left"
+
+
+def run_with_python(domain, tmp_path, robots, flags=SCENARIO, wait="block"):
+    spawn = Spawn(
+        domain, tmp_path / "spawn", *flags, "--wait", wait, externals=tuple(str(r) for r in robots)
+    )
+    agents = {r: spawn.start_python(str(r)) for r in robots}
+    for r, a in agents.items():
+        assert a.wait(spawn.deadline) == 0, (
+            f"robot {r}'s Python agent failed:\n{a.output()}\n{spawn.output()}"
+        )
+    assert spawn.wait(spawn.deadline) == 0, spawn.output()
+    return spawn
+
+
+@pytest.mark.parametrize("wait", ["block", "spin", "auto"])
+def test_robot_2_in_python_gives_the_rust_run(domain, tmp_path, wait):
+    spawn = run_with_python(domain, tmp_path, [2], wait=wait)
+    if wait == "auto":
+        printed = spawn.commands["2"]
+        assert printed[printed.index("--wait") + 1].startswith("spin-nap:"), printed
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    assert_nothing_left(spawn)
+
+
+def test_all_three_robots_in_python_give_the_rust_run(domain, tmp_path):
+    spawn = run_with_python(domain, tmp_path, [0, 1, 2])
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    assert_nothing_left(spawn)
+
+
+def test_a_python_follower_hears_a_lossy_link_as_the_rust_one(domain, tmp_path):
+    flags = (*SCENARIO, "--link-delay", "3", "--link-drop", "0.2", "--seed", "7")
+    spawn = run_with_python(domain, tmp_path, [1, 2], flags=flags)
+    assert_same_run(
+        spawn.out,
+        simulate(tmp_path / "ref", *flags),
+        logs=("trajectory.csv", "adaptation.csv", "link.csv"),
+    )
+    assert_nothing_left(spawn)
+
+
+def test_a_python_controller_that_raises_is_reported_with_robot_and_tick(domain, tmp_path):
+    spawn = Spawn(
+        domain, tmp_path / "spawn", *SCENARIO, "--wait", "block", externals=("2",), tick_timeout=1.0
+    )
+    agent = spawn.start_python(
+        "2", script=REPO / "python/tests/agents/raising.py", env={"FORMATION_RAISE_AT": "57"}
+    )
+    assert agent.wait(spawn.deadline) == 1, agent.output()
+    stderr = "".join(agent.stderr)
+    assert (
+        "robot 2: error: tick 57: the controller (Raising) raised RuntimeError: "
+        "deliberate failure of robot 2" in stderr
+    ), stderr
+    assert "Traceback" in stderr, "the traceback is shown"
+    assert spawn.wait(spawn.deadline) == 1, spawn.output()
+    assert "robot 2 (pid external) sent no command for tick 57" in spawn.output(), spawn.output()
+    assert_nothing_left(spawn)
+
+
+def test_sigterm_ends_a_python_agent_with_0(domain, tmp_path):
+    spawn = Spawn(
+        domain,
+        tmp_path / "spawn",
+        "--scenario",
+        "wedge-s-curve",
+        "--duration",
+        "20",
+        "--realtime",
+        "1",
+        externals=("2",),
+        tick_timeout=1.0,
+    )
+    agent = spawn.start_python("2")
+    time.sleep(1.5)  # into the paced run
+    assert agent.proc.poll() is None, agent.output()
+    agent.signal(signal.SIGTERM)
+    assert agent.wait(spawn.deadline) == 0, agent.output()
+    assert spawn.wait(spawn.deadline) == 1, spawn.output()
+    assert "robot 2 (pid external) sent no command" in spawn.output(), spawn.output()
+    assert_nothing_left(spawn)
+
+
+def test_a_python_agent_ends_with_1_when_the_plant_is_gone(domain, tmp_path):
+    spawn = Spawn(
+        domain,
+        tmp_path / "spawn",
+        "--scenario",
+        "wedge-s-curve",
+        "--duration",
+        "20",
+        "--realtime",
+        "1",
+        externals=("plant", "2"),
+        tick_timeout=1.0,
+    )
+    plant = spawn.start_plant()
+    agent = spawn.start_python("2")
+    time.sleep(1.5)
+    assert agent.proc.poll() is None, agent.output()
+    plant.kill()
+    assert agent.wait(spawn.deadline) == 1, agent.output()
+    assert "robot 2: error: the plant is gone" in "".join(agent.stderr), agent.output()
+    spawn.signal(signal.SIGTERM)
+    spawn.wait(spawn.deadline)
+    assert processes_mentioning(spawn.sim) == []
+
+
+def python_bin_dir(tmp_path):
+    """A `--bin-dir` whose `agent` is the Python paper agent (and `plant` the real one): every
+    agent spawn starts, joiners included, is then Python, under the orchestrator's watch (what
+    a scenario's per-robot agent command will do)."""
+    d = tmp_path / "bin"
+    d.mkdir()
+    (d / "plant").symlink_to(BIN_DIR / "plant")
+    agent = d / "agent"
+    agent.write_text(f'#!/bin/sh\nexec "{sys.executable}" -m formation_agent.paper "$@"\n')
+    agent.chmod(0o755)
+    return d
+
+
+def test_python_agents_join_leave_and_follow_a_new_leader(domain, tmp_path):
+    """Robot 3 joins behind robot 2 (a Python agent started with --leader, --separation,
+    --bearing-deg), then robot 2 leaves with --reassign: robot 3 must switch to robot 0's share
+    one tick ahead (next_leader), or the run would stall on the tick timeout."""
+    spawn = Spawn(
+        domain,
+        tmp_path / "spawn",
+        "--scenario",
+        "wedge-s-curve",
+        "--duration",
+        "8",
+        "--realtime",
+        "2",
+        "--wait",
+        "block",
+        bin_dir=python_bin_dir(tmp_path),
+    )
+    time.sleep(1.0)
+    join = Process(
+        [
+            str(ORCHESTRATOR),
+            "add-follower",
+            "--sim",
+            spawn.sim,
+            "--leader",
+            "2",
+            "--separation",
+            "2",
+            "--bearing",
+            "180",
+        ],
+        domain.cwd,
+    )
+    assert join.wait(spawn.deadline) == 0, join.output() + spawn.output()
+    assert "3" in "".join(join.stdout), join.output()
+    remove = Process(
+        [str(ORCHESTRATOR), "remove", "--sim", spawn.sim, "--robot", "2", "--reassign"], domain.cwd
+    )
+    assert remove.wait(spawn.deadline) == 0, remove.output() + spawn.output()
+    assert spawn.wait(spawn.deadline) == 0, spawn.output()
+    rows = [line.split(",") for line in (spawn.out / "trajectory.csv").read_text().splitlines()[1:]]
+    last = int(rows[-1][0])
+    robots_at_end = sorted(int(r[2]) for r in rows if int(r[0]) == last)
+    assert robots_at_end == [0, 1, 3], f"robots at the last tick {last}: {robots_at_end}"
+    assert_nothing_left(spawn)
