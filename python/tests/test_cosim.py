@@ -13,7 +13,15 @@ import time
 import pytest
 
 from cosim import Process, Spawn
-from support import BIN_DIR, ORCHESTRATOR, REPO, compare_logs, processes_mentioning, simulate
+from support import (
+    BIN_DIR,
+    ORCHESTRATOR,
+    REPO,
+    SCENARIOS,
+    compare_logs,
+    processes_mentioning,
+    simulate,
+)
 
 SCENARIO = ("--scenario", "wedge-s-curve", "--duration", "2")
 
@@ -58,6 +66,13 @@ def test_robot_2_in_python_gives_the_rust_run(domain, tmp_path, wait):
 
 def test_all_three_robots_in_python_give_the_rust_run(domain, tmp_path):
     spawn = run_with_python(domain, tmp_path, [0, 1, 2])
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    assert_nothing_left(spawn)
+
+
+def test_the_python_scenario_is_the_paper_wedge_with_robot_2_in_python(domain, tmp_path):
+    flags = ("--scenario", str(SCENARIOS / "wedge-s-curve-python.toml"), "--duration", "2")
+    spawn = run_with_python(domain, tmp_path, [2], flags=flags)
     assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
     assert_nothing_left(spawn)
 
