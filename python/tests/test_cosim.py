@@ -155,15 +155,27 @@ def test_a_python_agent_ends_with_1_when_the_plant_is_gone(domain, tmp_path):
     assert processes_mentioning(spawn.sim) == []
 
 
-def python_bin_dir(tmp_path):
-    """A `--bin-dir` whose `agent` is the Python paper agent (and `plant` the real one): every
-    agent spawn starts, joiners included, is then Python, under the orchestrator's watch (what
-    a scenario's per-robot agent command will do)."""
+def python_bin_dir(tmp_path, only_robot=None, script=None):
+    """A `--bin-dir` whose `agent` is the Python paper agent (or `script`), for every robot or
+    only for `only_robot` (the others get the Rust agent), and whose `plant` is the real one:
+    spawn then starts Python agents, joiners included, under its watch, as a scenario's
+    per-robot agent command will."""
     d = tmp_path / "bin"
     d.mkdir()
     (d / "plant").symlink_to(BIN_DIR / "plant")
     agent = d / "agent"
-    agent.write_text(f'#!/bin/sh\nexec "{sys.executable}" -m formation_agent.paper "$@"\n')
+    python = (
+        f'"{sys.executable}" "{script}"'
+        if script
+        else f'"{sys.executable}" -m formation_agent.paper'
+    )
+    if only_robot is None:
+        agent.write_text(f'#!/bin/sh\nexec {python} "$@"\n')
+    else:
+        agent.write_text(
+            f'#!/bin/sh\ncase " $* " in *" --robot {only_robot} "*) exec {python} "$@";; esac\n'
+            f'exec "{BIN_DIR / "agent"}" "$@"\n'
+        )
     agent.chmod(0o755)
     return d
 
@@ -212,4 +224,26 @@ def test_python_agents_join_leave_and_follow_a_new_leader(domain, tmp_path):
     last = int(rows[-1][0])
     robots_at_end = sorted(int(r[2]) for r in rows if int(r[0]) == last)
     assert robots_at_end == [0, 1, 3], f"robots at the last tick {last}: {robots_at_end}"
+    assert_nothing_left(spawn)
+
+
+def test_a_python_controller_that_raises_under_the_orchestrators_watch_is_reported(
+    domain, tmp_path
+):
+    """What the scenario's `agent` command will give: spawn starts the Python agent itself, sees
+    it exit 1 and names robot and tick."""
+    spawn = Spawn(
+        domain,
+        tmp_path / "spawn",
+        *SCENARIO,
+        "--wait",
+        "block",
+        bin_dir=python_bin_dir(
+            tmp_path, only_robot=2, script=REPO / "python/tests/agents/raising.py"
+        ),
+    )
+    assert spawn.wait(spawn.deadline) == 1, spawn.output()
+    out = spawn.output()
+    assert "robot 2 (pid" in out and "at tick 57" in out, out
+    assert "robot 2: error: tick 57: the controller (Raising) raised RuntimeError" in out, out
     assert_nothing_left(spawn)
