@@ -1,6 +1,9 @@
 """The agent command line and its bad inputs: each refused with exit code 2 and a message that
 names the robot and the problem, before anything touches the bus."""
 
+import subprocess
+import sys
+
 import pytest
 
 from formation_agent import bus, main
@@ -102,3 +105,31 @@ def test_the_link_hash_is_splitmix64():
     lossy = LinkSettings(drop_probability=0.3, seed=42)
     rate = sum(lossy.lost(0, 1, k) for k in range(20000)) / 20000
     assert abs(rate - 0.3) < 0.02
+
+
+def test_an_agent_without_its_orchestrator_exits_1_naming_the_service(domain):
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "formation_agent.paper",
+            "--sim",
+            "nobody-runs-this",
+            "--scenario",
+            WEDGE,
+            "--robot",
+            "0",
+            "--wait",
+            "block",
+        ],
+        cwd=domain.cwd,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert run.returncode == bus.AgentExit.FAILED, run.stderr
+    assert (
+        "robot 0: error: service `formation/nobody-runs-this/measurements` does not exist: "
+        "is an orchestrator running this simulation (`--sim`)?"
+    ) in run.stderr
+    assert domain.shm_leftovers() == [] and domain.record_leftovers() == []

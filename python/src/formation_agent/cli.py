@@ -164,4 +164,7 @@ def main(
     except AgentFailed as e:
         print(f"{who}: error: {e}", file=sys.stderr)
         return int(bus.AgentExit.FAILED)
+    except Exception as e:  # an iceoryx2 call that failed mid-run
+        print(f"{who}: error: on the bus: {type(e).__name__}: {e}", file=sys.stderr)
+        return int(bus.AgentExit.FAILED)
     return int(bus.AgentExit.OK)
