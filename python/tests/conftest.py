@@ -11,4 +11,8 @@ def domain():
     try:
         yield d
     finally:
+        # A test that failed half-way may leave its processes running: end them first.
+        from cosim import stop_all
+
+        stop_all()
         d.remove()

@@ -14,13 +14,22 @@ from typing import Optional
 
 import pytest
 
-from support import ORCHESTRATOR, Domain, need_binaries, printed_command, python_agent
+from support import (
+    ORCHESTRATOR,
+    Domain,
+    need_binaries,
+    printed_command,
+    processes_mentioning,
+    python_agent,
+)
 
 RUN_BUDGET = 120.0
 """Seconds a short run may take on a loaded 2-core machine before a test gives up; a stalled run
 ends sooner, by the plant's tick timeout."""
 
 _runs = itertools.count()
+_started: list["Process"] = []
+"""Every process a test started; `stop_all` ends those still running after the test."""
 
 
 def deadline_for(tick_timeout: float) -> float:
@@ -43,6 +52,7 @@ class Process:
             start_new_session=True,
         )
         self.pid = self.proc.pid
+        _started.append(self)
         self.stdout: list[str] = []
         self.stderr: list[str] = []
         self.lines: "queue.Queue[Optional[str]]" = queue.Queue()
@@ -90,9 +100,42 @@ class Process:
                 pass
             self.proc.wait()
 
+    def stop(self, grace: float = 5.0) -> None:
+        """SIGTERM (an orchestrator then stops its run), SIGKILL of the group after `grace`."""
+        if self.proc.poll() is None:
+            self.signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                self.kill()
+
     def output(self) -> str:
         out, err = "".join(self.stdout), "".join(self.stderr)
         return f"$ {' '.join(self.args)}\n--- stdout\n{out}--- stderr\n{err}"
+
+
+def stop_all() -> list[str]:
+    """Ends every process the test started that still runs, newest first, then whatever still
+    names a simulation of the test (an orchestrator's children live in groups of their own);
+    returns what had to be ended."""
+    ended = []
+    sims = []
+    while _started:
+        p = _started.pop()
+        if isinstance(p, Spawn):
+            sims.append(p.sim)
+        if p.proc.poll() is None:
+            ended.append(" ".join(p.args))
+            p.stop()
+    for sim in sims:
+        for line in processes_mentioning(f"--sim {sim} "):
+            pid = int(line.split(":", 1)[0])
+            ended.append(line)
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+    return ended
 
 
 class Spawn(Process):
@@ -109,6 +152,7 @@ class Spawn(Process):
     ) -> None:
         need_binaries()
         self.sim = f"pyt{os.getpid()}-{next(_runs)}"
+        self.domain = domain
         self.out = out
         self.tick_timeout = tick_timeout
         self.deadline = deadline_for(tick_timeout)
@@ -128,7 +172,6 @@ class Spawn(Process):
         for e in externals:
             args += ["--external", e]
         super().__init__(args, domain.cwd)
-        self.domain = domain
         self.commands = self._read_commands(len(externals)) if externals else {}
 
     def _read_commands(self, n: int) -> dict[str, list[str]]:
