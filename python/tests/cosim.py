@@ -149,6 +149,7 @@ class Spawn(Process):
         externals: tuple[str, ...] = (),
         tick_timeout: float = 2.0,
         bin_dir: Optional[Path] = None,
+        env: Optional[dict[str, str]] = None,
     ) -> None:
         need_binaries()
         self.sim = f"pyt{os.getpid()}-{next(_runs)}"
@@ -171,7 +172,7 @@ class Spawn(Process):
             args += ["--bin-dir", str(bin_dir)]
         for e in externals:
             args += ["--external", e]
-        super().__init__(args, domain.cwd)
+        super().__init__(args, domain.cwd, env)
         self.commands = self._read_commands(len(externals)) if externals else {}
 
     def _read_commands(self, n: int) -> dict[str, list[str]]:
@@ -208,8 +209,10 @@ class Spawn(Process):
         script: Optional[Path] = None,
         env: Optional[dict[str, str]] = None,
     ) -> Process:
-        """Starts robot `robot`'s agent in Python with the printed arguments."""
-        args = self.commands[robot][1:]
+        """Starts robot `robot`'s agent in Python with the printed arguments (the standard
+        agent arguments, from `--sim` on, whatever program the printed line names)."""
+        printed = self.commands[robot]
+        args = printed[printed.index("--sim") :]
         cmd = (
             [python_agent(args, module)[0], str(script), *args]
             if script

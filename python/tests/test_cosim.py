@@ -247,3 +247,71 @@ def test_a_python_controller_that_raises_under_the_orchestrators_watch_is_report
     assert "robot 2 (pid" in out and "at tick 57" in out, out
     assert "robot 2: error: tick 57: the controller (Raising) raised RuntimeError" in out, out
     assert_nothing_left(spawn)
+
+
+def venv_path() -> dict[str, str]:
+    """The environment with this interpreter's bin/ first on PATH, as an activated virtual
+    environment has it: `python3` in an agent command is then this one, with the package."""
+    import os
+
+    bindir = os.path.dirname(sys.executable)
+    return {**os.environ, "PATH": bindir + os.pathsep + os.environ.get("PATH", "")}
+
+
+def test_the_python_scenario_runs_its_agent_command_and_gives_the_rust_run(domain, tmp_path):
+    """spawn starts robot 2's `agent = { command = [...] }` itself (through PATH) and the run is
+    the all-Rust wedge-s-curve, bit for bit."""
+    flags = ("--scenario", str(SCENARIOS / "wedge-s-curve-python.toml"), "--duration", "2")
+    spawn = Spawn(domain, tmp_path / "spawn", *flags, "--wait", "block", env=venv_path())
+    assert spawn.wait(spawn.deadline) == 0, spawn.output()
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    assert_nothing_left(spawn)
+
+
+def test_a_python_follower_joins_with_add_follower_command_and_converges(domain, tmp_path):
+    """A Python follower added at run time with `add-follower --command` takes its place like a
+    Rust one: its separation error falls below 1 cm within 3 s of its join."""
+    spawn = Spawn(
+        domain,
+        tmp_path / "spawn",
+        "--scenario",
+        "wedge-s-curve",
+        "--duration",
+        "8",
+        "--realtime",
+        "2",
+        "--wait",
+        "block",
+        env=venv_path(),
+    )
+    join = Process(
+        [
+            str(ORCHESTRATOR),
+            "add-follower",
+            "--sim",
+            spawn.sim,
+            "--leader",
+            "2",
+            "--bearing",
+            "-120",
+            "--command",
+            f"{sys.executable} -m formation_agent.paper",
+        ],
+        domain.cwd,
+    )
+    # A request sent before the simulation's services exist is refused: try again.
+    for _ in range(100):
+        code = join.wait(spawn.deadline)
+        if code == 0 or "is running (start one" not in join.output():
+            break
+        time.sleep(0.05)
+        join = Process(join.args, domain.cwd)
+    assert code == 0, join.output() + spawn.output()
+    assert spawn.wait(spawn.deadline) == 0, spawn.output()
+    rows = [line.split(",") for line in (spawn.out / "trajectory.csv").read_text().splitlines()[1:]]
+    joiner = [r for r in rows if r[2] == "3"]
+    assert joiner, "robot 3 is logged"
+    t0 = float(joiner[0][1])
+    settled = next((float(r[1]) for r in joiner if abs(float(r[10])) < 0.01), None)
+    assert settled is not None and settled - t0 < 3.0, f"joined at {t0} s, settled at {settled}"
+    assert_nothing_left(spawn)

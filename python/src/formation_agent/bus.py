@@ -1,4 +1,4 @@
-"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v3, as
+"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v4, as
 ctypes structures for agents written in Python. docs/protocol.md says how they are used.
 
 Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
@@ -15,7 +15,7 @@ import enum
 
 # ---- Constants ----
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 """Version of the message layouts; bump it with any change to `messages`."""
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
@@ -37,9 +37,17 @@ NO_TICK = 18446744073709551615
 """"No tick" in a tick field."""
 FRAME_STOP = 1
 """Flag of `MeasurementFrame::flags`: the run is over; agents exit."""
+HAS_E = 1
+"""Flag of `Command::diagnostics`: `e` holds the law's errors."""
+HAS_VC = 2
+"""Flag of `Command::diagnostics`: `vc` holds the velocity command."""
+HAS_ADAPTATION = 4
+"""Flag of `Command::diagnostics`: `w1_norm`, `w2_norm`, `rho_hat` hold adaptive estimates."""
 REPLY_TEXT = 240
 """Longest `Reply` message, in bytes."""
-SCHEMA_VALUE = "3"
+REQUEST_COMMAND = 1024
+"""Longest agent command of a `Request`, in bytes."""
+SCHEMA_VALUE = "4"
 """The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal."""
 
 # ---- Codes ----
@@ -366,7 +374,7 @@ class Share(ctypes.Structure):
 
 class Command(ctypes.Structure):
     """An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2
-    type name `formation::Command`, 112 bytes, alignment 8.
+    type name `formation::Command`, 120 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -398,6 +406,11 @@ class Command(ctypes.Structure):
         # `tick` over a delayed or lossy link); `NO_TICK` when it has heard none yet, or for a robot
         # without a leader.
         ("heard_tick", ctypes.c_uint64),
+        # Which diagnostics the law reports: `HAS_E`, `HAS_VC`, `HAS_ADAPTATION` or'd; the fields of
+        # the others are 0 and logged as empty cells.
+        ("diagnostics", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -467,7 +480,7 @@ class PlantEvent(ctypes.Structure):
 
 class Request(ctypes.Structure):
     """A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
-    iceoryx2 type name `formation::Request`, 72 bytes, alignment 8.
+    iceoryx2 type name `formation::Request`, 1096 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -489,8 +502,11 @@ class Request(ctypes.Structure):
         ("pose", ctypes.c_double * 3),
         # REMOVE: 1 to hand the robot's followers to its leader.
         ("reassign", ctypes.c_uint32),
-        # Explicit padding, 0.
-        ("_pad", ctypes.c_uint32),
+        # ADD_FOLLOWER: length of `command`, 0 for the built-in agent.
+        ("command_len", ctypes.c_uint32),
+        # ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
+        # NUL byte, UTF-8.
+        ("command", ctypes.c_uint8 * REQUEST_COMMAND),
     ]
 
     @staticmethod
@@ -587,7 +603,7 @@ LAYOUT = {
         ("w_radps", 24, 8),
         ("theta_rad", 32, 8),
     )),
-    "Command": ("formation::Command", 112, 8, (
+    "Command": ("formation::Command", 120, 8, (
         ("tick", 0, 8),
         ("robot", 8, 4),
         ("kind", 12, 4),
@@ -601,6 +617,8 @@ LAYOUT = {
         ("w2_norm", 88, 8),
         ("rho_hat", 96, 8),
         ("heard_tick", 104, 8),
+        ("diagnostics", 112, 4),
+        ("_pad", 116, 4),
     )),
     "PlantControl": ("formation::PlantControl", 104, 8, (
         ("kind", 0, 4),
@@ -622,7 +640,7 @@ LAYOUT = {
         ("leader", 16, 4),
         ("_pad", 20, 4),
     )),
-    "Request": ("formation::Request", 72, 8, (
+    "Request": ("formation::Request", 1096, 8, (
         ("nonce", 0, 8),
         ("kind", 8, 4),
         ("robot", 12, 4),
@@ -632,7 +650,8 @@ LAYOUT = {
         ("bearing_deg", 32, 8),
         ("pose", 40, 24),
         ("reassign", 64, 4),
-        ("_pad", 68, 4),
+        ("command_len", 68, 4),
+        ("command", 72, 1024),
     )),
     "Reply": ("formation::Reply", 272, 8, (
         ("nonce", 0, 8),

@@ -63,21 +63,22 @@ class Observation:
 @dataclass(frozen=True)
 class Output:
     """A controller's answer at tick `k`: `u_k = [u_r; u_l]` in V and diagnostics for the logs
-    (`e` goes to trajectory.csv; `w1_norm`, `w2_norm`, `rho_hat` to adaptation.csv)."""
+    (`e` goes to trajectory.csv; `w1_norm`, `w2_norm`, `rho_hat` to adaptation.csv). A
+    diagnostic left `None` is not produced by the law: its cells stay empty in the logs."""
 
     u_r: float
     """Right motor voltage, in V."""
     u_l: float
     """Left motor voltage, in V."""
-    e: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    e: Optional[tuple[float, float, float]] = None
     """The law's errors `e1, e2, e3` (m, m, rad)."""
-    vc: tuple[float, float] = (0.0, 0.0)
+    vc: Optional[tuple[float, float]] = None
     """The velocity command `V_c = [v_c; w_c]`, in m/s and rad/s."""
-    w1_norm: float = 0.0
-    """`|W1_hat|_2` after this tick."""
-    w2_norm: float = 0.0
+    w1_norm: Optional[float] = None
+    """`|W1_hat|_2` after this tick (an adaptive law reports all three estimates or none)."""
+    w2_norm: Optional[float] = None
     """`|W2_hat|_2` after this tick."""
-    rho_hat: float = 0.0
+    rho_hat: Optional[float] = None
     """`rho_hat` after this tick."""
 
 

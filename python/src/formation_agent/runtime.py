@@ -419,6 +419,7 @@ def run(
                     f"tick {k}: the controller ({type(controller).__name__}) raised "
                     f"{type(e).__name__}: {e}"
                 ) from None
+            adaptive = None not in (out.w1_norm, out.w2_norm, out.rho_hat)
             ports.send_command(
                 bus.Command(
                     tick=k,
@@ -428,12 +429,15 @@ def run(
                     schema=bus.SCHEMA_VERSION,
                     u_r_v=out.u_r,
                     u_l_v=out.u_l,
-                    e=(ctypes.c_double * 3)(*out.e),
-                    vc=(ctypes.c_double * 2)(*out.vc),
-                    w1_norm=out.w1_norm,
-                    w2_norm=out.w2_norm,
-                    rho_hat=out.rho_hat,
+                    e=(ctypes.c_double * 3)(*(out.e or (0.0, 0.0, 0.0))),
+                    vc=(ctypes.c_double * 2)(*(out.vc or (0.0, 0.0))),
+                    w1_norm=out.w1_norm if adaptive else 0.0,
+                    w2_norm=out.w2_norm if adaptive else 0.0,
+                    rho_hat=out.rho_hat if adaptive else 0.0,
                     heard_tick=heard_tick,
+                    diagnostics=(bus.HAS_E if out.e is not None else 0)
+                    | (bus.HAS_VC if out.vc is not None else 0)
+                    | (bus.HAS_ADAPTATION if adaptive else 0),
                 )
             )
     except Stopped:
