@@ -41,9 +41,15 @@ pub struct BenchArgs {
     /// Wait policies to measure (in-process has none).
     #[arg(long, value_name = "block,spin,auto", value_delimiter = ',', default_values = ["block", "spin", "auto"])]
     pub wait: Vec<String>,
-    /// Transports to measure (`bare`: the iceoryx2 lockstep without maths or logging).
-    #[arg(long, value_name = "iceoryx2,bare,uds,in-process", value_delimiter = ',', default_values = TRANSPORTS)]
+    /// Transports to measure (`bare`: the iceoryx2 lockstep without maths or logging;
+    /// `python-1`, `python-all`: the iceoryx2 lockstep with the last robot, or every robot, run
+    /// by the Python paper agent of `python/`, which --python must have installed).
+    #[arg(long, value_name = "iceoryx2,bare,uds,in-process,python-1,python-all", value_delimiter = ',', default_values = TRANSPORTS)]
     pub transport: Vec<String>,
+    /// The Python interpreter of the python-1 and python-all rows (one with `pip install
+    /// ./python` done), looked up in PATH.
+    #[arg(long, value_name = "PYTHON", default_value = "python3")]
+    pub python: String,
     /// Runs per configuration; every figure reported is the median over them.
     #[arg(long, value_name = "R", default_value_t = 3)]
     pub repeat: u32,
@@ -55,8 +61,27 @@ pub struct BenchArgs {
     pub keep: Option<PathBuf>,
 }
 
-/// Every transport `bench` knows, in the default order.
+/// The transports `bench` measures by default, in order.
 pub const TRANSPORTS: [&str; 4] = ["iceoryx2", "bare", "uds", "in-process"];
+
+/// The transports with Python agents (opt-in: they need the `python/` package installed).
+pub const PYTHON_TRANSPORTS: [&str; 2] = ["python-1", "python-all"];
+
+/// `scenario` with the last robot (`python-1`) or every robot (`python-all`) run by the Python
+/// paper agent of `python`.
+fn with_python_agents(scenario: &Scenario, transport: &str, python: &str) -> Scenario {
+    let mut s = scenario.clone();
+    let last = s.robots.iter().map(|r| r.id).max();
+    for r in &mut s.robots {
+        if transport == "python-all" || Some(r.id) == last {
+            r.agent = Some(scenario::AgentCommand {
+                command: vec![python.into(), "-m".into(), "formation_agent.paper".into()],
+                env: Default::default(),
+            });
+        }
+    }
+    s
+}
 
 /// One configuration's figures (medians over the repeats).
 #[derive(Debug, Clone, Serialize)]
@@ -167,10 +192,11 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
         return Err(anyhow!("--ticks and --repeat must be at least 1"));
     }
     for t in &args.transport {
-        if !TRANSPORTS.contains(&t.as_str()) {
+        if !TRANSPORTS.contains(&t.as_str()) && !PYTHON_TRANSPORTS.contains(&t.as_str()) {
             return Err(anyhow!(
-                "unknown transport `{t}` (known: {})",
-                TRANSPORTS.join(", ")
+                "unknown transport `{t}` (known: {}, {})",
+                TRANSPORTS.join(", "),
+                PYTHON_TRANSPORTS.join(", ")
             ));
         }
     }
@@ -228,6 +254,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                         ("in-process", _) => in_process(&scenario, args.warmup, &dir)?,
                         ("iceoryx2", Some(_)) => iceoryx2(
                             &scenario,
+                            policy.expect("a transport with a wait"),
+                            args.warmup,
+                            &dir,
+                        )?,
+                        (t @ ("python-1" | "python-all"), Some(_)) => iceoryx2(
+                            &with_python_agents(&scenario, t, &args.python),
                             policy.expect("a transport with a wait"),
                             args.warmup,
                             &dir,
