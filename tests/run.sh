@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# README's test command: every test of the project, on a fresh machine, in one command.
+#   1. the Rust workspace (`cargo test --workspace --release`, which builds every binary the
+#      integration tests drive, and the example agent outside the workspace);
+#   2. the Python agents (`python/run-tests.sh`: a venv from PyPI under target/python-venv, the
+#      package of python/, pytest), against the release binaries just built.
+# Output goes to the terminal; a copy of each part's log is in target/test-logs/.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mkdir -p target/test-logs
+cargo test --workspace --release 2>&1 | tee target/test-logs/cargo.log
+# The integration tests build agents/examples/slot-tracker on first use; build it here too so a
+# later `cargo test` run alone finds it.
+CARGO_TARGET_DIR="$PWD/target" cargo build --release --quiet \
+  --manifest-path agents/examples/slot-tracker/Cargo.toml
+python/run-tests.sh "$PWD/target/python-venv" 2>&1 | tee target/test-logs/python.log
