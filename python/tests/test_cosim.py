@@ -315,3 +315,46 @@ def test_a_python_follower_joins_with_add_follower_command_and_converges(domain,
     settled = next((float(r[1]) for r in joiner if abs(float(r[10])) < 0.01), None)
     assert settled is not None and settled - t0 < 3.0, f"joined at {t0} s, settled at {settled}"
     assert_nothing_left(spawn)
+
+
+@pytest.mark.parametrize(
+    "how, said",
+    [
+        ("raise", "exited with code 1 at tick 57"),
+        ("exit", "exited with code 3 at tick 57"),
+        ("hang", "sent no command for tick 57 within 1 s"),
+    ],
+)
+def test_a_python_agent_that_raises_exits_or_hangs_is_reported_like_a_rust_one(
+    domain, tmp_path, how, said
+):
+    """Robot 2 named by the scenario's `agent` command, under spawn's watch: the run exits 1
+    naming robot, pid and tick, and nothing is left running or on the bus."""
+    scenario = (SCENARIOS / "wedge-s-curve.toml").read_text()
+    robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }"
+    assert robot2 in scenario
+    script = REPO / "python/tests/agents/failing.py"
+    scenario = scenario.replace(
+        robot2,
+        f'{robot2}\nagent = {{ command = ["{sys.executable}", "{script}"], '
+        f'env = {{ FORMATION_FAIL = "{how}" }} }}',
+    )
+    path = tmp_path / "failing.toml"
+    path.write_text(scenario)
+    spawn = Spawn(
+        domain,
+        tmp_path / "spawn",
+        "--scenario",
+        str(path),
+        "--duration",
+        "2",
+        "--wait",
+        "block",
+        tick_timeout=1.0,
+    )
+    assert spawn.wait(spawn.deadline) == 1, spawn.output()
+    out = spawn.output()
+    assert "robot 2 (pid " in out and said in out, out
+    if how == "raise":
+        assert "robot 2: error: tick 57: the controller (Failing) raised RuntimeError" in out, out
+    assert_nothing_left(spawn)
