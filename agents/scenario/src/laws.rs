@@ -18,13 +18,17 @@ use agents::leader::{LeaderGains, LeaderLaw};
 use agents::rbf::RbfLayer;
 use agents::Controller;
 
+/// How a law builds its controller for a robot from its parameter table; the error names the
+/// problem with the parameters.
+pub type BuildLaw = fn(&Scenario, &RobotSpec, &toml::Table) -> Result<Box<dyn Controller>, String>;
+
 /// A built-in law.
 pub struct Law {
     /// Its name in scenarios.
     pub name: &'static str,
     /// What it is, for humans.
     pub summary: &'static str,
-    build: fn(&Scenario, &RobotSpec, &toml::Table) -> Result<Box<dyn Controller>, String>,
+    build: BuildLaw,
 }
 
 /// The built-in laws.

@@ -102,8 +102,8 @@ impl Controller for SlotTracker {
         let (theta_i, theta_j) = (leader.theta, own.theta);
         let error = self.separation * unit(theta_i + self.bearing)
             - leader.sensed.separation * unit(theta_i + leader.sensed.bearing);
-        let slot_velocity = leader.v * unit(theta_i)
-            + self.separation * leader.w * perp(theta_i + self.bearing);
+        let slot_velocity =
+            leader.v * unit(theta_i) + self.separation * leader.w * perp(theta_i + self.bearing);
         let wanted = slot_velocity + self.k * error;
         let vc = Vector2::new(
             unit(theta_j).dot(&wanted),
