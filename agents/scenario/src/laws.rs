@@ -124,6 +124,22 @@ fn paper_no_nn(
     paper_law(s, r, p)
 }
 
+/// The role's gains `$gains` (a `LeaderGains` or a `FollowerGains`, which have the same six
+/// fields) with the robot's overrides `$p` applied.
+macro_rules! overridden {
+    ($ty:ident, $gains:expr, $p:expr) => {{
+        let (g, p) = ($gains, &$p);
+        $ty {
+            k1: p.k1.unwrap_or(g.k1),
+            k2: p.k2.unwrap_or(g.k2),
+            k3: p.k3.unwrap_or(g.k3),
+            eta1: p.eta1.unwrap_or(g.eta1),
+            eta2: p.eta2.unwrap_or(g.eta2),
+            eta3: p.eta3.unwrap_or(g.eta3),
+        }
+    }};
+}
+
 fn paper_law(
     scenario: &Scenario,
     robot: &RobotSpec,
@@ -160,15 +176,7 @@ fn paper_law(
     // The leader or the follower law by role.
     Ok(match robot.slot() {
         None => {
-            let g = scenario.leader_gains;
-            let g = LeaderGains {
-                k1: p.k1.unwrap_or(g.k1),
-                k2: p.k2.unwrap_or(g.k2),
-                k3: p.k3.unwrap_or(g.k3),
-                eta1: p.eta1.unwrap_or(g.eta1),
-                eta2: p.eta2.unwrap_or(g.eta2),
-                eta3: p.eta3.unwrap_or(g.eta3),
-            };
+            let g = overridden!(LeaderGains, scenario.leader_gains, p);
             Box::new(LeaderLaw::new(
                 g,
                 scenario.reference.clone(),
@@ -177,15 +185,7 @@ fn paper_law(
             ))
         }
         Some(slot) => {
-            let g = scenario.follower_gains;
-            let g = FollowerGains {
-                k1: p.k1.unwrap_or(g.k1),
-                k2: p.k2.unwrap_or(g.k2),
-                k3: p.k3.unwrap_or(g.k3),
-                eta1: p.eta1.unwrap_or(g.eta1),
-                eta2: p.eta2.unwrap_or(g.eta2),
-                eta3: p.eta3.unwrap_or(g.eta3),
-            };
+            let g = overridden!(FollowerGains, scenario.follower_gains, p);
             Box::new(FollowerLaw::new(
                 g,
                 slot.separation,
@@ -254,5 +254,70 @@ mod tests {
                 "a state of the wrong size is refused"
             );
         }
+    }
+
+    fn with_controller(robot: &RobotSpec, spec: &str) -> RobotSpec {
+        let spec: ControllerSpec = toml::from_str::<toml::Table>(&format!("c = {spec}")).unwrap()
+            ["c"]
+            .clone()
+            .try_into()
+            .unwrap();
+        RobotSpec {
+            controller: Some(spec),
+            ..robot.clone()
+        }
+    }
+
+    fn voltages(scenario: &Scenario, robot: &RobotSpec) -> Vec<[u64; 2]> {
+        let mut c = build_controller(scenario, robot);
+        let follower = robot.leader.is_some();
+        (0..30)
+            .map(|k| {
+                let u = c.step(&obs(k, follower)).unwrap().u;
+                [u[0].to_bits(), u[1].to_bits()]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn paper_no_nn_is_the_paper_law_with_the_network_off_and_gains_override_the_role() {
+        let scenario = Scenario::load("wedge-s-curve").unwrap();
+        for robot in &scenario.robots {
+            let no_nn = voltages(&scenario, &with_controller(robot, "\"paper-no-nn\""));
+            let off = r#"{ law = "paper", neural_network = false }"#;
+            assert_eq!(no_nn, voltages(&scenario, &with_controller(robot, off)));
+            assert_ne!(no_nn, voltages(&scenario, robot));
+            let same = r#"{ law = "paper", k1 = 5.0, k2 = 5.0, k3 = 15.0 }"#;
+            let other = r#"{ law = "paper", k1 = 6.0 }"#;
+            if robot.leader.is_some() {
+                // The follower gains are k1 = k2 = 5, k3 = 15: overriding them by themselves
+                // changes nothing.
+                assert_eq!(
+                    voltages(&scenario, robot),
+                    voltages(&scenario, &with_controller(robot, same))
+                );
+            }
+            assert_ne!(
+                voltages(&scenario, robot),
+                voltages(&scenario, &with_controller(robot, other))
+            );
+        }
+    }
+
+    #[test]
+    fn a_law_refuses_parameters_it_does_not_know_naming_the_key() {
+        let scenario = Scenario::load("wedge-s-curve").unwrap();
+        let robot = with_controller(&scenario.robots[1], r#"{ law = "paper", gain = 1.0 }"#);
+        let err = try_build_controller(&scenario, &robot).err().unwrap();
+        assert!(
+            err.starts_with("controller `paper`: unknown field `gain`"),
+            "{err}"
+        );
+        let robot = with_controller(
+            &scenario.robots[1],
+            r#"{ law = "paper-no-nn", neural_network = true }"#,
+        );
+        let err = try_build_controller(&scenario, &robot).err().unwrap();
+        assert!(err.contains("contradicts"), "{err}");
     }
 }
