@@ -14,6 +14,7 @@ pub mod layout;
 pub mod messages;
 pub mod names;
 pub mod services;
+pub mod time;
 pub mod wait;
 
 pub use codes::{

@@ -10,30 +10,6 @@ use scenario::Scenario;
 
 use crate::setup::BadInput;
 
-/// The longest timeout or wait a flag may ask for: a day.
-pub const MAX_SECONDS: f64 = 86_400.0;
-
-/// Seconds, from a flag or a file, as a [`Duration`]: a number in `(0, MAX_SECONDS]`. The one
-/// conversion of seconds to `Duration`, so that no NaN, negative or huge value reaches a sleep
-/// or a deadline.
-pub fn seconds(value: f64) -> Result<Duration, String> {
-    if value > 0.0 && value <= MAX_SECONDS {
-        Ok(Duration::from_secs_f64(value))
-    } else {
-        Err(format!(
-            "{value} is not a number of seconds in (0, {MAX_SECONDS}]"
-        ))
-    }
-}
-
-/// A clap parser of [`seconds`].
-pub fn parse_seconds(s: &str) -> Result<Duration, String> {
-    let v: f64 = s
-        .parse()
-        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
-    seconds(v).map_err(|_| format!("`{s}` is not a number of seconds in (0, {MAX_SECONDS}]"))
-}
-
 /// One run: the resolved scenario and where its outputs go.
 #[derive(Clone, Debug)]
 pub struct RunConfig {
@@ -149,7 +125,7 @@ impl SpawnConfig {
     pub fn plant_startup_timeout(&self) -> Option<Duration> {
         match (self.startup_timeout, self.externals.any()) {
             (Some(s), _) => Some(s),
-            (None, true) => Some(Duration::from_secs_f64(MAX_SECONDS)),
+            (None, true) => Some(Duration::from_secs_f64(bus_types::time::MAX_SECONDS)),
             (None, false) => None,
         }
     }
@@ -163,21 +139,4 @@ pub fn own_bin_dir() -> anyhow::Result<PathBuf> {
         .parent()
         .expect("an executable lives in a directory")
         .to_path_buf())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn seconds_are_positive_finite_and_at_most_a_day() {
-        assert_eq!(seconds(0.5), Ok(Duration::from_millis(500)));
-        assert_eq!(seconds(MAX_SECONDS), Ok(Duration::from_secs(86_400)));
-        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e30, MAX_SECONDS + 1.0] {
-            assert!(seconds(bad).is_err(), "{bad}");
-        }
-        assert!(parse_seconds("inf").is_err());
-        assert!(parse_seconds("x").is_err());
-        assert_eq!(parse_seconds("2"), Ok(Duration::from_secs(2)));
-    }
 }

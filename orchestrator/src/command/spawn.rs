@@ -10,12 +10,13 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use bus_types::codes::OrchestratorExit;
+use bus_types::time::parse_seconds;
 use bus_types::wait::{Placement, WaitPolicy};
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
 use crate::children::{current_cpu, ChildProcess, Role};
 use crate::launcher::{ensure_binaries, shell_line, Launcher};
-use crate::run_config::{own_bin_dir, parse_seconds, Externals, RunConfig, SpawnConfig};
+use crate::run_config::{own_bin_dir, Externals, RunConfig, SpawnConfig};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
 use crate::simbus::{SimBus, SimBusError};
 use crate::summary::SummaryBuilder;
@@ -39,11 +40,12 @@ pub struct SpawnArgs {
     /// with --realtime).
     #[arg(long, value_name = "block|spin|auto", default_value = "auto")]
     pub wait: WaitPolicy,
-    /// Seconds a robot may take to answer one tick before the run is stopped.
+    /// Seconds a robot may take to answer one tick before the run is stopped (0.001 to 86400).
     #[arg(long, value_name = "SECS", default_value = "2", value_parser = parse_seconds)]
     pub tick_timeout: Duration,
     /// Seconds every robot's agent may take to come up (its hello) before tick 0; a hang before
-    /// the first tick is named after this [default: 30, or a day with --external].
+    /// the first tick is named after this (0.001 to 86400) [default: 30, or a day with
+    /// --external].
     #[arg(long, value_name = "SECS", value_parser = parse_seconds)]
     pub startup_timeout: Option<Duration>,
     /// Do not start this process (`plant` or a robot id): print its command line and wait for

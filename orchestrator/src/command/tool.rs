@@ -35,7 +35,7 @@ pub struct AddFollowerArgs {
     #[arg(long, value_name = "X,Y,THETA", value_parser = parse_pose, allow_hyphen_values = true)]
     pub pose: Option<[f64; 3]>,
     /// Seconds to wait for the robot to be in.
-    #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
+    #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
 }
 
@@ -53,7 +53,7 @@ pub struct RemoveArgs {
     #[arg(long)]
     pub reassign: bool,
     /// Seconds to wait for the robot to be out.
-    #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
+    #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
 }
 

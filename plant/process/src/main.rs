@@ -13,6 +13,7 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context as _;
+use bus_types::time::parse_seconds;
 use bus_types::{ServiceNames, WaitMode};
 use clap::Parser;
 use plant::PlantConfig;
@@ -47,12 +48,12 @@ struct Args {
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
     wait: WaitMode,
-    /// Seconds a robot may take to answer one tick before the run is stopped.
-    #[arg(long, value_name = "SECS", default_value_t = 2.0)]
-    tick_timeout: f64,
-    /// Seconds to wait for every agent's hello before tick 0.
-    #[arg(long, value_name = "SECS", default_value_t = 30.0)]
-    startup_timeout: f64,
+    /// Seconds a robot may take to answer one tick before the run is stopped (0.001 to 86400).
+    #[arg(long, value_name = "SECS", default_value = "2", value_parser = parse_seconds)]
+    tick_timeout: Duration,
+    /// Seconds to wait for every agent's hello before tick 0 (0.001 to 86400).
+    #[arg(long, value_name = "SECS", default_value = "30", value_parser = parse_seconds)]
+    startup_timeout: Duration,
     /// Start paused: run no tick until the orchestrator sends a tick budget (for --realtime).
     #[arg(long)]
     paced: bool,
@@ -88,8 +89,8 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
     }
     let settings = lockstep::Settings {
         wait: args.wait,
-        tick_timeout: Duration::from_secs_f64(args.tick_timeout),
-        startup_timeout: Duration::from_secs_f64(args.startup_timeout),
+        tick_timeout: args.tick_timeout,
+        startup_timeout: args.startup_timeout,
         paced: args.paced,
     };
     let bench = args.bench_out.as_ref().map(|path| lockstep::BenchSettings {
