@@ -94,12 +94,22 @@ impl ChildProcess {
 
     /// Waits up to `grace` for the child to exit by itself.
     pub fn wait_for(&mut self, grace: Duration) -> Option<ExitStatus> {
+        self.wait_for_unless(grace, || false)
+    }
+
+    /// Waits up to `grace` for the child to exit by itself, giving up as soon as `give_up()`
+    /// holds (a second Ctrl-C, say).
+    pub fn wait_for_unless(
+        &mut self,
+        grace: Duration,
+        mut give_up: impl FnMut() -> bool,
+    ) -> Option<ExitStatus> {
         let start = Instant::now();
         loop {
             if let Some(s) = self.poll() {
                 return Some(s);
             }
-            if start.elapsed() >= grace {
+            if start.elapsed() >= grace || give_up() {
                 return None;
             }
             std::thread::sleep(Duration::from_millis(2));
@@ -108,13 +118,23 @@ impl ChildProcess {
 
     /// Stops the child: SIGTERM (and SIGCONT), up to `grace` to exit, then SIGKILL. Idempotent.
     pub fn shutdown(&mut self, grace: Duration) -> ExitStatus {
+        self.shutdown_unless(grace, || false)
+    }
+
+    /// [`shutdown`](Self::shutdown), cutting the grace short (straight to SIGKILL) once
+    /// `give_up()` holds.
+    pub fn shutdown_unless(
+        &mut self,
+        grace: Duration,
+        give_up: impl FnMut() -> bool,
+    ) -> ExitStatus {
         if let Some(s) = self.poll() {
             return s;
         }
         self.signal(libc::SIGTERM);
         // A stopped (SIGSTOP) process acts on SIGTERM only once continued.
         self.signal(libc::SIGCONT);
-        if let Some(s) = self.wait_for(grace) {
+        if let Some(s) = self.wait_for_unless(grace, give_up) {
             return s;
         }
         self.kill()

@@ -90,17 +90,47 @@ impl Pacing {
         (self.start.elapsed().as_secs_f64() * self.factor / self.h).floor() as u64
     }
 
-    /// How long until tick `k` may run (zero if it may now).
+    /// How long until tick `k` may run (zero if it may now). Saturates: a huge step paced
+    /// slowly gives a wait that only a stop request ends.
     pub fn until(&self, k: u64) -> Duration {
-        let at = Duration::from_secs_f64(k as f64 * self.h / self.factor);
+        let at = bus_types::time::saturating_seconds(k as f64 * self.h / self.factor);
         at.saturating_sub(self.start.elapsed())
     }
 }
 
-/// Parses `--realtime FACTOR` (> 0).
+/// The slowest `--realtime` pace: a thousandth of real time (a 1 ms tick a second).
+pub const MIN_REALTIME: f64 = 1e-3;
+
+/// The fastest `--realtime` pace: a thousand times real time (beyond it no run is paced: a
+/// tick of the paper's 1 ms step would be due every microsecond).
+pub const MAX_REALTIME: f64 = 1e3;
+
+/// Parses `--realtime FACTOR`: simulated seconds per wall second, in
+/// `[MIN_REALTIME, MAX_REALTIME]`.
 pub fn parse_factor(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(f) if f > 0.0 && f.is_finite() => Ok(f),
-        _ => Err(format!("`{s}` is not a positive number (1.0 = real time)")),
+    match s.trim().parse::<f64>() {
+        Ok(f) if (MIN_REALTIME..=MAX_REALTIME).contains(&f) => Ok(f),
+        _ => Err(format!(
+            "`{s}` is not a pace in [{MIN_REALTIME}, {MAX_REALTIME}] (simulated seconds per wall second; 1.0 = real time)"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_pace_is_bounded_and_its_waits_never_overflow() {
+        for good in ["0.001", "1", "2.5", "1000"] {
+            assert!(parse_factor(good).is_ok(), "{good}");
+        }
+        for bad in ["0", "-1", "1e-10", "1e-300", "1000.5", "inf", "nan", "x"] {
+            assert!(parse_factor(bad).is_err(), "{bad}");
+        }
+        // The slowest pace of the largest step: a wait without end, not a panic.
+        let p = Pacing::new(MIN_REALTIME, 1e300);
+        assert!(p.until(u64::MAX) > Duration::from_secs(u64::MAX / 2));
+        assert_eq!(p.permitted_tick(), 0);
     }
 }

@@ -149,8 +149,10 @@ impl<'a> Watch<'a> {
                 self.mend_log_if_killed(st);
                 match st.code().map(PlantExit::try_from) {
                     Some(Ok(PlantExit::Finished)) => {
+                        // A Ctrl-C now cuts the agents' grace short.
+                        let (interrupts, seen) = (self.interrupts, self.interrupts.count());
                         for a in agents.iter_mut() {
-                            if a.wait_for(GRACE).is_none() {
+                            if a.wait_for_unless(GRACE, || interrupts.count() > seen).is_none() {
                                 eprintln!(
                                     "orchestrator: {} (pid {}) did not leave after the end; stopping it",
                                     a.role,

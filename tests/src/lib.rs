@@ -21,13 +21,18 @@ pub use gate::{exclusive, Exclusive};
 pub use logs::{assert_whole_ticks, read, read_rows};
 pub use process::{agent_of, children_of, fault_rng, process_alive};
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
-pub use run::{orchestrator, orchestrator_with_pid, scratch_dir, sim_name, Exit, Finished, Run};
-pub use wait::wait_until;
+pub use run::{
+    orchestrator, orchestrator_command, orchestrator_with_pid, orchestrator_within, scratch_dir,
+    sim_name, Exit, Finished, Run,
+};
+pub use wait::{deadline_after, wait_until, LOAD_MARGIN};
 
 // The workspace's types and functions the tests use, for the test modules ...
+pub use bus_types::time::SLICE;
 pub use lockstep::log::{parse_trajectory, TrajectoryRow};
 pub use orchestrator::plot::FIGURES;
 pub use orchestrator::reference_run::ReferenceRun;
+pub use orchestrator::watch::GRACE as STOP_GRACE;
 pub use plant::wrap;
 pub use scenario::scenario::BUILTIN as BUILTIN_SCENARIOS;
 pub use scenario::Scenario;

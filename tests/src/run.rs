@@ -88,6 +88,63 @@ pub fn orchestrator(args: &[&str]) -> Exit {
     run(&mut cmd)
 }
 
+/// The command `orchestrator args`, unstarted: for a test that signals it (say, a tool waiting
+/// for an answer).
+pub fn orchestrator_command(args: &[&str]) -> Command {
+    let mut cmd = Command::new(bin("orchestrator"));
+    cmd.args(args);
+    cmd
+}
+
+/// [`orchestrator`] with a deadline: a command still running after `deadline` is killed with
+/// every process it started (its process group) and the test fails, naming it. For commands
+/// whose hang is what the test is about.
+pub fn orchestrator_within(args: &[&str], deadline: std::time::Duration) -> Exit {
+    use std::io::Read as _;
+    use std::os::unix::process::CommandExt as _;
+    let _turn = gate::shared();
+    let mut cmd = Command::new(bin("orchestrator"));
+    cmd.args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .process_group(0);
+    eprintln!("$ {cmd:?}  (deadline {deadline:?})");
+    let mut child = cmd.spawn().expect("command starts");
+    let group = KillGroup(child.id());
+    // Drained beside the wait, so that a chatty command never blocks on a full pipe.
+    let drain = |mut r: Box<dyn std::io::Read + Send>| {
+        std::thread::spawn(move || {
+            let mut v = Vec::new();
+            let _ = r.read_to_end(&mut v);
+            String::from_utf8_lossy(&v).into_owned()
+        })
+    };
+    let out = drain(Box::new(child.stdout.take().expect("piped")));
+    let err = drain(Box::new(child.stderr.take().expect("piped")));
+    let what = format!("`orchestrator {}` to exit", args.join(" "));
+    let status = crate::wait_until(&what, deadline, || child.try_wait().unwrap());
+    std::mem::forget(group);
+    let exit = Exit {
+        status,
+        stdout: out.join().unwrap_or_default(),
+        stderr: err.join().unwrap_or_default(),
+    };
+    exit.show();
+    exit
+}
+
+/// Kills a process group when dropped (by a test failing while it runs).
+struct KillGroup(u32);
+
+impl Drop for KillGroup {
+    fn drop(&mut self) {
+        // SAFETY: kill(2) of the group of a child this test started.
+        unsafe {
+            libc::kill(-(self.0 as i32), libc::SIGKILL);
+        }
+    }
+}
+
 /// [`orchestrator`], also returning the process id it ran as (which names its bench
 /// simulations, `bench-PID`).
 pub fn orchestrator_with_pid(args: &[&str]) -> (u32, Exit) {

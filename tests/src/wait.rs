@@ -10,6 +10,16 @@ use std::time::{Duration, Instant};
 const FIRST_PAUSE: Duration = Duration::from_millis(1);
 const LONGEST_PAUSE: Duration = Duration::from_millis(20);
 
+/// What a loaded two-core machine (a build or another test's runs beside) may add to anything a
+/// run promises to do within a time it was configured with: the slack of every timing test.
+pub const LOAD_MARGIN: Duration = Duration::from_secs(2);
+
+/// The deadline of something a run promises within `configured` (a timeout it was given, a
+/// grace period it has): `configured` plus [`LOAD_MARGIN`].
+pub fn deadline_after(configured: Duration) -> Duration {
+    configured + LOAD_MARGIN
+}
+
 /// Polls `poll` until it returns `Some`, and returns its value; panics when `deadline` has
 /// passed first, naming `what` was awaited and the deadline.
 ///

@@ -122,7 +122,13 @@ fn run(args: &Args, scenario: &Scenario, spec: &scenario::RobotSpec) -> anyhow::
             .ok()
             .and_then(|v| v.parse::<u64>().ok())
         {
-            std::thread::sleep(std::time::Duration::from_millis(ms));
+            // In slices: SIGTERM must end the agent within one.
+            bus_types::time::sleep_unless(std::time::Duration::from_millis(ms), || {
+                stop.load(Ordering::SeqCst)
+            });
+            if stop.load(Ordering::SeqCst) {
+                return Ok(());
+            }
         }
     }
     let agent = Agent::new(

@@ -21,7 +21,8 @@ pub struct SimulateArgs {
     /// Output directory: trajectory.csv, adaptation.csv, summary.json and scenario.toml.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
-    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
+    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time),
+    /// from 0.001 to 1000.
     #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
     pub realtime: Option<f64>,
     /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
@@ -67,7 +68,10 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
             break;
         }
         if let Some(p) = &pacing {
-            std::thread::sleep(p.until(run.tick()));
+            // In slices: a slow pace may wait long for a tick, and Ctrl-C must not.
+            if !bus_types::time::sleep_unless(p.until(run.tick()), || interrupts.count() > 0) {
+                break;
+            }
         }
         rows.clear();
         let more = match run.step_logged(&mut rows) {

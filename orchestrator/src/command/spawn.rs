@@ -52,7 +52,8 @@ pub struct SpawnArgs {
     /// it to be started by hand (say, under a debugger). Repeatable.
     #[arg(long, value_name = "plant|ID")]
     pub external: Vec<String>,
-    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
+    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time),
+    /// from 0.001 to 1000.
     #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
     pub realtime: Option<f64>,
     /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
@@ -187,12 +188,15 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let (code, message) = watch.run(plant.as_mut(), &mut agents);
     drop(watch);
 
-    // Every child reaped; then clean what killed ones left, before our services go.
+    // Every child reaped (a Ctrl-C now skips the grace); then clean what killed ones left,
+    // before our services go.
+    let seen = interrupts.count();
+    let again = || interrupts.count() > seen;
     for a in &mut agents {
-        a.shutdown(GRACE);
+        a.shutdown_unless(GRACE, again);
     }
     if let Some(p) = plant.as_mut() {
-        p.shutdown(GRACE);
+        p.shutdown_unless(GRACE, again);
     }
     bus.cleanup_dead();
     drop(bus);

@@ -93,8 +93,10 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
         pose: args.pose.unwrap_or_default(),
         ..Request::default()
     };
-    let reply = ask(&args.sim, req, args.timeout)?;
-    Ok(outcome(&reply))
+    Ok(match ask(&args.sim, req, args.timeout)? {
+        Some(reply) => outcome(&reply),
+        None => interrupted(&args.sim),
+    })
 }
 
 /// Runs `remove`; returns the exit code and the message.
@@ -105,8 +107,20 @@ pub fn remove(args: &RemoveArgs) -> anyhow::Result<(OrchestratorExit, String)> {
         reassign: args.reassign as u32,
         ..Request::default()
     };
-    let reply = ask(&args.sim, req, args.timeout)?;
-    Ok(outcome(&reply))
+    Ok(match ask(&args.sim, req, args.timeout)? {
+        Some(reply) => outcome(&reply),
+        None => interrupted(&args.sim),
+    })
+}
+
+/// Ctrl-C or SIGTERM while the answer was awaited.
+fn interrupted(sim: &str) -> (OrchestratorExit, String) {
+    (
+        OrchestratorExit::Interrupted,
+        format!(
+            "interrupted while waiting for simulation `{sim}` to answer; the request was sent and may still be carried out"
+        ),
+    )
 }
 
 fn outcome(reply: &Reply) -> (OrchestratorExit, String) {
@@ -123,8 +137,10 @@ fn outcome(reply: &Reply) -> (OrchestratorExit, String) {
     }
 }
 
-/// Sends `req` to simulation `sim`'s orchestrator and waits for its answer.
-fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Reply> {
+/// Sends `req` to simulation `sim`'s orchestrator and waits for its answer; `None` when
+/// Ctrl-C or SIGTERM ended the wait (looked at every few milliseconds).
+fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Option<Reply>> {
+    let interrupts = crate::interrupt::Interrupts::start();
     let names = ServiceNames::new(sim);
     let bus = Bus::new(names.clone(), &names.tool_node(std::process::id()))?;
     let not_running = |e: BusError| {
@@ -152,8 +168,11 @@ fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Reply> 
     loop {
         while let Ok(Some(s)) = rx.receive() {
             if s.payload().nonce == req.nonce {
-                return Ok(*s.payload());
+                return Ok(Some(*s.payload()));
             }
+        }
+        if interrupts.count() > 0 {
+            return Ok(None);
         }
         if start.elapsed() > timeout {
             anyhow::bail!(

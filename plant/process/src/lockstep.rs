@@ -240,7 +240,7 @@ pub fn run(
         eprintln!("plant: error: {f}");
     }
     if stop_sent.is_ok() {
-        await_agents_leaving(&ports, Duration::from_secs(2));
+        await_agents_leaving(&ports, Duration::from_secs(2), stop);
     }
     flushed?;
     if let Err(Halt::Failed(e)) = outcome {
@@ -605,10 +605,15 @@ impl Rejected {
     }
 }
 
-/// After the stop frame: give the agents time to read it and close their ports.
-fn await_agents_leaving(ports: &Ports, grace: Duration) {
+/// After the stop frame: give the agents time to read it and close their ports; a signal that
+/// arrives meanwhile (Ctrl-C, SIGTERM) ends the wait at once.
+fn await_agents_leaving(ports: &Ports, grace: Duration, stop: &AtomicBool) {
     let started = Instant::now();
-    while ports.commands.dynamic_config().number_of_publishers() > 0 && started.elapsed() < grace {
+    let signalled = stop.load(Ordering::Relaxed);
+    while ports.commands.dynamic_config().number_of_publishers() > 0
+        && started.elapsed() < grace
+        && (signalled || !stop.load(Ordering::Relaxed))
+    {
         std::thread::sleep(Duration::from_millis(2));
     }
 }

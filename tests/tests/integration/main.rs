@@ -12,6 +12,7 @@ mod cli_simulate;
 mod cosim;
 mod faults;
 mod formations;
+mod hostile;
 mod links;
 mod paper;
 mod plots;
