@@ -39,12 +39,21 @@ impl ChildProcess {
     pub fn spawn(role: Role, mut cmd: Command, cpu: Option<usize>) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt as _;
         cmd.stdin(Stdio::null()).process_group(0);
-        // SAFETY: prctl and sched_setaffinity are async-signal-safe and touch only this
-        // (forked) process; the CPU set lives on its stack.
+        // Recorded before the fork: the child compares its parent with it once the death
+        // signal is armed.
+        // SAFETY: getpid has no preconditions.
+        let parent = unsafe { libc::getpid() };
+        // SAFETY: prctl, getppid, _exit and sched_setaffinity are async-signal-safe and touch
+        // only this (forked) process; the CPU set lives on its stack; nothing allocates.
         unsafe {
             cmd.pre_exec(move || {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
+                }
+                // An orchestrator that died between the fork and the prctl sent no signal:
+                // the child has been re-parented by then, and must not run on alone.
+                if libc::getppid() != parent {
+                    libc::_exit(1);
                 }
                 if let Some(cpu) = cpu {
                     let mut set: libc::cpu_set_t = std::mem::zeroed();
