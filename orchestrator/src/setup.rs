@@ -102,6 +102,12 @@ impl ScenarioFlags {
                     .into());
                 }
                 s = generate(&s, shape, n, spacing).resolved();
+                // A spacing can put the far robots beyond the sanity bounds: say which flags.
+                s.validate().map_err(|e| {
+                    bad(ScenarioError::Syntax(format!(
+                        "--robots {n} --formation {shape} --spacing {spacing}: {e}"
+                    )))
+                })?;
             }
             (None, Some(n)) if n as usize != s.robots.len() => {
                 return Err(bad(ScenarioError::Syntax(format!(

@@ -468,14 +468,16 @@ impl<'a> Watch<'a> {
         };
         match RequestKind::try_from(r.kind) {
             Ok(RequestKind::AddFollower) => {
-                let finite = r.separation_m.is_finite()
-                    && r.bearing_deg.is_finite()
-                    && r.pose.iter().all(|p| p.is_finite());
-                if !finite || r.separation_m <= 0.0 {
-                    return refuse(
-                        self.bus,
-                        "separation must be > 0 and every number finite".into(),
-                    );
+                // Checked as a robot of the scenario is, by the same function.
+                let pose = (r.has_pose != 0).then_some(scenario::PoseSpec {
+                    x: r.pose[0],
+                    y: r.pose[1],
+                    theta_deg: r.pose[2],
+                });
+                let slot = Some((r.separation_m, r.bearing_deg));
+                let sanity = &self.scenario.plant.sanity;
+                if let Err(e) = scenario::check_start(sanity, pose.as_ref(), slot) {
+                    return refuse(self.bus, format!("the new follower's {e}"));
                 }
                 let id = match self.membership.add(r.leader, r.nonce) {
                     Ok(id) => id,

@@ -23,6 +23,6 @@ pub use config::{PlantConfig, PlantRobotConfig};
 pub use dynamics::StepInput;
 pub use params::{ActuatorModel, BodyParams, Disturbance, Friction, LoadChange, PlantParams};
 pub use plant::{Measurement, Plant, PlantRobot, Slot};
-pub use sanity::{NumericalFault, Quantity, SanityLimits};
+pub use sanity::{BadStart, NumericalFault, Quantity, SanityLimits, StartField};
 pub use sensors::{slot_pose, FormationError, LeaderSensing, OwnMeasurement};
 pub use state::BodyState;

@@ -6,6 +6,64 @@
 use serde::{Deserialize, Serialize};
 
 use crate::state::BodyState;
+use crate::{Pose, Slot};
+
+/// The largest angle a robot may start with, in rad: an initial heading or a desired bearing
+/// within ±100 turns (±36000 deg). `theta` is integrated unwrapped, and far beyond this the step
+/// `h w` is lost in its rounding (at 1e13 rad a 1 ms step of 1 rad/s no longer moves it): the
+/// run would go on, silently wrong.
+pub const MAX_START_ANGLE: f64 = 200.0 * std::f64::consts::PI;
+
+/// A number a robot starts with: its pose, or its slot behind its leader.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartField {
+    /// Pose `x`.
+    X,
+    /// Pose `y`.
+    Y,
+    /// Initial heading `theta`.
+    Theta,
+    /// Desired separation `l_d`.
+    Separation,
+    /// Desired bearing `psi_d`.
+    Bearing,
+}
+
+/// Why a robot cannot start with its pose or slot: the plant would stop the run on it at once,
+/// or run on silently wrong. Found by [`SanityLimits::check_start`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BadStart {
+    /// A number that is NaN or infinite.
+    NotFinite {
+        /// Which.
+        field: StartField,
+        /// Its value.
+        value: f64,
+    },
+    /// The pose is farther from the origin than `max_distance`.
+    TooFar {
+        /// Pose `x`, in m.
+        x: f64,
+        /// Pose `y`, in m.
+        y: f64,
+        /// `plant.sanity.max_distance`, in m.
+        bound: f64,
+    },
+    /// The separation is not in `(0, max_distance]`.
+    Separation {
+        /// Its value, in m.
+        value: f64,
+        /// `plant.sanity.max_distance`, in m.
+        bound: f64,
+    },
+    /// A heading or bearing beyond ±[`MAX_START_ANGLE`].
+    Angle {
+        /// Which.
+        field: StartField,
+        /// Its value, in rad.
+        value: f64,
+    },
+}
 
 /// Bounds past which a run is stopped as numerically broken. They mark where the numbers, not
 /// the robots, have broken down: the paper's wedge stays below 2e3 V and 6 m/s, and even a
@@ -158,6 +216,53 @@ impl std::fmt::Display for NumericalFault {
 impl std::error::Error for NumericalFault {}
 
 impl SanityLimits {
+    /// Checks the numbers a robot starts with: its pose (finite, within `max_distance` of the
+    /// origin, heading within ±[`MAX_START_ANGLE`]) and, for a follower, its slot (separation
+    /// finite and in `(0, max_distance]`, bearing finite and within ±[`MAX_START_ANGLE`]). The
+    /// one check of a scenario's robots, of a follower that asks to join a running simulation,
+    /// and of the pose the plant gives a joiner by default; the leader's existence is the
+    /// caller's to check.
+    pub fn check_start(&self, pose: Option<&Pose>, slot: Option<&Slot>) -> Result<(), BadStart> {
+        let finite = |field, value: f64| {
+            if value.is_finite() {
+                Ok(())
+            } else {
+                Err(BadStart::NotFinite { field, value })
+            }
+        };
+        let angle = |field, value: f64| {
+            finite(field, value)?;
+            if value.abs() > MAX_START_ANGLE {
+                return Err(BadStart::Angle { field, value });
+            }
+            Ok(())
+        };
+        if let Some(p) = pose {
+            finite(StartField::X, p.x)?;
+            finite(StartField::Y, p.y)?;
+            angle(StartField::Theta, p.theta)?;
+            // As `check_state` bounds the distance, so that a start it accepts runs.
+            if p.x.hypot(p.y) > self.max_distance {
+                return Err(BadStart::TooFar {
+                    x: p.x,
+                    y: p.y,
+                    bound: self.max_distance,
+                });
+            }
+        }
+        if let Some(s) = slot {
+            finite(StartField::Separation, s.separation)?;
+            if !(s.separation > 0.0 && s.separation <= self.max_distance) {
+                return Err(BadStart::Separation {
+                    value: s.separation,
+                    bound: self.max_distance,
+                });
+            }
+            angle(StartField::Bearing, s.bearing)?;
+        }
+        Ok(())
+    }
+
     /// Checks robot `robot`'s state at tick `tick` (before it is measured and logged).
     pub fn check_state(&self, robot: u32, tick: u64, s: &BodyState) -> Result<(), NumericalFault> {
         let fault = |quantity, value, bound| NumericalFault {
@@ -265,6 +370,59 @@ mod tests {
             l.check_state(0, 9, &far).unwrap_err().quantity,
             Quantity::Distance
         );
+    }
+
+    #[test]
+    fn a_start_is_finite_near_enough_and_its_angles_bounded() {
+        let l = SanityLimits::default();
+        let pose = |x, y, theta| Pose { x, y, theta };
+        let slot = |separation, bearing| Slot {
+            leader: 0,
+            separation,
+            bearing,
+        };
+        assert_eq!(
+            l.check_start(Some(&pose(-2.5, 1.5, 0.0)), Some(&slot(2.0, 2.0))),
+            Ok(())
+        );
+        assert_eq!(l.check_start(None, None), Ok(()));
+        // Exactly at the bound is in, as in `check_state`.
+        assert_eq!(l.check_start(Some(&pose(1e9, 0.0, 0.0)), None), Ok(()));
+        assert_eq!(
+            l.check_start(Some(&pose(1e10, 0.0, 0.0)), None),
+            Err(BadStart::TooFar {
+                x: 1e10,
+                y: 0.0,
+                bound: 1e9
+            })
+        );
+        assert!(matches!(
+            l.check_start(Some(&pose(0.0, f64::NAN, 0.0)), None),
+            Err(BadStart::NotFinite {
+                field: StartField::Y,
+                ..
+            })
+        ));
+        assert!(matches!(
+            l.check_start(Some(&pose(0.0, 0.0, 1e16)), None),
+            Err(BadStart::Angle {
+                field: StartField::Theta,
+                ..
+            })
+        ));
+        for bad in [0.0, -2.0, 2e9] {
+            assert!(matches!(
+                l.check_start(None, Some(&slot(bad, 0.0))),
+                Err(BadStart::Separation { .. })
+            ));
+        }
+        assert!(matches!(
+            l.check_start(None, Some(&slot(2.0, -1e300))),
+            Err(BadStart::Angle {
+                field: StartField::Bearing,
+                ..
+            })
+        ));
     }
 
     #[test]

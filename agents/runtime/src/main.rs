@@ -72,20 +72,28 @@ fn main() -> ExitCode {
             return ExitCode::from(AgentExit::BadInput);
         }
         (Some(r), None) => Some(r.clone()),
-        (None, Some(leader)) => Some(scenario::RobotSpec {
-            id: args.robot,
-            leader: Some(leader),
-            separation: args.separation,
-            bearing_deg: args.bearing_deg,
-            // The controller does not use the pose; the plant holds the body.
-            pose: scenario::PoseSpec {
-                x: 0.0,
-                y: 0.0,
-                theta_deg: 0.0,
-            },
-            friction: None,
-            controller: None,
-        }),
+        (None, Some(leader)) => {
+            // A joiner's slot, checked as a scenario robot's is (its pose is the plant's).
+            let slot = args.separation.zip(args.bearing_deg);
+            if let Err(e) = scenario::check_start(&scenario.plant.sanity, None, slot) {
+                eprintln!("robot {}: error: {e}", args.robot);
+                return ExitCode::from(AgentExit::BadInput);
+            }
+            Some(scenario::RobotSpec {
+                id: args.robot,
+                leader: Some(leader),
+                separation: args.separation,
+                bearing_deg: args.bearing_deg,
+                // The controller does not use the pose; the plant holds the body.
+                pose: scenario::PoseSpec {
+                    x: 0.0,
+                    y: 0.0,
+                    theta_deg: 0.0,
+                },
+                friction: None,
+                controller: None,
+            })
+        }
         (None, None) => None,
     };
     let Some(spec) = spec else {

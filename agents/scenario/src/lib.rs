@@ -12,6 +12,6 @@ pub mod scenario;
 
 pub use laws::build_controller;
 pub use scenario::{
-    generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
-    ScenarioFileError, LAWS,
+    check_start, generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
+    ScenarioFileError, StartError, LAWS,
 };

@@ -245,7 +245,7 @@ pub enum ScenarioError {
         known: String,
     },
     /// A number that is NaN or infinite.
-    #[error("{field}: must be a finite number (got {value})")]
+    #[error("{field}: must be a finite number (got {})", shown(*.value))]
     NonFinite {
         /// Dotted key.
         field: String,
@@ -253,7 +253,7 @@ pub enum ScenarioError {
         value: f64,
     },
     /// A number out of its range.
-    #[error("{field}: must be {rule} (got {value})")]
+    #[error("{field}: must be {rule} (got {})", shown(*.value))]
     OutOfRange {
         /// Dotted key.
         field: String,
@@ -275,6 +275,14 @@ pub enum ScenarioError {
         step: f64,
         /// `T`.
         duration: f64,
+    },
+    /// A robot's pose or slot that the plant cannot simulate (see [`check_start`]).
+    #[error("robot {robot}: {problem}")]
+    BadStart {
+        /// The robot.
+        robot: u32,
+        /// What is wrong, and with which key.
+        problem: StartError,
     },
     /// A malformed piecewise schedule.
     #[error("reference.{field}: {problem}")]
@@ -572,13 +580,6 @@ impl Scenario {
                             field: "bearing_deg",
                         });
                     }
-                    if let Some(s) = r.separation.filter(|s| *s <= 0.0) {
-                        return Err(ScenarioError::OutOfRange {
-                            field: format!("robot {}: separation", r.id),
-                            rule: "> 0",
-                            value: s,
-                        });
-                    }
                 }
                 None => {
                     for (field, set) in [
@@ -591,6 +592,15 @@ impl Scenario {
                     }
                 }
             }
+        }
+        for r in &self.robots {
+            let slot = r.separation.zip(r.bearing_deg);
+            check_start(&self.plant.sanity, Some(&r.pose), slot).map_err(|problem| {
+                ScenarioError::BadStart {
+                    robot: r.id,
+                    problem,
+                }
+            })?;
         }
         if leaders.values().all(Option::is_some) {
             return Err(ScenarioError::NoLeaderlessRobot);
@@ -611,6 +621,96 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+/// A number for a message: as written for everyday magnitudes, in exponent form beyond (a
+/// separation of `1e300`, not three hundred digits).
+pub fn shown(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-6..1e16).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A robot's pose or slot that the plant cannot simulate, named by its scenario key (angles in
+/// degrees, as the file and the flags give them).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {problem}")]
+pub struct StartError {
+    /// The key: `pose`, `pose.x`, `pose.theta_deg`, `separation`, `bearing_deg`.
+    pub field: &'static str,
+    /// The rule broken, with the value found.
+    pub problem: String,
+}
+
+/// Checks the numbers a robot starts with, its pose and (for a follower) its
+/// `(separation, bearing_deg)`, against the plant's sanity bounds `sanity`
+/// ([`plant::SanityLimits::check_start`]): the one check of a scenario's robots and of a
+/// follower that joins a running simulation (`add-follower`, whose pose may be left to the
+/// plant), so that neither can start what the plant would stop at once or run silently wrong.
+/// Whether the leader exists is the caller's to check.
+pub fn check_start(
+    sanity: &plant::SanityLimits,
+    pose: Option<&PoseSpec>,
+    slot: Option<(f64, f64)>,
+) -> Result<(), StartError> {
+    use plant::{BadStart, StartField};
+    let spec = (pose.copied(), slot);
+    let pose = pose.map(PoseSpec::to_pose);
+    let slot = slot.map(|(separation, bearing_deg)| Slot {
+        leader: 0,
+        separation,
+        bearing: bearing_deg.to_radians(),
+    });
+    let key = |f: StartField| match f {
+        StartField::X => "pose.x",
+        StartField::Y => "pose.y",
+        StartField::Theta => "pose.theta_deg",
+        StartField::Separation => "separation",
+        StartField::Bearing => "bearing_deg",
+    };
+    // Angles in the degrees they were given in.
+    let given = |f: StartField, v: f64| match (f, spec) {
+        (StartField::Theta, (Some(p), _)) => p.theta_deg,
+        (StartField::Bearing, (_, Some((_, bearing_deg)))) => bearing_deg,
+        _ => v,
+    };
+    let max_deg = plant::sanity::MAX_START_ANGLE.to_degrees().round();
+    sanity
+        .check_start(pose.as_ref(), slot.as_ref())
+        .map_err(|bad| match bad {
+            BadStart::NotFinite { field, value } => StartError {
+                field: key(field),
+                problem: format!(
+                    "must be a finite number (got {})",
+                    shown(given(field, value))
+                ),
+            },
+            BadStart::TooFar { x, y, bound } => StartError {
+                field: "pose",
+                problem: format!(
+                    "({}, {}) is {:e} m from the origin, beyond the sanity bound of {bound:e} m (plant.sanity.max_distance)",
+                    shown(x),
+                    shown(y),
+                    x.hypot(y)
+                ),
+            },
+            BadStart::Separation { value, bound } => StartError {
+                field: "separation",
+                problem: format!(
+                    "must be in (0, {bound:e}] m, the sanity bound plant.sanity.max_distance (got {})",
+                    shown(value)
+                ),
+            },
+            BadStart::Angle { field, value } => StartError {
+                field: key(field),
+                problem: format!(
+                    "must be within ±{max_deg} deg, 100 turns (got {})",
+                    shown(given(field, value))
+                ),
+            },
+        })
 }
 
 /// Every float of the scenario must be finite, except an unbounded `duration`.

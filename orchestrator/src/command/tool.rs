@@ -75,15 +75,8 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
 
 /// Runs `add-follower`; returns the exit code and the message.
 pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit, String)> {
-    if !(args.separation > 0.0 && args.separation.is_finite() && args.bearing.is_finite()) {
-        return Ok((
-            OrchestratorExit::BadInput,
-            format!(
-                "error: --separation must be > 0 m and --bearing finite (got {} and {})",
-                args.separation, args.bearing
-            ),
-        ));
-    }
+    // The numbers are checked by the running simulation's orchestrator, which knows its
+    // scenario's sanity bounds, as it checks the scenario's own robots.
     let req = Request {
         kind: RequestKind::AddFollower.as_u32(),
         leader: args.leader,

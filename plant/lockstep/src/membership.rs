@@ -66,6 +66,15 @@ pub enum Refusal {
         /// The id.
         robot: u32,
     },
+    /// The join's pose or slot is out of the plant's sanity bounds (see
+    /// [`plant::SanityLimits::check_start`]).
+    #[error("ignoring a join of robot {robot}: its start is out of the sanity bounds ({why:?})")]
+    BadStart {
+        /// The id.
+        robot: u32,
+        /// What is wrong.
+        why: plant::BadStart,
+    },
 }
 
 /// What a leave request did.
@@ -89,6 +98,8 @@ pub enum DropReason {
     },
     /// Its agent said no hello within [`JOIN_TIMEOUT`].
     NoHello,
+    /// The pose it would start at by default, behind its leader, is out of the sanity bounds.
+    OutOfBounds,
 }
 
 impl std::fmt::Display for DropReason {
@@ -99,6 +110,10 @@ impl std::fmt::Display for DropReason {
                 write!(f, "its leader {leader} is not in the simulation")
             }
             DropReason::NoHello => write!(f, "no hello within {JOIN_TIMEOUT:?}"),
+            DropReason::OutOfBounds => write!(
+                f,
+                "its start behind its leader would be beyond plant.sanity.max_distance"
+            ),
         }
     }
 }
@@ -214,6 +229,12 @@ impl Membership {
         {
             return Err(Refusal::IdTaken { robot: id });
         }
+        // The numbers come off the bus: checked as a scenario robot's are.
+        plant
+            .params()
+            .sanity
+            .check_start(request.pose.as_ref(), Some(&request.slot))
+            .map_err(|why| Refusal::BadStart { robot: id, why })?;
         self.joins.push(PendingJoin {
             request,
             hello: self.hellos.contains(&id),
@@ -308,6 +329,7 @@ impl Membership {
             }
         }
         let d = plant.params().body.front_offset;
+        let sanity = plant.params().sanity;
         let joins = std::mem::take(&mut self.joins);
         for j in joins {
             let r = j.request;
@@ -322,6 +344,15 @@ impl Membership {
                         };
                         slot_pose(&lp, r.slot.separation, r.slot.bearing, d, JOIN_BEHIND)
                     });
+                    // Its distance, that is: the heading is its leader's, unwrapped as it is.
+                    let at = Pose { theta: 0.0, ..pose };
+                    if sanity.check_start(Some(&at), None).is_err() {
+                        self.changes.push(Change::JoinDropped {
+                            robot: r.robot,
+                            reason: DropReason::OutOfBounds,
+                        });
+                        continue;
+                    }
                     plant.add_robot(r.robot, pose, r.friction, Some(r.slot));
                     self.changes.push(Change::Joined {
                         robot: r.robot,
@@ -372,6 +403,11 @@ mod tests {
 
     /// Robot 0 leads 1, 1 leads 2 (a column), all at rest.
     fn column() -> Plant {
+        column_with(PlantParams::default())
+    }
+
+    /// [`column`] with `params`.
+    fn column_with(params: PlantParams) -> Plant {
         let robot = |id: u32, leader: Option<u32>| PlantRobotConfig {
             id,
             pose: Pose {
@@ -385,7 +421,7 @@ mod tests {
         PlantConfig {
             step: 0.001,
             last_tick: None,
-            params: PlantParams::default(),
+            params,
             robots: vec![robot(0, None), robot(1, Some(0)), robot(2, Some(1))],
         }
         .plant()
@@ -530,6 +566,61 @@ mod tests {
             }]
         );
         assert!(run.plant.robot(3).is_none());
+    }
+
+    #[test]
+    fn a_join_out_of_the_sanity_bounds_is_refused_or_dropped() {
+        let mut run = Run::new();
+        let far = JoinRequest {
+            pose: Some(Pose {
+                x: 1e10,
+                y: 0.0,
+                theta: 0.0,
+            }),
+            ..join(3, 0)
+        };
+        assert!(matches!(
+            run.request_join(far),
+            Err(Refusal::BadStart {
+                robot: 3,
+                why: plant::BadStart::TooFar { .. }
+            })
+        ));
+        let nan = JoinRequest {
+            slot: Slot {
+                separation: f64::NAN,
+                ..slot(0)
+            },
+            ..join(3, 0)
+        };
+        assert!(matches!(
+            run.request_join(nan),
+            Err(Refusal::BadStart { robot: 3, .. })
+        ));
+        assert_eq!(run.boundary(1, T0), [], "nothing pending");
+
+        // A separation within the bounds whose default start, behind the leader, is not.
+        let mut params = PlantParams::default();
+        params.sanity.max_distance = 10.0;
+        run.plant = column_with(params);
+        run.members = Membership::new(&run.plant, 64);
+        let behind = JoinRequest {
+            slot: Slot {
+                separation: 9.0,
+                ..slot(2)
+            },
+            ..join(4, 2)
+        };
+        run.request_join(behind).unwrap();
+        run.hello(4);
+        assert_eq!(
+            run.boundary(2, T0),
+            [Change::JoinDropped {
+                robot: 4,
+                reason: DropReason::OutOfBounds
+            }]
+        );
+        assert!(run.plant.robot(4).is_none());
     }
 
     #[test]

@@ -242,3 +242,52 @@ fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
     assert_eq!(rows.len(), 3 * 6001);
     assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
 }
+
+/// Issue 15: `add-follower --pose 1e10,0,0` once printed "joined", exited 0, and the run then
+/// stopped on a numerical fault. A join is checked as a robot of the scenario is (the same
+/// function, the same sanity bounds) before anything starts: refused (exit 2) naming the rule,
+/// and the run goes on to its end untouched.
+#[test]
+fn issue_15_a_join_out_of_bounds_is_refused_and_the_run_goes_on() {
+    let mut bg = Run::spawn("join-refused")
+        .robots(3)
+        .duration(8.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    bg.wait_for_children();
+    let sim = bg.sim().to_string();
+    for (flags, why) in [
+        (
+            &["--leader", "0", "--pose", "1e10,0,0"][..],
+            "error: the new follower's pose: (10000000000, 0) is 1e10 m from the origin, beyond the sanity bound of 1e9 m (plant.sanity.max_distance)",
+        ),
+        (
+            &["--leader", "0", "--separation", "nan"],
+            "error: the new follower's separation: must be a finite number (got NaN)",
+        ),
+        (
+            &["--leader", "1", "--separation=-2"],
+            "error: the new follower's separation: must be in (0, 1e9] m",
+        ),
+        (
+            &["--leader", "2", "--bearing", "1e300"],
+            "error: the new follower's bearing_deg: must be within ±36000 deg, 100 turns (got 1e300)",
+        ),
+        (
+            &["--leader", "9"],
+            "error: leader 9 is not a robot of this simulation (active: 0, 1, 2)",
+        ),
+    ] {
+        let mut args = vec!["add-follower", "--sim", &sim];
+        args.extend(flags);
+        let out = orchestrator(&args);
+        assert_eq!(out.code(), Some(2), "{flags:?}: {}", out.stderr);
+        assert!(out.stderr.contains(why), "{flags:?}: {}", out.stderr);
+    }
+    // The run ends as it would have without the requests (and fails the test unless it exits 0).
+    let out = bg.wait(Duration::from_secs(60));
+    assert!(!out.stderr.contains("numerical fault"), "{}", out.stderr);
+    assert_eq!(out.rows().len(), 3 * 8001, "no robot joined");
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}

@@ -323,6 +323,107 @@ fn a_good_scenario_loads_and_fills_defaults() {
     "bad.toml: reference.turn_rate: the last piece must have no `until` (it holds to the end)"
     ; "a reference schedule whose last piece ends"
 )]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 2e9, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: pose: (2000000000, 0) is 2e9 m from the origin, beyond the sanity bound of 1e9 m (plant.sanity.max_distance)"
+    ; "a robot beyond the sanity distance"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 1e20 }
+    "#},
+    "bad.toml: robot 0: pose.theta_deg: must be within ±36000 deg, 100 turns (got 1e20)"
+    ; "an initial heading of a billion turns"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 0
+        separation = 1e300
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: separation: must be in (0, 1e9] m, the sanity bound plant.sanity.max_distance (got 1e300)"
+    ; "a separation beyond the sanity distance"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 0
+        separation = -2.0
+        bearing_deg = 120.0
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: separation: must be in (0, 1e9] m, the sanity bound plant.sanity.max_distance (got -2)"
+    ; "a negative separation"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+
+        [[robots]]
+        id = 1
+        leader = 0
+        separation = 2.0
+        bearing_deg = -1e6
+        pose = { x = -1.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 1: bearing_deg: must be within ±36000 deg, 100 turns (got -1000000)"
+    ; "a bearing of thousands of turns"
+)]
 fn every_validation_rule_has_its_message(text: &str, want: &str) {
     assert_eq!(error_of(text), want);
 }
