@@ -33,6 +33,10 @@ pub const BUILTIN: &[(&str, &str)] = &[
 /// Most Gaussian units an RBF network may have (the paper's has 7).
 pub const MAX_RBF_UNITS: usize = 10_000;
 
+/// Most steps a bounded run may take: `2^53`, beyond which `t_k = k h` (an `f64`) can no longer
+/// tell two ticks apart.
+pub const MAX_TICKS: u64 = 1 << 53;
+
 /// Largest robot id a scenario may use (ids index the plant's tables).
 pub const MAX_ROBOT_ID: u32 = 4095;
 
@@ -444,6 +448,13 @@ impl Scenario {
         };
         positive("step", self.step)?;
         positive("duration", self.duration)?;
+        if self.duration.is_finite() && self.duration / self.step > MAX_TICKS as f64 {
+            return Err(ScenarioError::OutOfRange {
+                field: "duration".into(),
+                rule: "at most 2^53 steps (beyond, t_k = k h can no longer tell ticks apart)",
+                value: self.duration,
+            });
+        }
         if let Some(k) = self.last_tick() {
             let back = k as f64 * self.step;
             if k == 0 || (back - self.duration).abs() > 1e-9 * self.duration.max(1.0) {
@@ -493,7 +504,37 @@ impl Scenario {
                 ),
             });
         }
+        let at_least_zero = |field: &str, value: f64| {
+            if value >= 0.0 {
+                Ok(())
+            } else {
+                Err(ScenarioError::OutOfRange {
+                    field: field.to_string(),
+                    rule: ">= 0",
+                    value,
+                })
+            }
+        };
+        for (field, value) in [
+            ("leader_gains.eta1", self.leader_gains.eta1),
+            ("leader_gains.eta2", self.leader_gains.eta2),
+            ("leader_gains.eta3", self.leader_gains.eta3),
+            ("follower_gains.eta1", self.follower_gains.eta1),
+            ("follower_gains.eta2", self.follower_gains.eta2),
+            ("follower_gains.eta3", self.follower_gains.eta3),
+        ] {
+            // A negative adaptation rate unlearns: the estimates run away from the error.
+            at_least_zero(field, value)?;
+        }
+        if self.rbf.centre_min > self.rbf.centre_max {
+            return Err(ScenarioError::OutOfRange {
+                field: "rbf.centre_min".into(),
+                rule: "<= rbf.centre_max",
+                value: self.rbf.centre_min,
+            });
+        }
         if let Some(lc) = self.plant.load_change {
+            at_least_zero("plant.load_change.at", lc.at)?;
             positive("plant.load_change.mass", lc.mass)?;
             positive(
                 "plant.load_change.inertia - mass * front_offset^2",

@@ -332,6 +332,83 @@ fn a_good_scenario_loads_and_fills_defaults() {
         speed = [{ value = 5.0 }]
         turn_rate = [{ value = 0.5 }]
 
+        [follower_gains]
+        eta2 = -0.01
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: follower_gains.eta2: must be >= 0 (got -0.01)"
+    ; "a negative adaptation rate"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [leader_gains]
+        eta3 = -1.0
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: leader_gains.eta3: must be >= 0 (got -1)"
+    ; "a negative robust gain rate of the leader"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [rbf]
+        centre_min = 6.0
+        centre_max = 5.0
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: rbf.centre_min: must be <= rbf.centre_max (got 6)"
+    ; "rbf centres in the wrong order"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [plant.load_change]
+        at = -1.0
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: plant.load_change.at: must be >= 0 (got -1)"
+    ; "a load change before the start"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1.0
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
         [[robots]]
         id = 0
         pose = { x = 2e9, y = 0.0, theta_deg = 0.0 }
@@ -423,6 +500,22 @@ fn a_good_scenario_loads_and_fills_defaults() {
     "#},
     "bad.toml: robot 1: bearing_deg: must be within ±36000 deg, 100 turns (got -1000000)"
     ; "a bearing of thousands of turns"
+)]
+#[test_case(
+    indoc! {r#"
+        name = "t"
+        duration = 1e13
+        [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: duration: must be at most 2^53 steps (beyond, t_k = k h can no longer tell ticks apart) (got 10000000000000)"
+    ; "more steps than an f64 can count"
 )]
 fn every_validation_rule_has_its_message(text: &str, want: &str) {
     assert_eq!(error_of(text), want);
