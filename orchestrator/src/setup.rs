@@ -179,21 +179,17 @@ impl OutDir {
         self.dir.join("link.csv")
     }
 
-    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv` for writing.
+    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv` for writing; every
+    /// error of the logs names its file.
     pub fn run_log(
         &self,
         link: bool,
-    ) -> anyhow::Result<lockstep::log::RunLog<std::io::BufWriter<std::fs::File>>> {
-        let open = |p: PathBuf| {
-            std::fs::File::create(&p)
-                .map(std::io::BufWriter::new)
-                .with_context(|| format!("cannot create {}", p.display()))
-        };
-        let log = lockstep::log::RunLog::new(open(self.trajectory())?, open(self.adaptation())?)?;
-        Ok(match link {
-            true => log.with_link(open(self.link())?)?,
-            false => log,
-        })
+    ) -> std::io::Result<lockstep::log::RunLog<lockstep::log::LogFile>> {
+        lockstep::log::RunLog::create(
+            &self.trajectory(),
+            &self.adaptation(),
+            link.then(|| self.link()).as_deref(),
+        )
     }
 
     /// `DIR/plant.toml`: the plant process's configuration.

@@ -186,7 +186,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     let work = args.keep.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("formation-bench-{}", std::process::id()))
     });
-    std::fs::create_dir_all(&work)?;
+    std::fs::create_dir_all(&work).with_context(|| format!("cannot create {}", work.display()))?;
     let exe = std::env::current_exe()?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut results = Vec::new();
@@ -196,7 +196,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     for &n in &args.robots {
         let scenario = scenario_for(n, args.ticks, args.warmup)?;
         let scenario_file = work.join(format!("scenario-{n}.toml"));
-        std::fs::write(&scenario_file, scenario.to_toml())?;
+        std::fs::write(&scenario_file, scenario.to_toml())
+            .with_context(|| format!("cannot write {}", scenario_file.display()))?;
         for transport in &args.transport {
             let waits: Vec<(String, Option<WaitPolicy>)> = if transport == "in-process" {
                 vec![("-".to_string(), None)]
@@ -223,7 +224,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                         );
                     }
                     let dir = work.join(format!("{transport}-{wait_name}-{n}-{r}"));
-                    std::fs::create_dir_all(&dir)?;
+                    std::fs::create_dir_all(&dir)
+                        .with_context(|| format!("cannot create {}", dir.display()))?;
                     let report = match (transport.as_str(), mode) {
                         ("in-process", _) => in_process(&scenario, args.warmup, &dir)?,
                         ("iceoryx2", Some(_)) => iceoryx2(

@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context as _;
-
 use crate::progress::{Pacing, Progress};
 use lockstep::TickRows;
 
@@ -54,7 +52,6 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
     let scenario = &config.scenario;
     let out = OutDir::create(&config.out)?;
     out.write_scenario(scenario)?;
-    let path = out.trajectory();
     let mut log = out.run_log(!scenario.link.is_perfect())?;
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(scenario);
@@ -94,8 +91,8 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
         }
     }
     progress.finish();
-    log.finish()
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    // Its errors name the file.
+    log.finish()?;
     let summary = summary.finish(&scenario.name);
     out.write_summary(&summary)?;
     Ok(SimulateOutcome {

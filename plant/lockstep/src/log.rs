@@ -1,6 +1,8 @@
 //! The trajectory log of SPEC section 8: one CSV row per tick and robot.
 
-use std::io::{self, Write};
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
 
 use plant::BodyState;
 use plant::FormationError;
@@ -193,6 +195,66 @@ impl<W: Write> CsvLog<W> {
     }
 }
 
+/// A log file, buffered, that names itself in every error: `cannot write out/trajectory.csv: No
+/// space left on device`, never a bare `No space left on device` that leaves the user to guess
+/// which output failed.
+pub struct LogFile {
+    out: BufWriter<File>,
+    path: PathBuf,
+}
+
+impl LogFile {
+    /// Creates (or truncates) the file at `path`.
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let file = File::create(path).map_err(|e| named("cannot create", path, e))?;
+        Ok(Self {
+            out: BufWriter::new(file),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Where it is.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// `e` with what was done to which file.
+fn named(doing: &str, path: &Path, e: io::Error) -> io::Error {
+    io::Error::new(e.kind(), format!("{doing} {}: {e}", path.display()))
+}
+
+impl Write for LogFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.out
+            .write(buf)
+            .map_err(|e| named("cannot write", &self.path, e))
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        self.out
+            .write_all(buf)
+            .map_err(|e| named("cannot write", &self.path, e))
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.out
+            .flush()
+            .map_err(|e| named("cannot write", &self.path, e))
+    }
+}
+
+impl RunLog<LogFile> {
+    /// Creates `trajectory` and `adaptation` and, if given, `link`, and starts the logs in them.
+    pub fn create(trajectory: &Path, adaptation: &Path, link: Option<&Path>) -> io::Result<Self> {
+        let log = Self::new(LogFile::create(trajectory)?, LogFile::create(adaptation)?)?;
+        match link {
+            Some(p) => log.with_link(LogFile::create(p)?),
+            None => Ok(log),
+        }
+    }
+}
+
 /// The logs of a run: `trajectory.csv` (SPEC section 8), `adaptation.csv`, and `link.csv` when
 /// the link is delayed or lossy.
 pub struct RunLog<W: Write> {
@@ -375,6 +437,25 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_failed_write_names_its_file() {
+        // /dev/full takes the open and refuses every write with ENOSPC.
+        let full = Path::new("/dev/full");
+        let e = RunLog::create(full, full, None)
+            .err()
+            .expect("a full device");
+        assert_eq!(e.kind(), io::ErrorKind::StorageFull);
+        assert!(e.to_string().starts_with("cannot write /dev/full: "), "{e}");
+        let e = LogFile::create(Path::new("/no/such/dir/t.csv"))
+            .err()
+            .unwrap();
+        assert!(
+            e.to_string()
+                .starts_with("cannot create /no/such/dir/t.csv: "),
+            "{e}"
+        );
+    }
 
     #[test]
     fn rows_round_trip_exactly() {

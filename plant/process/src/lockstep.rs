@@ -3,9 +3,6 @@
 //! orchestrator's control messages at tick boundaries, and writes the logs. The order inside a
 //! tick and the membership rules are the core's; this file only moves bytes.
 
-use std::fs::File;
-use std::io::BufWriter;
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -17,7 +14,7 @@ use bus_types::{
     MAX_ROBOTS, SCHEMA_VERSION,
 };
 use iceoryx2::prelude::PortFactory as _;
-use lockstep::log::{AdaptationRow, LinkRow, RunLog, TrajectoryRow};
+use lockstep::log::{AdaptationRow, LinkRow, LogFile, RunLog, TrajectoryRow};
 use lockstep::membership::DropReason;
 use lockstep::{Change, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
@@ -148,17 +145,8 @@ pub fn run(
     }
     let bus = Bus::new(names.clone(), &names.plant_node())?;
     let ports = Ports::open(&bus, settings.wait)?;
-    let open = |p: &Path| {
-        File::create(p)
-            .map(BufWriter::new)
-            .with_context(|| format!("cannot create {}", p.display()))
-    };
-    let log_path = logs.trajectory.as_path();
-    let log = RunLog::new(open(log_path)?, open(&logs.adaptation)?)?;
-    let log = match &logs.link {
-        Some(p) => log.with_link(open(p)?)?,
-        None => log,
-    };
+    // Every error of the logs names its file.
+    let log = RunLog::create(&logs.trajectory, &logs.adaptation, logs.link.as_deref())?;
     let core = TickCore::new(config, MAX_ROBOTS as u32);
     ports.status(0, Phase::Starting, 0, core.ids().len());
 
@@ -208,11 +196,12 @@ pub fn run(
     let stop_sent = ports.publish(&frame);
     // Rows of completed ticks still waiting to be formatted go out before the files close.
     let pending_written = run.flush_pending();
-    let flushed = run
-        .log
-        .finish()
-        .with_context(|| format!("cannot write {}", log_path.display()))
-        .and(pending_written.map_err(|_| anyhow!("cannot write {}", log_path.display())));
+    let flushed = pending_written
+        .map_err(|e| match e {
+            Halt::Failed(e) => e,
+            other => anyhow!("{other:?}"),
+        })
+        .and(run.log.finish().map_err(anyhow::Error::from));
     let (code, ph, robot) = match &outcome {
         Ok(()) => (PlantExit::Finished, Phase::Finished, 0),
         Err(Halt::Stopped) => (PlantExit::Stopped, Phase::Stopped, 0),
@@ -268,7 +257,7 @@ struct Lockstep<'a> {
     /// Control messages read mid-tick, applied at the next boundary.
     deferred: Vec<PlantControl>,
     permit: u64,
-    log: RunLog<BufWriter<File>>,
+    log: RunLog<LogFile>,
     /// The rows of the tick just finished.
     rows: TickRows,
     /// The previous tick's rows, written while the next tick's commands are awaited.
@@ -453,7 +442,7 @@ impl Lockstep<'_> {
         for (row, nn, link) in &self.pending[self.pending_done..] {
             self.log
                 .push(row, nn, link.as_ref())
-                .context("cannot write the trajectory log")?;
+                .map_err(anyhow::Error::from)?;
         }
         self.pending.clear();
         self.pending_done = 0;
@@ -508,7 +497,7 @@ impl Lockstep<'_> {
                     // Use the wait: format one row of the previous tick.
                     if let Some((row, nn, link)) = pending.get(*done) {
                         log.push(row, nn, link.as_ref())
-                            .context("cannot write the trajectory log")?;
+                            .map_err(anyhow::Error::from)?;
                         *done += 1;
                     }
                 }

@@ -1,6 +1,6 @@
 //! Hostile numbers (issue 15): no number from a flag, a file or the bus can break or silently
 //! corrupt a run. A pace out of its range is refused; every sleep and wait gives way to Ctrl-C
-//! and SIGTERM.
+//! and SIGTERM; every failed write names its file.
 
 use std::time::Duration;
 
@@ -123,4 +123,35 @@ fn issue_15_a_tool_waiting_for_its_answer_gives_way_to_ctrl_c() {
         assert!(!process_alive(*pid), "{name} (pid {pid}) outlived the run");
     }
     assert_eq!(bus_leftovers(o.sim()), Vec::<String>::new());
+}
+
+/// A failed write once said only `error: No space left on device`. Each output in turn is
+/// made unwritable (a link to /dev/full, which refuses every write): the run fails (exit 1)
+/// naming that file.
+#[test]
+fn issue_15_a_failed_write_names_its_file() {
+    for (verb, file) in [
+        ("simulate", "trajectory.csv"),
+        ("simulate", "adaptation.csv"),
+        ("simulate", "link.csv"),
+        ("simulate", "scenario.toml"),
+        ("simulate", "summary.json"),
+        ("spawn", "plant.toml"),
+        ("spawn", "trajectory.csv"),
+        ("spawn", "summary.json"),
+    ] {
+        let name = format!("hostile-write/{verb}-{}", file.replace('.', "-"));
+        let run = match verb {
+            "simulate" => Run::simulate(&name),
+            _ => Run::spawn(&name),
+        };
+        let out = run.dir().join("out");
+        std::fs::create_dir_all(&out).unwrap();
+        let path = out.join(file);
+        std::os::unix::fs::symlink("/dev/full", &path).unwrap();
+        let o = run.duration(0.01).link_delay(1).unchecked().run();
+        assert_eq!(o.code(), Some(1), "{verb} {file}: {}", o.stderr);
+        let want = format!("cannot write {}: No space left on device", path.display());
+        assert!(o.stderr.contains(&want), "{verb} {file}: {}", o.stderr);
+    }
 }
