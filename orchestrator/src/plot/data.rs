@@ -87,9 +87,21 @@ impl RunData {
             .filter_map(|r| r.rows.last())
             .map(|r| r.t)
             .fold(0.0, f64::max);
+        let last_tick = robots
+            .values()
+            .filter_map(|r| r.rows.last())
+            .map(|r| r.tick)
+            .max()
+            .unwrap_or(0);
+        if last_tick > MAX_REFERENCE_TICKS && scenario.is_some() {
+            eprintln!(
+                "plot: {}: the log reaches tick {last_tick}; the reference path is drawn to tick {MAX_REFERENCE_TICKS} only",
+                path.display()
+            );
+        }
         let reference = scenario
             .as_ref()
-            .map(|s| reference_path(&s.reference, s.step, t_end))
+            .map(|s| reference_path(&s.reference, s.step, last_tick.min(MAX_REFERENCE_TICKS)))
             .unwrap_or_default();
         Ok(Self {
             name: scenario.map_or_else(
@@ -106,13 +118,21 @@ impl RunData {
     }
 }
 
-/// The reference pose `(x_r, y_r)` from 0 to `t_end`, every 10 ticks.
-fn reference_path(spec: &ReferenceSpec, h: f64, t_end: f64) -> Vec<(f64, f64)> {
+/// The most ticks the reference path is integrated for (2.8 h of the paper's 1 ms step, a
+/// second or two of work): a log, a file from anywhere, may claim any tick.
+const MAX_REFERENCE_TICKS: u64 = 10_000_000;
+
+/// Most points kept of the reference path (it is decimated to fewer for drawing).
+const REFERENCE_POINTS: u64 = 20_000;
+
+/// The reference pose `(x_r, y_r)` from tick 0 to tick `ticks`, every 10 ticks (or more, to
+/// keep at most [`REFERENCE_POINTS`]).
+fn reference_path(spec: &ReferenceSpec, h: f64, ticks: u64) -> Vec<(f64, f64)> {
     let mut q: ReferencePose = spec.start();
-    let ticks = (t_end / h).round() as u64;
-    let mut out = Vec::with_capacity(ticks as usize / 10 + 2);
+    let every = (ticks / REFERENCE_POINTS).max(10);
+    let mut out = Vec::with_capacity((ticks / every) as usize + 2);
     for k in 0..=ticks {
-        if k % 10 == 0 || k == ticks {
+        if k % every == 0 || k == ticks {
             out.push((q.x, q.y));
         }
         q = spec.advance(q, k as f64 * h, (k + 1) as f64 * h, h);

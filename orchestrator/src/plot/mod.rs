@@ -5,6 +5,7 @@
 //! time: the paper's figures 6 and 5), `leader` (the leaders' `e1, e2, e3`), `voltages`
 //! (`u_r, u_l`) and `adaptation` (`|W1|, |W2|, rho_hat`).
 
+pub mod axis;
 pub mod data;
 
 use std::path::{Path, PathBuf};
@@ -14,6 +15,7 @@ use anyhow::{anyhow, Context as _};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+use axis::Axis;
 use data::{decimate, RobotSeries, RunData};
 
 /// Most points drawn per series (min/max bucketing keeps the peaks).
@@ -210,19 +212,6 @@ fn color(i: usize) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) = values
-        .filter(|v| v.is_finite())
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
-            (a.min(v), b.max(v))
-        });
-    if !lo.is_finite() {
-        return (-1.0, 1.0);
-    }
-    let pad = ((hi - lo) * 0.05).max(1e-9);
-    (lo - pad, hi + pad)
-}
-
 fn time_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -234,23 +223,27 @@ fn time_chart<DB: DrawingBackend>(
         .into_iter()
         .map(|(l, p)| (l, decimate(&p, MAX_POINTS)))
         .collect();
-    let (y0, y1) = range(series.iter().flat_map(|(_, p)| p.iter().map(|q| q.1)));
+    let points = || series.iter().flat_map(|(_, p)| p.iter());
+    let y = Axis::padded(points().map(|q| q.1), None);
+    let t_min = points().map(|q| q.0).fold(0.0, f64::min);
+    let x = Axis::time(t_min, t_end);
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 22))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(75)
-        .build_cartesian_2d(0.0..t_end.max(1e-3), y0..y1)
+        .build_cartesian_2d(x.lo..x.hi, y.lo..y.hi)
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(y_label)
+        .x_desc(x.describe("t (s)"))
+        .y_desc(y.describe(y_label))
         .label_style((FONT, 14))
         .draw()
         .map_err(err)?;
     for (i, (label, pts)) in series.into_iter().enumerate() {
         let c = color(i);
+        let pts = pts.into_iter().map(|p| Axis::map(&x, &y, p));
         chart
             .draw_series(LineSeries::new(pts, c.stroke_width(1)))
             .map_err(err)?
@@ -279,7 +272,11 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
         .iter()
         .flat_map(|r| r.rows.iter().map(|row| row.state.y))
         .chain(d.reference.iter().map(|p| p.1));
-    let ((mut x0, mut x1), (mut y0, mut y1)) = (range(xs), range(ys));
+    // One unit for both axes: equal scales.
+    let unit = Axis::unit_for(Axis::magnitude(xs.clone().chain(ys.clone())));
+    let (xa, ya) = (Axis::padded(xs, Some(unit)), Axis::padded(ys, Some(unit)));
+    let ((mut x0, mut x1), (mut y0, mut y1)) = ((xa.lo, xa.hi), (ya.lo, ya.hi));
+    let at_unit = |p: (f64, f64)| Axis::map(&xa, &ya, p);
     // Equal scales: widen the narrower range to the plotting area's aspect.
     let (w, h) = root.dim_in_pixel();
     let aspect = (w as f64 - 100.0) / (h as f64 - 110.0);
@@ -302,8 +299,8 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
         .map_err(err)?;
     chart
         .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
+        .x_desc(xa.describe("x (m)"))
+        .y_desc(ya.describe("y (m)"))
         .label_style((FONT, 14))
         .draw()
         .map_err(err)?;
@@ -311,7 +308,7 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
         let grey = RGBColor(120, 120, 120);
         chart
             .draw_series(DashedLineSeries::new(
-                decimate(&d.reference, MAX_POINTS),
+                decimate(&d.reference, MAX_POINTS).into_iter().map(at_unit),
                 6,
                 4,
                 grey.stroke_width(1),
@@ -327,7 +324,7 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
         let pts: Vec<(f64, f64)> = r
             .rows
             .iter()
-            .map(|row| (row.state.x, row.state.y))
+            .map(|row| at_unit((row.state.x, row.state.y)))
             .collect();
         let step = pts.len().div_ceil(MAX_POINTS).max(1);
         let mut thin: Vec<(f64, f64)> = pts.iter().step_by(step).copied().collect();
@@ -344,7 +341,7 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
             .iter()
             .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
             .filter(|row| (row.t - t).abs() < 1e-6 + 0.5 * d.t_end / SNAPSHOTS as f64)
-            .map(|row| (row.state.x, row.state.y))
+            .map(|row| at_unit((row.state.x, row.state.y)))
     };
     for s in 0..=SNAPSHOTS {
         let t = d.t_end * s as f64 / SNAPSHOTS as f64;

@@ -325,7 +325,23 @@ impl std::fmt::Display for ParseError {
 
 impl std::error::Error for ParseError {}
 
-/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly.
+/// The number in cell `j` (0-based) of a row under `header`: finite, or an error naming the
+/// column. A run never logs NaN or infinities (the plant stops first), and no reader of a log
+/// (plots, summaries) has a meaning for them.
+fn number(cell: &str, j: usize, header: &str) -> Result<f64, String> {
+    let name = header.split(',').nth(j).unwrap_or("?");
+    match cell.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!(
+            "column {} ({name}): `{cell}` is not a finite number",
+            j + 1
+        )),
+        Err(e) => Err(format!("column {} ({name}): `{cell}`: {e}", j + 1)),
+    }
+}
+
+/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly. Every
+/// number must be finite.
 pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
     let mut lines = text.lines().enumerate();
     match lines.next() {
@@ -353,11 +369,7 @@ pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
         if cells.len() != 15 {
             return Err(bad(format!("{} cells, expected 15", cells.len())));
         }
-        let num = |j: usize| -> Result<f64, ParseError> {
-            cells[j]
-                .parse::<f64>()
-                .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, cells[j])))
-        };
+        let num = |j: usize| number(cells[j], j, TRAJECTORY_HEADER).map_err(bad);
         let formation = if cells[10].is_empty() && cells[11].is_empty() {
             None
         } else {
@@ -414,10 +426,7 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
             if c.len() != 6 {
                 return Err(bad(format!("{} cells, expected 6", c.len())));
             }
-            let num = |j: usize| -> Result<f64, ParseError> {
-                c[j].parse::<f64>()
-                    .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, c[j])))
-            };
+            let num = |j: usize| number(c[j], j, ADAPTATION_HEADER).map_err(bad);
             Ok(AdaptationRow {
                 tick: c[0]
                     .parse()
@@ -437,6 +446,27 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_non_finite_number_is_refused_naming_line_and_column() {
+        let text = format!(
+            "{TRAJECTORY_HEADER}\n0,0,0,1,2,3,0,0,1,1,,,0,0,0\n1,0.001,0,NaN,2,3,0,0,1,1,,,0,0,0\n"
+        );
+        let e = parse_trajectory(&text).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "line 3: column 4 (x): `NaN` is not a finite number"
+        );
+        let text = format!("{ADAPTATION_HEADER}\n0,0,0,1,inf,3\n");
+        let e = parse_adaptation(&text).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "line 2: column 5 (w2_norm): `inf` is not a finite number"
+        );
+        // Huge is not infinite.
+        let text = format!("{ADAPTATION_HEADER}\n0,1e300,0,1e308,-1e308,3\n");
+        assert_eq!(parse_adaptation(&text).unwrap()[0].w2_norm, -1e308);
+    }
 
     #[test]
     fn a_failed_write_names_its_file() {

@@ -1,6 +1,6 @@
 //! `orchestrator plot` and `orchestrator report` as a user runs them.
 
-use formation_tests::{orchestrator, read, scratch_dir, Run, FIGURES};
+use formation_tests::{orchestrator, read, scratch_dir, Run, BUILTIN_SCENARIOS, FIGURES};
 
 fn s(p: &std::path::Path) -> &str {
     p.to_str().unwrap()
@@ -113,4 +113,70 @@ fn report_has_a_row_per_experiment_and_follower() {
         }
     }
     assert!(links.contains("Reading: "), "{links}");
+}
+
+/// The header of `trajectory.csv`.
+const HEADER: &str = "tick,t,robot,x,y,theta,v,omega,u_r,u_l,sep_err,bearing_err,e1,e2,e3";
+
+/// A run directory holding a `trajectory.csv` of `rows` (after the header), and no scenario.
+fn log_dir(name: &str, rows: &[&str]) -> std::path::PathBuf {
+    let dir = scratch_dir(name);
+    let text = std::iter::once(HEADER)
+        .chain(rows.iter().copied())
+        .map(|l| format!("{l}\n"))
+        .collect::<String>();
+    std::fs::write(dir.join("trajectory.csv"), text).unwrap();
+    dir
+}
+
+/// Issue 15: a log's numbers come from a file, which may hold anything finite. A time of 1e300
+/// once overflowed a capacity (a panic) and a value of ±1e308 sent the axis ticks into an
+/// endless loop; every figure is drawn, and a non-finite number is refused by file, line and
+/// column.
+#[test]
+fn issue_15_plots_draw_any_finite_data_and_refuse_the_rest() {
+    let deadline = formation_tests::deadline_after(std::time::Duration::from_secs(20));
+    for (name, rows) in [
+        (
+            "plot-hostile/late",
+            [
+                "0,0,0,-1,0,0,0,0,1,1,,,0,0,0",
+                "18446744073709551615,1e300,0,-1,0,0,0,0,1,1,,,0,0,0",
+                "18446744073709551615,1e300,1,2,1,0,0,0,1,1,0.5,0.1,0,0,0",
+            ],
+        ),
+        (
+            "plot-hostile/huge",
+            [
+                "0,0,0,1e308,-1e308,1e308,0,0,1e308,-1e308,,,1e308,-1e308,0",
+                "1,0.001,0,-1e308,1e308,0,0,0,-1e308,1e308,,,0,0,1e308",
+                "1,0.001,1,1e-320,5e-324,0,0,0,0,0,-1e308,1e308,0,0,0",
+            ],
+        ),
+    ] {
+        let dir = log_dir(name, &rows);
+        // With a scenario, the reference path is drawn too: up to the last tick logged.
+        std::fs::write(dir.join("scenario.toml"), BUILTIN_SCENARIOS[0].1).unwrap();
+        let out = formation_tests::orchestrator_within(&["plot", s(&dir)], deadline);
+        assert!(out.success(), "{name}: {}", out.stderr);
+        for fig in FIGURES {
+            assert!(
+                dir.join(format!("plots/{fig}.png")).exists(),
+                "{name}: {fig}"
+            );
+            let svg = read(&dir.join(format!("plots/{fig}.svg")));
+            assert!(svg.trim_end().ends_with("</svg>"), "{name}: {fig}.svg");
+        }
+    }
+    let dir = log_dir(
+        "plot-hostile/nan",
+        &[
+            "0,0,0,1,2,3,0,0,1,1,,,0,0,0",
+            "1,0.001,0,1,2,3,0,0,1,1,,,0,inf,0",
+        ],
+    );
+    let out = formation_tests::orchestrator_within(&["plot", s(&dir)], deadline);
+    assert_eq!(out.code(), Some(1));
+    let want = "trajectory.csv: line 3: column 14 (e2): `inf` is not a finite number";
+    assert!(out.stderr.contains(want), "{}", out.stderr);
 }
