@@ -9,8 +9,8 @@
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    agent_of, assert_whole_ticks, bus_leftovers, exclusive, fault_rng, process_alive, scratch_dir,
-    wait_until, Background, Finished, Run,
+    agent_of, assert_whole_ticks, bus_leftovers, deadline_after, exclusive, fault_rng,
+    process_alive, scratch_dir, wait_until, Background, Finished, Run, STOP_GRACE,
 };
 use indoc::indoc;
 use test_case::test_case;
@@ -108,9 +108,11 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
         let o = bg.wait(Duration::from_secs(30));
         let took = killed.elapsed();
         eprintln!("run {i}: the orchestrator ended {took:?} after the kill");
+        // Seen at once (the child is reaped), not after the tick timeout: well within it.
+        let deadline = deadline_after(Duration::from_secs_f64(tick_timeout));
         assert!(
-            took < Duration::from_secs_f64(tick_timeout + 1.0),
-            "run {i}: the orchestrator took {took:?} to end after the kill"
+            took < deadline,
+            "run {i}: the orchestrator took {took:?} to end after the kill (deadline {deadline:?})"
         );
         assert_eq!(o.code(), Some(1), "run {i}");
         let err = &o.stderr;
@@ -188,9 +190,10 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
         let o = bg.wait(Duration::from_secs(30));
         let took = stopped.elapsed();
         eprintln!("run {i}: the orchestrator ended {took:?} after the SIGSTOP");
+        let deadline = deadline_after(Duration::from_secs_f64(tick_timeout));
         assert!(
-            took < Duration::from_secs_f64(tick_timeout + 1.0),
-            "run {i}: took {took:?}"
+            took < deadline,
+            "run {i}: took {took:?} (deadline {deadline:?})"
         );
         assert_eq!(o.code(), Some(1));
         let err = &o.stderr;
@@ -209,15 +212,17 @@ fn a_hung_agent_is_named_after_the_tick_timeout() {
 fn an_agent_that_never_comes_up_is_named_after_the_startup_timeout() {
     let _alone = exclusive();
     // Robot 1 is left to be started by hand, and never is.
+    let startup = Duration::from_secs(1);
     let run = Run::spawn("faults-startup")
         .robots(3)
         .external(1)
-        .startup_timeout(1.0)
+        .startup_timeout(startup.as_secs_f64())
         .unchecked();
     let started = Instant::now();
     let o = run.run();
     let took = started.elapsed();
-    assert!(took < Duration::from_secs(3), "took {took:?}");
+    let deadline = deadline_after(startup);
+    assert!(took < deadline, "took {took:?} (deadline {deadline:?})");
     assert_eq!(o.code(), Some(1));
     let err = &o.stderr;
     assert!(err.contains("no hello from robot(s) 1 within 1s"), "{err}");
@@ -287,7 +292,9 @@ fn a_killed_orchestrator_takes_its_children_and_the_name_is_free_again() {
         // Its children are told (SIGTERM) when it dies, and end by themselves.
         let start = Instant::now();
         let what = format!("run {i}: the children {kids:?} of the killed orchestrator to end");
-        wait_until(&what, Duration::from_secs(5), || {
+        // They flush the log and leave within the plant's wait for its agents (2 s) and the
+        // stop's grace.
+        wait_until(&what, deadline_after(STOP_GRACE), || {
             (!kids.iter().any(|(p, _)| process_alive(*p))).then_some(())
         });
         eprintln!("run {i}: children gone {:?} after", start.elapsed());

@@ -1,7 +1,7 @@
 //! N-robot formations and a changing membership: generated formations are exact in the
 //! co-simulation, the wedge holds, and followers join and leave a running simulation.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use formation_tests::{
     bus_leftovers, children_of, orchestrator, reference_rows_of, wait_until, Run, TrajectoryRow,
@@ -80,10 +80,14 @@ fn lines_of(csv: &str, ids: &[u32]) -> Vec<String> {
 
 #[test]
 fn a_follower_joins_a_paced_run_and_takes_its_place() {
+    // Paced: simulated time can only lag the wall clock times the pace, never lead it, however
+    // loaded the machine; that bounds the join tick below.
+    let (pace, duration) = (2.0, 12.0);
+    let started = Instant::now();
     let mut bg = Run::spawn("join")
         .robots(3)
-        .duration(8.0)
-        .realtime(2.0)
+        .duration(duration)
+        .realtime(pace)
         .wait("block")
         .start();
     let sim = bg.sim().to_string();
@@ -99,6 +103,8 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
         "-120",
     ]);
     assert!(add.success());
+    // The latest tick the join can be at: the ticks the pace allowed by the answer.
+    let latest = (started.elapsed().as_secs_f64() * pace / 0.001).ceil() as u64;
     let said = &add.stdout;
     assert!(
         said.contains("robot 3 (pid") && said.contains("joined at tick"),
@@ -114,12 +120,13 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
         "{said}"
     );
     assert!(
-        (1000..6000).contains(&join_tick),
-        "joined at tick {join_tick}"
+        (1..=latest).contains(&join_tick),
+        "joined at tick {join_tick}, after the tick the pace allowed by the answer, {latest}"
     );
+    let last_tick = (duration / 0.001) as u64;
     assert_eq!(
         joiner.len() as u64,
-        8001 - join_tick,
+        last_tick + 1 - join_tick,
         "a row every tick from the join on"
     );
     let settled = joiner
@@ -142,7 +149,7 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
     assert_eq!(r3["first_tick"], join_tick);
 
     // The others are untouched by its arrival: same lines as a run without it.
-    let alone = Run::simulate("join/alone").duration(8.0).run();
+    let alone = Run::simulate("join/alone").duration(duration).run();
     let (with, without) = (out.file("trajectory.csv"), alone.file("trajectory.csv"));
     assert!(lines_of(&with, &[0, 1, 2]) == lines_of(&without, &[0, 1, 2]));
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
@@ -206,12 +213,15 @@ fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
 
 #[test]
 fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
+    // The joiner sleeps (in slices) far longer than the test takes to kill it, so the kill
+    // lands in its handshake however loaded the machine; the run, 5 s of wall time, outlasts
+    // both.
     let mut bg = Run::spawn("join-kill")
         .robots(3)
-        .duration(6.0)
+        .duration(10.0)
         .realtime(2.0)
         .wait("block")
-        .env("FORMATION_JOIN_DELAY_MS", "5000")
+        .env("FORMATION_JOIN_DELAY_MS", "600000")
         .start();
     std::thread::sleep(Duration::from_millis(500));
     let sim = bg.sim().to_string();
@@ -239,7 +249,7 @@ fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
     let log = &out.stderr;
     assert!(log.contains(&format!("robot 3 (pid {joiner}) was killed by signal 9 (SIGKILL) during its handshake; dropped, the run goes on")), "{log}");
     let rows = out.rows();
-    assert_eq!(rows.len(), 3 * 6001);
+    assert_eq!(rows.len(), 3 * 10001);
     assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
 }
 
