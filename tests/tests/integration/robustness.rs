@@ -9,12 +9,12 @@ use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
 /// The resolved s-curve scenario: every key written out.
-fn base_text() -> String {
+pub(crate) fn base_text() -> String {
     Scenario::load("wedge-s-curve").unwrap().to_toml()
 }
 
 /// Every `key = number` of `text`: (key, start and end of the number).
-fn numeric_values(text: &str) -> Vec<(String, usize, usize)> {
+pub(crate) fn numeric_values(text: &str) -> Vec<(String, usize, usize)> {
     let mut out = Vec::new();
     let b = text.as_bytes();
     let mut i = 0;
@@ -38,7 +38,7 @@ fn numeric_values(text: &str) -> Vec<(String, usize, usize)> {
 
 /// A replacement for a number: any float (NaN and infinities too), any integer, or a value of
 /// another type.
-fn replacement() -> impl Strategy<Value = String> {
+pub(crate) fn replacement() -> impl Strategy<Value = String> {
     prop_oneof![
         any::<f64>().prop_map(|f| match f {
             f if f.is_nan() => "nan".to_string(),
