@@ -29,14 +29,17 @@ use crate::setup::DEFAULT_SPACING;
 /// Flags of `bench`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Robot counts to measure.
-    #[arg(long, value_name = "N,N", value_delimiter = ',', default_values_t = [1, 3, 8, 16, 32])]
+    /// Robot counts to measure, 1 to 64 each (a co-simulation's limit).
+    #[arg(long, value_name = "N,N", value_delimiter = ',', default_values_t = [1, 3, 8, 16, 32],
+          value_parser = clap::value_parser!(u32).range(1..=bus_types::MAX_ROBOTS as i64))]
     pub robots: Vec<u32>,
-    /// Timed ticks per run (after the warm-up).
-    #[arg(long, value_name = "N", default_value_t = 3000)]
+    /// Timed ticks per run (after the warm-up), 1 to 1e9.
+    #[arg(long, value_name = "N", default_value_t = 3000,
+          value_parser = clap::value_parser!(u64).range(1..=MAX_BENCH_TICKS))]
     pub ticks: u64,
-    /// Warm-up ticks per run, run but not timed.
-    #[arg(long, value_name = "N", default_value_t = 300)]
+    /// Warm-up ticks per run, run but not timed, at most 1e9.
+    #[arg(long, value_name = "N", default_value_t = 300,
+          value_parser = clap::value_parser!(u64).range(..=MAX_BENCH_TICKS))]
     pub warmup: u64,
     /// Wait policies to measure (in-process has none).
     #[arg(long, value_name = "block,spin,auto", value_delimiter = ',', default_values = ["block", "spin", "auto"])]
@@ -44,8 +47,9 @@ pub struct BenchArgs {
     /// Transports to measure (`bare`: the iceoryx2 lockstep without maths or logging).
     #[arg(long, value_name = "iceoryx2,bare,uds,in-process", value_delimiter = ',', default_values = TRANSPORTS)]
     pub transport: Vec<String>,
-    /// Runs per configuration; every figure reported is the median over them.
-    #[arg(long, value_name = "R", default_value_t = 3)]
+    /// Runs per configuration, 1 to 1000; every figure reported is the median over them.
+    #[arg(long, value_name = "R", default_value_t = 3,
+          value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub repeat: u32,
     /// Also write the results as JSON here.
     #[arg(long, value_name = "FILE")]
@@ -54,6 +58,9 @@ pub struct BenchArgs {
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
 }
+
+/// Most ticks `--ticks` and `--warmup` may ask for (two weeks of the paper's 1 ms step).
+pub const MAX_BENCH_TICKS: u64 = 1_000_000_000;
 
 /// Every transport `bench` knows, in the default order.
 pub const TRANSPORTS: [&str; 4] = ["iceoryx2", "bare", "uds", "in-process"];
@@ -163,9 +170,6 @@ fn scenario_for(n: u32, ticks: u64, warmup: u64) -> anyhow::Result<Scenario> {
 
 /// Runs every configuration; prints a Markdown table; writes the JSON.
 pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
-    if args.ticks == 0 || args.repeat == 0 {
-        return Err(anyhow!("--ticks and --repeat must be at least 1"));
-    }
     for t in &args.transport {
         if !TRANSPORTS.contains(&t.as_str()) {
             return Err(anyhow!(

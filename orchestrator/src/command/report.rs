@@ -19,9 +19,17 @@ pub struct ReportArgs {
     /// Output directory: report.md, and one run directory (logs and plots) per experiment.
     #[arg(long, value_name = "DIR", default_value = "docs/report")]
     pub out: PathBuf,
-    /// Shorten every run to at most this many seconds (for a quick look).
-    #[arg(long, value_name = "S")]
+    /// Shorten every run to at most this many seconds (a positive number; for a quick look).
+    #[arg(long, value_name = "S", value_parser = parse_positive)]
     pub duration: Option<f64>,
+}
+
+/// A positive, finite number (`--duration`): NaN would shorten nothing, silently.
+fn parse_positive(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err(format!("`{s}` is not a positive number of seconds")),
+    }
 }
 
 /// Error band for the settling time: 2 cm of separation, 2 degrees of bearing.

@@ -20,8 +20,9 @@ pub struct StringStabilityArgs {
     /// Where to write the page.
     #[arg(long, value_name = "FILE", default_value = "docs/string-stability.md")]
     pub out: PathBuf,
-    /// Robots per formation.
-    #[arg(long, value_name = "N", default_value_t = 16)]
+    /// Robots per formation, 2 to 4096 (a scenario's limit).
+    #[arg(long, value_name = "N", default_value_t = 16,
+          value_parser = clap::value_parser!(u32).range(2..=scenario::scenario::MAX_ROBOT_ID as i64 + 1))]
     pub robots: u32,
     /// Spacings L to compare, in m.
     #[arg(long, value_name = "L,L", value_delimiter = ',', default_values_t = [DEFAULT_SPACING, 1.0])]

@@ -447,3 +447,30 @@ fn issue_15_a_failed_write_names_its_file() {
         assert!(o.stderr.contains(&want), "{verb} {file}: {}", o.stderr);
     }
 }
+
+/// The other commands' numbers are range-checked where they enter too: a robot count or a
+/// tick count sizes allocations and runs, and a NaN duration once shortened nothing, silently.
+#[test]
+fn issue_15_other_commands_refuse_numbers_out_of_range_by_name() {
+    for (args, flag) in [
+        (&["bench", "--robots", "0"][..], "--robots"),
+        (&["bench", "--robots", "3,65"], "--robots"),
+        (&["bench", "--ticks", "0"], "--ticks"),
+        (&["bench", "--ticks", "18446744073709551615"], "--ticks"),
+        (&["bench", "--warmup", "1000000001"], "--warmup"),
+        (&["bench", "--repeat", "0"], "--repeat"),
+        (&["report", "--duration", "nan"], "--duration"),
+        (&["report", "--duration=-1"], "--duration"),
+        (&["string-stability", "--robots", "1"], "--robots"),
+        (&["string-stability", "--robots", "4294967295"], "--robots"),
+        (
+            &["add-follower", "--leader", "0", "--timeout", "inf"],
+            "--timeout",
+        ),
+        (&["remove", "--robot", "1", "--timeout", "0"], "--timeout"),
+    ] {
+        let out = orchestrator_within(args, deadline_after(Duration::from_secs(5)));
+        assert_eq!(out.code(), Some(2), "{args:?}: {}", out.stderr);
+        assert!(out.stderr.contains(flag), "{args:?}: {}", out.stderr);
+    }
+}
