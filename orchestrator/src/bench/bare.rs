@@ -303,12 +303,18 @@ fn lockstep(
     interrupts: &Interrupts,
 ) -> anyhow::Result<BenchReport> {
     let want = scenario.robots.iter().fold(0u64, |m, r| m | 1u64 << r.id);
+    // A wait (for the hellos, for a tick's commands) looks at the interrupts as it looks at
+    // the agents: an agent that hangs must not hold a Ctrl-C for the whole timeout.
+    let interrupted = || match interrupts.count() {
+        0 => Ok(()),
+        _ => Err(anyhow!("interrupted; no results written")),
+    };
     side.collect(
         CommandKind::Hello.as_u32(),
         0,
         want,
         STARTUP_TIMEOUT,
-        || check_alive(agents),
+        || check_alive(agents).and_then(|()| interrupted()),
     )?;
     let pids: Vec<u32> = agents.iter().map(ChildProcess::pid).collect();
     let cpu_now = || -> u64 {
@@ -356,7 +362,7 @@ fn lockstep(
             k,
             want,
             TICK_TIMEOUT,
-            || check_alive(agents),
+            || check_alive(agents).and_then(|()| interrupted()),
         )?;
         if k >= warmup {
             latency.saturating_record((published.elapsed().as_nanos() as u64).max(1));

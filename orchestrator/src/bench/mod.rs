@@ -253,6 +253,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                                     cpu,
                                     args.warmup,
                                     &exe,
+                                    &interrupts,
                                 ),
                                 _ => bare::run(&scenario, m, cpu, args.warmup, &exe, &interrupts),
                             })?

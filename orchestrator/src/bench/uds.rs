@@ -25,7 +25,8 @@ use bus_types::{Command, RobotMeasurement, Share};
 use lockstep::{Agent, TickCore, TickRows};
 use scenario::{build_controller, Scenario};
 
-use crate::children::{ChildProcess, Role};
+use crate::children::{describe, ChildProcess, Role};
+use crate::interrupt::Interrupts;
 
 /// One robot's frame on its socket: the tick and its measurement slot.
 #[derive(Clone, Copy, Default)]
@@ -37,6 +38,15 @@ struct Frame {
 
 /// `tick` of the frame that ends the run.
 const STOP_TICK: u64 = u64::MAX;
+
+/// Longest wait for every agent to connect.
+const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// Longest wait for one tick's commands.
+const TICK_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// Pauses of a wait for commands between two looks at the clock and the interrupts.
+const PAUSES_PER_CHECK: u32 = 64;
 
 /// Plain `#[repr(C)]` messages of integers and floats only, read and written as bytes.
 trait Wire: Copy + Default {}
@@ -169,7 +179,9 @@ fn sock(dir: &Path, name: &str) -> PathBuf {
     dir.join(format!("{name}.sock"))
 }
 
-/// Runs one benchmark of the socket lockstep; returns the plant's report.
+/// Runs one benchmark of the socket lockstep; returns the plant's report. Ctrl-C or SIGTERM
+/// (`interrupts`), an agent that does not connect within [`STARTUP_TIMEOUT`] or does not answer
+/// a tick within [`TICK_TIMEOUT`] ends it.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     scenario: &Scenario,
@@ -179,9 +191,14 @@ pub fn run(
     cpu: Option<usize>,
     warmup: u64,
     exe: &Path,
+    interrupts: &Interrupts,
 ) -> anyhow::Result<BenchReport> {
     let listener =
         UnixListener::bind(sock(dir, "plant")).context("cannot bind the plant socket")?;
+    // Accepted without blocking, so that the wait looks at the interrupts and the children.
+    listener
+        .set_nonblocking(true)
+        .context("cannot make the plant socket non-blocking")?;
     let mut children = Vec::new();
     for r in &scenario.robots {
         let mut c = Process::new(exe);
@@ -198,8 +215,30 @@ pub fn run(
     }
     let pids: Vec<u32> = children.iter().map(ChildProcess::pid).collect();
     let mut links: Vec<(u32, Link)> = Vec::new();
+    let started = Instant::now();
     for _ in &scenario.robots {
-        let (mut s, _) = listener.accept().context("an agent did not connect")?;
+        let mut s = loop {
+            match listener.accept() {
+                Ok((s, _)) => break s,
+                Err(e) if e.kind() == ErrorKind::WouldBlock => {}
+                Err(e) => return Err(e).context("an agent did not connect"),
+            }
+            if interrupts.count() > 0 {
+                return Err(anyhow!("interrupted; no results written"));
+            }
+            for c in &mut children {
+                if let Some(st) = c.poll() {
+                    return Err(anyhow!("{} (pid {}) {}", c.role, c.pid(), describe(st)));
+                }
+            }
+            if started.elapsed() > STARTUP_TIMEOUT {
+                return Err(anyhow!(
+                    "an agent did not connect within {STARTUP_TIMEOUT:?}"
+                ));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        };
+        s.set_nonblocking(false)?;
         let mut id = [0u8; 4];
         s.read_exact(&mut id)?;
         links.push((u32::from_le_bytes(id), Link::new(s, mode)?));
@@ -245,6 +284,7 @@ pub fn run(
         let mut missing = n;
         let mut backoff = Backoff::new(mode);
         let size = std::mem::size_of::<Command>();
+        let mut pauses = 0u32;
         while missing > 0 {
             for (i, (_, link)) in links.iter_mut().enumerate() {
                 if got[i] < size && link.poll_into(as_bytes_mut(&mut bufs[i]), &mut got[i])? {
@@ -267,6 +307,17 @@ pub fn run(
                         .map(|((_, l), _)| l.fd()),
                 );
                 backoff.pause(&fds);
+                pauses = pauses.wrapping_add(1);
+                if pauses.is_multiple_of(PAUSES_PER_CHECK) {
+                    if interrupts.count() > 0 {
+                        return Err(anyhow!("interrupted; no results written"));
+                    }
+                    if t0.elapsed() > TICK_TIMEOUT {
+                        return Err(anyhow!(
+                            "{missing} agent(s) sent no command for tick {k} within {TICK_TIMEOUT:?}"
+                        ));
+                    }
+                }
             }
         }
         if k >= warmup {
