@@ -37,6 +37,12 @@ const BAD_SECONDS: &[&str] = &[
     "0", "-1", "nan", "inf", "-inf", "1e300", "86400.5", "0.0001", "1e-300", "x", "",
 ];
 
+/// Values out of `--duration`'s range (or not whole steps), and some that are no number; not
+/// `inf` nor a long finite duration, which are valid and run as long as they say.
+const BAD_DURATIONS: &[&str] = &[
+    "0", "-1", "-0", "nan", "-inf", "0.0205", "1e300", "1e13", "5e-324", "-1e308", "x", "",
+];
+
 /// Values out of `--realtime`'s range, and some that are no number.
 const BAD_PACES: &[&str] = &[
     "0", "-1", "nan", "inf", "1e-300", "1e-10", "0.0001", "1e300", "1000.5",
@@ -136,6 +142,7 @@ fn hostile_flag(verb: &'static str) -> impl Strategy<Value = (&'static str, Stri
             let value = match flag {
                 "--tick-timeout" | "--startup-timeout" => pick.get(BAD_SECONDS).to_string(),
                 "--realtime" => pick.get(BAD_PACES).to_string(),
+                "--duration" => pick.get(BAD_DURATIONS).to_string(),
                 "--wait" => pick.get(&["fast", "spin-nap:x", "", "auto "]).to_string(),
                 _ => number,
             };
