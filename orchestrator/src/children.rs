@@ -39,12 +39,21 @@ impl ChildProcess {
     pub fn spawn(role: Role, mut cmd: Command, cpu: Option<usize>) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt as _;
         cmd.stdin(Stdio::null()).process_group(0);
-        // SAFETY: prctl and sched_setaffinity are async-signal-safe and touch only this
-        // (forked) process; the CPU set lives on its stack.
+        // Recorded before the fork: the child compares its parent with it once the death
+        // signal is armed.
+        // SAFETY: getpid has no preconditions.
+        let parent = unsafe { libc::getpid() };
+        // SAFETY: prctl, getppid, _exit and sched_setaffinity are async-signal-safe and touch
+        // only this (forked) process; the CPU set lives on its stack; nothing allocates.
         unsafe {
             cmd.pre_exec(move || {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
                     return Err(std::io::Error::last_os_error());
+                }
+                // An orchestrator that died between the fork and the prctl sent no signal:
+                // the child has been re-parented by then, and must not run on alone.
+                if libc::getppid() != parent {
+                    libc::_exit(1);
                 }
                 if let Some(cpu) = cpu {
                     let mut set: libc::cpu_set_t = std::mem::zeroed();
@@ -94,12 +103,22 @@ impl ChildProcess {
 
     /// Waits up to `grace` for the child to exit by itself.
     pub fn wait_for(&mut self, grace: Duration) -> Option<ExitStatus> {
+        self.wait_for_unless(grace, || false)
+    }
+
+    /// Waits up to `grace` for the child to exit by itself, giving up as soon as `give_up()`
+    /// holds (a second Ctrl-C, say).
+    pub fn wait_for_unless(
+        &mut self,
+        grace: Duration,
+        mut give_up: impl FnMut() -> bool,
+    ) -> Option<ExitStatus> {
         let start = Instant::now();
         loop {
             if let Some(s) = self.poll() {
                 return Some(s);
             }
-            if start.elapsed() >= grace {
+            if start.elapsed() >= grace || give_up() {
                 return None;
             }
             std::thread::sleep(Duration::from_millis(2));
@@ -108,13 +127,23 @@ impl ChildProcess {
 
     /// Stops the child: SIGTERM (and SIGCONT), up to `grace` to exit, then SIGKILL. Idempotent.
     pub fn shutdown(&mut self, grace: Duration) -> ExitStatus {
+        self.shutdown_unless(grace, || false)
+    }
+
+    /// [`shutdown`](Self::shutdown), cutting the grace short (straight to SIGKILL) once
+    /// `give_up()` holds.
+    pub fn shutdown_unless(
+        &mut self,
+        grace: Duration,
+        give_up: impl FnMut() -> bool,
+    ) -> ExitStatus {
         if let Some(s) = self.poll() {
             return s;
         }
         self.signal(libc::SIGTERM);
         // A stopped (SIGSTOP) process acts on SIGTERM only once continued.
         self.signal(libc::SIGCONT);
-        if let Some(s) = self.wait_for(grace) {
+        if let Some(s) = self.wait_for_unless(grace, give_up) {
             return s;
         }
         self.kill()

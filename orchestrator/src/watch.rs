@@ -161,8 +161,10 @@ impl<'a> Watch<'a> {
                 self.mend_log_if_killed(st);
                 match st.code().map(PlantExit::try_from) {
                     Some(Ok(PlantExit::Finished)) => {
+                        // A Ctrl-C now cuts the agents' grace short.
+                        let (interrupts, seen) = (self.interrupts, self.interrupts.count());
                         for a in agents.iter_mut() {
-                            if a.wait_for(GRACE).is_none() {
+                            if a.wait_for_unless(GRACE, || interrupts.count() > seen).is_none() {
                                 eprintln!(
                                     "orchestrator: {} (pid {}) did not leave after the end; stopping it",
                                     a.role,
@@ -478,14 +480,16 @@ impl<'a> Watch<'a> {
         };
         match RequestKind::try_from(r.kind) {
             Ok(RequestKind::AddFollower) => {
-                let finite = r.separation_m.is_finite()
-                    && r.bearing_deg.is_finite()
-                    && r.pose.iter().all(|p| p.is_finite());
-                if !finite || r.separation_m <= 0.0 {
-                    return refuse(
-                        self.bus,
-                        "separation must be > 0 and every number finite".into(),
-                    );
+                // Checked as a robot of the scenario is, by the same function.
+                let pose = (r.has_pose != 0).then_some(scenario::PoseSpec {
+                    x: r.pose[0],
+                    y: r.pose[1],
+                    theta_deg: r.pose[2],
+                });
+                let slot = Some((r.separation_m, r.bearing_deg));
+                let sanity = &self.scenario.plant.sanity;
+                if let Err(e) = scenario::check_start(sanity, pose.as_ref(), slot) {
+                    return refuse(self.bus, format!("the new follower's {e}"));
                 }
                 let id = match self.membership.add(r.leader, r.nonce) {
                     Ok(id) => id,

@@ -163,21 +163,26 @@ fn robot_spec(args: &Args, scenario: &Scenario) -> Result<RobotSpec, String> {
             args.robot
         )),
         (Some(r), None) => Ok(r.clone()),
-        (None, Some(leader)) => Ok(RobotSpec {
-            id: args.robot,
-            leader: Some(leader),
-            separation: args.separation,
-            bearing_deg: args.bearing_deg,
-            // The controller does not use the pose; the plant holds the body.
-            pose: scenario::PoseSpec {
-                x: 0.0,
-                y: 0.0,
-                theta_deg: 0.0,
-            },
-            friction: None,
-            controller: None,
-            agent: None,
-        }),
+        (None, Some(leader)) => {
+            // A joiner's slot, checked as a scenario robot's is (its pose is the plant's).
+            let slot = args.separation.zip(args.bearing_deg);
+            scenario::check_start(&scenario.plant.sanity, None, slot).map_err(|e| e.to_string())?;
+            Ok(RobotSpec {
+                id: args.robot,
+                leader: Some(leader),
+                separation: args.separation,
+                bearing_deg: args.bearing_deg,
+                // The controller does not use the pose; the plant holds the body.
+                pose: scenario::PoseSpec {
+                    x: 0.0,
+                    y: 0.0,
+                    theta_deg: 0.0,
+                },
+                friction: None,
+                controller: None,
+                agent: None,
+            })
+        }
         (None, None) => {
             let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.to_string()).collect();
             Err(format!(
@@ -209,7 +214,13 @@ fn serve(
             .ok()
             .and_then(|v| v.parse::<u64>().ok())
         {
-            std::thread::sleep(std::time::Duration::from_millis(ms));
+            // In slices: SIGTERM must end the agent within one.
+            bus_types::time::sleep_unless(std::time::Duration::from_millis(ms), || {
+                stop.load(Ordering::SeqCst)
+            });
+            if stop.load(Ordering::SeqCst) {
+                return Ok(());
+            }
         }
     }
     crate::ports::run_on_bus(

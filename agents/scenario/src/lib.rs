@@ -14,6 +14,6 @@ pub mod scenario;
 pub use control::{AgentCommand, ControllerSpec};
 pub use laws::{build_controller, try_build_controller, LAWS};
 pub use scenario::{
-    generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
-    ScenarioFileError,
+    check_start, generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
+    ScenarioFileError, StartError,
 };

@@ -2,8 +2,6 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context as _;
-
 use crate::progress::{Pacing, Progress};
 use lockstep::TickRows;
 
@@ -21,7 +19,8 @@ pub struct SimulateArgs {
     /// Output directory: trajectory.csv, adaptation.csv, summary.json and scenario.toml.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
-    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
+    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time),
+    /// from 0.001 to 1000.
     #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
     pub realtime: Option<f64>,
     /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
@@ -66,7 +65,6 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
     }
     let out = OutDir::create(&config.out)?;
     out.write_scenario(scenario)?;
-    let path = out.trajectory();
     let mut log = out.run_log(!scenario.link.is_perfect())?;
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(scenario);
@@ -80,7 +78,10 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
             break;
         }
         if let Some(p) = &pacing {
-            std::thread::sleep(p.until(run.tick()));
+            // In slices: a slow pace may wait long for a tick, and Ctrl-C must not.
+            if !bus_types::time::sleep_unless(p.until(run.tick()), || interrupts.count() > 0) {
+                break;
+            }
         }
         rows.clear();
         let more = match run.step_logged(&mut rows) {
@@ -103,8 +104,8 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
         }
     }
     progress.finish();
-    log.finish()
-        .with_context(|| format!("cannot write {}", path.display()))?;
+    // Its errors name the file.
+    log.finish()?;
     let summary = summary.finish(&scenario.name);
     out.write_summary(&summary)?;
     Ok(SimulateOutcome {

@@ -10,12 +10,13 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use bus_types::codes::OrchestratorExit;
+use bus_types::time::parse_seconds;
 use bus_types::wait::{Placement, WaitPolicy};
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
 use crate::children::{current_cpu, ChildProcess, Role};
 use crate::launcher::{ensure_binaries, shell_line, Launcher};
-use crate::run_config::{own_bin_dir, parse_seconds, Externals, RunConfig, SpawnConfig};
+use crate::run_config::{own_bin_dir, Externals, RunConfig, SpawnConfig};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
 use crate::simbus::{SimBus, SimBusError};
 use crate::summary::SummaryBuilder;
@@ -39,18 +40,20 @@ pub struct SpawnArgs {
     /// with --realtime).
     #[arg(long, value_name = "block|spin|auto", default_value = "auto")]
     pub wait: WaitPolicy,
-    /// Seconds a robot may take to answer one tick before the run is stopped.
+    /// Seconds a robot may take to answer one tick before the run is stopped (0.001 to 86400).
     #[arg(long, value_name = "SECS", default_value = "2", value_parser = parse_seconds)]
     pub tick_timeout: Duration,
     /// Seconds every robot's agent may take to come up (its hello) before tick 0; a hang before
-    /// the first tick is named after this [default: 30, or a day with --external].
+    /// the first tick is named after this (0.001 to 86400) [default: 30, or a day with
+    /// --external].
     #[arg(long, value_name = "SECS", value_parser = parse_seconds)]
     pub startup_timeout: Option<Duration>,
     /// Do not start this process (`plant` or a robot id): print its command line and wait for
     /// it to be started by hand (say, under a debugger). Repeatable.
     #[arg(long, value_name = "plant|ID")]
     pub external: Vec<String>,
-    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time).
+    /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time),
+    /// from 0.001 to 1000.
     #[arg(long, value_name = "FACTOR", value_parser = crate::progress::parse_factor)]
     pub realtime: Option<f64>,
     /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
@@ -185,12 +188,15 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let (code, message) = watch.run(plant.as_mut(), &mut agents);
     drop(watch);
 
-    // Every child reaped; then clean what killed ones left, before our services go.
+    // Every child reaped (a Ctrl-C now skips the grace); then clean what killed ones left,
+    // before our services go.
+    let seen = interrupts.count();
+    let again = || interrupts.count() > seen;
     for a in &mut agents {
-        a.shutdown(GRACE);
+        a.shutdown_unless(GRACE, again);
     }
     if let Some(p) = plant.as_mut() {
-        p.shutdown(GRACE);
+        p.shutdown_unless(GRACE, again);
     }
     bus.cleanup_dead();
     drop(bus);

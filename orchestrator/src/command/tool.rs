@@ -41,7 +41,7 @@ pub struct AddFollowerArgs {
     #[arg(long, value_name = "COMMAND LINE")]
     pub command: Option<String>,
     /// Seconds to wait for the robot to be in.
-    #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
+    #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
 }
 
@@ -59,7 +59,7 @@ pub struct RemoveArgs {
     #[arg(long)]
     pub reassign: bool,
     /// Seconds to wait for the robot to be out.
-    #[arg(long, value_name = "SECS", default_value = "20", value_parser = crate::run_config::parse_seconds)]
+    #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
 }
 
@@ -81,15 +81,8 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
 
 /// Runs `add-follower`; returns the exit code and the message.
 pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit, String)> {
-    if !(args.separation > 0.0 && args.separation.is_finite() && args.bearing.is_finite()) {
-        return Ok((
-            OrchestratorExit::BadInput,
-            format!(
-                "error: --separation must be > 0 m and --bearing finite (got {} and {})",
-                args.separation, args.bearing
-            ),
-        ));
-    }
+    // The numbers are checked by the running simulation's orchestrator, which knows its
+    // scenario's sanity bounds, as it checks the scenario's own robots.
     let command = match &args.command {
         Some(line) => match agent_command(line) {
             Ok(argv) => Some(argv),
@@ -121,8 +114,10 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
         },
         None => req,
     };
-    let reply = ask(&args.sim, req, args.timeout)?;
-    Ok(outcome(&reply))
+    Ok(match ask(&args.sim, req, args.timeout)? {
+        Some(reply) => outcome(&reply),
+        None => interrupted(&args.sim),
+    })
 }
 
 /// A shell-quoted command line as argv, its program resolved through this process's PATH (so
@@ -166,8 +161,20 @@ pub fn remove(args: &RemoveArgs) -> anyhow::Result<(OrchestratorExit, String)> {
         reassign: args.reassign as u32,
         ..Request::default()
     };
-    let reply = ask(&args.sim, req, args.timeout)?;
-    Ok(outcome(&reply))
+    Ok(match ask(&args.sim, req, args.timeout)? {
+        Some(reply) => outcome(&reply),
+        None => interrupted(&args.sim),
+    })
+}
+
+/// Ctrl-C or SIGTERM while the answer was awaited.
+fn interrupted(sim: &str) -> (OrchestratorExit, String) {
+    (
+        OrchestratorExit::Interrupted,
+        format!(
+            "interrupted while waiting for simulation `{sim}` to answer; the request was sent and may still be carried out"
+        ),
+    )
 }
 
 fn outcome(reply: &Reply) -> (OrchestratorExit, String) {
@@ -184,8 +191,10 @@ fn outcome(reply: &Reply) -> (OrchestratorExit, String) {
     }
 }
 
-/// Sends `req` to simulation `sim`'s orchestrator and waits for its answer.
-fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Reply> {
+/// Sends `req` to simulation `sim`'s orchestrator and waits for its answer; `None` when
+/// Ctrl-C or SIGTERM ended the wait (looked at every few milliseconds).
+fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Option<Reply>> {
+    let interrupts = crate::interrupt::Interrupts::start();
     let names = ServiceNames::new(sim);
     let bus = Bus::new(names.clone(), &names.tool_node(std::process::id()))?;
     let not_running = |e: BusError| {
@@ -213,8 +222,11 @@ fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Reply> 
     loop {
         while let Ok(Some(s)) = rx.receive() {
             if s.payload().nonce == req.nonce {
-                return Ok(*s.payload());
+                return Ok(Some(*s.payload()));
             }
+        }
+        if interrupts.count() > 0 {
+            return Ok(None);
         }
         if start.elapsed() > timeout {
             anyhow::bail!(

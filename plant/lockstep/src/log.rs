@@ -1,6 +1,8 @@
 //! The trajectory log of SPEC section 8: one CSV row per tick and robot.
 
-use std::io::{self, Write};
+use std::fs::File;
+use std::io::{self, BufWriter, Write};
+use std::path::{Path, PathBuf};
 
 use plant::BodyState;
 use plant::FormationError;
@@ -214,6 +216,66 @@ impl<W: Write> CsvLog<W> {
     }
 }
 
+/// A log file, buffered, that names itself in every error: `cannot write out/trajectory.csv: No
+/// space left on device`, never a bare `No space left on device` that leaves the user to guess
+/// which output failed.
+pub struct LogFile {
+    out: BufWriter<File>,
+    path: PathBuf,
+}
+
+impl LogFile {
+    /// Creates (or truncates) the file at `path`.
+    pub fn create(path: &Path) -> io::Result<Self> {
+        let file = File::create(path).map_err(|e| named("cannot create", path, e))?;
+        Ok(Self {
+            out: BufWriter::new(file),
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Where it is.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+/// `e` with what was done to which file.
+fn named(doing: &str, path: &Path, e: io::Error) -> io::Error {
+    io::Error::new(e.kind(), format!("{doing} {}: {e}", path.display()))
+}
+
+impl Write for LogFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.out
+            .write(buf)
+            .map_err(|e| named("cannot write", &self.path, e))
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        self.out
+            .write_all(buf)
+            .map_err(|e| named("cannot write", &self.path, e))
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.out
+            .flush()
+            .map_err(|e| named("cannot write", &self.path, e))
+    }
+}
+
+impl RunLog<LogFile> {
+    /// Creates `trajectory` and `adaptation` and, if given, `link`, and starts the logs in them.
+    pub fn create(trajectory: &Path, adaptation: &Path, link: Option<&Path>) -> io::Result<Self> {
+        let log = Self::new(LogFile::create(trajectory)?, LogFile::create(adaptation)?)?;
+        match link {
+            Some(p) => log.with_link(LogFile::create(p)?),
+            None => Ok(log),
+        }
+    }
+}
+
 /// The logs of a run: `trajectory.csv` (SPEC section 8), `adaptation.csv`, and `link.csv` when
 /// the link is delayed or lossy.
 pub struct RunLog<W: Write> {
@@ -284,7 +346,23 @@ impl std::fmt::Display for ParseError {
 
 impl std::error::Error for ParseError {}
 
-/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly.
+/// The number in cell `j` (0-based) of a row under `header`: finite, or an error naming the
+/// column. A run never logs NaN or infinities (the plant stops first), and no reader of a log
+/// (plots, summaries) has a meaning for them.
+fn number(cell: &str, j: usize, header: &str) -> Result<f64, String> {
+    let name = header.split(',').nth(j).unwrap_or("?");
+    match cell.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!(
+            "column {} ({name}): `{cell}` is not a finite number",
+            j + 1
+        )),
+        Err(e) => Err(format!("column {} ({name}): `{cell}`: {e}", j + 1)),
+    }
+}
+
+/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly. Every
+/// number must be finite.
 pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
     let mut lines = text.lines().enumerate();
     match lines.next() {
@@ -312,11 +390,7 @@ pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
         if cells.len() != 15 {
             return Err(bad(format!("{} cells, expected 15", cells.len())));
         }
-        let num = |j: usize| -> Result<f64, ParseError> {
-            cells[j]
-                .parse::<f64>()
-                .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, cells[j])))
-        };
+        let num = |j: usize| number(cells[j], j, TRAJECTORY_HEADER).map_err(bad);
         let formation = if cells[10].is_empty() && cells[11].is_empty() {
             None
         } else {
@@ -377,10 +451,7 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
             if c.len() != 6 {
                 return Err(bad(format!("{} cells, expected 6", c.len())));
             }
-            let num = |j: usize| -> Result<f64, ParseError> {
-                c[j].parse::<f64>()
-                    .map_err(|e| bad(format!("cell {} `{}`: {e}", j + 1, c[j])))
-            };
+            let num = |j: usize| number(c[j], j, ADAPTATION_HEADER).map_err(bad);
             let opt = |j: usize| match c[j] {
                 "" => Ok(None),
                 _ => num(j).map(Some),
@@ -404,6 +475,46 @@ pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_non_finite_number_is_refused_naming_line_and_column() {
+        let text = format!(
+            "{TRAJECTORY_HEADER}\n0,0,0,1,2,3,0,0,1,1,,,0,0,0\n1,0.001,0,NaN,2,3,0,0,1,1,,,0,0,0\n"
+        );
+        let e = parse_trajectory(&text).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "line 3: column 4 (x): `NaN` is not a finite number"
+        );
+        let text = format!("{ADAPTATION_HEADER}\n0,0,0,1,inf,3\n");
+        let e = parse_adaptation(&text).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "line 2: column 5 (w2_norm): `inf` is not a finite number"
+        );
+        // Huge is not infinite.
+        let text = format!("{ADAPTATION_HEADER}\n0,1e300,0,1e308,-1e308,3\n");
+        assert_eq!(parse_adaptation(&text).unwrap()[0].w2_norm, Some(-1e308));
+    }
+
+    #[test]
+    fn a_failed_write_names_its_file() {
+        // /dev/full takes the open and refuses every write with ENOSPC.
+        let full = Path::new("/dev/full");
+        let e = RunLog::create(full, full, None)
+            .err()
+            .expect("a full device");
+        assert_eq!(e.kind(), io::ErrorKind::StorageFull);
+        assert!(e.to_string().starts_with("cannot write /dev/full: "), "{e}");
+        let e = LogFile::create(Path::new("/no/such/dir/t.csv"))
+            .err()
+            .unwrap();
+        assert!(
+            e.to_string()
+                .starts_with("cannot create /no/such/dir/t.csv: "),
+            "{e}"
+        );
+    }
 
     #[test]
     fn rows_round_trip_exactly() {
