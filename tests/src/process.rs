@@ -67,3 +67,17 @@ pub fn fault_rng(test: &str) -> fastrand::Rng {
     eprintln!("{test}: fault-injection seed {seed} (repeat with FAULT_SEED={seed})");
     fastrand::Rng::with_seed(seed)
 }
+
+/// What process `pid` holds in memory now and at most so far, `(VmRSS, VmHWM)` in KiB, from
+/// `/proc/PID/status`.
+pub fn memory_kib(pid: u32) -> (u64, u64) {
+    let status = read(Path::new(&format!("/proc/{pid}/status")));
+    let field = |name: &str| {
+        status
+            .lines()
+            .find_map(|l| l.strip_prefix(name))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+            .unwrap_or_else(|| panic!("no {name} in /proc/{pid}/status:\n{status}"))
+    };
+    (field("VmRSS:"), field("VmHWM:"))
+}

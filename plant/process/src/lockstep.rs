@@ -13,8 +13,8 @@ use anyhow::{anyhow, Context as _};
 use bus_types::codes::{CommandKind, ControlKind, EventKind, Phase, PlantExit};
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::{
-    Bus, Command, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode,
-    MAX_ROBOTS, SCHEMA_VERSION,
+    Bus, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode, MAX_ROBOTS,
+    SCHEMA_VERSION,
 };
 use iceoryx2::prelude::PortFactory as _;
 use lockstep::log::{AdaptationRow, LinkRow, RunLog, TrajectoryRow};
@@ -22,6 +22,7 @@ use lockstep::membership::DropReason;
 use lockstep::{Change, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
 
+use crate::ignored::{Controls, Reason, Rejected};
 use crate::ports::{bus_err, Ports};
 
 /// How the plant runs.
@@ -106,15 +107,17 @@ impl From<plant::NumericalFault> for Halt {
     }
 }
 
-/// Reads control messages; a stop request ends the wait at once, the others are kept for the
-/// next tick boundary.
-fn read_control(ports: &Ports, deferred: &mut Vec<PlantControl>) -> Result<(), Halt> {
+/// Reads control messages: a stop request ends the wait at once, a `RunUntil` moves the tick
+/// budget at once (only the newest counts, and it is only read at a boundary), the others are
+/// held for the next tick boundary (within [`crate::ignored::DEFERRED_MAX`]).
+fn read_control(ports: &Ports, controls: &mut Controls, permit: &mut u64) -> Result<(), Halt> {
     while let Some(s) = ports.control_rx.receive().map_err(bus_err)? {
         let c = *s.payload();
-        if c.kind == ControlKind::Stop.as_u32() {
-            return Err(Halt::Stopped);
+        match ControlKind::try_from(c.kind) {
+            Ok(ControlKind::Stop) => return Err(Halt::Stopped),
+            Ok(ControlKind::RunUntil) => *permit = c.tick,
+            _ => controls.defer(c),
         }
-        deferred.push(c);
     }
     Ok(())
 }
@@ -168,7 +171,7 @@ pub fn run(
         last_tick: config.last_tick,
         settings,
         stop,
-        deferred: Vec::new(),
+        controls: Controls::default(),
         permit: if settings.paced { 0 } else { u64::MAX },
         log,
         rows: TickRows::default(),
@@ -236,6 +239,7 @@ pub fn run(
         );
     }
     run.rejected.report();
+    run.controls.report();
     if let Err(Halt::Numerical(f)) = &outcome {
         eprintln!("plant: error: {f}");
     }
@@ -266,7 +270,7 @@ struct Lockstep<'a> {
     settings: Settings,
     stop: &'a AtomicBool,
     /// Control messages read mid-tick, applied at the next boundary.
-    deferred: Vec<PlantControl>,
+    controls: Controls,
     permit: u64,
     log: RunLog<BufWriter<File>>,
     /// The rows of the tick just finished.
@@ -365,11 +369,11 @@ impl Lockstep<'_> {
 
     /// Everything that happens between two ticks, before tick `k`'s measurements.
     fn boundary(&mut self) -> Result<(), Halt> {
-        read_control(self.ports, &mut self.deferred)?;
+        read_control(self.ports, &mut self.controls, &mut self.permit)?;
         if self.stop.load(Ordering::Relaxed) {
             return Err(Halt::Stopped);
         }
-        for c in std::mem::take(&mut self.deferred) {
+        for c in self.controls.take() {
             self.apply_control(&c);
         }
         let k = self.core.tick();
@@ -396,18 +400,10 @@ impl Lockstep<'_> {
         if k > self.permit {
             let ports = self.ports;
             let stop = self.stop;
-            let (permit, deferred) = (&mut self.permit, &mut self.deferred);
+            let (permit, controls) = (&mut self.permit, &mut self.controls);
             ports.control_wait.wait(
                 || -> Result<Option<()>, Halt> {
-                    read_control(ports, deferred)?;
-                    deferred.retain(|c| {
-                        if c.kind == ControlKind::RunUntil.as_u32() {
-                            *permit = c.tick;
-                            false
-                        } else {
-                            true
-                        }
-                    });
+                    read_control(ports, controls, permit)?;
                     Ok((k <= *permit).then_some(()))
                 },
                 || {
@@ -427,24 +423,21 @@ impl Lockstep<'_> {
     /// core.
     fn apply_control(&mut self, c: &PlantControl) {
         let refused = match ControlKind::try_from(c.kind) {
-            Ok(ControlKind::RunUntil) => {
-                self.permit = c.tick;
-                Ok(())
-            }
             Ok(ControlKind::AddRobot) => self.core.request_join(join_request(c), Instant::now()),
             Ok(ControlKind::RemoveRobot) => self
                 .core
                 .request_leave(c.robot, c.reassign != 0)
                 .map(|_| ()),
-            // A stop never waits for a boundary (see `read_control`).
-            Ok(ControlKind::Stop) => Ok(()),
+            // Applied as they are read (see `read_control`).
+            Ok(ControlKind::RunUntil | ControlKind::Stop) => Ok(()),
             Err(unknown) => {
-                eprintln!("plant: ignoring a control message: {unknown}");
+                self.controls
+                    .not_applied(|| format!("ignoring a control message: {unknown}"));
                 Ok(())
             }
         };
         if let Err(why) = refused {
-            eprintln!("plant: {why}");
+            self.controls.not_applied(|| why.to_string());
         }
     }
 
@@ -466,7 +459,8 @@ impl Lockstep<'_> {
     fn await_commands(&mut self, awaited: Awaited, timeout: Duration) -> Result<(), Halt> {
         let ports = self.ports;
         let stop = self.stop;
-        let (core, deferred, rejected) = (&mut self.core, &mut self.deferred, &mut self.rejected);
+        let (core, controls, rejected) = (&mut self.core, &mut self.controls, &mut self.rejected);
+        let permit = &mut self.permit;
         let hello_pids = &mut self.hello_pids;
         let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
         let started = Instant::now();
@@ -474,30 +468,36 @@ impl Lockstep<'_> {
             || -> Result<Option<()>, Halt> {
                 while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
                     let c = *s.payload();
-                    if let Err(why) = check_schema(&c) {
-                        rejected.note(&c, why);
+                    if c.schema != SCHEMA_VERSION {
+                        rejected.note(&c, Reason::Schema, || {
+                            format!(
+                                "it speaks bus schema v{}, the plant v{SCHEMA_VERSION} (rebuild every binary together)",
+                                c.schema
+                            )
+                        });
                         continue;
                     }
                     match CommandKind::try_from(c.kind) {
                         Ok(CommandKind::Voltages) => {
                             if let Err(why) = core.accept(c.to_domain()) {
-                                rejected.note(&c, why.to_string());
+                                rejected.note(&c, Reason::from(&why), || why.to_string());
                             }
                         }
                         Ok(CommandKind::Hello) => {
                             if c.robot as usize >= MAX_ROBOTS {
-                                rejected.note(
-                                    &c,
+                                rejected.note(&c, Reason::IdTooLarge, || {
                                     format!(
                                         "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
                                         c.robot
-                                    ),
-                                );
+                                    )
+                                });
                             } else if core.hello(c.robot) && core.plant().robot(c.robot).is_some() {
                                 hello_pids.push(c.pid);
                             }
                         }
-                        Err(unknown) => rejected.note(&c, unknown.to_string()),
+                        Err(unknown) => {
+                            rejected.note(&c, Reason::UnknownKind, || unknown.to_string())
+                        }
                     }
                 }
                 let done_waiting = match awaited {
@@ -518,7 +518,7 @@ impl Lockstep<'_> {
                 if stop.load(Ordering::Relaxed) {
                     return Err(Halt::Stopped);
                 }
-                read_control(ports, deferred)?;
+                read_control(ports, controls, permit)?;
                 if started.elapsed() > timeout {
                     return Err(Halt::TimedOut { robot: NO_ROBOT });
                 }
@@ -555,53 +555,6 @@ fn join_request(c: &PlantControl) -> JoinRequest {
             y: c.pose[1],
             theta: c.pose[2],
         }),
-    }
-}
-
-/// Why a command must not be acted on, if it must not.
-fn check_schema(c: &Command) -> Result<(), String> {
-    match c.schema {
-        SCHEMA_VERSION => Ok(()),
-        other => Err(format!(
-            "it speaks bus schema v{other}, the plant v{SCHEMA_VERSION} (rebuild every binary together)"
-        )),
-    }
-}
-
-/// Commands the plant refused to act on: each distinct reason of each sender is logged once.
-#[derive(Default)]
-struct Rejected {
-    seen: Vec<(u32, u32, String)>,
-    repeats: u64,
-}
-
-impl Rejected {
-    fn note(&mut self, c: &Command, why: String) {
-        // The reason without its numbers, so that one bad sender is logged once.
-        let kind: String = why.chars().filter(|ch| !ch.is_ascii_digit()).collect();
-        if self
-            .seen
-            .iter()
-            .any(|(r, p, w)| (*r, *p) == (c.robot, c.pid) && *w == kind)
-        {
-            self.repeats += 1;
-            return;
-        }
-        eprintln!(
-            "plant: ignored a command from robot {} (pid {}): {why}",
-            c.robot, c.pid
-        );
-        self.seen.push((c.robot, c.pid, kind));
-    }
-
-    /// Says how many more were ignored.
-    fn report(&self) {
-        if self.repeats > 0 {
-            eprintln!(
-                "plant: ignored {} more such commands (logged once each above)",
-                self.repeats
-            );
-        }
     }
 }
 

@@ -1,6 +1,6 @@
 //! The cross-crate integration tests, one test binary with a module per subject (the shape of
 //! nextest's `integration-tests/tests/integration/main.rs`): one build and link instead of
-//! twelve. A test is named `module::name`; run one module with a filter, e.g.
+//! thirteen. A test is named `module::name`; run one module with a filter, e.g.
 //! `cargo test --release -p formation-tests --test integration faults::`.
 //!
 //! The helpers the modules share, and the workspace's types they use, are in `formation_tests`
@@ -18,3 +18,4 @@ mod plots;
 mod robustness;
 mod scenarios;
 mod security;
+mod strays;

@@ -1,0 +1,207 @@
+//! Issue 15, stray processes: no process that is not the run's own can break or silently
+//! corrupt a co-simulation. A second plant or a second agent for a robot started by hand, a
+//! flood of bogus messages, many tools at once, and a join the plant drops: each leaves the run
+//! to finish with the log of a clean run, and each stray is told why and exits.
+//!
+//! Every run here is paced (`--realtime`), so that what the test does lands mid-run; every
+//! deadline is the run's duration or a configured timeout plus a margin for a loaded machine.
+
+use std::time::{Duration, Instant};
+
+use bus_types::codes::{CommandKind, ControlKind};
+use bus_types::services::Access;
+use bus_types::{Bus, Command, PlantControl, ServiceNames, SCHEMA_VERSION};
+use formation_tests::{bus_leftovers, memory_kib, wait_until, Run};
+
+/// The margin every deadline gets on top of what the run is configured to take.
+const MARGIN: Duration = Duration::from_secs(30);
+
+/// `trajectory.csv` of a clean single-process run of the built-in wedge for `duration` s.
+fn clean_log(name: &str, duration: f64) -> String {
+    Run::simulate(name)
+        .duration(duration)
+        .run()
+        .file("trajectory.csv")
+}
+
+/// The pid of the plant among the orchestrator's children.
+fn plant_of(kids: &[(u32, String)]) -> u32 {
+    kids.iter()
+        .find(|(_, c)| c == "plant")
+        .map(|(p, _)| *p)
+        .unwrap_or_else(|| panic!("no plant among {kids:?}"))
+}
+
+/// The number right after `prefix` in the line of `text` that starts with `prefix` and has
+/// `marker` in it.
+fn count_in(text: &str, prefix: &str, marker: &str) -> Option<u64> {
+    text.lines()
+        .filter(|l| l.contains(marker))
+        .find_map(|l| l.strip_prefix(prefix)?.split(' ').next()?.parse().ok())
+}
+
+/// A test process publishes bogus commands and control messages into a running simulation as
+/// fast as the plant takes them, each command claiming a pid of its own: the plant's memory
+/// does not grow, its log of them is bounded, and the run's log is a clean run's.
+#[test]
+fn issue_15_a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
+    let duration = 5.0;
+    let mut bg = Run::spawn("strays-flood")
+        .robots(3)
+        .duration(duration)
+        .realtime(1.0)
+        .start();
+    let plant = plant_of(&bg.wait_for_children());
+    let bus = Bus::new(ServiceNames::new(bg.sim()), "flood").expect("a node on the bus");
+    let commands = bus.commands(Access::Open).unwrap();
+    let commands_event = bus.commands_event(Access::Open).unwrap();
+    let control = bus.control(Access::Open).unwrap();
+    let control_event = bus.control_event(Access::Open).unwrap();
+    let frames = bus.measurements(Access::Open).unwrap();
+    // Many publishers, so that each drain of the plant's queue brings many messages: the queue
+    // holds 4 per publisher.
+    let txs: Vec<_> = (0..32)
+        .map(|_| commands.publisher_builder().create().unwrap())
+        .collect();
+    let wake = commands_event.notifier_builder().create().unwrap();
+    let ctl = control.publisher_builder().create().unwrap();
+    let ctl_wake = control_event.notifier_builder().create().unwrap();
+    let rx = frames.subscriber_builder().create().unwrap();
+    let mut tick = 0;
+    let latest_tick = |tick: &mut u64| {
+        while let Some(f) = rx.receive().unwrap() {
+            *tick = f.payload().tick;
+        }
+    };
+    let bogus = |i: u64, tick: u64| {
+        let pid = 1_000_000 + i as u32;
+        let c = Command {
+            tick,
+            pid,
+            schema: SCHEMA_VERSION,
+            kind: CommandKind::Voltages.as_u32(),
+            u_r_v: 1e3,
+            u_l_v: -1e3,
+            ..Command::default()
+        };
+        // Never a right-tick command for a robot of the run: that is the ownership test's.
+        match i % 5 {
+            0 => Command {
+                robot: 3 + (i % 4000) as u32,
+                ..c
+            },
+            1 => Command {
+                robot: (i % 3) as u32,
+                tick: tick + 100_000,
+                ..c
+            },
+            2 => Command {
+                robot: 3 + (i % 61) as u32,
+                kind: CommandKind::Hello.as_u32(),
+                ..c
+            },
+            3 => Command {
+                robot: (i % 64) as u32,
+                kind: 77,
+                ..c
+            },
+            _ => Command {
+                robot: 1,
+                schema: SCHEMA_VERSION + 1,
+                ..c
+            },
+        }
+    };
+    // Warm-up: one message of every publisher, so that the plant has mapped them all before
+    // its memory is read.
+    wait_until("the first frame", MARGIN, || {
+        latest_tick(&mut tick);
+        (tick > 0).then_some(())
+    });
+    for tx in &txs {
+        tx.send_copy(bogus(0, tick)).unwrap();
+    }
+    wake.notify().unwrap();
+    let warm = tick + 200;
+    wait_until("200 ticks after the warm-up", MARGIN, || {
+        latest_tick(&mut tick);
+        (tick >= warm).then_some(())
+    });
+    let before = memory_kib(plant);
+
+    // The flood: about half the run.
+    let (mut sent, mut controls) = (0u64, 0u64);
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs_f64(duration / 2.0) {
+        latest_tick(&mut tick);
+        for tx in &txs {
+            for _ in 0..4 {
+                sent += 1;
+                tx.send_copy(bogus(sent, tick)).unwrap();
+            }
+        }
+        wake.notify().unwrap();
+        let c = match controls % 2 {
+            0 => PlantControl {
+                kind: 99,
+                ..PlantControl::default()
+            },
+            // A robot that is not in the run.
+            _ => PlantControl {
+                kind: ControlKind::RemoveRobot.as_u32(),
+                robot: 50,
+                ..PlantControl::default()
+            },
+        };
+        ctl.send_copy(c).unwrap();
+        ctl_wake.notify().unwrap();
+        controls += 1;
+        // Leave the plant a core now and then: the flood is to be heard, not to starve it.
+        std::thread::sleep(Duration::from_micros(200));
+    }
+    let after = memory_kib(plant);
+    drop((txs, wake, ctl, ctl_wake, rx));
+    drop((
+        commands,
+        commands_event,
+        control,
+        control_event,
+        frames,
+        bus,
+    ));
+
+    eprintln!(
+        "sent {sent} commands and {controls} control messages; plant VmRSS {} -> {} KiB, VmHWM {} -> {} KiB",
+        before.0, after.0, before.1, after.1
+    );
+    let out = bg.wait(Duration::from_secs_f64(duration) + MARGIN);
+    let err = &out.stderr;
+    let logged = err.matches("plant: ignored a command from").count();
+    let unlogged = count_in(err, "plant: ignored ", "not logged").unwrap_or(0);
+    eprintln!("the plant logged {logged} bogus commands and counted the rest");
+    assert!(
+        logged <= 2 * bus_types::MAX_ROBOTS,
+        "{logged} lines of ignored commands"
+    );
+    assert!(
+        err.contains("other senders or reasons, not logged"),
+        "the flood reached the plant: {err}"
+    );
+    assert!(unlogged > 0, "{err}");
+    assert!(
+        err.matches("plant: ignoring a control message").count() <= 2 * bus_types::MAX_ROBOTS,
+        "{err}"
+    );
+    // Bounded: what the plant holds did not grow with the flood (a margin for the allocator).
+    assert!(
+        after.1 <= before.1 + 1024,
+        "the plant's peak memory grew from {} to {} KiB under the flood",
+        before.1,
+        after.1
+    );
+    assert!(
+        out.file("trajectory.csv") == clean_log("strays-flood/clean", duration),
+        "the flood changed the run's log"
+    );
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
+}
