@@ -1,5 +1,5 @@
 /* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
- * bus schema v3, for agents and tools written in C. docs/protocol.md says how they are used.
+ * bus schema v4, for agents and tools written in C. docs/protocol.md says how they are used.
  *
  * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
  *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
@@ -12,7 +12,7 @@
 /* ---- Constants ---- */
 
 /* Version of the message layouts; bump it with any change to `messages`. */
-#define FORMATION_SCHEMA_VERSION UINT32_C(3)
+#define FORMATION_SCHEMA_VERSION UINT32_C(4)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
 /* Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
@@ -36,7 +36,7 @@
 /* Longest `Reply` message, in bytes. */
 #define FORMATION_REPLY_TEXT 240
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
-#define FORMATION_SCHEMA_VALUE "3"
+#define FORMATION_SCHEMA_VALUE "4"
 
 /* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
  * (or a pid) ---- */
@@ -155,6 +155,10 @@
  * command line was refused.
  */
 #define FORMATION_AGENT_EXIT_BAD_INPUT 2
+/* Refused: another process answers for this robot in the running simulation (its hello came first;
+ * the frame's `owner_pid` names it), so this one is a stray and sent nothing.
+ */
+#define FORMATION_AGENT_EXIT_REFUSED 3
 
 /* OrchestratorExit: Exit code of the `orchestrator`. */
 /* The run finished and every output was written. */
@@ -171,7 +175,7 @@
 /* ---- Payloads ---- */
 
 /* What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type name
- * "formation::RobotMeasurement", 72 bytes, alignment 8.
+ * "formation::RobotMeasurement", 80 bytes, alignment 8.
  */
 #define FORMATION_ROBOT_MEASUREMENT_TYPE_NAME "formation::RobotMeasurement"
 typedef struct FormationRobotMeasurement {
@@ -187,6 +191,13 @@ typedef struct FormationRobotMeasurement {
      * that the follower can subscribe to its new leader's share in time.
      */
     uint32_t next_leader;
+    /* Process id of the agent whose commands count for this robot: the one whose hello the plant
+     * heard first. An agent of another pid that finds its robot's slot active with this pid is a
+     * stray and exits (`AgentExit::Refused`).
+     */
+    uint32_t owner_pid;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
     /* Axle midpoint `x`, in m. */
     double x_m;
     /* Axle midpoint `y`, in m. */
@@ -202,7 +213,7 @@ typedef struct FormationRobotMeasurement {
     /* Bearing `psi_ij` in the leader's frame, in rad. */
     double bearing_rad;
 } FormationRobotMeasurement;
-_Static_assert(sizeof(FormationRobotMeasurement) == 72, "FormationRobotMeasurement: size");
+_Static_assert(sizeof(FormationRobotMeasurement) == 80, "FormationRobotMeasurement: size");
 _Static_assert(_Alignof(FormationRobotMeasurement) == 8, "FormationRobotMeasurement: alignment");
 _Static_assert(offsetof(FormationRobotMeasurement, active) == 0, "FormationRobotMeasurement.active: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->active) == 4, "FormationRobotMeasurement.active: size");
@@ -212,23 +223,27 @@ _Static_assert(offsetof(FormationRobotMeasurement, leader) == 8, "FormationRobot
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->leader) == 4, "FormationRobotMeasurement.leader: size");
 _Static_assert(offsetof(FormationRobotMeasurement, next_leader) == 12, "FormationRobotMeasurement.next_leader: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->next_leader) == 4, "FormationRobotMeasurement.next_leader: size");
-_Static_assert(offsetof(FormationRobotMeasurement, x_m) == 16, "FormationRobotMeasurement.x_m: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, owner_pid) == 16, "FormationRobotMeasurement.owner_pid: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->owner_pid) == 4, "FormationRobotMeasurement.owner_pid: size");
+_Static_assert(offsetof(FormationRobotMeasurement, _pad) == 20, "FormationRobotMeasurement._pad: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->_pad) == 4, "FormationRobotMeasurement._pad: size");
+_Static_assert(offsetof(FormationRobotMeasurement, x_m) == 24, "FormationRobotMeasurement.x_m: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->x_m) == 8, "FormationRobotMeasurement.x_m: size");
-_Static_assert(offsetof(FormationRobotMeasurement, y_m) == 24, "FormationRobotMeasurement.y_m: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, y_m) == 32, "FormationRobotMeasurement.y_m: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->y_m) == 8, "FormationRobotMeasurement.y_m: size");
-_Static_assert(offsetof(FormationRobotMeasurement, theta_rad) == 32, "FormationRobotMeasurement.theta_rad: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, theta_rad) == 40, "FormationRobotMeasurement.theta_rad: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->theta_rad) == 8, "FormationRobotMeasurement.theta_rad: size");
-_Static_assert(offsetof(FormationRobotMeasurement, v_mps) == 40, "FormationRobotMeasurement.v_mps: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, v_mps) == 48, "FormationRobotMeasurement.v_mps: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->v_mps) == 8, "FormationRobotMeasurement.v_mps: size");
-_Static_assert(offsetof(FormationRobotMeasurement, w_radps) == 48, "FormationRobotMeasurement.w_radps: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, w_radps) == 56, "FormationRobotMeasurement.w_radps: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->w_radps) == 8, "FormationRobotMeasurement.w_radps: size");
-_Static_assert(offsetof(FormationRobotMeasurement, separation_m) == 56, "FormationRobotMeasurement.separation_m: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, separation_m) == 64, "FormationRobotMeasurement.separation_m: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->separation_m) == 8, "FormationRobotMeasurement.separation_m: size");
-_Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 64, "FormationRobotMeasurement.bearing_rad: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 72, "FormationRobotMeasurement.bearing_rad: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->bearing_rad) == 8, "FormationRobotMeasurement.bearing_rad: size");
 
 /* One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
- * iceoryx2 type name "formation::MeasurementFrame", 4632 bytes, alignment 8.
+ * iceoryx2 type name "formation::MeasurementFrame", 5144 bytes, alignment 8.
  */
 #define FORMATION_MEASUREMENT_FRAME_TYPE_NAME "formation::MeasurementFrame"
 typedef struct FormationMeasurementFrame {
@@ -243,7 +258,7 @@ typedef struct FormationMeasurementFrame {
     /* One slot per robot id. */
     FormationRobotMeasurement robots[FORMATION_MAX_ROBOTS];
 } FormationMeasurementFrame;
-_Static_assert(sizeof(FormationMeasurementFrame) == 4632, "FormationMeasurementFrame: size");
+_Static_assert(sizeof(FormationMeasurementFrame) == 5144, "FormationMeasurementFrame: size");
 _Static_assert(_Alignof(FormationMeasurementFrame) == 8, "FormationMeasurementFrame: alignment");
 _Static_assert(offsetof(FormationMeasurementFrame, tick) == 0, "FormationMeasurementFrame.tick: offset");
 _Static_assert(sizeof(((FormationMeasurementFrame *)0)->tick) == 8, "FormationMeasurementFrame.tick: size");
@@ -254,7 +269,7 @@ _Static_assert(sizeof(((FormationMeasurementFrame *)0)->flags) == 4, "FormationM
 _Static_assert(offsetof(FormationMeasurementFrame, active_robots) == 20, "FormationMeasurementFrame.active_robots: offset");
 _Static_assert(sizeof(((FormationMeasurementFrame *)0)->active_robots) == 4, "FormationMeasurementFrame.active_robots: size");
 _Static_assert(offsetof(FormationMeasurementFrame, robots) == 24, "FormationMeasurementFrame.robots: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 4608, "FormationMeasurementFrame.robots: size");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 5120, "FormationMeasurementFrame.robots: size");
 
 /* What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3): its
  * own measured `v, w, theta`. iceoryx2 type name "formation::Share", 40 bytes, alignment 8.

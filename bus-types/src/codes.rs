@@ -282,8 +282,15 @@ pub enum AgentExit {
     /// Bad input: the scenario cannot be loaded, the robot id is not in it (and no `--leader`),
     /// or the command line was refused.
     BadInput = 2,
+    /// Refused: another process answers for this robot in the running simulation (its hello
+    /// came first; the frame's `owner_pid` names it), so this one is a stray and sent nothing.
+    Refused = 3,
 }
-exit_code!(AgentExit, "agent exit code", [Ok, Failed, BadInput]);
+exit_code!(
+    AgentExit,
+    "agent exit code",
+    [Ok, Failed, BadInput, Refused]
+);
 
 /// Exit code of the `orchestrator`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -401,7 +408,7 @@ mod tests {
             }
         }
         check(PlantExit::ALL, PlantExit::code, &[0, 1, 2, 3, 4, 5]);
-        check(AgentExit::ALL, AgentExit::code, &[0, 1, 2]);
+        check(AgentExit::ALL, AgentExit::code, &[0, 1, 2, 3]);
         check(
             OrchestratorExit::ALL,
             OrchestratorExit::code,
@@ -446,8 +453,8 @@ mod tests {
                 "unknown plant exit code 4294967295",
             ),
             (
-                AgentExit::try_from(3u8).unwrap_err(),
-                "unknown agent exit code 3",
+                AgentExit::try_from(4u8).unwrap_err(),
+                "unknown agent exit code 4",
             ),
             (
                 OrchestratorExit::try_from(4u8).unwrap_err(),

@@ -30,6 +30,8 @@ impl RobotMeasurement {
             has_leader,
             leader: id_or_none(m.leader),
             next_leader: id_or_none(m.next_leader),
+            owner_pid: m.owner.unwrap_or(0),
+            _pad: 0,
             x_m: own.x,
             y_m: own.y,
             theta_rad: own.theta,
@@ -59,6 +61,7 @@ impl RobotMeasurement {
             },
             leader: some_id(self.leader),
             next_leader: some_id(self.next_leader),
+            owner: (self.owner_pid != 0).then_some(self.owner_pid),
         }
     }
 }
@@ -149,6 +152,7 @@ mod tests {
             },
             leader: sensed.then_some(1),
             next_leader: sensed.then_some(0),
+            owner: sensed.then_some(4121),
         }
     }
 

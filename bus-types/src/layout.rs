@@ -176,6 +176,8 @@ wire_struct!(RobotMeasurement {
     has_leader,
     leader,
     next_leader,
+    owner_pid,
+    _pad,
     x_m,
     y_m,
     theta_rad,
@@ -541,11 +543,11 @@ mod tests {
         assert_eq!(
             got,
             [
-                ("RobotMeasurement", "formation::RobotMeasurement", 72, 8),
+                ("RobotMeasurement", "formation::RobotMeasurement", 80, 8),
                 (
                     "MeasurementFrame",
                     "formation::MeasurementFrame",
-                    24 + 72 * MAX_ROBOTS,
+                    24 + 80 * MAX_ROBOTS,
                     8
                 ),
                 ("Share", "formation::Share", 40, 8),

@@ -20,6 +20,12 @@ pub struct RobotMeasurement {
     /// The leader from the next tick on: differs from `leader` one tick before a reassignment,
     /// so that the follower can subscribe to its new leader's share in time.
     pub next_leader: u32,
+    /// Process id of the agent whose commands count for this robot: the one whose hello the
+    /// plant heard first. An agent of another pid that finds its robot's slot active with this
+    /// pid is a stray and exits ([`AgentExit::Refused`](crate::codes::AgentExit::Refused)).
+    pub owner_pid: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
     /// Axle midpoint `x`, in m.
     pub x_m: f64,
     /// Axle midpoint `y`, in m.
@@ -278,8 +284,8 @@ pub struct PlantStatus {
 // Layouts are pinned: a change here must bump SCHEMA_VERSION.
 const _: () = {
     use core::mem::{align_of, size_of};
-    assert!(size_of::<RobotMeasurement>() == 72 && align_of::<RobotMeasurement>() == 8);
-    assert!(size_of::<MeasurementFrame>() == 24 + 72 * MAX_ROBOTS);
+    assert!(size_of::<RobotMeasurement>() == 80 && align_of::<RobotMeasurement>() == 8);
+    assert!(size_of::<MeasurementFrame>() == 24 + 80 * MAX_ROBOTS);
     assert!(size_of::<Share>() == 40);
     assert!(size_of::<Command>() == 112);
     assert!(size_of::<PlantControl>() == 104);

@@ -96,8 +96,9 @@ impl ReferenceRun {
             debug_assert_eq!(agent.robot(), m.robot);
             let leader_share = Agent::leader(m).map(|l| self.shares[l as usize]);
             let command = agent.step(k, t, m, leader_share)?;
+            // In one process there are no hellos, so no robot has an owner to check.
             self.core
-                .accept(command)
+                .accept(command, std::process::id())
                 .expect("an agent answers its own robot's current tick once");
         }
         Ok(())

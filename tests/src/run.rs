@@ -83,7 +83,14 @@ impl Exit {
 /// Runs `orchestrator args` (any verb), printing the command and, afterwards, everything it
 /// wrote; returns how it ended, whatever that was.
 pub fn orchestrator(args: &[&str]) -> Exit {
-    let mut cmd = Command::new(bin("orchestrator"));
+    binary("orchestrator", args)
+}
+
+/// Runs the workspace binary `name` (`plant`, `agent`, `orchestrator`) with `args`, as a user
+/// starts one by hand, printing the command and, afterwards, everything it wrote; returns how
+/// it ended, whatever that was.
+pub fn binary(name: &str, args: &[&str]) -> Exit {
+    let mut cmd = Command::new(bin(name));
     cmd.args(args);
     run(&mut cmd)
 }

@@ -7,4 +7,4 @@
 
 mod ports;
 
-pub use ports::run;
+pub use ports::{run, Refused};

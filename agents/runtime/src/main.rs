@@ -18,7 +18,8 @@ use scenario::Scenario;
 /// shares its own v, w, theta with its followers, reads its leader's, and answers the plant with
 /// its motor voltages.
 ///
-/// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario or robot id.
+/// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario or robot id, 3 refused:
+/// another process answers for this robot in the running simulation.
 #[derive(Debug, Parser)]
 #[command(name = "agent", version)]
 struct Args {
@@ -101,6 +102,10 @@ fn main() -> ExitCode {
     };
     match run(&args, &scenario, &spec) {
         Ok(()) => ExitCode::from(AgentExit::Ok),
+        Err(e) if e.downcast_ref::<agent_runtime::Refused>().is_some() => {
+            eprintln!("robot {}: error: {e:#}", args.robot);
+            ExitCode::from(AgentExit::Refused)
+        }
         Err(e) => {
             eprintln!("robot {}: error: {e:#}", args.robot);
             ExitCode::from(AgentExit::Failed)

@@ -27,6 +27,19 @@ fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
     anyhow!("{e:?}")
 }
 
+/// The plant refused this agent: another process answers for its robot (its hello came
+/// first), so this one is a stray. It sent no share and no command.
+#[derive(Debug, thiserror::Error)]
+#[error("simulation `{sim}` already has an agent for robot {robot}: pid {owner} answers for it (its hello came first); this one sent nothing and exits")]
+pub struct Refused {
+    /// The `--sim` name.
+    pub sim: String,
+    /// The robot.
+    pub robot: u32,
+    /// The pid that answers for it.
+    pub owner: u32,
+}
+
 /// Why the agent's loop ends.
 enum End {
     /// The plant's stop frame, a signal: a normal end.
@@ -284,6 +297,8 @@ impl Ports {
 /// Runs `agent`'s robot until the plant stops the run. `leader` is the robot's leader at its
 /// start: its share is subscribed to before the hello, so that the share of the robot's first
 /// tick cannot be missed.
+///
+/// Fails with [`Refused`] when another process answers for the robot.
 pub fn run(
     names: &ServiceNames,
     mut agent: Agent,
@@ -311,6 +326,18 @@ pub fn run(
                     return Err(End::Stopped);
                 }
                 continue;
+            }
+            // A frame names who answers for each robot; an agent that is not the one is a stray
+            // (a second `agent --robot ID` by hand) and must not act on its robot's behalf.
+            if entry.owner_pid != 0 && entry.owner_pid != pid {
+                return Err(End::Failed(
+                    Refused {
+                        sim: names.sim().to_string(),
+                        robot,
+                        owner: entry.owner_pid,
+                    }
+                    .into(),
+                ));
             }
             admitted = true;
             ports.track_leader(&bus, &entry)?;

@@ -336,6 +336,8 @@ fn lockstep(
             w_radps: 0.125,
             separation_m: 1.5,
             bearing_rad: 2.0,
+            // No hellos in the bare row: nobody to name.
+            ..RobotMeasurement::default()
         };
     }
     let mut latency = bus_types::bench::latency_histogram();

@@ -273,7 +273,7 @@ pub fn run(
             latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
         }
         for c in &bufs {
-            core.accept(c.to_domain())
+            core.accept(c.to_domain(), c.pid)
                 .map_err(|e| anyhow!("robot {}: {e}", c.robot))?;
         }
         for (row, nn) in &pending[pending_done..] {

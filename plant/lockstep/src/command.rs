@@ -17,6 +17,9 @@ pub struct RobotMeasurement {
     /// The leader from the next tick on: differs from `leader` one tick before a reassignment,
     /// so that a follower over a bus can subscribe to its new leader's share in time.
     pub next_leader: Option<u32>,
+    /// The process (pid) whose commands count for the robot: the one whose hello the plant
+    /// heard first (see [`crate::membership`]); `None` in a run without hellos (in-process).
+    pub owner: Option<u32>,
 }
 
 /// A robot's answer to tick `k` (steps 2 and 3): its voltages `u_k`, its controller's

@@ -25,6 +25,6 @@ pub mod tick;
 
 pub use agent::Agent;
 pub use command::{Command, RobotMeasurement};
-pub use membership::{Change, JoinRequest, Leave, Refusal};
+pub use membership::{Change, Hello, JoinRequest, Leave, Refusal};
 pub use rows::TickRows;
 pub use tick::{Rejection, TickCore};

@@ -15,7 +15,13 @@
 //!   can subscribe to its share in time.
 //! - **Hello.** An agent says hello until it sees itself in a frame; the robots of the start
 //!   must all have said hello before tick 0.
+//! - **Owner.** The process (by pid) whose hello for a robot is heard first answers for it: the
+//!   robot's owner, from its first hello (a robot of the start) or its admission (a joiner)
+//!   until it leaves. A hello for the robot from another process is refused
+//!   ([`Hello::Refused`]), and so are its commands (the tick core checks them). Once the robot
+//!   has left, its id has no owner and may join again, with a new one.
 
+use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use plant::{slot_pose, Friction, Plant, Pose, Slot};
@@ -103,6 +109,24 @@ impl std::fmt::Display for DropReason {
     }
 }
 
+/// What a hello did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Hello {
+    /// News: a robot of the start that had not said it, or a robot not in the plant that had
+    /// not said it since the last boundary. Its sender now answers for the robot (it owns it, or
+    /// will own it when it is admitted).
+    News,
+    /// A repeat from the process already heard for this robot.
+    Repeat,
+    /// Another process answers for this robot (or said hello for it first): refused.
+    Refused {
+        /// The pid of the process heard first.
+        owner: u32,
+    },
+    /// An id at or above the id limit: not kept.
+    OutOfRange,
+}
+
 /// A change of membership at a tick boundary.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Change {
@@ -137,7 +161,8 @@ pub enum Change {
 #[derive(Clone, Copy, Debug)]
 struct PendingJoin {
     request: JoinRequest,
-    hello: bool,
+    /// The pid of its first hello.
+    hello: Option<u32>,
     since: Instant,
 }
 
@@ -155,10 +180,13 @@ pub struct Membership {
     id_limit: u32,
     joins: Vec<PendingJoin>,
     leaving: Vec<Leaving>,
-    /// Robots not in the plant that said hello since the last boundary.
-    hellos: Vec<u32>,
+    /// Robots not in the plant that said hello since the last boundary, with the pid of the
+    /// first hello of each (at most one entry per id below the limit).
+    hellos: Vec<(u32, u32)>,
     /// Robots of the start that have not said hello yet.
     awaiting: Vec<u32>,
+    /// The pid that answers for each robot in the plant, by robot id.
+    owners: BTreeMap<u32, u32>,
     changes: Vec<Change>,
 }
 
@@ -172,6 +200,7 @@ impl Membership {
             leaving: Vec::new(),
             hellos: Vec::new(),
             awaiting: plant.ids().to_vec(),
+            owners: BTreeMap::new(),
             changes: Vec::new(),
         }
     }
@@ -181,23 +210,46 @@ impl Membership {
         &self.awaiting
     }
 
-    /// Robot `robot`'s agent said hello; returns whether it was news (a robot of the start that
-    /// had not said it, or a robot not in the plant that had not said it since the last
-    /// boundary). Agents repeat their hello until they see themselves in a frame.
-    pub fn hello(&mut self, plant: &Plant, robot: u32) -> bool {
+    /// The pid that answers for robot `robot` (see the module's rules), if it has one.
+    pub fn owner(&self, robot: u32) -> Option<u32> {
+        self.owners.get(&robot).copied()
+    }
+
+    /// Process `pid` said hello for robot `robot`. Agents repeat their hello until they see
+    /// themselves in a frame; the first process heard for a robot answers for it.
+    pub fn hello(&mut self, plant: &Plant, robot: u32, pid: u32) -> Hello {
+        let heard = |first: u32| {
+            if first == pid {
+                Hello::Repeat
+            } else {
+                Hello::Refused { owner: first }
+            }
+        };
+        if let Some(&owner) = self.owners.get(&robot) {
+            return heard(owner);
+        }
         if let Some(i) = self.awaiting.iter().position(|r| *r == robot) {
             self.awaiting.remove(i);
-            return true;
+            self.owners.insert(robot, pid);
+            return Hello::News;
         }
-        if plant.robot(robot).is_some() || self.hellos.contains(&robot) {
-            return false;
+        if plant.robot(robot).is_some() {
+            // In the plant without an owner: a runner that says no hellos (in-process).
+            return Hello::Repeat;
         }
-        // Bounded: only ids below the limit are kept.
+        let joining = self.joins.iter().find(|j| j.request.robot == robot);
+        if let Some(first) = joining.and_then(|j| j.hello) {
+            return heard(first);
+        }
+        if let Some(&(_, first)) = self.hellos.iter().find(|(r, _)| *r == robot) {
+            return heard(first);
+        }
+        // Bounded: only ids below the limit are kept, one entry each.
         if robot >= self.id_limit {
-            return false;
+            return Hello::OutOfRange;
         }
-        self.hellos.push(robot);
-        true
+        self.hellos.push((robot, pid));
+        Hello::News
     }
 
     /// Asks for a follower to join; it is admitted at a boundary after its hello.
@@ -216,7 +268,11 @@ impl Membership {
         }
         self.joins.push(PendingJoin {
             request,
-            hello: self.hellos.contains(&id),
+            hello: self
+                .hellos
+                .iter()
+                .find(|(r, _)| *r == id)
+                .map(|(_, pid)| *pid),
             since: now,
         });
         Ok(())
@@ -297,14 +353,15 @@ impl Membership {
                 }
             }
             plant.remove_robot(l.robot);
+            self.owners.remove(&l.robot);
             self.changes.push(Change::Left { robot: l.robot });
         }
     }
 
     fn admit_joins(&mut self, plant: &mut Plant, now: Instant) {
-        for id in std::mem::take(&mut self.hellos) {
+        for (id, pid) in std::mem::take(&mut self.hellos) {
             if let Some(j) = self.joins.iter_mut().find(|j| j.request.robot == id) {
-                j.hello = true;
+                j.hello.get_or_insert(pid);
             }
         }
         let d = plant.params().body.front_offset;
@@ -313,7 +370,7 @@ impl Membership {
             let r = j.request;
             let leader = plant.robot(r.slot.leader).map(|l| l.body.state);
             match (j.hello, leader) {
-                (true, Some(ls)) => {
+                (Some(pid), Some(ls)) => {
                     let pose = r.pose.unwrap_or_else(|| {
                         let lp = Pose {
                             x: ls.x,
@@ -323,6 +380,7 @@ impl Membership {
                         slot_pose(&lp, r.slot.separation, r.slot.bearing, d, JOIN_BEHIND)
                     });
                     plant.add_robot(r.robot, pose, r.friction, Some(r.slot));
+                    self.owners.insert(r.robot, pid);
                     self.changes.push(Change::Joined {
                         robot: r.robot,
                         leader: r.slot.leader,
@@ -334,13 +392,13 @@ impl Membership {
                         leader: r.slot.leader,
                     },
                 }),
-                (false, _) if now.saturating_duration_since(j.since) > JOIN_TIMEOUT => {
+                (None, _) if now.saturating_duration_since(j.since) > JOIN_TIMEOUT => {
                     self.changes.push(Change::JoinDropped {
                         robot: r.robot,
                         reason: DropReason::NoHello,
                     })
                 }
-                (false, _) => self.joins.push(j),
+                (None, _) => self.joins.push(j),
             }
         }
     }
@@ -426,8 +484,13 @@ mod tests {
             self.members.request_join(&self.plant, r, self.start)
         }
 
+        /// A hello of robot `robot`'s own agent (pid `1000 + robot`); whether it was news.
         fn hello(&mut self, robot: u32) -> bool {
-            self.members.hello(&self.plant, robot)
+            self.hello_from(robot, 1000 + robot) == Hello::News
+        }
+
+        fn hello_from(&mut self, robot: u32, pid: u32) -> Hello {
+            self.members.hello(&self.plant, robot, pid)
         }
 
         fn leave(&mut self, robot: u32, reassign: bool, k: u64) -> Result<Leave, Refusal> {
@@ -693,6 +756,72 @@ mod tests {
                     reason: DropReason::LeaderGone { leader: 2 }
                 }
             ]
+        );
+    }
+
+    #[test]
+    fn the_first_process_heard_for_a_robot_owns_it_and_another_is_refused() {
+        let mut run = Run::new();
+        assert_eq!(run.hello_from(0, 100), Hello::News);
+        assert_eq!(run.hello_from(0, 200), Hello::Refused { owner: 100 });
+        assert_eq!(run.hello_from(0, 100), Hello::Repeat);
+        assert_eq!(run.members.owner(0), Some(100));
+        assert_eq!(
+            run.members.awaiting_hello(),
+            [1, 2],
+            "the refused hello counts for nothing"
+        );
+        assert_eq!(run.members.owner(1), None);
+        assert_eq!(run.hello_from(64, 100), Hello::OutOfRange);
+    }
+
+    #[test]
+    fn a_joiner_is_owned_by_the_process_of_its_first_hello() {
+        let mut run = Run::new();
+        run.request_join(join(3, 0)).unwrap();
+        assert_eq!(run.hello_from(3, 300), Hello::News);
+        assert_eq!(run.hello_from(3, 400), Hello::Refused { owner: 300 });
+        assert_eq!(run.boundary(1, T0).len(), 1);
+        assert_eq!(run.members.owner(3), Some(300));
+        assert_eq!(run.hello_from(3, 400), Hello::Refused { owner: 300 });
+        // A hello before its request, and one pending over several boundaries.
+        assert_eq!(run.hello_from(5, 500), Hello::News);
+        assert_eq!(run.hello_from(5, 600), Hello::Refused { owner: 500 });
+        run.request_join(join(5, 0)).unwrap();
+        run.request_join(join(6, 9)).unwrap();
+        assert_eq!(run.hello_from(6, 600), Hello::News);
+        assert_eq!(run.boundary(2, T0).len(), 2, "5 joins, 6 is dropped");
+        assert_eq!(run.members.owner(5), Some(500));
+        assert_eq!(run.members.owner(6), None, "a dropped join owns nothing");
+        run.request_join(join(7, 9)).unwrap();
+        run.members.joins[0].hello = Some(700);
+        assert_eq!(run.hello_from(7, 701), Hello::Refused { owner: 700 });
+    }
+
+    #[test]
+    fn an_id_that_left_can_join_again_with_a_new_owner() {
+        let mut run = Run::new();
+        run.hello(2);
+        assert_eq!(run.members.owner(2), Some(1002));
+        run.leave(2, false, 7).unwrap();
+        assert_eq!(run.boundary(8, T0), [Change::Left { robot: 2 }]);
+        assert_eq!(run.members.owner(2), None);
+        run.request_join(join(2, 0)).unwrap();
+        assert_eq!(run.hello_from(2, 999), Hello::News);
+        assert_eq!(
+            run.boundary(9, T0),
+            [Change::Joined {
+                robot: 2,
+                leader: 0
+            }]
+        );
+        assert_eq!(run.members.owner(2), Some(999));
+        let r = run.plant.robot(2).unwrap();
+        assert_eq!(r.slot, Some(slot(0)));
+        assert_eq!(
+            (r.body.state.v, r.body.state.w),
+            (0.0, 0.0),
+            "a new body, at rest"
         );
     }
 }

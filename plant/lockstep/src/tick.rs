@@ -6,7 +6,7 @@ use plant::{NumericalFault, Plant, PlantConfig};
 
 use crate::command::{Command, RobotMeasurement};
 use crate::log::{AdaptationRow, LinkRow, TrajectoryRow};
-use crate::membership::{Change, JoinRequest, Leave, Membership, Refusal};
+use crate::membership::{Change, Hello, JoinRequest, Leave, Membership, Refusal};
 use crate::rows::TickRows;
 
 /// Why a robot's command for a tick was not accepted.
@@ -37,6 +37,14 @@ pub enum Rejection {
     Duplicate {
         /// The tick.
         tick: u64,
+    },
+    /// Another process answers for the robot (see [`crate::membership`], "Owner").
+    #[error("robot {robot} is answered for by pid {owner}, whose hello came first")]
+    NotOwner {
+        /// The robot the command claims.
+        robot: u32,
+        /// The pid that answers for it.
+        owner: u32,
     },
 }
 
@@ -110,9 +118,14 @@ impl TickCore {
         self.membership.awaiting_hello()
     }
 
-    /// Robot `robot`'s agent said hello; returns whether it was news.
-    pub fn hello(&mut self, robot: u32) -> bool {
-        self.membership.hello(&self.plant, robot)
+    /// Process `pid` said hello for robot `robot` (see [`crate::membership`]).
+    pub fn hello(&mut self, robot: u32, pid: u32) -> Hello {
+        self.membership.hello(&self.plant, robot, pid)
+    }
+
+    /// The pid that answers for robot `robot`, if a hello made one.
+    pub fn owner(&self, robot: u32) -> Option<u32> {
+        self.membership.owner(robot)
     }
 
     /// Asks for a follower to join (see [`crate::membership`]).
@@ -151,6 +164,7 @@ impl TickCore {
                 measurement,
                 leader,
                 next_leader: leader.map(|l| self.membership.next_leader(&self.plant, l, k)),
+                owner: self.membership.owner(robot),
             });
             self.commands[robot as usize] = None;
         }
@@ -164,11 +178,17 @@ impl TickCore {
         &self.frame
     }
 
-    /// Accepts a robot's command for the current tick.
-    pub fn accept(&mut self, command: Command) -> Result<(), Rejection> {
+    /// Accepts a robot's command for the current tick, sent by process `pid`. Once a hello
+    /// made a process the robot's owner (in a run over a bus, every robot has one from its
+    /// first tick), only that process's commands count.
+    pub fn accept(&mut self, command: Command, pid: u32) -> Result<(), Rejection> {
         let (robot, k) = (command.robot, self.tick);
         if self.plant.robot(robot).is_none() {
             return Err(Rejection::NotInSimulation { robot });
+        }
+        match self.membership.owner(robot) {
+            Some(owner) if owner != pid => return Err(Rejection::NotOwner { robot, owner }),
+            _ => {}
         }
         if command.tick != k {
             return Err(Rejection::WrongTick {
@@ -313,30 +333,65 @@ mod tests {
         }
     }
 
+    impl TickCore {
+        /// Accepts a command from robot `robot`'s own agent, pid `1000 + robot`.
+        fn accept_own(&mut self, c: Command) -> Result<(), Rejection> {
+            let pid = 1000 + c.robot;
+            self.accept(c, pid)
+        }
+    }
+
+    #[test]
+    fn a_command_counts_only_from_the_process_whose_hello_came_first() {
+        let mut core = TickCore::new(&config(None), 64);
+        assert_eq!(core.hello(0, 1000), Hello::News);
+        assert_eq!(core.hello(0, 666), Hello::Refused { owner: 1000 });
+        assert_eq!(core.hello(2, 1002), Hello::News);
+        let frame = core.measure().unwrap();
+        assert_eq!(
+            frame.iter().map(|m| m.owner).collect::<Vec<_>>(),
+            [Some(1000), Some(1002)],
+            "the frame says who answers"
+        );
+        assert_eq!(
+            core.accept(command(0, 0, 9.0), 666),
+            Err(Rejection::NotOwner {
+                robot: 0,
+                owner: 1000
+            })
+        );
+        assert_eq!(core.missing(), 2, "not counted");
+        core.accept_own(command(0, 0, 1.0)).unwrap();
+        core.accept_own(command(0, 2, 1.0)).unwrap();
+        let mut rows = TickRows::default();
+        core.finish(&mut rows).unwrap();
+        assert_eq!(rows.trajectory[0].u, [1.0, 1.0], "the owner's voltages");
+    }
+
     #[test]
     fn a_command_is_accepted_once_for_its_own_tick_while_the_tick_is_measured() {
         let mut core = TickCore::new(&config(None), 64);
         assert_eq!(
-            core.accept(command(0, 0, 1.0)),
+            core.accept_own(command(0, 0, 1.0)),
             Err(Rejection::NotExpected { tick: 0 })
         );
         assert_eq!(core.measure().unwrap().len(), 2);
         assert_eq!(
-            core.accept(command(0, 1, 1.0)),
+            core.accept_own(command(0, 1, 1.0)),
             Err(Rejection::NotInSimulation { robot: 1 })
         );
         assert_eq!(
-            core.accept(command(3, 0, 1.0)),
+            core.accept_own(command(3, 0, 1.0)),
             Err(Rejection::WrongTick { got: 3, current: 0 })
         );
         assert_eq!(core.first_missing(), Some(0));
-        core.accept(command(0, 0, 1.0)).unwrap();
+        core.accept_own(command(0, 0, 1.0)).unwrap();
         assert_eq!(
-            core.accept(command(0, 0, 2.0)),
+            core.accept_own(command(0, 0, 2.0)),
             Err(Rejection::Duplicate { tick: 0 })
         );
         assert_eq!((core.missing(), core.first_missing()), (1, Some(2)));
-        core.accept(command(0, 2, 1.0)).unwrap();
+        core.accept_own(command(0, 2, 1.0)).unwrap();
         assert_eq!(core.missing(), 0);
     }
 
@@ -349,7 +404,7 @@ mod tests {
             assert_eq!(frame[1].leader, Some(0));
             assert!(frame[1].measurement.sensed.is_some());
             for id in [2, 0] {
-                core.accept(command(k, id, 12.0)).unwrap();
+                core.accept_own(command(k, id, 12.0)).unwrap();
             }
             assert_eq!(core.finish(&mut rows).unwrap(), k == 0);
         }
@@ -376,8 +431,8 @@ mod tests {
         let mut core = TickCore::new(&config(None), 64);
         let mut rows = TickRows::default();
         core.measure().unwrap();
-        core.accept(command(0, 0, 1.0)).unwrap();
-        core.accept(command(0, 2, f64::NAN)).unwrap();
+        core.accept_own(command(0, 0, 1.0)).unwrap();
+        core.accept_own(command(0, 2, f64::NAN)).unwrap();
         let fault = core.finish(&mut rows).unwrap_err();
         assert_eq!((fault.robot, fault.tick), (2, 0));
         assert!(rows.is_empty());
@@ -389,12 +444,12 @@ mod tests {
         let mut rows = TickRows::default();
         let now = Instant::now();
         for id in [0, 2] {
-            core.hello(id);
+            core.hello(id, 1000 + id);
         }
         assert!(core.awaiting_hello().is_empty());
         core.measure().unwrap();
-        core.accept(command(0, 0, 1.0)).unwrap();
-        core.accept(command(0, 2, 1.0)).unwrap();
+        core.accept_own(command(0, 0, 1.0)).unwrap();
+        core.accept_own(command(0, 2, 1.0)).unwrap();
         core.finish(&mut rows).unwrap();
         core.request_join(
             crate::JoinRequest {
@@ -415,7 +470,7 @@ mod tests {
             now,
         )
         .unwrap();
-        core.hello(5);
+        core.hello(5, 1005);
         assert_eq!(
             core.boundary(now),
             [Change::Joined {

@@ -34,6 +34,8 @@ pub enum Reason {
     UnknownKind,
     /// A hello for an id at or above [`MAX_ROBOTS`].
     IdTooLarge,
+    /// A hello for a robot another process answers for.
+    HelloRefused,
     /// Refused by the tick core.
     Core(Discriminant<Rejection>),
 }

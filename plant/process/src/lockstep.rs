@@ -19,7 +19,7 @@ use bus_types::{
 use iceoryx2::prelude::PortFactory as _;
 use lockstep::log::{AdaptationRow, LinkRow, RunLog, TrajectoryRow};
 use lockstep::membership::DropReason;
-use lockstep::{Change, JoinRequest, TickCore, TickRows};
+use lockstep::{Change, Hello, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
 
 use crate::ignored::{Controls, Reason, Rejected};
@@ -178,7 +178,6 @@ pub fn run(
         pending: Vec::with_capacity(MAX_ROBOTS),
         pending_done: 0,
         rejected: Rejected::default(),
-        hello_pids: Vec::new(),
         bench: bench.map(|settings| Bench {
             settings,
             latency: bus_types::bench::latency_histogram(),
@@ -281,8 +280,6 @@ struct Lockstep<'a> {
     pending_done: usize,
     /// Commands not acted on.
     rejected: Rejected,
-    /// Pids of the robots of the start, from their hellos.
-    hello_pids: Vec<u32>,
     bench: Option<Bench>,
 }
 
@@ -306,7 +303,8 @@ impl Lockstep<'_> {
             }
             other => {
                 if let Some(b) = &mut self.bench {
-                    b.pids = std::mem::take(&mut self.hello_pids);
+                    let core = &self.core;
+                    b.pids = core.ids().iter().filter_map(|id| core.owner(*id)).collect();
                 }
                 other
             }
@@ -461,7 +459,6 @@ impl Lockstep<'_> {
         let stop = self.stop;
         let (core, controls, rejected) = (&mut self.core, &mut self.controls, &mut self.rejected);
         let permit = &mut self.permit;
-        let hello_pids = &mut self.hello_pids;
         let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
         let started = Instant::now();
         let waited = ports.command_wait.wait(
@@ -479,22 +476,30 @@ impl Lockstep<'_> {
                     }
                     match CommandKind::try_from(c.kind) {
                         Ok(CommandKind::Voltages) => {
-                            if let Err(why) = core.accept(c.to_domain()) {
+                            if let Err(why) = core.accept(c.to_domain(), c.pid) {
                                 rejected.note(&c, Reason::from(&why), || why.to_string());
                             }
                         }
-                        Ok(CommandKind::Hello) => {
-                            if c.robot as usize >= MAX_ROBOTS {
-                                rejected.note(&c, Reason::IdTooLarge, || {
+                        Ok(CommandKind::Hello) if c.robot as usize >= MAX_ROBOTS => {
+                            rejected.note(&c, Reason::IdTooLarge, || {
+                                format!(
+                                    "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
+                                    c.robot
+                                )
+                            });
+                        }
+                        // The stray is told by the frame (its slot names the owner's pid).
+                        Ok(CommandKind::Hello) => match core.hello(c.robot, c.pid) {
+                            Hello::Refused { owner } => {
+                                rejected.note(&c, Reason::HelloRefused, || {
                                     format!(
-                                        "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
+                                        "a hello for robot {}, which pid {owner} answers for: refused, a second agent for one robot is a stray",
                                         c.robot
                                     )
-                                });
-                            } else if core.hello(c.robot) && core.plant().robot(c.robot).is_some() {
-                                hello_pids.push(c.pid);
+                                })
                             }
-                        }
+                            Hello::News | Hello::Repeat | Hello::OutOfRange => {}
+                        },
                         Err(unknown) => {
                             rejected.note(&c, Reason::UnknownKind, || unknown.to_string())
                         }

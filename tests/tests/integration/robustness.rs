@@ -4,7 +4,9 @@
 
 use std::time::Duration;
 
-use formation_tests::{bus_leftovers, reference_rows, resolve_flags, ReferenceRun, Run, Scenario};
+use formation_tests::{
+    agent_of, bus_leftovers, reference_rows, resolve_flags, ReferenceRun, Run, Scenario,
+};
 use proptest::prelude::*;
 use proptest::test_runner::FileFailurePersistence;
 
@@ -184,7 +186,10 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
         .duration(2.0)
         .realtime(1.0)
         .start();
-    bg.wait_for_children();
+    let kids = bg.wait_for_children();
+    // Robot 2's own agent: a command that claims its pid passes the owner check and meets the
+    // tick check.
+    let owner2 = agent_of(&kids, 2);
     let names = ServiceNames::new(bg.sim());
     let bus = Bus::new(names, "rogue").expect("a node on the simulation's bus");
     let commands = bus.commands(Access::Open).expect("the command service");
@@ -206,7 +211,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
             tick,
             robot,
             kind: CommandKind::Voltages.as_u32(),
-            pid,
+            pid: if robot == 2 { owner2 } else { pid },
             schema,
             u_r_v: 1e3,
             u_l_v: -1e3,
@@ -220,7 +225,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
             voltages(40, SCHEMA_VERSION, k),
             // A robot id beyond the frame.
             voltages(4000, SCHEMA_VERSION, k),
-            // Robot 2's voltages for a tick far ahead.
+            // Robot 2's voltages for a tick far ahead, claiming its agent's pid.
             voltages(2, SCHEMA_VERSION, k + 10_000),
             // A hello of another schema, and an unknown kind.
             Command {
@@ -252,7 +257,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
         ),
         format!("plant: ignored a command from robot 40 (pid {pid}): robot 40 is not in the simulation"),
         format!("plant: ignored a command from robot 4000 (pid {pid}): robot 4000 is not in the simulation"),
-        format!("plant: ignored a command from robot 2 (pid {pid}): it answers tick"),
+        format!("plant: ignored a command from robot 2 (pid {owner2}): it answers tick"),
         format!("plant: ignored a command from robot 7 (pid {pid}): it speaks bus schema v0"),
         format!("plant: ignored a command from robot 0 (pid {pid}): unknown command kind 99"),
     ] {

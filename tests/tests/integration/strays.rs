@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 use bus_types::codes::{CommandKind, ControlKind};
 use bus_types::services::Access;
 use bus_types::{Bus, Command, PlantControl, ServiceNames, SCHEMA_VERSION};
-use formation_tests::{bus_leftovers, memory_kib, wait_until, Run};
+use formation_tests::{agent_of, binary, bus_leftovers, memory_kib, wait_until, Run};
 
 /// The margin every deadline gets on top of what the run is configured to take.
 const MARGIN: Duration = Duration::from_secs(30);
@@ -202,6 +202,102 @@ fn issue_15_a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bo
     assert!(
         out.file("trajectory.csv") == clean_log("strays-flood/clean", duration),
         "the flood changed the run's log"
+    );
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
+}
+
+/// A second `agent --robot ID` started by hand on a running simulation, for the leader and for
+/// a follower, and a test process that answers every frame for every robot with the right
+/// robot and tick but its own pid: the plant refuses the second agents' hellos and every
+/// command not from a robot's owner, each second agent exits 3 naming the owner's pid, and the
+/// run's log is a clean run's.
+#[test]
+fn issue_15_a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched() {
+    let duration = 4.0;
+    let mut bg = Run::spawn("strays-agent")
+        .robots(3)
+        .duration(duration)
+        .realtime(1.0)
+        .start();
+    let kids = bg.wait_for_children();
+    let owners = [agent_of(&kids, 0), agent_of(&kids, 1)];
+    let sim = bg.sim().to_string();
+    let scenario = bg.out().join("scenario.toml");
+    let bus = Bus::new(ServiceNames::new(&sim), "impostor").expect("a node on the bus");
+    let frames = bus.measurements(Access::Open).unwrap();
+    let rx = frames.subscriber_builder().create().unwrap();
+    wait_until("the first frame", MARGIN, || {
+        rx.receive().unwrap().map(|_| ())
+    });
+
+    for (robot, owner) in [0, 1].into_iter().zip(owners) {
+        let id = robot.to_string();
+        let second = binary(
+            "agent",
+            &[
+                "--sim",
+                &sim,
+                "--scenario",
+                scenario.to_str().unwrap(),
+                "--robot",
+                &id,
+                "--wait",
+                "block",
+            ],
+        );
+        assert_eq!(second.code(), Some(3), "robot {robot}: {}", second.stderr);
+        let said = format!(
+            "robot {robot}: error: simulation `{sim}` already has an agent for robot {robot}: pid {owner} answers for it"
+        );
+        assert!(second.stderr.contains(&said), "{}", second.stderr);
+    }
+
+    // Commands that differ from the agents' own by their pid only, sent as each frame comes,
+    // before the agents have computed theirs.
+    let commands = bus.commands(Access::Open).unwrap();
+    let commands_event = bus.commands_event(Access::Open).unwrap();
+    let tx = commands.publisher_builder().create().unwrap();
+    let wake = commands_event.notifier_builder().create().unwrap();
+    let me = std::process::id();
+    let mut answered = 0;
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs_f64(duration / 3.0) {
+        let Some(f) = rx.receive().unwrap() else {
+            std::thread::yield_now();
+            continue;
+        };
+        for robot in 0..3 {
+            tx.send_copy(Command {
+                tick: f.payload().tick,
+                robot,
+                kind: CommandKind::Voltages.as_u32(),
+                pid: me,
+                schema: SCHEMA_VERSION,
+                u_r_v: 1e3,
+                u_l_v: -1e3,
+                ..Command::default()
+            })
+            .unwrap();
+        }
+        wake.notify().unwrap();
+        answered += 1;
+    }
+    eprintln!("answered {answered} frames for every robot with pid {me}");
+    drop((tx, wake, rx, commands, commands_event, frames, bus));
+
+    let out = bg.wait(Duration::from_secs_f64(duration) + MARGIN);
+    let err = &out.stderr;
+    for (robot, owner) in [0, 1].into_iter().zip(owners) {
+        let refused = format!("a hello for robot {robot}, which pid {owner} answers for: refused");
+        assert_eq!(err.matches(&refused).count(), 1, "named once: {err}");
+        let ignored = format!(
+            "plant: ignored a command from robot {robot} (pid {me}): robot {robot} is answered for by pid {owner}"
+        );
+        assert!(err.contains(&ignored), "{err}");
+    }
+    assert!(
+        out.file("trajectory.csv") == clean_log("strays-agent/clean", duration),
+        "a second agent or another pid's commands changed the run's log"
     );
     assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
 }
