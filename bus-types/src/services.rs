@@ -100,9 +100,11 @@ pub struct Qos {
 }
 
 impl Qos {
-    /// [`MeasurementFrame`]s, plant to agents.
+    /// [`MeasurementFrame`]s, plant to agents. One publisher: the run's plant. A second plant
+    /// started on a running simulation cannot publish (iceoryx2 refuses its publisher with
+    /// `ExceedsMaxSupportedPublishers`), so it cannot stop or mislead the run's agents.
     pub const MEASUREMENTS: Qos = Qos {
-        publishers: 2,
+        publishers: 1,
         subscribers: MAX_NODES,
         buffer: 2,
     };

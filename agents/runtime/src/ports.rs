@@ -14,10 +14,11 @@ use bus_types::{
     Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, WaitMode, MAX_ROBOTS,
     SCHEMA_VERSION,
 };
+use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, PortFactory as _};
+use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory as _};
 use lockstep::Agent;
 
 /// How often an agent not yet in a frame repeats its hello.
@@ -109,7 +110,66 @@ struct Ports {
     leader_rx: Option<LeaderPort>,
     /// The share of the leader it follows from the next tick on (a reassignment).
     next_leader_rx: Option<LeaderPort>,
+    /// The run's plant: the publisher of the first frame this agent took.
+    plant: PlantPort,
     wait: WaitMode,
+}
+
+/// Which publisher of the measurement service is this run's plant.
+///
+/// The service admits one publisher, so a second plant cannot even publish; this is the
+/// agent's own check on top. It remembers the publisher of the first frame it takes (iceoryx2
+/// stamps every sample with its publisher's id, which a process cannot forge through the API)
+/// and from then on acts only on that publisher's frames, and takes that publisher's going
+/// away for the plant's death. A run token would do the same but would have to reach every
+/// agent (a flag, visible to every process of the user) and every frame (a layout change); the
+/// publisher id costs nothing and comes with every sample. What it cannot tell is which of two
+/// publishers comes first; with one publisher allowed, there is no second.
+#[derive(Default)]
+struct PlantPort {
+    id: std::cell::Cell<Option<UniquePublisherId>>,
+    /// Whether a frame of another publisher was reported already.
+    warned: std::cell::Cell<bool>,
+    /// Whether the service had a publisher once (before the first frame is taken).
+    seen: std::cell::Cell<bool>,
+}
+
+impl PlantPort {
+    /// Whether a frame of publisher `origin` is the plant's: the first one taken is, and then
+    /// only frames of the same publisher are. Another's is reported once.
+    fn is_plant(&self, robot: u32, origin: UniquePublisherId) -> bool {
+        match self.id.get() {
+            None => {
+                self.id.set(Some(origin));
+                true
+            }
+            Some(id) if id == origin => true,
+            Some(_) => {
+                if !self.warned.replace(true) {
+                    eprintln!(
+                        "robot {robot}: ignored a frame of another publisher than the run's plant (a second plant?)"
+                    );
+                }
+                false
+            }
+        }
+    }
+
+    /// Whether the plant is gone: its publisher left the service (or, before the first frame,
+    /// the service had a publisher and has none now).
+    fn is_gone(&self, service: &PubSub<MeasurementFrame>) -> bool {
+        let (mut any, mut ours) = (false, false);
+        service.dynamic_config().list_publishers(|p| {
+            any = true;
+            ours |= self.id.get() == Some(p.publisher_id);
+            CallbackProgression::Continue
+        });
+        self.seen.set(self.seen.get() | any);
+        match self.id.get() {
+            Some(_) => !ours,
+            None => self.seen.get() && !any,
+        }
+    }
 }
 
 impl Ports {
@@ -156,6 +216,7 @@ impl Ports {
             share_wake,
             leader_rx,
             next_leader_rx: None,
+            plant: PlantPort::default(),
             wait,
         })
     }
@@ -217,27 +278,26 @@ impl Ports {
             ..Command::default()
         };
         let mut last_hello: Option<Instant> = None;
-        let mut plant_seen = false;
         self.frame_wait.wait(
             || -> Result<Option<_>, End> {
                 if !admitted && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
                     self.send_command(hello)?;
                     last_hello = Some(Instant::now());
                 }
-                let Some(s) = self.frame_rx.receive().map_err(bus_err)? else {
-                    return Ok(None);
-                };
-                let f = s.payload();
-                Ok(Some((f.tick, f.t_s, f.flags, f.robots[robot as usize])))
+                while let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
+                    if self.plant.is_plant(robot, s.origin()) {
+                        let f = s.payload();
+                        return Ok(Some((f.tick, f.t_s, f.flags, f.robots[robot as usize])));
+                    }
+                }
+                Ok(None)
             },
             || {
                 if stop.load(Ordering::Relaxed) {
                     return Err(End::Stopped);
                 }
                 // A plant that went away (or was killed and cleaned up) ends this agent too.
-                let publishers = self.measurements.dynamic_config().number_of_publishers();
-                plant_seen |= publishers > 0;
-                if plant_seen && publishers == 0 {
+                if self.plant.is_gone(&self.measurements) {
                     return Err(End::Failed(anyhow!("the plant is gone")));
                 }
                 Ok(())
@@ -283,7 +343,8 @@ impl Ports {
                 }
                 // While the leader is silent the plant may have stopped the run.
                 if let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
-                    if s.payload().flags & FRAME_STOP != 0 {
+                    let stop = s.payload().flags & FRAME_STOP != 0;
+                    if stop && self.plant.is_plant(self.robot, s.origin()) {
                         return Err(End::Stopped);
                     }
                 }
@@ -357,5 +418,50 @@ pub fn run(
     match result {
         Ok(()) | Err(End::Stopped) => Ok(()),
         Err(End::Failed(e)) => Err(e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use iceoryx2::prelude::ServiceName;
+
+    /// The publisher of the first frame is the plant; another's frames are not, and the plant
+    /// is gone when its publisher leaves, even with another one there. (The orchestrator's
+    /// service admits one publisher; this test makes one that admits two, as a service made by
+    /// something else might.)
+    #[test]
+    fn only_the_first_frames_publisher_is_the_plant_until_it_leaves() {
+        let names = ServiceNames::new(&format!("origin-test-{}", std::process::id()));
+        let bus = Bus::new(names.clone(), "formation/origin-test").unwrap();
+        let service = bus
+            .node
+            .service_builder(&ServiceName::new(&names.measurements()).unwrap())
+            .publish_subscribe::<MeasurementFrame>()
+            .max_publishers(2)
+            .create()
+            .unwrap();
+        let plant = PlantPort::default();
+        assert!(!plant.is_gone(&service), "no publisher yet: not gone");
+        let a = service.publisher_builder().create().unwrap();
+        let b = service.publisher_builder().create().unwrap();
+        assert!(plant.is_plant(0, a.id()), "the first frame's publisher");
+        assert!(!plant.is_plant(0, b.id()));
+        assert!(plant.is_plant(0, a.id()));
+        assert!(!plant.is_gone(&service));
+        drop(a);
+        assert!(
+            plant.is_gone(&service),
+            "its plant left; another publisher is no plant"
+        );
+        drop(b);
+        let fresh = PlantPort::default();
+        let c = service.publisher_builder().create().unwrap();
+        assert!(!fresh.is_gone(&service));
+        drop(c);
+        assert!(
+            fresh.is_gone(&service),
+            "a publisher seen before any frame, gone now"
+        );
     }
 }

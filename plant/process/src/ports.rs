@@ -6,13 +6,38 @@ use bus_types::messages::PlantEvent;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{Bus, Command, MeasurementFrame, PlantControl, PlantStatus, WaitMode};
+use iceoryx2::node::NodeView as _;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::ipc;
+use iceoryx2::prelude::{ipc, CallbackProgression, Node, NodeState, PortFactory as _};
 
 pub fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
     anyhow!("{e:?}")
+}
+
+/// The pid of the process whose publisher `service` has, if it can be found.
+fn publisher_pid(bus: &Bus, service: &PubSub<MeasurementFrame>) -> Option<u32> {
+    let mut node = None;
+    service.dynamic_config().list_publishers(|p| {
+        node = Some(p.node_id);
+        CallbackProgression::Stop
+    });
+    let node = node?;
+    let mut pid = None;
+    let _ = Node::<ipc::Service>::list(bus.node.config(), |state| {
+        if let NodeState::Alive(view) = &state {
+            if *view.id() == node {
+                pid = view
+                    .details()
+                    .as_ref()
+                    .map(|d| d.process_id().value() as u32);
+                return CallbackProgression::Stop;
+            }
+        }
+        CallbackProgression::Continue
+    });
+    pid
 }
 
 /// Every port the plant uses, opened on services the orchestrator created.
@@ -40,11 +65,22 @@ impl Ports {
         let control_event = bus.control_event(Access::Open)?;
         let status = bus.status(Access::Open)?;
         let events = bus.events(Access::Open)?;
+        // First of all the plant's ports, and before any log file is opened: a second plant on a
+        // running simulation stops here, having touched nothing of the run.
         let frames = measurements
             .publisher_builder()
             .create()
-            .map_err(bus_err)
-            .context("cannot create the measurement publisher")?;
+            .map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => {
+                    let sim = bus.names.sim();
+                    let pid = publisher_pid(bus, &measurements)
+                        .map_or_else(String::new, |p| format!(" (pid {p})"));
+                    anyhow!(
+                        "simulation `{sim}` already has a plant{pid}: a second plant cannot publish its measurements; it exits without touching the run (to run another simulation, give it its own --sim)"
+                    )
+                }
+                e => bus_err(e).context("cannot create the measurement publisher"),
+            })?;
         let frame_wake = measurements_event
             .notifier_builder()
             .create()

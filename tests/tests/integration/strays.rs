@@ -301,3 +301,60 @@ fn issue_15_a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched(
     );
     assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
 }
+
+/// A second `plant` started by hand on a running simulation, with the run's own configuration
+/// and even its log file: it cannot publish a frame, so it exits 1 at once, naming the
+/// simulation and the running plant's pid, without opening the log; the run finishes with a
+/// clean run's log.
+#[test]
+fn issue_15_a_second_plant_exits_at_once_and_the_run_is_untouched() {
+    let duration = 3.0;
+    let mut bg = Run::spawn("strays-plant")
+        .robots(3)
+        .duration(duration)
+        .realtime(1.0)
+        .start();
+    let plant = plant_of(&bg.wait_for_children());
+    let sim = bg.sim().to_string();
+    let out = bg.out().to_path_buf();
+    let bus = Bus::new(ServiceNames::new(&sim), "witness").expect("a node on the bus");
+    let frames = bus.measurements(Access::Open).unwrap();
+    let rx = frames.subscriber_builder().create().unwrap();
+    wait_until("the first frame", MARGIN, || {
+        rx.receive().unwrap().map(|_| ())
+    });
+    let path = |f: &str| out.join(f).to_str().unwrap().to_string();
+    let second = binary(
+        "plant",
+        &[
+            "--sim",
+            &sim,
+            "--config",
+            &path("plant.toml"),
+            "--log",
+            &path("trajectory.csv"),
+            "--wait",
+            "block",
+            "--startup-timeout",
+            "1",
+        ],
+    );
+    assert_eq!(second.code(), Some(1), "{}", second.stderr);
+    let said = format!(
+        "plant: error: simulation `{sim}` already has a plant (pid {plant}): a second plant cannot publish its measurements"
+    );
+    assert!(second.stderr.contains(&said), "{}", second.stderr);
+    drop((rx, frames, bus));
+
+    let done = bg.wait(Duration::from_secs_f64(duration) + MARGIN);
+    assert!(
+        !done.stderr.contains("ignored a frame of another publisher"),
+        "no agent saw a frame of the second plant: {}",
+        done.stderr
+    );
+    assert!(
+        done.file("trajectory.csv") == clean_log("strays-plant/clean", duration),
+        "a second plant changed the run's log"
+    );
+    assert_eq!(bus_leftovers(done.sim()), Vec::<String>::new());
+}
