@@ -20,13 +20,20 @@
  */
 #define FORMATION_MAX_ROBOTS 64
 /* Processes that may open one service: every agent, the plant, the orchestrator, and a few
- * short-lived tools (`add-follower`, `remove`, monitors).
+ * short-lived tools (`add-follower`, `remove`, monitors). The services of the tools, `requests` and
+ * `replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
  */
 #define FORMATION_MAX_NODES 72
 /* Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
  * `max_nodes`).
  */
 #define FORMATION_EVENT_PORTS 72
+/* Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of `requests`
+ * and the subscribers of `replies`. A tool holds its two ports from its request to its reply (a few
+ * ms, or until the change it asked for is made at a tick boundary); one more finds the services
+ * full and says so.
+ */
+#define FORMATION_MAX_TOOLS 32
 /* "No robot" in a robot-id field. */
 #define FORMATION_NO_ROBOT UINT32_C(4294967295)
 /* "No tick" in a tick field. */

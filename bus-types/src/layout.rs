@@ -22,7 +22,7 @@ use crate::messages::{
     RobotMeasurement, Share, FRAME_STOP, NO_ROBOT, NO_TICK, REPLY_TEXT,
 };
 use crate::names::ServiceNames;
-use crate::services::{Qos, EVENT_PORTS, MAX_NODES, SCHEMA_KEY};
+use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, SCHEMA_KEY};
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
 /// The element type of a field, in C terms.
@@ -344,6 +344,7 @@ pub fn constants() -> Vec<Constant> {
         c("MAX_ROBOTS", Value::Count(MAX_ROBOTS)),
         c("MAX_NODES", Value::Count(MAX_NODES)),
         c("EVENT_PORTS", Value::Count(EVENT_PORTS)),
+        c("MAX_TOOLS", Value::Count(MAX_TOOLS)),
         c("NO_ROBOT", Value::U32(NO_ROBOT)),
         c("NO_TICK", Value::U64(NO_TICK)),
         c("FRAME_STOP", Value::U32(FRAME_STOP)),

@@ -26,8 +26,18 @@ pub type PubSub<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
 pub type Event = event::PortFactory<ipc::Service>;
 
 /// Processes that may open one service: every agent, the plant, the orchestrator, and a few
-/// short-lived tools (`add-follower`, `remove`, monitors).
+/// short-lived tools (`add-follower`, `remove`, monitors). The services of the tools,
+/// `requests` and `replies`, are opened by the orchestrator and at most [`MAX_TOOLS`] tools.
 pub const MAX_NODES: usize = MAX_ROBOTS + 8;
+
+/// Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of
+/// `requests` and the subscribers of `replies`. A tool holds its two ports from its request to
+/// its reply (a few ms, or until the change it asked for is made at a tick boundary); one more
+/// finds the services full and says so.
+pub const MAX_TOOLS: usize = 32;
+
+// The orchestrator and every tool fit on the tools' services.
+const _: () = assert!(MAX_TOOLS < MAX_NODES);
 
 /// Attribute key holding [`SCHEMA_VERSION`].
 pub const SCHEMA_KEY: &str = "formation.schema";
@@ -49,6 +59,14 @@ pub enum BusError {
     /// The service does not exist (no orchestrator with this `--sim` name is running).
     #[error("service `{0}` does not exist: is an orchestrator running this simulation (`--sim`)?")]
     DoesNotExist(String),
+    /// As many processes as the service admits (`max_nodes`) have it open.
+    #[error("service `{service}` is open by as many processes as it admits ({max})")]
+    Full {
+        /// Service name.
+        service: String,
+        /// Its `max_nodes`.
+        max: usize,
+    },
     /// The service was made by a binary with another message layout.
     #[error("service `{service}` speaks another bus schema than this binary (v{ours}): rebuild every binary of the workspace together")]
     SchemaMismatch {
@@ -132,17 +150,19 @@ impl Qos {
         subscribers: 4,
         buffer: 64,
     };
-    /// [`Request`]s, tools to orchestrator.
+    /// [`Request`]s, tools to orchestrator: one publisher per tool.
     pub const REQUESTS: Qos = Qos {
-        publishers: 8,
+        publishers: MAX_TOOLS,
         subscribers: 2,
         buffer: 8,
     };
-    /// [`Reply`]s, orchestrator to tools.
+    /// [`Reply`]s, orchestrator to tools: one subscriber per tool. Every tool sees every reply,
+    /// and the orchestrator may answer every tool in one go, so a tool's queue holds a reply per
+    /// tool: with fewer, a burst of replies pushes the oldest, maybe its own, out of its queue.
     pub const REPLIES: Qos = Qos {
         publishers: 2,
-        subscribers: 8,
-        buffer: 8,
+        subscribers: MAX_TOOLS,
+        buffer: MAX_TOOLS,
     };
     /// [`PlantStatus`], plant to orchestrator.
     pub const STATUS: Qos = Qos {
@@ -259,6 +279,10 @@ impl Bus {
                         PublishSubscribeOpenError::DoesNotExist => {
                             BusError::DoesNotExist(name.to_string())
                         }
+                        PublishSubscribeOpenError::ExceedsMaxNumberOfNodes => BusError::Full {
+                            service: name.to_string(),
+                            max: MAX_NODES,
+                        },
                         PublishSubscribeOpenError::IncompatibleAttributes
                         | PublishSubscribeOpenError::IncompatibleTypes => {
                             BusError::SchemaMismatch {

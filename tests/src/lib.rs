@@ -22,7 +22,8 @@ pub use logs::{assert_whole_ticks, read, read_rows};
 pub use process::{agent_of, children_of, fault_rng, memory_kib, process_alive};
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
 pub use run::{
-    binary, orchestrator, orchestrator_with_pid, scratch_dir, sim_name, Exit, Finished, Run,
+    binary, binary_command, orchestrator, orchestrator_with_pid, scratch_dir, sim_name, Exit,
+    Finished, Run,
 };
 pub use wait::wait_until;
 

@@ -90,9 +90,15 @@ pub fn orchestrator(args: &[&str]) -> Exit {
 /// starts one by hand, printing the command and, afterwards, everything it wrote; returns how
 /// it ended, whatever that was.
 pub fn binary(name: &str, args: &[&str]) -> Exit {
-    let mut cmd = Command::new(bin(name));
+    let mut cmd = binary_command(name);
     cmd.args(args);
     run(&mut cmd)
+}
+
+/// The command of the workspace binary `name`, for a test that starts it its own way (many at
+/// once, say); see [`binary`] for one run to its end.
+pub fn binary_command(name: &str) -> Command {
+    Command::new(bin(name))
 }
 
 /// [`orchestrator`], also returning the process id it ran as (which names its bench

@@ -6,8 +6,10 @@ use std::time::{Duration, Instant};
 use anyhow::anyhow;
 use bus_types::codes::{OrchestratorExit, ReplyStatus, RequestKind};
 use bus_types::messages::{Reply, Request};
-use bus_types::services::Access;
+use bus_types::services::{Access, MAX_TOOLS};
 use bus_types::{Bus, BusError, ServiceNames};
+use iceoryx2::port::publisher::PublisherCreateError;
+use iceoryx2::port::subscriber::SubscriberCreateError;
 
 /// Flags of `add-follower`.
 #[derive(Clone, Debug, clap::Args)]
@@ -127,24 +129,30 @@ fn outcome(reply: &Reply) -> (OrchestratorExit, String) {
 fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Reply> {
     let names = ServiceNames::new(sim);
     let bus = Bus::new(names.clone(), &names.tool_node(std::process::id()))?;
+    let full = || {
+        anyhow!(
+            "simulation `{sim}` is serving as many tools as it can at once ({MAX_TOOLS} `add-follower` or `remove`): try again when one has finished"
+        )
+    };
     let not_running = |e: BusError| {
         match e {
         BusError::DoesNotExist(_) => anyhow!(
             "no simulation named `{sim}` is running (start one with `orchestrator spawn --sim {sim}`)"
         ),
+        BusError::Full { .. } => full(),
         e => e.into(),
     }
     };
     let requests = bus.requests(Access::Open).map_err(not_running)?;
     let replies = bus.replies(Access::Open).map_err(not_running)?;
-    let rx = replies
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot subscribe to the replies: {e:?}"))?;
-    let tx = requests
-        .publisher_builder()
-        .create()
-        .map_err(|e| anyhow!("cannot publish a request: {e:?}"))?;
+    let rx = replies.subscriber_builder().create().map_err(|e| match e {
+        SubscriberCreateError::ExceedsMaxSupportedSubscribers => full(),
+        e => anyhow!("cannot subscribe to the replies: {e:?}"),
+    })?;
+    let tx = requests.publisher_builder().create().map_err(|e| match e {
+        PublisherCreateError::ExceedsMaxSupportedPublishers => full(),
+        e => anyhow!("cannot publish a request: {e:?}"),
+    })?;
     req.nonce = nonce();
     tx.send_copy(req)
         .map_err(|e| anyhow!("cannot send the request: {e:?}"))?;

@@ -12,6 +12,7 @@ use bus_types::codes::{CommandKind, ControlKind};
 use bus_types::services::Access;
 use bus_types::{Bus, Command, PlantControl, ServiceNames, SCHEMA_VERSION};
 use formation_tests::{agent_of, binary, bus_leftovers, memory_kib, wait_until, Run};
+use iceoryx2::prelude::PortFactory as _;
 
 /// The margin every deadline gets on top of what the run is configured to take.
 const MARGIN: Duration = Duration::from_secs(30);
@@ -357,4 +358,83 @@ fn issue_15_a_second_plant_exits_at_once_and_the_run_is_untouched() {
         "a second plant changed the run's log"
     );
     assert_eq!(bus_leftovers(done.sim()), Vec::<String>::new());
+}
+
+/// Tool processes started by a test, killed if the test fails before they end.
+struct Tools(Vec<std::process::Child>);
+
+impl Drop for Tools {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            if c.try_wait().ok().flatten().is_none() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
+
+/// More tools at once than the requests and replies services used to admit (8): with the
+/// orchestrator stopped (SIGSTOP), `MAX_TOOLS` `remove` tools of unknown robots connect and
+/// wait, two more find the services full and say so; once it goes on, each of the first gets its
+/// refusal, and the run finishes.
+#[test]
+fn issue_15_many_tools_at_once_each_get_their_answer_and_one_too_many_is_told_why() {
+    use bus_types::services::MAX_TOOLS;
+    let duration = 4.0;
+    let mut bg = Run::spawn("strays-tools")
+        .robots(3)
+        .duration(duration)
+        .realtime(1.0)
+        .start();
+    bg.wait_for_children();
+    let sim = bg.sim().to_string();
+    let bus = Bus::new(ServiceNames::new(&sim), "tools-witness").expect("a node on the bus");
+    let requests = bus.requests(Access::Open).unwrap();
+    bg.signal(libc::SIGSTOP);
+    let n = MAX_TOOLS + 2;
+    let mut tools = Tools(Vec::new());
+    for i in 0..n {
+        let robot = (100 + i).to_string();
+        let mut cmd = formation_tests::binary_command("orchestrator");
+        cmd.args(["remove", "--sim", &sim, "--robot", &robot])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped());
+        tools.0.push(cmd.spawn().expect("a tool starts"));
+    }
+    // Every tool is in (its request sent, waiting for the reply) or has given up.
+    wait_until("every tool to connect or give up", MARGIN, || {
+        let mut gone = 0;
+        for c in &mut tools.0 {
+            gone += usize::from(c.try_wait().unwrap().is_some());
+        }
+        let waiting = requests.dynamic_config().number_of_publishers();
+        (waiting + gone >= n).then_some(())
+    });
+    bg.signal(libc::SIGCONT);
+    let mut outputs = Vec::new();
+    for c in std::mem::take(&mut tools.0) {
+        outputs.push(c.wait_with_output().expect("a tool ends"));
+    }
+    let (mut refused, mut full) = (0, 0);
+    for (i, o) in outputs.iter().enumerate() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        eprintln!("tool {i}: {:?}: {err}", o.status);
+        match o.status.code() {
+            Some(2) if err.contains(&format!("robot {} is not in this simulation", 100 + i)) => {
+                refused += 1
+            }
+            Some(1)
+                if err.contains(&format!(
+                    "error: simulation `{sim}` is serving as many tools as it can at once ({MAX_TOOLS}"
+                )) =>
+            {
+                full += 1
+            }
+            _ => panic!("tool {i} ended with {:?}: {err}", o.status),
+        }
+    }
+    assert_eq!((refused, full), (MAX_TOOLS, 2));
+    drop((requests, bus));
+    bg.wait(Duration::from_secs_f64(duration) + MARGIN);
 }
