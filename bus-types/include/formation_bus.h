@@ -90,8 +90,9 @@
  * progress is then not logged); flush the log, tell the agents, exit.
  */
 #define FORMATION_CONTROL_KIND_STOP UINT32_C(1)
-/* A follower will join: admit `robot` at the first tick boundary after its hello, with `leader`,
- * `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+/* A follower will join: admit `robot` at the first tick boundary after its hello (from process
+ * `pid`, unless 0), with `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`,
+ * the pose.
  */
 #define FORMATION_CONTROL_KIND_ADD_ROBOT UINT32_C(2)
 /* `robot` leaves (after the current tick, or, while its join is pending, at once); with `reassign`
@@ -398,8 +399,10 @@ typedef struct FormationPlantControl {
     double friction[4];
     /* REMOVE_ROBOT: 1 to hand the robot's followers to its leader. */
     uint32_t reassign;
-    /* Explicit padding, 0. */
-    uint32_t _pad;
+    /* ADD_ROBOT: the process id of the agent started for the robot: only its hello admits the robot
+     * (0: the first hello heard).
+     */
+    uint32_t pid;
 } FormationPlantControl;
 _Static_assert(sizeof(FormationPlantControl) == 104, "FormationPlantControl: size");
 _Static_assert(_Alignof(FormationPlantControl) == 8, "FormationPlantControl: alignment");
@@ -423,8 +426,8 @@ _Static_assert(offsetof(FormationPlantControl, friction) == 64, "FormationPlantC
 _Static_assert(sizeof(((FormationPlantControl *)0)->friction) == 32, "FormationPlantControl.friction: size");
 _Static_assert(offsetof(FormationPlantControl, reassign) == 96, "FormationPlantControl.reassign: offset");
 _Static_assert(sizeof(((FormationPlantControl *)0)->reassign) == 4, "FormationPlantControl.reassign: size");
-_Static_assert(offsetof(FormationPlantControl, _pad) == 100, "FormationPlantControl._pad: offset");
-_Static_assert(sizeof(((FormationPlantControl *)0)->_pad) == 4, "FormationPlantControl._pad: size");
+_Static_assert(offsetof(FormationPlantControl, pid) == 100, "FormationPlantControl.pid: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->pid) == 4, "FormationPlantControl.pid: size");
 
 /* Plant to orchestrator: a change of membership, at a tick boundary. iceoryx2 type name
  * "formation::PlantEvent", 24 bytes, alignment 8.

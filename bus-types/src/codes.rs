@@ -158,8 +158,9 @@ pub enum ControlKind {
     /// Stop: at the next tick boundary, or at once while the plant waits for commands (the tick
     /// in progress is then not logged); flush the log, tell the agents, exit.
     Stop = 1,
-    /// A follower will join: admit `robot` at the first tick boundary after its hello, with
-    /// `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+    /// A follower will join: admit `robot` at the first tick boundary after its hello (from
+    /// process `pid`, unless 0), with `leader`, `separation_m`, `bearing_rad`, `friction` and, if
+    /// `has_pose`, the pose.
     AddRobot = 2,
     /// `robot` leaves (after the current tick, or, while its join is pending, at once); with
     /// `reassign` = 1 its followers then follow its own leader at the same separation and bearing.

@@ -227,7 +227,7 @@ wire_struct!(PlantControl {
     pose,
     friction,
     reassign,
-    _pad,
+    pid,
 });
 wire_struct!(PlantEvent {
     kind,

@@ -160,8 +160,9 @@ pub struct PlantControl {
     pub friction: [f64; 4],
     /// REMOVE_ROBOT: 1 to hand the robot's followers to its leader.
     pub reassign: u32,
-    /// Explicit padding, 0.
-    pub _pad: u32,
+    /// ADD_ROBOT: the process id of the agent started for the robot: only its hello admits the
+    /// robot (0: the first hello heard).
+    pub pid: u32,
 }
 
 /// Plant to orchestrator: a change of membership, at a tick boundary.

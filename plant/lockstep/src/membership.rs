@@ -17,7 +17,9 @@
 //!   must all have said hello before tick 0.
 //! - **Owner.** The process (by pid) whose hello for a robot is heard first answers for it: the
 //!   robot's owner, from its first hello (a robot of the start) or its admission (a joiner)
-//!   until it leaves. A hello for the robot from another process is refused
+//!   until it leaves. A join that names its agent's pid is owned by that process only, so that
+//!   a hello of another (a stray, or a dropped joiner of the same id still on its way out) cannot
+//!   take it. A hello for the robot from another process is refused
 //!   ([`Hello::Refused`]), and so are its commands (the tick core checks them). Once the robot
 //!   has left, its id has no owner and may join again, with a new one.
 
@@ -43,6 +45,9 @@ pub struct JoinRequest {
     pub friction: Friction,
     /// Its initial pose; `None`: [`JOIN_BEHIND`] behind its slot, with its leader's heading.
     pub pose: Option<Pose>,
+    /// The pid of the process started to answer for it: only its hello admits the robot.
+    /// `None`: the first hello heard.
+    pub agent: Option<u32>,
 }
 
 /// Why a membership request was refused.
@@ -237,9 +242,15 @@ impl Membership {
             // In the plant without an owner: a runner that says no hellos (in-process).
             return Hello::Repeat;
         }
-        let joining = self.joins.iter().find(|j| j.request.robot == robot);
-        if let Some(first) = joining.and_then(|j| j.hello) {
-            return heard(first);
+        if let Some(j) = self.joins.iter_mut().find(|j| j.request.robot == robot) {
+            return match (j.hello, j.request.agent) {
+                (Some(first), _) => heard(first),
+                (None, Some(agent)) if agent != pid => Hello::Refused { owner: agent },
+                (None, _) => {
+                    j.hello = Some(pid);
+                    Hello::News
+                }
+            };
         }
         if let Some(&(_, first)) = self.hellos.iter().find(|(r, _)| *r == robot) {
             return heard(first);
@@ -271,7 +282,7 @@ impl Membership {
             hello: self
                 .hellos
                 .iter()
-                .find(|(r, _)| *r == id)
+                .find(|(r, pid)| *r == id && request.agent.is_none_or(|a| a == *pid))
                 .map(|(_, pid)| *pid),
             since: now,
         });
@@ -361,7 +372,9 @@ impl Membership {
     fn admit_joins(&mut self, plant: &mut Plant, now: Instant) {
         for (id, pid) in std::mem::take(&mut self.hellos) {
             if let Some(j) = self.joins.iter_mut().find(|j| j.request.robot == id) {
-                j.hello.get_or_insert(pid);
+                if j.request.agent.is_none_or(|a| a == pid) {
+                    j.hello.get_or_insert(pid);
+                }
             }
         }
         let d = plant.params().body.front_offset;
@@ -455,6 +468,7 @@ mod tests {
             slot: slot(leader),
             friction: friction(),
             pose: None,
+            agent: None,
         }
     }
 
@@ -823,5 +837,32 @@ mod tests {
             (0.0, 0.0),
             "a new body, at rest"
         );
+    }
+
+    #[test]
+    fn a_join_that_names_its_agent_is_admitted_by_that_process_only() {
+        let mut run = Run::new();
+        // A hello of another process for the id, before the request and after it.
+        assert_eq!(run.hello_from(3, 666), Hello::News);
+        run.request_join(JoinRequest {
+            agent: Some(300),
+            ..join(3, 0)
+        })
+        .unwrap();
+        assert_eq!(run.hello_from(3, 667), Hello::Refused { owner: 300 });
+        assert_eq!(run.boundary(1, T0), [], "no hello of its agent yet");
+        assert_eq!(run.hello_from(3, 300), Hello::News);
+        assert_eq!(run.hello_from(3, 300), Hello::Repeat);
+        assert_eq!(run.boundary(2, T0).len(), 1);
+        assert_eq!(run.members.owner(3), Some(300));
+        // Its agent's hello before the request counts.
+        assert_eq!(run.hello_from(4, 400), Hello::News);
+        run.request_join(JoinRequest {
+            agent: Some(400),
+            ..join(4, 0)
+        })
+        .unwrap();
+        assert_eq!(run.boundary(3, T0).len(), 1);
+        assert_eq!(run.members.owner(4), Some(400));
     }
 }

@@ -466,6 +466,7 @@ mod tests {
                     mu4: 0.1,
                 },
                 pose: None,
+                agent: None,
             },
             now,
         )

@@ -560,6 +560,7 @@ fn join_request(c: &PlantControl) -> JoinRequest {
             y: c.pose[1],
             theta: c.pose[2],
         }),
+        agent: (c.pid != 0).then_some(c.pid),
     }
 }
 
