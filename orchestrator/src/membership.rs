@@ -1,7 +1,14 @@
 //! Who is in a running co-simulation, as the orchestrator knows it, and the rules for changing
 //! it: `add-follower` and `remove` requests are checked here before anything is started or sent.
+//!
+//! **Ids.** A join takes the lowest id that no robot of the run has had in the log: never used,
+//! or used by a join that never got in (refused, dropped, failed). Only when all of those are
+//! taken does it take the id of the robot that left longest ago, so that an unbounded run with
+//! churn never runs out, and a log has two robots of one id only past [`MAX_ROBOTS`] of them.
+//! An id is free again only once the process that had it is gone ([`State::Gone`] until then):
+//! two agents of one id never run at once.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::time::Instant;
 
 use bus_types::MAX_ROBOTS;
@@ -23,6 +30,14 @@ pub enum State {
         /// The request to answer when it is out.
         nonce: u64,
     },
+    /// Out of the simulation (it left, or its join was dropped), its agent told to stop and not
+    /// yet gone: its id is not free until [`Membership::release`].
+    Gone {
+        /// Whether the log has its rows (it was in the run).
+        logged: bool,
+        /// When its agent was told to stop.
+        since: Instant,
+    },
 }
 
 /// One robot.
@@ -38,7 +53,8 @@ pub struct Member {
 #[derive(Debug, Clone)]
 pub struct Membership {
     members: BTreeMap<u32, Member>,
-    next_id: u32,
+    /// Ids of robots that left (their rows are in the log), free again, the oldest first.
+    retired: VecDeque<u32>,
 }
 
 /// A refused request, with the reason for the user.
@@ -60,8 +76,10 @@ impl Membership {
                 )
             })
             .collect();
-        let next_id = members.keys().next_back().map_or(0, |m| m + 1);
-        Self { members, next_id }
+        Self {
+            members,
+            retired: VecDeque::new(),
+        }
     }
 
     /// Robot `id`.
@@ -74,9 +92,26 @@ impl Membership {
         self.members.get_mut(&id)
     }
 
-    /// Forgets robot `id`.
-    pub fn remove(&mut self, id: u32) -> Option<Member> {
-        self.members.remove(&id)
+    /// Robot `id` is out of the simulation and its agent told to stop (see [`State::Gone`]);
+    /// `logged`: the log has its rows. Returns what it was.
+    pub fn gone(&mut self, id: u32, logged: bool) -> Option<Member> {
+        let m = self.members.get_mut(&id)?;
+        let was = *m;
+        m.state = State::Gone {
+            logged,
+            since: Instant::now(),
+        };
+        Some(was)
+    }
+
+    /// Forgets robot `id`, whose process is gone, and frees its id; `logged`: the log has its
+    /// rows. Returns what it was.
+    pub fn release(&mut self, id: u32, logged: bool) -> Option<Member> {
+        let m = self.members.remove(&id)?;
+        if logged && !self.retired.contains(&id) {
+            self.retired.push_back(id);
+        }
+        Some(m)
     }
 
     /// Ids of the active robots.
@@ -92,13 +127,21 @@ impl Membership {
     pub fn followers_of(&self, id: u32) -> Vec<u32> {
         self.members
             .iter()
-            .filter(|(_, m)| m.leader == Some(id) && !matches!(m.state, State::Leaving { .. }))
+            .filter(|(_, m)| {
+                m.leader == Some(id) && matches!(m.state, State::Active | State::Joining { .. })
+            })
             .map(|(f, _)| *f)
             .collect()
     }
 
-    /// Checks a join under `leader` and reserves the next free id (ids are never reused, so a
-    /// log never has two robots of one id).
+    /// The id a join takes (see the module's rules), if one is free.
+    fn free_id(&self) -> Option<u32> {
+        let unlogged = (0..MAX_ROBOTS as u32)
+            .find(|id| !self.members.contains_key(id) && !self.retired.contains(id));
+        unlogged.or_else(|| self.retired.front().copied())
+    }
+
+    /// Checks a join under `leader` and reserves a free id (see the module's rules).
     pub fn add(&mut self, leader: u32, nonce: u64) -> Result<u32, Refused> {
         match self.members.get(&leader) {
             Some(m) if m.state == State::Active => {}
@@ -115,14 +158,13 @@ impl Membership {
                 )))
             }
         }
-        let id = self.next_id;
-        if id as usize >= MAX_ROBOTS {
+        let Some(id) = self.free_id() else {
             return Err(Refused(format!(
-                "no robot id left: a co-simulation holds ids 0 to {} (the bus frame has {MAX_ROBOTS} slots)",
+                "no robot id left: all {MAX_ROBOTS} ids (0 to {}) are in the run or on their way out (the bus frame has {MAX_ROBOTS} slots)",
                 MAX_ROBOTS - 1
             )));
-        }
-        self.next_id += 1;
+        };
+        self.retired.retain(|r| *r != id);
         self.members.insert(
             id,
             Member {
@@ -145,8 +187,17 @@ impl Membership {
                 list(&self.active())
             )));
         };
-        if m.state != State::Active {
-            return Err(Refused(format!("robot {id} is already joining or leaving")));
+        match m.state {
+            State::Active => {}
+            State::Joining { .. } | State::Leaving { .. } => {
+                return Err(Refused(format!("robot {id} is already joining or leaving")))
+            }
+            State::Gone { .. } => {
+                return Err(Refused(format!(
+                    "robot {id} is not in this simulation (active: {})",
+                    list(&self.active())
+                )))
+            }
         }
         if self.active() == [id] {
             return Err(Refused(format!(
@@ -187,7 +238,7 @@ mod tests {
     }
 
     #[test]
-    fn joins_get_the_next_free_id_under_an_active_leader() {
+    fn joins_get_the_lowest_free_id_under_an_active_leader() {
         let mut m = wedge();
         assert_eq!(m.add(2, 7), Ok(3));
         assert!(m.add(3, 8).unwrap_err().0.contains("joining or leaving"));
@@ -196,8 +247,75 @@ mod tests {
             .unwrap_err()
             .0
             .contains("leader 9 is not a robot of this simulation (active: 0, 1, 2)"));
-        m.remove(3);
-        assert_eq!(m.add(1, 9), Ok(4), "ids are never reused");
+        assert_eq!(m.add(1, 9), Ok(4));
+    }
+
+    #[test]
+    fn the_id_of_a_join_that_never_got_in_is_free_once_its_agent_is_gone() {
+        let mut m = wedge();
+        assert_eq!(m.add(0, 1), Ok(3));
+        // Dropped by the plant: its agent is told to stop; the id waits for it.
+        m.gone(3, false);
+        assert!(matches!(
+            m.get(3).unwrap().state,
+            State::Gone { logged: false, .. }
+        ));
+        assert_eq!(m.add(0, 2), Ok(4), "not while its agent may still run");
+        m.release(3, false);
+        assert_eq!(
+            m.add(0, 3),
+            Ok(3),
+            "no rows of it in the log: reused at once"
+        );
+        assert!(m.check_remove(4, false).is_err(), "joining");
+    }
+
+    #[test]
+    fn ids_of_robots_that_left_are_reused_only_when_no_other_is_free_oldest_first() {
+        let mut m = wedge();
+        m.gone(2, true);
+        assert_eq!(
+            m.check_remove(2, false).unwrap_err().0,
+            "robot 2 is not in this simulation (active: 0, 1)"
+        );
+        assert!(
+            m.followers_of(0) == [1],
+            "a robot on its way out follows nobody"
+        );
+        m.release(2, true);
+        m.gone(1, true);
+        m.release(1, true);
+        let mut taken = Vec::new();
+        while let Ok(id) = m.add(0, 0) {
+            taken.push(id);
+        }
+        let want: Vec<u32> = (3..MAX_ROBOTS as u32).chain([2, 1]).collect();
+        assert_eq!(
+            taken, want,
+            "the never-logged ids, then 2 (left first), then 1"
+        );
+        assert!(m.add(0, 0).unwrap_err().0.starts_with("no robot id left"));
+    }
+
+    /// An unbounded run with churn: a join and a leave, again and again, long past the 64 ids.
+    #[test]
+    fn churn_never_runs_out_of_ids() {
+        let mut m = wedge();
+        for round in 0..10 * MAX_ROBOTS as u64 {
+            let id = m
+                .add(0, round)
+                .unwrap_or_else(|e| panic!("round {round}: {}", e.0));
+            m.get_mut(id).unwrap().state = State::Active;
+            if round % 3 == 0 {
+                // Dropped instead of admitted.
+                m.gone(id, false);
+                m.release(id, false);
+            } else {
+                m.gone(id, true);
+                m.release(id, true);
+            }
+        }
+        assert_eq!(m.active(), [0, 1, 2]);
     }
 
     #[test]
@@ -214,7 +332,7 @@ mod tests {
             .unwrap_err()
             .0
             .contains("has no leader of its own"));
-        m.add(1, 1).unwrap();
+        assert_eq!(m.add(1, 1), Ok(3));
         m.get_mut(3).unwrap().state = State::Active;
         assert!(m.check_remove(1, false).is_err());
         assert_eq!(m.check_remove(1, true), Ok(()));

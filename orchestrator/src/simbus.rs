@@ -138,11 +138,39 @@ impl SimBus {
     }
 
     /// Creates robot `id`'s share services (before its agent starts).
+    ///
+    /// A reused id's services may outlive [`remove_share`](Self::remove_share) a little: a
+    /// killed agent's node holds them until its dead node is cleaned up (done here), a follower
+    /// of the robot until it has moved to its new leader. They are then opened instead: they
+    /// are the same services (name, payload, limits, schema).
     pub fn add_share(&mut self, id: u32) -> Result<(), BusError> {
-        let s = self.bus.share(id, Access::Create)?;
-        let e = self.bus.share_event(id, Access::Create)?;
+        let create = |bus: &Bus| -> Result<(PubSub<Share>, Event), BusError> {
+            Ok((
+                bus.share(id, Access::Create)?,
+                bus.share_event(id, Access::Create)?,
+            ))
+        };
+        let (s, e) = match create(&self.bus) {
+            Err(BusError::AlreadyExists(_)) => {
+                self.cleanup_dead();
+                match create(&self.bus) {
+                    Err(BusError::AlreadyExists(_)) => (
+                        self.bus.share(id, Access::Open)?,
+                        self.bus.share_event(id, Access::Open)?,
+                    ),
+                    other => other?,
+                }
+            }
+            other => other?,
+        };
         self.shares.push((id, s, e));
         Ok(())
+    }
+
+    /// Drops robot `id`'s share services (its agent is gone): iceoryx2 removes them with their
+    /// last holder.
+    pub fn remove_share(&mut self, id: u32) {
+        self.shares.retain(|(s, _, _)| *s != id);
     }
 
     /// Sends a control message of `kind` with argument `tick` to the plant.

@@ -309,45 +309,57 @@ impl<'a> Watch<'a> {
     }
 
     /// Reaps agents that exited: a joiner that died in its handshake is dropped and the run
-    /// goes on; an agent of a robot in the lockstep that died ends the run.
+    /// goes on; an agent out of the simulation frees its id; an agent of a robot in the lockstep
+    /// that died ends the run. A joiner not admitted in time, or an agent told to stop that does
+    /// not, is killed.
     fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<End> {
         let mut i = 0;
         while i < agents.len() {
-            let Some(st) = agents[i].poll() else {
-                // A joiner that never got in.
-                if let Role::Robot(id) = agents[i].role {
-                    if let Some(State::Joining { nonce, since }) =
-                        self.membership.get(id).map(|m| m.state)
-                    {
-                        if since.elapsed() > JOIN_LIMIT {
-                            eprintln!(
-                                "orchestrator: robot {id} (pid {}) was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on",
-                                agents[i].pid()
-                            );
-                            agents[i].kill();
-                            self.cancel_join(id, nonce, "it was not admitted in time");
-                        }
-                    }
-                }
-                i += 1;
-                continue;
-            };
             let (role, pid) = (agents[i].role, agents[i].pid());
             let Role::Robot(id) = role else {
                 i += 1;
                 continue;
             };
-            match self.membership.get(id).map(|m| m.state) {
+            let state = self.membership.get(id).map(|m| m.state);
+            let Some(st) = agents[i].poll() else {
+                match state {
+                    Some(State::Joining { nonce, since }) if since.elapsed() > JOIN_LIMIT => {
+                        eprintln!(
+                            "orchestrator: robot {id} (pid {pid}) was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"
+                        );
+                        agents.remove(i).kill();
+                        self.cancel_join(id, nonce, "it was not admitted in time");
+                        continue;
+                    }
+                    Some(State::Gone { logged, since }) if since.elapsed() > GRACE => {
+                        eprintln!(
+                            "orchestrator: robot {id} (pid {pid}) did not exit within {GRACE:?} of leaving the simulation; killed it"
+                        );
+                        agents.remove(i).kill();
+                        self.release(id, logged);
+                        continue;
+                    }
+                    _ => {}
+                }
+                i += 1;
+                continue;
+            };
+            match state {
                 Some(State::Joining { nonce, .. }) => {
                     eprintln!(
                         "orchestrator: robot {id} (pid {pid}) {} during its handshake; dropped, the run goes on",
                         describe(st)
                     );
-                    self.cancel_join(id, nonce, &format!("its agent {}", describe(st)));
                     agents.remove(i);
+                    self.cancel_join(id, nonce, &format!("its agent {}", describe(st)));
                     continue;
                 }
-                // Gone from the simulation (removed): its exit is expected.
+                // Out of the simulation: its exit is expected, and its id is free now.
+                Some(State::Gone { logged, .. }) => {
+                    agents.remove(i);
+                    self.release(id, logged);
+                    continue;
+                }
                 None => {
                     agents.remove(i);
                     continue;
@@ -361,13 +373,15 @@ impl<'a> Watch<'a> {
         None
     }
 
+    /// Cancels the join of robot `id`, whose agent is gone (killed or dead), and answers its
+    /// tool.
     fn cancel_join(&mut self, id: u32, nonce: u64, why: &str) {
         let _ = self.bus.send(PlantControl {
             kind: ControlKind::RemoveRobot.as_u32(),
             robot: id,
             ..PlantControl::default()
         });
-        self.membership.remove(id);
+        self.release(id, false);
         self.bus.reply(Reply::new(
             nonce,
             ReplyStatus::Failed,
@@ -375,6 +389,36 @@ impl<'a> Watch<'a> {
             self.status.tick,
             &format!("robot {id} did not join: {why}"),
         ));
+    }
+
+    /// Robot `id` is out of the simulation (`logged`: the log has its rows). An agent still
+    /// running for it is told to stop (`terminate`, else it stops by itself) and its id waits
+    /// for it to exit ([`State::Gone`], see `reap`); without one, the id is free at once.
+    /// Returns what it was.
+    fn retire(
+        &mut self,
+        id: u32,
+        logged: bool,
+        terminate: bool,
+        agents: &[ChildProcess],
+    ) -> Option<crate::membership::Member> {
+        match agents.iter().find(|a| a.role == Role::Robot(id)) {
+            Some(a) => {
+                if terminate {
+                    a.signal(libc::SIGTERM);
+                    a.signal(libc::SIGCONT);
+                }
+                self.membership.gone(id, logged)
+            }
+            None => self.release(id, logged),
+        }
+    }
+
+    /// Robot `id`'s process is gone: frees what was made for it (its share services) and its
+    /// id. Returns what it was.
+    fn release(&mut self, id: u32, logged: bool) -> Option<crate::membership::Member> {
+        self.bus.remove_share(id);
+        self.membership.release(id, logged)
     }
 
     /// A membership change the plant made at a tick boundary.
@@ -413,10 +457,11 @@ impl<'a> Watch<'a> {
                     self.membership.get(e.robot).map(|m| m.state)
                 {
                     eprintln!(
-                        "orchestrator: the plant dropped robot {}'s join; the run goes on",
-                        e.robot
+                        "orchestrator: the plant dropped robot {}'s join; stopping its agent (pid {}), the run goes on",
+                        e.robot,
+                        pid_of(e.robot)
                     );
-                    self.membership.remove(e.robot);
+                    self.retire(e.robot, false, true, agents);
                     self.bus.reply(Reply::new(
                         nonce,
                         ReplyStatus::Failed,
@@ -433,8 +478,9 @@ impl<'a> Watch<'a> {
                     e.tick.saturating_sub(1)
                 );
                 eprintln!("orchestrator: {text}");
+                // Its agent saw its slot empty and exits by itself.
                 if let Some(State::Leaving { nonce }) =
-                    self.membership.remove(e.robot).map(|m| m.state)
+                    self.retire(e.robot, true, false, agents).map(|m| m.state)
                 {
                     self.bus
                         .reply(Reply::new(nonce, ReplyStatus::Done, e.robot, e.tick, &text));
@@ -480,7 +526,7 @@ impl<'a> Watch<'a> {
                     Err(e) => return refuse(self.bus, e.0),
                 };
                 if let Err(e) = self.start_joiner(id, r, agents) {
-                    self.membership.remove(id);
+                    self.release(id, false);
                     self.bus.reply(Reply::new(
                         r.nonce,
                         ReplyStatus::Failed,
@@ -534,9 +580,8 @@ impl<'a> Watch<'a> {
             r.separation_m,
             r.bearing_deg
         );
-        agents.push(child);
         let f = generated_friction(self.scenario.friction_seed, id);
-        self.bus.send(PlantControl {
+        let sent = self.bus.send(PlantControl {
             kind: ControlKind::AddRobot.as_u32(),
             robot: id,
             leader: r.leader,
@@ -545,8 +590,17 @@ impl<'a> Watch<'a> {
             has_pose: r.has_pose,
             pose: [r.pose[0], r.pose[1], r.pose[2].to_radians()],
             friction: f.to_array(),
+            // Only this process's hello admits the robot: not a stray's, nor that of an
+            // earlier agent of this id on its way out.
+            pid: child.pid(),
             ..PlantControl::default()
-        })?;
+        });
+        if let Err(e) = sent {
+            let mut child = child;
+            child.kill();
+            return Err(e.into());
+        }
+        agents.push(child);
         Ok(())
     }
 

@@ -11,7 +11,10 @@ use std::time::{Duration, Instant};
 use bus_types::codes::{CommandKind, ControlKind};
 use bus_types::services::Access;
 use bus_types::{Bus, Command, PlantControl, ServiceNames, SCHEMA_VERSION};
-use formation_tests::{agent_of, binary, bus_leftovers, memory_kib, wait_until, Run};
+use formation_tests::{
+    agent_of, binary, bus_leftovers, children_of, memory_kib, orchestrator, process_alive,
+    wait_until, Run,
+};
 use iceoryx2::prelude::PortFactory as _;
 
 /// The margin every deadline gets on top of what the run is configured to take.
@@ -437,4 +440,111 @@ fn issue_15_many_tools_at_once_each_get_their_answer_and_one_too_many_is_told_wh
     assert_eq!((refused, full), (MAX_TOOLS, 2));
     drop((requests, bus));
     bg.wait(Duration::from_secs_f64(duration) + MARGIN);
+}
+
+/// The CSV lines of `csv` (a trajectory.csv) whose robot is in `ids`.
+fn lines_of(csv: &str, ids: &[u32]) -> Vec<String> {
+    csv.lines()
+        .skip(1)
+        .filter(|l| {
+            let robot: u32 = l.split(',').nth(2).unwrap().parse().unwrap();
+            ids.contains(&robot)
+        })
+        .map(str::to_string)
+        .collect()
+}
+
+/// A join the plant drops because its leader left in the meantime: the orchestrator stops the
+/// joiner's agent and removes its share services while the run goes on, and the next join takes
+/// its id again.
+#[test]
+fn issue_15_a_dropped_join_has_its_agent_stopped_its_services_removed_and_its_id_reused() {
+    // The joiner waits this long before it opens its ports; the test stops it (SIGSTOP) as
+    // soon as it sees it, so that it cannot say hello before its leader is gone.
+    let delay = Duration::from_millis(1000);
+    let duration = 10.0;
+    let mut bg = Run::spawn("strays-drop")
+        .robots(3)
+        .duration(duration)
+        .realtime(1.0)
+        .env("FORMATION_JOIN_DELAY_MS", &delay.as_millis().to_string())
+        .start();
+    bg.wait_for_children();
+    let sim = bg.sim().to_string();
+    let orchestrator_pid = bg.pid();
+    let adder = {
+        let sim = sim.clone();
+        std::thread::spawn(move || orchestrator(&["add-follower", "--sim", &sim, "--leader", "2"]))
+    };
+    let joiner = wait_until(
+        "the joiner (an agent started with --leader)",
+        MARGIN,
+        || {
+            children_of(orchestrator_pid)
+                .into_iter()
+                .map(|(p, _)| p)
+                .find(|p| {
+                    std::fs::read_to_string(format!("/proc/{p}/cmdline"))
+                        .is_ok_and(|c| c.contains("--leader"))
+                })
+        },
+    );
+    unsafe {
+        libc::kill(joiner as i32, libc::SIGSTOP);
+    }
+    // Its leader leaves; robot 2 leads the pending joiner, so --reassign (to robot 0).
+    let removed = orchestrator(&["remove", "--sim", &sim, "--robot", "2", "--reassign"]);
+    assert!(removed.success(), "{}", removed.stderr);
+    let add = adder.join().unwrap();
+    assert_eq!(add.code(), Some(1), "{}", add.stderr);
+    assert!(
+        add.stderr
+            .contains("robot 3 did not join: the plant dropped it"),
+        "{}",
+        add.stderr
+    );
+    // The orchestrator stops it (SIGTERM, SIGCONT): it ends its delay and exits by itself.
+    let grace = Duration::from_secs(3);
+    wait_until("the dropped joiner to exit", delay + grace + MARGIN, || {
+        (!process_alive(joiner)).then_some(())
+    });
+    let share = "/robot/3/share";
+    wait_until("robot 3's share services to be removed", MARGIN, || {
+        let left = bus_leftovers(&sim);
+        (!left.iter().any(|s| s.contains(share))).then_some(())
+    });
+    assert!(process_alive(orchestrator_pid), "the run goes on");
+
+    // Its id is free again: the next join is robot 3, with new share services.
+    let again = orchestrator(&["add-follower", "--sim", &sim, "--leader", "0"]);
+    assert!(again.success(), "{}", again.stderr);
+    assert!(again.stdout.contains("robot 3 (pid"), "{}", again.stdout);
+
+    let out = bg.wait(Duration::from_secs_f64(duration) + MARGIN);
+    let err = &out.stderr;
+    assert!(
+        err.contains(&format!(
+            "the plant dropped robot 3's join; stopping its agent (pid {joiner})"
+        )),
+        "{err}"
+    );
+    assert!(
+        !err.contains("did not exit within"),
+        "it exited by itself: {err}"
+    );
+    let rows = out.rows();
+    let first = rows.iter().find(|r| r.robot == 3).expect("robot 3 joined");
+    assert!(
+        again
+            .stdout
+            .contains(&format!("joined at tick {}", first.tick)),
+        "{}",
+        again.stdout
+    );
+    let clean = clean_log("strays-drop/clean", duration);
+    assert!(
+        lines_of(&out.file("trajectory.csv"), &[0, 1]) == lines_of(&clean, &[0, 1]),
+        "robots 0 and 1 are untouched"
+    );
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
 }
