@@ -463,7 +463,16 @@ impl Lockstep<'_> {
         let started = Instant::now();
         let waited = ports.command_wait.wait(
             || -> Result<Option<()>, Halt> {
-                while let Some(s) = ports.command_rx.receive().map_err(bus_err)? {
+                let is_done = |core: &TickCore| match awaited {
+                    Awaited::Hellos => core.awaiting_hello().is_empty(),
+                    Awaited::Commands => core.missing() == 0,
+                };
+                // Done as soon as it is, not when the queue is empty: a stray that publishes as
+                // fast as the plant reads must not hold the tick.
+                while !is_done(core) {
+                    let Some(s) = ports.command_rx.receive().map_err(bus_err)? else {
+                        break;
+                    };
                     let c = *s.payload();
                     if c.schema != SCHEMA_VERSION {
                         rejected.note(&c, Reason::Schema, || {
@@ -505,10 +514,7 @@ impl Lockstep<'_> {
                         }
                     }
                 }
-                let done_waiting = match awaited {
-                    Awaited::Hellos => core.awaiting_hello().is_empty(),
-                    Awaited::Commands => core.missing() == 0,
-                };
+                let done_waiting = is_done(core);
                 if !done_waiting {
                     // Use the wait: format one row of the previous tick.
                     if let Some((row, nn, link)) = pending.get(*done) {
