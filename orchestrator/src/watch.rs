@@ -83,6 +83,8 @@ impl<'a> Watch<'a> {
         let progress = Progress::new(self.scenario.last_tick(), self.scenario.step);
         let mut pacing: Option<Pacing> = None;
         let mut permit = None;
+        // Whether the plant has published a status: its control port exists from then on.
+        let mut plant_heard = false;
         let end = loop {
             if self.interrupts.count() > 0 {
                 break End::Interrupted;
@@ -98,6 +100,7 @@ impl<'a> Watch<'a> {
             }
             if let Some(s) = self.bus.latest_status() {
                 self.status = s;
+                plant_heard = true;
             }
             progress.update(self.status.tick, self.status.active_robots as usize);
             if phase_of(&self.status) == Some(Phase::TimedOut) {
@@ -119,8 +122,12 @@ impl<'a> Watch<'a> {
             for e in self.bus.events() {
                 self.on_event(&e, agents);
             }
-            for r in self.bus.requests() {
-                self.on_request(&r, agents);
+            // A join or a leave sent to a plant without its control port yet would be lost (no
+            // history): the tools' requests wait in their queue until the plant is heard.
+            if plant_heard {
+                for r in self.bus.requests() {
+                    self.on_request(&r, agents);
+                }
             }
             if let Some(end) = self.reap(agents) {
                 break end;
