@@ -109,6 +109,7 @@ impl Rejected {
 }
 
 /// Control messages read between two tick boundaries, and the log of those not applied.
+#[derive(Default)]
 pub struct Controls {
     /// Held for the next boundary, at most [`DEFERRED_MAX`].
     deferred: Vec<PlantControl>,
@@ -118,17 +119,6 @@ pub struct Controls {
     logged: usize,
     /// Messages not applied and not named.
     unlogged: u64,
-}
-
-impl Default for Controls {
-    fn default() -> Self {
-        Self {
-            deferred: Vec::with_capacity(DEFERRED_MAX),
-            dropped: 0,
-            logged: 0,
-            unlogged: 0,
-        }
-    }
 }
 
 impl Controls {
@@ -141,9 +131,10 @@ impl Controls {
         }
     }
 
-    /// The messages held, in the order they came; the queue is empty afterwards.
+    /// The messages held, in the order they came; the queue is empty afterwards (and holds no
+    /// memory: most boundaries have nothing to apply).
     pub fn take(&mut self) -> Vec<PlantControl> {
-        std::mem::replace(&mut self.deferred, Vec::with_capacity(DEFERRED_MAX))
+        std::mem::take(&mut self.deferred)
     }
 
     /// Names a message not applied, up to [`LOGGED_CONTROLS`] lines; then only counts.
