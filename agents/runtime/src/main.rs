@@ -128,6 +128,10 @@ fn run(args: &Args, scenario: &Scenario, spec: &scenario::RobotSpec) -> anyhow::
             .and_then(|v| v.parse::<u64>().ok())
         {
             std::thread::sleep(std::time::Duration::from_millis(ms));
+            // Told to stop meanwhile (a join the plant dropped): nothing to open.
+            if stop.load(Ordering::Relaxed) {
+                return Ok(());
+            }
         }
     }
     let agent = Agent::new(
