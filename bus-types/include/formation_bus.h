@@ -20,13 +20,20 @@
  */
 #define FORMATION_MAX_ROBOTS 64
 /* Processes that may open one service: every agent, the plant, the orchestrator, and a few
- * short-lived tools (`add-follower`, `remove`, monitors).
+ * short-lived tools (`add-follower`, `remove`, monitors). The services of the tools, `requests` and
+ * `replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
  */
 #define FORMATION_MAX_NODES 72
 /* Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
  * `max_nodes`).
  */
 #define FORMATION_EVENT_PORTS 72
+/* Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of `requests`
+ * and the subscribers of `replies`. A tool holds its two ports from its request to its reply (a few
+ * ms, or until the change it asked for is made at a tick boundary); one more finds the services
+ * full and says so.
+ */
+#define FORMATION_MAX_TOOLS 32
 /* "No robot" in a robot-id field. */
 #define FORMATION_NO_ROBOT UINT32_C(4294967295)
 /* "No tick" in a tick field. */
@@ -91,8 +98,9 @@
  * progress is then not logged); flush the log, tell the agents, exit.
  */
 #define FORMATION_CONTROL_KIND_STOP UINT32_C(1)
-/* A follower will join: admit `robot` at the first tick boundary after its hello, with `leader`,
- * `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+/* A follower will join: admit `robot` at the first tick boundary after its hello (from process
+ * `pid`, unless 0), with `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`,
+ * the pose.
  */
 #define FORMATION_CONTROL_KIND_ADD_ROBOT UINT32_C(2)
 /* `robot` leaves (after the current tick, or, while its join is pending, at once); with `reassign`
@@ -163,6 +171,10 @@
  * command line was refused.
  */
 #define FORMATION_AGENT_EXIT_BAD_INPUT 2
+/* Refused: another process answers for this robot in the running simulation (its hello came first;
+ * the frame's `owner_pid` names it), so this one is a stray and sent nothing.
+ */
+#define FORMATION_AGENT_EXIT_REFUSED 3
 
 /* OrchestratorExit: Exit code of the `orchestrator`. */
 /* The run finished and every output was written. */
@@ -179,7 +191,7 @@
 /* ---- Payloads ---- */
 
 /* What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type name
- * "formation::RobotMeasurement", 72 bytes, alignment 8.
+ * "formation::RobotMeasurement", 80 bytes, alignment 8.
  */
 #define FORMATION_ROBOT_MEASUREMENT_TYPE_NAME "formation::RobotMeasurement"
 typedef struct FormationRobotMeasurement {
@@ -195,6 +207,13 @@ typedef struct FormationRobotMeasurement {
      * that the follower can subscribe to its new leader's share in time.
      */
     uint32_t next_leader;
+    /* Process id of the agent whose commands count for this robot: the one whose hello the plant
+     * heard first. An agent of another pid that finds its robot's slot active with this pid is a
+     * stray and exits (`AgentExit::Refused`).
+     */
+    uint32_t owner_pid;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
     /* Axle midpoint `x`, in m. */
     double x_m;
     /* Axle midpoint `y`, in m. */
@@ -210,7 +229,7 @@ typedef struct FormationRobotMeasurement {
     /* Bearing `psi_ij` in the leader's frame, in rad. */
     double bearing_rad;
 } FormationRobotMeasurement;
-_Static_assert(sizeof(FormationRobotMeasurement) == 72, "FormationRobotMeasurement: size");
+_Static_assert(sizeof(FormationRobotMeasurement) == 80, "FormationRobotMeasurement: size");
 _Static_assert(_Alignof(FormationRobotMeasurement) == 8, "FormationRobotMeasurement: alignment");
 _Static_assert(offsetof(FormationRobotMeasurement, active) == 0, "FormationRobotMeasurement.active: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->active) == 4, "FormationRobotMeasurement.active: size");
@@ -220,23 +239,27 @@ _Static_assert(offsetof(FormationRobotMeasurement, leader) == 8, "FormationRobot
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->leader) == 4, "FormationRobotMeasurement.leader: size");
 _Static_assert(offsetof(FormationRobotMeasurement, next_leader) == 12, "FormationRobotMeasurement.next_leader: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->next_leader) == 4, "FormationRobotMeasurement.next_leader: size");
-_Static_assert(offsetof(FormationRobotMeasurement, x_m) == 16, "FormationRobotMeasurement.x_m: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, owner_pid) == 16, "FormationRobotMeasurement.owner_pid: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->owner_pid) == 4, "FormationRobotMeasurement.owner_pid: size");
+_Static_assert(offsetof(FormationRobotMeasurement, _pad) == 20, "FormationRobotMeasurement._pad: offset");
+_Static_assert(sizeof(((FormationRobotMeasurement *)0)->_pad) == 4, "FormationRobotMeasurement._pad: size");
+_Static_assert(offsetof(FormationRobotMeasurement, x_m) == 24, "FormationRobotMeasurement.x_m: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->x_m) == 8, "FormationRobotMeasurement.x_m: size");
-_Static_assert(offsetof(FormationRobotMeasurement, y_m) == 24, "FormationRobotMeasurement.y_m: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, y_m) == 32, "FormationRobotMeasurement.y_m: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->y_m) == 8, "FormationRobotMeasurement.y_m: size");
-_Static_assert(offsetof(FormationRobotMeasurement, theta_rad) == 32, "FormationRobotMeasurement.theta_rad: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, theta_rad) == 40, "FormationRobotMeasurement.theta_rad: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->theta_rad) == 8, "FormationRobotMeasurement.theta_rad: size");
-_Static_assert(offsetof(FormationRobotMeasurement, v_mps) == 40, "FormationRobotMeasurement.v_mps: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, v_mps) == 48, "FormationRobotMeasurement.v_mps: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->v_mps) == 8, "FormationRobotMeasurement.v_mps: size");
-_Static_assert(offsetof(FormationRobotMeasurement, w_radps) == 48, "FormationRobotMeasurement.w_radps: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, w_radps) == 56, "FormationRobotMeasurement.w_radps: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->w_radps) == 8, "FormationRobotMeasurement.w_radps: size");
-_Static_assert(offsetof(FormationRobotMeasurement, separation_m) == 56, "FormationRobotMeasurement.separation_m: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, separation_m) == 64, "FormationRobotMeasurement.separation_m: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->separation_m) == 8, "FormationRobotMeasurement.separation_m: size");
-_Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 64, "FormationRobotMeasurement.bearing_rad: offset");
+_Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 72, "FormationRobotMeasurement.bearing_rad: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->bearing_rad) == 8, "FormationRobotMeasurement.bearing_rad: size");
 
 /* One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
- * iceoryx2 type name "formation::MeasurementFrame", 4632 bytes, alignment 8.
+ * iceoryx2 type name "formation::MeasurementFrame", 5144 bytes, alignment 8.
  */
 #define FORMATION_MEASUREMENT_FRAME_TYPE_NAME "formation::MeasurementFrame"
 typedef struct FormationMeasurementFrame {
@@ -251,7 +274,7 @@ typedef struct FormationMeasurementFrame {
     /* One slot per robot id. */
     FormationRobotMeasurement robots[FORMATION_MAX_ROBOTS];
 } FormationMeasurementFrame;
-_Static_assert(sizeof(FormationMeasurementFrame) == 4632, "FormationMeasurementFrame: size");
+_Static_assert(sizeof(FormationMeasurementFrame) == 5144, "FormationMeasurementFrame: size");
 _Static_assert(_Alignof(FormationMeasurementFrame) == 8, "FormationMeasurementFrame: alignment");
 _Static_assert(offsetof(FormationMeasurementFrame, tick) == 0, "FormationMeasurementFrame.tick: offset");
 _Static_assert(sizeof(((FormationMeasurementFrame *)0)->tick) == 8, "FormationMeasurementFrame.tick: size");
@@ -262,7 +285,7 @@ _Static_assert(sizeof(((FormationMeasurementFrame *)0)->flags) == 4, "FormationM
 _Static_assert(offsetof(FormationMeasurementFrame, active_robots) == 20, "FormationMeasurementFrame.active_robots: offset");
 _Static_assert(sizeof(((FormationMeasurementFrame *)0)->active_robots) == 4, "FormationMeasurementFrame.active_robots: size");
 _Static_assert(offsetof(FormationMeasurementFrame, robots) == 24, "FormationMeasurementFrame.robots: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 4608, "FormationMeasurementFrame.robots: size");
+_Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 5120, "FormationMeasurementFrame.robots: size");
 
 /* What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3): its
  * own measured `v, w, theta`. iceoryx2 type name "formation::Share", 40 bytes, alignment 8.
@@ -394,8 +417,10 @@ typedef struct FormationPlantControl {
     double friction[4];
     /* REMOVE_ROBOT: 1 to hand the robot's followers to its leader. */
     uint32_t reassign;
-    /* Explicit padding, 0. */
-    uint32_t _pad;
+    /* ADD_ROBOT: the process id of the agent started for the robot: only its hello admits the robot
+     * (0: the first hello heard).
+     */
+    uint32_t pid;
 } FormationPlantControl;
 _Static_assert(sizeof(FormationPlantControl) == 104, "FormationPlantControl: size");
 _Static_assert(_Alignof(FormationPlantControl) == 8, "FormationPlantControl: alignment");
@@ -419,8 +444,8 @@ _Static_assert(offsetof(FormationPlantControl, friction) == 64, "FormationPlantC
 _Static_assert(sizeof(((FormationPlantControl *)0)->friction) == 32, "FormationPlantControl.friction: size");
 _Static_assert(offsetof(FormationPlantControl, reassign) == 96, "FormationPlantControl.reassign: offset");
 _Static_assert(sizeof(((FormationPlantControl *)0)->reassign) == 4, "FormationPlantControl.reassign: size");
-_Static_assert(offsetof(FormationPlantControl, _pad) == 100, "FormationPlantControl._pad: offset");
-_Static_assert(sizeof(((FormationPlantControl *)0)->_pad) == 4, "FormationPlantControl._pad: size");
+_Static_assert(offsetof(FormationPlantControl, pid) == 100, "FormationPlantControl.pid: offset");
+_Static_assert(sizeof(((FormationPlantControl *)0)->pid) == 4, "FormationPlantControl.pid: size");
 
 /* Plant to orchestrator: a change of membership, at a tick boundary. iceoryx2 type name
  * "formation::PlantEvent", 24 bytes, alignment 8.

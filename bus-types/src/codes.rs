@@ -158,8 +158,9 @@ pub enum ControlKind {
     /// Stop: at the next tick boundary, or at once while the plant waits for commands (the tick
     /// in progress is then not logged); flush the log, tell the agents, exit.
     Stop = 1,
-    /// A follower will join: admit `robot` at the first tick boundary after its hello, with
-    /// `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+    /// A follower will join: admit `robot` at the first tick boundary after its hello (from
+    /// process `pid`, unless 0), with `leader`, `separation_m`, `bearing_rad`, `friction` and, if
+    /// `has_pose`, the pose.
     AddRobot = 2,
     /// `robot` leaves (after the current tick, or, while its join is pending, at once); with
     /// `reassign` = 1 its followers then follow its own leader at the same separation and bearing.
@@ -282,8 +283,15 @@ pub enum AgentExit {
     /// Bad input: the scenario cannot be loaded, the robot id is not in it (and no `--leader`),
     /// or the command line was refused.
     BadInput = 2,
+    /// Refused: another process answers for this robot in the running simulation (its hello
+    /// came first; the frame's `owner_pid` names it), so this one is a stray and sent nothing.
+    Refused = 3,
 }
-exit_code!(AgentExit, "agent exit code", [Ok, Failed, BadInput]);
+exit_code!(
+    AgentExit,
+    "agent exit code",
+    [Ok, Failed, BadInput, Refused]
+);
 
 /// Exit code of the `orchestrator`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -401,7 +409,7 @@ mod tests {
             }
         }
         check(PlantExit::ALL, PlantExit::code, &[0, 1, 2, 3, 4, 5]);
-        check(AgentExit::ALL, AgentExit::code, &[0, 1, 2]);
+        check(AgentExit::ALL, AgentExit::code, &[0, 1, 2, 3]);
         check(
             OrchestratorExit::ALL,
             OrchestratorExit::code,
@@ -446,8 +454,8 @@ mod tests {
                 "unknown plant exit code 4294967295",
             ),
             (
-                AgentExit::try_from(3u8).unwrap_err(),
-                "unknown agent exit code 3",
+                AgentExit::try_from(4u8).unwrap_err(),
+                "unknown agent exit code 4",
             ),
             (
                 OrchestratorExit::try_from(4u8).unwrap_err(),

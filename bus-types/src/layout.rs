@@ -23,7 +23,7 @@ use crate::messages::{
     REPLY_TEXT, REQUEST_COMMAND,
 };
 use crate::names::ServiceNames;
-use crate::services::{Qos, EVENT_PORTS, MAX_NODES, SCHEMA_KEY};
+use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, SCHEMA_KEY};
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
 /// The element type of a field, in C terms.
@@ -177,6 +177,8 @@ wire_struct!(RobotMeasurement {
     has_leader,
     leader,
     next_leader,
+    owner_pid,
+    _pad,
     x_m,
     y_m,
     theta_rad,
@@ -228,7 +230,7 @@ wire_struct!(PlantControl {
     pose,
     friction,
     reassign,
-    _pad,
+    pid,
 });
 wire_struct!(PlantEvent {
     kind,
@@ -346,6 +348,7 @@ pub fn constants() -> Vec<Constant> {
         c("MAX_ROBOTS", Value::Count(MAX_ROBOTS)),
         c("MAX_NODES", Value::Count(MAX_NODES)),
         c("EVENT_PORTS", Value::Count(EVENT_PORTS)),
+        c("MAX_TOOLS", Value::Count(MAX_TOOLS)),
         c("NO_ROBOT", Value::U32(NO_ROBOT)),
         c("NO_TICK", Value::U64(NO_TICK)),
         c("FRAME_STOP", Value::U32(FRAME_STOP)),
@@ -549,11 +552,11 @@ mod tests {
         assert_eq!(
             got,
             [
-                ("RobotMeasurement", "formation::RobotMeasurement", 72, 8),
+                ("RobotMeasurement", "formation::RobotMeasurement", 80, 8),
                 (
                     "MeasurementFrame",
                     "formation::MeasurementFrame",
-                    24 + 72 * MAX_ROBOTS,
+                    24 + 80 * MAX_ROBOTS,
                     8
                 ),
                 ("Share", "formation::Share", 40, 8),

@@ -19,11 +19,11 @@ pub use background::Background;
 pub use bus::{bus_leftovers, sweep_dead_nodes};
 pub use gate::{exclusive, Exclusive};
 pub use logs::{assert_whole_ticks, read, read_rows};
-pub use process::{agent_of, children_of, fault_rng, process_alive};
+pub use process::{agent_of, children_of, fault_rng, memory_kib, process_alive};
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
 pub use run::{
-    orchestrator, orchestrator_command, orchestrator_with_pid, orchestrator_within, scratch_dir,
-    sim_name, slot_tracker, Exit, Finished, Run,
+    binary, binary_command, orchestrator, orchestrator_command, orchestrator_with_pid,
+    orchestrator_within, scratch_dir, sim_name, slot_tracker, Exit, Finished, Run,
 };
 pub use wait::{deadline_after, wait_until, LOAD_MARGIN};
 

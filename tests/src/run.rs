@@ -109,7 +109,14 @@ impl Exit {
 /// Runs `orchestrator args` (any verb), printing the command and, afterwards, everything it
 /// wrote; returns how it ended, whatever that was.
 pub fn orchestrator(args: &[&str]) -> Exit {
-    let mut cmd = Command::new(bin("orchestrator"));
+    binary("orchestrator", args)
+}
+
+/// Runs the workspace binary `name` (`plant`, `agent`, `orchestrator`) with `args`, as a user
+/// starts one by hand, printing the command and, afterwards, everything it wrote; returns how
+/// it ended, whatever that was.
+pub fn binary(name: &str, args: &[&str]) -> Exit {
+    let mut cmd = binary_command(name);
     cmd.args(args);
     run(&mut cmd)
 }
@@ -169,6 +176,12 @@ impl Drop for KillGroup {
             libc::kill(-(self.0 as i32), libc::SIGKILL);
         }
     }
+}
+
+/// The command of the workspace binary `name`, for a test that starts it its own way (many at
+/// once, say); see [`binary`] for one run to its end.
+pub fn binary_command(name: &str) -> Command {
+    Command::new(bin(name))
 }
 
 /// [`orchestrator`], also returning the process id it ran as (which names its bench

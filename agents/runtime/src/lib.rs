@@ -10,5 +10,5 @@
 mod ports;
 pub mod sdk;
 
-pub use ports::run_on_bus;
+pub use ports::{run_on_bus, Refused};
 pub use sdk::{run, try_run, Robot};

@@ -107,6 +107,10 @@ pub fn try_run(make: impl FnOnce(&Robot) -> Result<Box<dyn Controller>, String>)
     };
     match serve(&args, &scenario, &spec, controller) {
         Ok(()) => AgentExit::Ok.into(),
+        Err(e) if e.downcast_ref::<crate::Refused>().is_some() => {
+            eprintln!("robot {}: error: {e:#}", args.robot);
+            AgentExit::Refused.into()
+        }
         Err(e) => {
             eprintln!("robot {}: error: {e:#}", args.robot);
             AgentExit::Failed.into()
@@ -118,7 +122,8 @@ pub fn try_run(make: impl FnOnce(&Robot) -> Result<Box<dyn Controller>, String>)
 /// shares its own v, w, theta with its followers, reads its leader's, and answers the plant with
 /// its motor voltages.
 ///
-/// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario, robot id or law.
+/// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario, robot id or law, 3 refused:
+/// another process answers for this robot in the running simulation.
 #[derive(Debug, Parser)]
 #[command(version)]
 struct Args {

@@ -25,11 +25,18 @@ from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
 """
 MAX_NODES = 72
 """Processes that may open one service: every agent, the plant, the orchestrator, and a few
-short-lived tools (`add-follower`, `remove`, monitors).
+short-lived tools (`add-follower`, `remove`, monitors). The services of the tools, `requests` and
+`replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
 """
 EVENT_PORTS = 72
 """Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
 `max_nodes`).
+"""
+MAX_TOOLS = 32
+"""Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of `requests`
+and the subscribers of `replies`. A tool holds its two ports from its request to its reply (a few
+ms, or until the change it asked for is made at a tick boundary); one more finds the services full
+and says so.
 """
 NO_ROBOT = 4294967295
 """"No robot" in a robot-id field."""
@@ -77,8 +84,9 @@ class ControlKind(enum.IntEnum):
     """
 
     ADD_ROBOT = 2
-    """A follower will join: admit `robot` at the first tick boundary after its hello, with
-    `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`, the pose.
+    """A follower will join: admit `robot` at the first tick boundary after its hello (from process
+    `pid`, unless 0), with `leader`, `separation_m`, `bearing_rad`, `friction` and, if `has_pose`,
+    the pose.
     """
 
     REMOVE_ROBOT = 3
@@ -187,6 +195,11 @@ class AgentExit(enum.IntEnum):
     the command line was refused.
     """
 
+    REFUSED = 3
+    """Refused: another process answers for this robot in the running simulation (its hello came
+    first; the frame's `owner_pid` names it), so this one is a stray and sent nothing.
+    """
+
 
 class OrchestratorExit(enum.IntEnum):
     """Exit code of the `orchestrator`; a process exit status (`u8`)."""
@@ -286,7 +299,7 @@ attribute `SCHEMA_KEY` = `SCHEMA_VALUE`, no user header.
 
 class RobotMeasurement(ctypes.Structure):
     """What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type
-    name `formation::RobotMeasurement`, 72 bytes, alignment 8.
+    name `formation::RobotMeasurement`, 80 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -300,6 +313,12 @@ class RobotMeasurement(ctypes.Structure):
         # The leader from the next tick on: differs from `leader` one tick before a reassignment, so
         # that the follower can subscribe to its new leader's share in time.
         ("next_leader", ctypes.c_uint32),
+        # Process id of the agent whose commands count for this robot: the one whose hello the plant
+        # heard first. An agent of another pid that finds its robot's slot active with this pid is a
+        # stray and exits (`AgentExit::Refused`).
+        ("owner_pid", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
         # Axle midpoint `x`, in m.
         ("x_m", ctypes.c_double),
         # Axle midpoint `y`, in m.
@@ -324,7 +343,7 @@ class RobotMeasurement(ctypes.Structure):
 
 class MeasurementFrame(ctypes.Structure):
     """One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
-    iceoryx2 type name `formation::MeasurementFrame`, 4632 bytes, alignment 8.
+    iceoryx2 type name `formation::MeasurementFrame`, 5144 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -444,8 +463,9 @@ class PlantControl(ctypes.Structure):
         ("friction", ctypes.c_double * 4),
         # REMOVE_ROBOT: 1 to hand the robot's followers to its leader.
         ("reassign", ctypes.c_uint32),
-        # Explicit padding, 0.
-        ("_pad", ctypes.c_uint32),
+        # ADD_ROBOT: the process id of the agent started for the robot: only its hello admits the
+        # robot (0: the first hello heard).
+        ("pid", ctypes.c_uint32),
     ]
 
     @staticmethod
@@ -575,25 +595,27 @@ class PlantStatus(ctypes.Structure):
 # ---- The layout as Rust computes it ----
 
 LAYOUT = {
-    "RobotMeasurement": ("formation::RobotMeasurement", 72, 8, (
+    "RobotMeasurement": ("formation::RobotMeasurement", 80, 8, (
         ("active", 0, 4),
         ("has_leader", 4, 4),
         ("leader", 8, 4),
         ("next_leader", 12, 4),
-        ("x_m", 16, 8),
-        ("y_m", 24, 8),
-        ("theta_rad", 32, 8),
-        ("v_mps", 40, 8),
-        ("w_radps", 48, 8),
-        ("separation_m", 56, 8),
-        ("bearing_rad", 64, 8),
+        ("owner_pid", 16, 4),
+        ("_pad", 20, 4),
+        ("x_m", 24, 8),
+        ("y_m", 32, 8),
+        ("theta_rad", 40, 8),
+        ("v_mps", 48, 8),
+        ("w_radps", 56, 8),
+        ("separation_m", 64, 8),
+        ("bearing_rad", 72, 8),
     )),
-    "MeasurementFrame": ("formation::MeasurementFrame", 4632, 8, (
+    "MeasurementFrame": ("formation::MeasurementFrame", 5144, 8, (
         ("tick", 0, 8),
         ("t_s", 8, 8),
         ("flags", 16, 4),
         ("active_robots", 20, 4),
-        ("robots", 24, 4608),
+        ("robots", 24, 5120),
     )),
     "Share": ("formation::Share", 40, 8, (
         ("tick", 0, 8),
@@ -631,7 +653,7 @@ LAYOUT = {
         ("pose", 40, 24),
         ("friction", 64, 32),
         ("reassign", 96, 4),
-        ("_pad", 100, 4),
+        ("pid", 100, 4),
     )),
     "PlantEvent": ("formation::PlantEvent", 24, 8, (
         ("kind", 0, 4),
