@@ -47,14 +47,7 @@ impl ChildProcess {
         // only this (forked) process; the CPU set lives on its stack; nothing allocates.
         unsafe {
             cmd.pre_exec(move || {
-                if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
-                    return Err(std::io::Error::last_os_error());
-                }
-                // An orchestrator that died between the fork and the prctl sent no signal:
-                // the child has been re-parented by then, and must not run on alone.
-                if libc::getppid() != parent {
-                    libc::_exit(1);
-                }
+                die_with_parent(parent)?;
                 if let Some(cpu) = cpu {
                     let mut set: libc::cpu_set_t = std::mem::zeroed();
                     libc::CPU_SET(cpu, &mut set);
@@ -200,4 +193,45 @@ pub fn current_cpu() -> usize {
     // SAFETY: sched_getcpu has no preconditions.
     let c = unsafe { libc::sched_getcpu() };
     c.max(0) as usize
+}
+
+/// In a forked child, before exec: asks for SIGTERM when the parent dies, then exits at once
+/// (code 1) if `parent` is no longer its parent. An orchestrator that died between the fork and
+/// the prctl sent no signal: the child has been re-parented by then and must not run on alone.
+///
+/// # Safety
+/// Only async-signal-safe calls (prctl, getppid, _exit): fit for `pre_exec`.
+unsafe fn die_with_parent(parent: libc::pid_t) -> std::io::Result<()> {
+    if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+        return Err(std::io::Error::last_os_error());
+    }
+    if libc::getppid() != parent {
+        libc::_exit(1);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod parent_death {
+    use std::os::unix::process::CommandExt as _;
+    use std::process::Command;
+
+    fn exit_code(parent: libc::pid_t) -> Option<i32> {
+        let mut cmd = Command::new("true");
+        // SAFETY: `die_with_parent` is fit for pre_exec.
+        unsafe {
+            cmd.pre_exec(move || super::die_with_parent(parent));
+        }
+        cmd.status().expect("`true` starts").code()
+    }
+
+    /// The race of an orchestrator dying between the fork and the prctl, played by naming a
+    /// parent the child does not have: the child exits instead of running on alone.
+    #[test]
+    fn a_child_whose_parent_is_not_the_one_it_was_started_by_exits_at_once() {
+        // SAFETY: getpid has no preconditions.
+        let me = unsafe { libc::getpid() };
+        assert_eq!(exit_code(me), Some(0), "its own parent: it runs");
+        assert_eq!(exit_code(me + 1), Some(1), "another parent: it exits 1");
+    }
 }

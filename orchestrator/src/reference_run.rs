@@ -20,6 +20,9 @@ pub enum RunError {
     Numerical(#[from] NumericalFault),
 }
 
+/// The pid a command of this process claims: any will do, no robot has an owner here.
+const IN_PROCESS: u32 = 0;
+
 /// A whole run in one process.
 pub struct ReferenceRun {
     core: TickCore,
@@ -98,7 +101,7 @@ impl ReferenceRun {
             let command = agent.step(k, t, m, leader_share)?;
             // In one process there are no hellos, so no robot has an owner to check.
             self.core
-                .accept(command, std::process::id())
+                .accept(command, IN_PROCESS)
                 .expect("an agent answers its own robot's current tick once");
         }
         Ok(())

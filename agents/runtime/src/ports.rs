@@ -270,17 +270,20 @@ impl Ports {
         admitted: bool,
         stop: &AtomicBool,
     ) -> Result<(u64, f64, u32, RobotMeasurement), End> {
-        let hello = Command {
+        // Built only while not admitted: `process::id` is a system call, too dear per tick.
+        let hello = (!admitted).then(|| Command {
             robot,
             kind: CommandKind::Hello.as_u32(),
             pid: std::process::id(),
             schema: SCHEMA_VERSION,
             ..Command::default()
-        };
+        });
         let mut last_hello: Option<Instant> = None;
         self.frame_wait.wait(
             || -> Result<Option<_>, End> {
-                if !admitted && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
+                if let Some(hello) =
+                    hello.filter(|_| last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY))
+                {
                     self.send_command(hello)?;
                     last_hello = Some(Instant::now());
                 }

@@ -536,16 +536,19 @@ impl AgentPorts {
         stop: &AtomicBool,
     ) -> Result<(u64, u32, RobotMeasurement), End> {
         let mut last_hello: Option<Instant> = None;
-        let greeting = Command {
+        // Built only before the first frame, as the agent does: `process::id` is a system call.
+        let greeting = greet.then(|| Command {
             robot: self.robot,
             kind: CommandKind::Hello.as_u32(),
             pid: std::process::id(),
             schema: SCHEMA_VERSION,
             ..Command::default()
-        };
+        });
         self.frame_wait.wait(
             || -> Result<Option<_>, End> {
-                if greet && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
+                if let Some(greeting) =
+                    greeting.filter(|_| last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY))
+                {
                     self.send_command(greeting)?;
                     last_hello = Some(Instant::now());
                 }

@@ -394,6 +394,7 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
         .ok_or_else(|| anyhow!("no robot {}", args.robot))?
         .clone();
     let mode = args.wait;
+    let pid = std::process::id();
     let mut agent = Agent::new(spec.id, build_controller(&scenario, &spec), scenario.link);
     // Links: bind for the followers, connect to the leader, accept the followers, then the plant.
     let me = UnixListener::bind(sock(&args.dir, &format!("robot-{}", args.robot)))?;
@@ -438,6 +439,6 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
         };
         let t = f.tick as f64 * scenario.step;
         let command = agent.step(f.tick, t, &m, leader_share)?;
-        plant.send(&Command::from_domain(&command, std::process::id()))?;
+        plant.send(&Command::from_domain(&command, pid))?;
     }
 }

@@ -295,7 +295,10 @@ fn issue_15_a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched(
         let refused = format!("a hello for robot {robot}, which pid {owner} answers for: refused");
         // Named once at most: a stray that reads a frame naming its robot's owner before its
         // first hello goes out sends nothing at all (which of the two comes first is timing).
-        assert!(err.matches(&refused).count() <= 1, "named once at most: {err}");
+        assert!(
+            err.matches(&refused).count() <= 1,
+            "named once at most: {err}"
+        );
         let ignored = format!(
             "plant: ignored a command from robot {robot} (pid {me}): robot {robot} is answered for by pid {owner}"
         );
