@@ -13,6 +13,7 @@ pub mod convert;
 pub mod layout;
 pub mod messages;
 pub mod names;
+pub mod outbox;
 pub mod services;
 pub mod time;
 pub mod wait;

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::CommandKind;
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
+use bus_types::outbox::Outbox;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
@@ -15,8 +16,6 @@ use bus_types::{
     SCHEMA_VERSION,
 };
 use iceoryx2::identifiers::UniquePublisherId;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory as _};
 use lockstep::Agent;
@@ -102,10 +101,8 @@ struct Ports {
     _services: (PubSub<Command>, PubSub<Share>, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
     frame_wait: Waiter,
-    command_tx: Publisher<ipc::Service, Command, ()>,
-    command_wake: Notifier<ipc::Service>,
-    share_tx: Publisher<ipc::Service, Share, ()>,
-    share_wake: Notifier<ipc::Service>,
+    commands_out: Outbox<Command>,
+    shares_out: Outbox<Share>,
     /// The leader's share this robot reads now.
     leader_rx: Option<LeaderPort>,
     /// The share of the leader it follows from the next tick on (a reassignment).
@@ -192,16 +189,13 @@ impl Ports {
             .create()
             .map_err(bus_err)
             .context("cannot create the command publisher")?;
-        let command_wake = commands_event
-            .notifier_builder()
-            .create()
-            .map_err(bus_err)?;
+        let commands_out = Outbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
         let share_tx = share
             .publisher_builder()
             .create()
             .map_err(bus_err)
             .context("cannot create the share publisher")?;
-        let share_wake = share_event.notifier_builder().create().map_err(bus_err)?;
+        let shares_out = Outbox::new(share_tx, &share_event, wait, &bus.names.share(robot))?;
         let events = vec![measurements_event, commands_event, share_event];
         let leader_rx = leader.map(|l| LeaderPort::open(bus, l, wait)).transpose()?;
         Ok(Self {
@@ -210,10 +204,8 @@ impl Ports {
             _services: (commands, share, events),
             frame_rx,
             frame_wait,
-            command_tx,
-            command_wake,
-            share_tx,
-            share_wake,
+            commands_out,
+            shares_out,
             leader_rx,
             next_leader_rx: None,
             plant: PlantPort::default(),
@@ -242,25 +234,11 @@ impl Ports {
     }
 
     fn send_command(&self, c: Command) -> anyhow::Result<()> {
-        self.command_tx
-            .send_copy(c)
-            .map_err(bus_err)
-            .context("cannot send a command")?;
-        if self.wait == WaitMode::Block {
-            self.command_wake.notify().map_err(bus_err)?;
-        }
-        Ok(())
+        Ok(self.commands_out.send(c)?)
     }
 
     fn send_share(&self, s: Share) -> anyhow::Result<()> {
-        self.share_tx
-            .send_copy(s)
-            .map_err(bus_err)
-            .context("cannot send the share")?;
-        if self.wait == WaitMode::Block {
-            self.share_wake.notify().map_err(bus_err)?;
-        }
-        Ok(())
+        Ok(self.shares_out.send(s)?)
     }
 
     /// The next frame: `(tick, t, flags, this robot's entry)`.

@@ -28,6 +28,7 @@ use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::codes::CommandKind;
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
+use bus_types::outbox::Outbox;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::{WaitMode, Waiter};
 use bus_types::{
@@ -35,8 +36,6 @@ use bus_types::{
     SCHEMA_VERSION,
 };
 use iceoryx2::port::listener::Listener;
-use iceoryx2::port::notifier::Notifier;
-use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, PortFactory as _};
 use scenario::Scenario;
@@ -82,11 +81,9 @@ struct PlantSide {
     bus: Bus,
     _services: (PubSub<MeasurementFrame>, PubSub<Command>, Vec<Event>),
     _shares: Vec<(PubSub<Share>, Event)>,
-    frames: Publisher<ipc::Service, MeasurementFrame, ()>,
-    frame_wake: Notifier<ipc::Service>,
+    frames: Outbox<MeasurementFrame>,
     command_rx: Subscriber<ipc::Service, Command, ()>,
     command_wait: Waiter,
-    mode: WaitMode,
 }
 
 impl PlantSide {
@@ -110,11 +107,7 @@ impl PlantSide {
             .create()
             .map_err(bus_err)
             .context("cannot create the measurement publisher")?;
-        let frame_wake = measurements_event
-            .notifier_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the measurement notifier")?;
+        let frames = Outbox::new(frames, &measurements_event, mode, &names.measurements())?;
         let command_rx = commands
             .subscriber_builder()
             .create()
@@ -130,32 +123,14 @@ impl PlantSide {
             ),
             _shares: shares,
             frames,
-            frame_wake,
             command_rx,
             command_wait,
-            mode,
         })
     }
 
     /// Publishes a frame and, in block mode, wakes the agents (as the plant's `Ports::publish`).
     fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
-        let sample = self
-            .frames
-            .loan_uninit()
-            .map_err(bus_err)
-            .context("cannot loan a frame")?;
-        sample
-            .write_payload(*frame)
-            .send()
-            .map_err(bus_err)
-            .context("cannot send a frame")?;
-        if self.mode == WaitMode::Block {
-            self.frame_wake
-                .notify()
-                .map_err(bus_err)
-                .context("cannot notify the agents")?;
-        }
-        Ok(())
+        Ok(self.frames.send(*frame)?)
     }
 
     /// Waits until every robot in `want` (a bit per robot id) sent a command of `kind` (and,
@@ -423,12 +398,9 @@ struct AgentPorts {
     _services: (PubSub<Command>, PubSub<Share>, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
     frame_wait: Waiter,
-    command_tx: Publisher<ipc::Service, Command, ()>,
-    command_wake: Notifier<ipc::Service>,
-    share_tx: Publisher<ipc::Service, Share, ()>,
-    share_wake: Notifier<ipc::Service>,
+    commands_out: Outbox<Command>,
+    shares_out: Outbox<Share>,
     leader: Option<LeaderPort>,
-    mode: WaitMode,
 }
 
 /// The subscription to the leader's share.
@@ -458,16 +430,13 @@ impl AgentPorts {
             .create()
             .map_err(bus_err)
             .context("cannot create the command publisher")?;
-        let command_wake = commands_event
-            .notifier_builder()
-            .create()
-            .map_err(bus_err)?;
+        let commands_out = Outbox::new(command_tx, &commands_event, mode, &bus.names.commands())?;
         let share_tx = share
             .publisher_builder()
             .create()
             .map_err(bus_err)
             .context("cannot create the share publisher")?;
-        let share_wake = share_event.notifier_builder().create().map_err(bus_err)?;
+        let shares_out = Outbox::new(share_tx, &share_event, mode, &bus.names.share(robot))?;
         let leader = match leader {
             Some(l) => {
                 let service = bus.share(l, Access::Open)?;
@@ -497,35 +466,18 @@ impl AgentPorts {
             ),
             frame_rx,
             frame_wait,
-            command_tx,
-            command_wake,
-            share_tx,
-            share_wake,
+            commands_out,
+            shares_out,
             leader,
-            mode,
         })
     }
 
     fn send_command(&self, c: Command) -> anyhow::Result<()> {
-        self.command_tx
-            .send_copy(c)
-            .map_err(bus_err)
-            .context("cannot send a command")?;
-        if self.mode == WaitMode::Block {
-            self.command_wake.notify().map_err(bus_err)?;
-        }
-        Ok(())
+        Ok(self.commands_out.send(c)?)
     }
 
     fn send_share(&self, s: Share) -> anyhow::Result<()> {
-        self.share_tx
-            .send_copy(s)
-            .map_err(bus_err)
-            .context("cannot send the share")?;
-        if self.mode == WaitMode::Block {
-            self.share_wake.notify().map_err(bus_err)?;
-        }
-        Ok(())
+        Ok(self.shares_out.send(s)?)
     }
 
     /// The next frame's tick, flags and this robot's slot. Before the first frame (`greet`) it

@@ -3,11 +3,11 @@
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::{EventKind, Phase};
 use bus_types::messages::PlantEvent;
+use bus_types::outbox::Outbox;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{Bus, Command, MeasurementFrame, PlantControl, PlantStatus, WaitMode};
 use iceoryx2::node::NodeView as _;
-use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, Node, NodeState, PortFactory as _};
@@ -44,15 +44,13 @@ fn publisher_pid(bus: &Bus, service: &PubSub<MeasurementFrame>) -> Option<u32> {
 pub struct Ports {
     pub commands: PubSub<Command>,
     _services: (PubSub<MeasurementFrame>, PubSub<PlantEvent>, Vec<Event>),
-    frames: Publisher<ipc::Service, MeasurementFrame, ()>,
-    frame_wake: Notifier<ipc::Service>,
+    frames: Outbox<MeasurementFrame>,
     pub command_rx: Subscriber<ipc::Service, Command, ()>,
     pub command_wait: Waiter,
     pub control_rx: Subscriber<ipc::Service, PlantControl, ()>,
     pub control_wait: Waiter,
     status_tx: Publisher<ipc::Service, PlantStatus, ()>,
     event_tx: Publisher<ipc::Service, PlantEvent, ()>,
-    wait: WaitMode,
 }
 
 impl Ports {
@@ -81,11 +79,7 @@ impl Ports {
                 }
                 e => bus_err(e).context("cannot create the measurement publisher"),
             })?;
-        let frame_wake = measurements_event
-            .notifier_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the measurement notifier")?;
+        let frames = Outbox::new(frames, &measurements_event, wait, &bus.names.measurements())?;
         let command_rx = commands
             .subscriber_builder()
             .create()
@@ -129,14 +123,12 @@ impl Ports {
                 vec![measurements_event, commands_event, control_event],
             ),
             frames,
-            frame_wake,
             command_rx,
             command_wait: Waiter::new(wait, command_listener),
             control_rx,
             control_wait: Waiter::new(WaitMode::Block, Some(control_listener)),
             status_tx,
             event_tx,
-            wait,
         })
     }
 
@@ -178,22 +170,6 @@ impl Ports {
 
     /// Publishes a frame and, in block mode, wakes the agents.
     pub fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
-        let sample = self
-            .frames
-            .loan_uninit()
-            .map_err(bus_err)
-            .context("cannot loan a frame")?;
-        sample
-            .write_payload(*frame)
-            .send()
-            .map_err(bus_err)
-            .context("cannot send a frame")?;
-        if self.wait == WaitMode::Block {
-            self.frame_wake
-                .notify()
-                .map_err(bus_err)
-                .context("cannot notify the agents")?;
-        }
-        Ok(())
+        Ok(self.frames.send(*frame)?)
     }
 }
