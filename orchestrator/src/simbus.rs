@@ -1,7 +1,7 @@
 //! The orchestrator's side of the bus: it creates every service of a simulation up front, sized
 //! for the run, and owns them until every child is gone.
 
-use bus_types::codes::ControlKind;
+use bus_types::codes::{ControlKind, Phase};
 use bus_types::messages::{PlantEvent, Reply, Request};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
@@ -206,6 +206,27 @@ impl SimBus {
             latest = Some(*s.payload());
         }
         latest
+    }
+
+    /// The plant's last word after it exited: receives until a status of a final phase
+    /// arrives, for at most `limit`. A receive can fail while the exited plant's ports are
+    /// torn down; it is retried instead of taken as "nothing more".
+    pub fn final_status(&self, limit: std::time::Duration) -> Option<PlantStatus> {
+        let until = std::time::Instant::now() + limit;
+        let mut latest = None;
+        loop {
+            match self.status_rx.receive() {
+                Ok(Some(s)) => {
+                    let s = *s.payload();
+                    latest = Some(s);
+                    if Phase::try_from(s.phase).is_ok_and(Phase::is_over) {
+                        return latest;
+                    }
+                }
+                Ok(None) | Err(_) if std::time::Instant::now() >= until => return latest,
+                Ok(None) | Err(_) => std::thread::sleep(std::time::Duration::from_millis(2)),
+            }
+        }
     }
 
     /// The plant's membership events since the last call.

@@ -200,7 +200,16 @@ impl Summary {
             for (i, (key, label)) in order.iter().enumerate() {
                 let e = &r.errors[key];
                 let (id, role, u) = if i == 0 {
-                    (r.id.to_string(), r.role, format!("{:9.2}", r.max_abs_u))
+                    (
+                        r.id.to_string(),
+                        r.role,
+                        if r.max_abs_u.abs() < 1e6 {
+                            format!("{:9.2}", r.max_abs_u)
+                        } else {
+                            // A diverged run's voltages would print hundreds of digits.
+                            format!("{:9.3e}", r.max_abs_u)
+                        },
+                    )
                 } else {
                     (String::new(), "", String::new())
                 };

@@ -26,6 +26,8 @@ pub const GRACE: Duration = Duration::from_secs(3);
 
 /// How long a plant told to stop gets before it is sent SIGTERM.
 const STOP_BY_SIGNAL: Duration = Duration::from_millis(500);
+/// How long the plant's final status may take to be read after the plant exited.
+const FINAL_STATUS_WAIT: Duration = Duration::from_millis(500);
 
 /// How long a started follower may take to be admitted before it is dropped.
 const JOIN_LIMIT: Duration = Duration::from_secs(15);
@@ -155,8 +157,10 @@ impl<'a> Watch<'a> {
     ) -> (OrchestratorExit, String) {
         match end {
             End::PlantExited(st) => {
-                if let Some(s) = self.bus.latest_status() {
-                    self.status = s;
+                if !phase_of(&self.status).is_some_and(Phase::is_over) {
+                    if let Some(s) = self.bus.final_status(FINAL_STATUS_WAIT) {
+                        self.status = s;
+                    }
                 }
                 let plant_pid = plant.as_ref().map_or(0, |p| p.pid());
                 self.mend_log_if_killed(st);
@@ -189,7 +193,7 @@ impl<'a> Watch<'a> {
                         format!(
                             "error: {}; the other processes were stopped; {}",
                             fault_of(&self.status).map_or_else(
-                                || format!("the plant (pid {plant_pid}) stopped the run on a numerical fault at tick {}", self.status.tick),
+                                || format!("the plant (pid {plant_pid}) stopped the run on a numerical fault (its report of robot, tick and quantity did not reach the orchestrator; the plant's own message is above)"),
                                 |f| f.to_string()
                             ),
                             self.where_log()
