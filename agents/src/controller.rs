@@ -29,6 +29,9 @@ pub struct Observation {
     pub own: OwnMeasurement,
     /// For a follower, what it knows of its leader.
     pub leader: Option<LeaderObservation>,
+    /// The formation root's reference sample its leader relayed in the share it acted on
+    /// (`None` for a robot without a leader, or when that share carried none).
+    pub relayed: Option<ReferenceSample>,
 }
 
 /// What a controller reports besides its voltages, for the log and the plots. A law reports
@@ -41,6 +44,17 @@ pub struct Diagnostics {
     pub vc: Option<[f64; 2]>,
     /// The adaptive estimates after this tick, for an adaptive law.
     pub adaptation: Option<AdaptationDiagnostics>,
+    /// A warning the law raises at this tick (it keeps its law; the run logs the warning).
+    pub warning: Option<Warning>,
+}
+
+/// A condition a law reports without changing what it does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Warning {
+    /// A law that steers on its own pose and a relayed stream (the trail law) senses its leader
+    /// farther from or nearer to it than its slot puts it, by more than the scenario's
+    /// threshold: a stalled or lost leader.
+    SeparationMismatch,
 }
 
 /// An adaptive law's estimates after a tick (SPEC section 5).
@@ -101,10 +115,37 @@ pub trait Controller: Send {
 
     /// Restores a state written by [`save`](Controller::save) of the same law and settings.
     fn restore(&mut self, state: &[f64]) -> Result<(), ControlError>;
+
+    /// For a law that owns the formation's reference (the root of the tree), the sample of the
+    /// reference at tick `tick` (the next tick to be stepped), which the robot shares with its
+    /// followers before it steps; `None` (the default) for every other law.
+    fn reference_sample(&self, tick: u64) -> Option<ReferenceSample> {
+        let _ = tick;
+        None
+    }
+}
+
+/// A sample of the formation root's virtual reference robot (SPEC section 2) at tick `tick`:
+/// what the root puts in its share and every follower relays down the tree (issue 16).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReferenceSample {
+    /// The tick `k` of the sample.
+    pub tick: u64,
+    /// `x_r(t_k)`, in m.
+    pub x: f64,
+    /// `y_r(t_k)`, in m.
+    pub y: f64,
+    /// `theta_r(t_k)` (unwrapped), in rad.
+    pub theta: f64,
+    /// `v_r(t_k)`, in m/s.
+    pub v: f64,
+    /// `w_r(t_k)`, in rad/s.
+    pub w: f64,
 }
 
 /// What a robot shares with its followers over the wireless link at tick `k` (Assumptions 2-3):
-/// its own measured `v, w, theta`.
+/// its own measured `v, w, theta`, and the newest sample of the root's reference it has (its
+/// own, for the root; the one it heard last, for a follower: one hop per tick).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Share {
     /// Measured linear velocity, in m/s.
@@ -113,15 +154,18 @@ pub struct Share {
     pub w: f64,
     /// Measured heading (unwrapped), in rad.
     pub theta: f64,
+    /// The root's reference sample relayed, if the robot has one.
+    pub reference: Option<ReferenceSample>,
 }
 
 impl Share {
-    /// What a robot with this measurement shares.
-    pub fn of(own: &OwnMeasurement) -> Self {
+    /// What a robot with this measurement shares, relaying `reference`.
+    pub fn of(own: &OwnMeasurement, reference: Option<ReferenceSample>) -> Self {
         Self {
             v: own.v,
             w: own.w,
             theta: own.theta,
+            reference,
         }
     }
 }
@@ -144,6 +188,7 @@ impl Observation {
             t,
             own: measurement.own,
             leader,
+            relayed: share.and_then(|s| s.reference),
         }
     }
 }

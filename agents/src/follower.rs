@@ -163,6 +163,7 @@ impl Controller for FollowerLaw {
                     w2_norm: nn.w2_norm,
                     rho_hat: nn.rho_hat,
                 }),
+                warning: None,
             },
         })
     }

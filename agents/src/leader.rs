@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::adaptation::{AdaptationRates, AdaptiveVoltage};
 use crate::controller::{
     AdaptationDiagnostics, ControlError, ControlOutput, Controller, Diagnostics, Observation,
+    ReferenceSample,
 };
 use crate::reference::{ReferencePose, ReferenceSpec};
 
@@ -121,6 +122,7 @@ impl Controller for LeaderLaw {
                     w2_norm: nn.w2_norm,
                     rho_hat: nn.rho_hat,
                 }),
+                warning: None,
             },
         })
     }
@@ -148,5 +150,18 @@ impl Controller for LeaderLaw {
         };
         self.voltage.restore(&state[3..]);
         Ok(())
+    }
+
+    /// `q_r(t_k)` and `v_r(t_k), w_r(t_k)`: the reference this leader tracks at tick `tick`.
+    fn reference_sample(&self, tick: u64) -> Option<ReferenceSample> {
+        let (v, w) = self.reference.velocity(tick as f64 * self.h);
+        Some(ReferenceSample {
+            tick,
+            x: self.q_r.x,
+            y: self.q_r.y,
+            theta: self.q_r.theta,
+            v,
+            w,
+        })
     }
 }

@@ -148,6 +148,7 @@ pub fn assumed_share(own: &OwnMeasurement) -> Share {
         v: 0.0,
         w: 0.0,
         theta: own.theta,
+        reference: None,
     }
 }
 
@@ -160,6 +161,7 @@ mod tests {
             v: k as f64,
             w: 0.5,
             theta: -(k as f64),
+            reference: None,
         }
     }
 

@@ -1,13 +1,14 @@
 //! Every bus message to and from its domain type, the one conversion every runner shares: the
 //! plant process, the agent runtime and the socket baseline.
 
-use agents::{AdaptationDiagnostics, ControlOutput, Diagnostics};
+use agents::{AdaptationDiagnostics, ControlOutput, Diagnostics, ReferenceSample, Warning};
 use nalgebra::Vector2;
 use plant::{LeaderSensing, Measurement, OwnMeasurement};
 
 use crate::codes::CommandKind;
 use crate::messages::{
     Command, RobotMeasurement, Share, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
+    WARN_SEPARATION,
 };
 use crate::SCHEMA_VERSION;
 
@@ -90,7 +91,11 @@ impl Command {
             heard_tick: c.heard.unwrap_or(NO_TICK),
             diagnostics: flag(d.e.is_some(), HAS_E)
                 | flag(d.vc.is_some(), HAS_VC)
-                | flag(nn.is_some(), HAS_ADAPTATION),
+                | flag(nn.is_some(), HAS_ADAPTATION)
+                | flag(
+                    d.warning == Some(Warning::SeparationMismatch),
+                    WARN_SEPARATION,
+                ),
             _pad: 0,
         }
     }
@@ -114,6 +119,9 @@ impl Command {
                         w2_norm: self.w2_norm,
                         rho_hat: self.rho_hat,
                     }),
+                    warning: self
+                        .has(WARN_SEPARATION)
+                        .then_some(Warning::SeparationMismatch),
                 },
             },
             heard: (self.heard_tick != NO_TICK).then_some(self.heard_tick),
@@ -124,6 +132,7 @@ impl Command {
 impl Share {
     /// The wire form of what robot `robot` shares at tick `tick`.
     pub fn from_domain(tick: u64, robot: u32, s: &agents::Share) -> Self {
+        let r = s.reference.unwrap_or_default();
         Self {
             tick,
             robot,
@@ -131,6 +140,14 @@ impl Share {
             v_mps: s.v,
             w_radps: s.w,
             theta_rad: s.theta,
+            has_reference: u32::from(s.reference.is_some()),
+            _pad2: 0,
+            ref_tick: r.tick,
+            x_r_m: r.x,
+            y_r_m: r.y,
+            theta_r_rad: r.theta,
+            v_r_mps: r.v,
+            w_r_radps: r.w,
         }
     }
 
@@ -140,6 +157,14 @@ impl Share {
             v: self.v_mps,
             w: self.w_radps,
             theta: self.theta_rad,
+            reference: (self.has_reference != 0).then_some(ReferenceSample {
+                tick: self.ref_tick,
+                x: self.x_r_m,
+                y: self.y_r_m,
+                theta: self.theta_r_rad,
+                v: self.v_r_mps,
+                w: self.w_r_radps,
+            }),
         }
     }
 }
@@ -193,6 +218,7 @@ mod tests {
                         w2_norm: 2.0,
                         rho_hat: 0.1,
                     }),
+                    warning: Some(Warning::SeparationMismatch),
                 },
             },
             heard: Some(5),
@@ -209,7 +235,20 @@ mod tests {
             v: 4.0,
             w: -0.5,
             theta: 12.0,
+            reference: None,
         };
         assert_eq!(Share::from_domain(7, 2, &s).to_domain(), s);
+        let relayed = agents::Share {
+            reference: Some(ReferenceSample {
+                tick: 5,
+                x: 1.0 / 3.0,
+                y: -2.0,
+                theta: 7.5,
+                v: 5.0,
+                w: -0.5,
+            }),
+            ..s
+        };
+        assert_eq!(Share::from_domain(7, 2, &relayed).to_domain(), relayed);
     }
 }

@@ -201,6 +201,14 @@ wire_struct!(Share {
     v_mps,
     w_radps,
     theta_rad,
+    has_reference,
+    _pad2,
+    ref_tick,
+    x_r_m,
+    y_r_m,
+    theta_r_rad,
+    v_r_mps,
+    w_r_radps,
 });
 wire_struct!(Command {
     tick,
@@ -559,7 +567,7 @@ mod tests {
                     24 + 80 * MAX_ROBOTS,
                     8
                 ),
-                ("Share", "formation::Share", 40, 8),
+                ("Share", "formation::Share", 96, 8),
                 ("Command", "formation::Command", 120, 8),
                 ("PlantControl", "formation::PlantControl", 104, 8),
                 ("PlantEvent", "formation::PlantEvent", 24, 8),
@@ -601,14 +609,14 @@ mod tests {
     #[test]
     fn a_field_left_out_does_not_tile() {
         let fields = <Share as WireStruct>::FIELDS;
-        assert!(tiles(fields, 40));
+        assert!(tiles(fields, 96));
         let without_pad: Vec<Field> = fields
             .iter()
             .copied()
             .filter(|f| f.name != "_pad")
             .collect();
-        assert!(!tiles(&without_pad, 40));
-        assert!(!tiles(&fields[..fields.len() - 1], 40));
+        assert!(!tiles(&without_pad, 96));
+        assert!(!tiles(&fields[..fields.len() - 1], 96));
     }
 
     #[test]

@@ -78,7 +78,9 @@ impl Default for MeasurementFrame {
 }
 
 /// What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3):
-/// its own measured `v, w, theta`.
+/// its own measured `v, w, theta`, and the newest sample of the formation root's reference it
+/// has (the root's own; a follower relays the one it heard last: one hop per tick). The paper's
+/// law ignores the sample; the trail law keeps its slot along it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::Share")]
@@ -95,6 +97,22 @@ pub struct Share {
     pub w_radps: f64,
     /// Measured `theta` (unwrapped), in rad.
     pub theta_rad: f64,
+    /// 1 if the `*_r` fields hold a sample of the root's reference, else 0 (and they are 0).
+    pub has_reference: u32,
+    /// Explicit padding, 0.
+    pub _pad2: u32,
+    /// The tick `k'` of the reference sample (at most `tick`).
+    pub ref_tick: u64,
+    /// `x_r(t_k')`, in m.
+    pub x_r_m: f64,
+    /// `y_r(t_k')`, in m.
+    pub y_r_m: f64,
+    /// `theta_r(t_k')` (unwrapped), in rad.
+    pub theta_r_rad: f64,
+    /// `v_r(t_k')`, in m/s.
+    pub v_r_mps: f64,
+    /// `w_r(t_k')`, in rad/s.
+    pub w_r_radps: f64,
 }
 
 /// An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics.
@@ -143,6 +161,9 @@ pub const HAS_E: u32 = 1;
 pub const HAS_VC: u32 = 2;
 /// Flag of [`Command::diagnostics`]: `w1_norm`, `w2_norm`, `rho_hat` hold adaptive estimates.
 pub const HAS_ADAPTATION: u32 = 4;
+/// Flag of [`Command::diagnostics`]: the law warns that the sensed separation differs from
+/// its slot's by more than the scenario's threshold (the trail law; logged in `events.csv`).
+pub const WARN_SEPARATION: u32 = 8;
 
 /// "No tick" in a tick field.
 pub const NO_TICK: u64 = u64::MAX;
@@ -356,7 +377,7 @@ const _: () = {
     use core::mem::{align_of, size_of};
     assert!(size_of::<RobotMeasurement>() == 80 && align_of::<RobotMeasurement>() == 8);
     assert!(size_of::<MeasurementFrame>() == 24 + 80 * MAX_ROBOTS);
-    assert!(size_of::<Share>() == 40);
+    assert!(size_of::<Share>() == 96);
     assert!(size_of::<Command>() == 120);
     assert!(size_of::<PlantControl>() == 104);
     assert!(size_of::<PlantEvent>() == 24);

@@ -92,8 +92,8 @@ impl ReferenceRun {
         let (k, t) = (self.core.tick(), self.core.t());
         self.frame.clear();
         self.frame.extend_from_slice(self.core.frame());
-        for m in &self.frame {
-            self.shares[m.robot as usize] = Agent::share(m);
+        for (agent, m) in self.agents.iter().zip(&self.frame) {
+            self.shares[m.robot as usize] = agent.share(k, m);
         }
         for (agent, m) in self.agents.iter_mut().zip(&self.frame) {
             debug_assert_eq!(agent.robot(), m.robot);

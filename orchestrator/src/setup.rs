@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use scenario::formation::{generate, Shape};
+use scenario::formation::{generate_with_law, FormationLaw, Shape};
 use scenario::{Scenario, ScenarioError, ScenarioFileError};
 
 use anyhow::Context as _;
@@ -34,6 +34,10 @@ pub struct ScenarioFlags {
     /// wedge, column or tree (see README).
     #[arg(long, value_name = "wedge|column|tree", requires = "robots")]
     pub formation: Option<Shape>,
+    /// The follower law of a generated formation: paper (the paper's law (4)-(18)) or trail
+    /// (path following for long chains, README "Long chains: the trail law") [default: paper].
+    #[arg(long, value_name = "paper|trail", requires = "formation")]
+    pub law: Option<FormationLaw>,
     /// Spacing L of a generated formation, in m [default: 2, the paper's l_d].
     #[arg(long, value_name = "L", requires = "formation")]
     pub spacing: Option<f64>,
@@ -101,7 +105,8 @@ impl ScenarioFlags {
                     )))
                     .into());
                 }
-                s = generate(&s, shape, n, spacing).resolved();
+                let law = self.law.unwrap_or_default();
+                s = generate_with_law(&s, shape, n, spacing, law).resolved();
                 // A spacing can put the far robots beyond the sanity bounds: say which flags.
                 s.validate().map_err(|e| {
                     bad(ScenarioError::Syntax(format!(

@@ -384,8 +384,9 @@ pub fn run_on_bus(
             admitted = true;
             ports.track_leader(&bus, &entry)?;
             let m = entry.to_domain(robot);
-            // Share own v, w, theta first: the followers need it for this same tick.
-            ports.send_share(Share::from_domain(k, robot, &Agent::share(&m)))?;
+            // Share own v, w, theta (and the reference sample relayed) first: the followers
+            // need it for this same tick.
+            ports.send_share(Share::from_domain(k, robot, &agent.share(k, &m)))?;
             let leader_share = match Agent::leader(&m) {
                 Some(_) => Some(ports.leader_share(k, stop)?),
                 None => None,

@@ -6,12 +6,19 @@
 //! leader's heading, at rest. A robot whose id the base scenario also has keeps that robot's
 //! friction (so the paper's robots 0-2 keep SPEC's table); the others are drawn from the seeded
 //! generator ([`crate::scenario::generated_friction`]).
+//!
+//! With [`FormationLaw::Trail`] (`--law trail`) every follower runs the trail law (issue 16)
+//! and starts [`START_BEHIND`] behind its *trail* slot at `t = 0`: on the straight line behind
+//! the reference's start pose, at its arc length behind the root and its lane offset (the slot
+//! that law keeps), rather than behind the paper's slot relative to the apex robot.
 
 use std::fmt;
 use std::str::FromStr;
 
+use agents::path::TrailOffset;
 use plant::{slot_pose, Pose};
 
+use crate::control::ControllerSpec;
 use crate::scenario::{PoseSpec, RobotSpec, Scenario};
 
 /// How far behind its slot (along the apex leader's heading) a generated follower starts, in m.
@@ -55,6 +62,36 @@ impl fmt::Display for Shape {
     }
 }
 
+/// The follower law of a generated formation (`--law`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FormationLaw {
+    /// The paper's follower law (4)-(18) on every follower (the default).
+    #[default]
+    Paper,
+    /// The trail law (issue 16) on every follower; the root keeps the paper's leader law.
+    Trail,
+}
+
+impl FromStr for FormationLaw {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "paper" => Ok(Self::Paper),
+            "trail" => Ok(Self::Trail),
+            _ => Err(format!("unknown formation law `{s}` (known: paper, trail)")),
+        }
+    }
+}
+
+impl fmt::Display for FormationLaw {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Paper => "paper",
+            Self::Trail => "trail",
+        })
+    }
+}
+
 impl Shape {
     /// Leader, separation (in units of `L`) and bearing (deg) of follower `k >= 1`.
     pub fn link(&self, k: u32) -> (u32, f64, f64) {
@@ -71,6 +108,17 @@ impl Shape {
 ///
 /// `n >= 1`, `spacing > 0` (the caller validates the result like any scenario).
 pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario {
+    generate_with_law(base, shape, n, spacing, FormationLaw::Paper)
+}
+
+/// [`generate`] with every follower on `law` (the paper's: exactly [`generate`]).
+pub fn generate_with_law(
+    base: &Scenario,
+    shape: Shape,
+    n: u32,
+    spacing: f64,
+    law: FormationLaw,
+) -> Scenario {
     let apex = base.robots.iter().find(|r| r.leader.is_none()).map_or(
         PoseSpec {
             x: 0.0,
@@ -81,6 +129,8 @@ pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario
     );
     let d = base.plant.body.front_offset;
     let mut poses: Vec<Pose> = vec![apex.to_pose()];
+    let mut offsets = vec![TrailOffset::default()];
+    let start = base.reference.start();
     let mut robots = vec![RobotSpec {
         id: 0,
         leader: None,
@@ -98,13 +148,32 @@ pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario
         let leader_slot = slot_of(&poses, leader);
         let slot = slot_pose(&leader_slot, separation, bearing_deg.to_radians(), d, 0.0);
         poses.push(slot);
-        let start = slot_pose(
-            &leader_slot,
-            separation,
-            bearing_deg.to_radians(),
-            d,
-            START_BEHIND,
-        );
+        let offset = offsets[leader as usize].then(separation, bearing_deg.to_radians(), d);
+        offsets.push(offset);
+        let (start, controller) = match law {
+            FormationLaw::Paper => (
+                slot_pose(
+                    &leader_slot,
+                    separation,
+                    bearing_deg.to_radians(),
+                    d,
+                    START_BEHIND,
+                ),
+                None,
+            ),
+            FormationLaw::Trail => {
+                // On the straight line behind the reference's start: back S + START_BEHIND, Y
+                // to the left.
+                let (sin, cos) = start.theta.sin_cos();
+                let back = offset.behind + START_BEHIND;
+                let pose = Pose {
+                    x: start.x - back * cos - offset.lateral * sin,
+                    y: start.y - back * sin + offset.lateral * cos,
+                    theta: start.theta,
+                };
+                (pose, Some(ControllerSpec::named("trail")))
+            }
+        };
         robots.push(RobotSpec {
             id: k,
             leader: Some(leader),
@@ -116,12 +185,16 @@ pub fn generate(base: &Scenario, shape: Shape, n: u32, spacing: f64) -> Scenario
                 theta_deg: start.theta.to_degrees(),
             },
             friction: base.robot(k).and_then(|r| r.friction),
-            controller: None,
+            controller,
             agent: None,
         });
     }
+    let suffix = match law {
+        FormationLaw::Paper => String::new(),
+        FormationLaw::Trail => "-trail".into(),
+    };
     Scenario {
-        name: format!("{}-{shape}-{n}", base.name),
+        name: format!("{}-{shape}-{n}{suffix}", base.name),
         robots,
         ..base.clone()
     }

@@ -15,7 +15,9 @@ use crate::scenario::{RobotSpec, Scenario};
 use agents::adaptation::AdaptiveVoltage;
 use agents::follower::{FollowerGains, FollowerLaw};
 use agents::leader::{LeaderGains, LeaderLaw};
+use agents::path::TrailOffset;
 use agents::rbf::RbfLayer;
+use agents::trail::{TrailLaw, TrailSlot};
 use agents::Controller;
 
 /// How a law builds its controller for a robot from its parameter table; the error names the
@@ -44,6 +46,16 @@ pub const LAWS: &[Law] = &[
         name: "paper-no-nn",
         summary: "`paper` without the RBF estimate and the robust term in u (this robot only)",
         build: paper_no_nn,
+    },
+    Law {
+        name: "trail",
+        summary: "path following for long chains (issue 16): a follower tracks its slot on the \
+                  root's reference path (arc length behind the root and lane offset composed \
+                  link by link) with the paper's leader law (28)-(33) and its adaptation; the \
+                  root runs the paper's leader law; parameters: warn_separation (m, default \
+                  0.5), neural_network (bool), k1, k2, k3, eta1, eta2, eta3 (override the \
+                  leader gains)",
+        build: trail,
     },
 ];
 
@@ -145,20 +157,7 @@ fn paper_law(
     robot: &RobotSpec,
     p: PaperParams,
 ) -> Result<Box<dyn Controller>, String> {
-    for (key, v) in [
-        ("k1", p.k1),
-        ("k2", p.k2),
-        ("k3", p.k3),
-        ("eta1", p.eta1),
-        ("eta2", p.eta2),
-        ("eta3", p.eta3),
-    ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("`{key}` must be a finite number >= 0 (got {v})"));
-            }
-        }
-    }
+    check_gains(&p)?;
     let model = ActuatorModel::new(&scenario.plant.body);
     let layer = RbfLayer::new(&scenario.rbf);
     let h = scenario.step;
@@ -198,6 +197,126 @@ fn paper_law(
     })
 }
 
+/// The parameters of `trail`: the paper's (for the gains and the network) and the warning's.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TrailParams {
+    /// Warn when the sensed separation differs from the slots' by more than this, in m.
+    warn_separation: Option<f64>,
+    neural_network: Option<bool>,
+    k1: Option<f64>,
+    k2: Option<f64>,
+    k3: Option<f64>,
+    eta1: Option<f64>,
+    eta2: Option<f64>,
+    eta3: Option<f64>,
+}
+
+/// The default of `warn_separation`, in m: far beyond the slot errors of a tracking chain
+/// (centimetres), well within a stalled or lost leader's.
+pub const WARN_SEPARATION_M: f64 = 0.5;
+
+/// The offset along the root's path of robot `robot`'s slot (zero for the root), composed link
+/// by link up the tree; the error names the robot whose leader is missing or who loops.
+pub fn trail_offset(scenario: &Scenario, robot: &RobotSpec) -> Result<TrailOffset, String> {
+    let d = scenario.plant.body.front_offset;
+    let mut links = vec![];
+    let mut at = robot;
+    while let Some(slot) = at.slot() {
+        if links.len() > scenario.robots.len() {
+            return Err(format!("robot {}: its chain of leaders loops", robot.id));
+        }
+        links.push(slot);
+        at = scenario.robot(slot.leader).ok_or_else(|| {
+            format!(
+                "robot {}: leader {} is not a robot of the scenario",
+                at.id, slot.leader
+            )
+        })?;
+    }
+    Ok(links.iter().rev().fold(TrailOffset::default(), |o, l| {
+        o.then(l.separation, l.bearing, d)
+    }))
+}
+
+fn trail(s: &Scenario, r: &RobotSpec, t: &toml::Table) -> Result<Box<dyn Controller>, String> {
+    let p: TrailParams = params(t)?;
+    let warn = p.warn_separation.unwrap_or(WARN_SEPARATION_M);
+    if !(warn.is_finite() && warn > 0.0) {
+        return Err(format!(
+            "`warn_separation` must be a finite number of metres > 0 (got {warn})"
+        ));
+    }
+    let paper = PaperParams {
+        neural_network: p.neural_network,
+        k1: p.k1,
+        k2: p.k2,
+        k3: p.k3,
+        eta1: p.eta1,
+        eta2: p.eta2,
+        eta3: p.eta3,
+    };
+    let Some(slot) = r.slot() else {
+        // The root tracks the reference itself: the paper's leader law.
+        return paper_law(s, r, paper);
+    };
+    check_gains(&paper)?;
+    let leader = s.robot(slot.leader).ok_or_else(|| {
+        format!(
+            "robot {}: leader {} is not a robot of the scenario",
+            r.id, slot.leader
+        )
+    })?;
+    let g = overridden!(LeaderGains, s.leader_gains, paper);
+    Ok(Box::new(TrailLaw::new(
+        g,
+        TrailSlot {
+            offset: trail_offset(s, r)?,
+            leader_offset: trail_offset(s, leader)?,
+            warn_separation: Some(warn),
+        },
+        s.plant.body.front_offset,
+        s.step,
+        voltage(s, &paper, g.rates()),
+    )))
+}
+
+/// The adaptive voltage law of `scenario` with `rates`, the network on unless the scenario or
+/// the robot's parameters turn it off.
+fn voltage(
+    scenario: &Scenario,
+    p: &PaperParams,
+    rates: agents::adaptation::AdaptationRates,
+) -> AdaptiveVoltage {
+    AdaptiveVoltage::new(
+        RbfLayer::new(&scenario.rbf),
+        rates,
+        ActuatorModel::new(&scenario.plant.body),
+        scenario.step,
+        scenario.control.neural_network && p.neural_network != Some(false),
+        scenario.control.voltage_limit,
+    )
+}
+
+/// Refuses a gain override that is not a finite number >= 0, naming its key.
+fn check_gains(p: &PaperParams) -> Result<(), String> {
+    for (key, v) in [
+        ("k1", p.k1),
+        ("k2", p.k2),
+        ("k3", p.k3),
+        ("eta1", p.eta1),
+        ("eta2", p.eta2),
+        ("eta3", p.eta3),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(format!("`{key}` must be a finite number >= 0 (got {v})"));
+            }
+        }
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -223,6 +342,14 @@ mod tests {
             v: 4.0,
             w: 0.5,
             theta: 0.1 + t,
+            reference: Some(agents::ReferenceSample {
+                tick: k,
+                x: 5.0 * t,
+                y: 0.0,
+                theta: 0.0,
+                v: 5.0,
+                w: 0.0,
+            }),
         });
         Observation::new(k, t, &m, share)
     }

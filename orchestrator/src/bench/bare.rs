@@ -601,6 +601,7 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
                 v_mps: slot.v_mps,
                 w_radps: slot.w_radps,
                 theta_rad: slot.theta_rad,
+                ..Share::default()
             })?;
             let heard = ports.leader_share(k, &stop)?;
             command.tick = k;

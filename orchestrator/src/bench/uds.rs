@@ -429,7 +429,7 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
             return Ok(());
         }
         let m = f.slot.to_domain(args.robot);
-        let share = Share::from_domain(f.tick, args.robot, &Agent::share(&m));
+        let share = Share::from_domain(f.tick, args.robot, &agent.share(f.tick, &m));
         for link in &mut followers {
             link.send(&share)?;
         }

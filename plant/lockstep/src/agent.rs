@@ -1,6 +1,8 @@
 //! One robot's side of a tick (SPEC section 7, steps 2 and 3), the same in every runner.
 
-use agents::{ControlError, Controller, LinkReceiver, LinkSettings, Observation, Share};
+use agents::{
+    ControlError, Controller, LinkReceiver, LinkSettings, Observation, ReferenceSample, Share,
+};
 
 use crate::command::{Command, RobotMeasurement};
 
@@ -12,6 +14,8 @@ pub struct Agent {
     robot: u32,
     controller: Box<dyn Controller>,
     link: LinkReceiver,
+    /// The newest sample of the root's reference the robot heard, which it relays.
+    relay: Option<ReferenceSample>,
 }
 
 impl Agent {
@@ -21,6 +25,7 @@ impl Agent {
             robot,
             controller,
             link: LinkReceiver::new(link, robot),
+            relay: None,
         }
     }
 
@@ -29,10 +34,12 @@ impl Agent {
         self.robot
     }
 
-    /// What a robot shares with its followers at this tick: its own measured `v, w, theta`
-    /// (Assumptions 2-3).
-    pub fn share(m: &RobotMeasurement) -> Share {
-        Share::of(&m.measurement.own)
+    /// What the robot shares with its followers at tick `tick`: its own measured `v, w, theta`
+    /// (Assumptions 2-3) and a sample of the root's reference: its own if its law owns the
+    /// reference, else the newest it heard by the previous tick (one hop per tick, issue 16).
+    pub fn share(&self, tick: u64, m: &RobotMeasurement) -> Share {
+        let reference = self.controller.reference_sample(tick).or(self.relay);
+        Share::of(&m.measurement.own, reference)
     }
 
     /// The leader whose share of this tick the robot needs before it can step: the leader it
@@ -60,6 +67,11 @@ impl Agent {
             _ => None,
         };
         let obs = Observation::new(tick, t, &m.measurement, heard.map(|h| h.0));
+        if let Some(sample) = obs.relayed {
+            if self.relay.is_none_or(|r| r.tick < sample.tick) {
+                self.relay = Some(sample);
+            }
+        }
         let output = self.controller.step(&obs)?;
         Ok(Command {
             tick,

@@ -1,0 +1,343 @@
+//! The formation root's reference path as a follower of the trail law keeps it (issue 16): the
+//! samples relayed down the tree, their arc length, and the slot a robot keeps along them.
+//!
+//! Between two samples the reference moves on the exact arc of the first sample's `v_r, w_r`
+//! (SPEC section 2), so a point at any arc length is found exactly by moving the sample before
+//! it along that arc. Before the oldest sample kept the path is the straight line behind it
+//! along its heading (the formation's straight line before the start); after the newest it is
+//! the newest sample's arc continued (what a follower does while relayed samples are in flight).
+
+use std::collections::VecDeque;
+
+use crate::controller::ReferenceSample;
+use crate::reference::ReferencePose;
+
+/// Where a robot's slot sits relative to the root's reference path: `behind` m of arc length
+/// behind the root's point and `lateral` m to its left (negative: right), a lane parallel to
+/// the path.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TrailOffset {
+    /// Arc length `S` behind the root's reference point, in m.
+    pub behind: f64,
+    /// Lateral offset `Y` to the left of the path, in m.
+    pub lateral: f64,
+}
+
+impl TrailOffset {
+    /// The offset of a follower whose leader has offset `self`, keeping separation `l_d` (m) and
+    /// bearing `psi_d` (rad) in the straight-line formation: `S += d - l_d cos(psi_d)`,
+    /// `Y += l_d sin(psi_d)` (its axle `c_j = c_i + l_d e(theta + psi_d) - d e(theta)`, SPEC
+    /// section 1, with every heading equal).
+    pub fn then(self, separation_d: f64, bearing_d: f64, d: f64) -> Self {
+        Self {
+            behind: self.behind + d - separation_d * bearing_d.cos(),
+            lateral: self.lateral + separation_d * bearing_d.sin(),
+        }
+    }
+}
+
+/// A point of the slot trajectory: the pose and the velocities the slot moves with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlotPoint {
+    /// The slot's pose (its axle midpoint and heading), in m and rad.
+    pub pose: ReferencePose,
+    /// The slot's linear velocity `v_s = v_r (1 - Y kappa)`, in m/s.
+    pub v: f64,
+    /// The slot's angular velocity `w_s = v_r kappa`, in rad/s.
+    pub w: f64,
+    /// The speed `v_r` of the root's point along the path (the arc length's rate), in m/s.
+    pub v_path: f64,
+}
+
+/// A relayed sample with its arc length along the path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Kept {
+    sample: ReferenceSample,
+    /// Arc length from the first sample heard, in m.
+    s: f64,
+}
+
+/// The root's reference path as heard: the samples a slot still needs, oldest first.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PathHistory {
+    h: f64,
+    kept: VecDeque<Kept>,
+}
+
+/// Numbers per kept sample in [`PathHistory::save`].
+const SAVED_PER_SAMPLE: usize = 7;
+
+impl PathHistory {
+    /// An empty history for step `h` (s).
+    pub fn new(h: f64) -> Self {
+        Self {
+            h,
+            kept: VecDeque::new(),
+        }
+    }
+
+    /// Whether no sample has been heard.
+    pub fn is_empty(&self) -> bool {
+        self.kept.is_empty()
+    }
+
+    /// How many samples are kept.
+    pub fn len(&self) -> usize {
+        self.kept.len()
+    }
+
+    /// Adds a sample heard; one not newer than the newest kept (a relayed share heard again) is
+    /// ignored. Its arc length is the previous sample's plus `|v_r| h` per tick between them
+    /// (exact when no sample was lost in between, SPEC section 2).
+    pub fn push(&mut self, sample: ReferenceSample) {
+        let s = match self.kept.back() {
+            Some(last) if sample.tick <= last.sample.tick => return,
+            Some(last) => {
+                last.s + last.sample.v.abs() * (sample.tick - last.sample.tick) as f64 * self.h
+            }
+            None => 0.0,
+        };
+        self.kept.push_back(Kept { sample, s });
+    }
+
+    /// The arc length of the root's reference point at tick `tick`, extrapolated from the
+    /// newest sample with its speed; `None` before any sample.
+    pub fn arc_at(&self, tick: u64) -> Option<f64> {
+        let last = self.kept.back()?;
+        let ticks = tick.saturating_sub(last.sample.tick) as f64;
+        Some(last.s + last.sample.v.abs() * ticks * self.h)
+    }
+
+    /// The root's current speed `v_r` as heard (the newest sample's); `None` before any sample.
+    pub fn speed(&self) -> Option<f64> {
+        self.kept.back().map(|k| k.sample.v)
+    }
+
+    /// The path's pose at arc length `sigma` and its curvature `kappa` there (1/m).
+    ///
+    /// # Panics
+    /// If no sample has been heard.
+    pub fn point(&self, sigma: f64) -> (ReferencePose, f64) {
+        let first = self.kept.front().expect("a sample heard");
+        // The last sample at or before sigma, or the straight line behind the oldest.
+        let i = self.kept.partition_point(|k| k.s <= sigma);
+        let (base, kappa) = match i {
+            0 => (first, 0.0),
+            _ => {
+                let k = &self.kept[i - 1];
+                let kappa = if k.sample.v == 0.0 {
+                    0.0
+                } else {
+                    k.sample.w / k.sample.v.abs()
+                };
+                (k, kappa)
+            }
+        };
+        let q = ReferencePose {
+            x: base.sample.x,
+            y: base.sample.y,
+            theta: base.sample.theta,
+        };
+        (along_arc(q, kappa, sigma - base.s), kappa)
+    }
+
+    /// The slot `offset` behind the root at tick `tick`: the path's point at arc length
+    /// `s_r(t_k) - S`, moved `Y` to its left; `None` before any sample.
+    pub fn slot(&self, tick: u64, offset: TrailOffset) -> Option<SlotPoint> {
+        let v_r = self.speed()?;
+        let sigma = self.arc_at(tick)? - offset.behind;
+        let (q, kappa) = self.point(sigma);
+        let (sin, cos) = q.theta.sin_cos();
+        Some(SlotPoint {
+            pose: ReferencePose {
+                x: q.x - offset.lateral * sin,
+                y: q.y + offset.lateral * cos,
+                theta: q.theta,
+            },
+            v: v_r * (1.0 - offset.lateral * kappa),
+            w: v_r.abs() * kappa,
+            v_path: v_r,
+        })
+    }
+
+    /// Forgets the samples no slot at arc length `sigma` or later needs (keeping the one at or
+    /// before it).
+    pub fn forget_before(&mut self, sigma: f64) {
+        while self.kept.len() >= 2 && self.kept[1].s <= sigma {
+            self.kept.pop_front();
+        }
+    }
+
+    /// The kept samples as flat numbers: `tick, x, y, theta, v, w, s` each.
+    pub fn save(&self, out: &mut Vec<f64>) {
+        out.push(self.kept.len() as f64);
+        for k in &self.kept {
+            let m = &k.sample;
+            out.extend([m.tick as f64, m.x, m.y, m.theta, m.v, m.w, k.s]);
+        }
+    }
+
+    /// Restores from `state` what [`save`](Self::save) wrote at its start; returns how many
+    /// numbers it used, or `None` if `state` is too short.
+    pub fn restore(&mut self, state: &[f64]) -> Option<usize> {
+        let n = *state.first()? as usize;
+        let used = 1 + n * SAVED_PER_SAMPLE;
+        let numbers = state.get(1..used)?;
+        self.kept = numbers
+            .chunks_exact(SAVED_PER_SAMPLE)
+            .map(|c| Kept {
+                sample: ReferenceSample {
+                    tick: c[0] as u64,
+                    x: c[1],
+                    y: c[2],
+                    theta: c[3],
+                    v: c[4],
+                    w: c[5],
+                },
+                s: c[6],
+            })
+            .collect();
+        Some(used)
+    }
+}
+
+/// The pose `q` moved `ds` m (negative: backwards) along the arc of curvature `kappa`.
+fn along_arc(q: ReferencePose, kappa: f64, ds: f64) -> ReferencePose {
+    if kappa == 0.0 {
+        let (sin, cos) = q.theta.sin_cos();
+        return ReferencePose {
+            x: q.x + ds * cos,
+            y: q.y + ds * sin,
+            theta: q.theta,
+        };
+    }
+    let theta = q.theta + kappa * ds;
+    ReferencePose {
+        x: q.x + (theta.sin() - q.theta.sin()) / kappa,
+        y: q.y - (theta.cos() - q.theta.cos()) / kappa,
+        theta,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::{Piece, ReferenceSpec};
+
+    fn s_curve() -> ReferenceSpec {
+        let p = |value, until| Piece {
+            value,
+            until,
+            inclusive: until.is_some(),
+        };
+        ReferenceSpec::TurnRate {
+            speed: vec![p(5.0, None)],
+            turn_rate: vec![p(0.5, Some(10.0)), p(-0.5, None)],
+        }
+    }
+
+    /// The samples of `spec` for ticks `0..n`.
+    fn samples(spec: &ReferenceSpec, n: u64, h: f64) -> Vec<ReferenceSample> {
+        let mut q = spec.start();
+        (0..n)
+            .map(|k| {
+                let t = k as f64 * h;
+                let (v, w) = spec.velocity(t);
+                let s = ReferenceSample {
+                    tick: k,
+                    x: q.x,
+                    y: q.y,
+                    theta: q.theta,
+                    v,
+                    w,
+                };
+                q = spec.advance(q, t, (k + 1) as f64 * h, h);
+                s
+            })
+            .collect()
+    }
+
+    #[test]
+    fn offsets_compose_link_by_link() {
+        let d = 0.25;
+        let column = TrailOffset::default().then(2.0, std::f64::consts::PI, d);
+        assert!((column.behind - 2.25).abs() < 1e-15 && column.lateral.abs() < 1e-15);
+        let left = TrailOffset::default().then(2.0, 120f64.to_radians(), d);
+        let right = left.then(2.0, (-120f64).to_radians(), d);
+        assert!((left.behind - 1.25).abs() < 1e-12, "{left:?}");
+        assert!((left.lateral - 3f64.sqrt()).abs() < 1e-12);
+        assert!((right.behind - 2.5).abs() < 1e-12 && right.lateral.abs() < 1e-12);
+    }
+
+    /// A point between samples equals the reference's own sample at that arc length, and a
+    /// lost sample in between changes nothing while the turn rate holds.
+    #[test]
+    fn a_point_of_the_path_is_the_reference_at_that_arc_length() {
+        let h = 0.001;
+        let spec = s_curve();
+        let all = samples(&spec, 12_000, h);
+        let mut history = PathHistory::new(h);
+        for s in all.iter().filter(|s| s.tick % 7 != 3) {
+            history.push(*s);
+        }
+        for k in [0u64, 1, 500, 4_321, 9_999, 10_001, 11_998] {
+            let (q, _) = history.point(5.0 * k as f64 * h);
+            let want = all[k as usize];
+            let err = (q.x - want.x).hypot(q.y - want.y);
+            assert!(err < 1e-9, "tick {k}: {err}");
+            assert!((q.theta - want.theta).abs() < 1e-9, "tick {k}");
+        }
+        // Behind the first sample: the straight line along its heading.
+        let (q, kappa) = history.point(-3.0);
+        assert_eq!((q.x, q.y, q.theta, kappa), (-3.0, 0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn a_slot_moves_on_its_lane_and_extrapolates_past_the_newest_sample() {
+        let h = 0.001;
+        let spec = s_curve();
+        let all = samples(&spec, 3_000, h);
+        let mut history = PathHistory::new(h);
+        for s in &all[..2_000] {
+            history.push(*s);
+        }
+        // 1000 ticks after the newest sample: on the continued arc, 5 m further.
+        let ahead = history.slot(2_999, TrailOffset::default()).unwrap();
+        let want = all[2_999];
+        assert!((ahead.pose.x - want.x).hypot(ahead.pose.y - want.y) < 1e-9);
+        // A lane 2 m to the left of a left turn of radius 10 m: radius 8, speed 4.
+        let lane = TrailOffset {
+            behind: 5.0,
+            lateral: 2.0,
+        };
+        let slot = history.slot(1_999, lane).unwrap();
+        let centre = (0.0, 10.0);
+        let r = (slot.pose.x - centre.0).hypot(slot.pose.y - centre.1);
+        assert!((r - 8.0).abs() < 1e-9, "radius {r}");
+        assert!((slot.v - 4.0).abs() < 1e-12 && (slot.w - 0.5).abs() < 1e-12);
+        // Forgetting keeps what the slot needs.
+        let before = history.slot(1_999, lane);
+        history.forget_before(5.0 * 1.999 - 5.0);
+        assert!(history.len() < 2_000);
+        assert_eq!(history.slot(1_999, lane), before);
+    }
+
+    #[test]
+    fn a_saved_history_restores_exactly_and_a_repeated_sample_is_ignored() {
+        let h = 0.001;
+        let all = samples(&s_curve(), 100, h);
+        let mut a = PathHistory::new(h);
+        for s in &all {
+            a.push(*s);
+            a.push(*s);
+        }
+        assert_eq!(a.len(), 100);
+        let mut out = vec![];
+        a.save(&mut out);
+        out.push(42.0);
+        let mut b = PathHistory::new(h);
+        assert_eq!(b.restore(&out), Some(out.len() - 1));
+        assert_eq!(a, b);
+        assert_eq!(b.restore(&out[..10]), None);
+    }
+}

@@ -1,0 +1,193 @@
+//! The trail follower law (issue 16): a follower keeps its place along the formation root's
+//! reference path instead of at a fixed bearing in its leader's frame.
+//!
+//! The slot of robot `j` is the root's reference delayed by the arc length `S_j` behind it and
+//! shifted `Y_j` to its left ([`TrailOffset`], composed link by link from each link's separation
+//! and bearing in the straight-line formation). The robot tracks that slot with the paper's
+//! leader law, eqs. (28)-(29) with the leader's gains (SPEC section 3), and the paper's voltage
+//! law and adaptation (SPEC section 5) as the inner loop. It steers on its own pose and the
+//! relayed reference samples only: what it senses of its leader feeds a warning, never the law.
+//!
+//! Because every follower tracks the same path, an error does not pass from link to link: the
+//! heading response of robot `j` to its leader's is not in the loop at all. The price is that a
+//! follower keeps its lane along the path, so in a turn its bearing to its leader differs from
+//! the paper's fixed `psi_d` by design (a few degrees in the paper's turns).
+//!
+//! Before it has heard any sample the robot holds its pose (slot = its own pose at rest).
+
+use nalgebra::Vector2;
+
+use crate::adaptation::AdaptiveVoltage;
+use crate::controller::{
+    AdaptationDiagnostics, ControlError, ControlOutput, Controller, Diagnostics, Observation,
+    Warning,
+};
+use crate::leader::{LeaderGains, LeaderLaw};
+use crate::path::{PathHistory, SlotPoint, TrailOffset};
+use crate::reference::ReferencePose;
+
+/// The least lane speed the lateral gain is scheduled on, as a fraction of `v_r`: a lane near
+/// the centre of a turn barely moves, and the heading cannot correct `e2` faster than the
+/// robot moves.
+pub const MIN_LANE_SPEED: f64 = 0.1;
+
+/// Where a trail follower's slot is and when it warns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrailSlot {
+    /// The robot's own offset along the root's path.
+    pub offset: TrailOffset,
+    /// Its leader's offset (the root's is zero), for the separation its slot implies.
+    pub leader_offset: TrailOffset,
+    /// Warn when the sensed separation `l_ij` differs from the slots' by more than this, in m
+    /// (`None`: never).
+    pub warn_separation: Option<f64>,
+}
+
+/// The trail law of one follower.
+#[derive(Clone, Debug)]
+pub struct TrailLaw {
+    gains: LeaderGains,
+    slot: TrailSlot,
+    d: f64,
+    history: PathHistory,
+    voltage: AdaptiveVoltage,
+}
+
+impl TrailLaw {
+    /// A follower at tick 0 that has heard nothing; `d` is the front-point offset (m), `h` the
+    /// step (s).
+    pub fn new(
+        gains: LeaderGains,
+        slot: TrailSlot,
+        d: f64,
+        h: f64,
+        voltage: AdaptiveVoltage,
+    ) -> Self {
+        Self {
+            gains,
+            slot,
+            d,
+            history: PathHistory::new(h),
+            voltage,
+        }
+    }
+
+    /// The robot's slot at tick `tick`, if it has heard a sample.
+    pub fn slot_at(&self, tick: u64) -> Option<SlotPoint> {
+        self.history.slot(tick, self.slot.offset)
+    }
+
+    /// The separation `l_ij = |p_j - c_i|` the two slots imply at tick `tick` (robot on its
+    /// slot, leader on its own).
+    pub fn slot_separation(&self, tick: u64) -> Option<f64> {
+        let own = self.history.slot(tick, self.slot.offset)?.pose;
+        let leader = self.history.slot(tick, self.slot.leader_offset)?.pose;
+        let (sin, cos) = own.theta.sin_cos();
+        Some((own.x + self.d * cos - leader.x).hypot(own.y + self.d * sin - leader.y))
+    }
+
+    /// The number of relayed samples kept (the history its slot still needs).
+    pub fn kept(&self) -> usize {
+        self.history.len()
+    }
+}
+
+impl Controller for TrailLaw {
+    fn law(&self) -> &'static str {
+        "trail"
+    }
+
+    fn step(&mut self, obs: &Observation) -> Result<ControlOutput, ControlError> {
+        if let Some(sample) = obs.relayed {
+            self.history.push(sample);
+        }
+        let own = &obs.own;
+        let target = self.slot_at(obs.tick).unwrap_or(SlotPoint {
+            pose: ReferencePose {
+                x: own.x,
+                y: own.y,
+                theta: own.theta,
+            },
+            v: 0.0,
+            w: 0.0,
+            v_path: 0.0,
+        });
+        let g = &self.gains;
+        let (v_s, w_s, v_r) = (target.v, target.w, target.v_path);
+        // The slot's errors, eq. (28), and V_c, eq. (29), with the slot as the reference, its
+        // feedback scheduled so that every lane has the root's lateral loop: the gain from e2
+        // to the heading rate to e2 again is k2 v e2 times the lane speed v_s, so the lane
+        // uses k2 v_r^2 / v_s on e2 and k3 v_r on sin(e3). On the column (lane 0, v_s = v_r)
+        // this is eq. (29) exactly. With eq. (29)'s k2 v_s, k3 v_s the outer lanes of a tree
+        // (v_s up to 1.9 v_r in the paper's turns) went into a limit cycle of +-25 rad/s after
+        // the load change (measured, docs/string-stability.md).
+        let v_lane = v_s.abs().max(MIN_LANE_SPEED * v_r.abs());
+        let k2_v = if v_lane > 0.0 {
+            g.k2 * v_r * v_r / v_lane
+        } else {
+            0.0
+        };
+        let e = LeaderLaw::errors(&target.pose, own.x, own.y, own.theta);
+        let vc = Vector2::new(
+            v_s * e[2].cos() + g.k1 * e[0],
+            w_s + k2_v * e[1] + g.k3 * v_r * e[2].sin(),
+        );
+        let ec = vc - Vector2::new(own.v, own.w);
+        let varpi = Vector2::new(e[0], e[2].sin() / g.k2);
+        let (u, nn) = self.voltage.voltages(vc, ec, varpi);
+
+        let warning = match (self.slot.warn_separation, obs.leader) {
+            (Some(limit), Some(leader)) => self
+                .slot_separation(obs.tick)
+                .filter(|want| (leader.sensed.separation - want).abs() > limit)
+                .map(|_| Warning::SeparationMismatch),
+            _ => None,
+        };
+
+        // Step 3: forget what neither this slot nor the leader's needs any more.
+        if let Some(s) = self.history.arc_at(obs.tick) {
+            let deepest = self.slot.offset.behind.max(self.slot.leader_offset.behind);
+            self.history.forget_before(s - deepest);
+        }
+        Ok(ControlOutput {
+            u,
+            diagnostics: Diagnostics {
+                e: Some(e),
+                vc: Some([vc[0], vc[1]]),
+                adaptation: Some(AdaptationDiagnostics {
+                    w1_norm: nn.w1_norm,
+                    w2_norm: nn.w2_norm,
+                    rho_hat: nn.rho_hat,
+                }),
+                warning,
+            },
+        })
+    }
+
+    /// The kept samples ([`PathHistory::save`]), then the adaptive state.
+    fn save(&self) -> Vec<f64> {
+        let mut out = vec![];
+        self.history.save(&mut out);
+        self.voltage.save(&mut out);
+        out
+    }
+
+    fn restore(&mut self, state: &[f64]) -> Result<(), ControlError> {
+        let bad = |want| ControlError::BadState {
+            law: "trail",
+            got: state.len(),
+            want,
+        };
+        let mut history = self.history.clone();
+        let used = history
+            .restore(state)
+            .ok_or_else(|| bad(1 + self.voltage.saved_len()))?;
+        let want = used + self.voltage.saved_len();
+        if state.len() != want {
+            return Err(bad(want));
+        }
+        self.history = history;
+        self.voltage.restore(&state[used..]);
+        Ok(())
+    }
+}
