@@ -76,6 +76,9 @@ impl Launcher {
         if !config.run.scenario.link.is_perfect() {
             c.arg("--link-log").arg(out.link());
         }
+        if config.run.scenario.may_warn() {
+            c.arg("--events-log").arg(out.events());
+        }
         if let Some(b) = &config.bench {
             c.arg("--bench-out")
                 .arg(&b.report)

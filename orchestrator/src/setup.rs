@@ -184,16 +184,23 @@ impl OutDir {
         self.dir.join("link.csv")
     }
 
-    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv` for writing; every
-    /// error of the logs names its file.
+    /// `DIR/events.csv`.
+    pub fn events(&self) -> PathBuf {
+        self.dir.join("events.csv")
+    }
+
+    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv`, with `events`,
+    /// `events.csv`, for writing; every error of the logs names its file.
     pub fn run_log(
         &self,
         link: bool,
+        events: bool,
     ) -> std::io::Result<lockstep::log::RunLog<lockstep::log::LogFile>> {
         lockstep::log::RunLog::create(
             &self.trajectory(),
             &self.adaptation(),
             link.then(|| self.link()).as_deref(),
+            events.then(|| self.events()).as_deref(),
         )
     }
 

@@ -247,7 +247,7 @@ impl<'a> Watch<'a> {
         if plant.signal().is_none() {
             return;
         }
-        for file in ["trajectory.csv", "adaptation.csv", "link.csv"] {
+        for file in ["trajectory.csv", "adaptation.csv", "link.csv", "events.csv"] {
             let path = self.log.with_file_name(file);
             if !path.exists() {
                 continue;

@@ -30,6 +30,8 @@ pub struct Law {
     pub name: &'static str,
     /// What it is, for humans.
     pub summary: &'static str,
+    /// Whether it can raise warnings (the run then keeps `events.csv`).
+    pub warns: bool,
     build: BuildLaw,
 }
 
@@ -40,11 +42,13 @@ pub const LAWS: &[Law] = &[
         summary: "the paper's leader law (28)-(33) or follower law (4)-(18) by role, with the RBF \
                   network and robust term (13)-(18); parameters: neural_network (bool), k1, k2, \
                   k3, eta1, eta2, eta3 (override the role's gains)",
+        warns: false,
         build: paper,
     },
     Law {
         name: "paper-no-nn",
         summary: "`paper` without the RBF estimate and the robust term in u (this robot only)",
+        warns: false,
         build: paper_no_nn,
     },
     Law {
@@ -55,6 +59,7 @@ pub const LAWS: &[Law] = &[
                   root runs the paper's leader law; parameters: warn_separation (m, default \
                   0.5), neural_network (bool), k1, k2, k3, eta1, eta2, eta3 (override the \
                   leader gains)",
+        warns: true,
         build: trail,
     },
 ];

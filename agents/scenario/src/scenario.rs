@@ -406,6 +406,16 @@ impl Scenario {
         }
     }
 
+    /// Whether a robot runs a built-in law that can raise warnings (the run keeps
+    /// `events.csv`).
+    pub fn may_warn(&self) -> bool {
+        self.robots.iter().any(|r| {
+            r.controller
+                .as_ref()
+                .is_some_and(|c| crate::laws::law(&c.law).is_some_and(|l| l.warns))
+        })
+    }
+
     /// The robot of id `id`.
     pub fn robot(&self, id: u32) -> Option<&RobotSpec> {
         self.robots.iter().find(|r| r.id == id)

@@ -356,7 +356,7 @@ fn iceoryx2(
 /// voltages, the span the plant times in the co-simulation.
 fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<BenchReport> {
     let mut run = ReferenceRun::new(scenario);
-    let mut log = crate::setup::OutDir::create(dir)?.run_log(false)?;
+    let mut log = crate::setup::OutDir::create(dir)?.run_log(false, false)?;
     let mut latency = bus_types::bench::latency_histogram();
     let mut rows = lockstep::TickRows::default();
     let me = std::process::id();

@@ -249,7 +249,7 @@ pub fn run(
     if scenario.last_tick().is_none() {
         return Err(anyhow!("a benchmark needs a finite duration"));
     }
-    let mut log = crate::setup::OutDir::create(dir)?.run_log(false)?;
+    let mut log = crate::setup::OutDir::create(dir)?.run_log(false, false)?;
     let mut latency = bus_types::bench::latency_histogram();
     let n = links.len();
     let mut bufs = vec![Command::default(); n];

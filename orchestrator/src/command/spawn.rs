@@ -138,7 +138,8 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     out.write_scenario(scenario)?;
     // The logs exist (header only) from the start: a plant that dies before it opens them
     // still leaves logs that parse. The plant writes them anew.
-    out.run_log(!scenario.link.is_perfect())?.finish()?;
+    out.run_log(!scenario.link.is_perfect(), scenario.may_warn())?
+        .finish()?;
     let plant_toml = out.plant_config();
     std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
         .with_context(|| format!("cannot write {}", plant_toml.display()))?;

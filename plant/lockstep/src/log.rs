@@ -165,6 +165,64 @@ impl CsvRow for LinkRow {
     }
 }
 
+/// The header line of `events.csv`, without the newline.
+pub const EVENTS_HEADER: &str = "tick,t,robot,leader,event,separation_m";
+
+/// What an [`EventRow`] reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventKind {
+    /// From this tick on the robot's law warns that the separation it senses differs from its
+    /// slot's by more than the scenario's threshold (the trail law: a stalled or lost leader).
+    SeparationMismatch,
+    /// From this tick on it no longer warns.
+    SeparationMismatchEnd,
+}
+
+impl EventKind {
+    /// Its name in `events.csv`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::SeparationMismatch => "separation-mismatch",
+            Self::SeparationMismatchEnd => "separation-mismatch-end",
+        }
+    }
+}
+
+/// One row of `events.csv`: a warning of a robot's law beginning or ending at tick `k` (not
+/// part of SPEC's log; one row per change, not per tick).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EventRow {
+    /// Tick `k`.
+    pub tick: u64,
+    /// `t_k`, in s.
+    pub t: f64,
+    /// The robot.
+    pub robot: u32,
+    /// Its leader at tick `k`, if it senses one.
+    pub leader: Option<u32>,
+    /// What happened.
+    pub event: EventKind,
+    /// The separation `l_ij` it senses at tick `k`, in m; empty without a leader.
+    pub separation: Option<f64>,
+}
+
+impl CsvRow for EventRow {
+    fn write_csv(&self, out: &mut Vec<u8>) {
+        let _ = write!(out, "{},{},{},", self.tick, self.t, self.robot);
+        let _ = match self.leader {
+            Some(l) => write!(out, "{l},"),
+            None => write!(out, ","),
+        };
+        let _ = match self.separation {
+            Some(l) => writeln!(out, "{},{l}", self.event.name()),
+            None => writeln!(out, "{},", self.event.name()),
+        };
+    }
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+}
+
 /// Writes a CSV file in whole ticks: rows are buffered and handed to the writer (and flushed
 /// through it) only as every row of the ticks so far, so a log cut short by a crash, a
 /// `kill -9` or Ctrl-C still parses and ends with a complete tick.
@@ -266,13 +324,22 @@ impl Write for LogFile {
 }
 
 impl RunLog<LogFile> {
-    /// Creates `trajectory` and `adaptation` and, if given, `link`, and starts the logs in them.
-    pub fn create(trajectory: &Path, adaptation: &Path, link: Option<&Path>) -> io::Result<Self> {
-        let log = Self::new(LogFile::create(trajectory)?, LogFile::create(adaptation)?)?;
-        match link {
-            Some(p) => log.with_link(LogFile::create(p)?),
-            None => Ok(log),
+    /// Creates `trajectory` and `adaptation` and, if given, `link` and `events`, and starts the
+    /// logs in them.
+    pub fn create(
+        trajectory: &Path,
+        adaptation: &Path,
+        link: Option<&Path>,
+        events: Option<&Path>,
+    ) -> io::Result<Self> {
+        let mut log = Self::new(LogFile::create(trajectory)?, LogFile::create(adaptation)?)?;
+        if let Some(p) = link {
+            log = log.with_link(LogFile::create(p)?)?;
         }
+        if let Some(p) = events {
+            log = log.with_events(LogFile::create(p)?)?;
+        }
+        Ok(log)
     }
 }
 
@@ -285,6 +352,8 @@ pub struct RunLog<W: Write> {
     pub adaptation: CsvLog<W>,
     /// `link.csv`, if kept.
     pub link: Option<CsvLog<W>>,
+    /// `events.csv`, if kept (a scenario with a law that warns).
+    pub events: Option<CsvLog<W>>,
 }
 
 impl<W: Write> RunLog<W> {
@@ -294,7 +363,22 @@ impl<W: Write> RunLog<W> {
             trajectory: CsvLog::new(trajectory, TRAJECTORY_HEADER)?,
             adaptation: CsvLog::new(adaptation, ADAPTATION_HEADER)?,
             link: None,
+            events: None,
         })
+    }
+
+    /// Also keeps `events.csv` on `events`.
+    pub fn with_events(mut self, events: W) -> io::Result<Self> {
+        self.events = Some(CsvLog::new(events, EVENTS_HEADER)?);
+        Ok(self)
+    }
+
+    /// Adds event rows (if `events.csv` is kept).
+    pub fn push_events(&mut self, rows: &[EventRow]) -> io::Result<()> {
+        match &mut self.events {
+            Some(log) => rows.iter().try_for_each(|r| log.push(r)),
+            None => Ok(()),
+        }
     }
 
     /// Also keeps `link.csv` on `link`.
@@ -324,6 +408,9 @@ impl<W: Write> RunLog<W> {
         self.adaptation.finish()?;
         if let Some(l) = self.link {
             l.finish()?;
+        }
+        if let Some(e) = self.events {
+            e.finish()?;
         }
         Ok(())
     }

@@ -1,6 +1,6 @@
 //! The rows one tick adds to each log.
 
-use crate::log::{AdaptationRow, LinkRow, TrajectoryRow};
+use crate::log::{AdaptationRow, EventRow, LinkRow, TrajectoryRow};
 
 /// The rows of one or more ticks, in tick and then robot-id order.
 #[derive(Debug, Default, Clone)]
@@ -11,6 +11,8 @@ pub struct TickRows {
     pub adaptation: Vec<AdaptationRow>,
     /// `link.csv`: one row per follower that senses its leader.
     pub link: Vec<LinkRow>,
+    /// `events.csv`: a row where a robot's warning begins or ends.
+    pub events: Vec<EventRow>,
 }
 
 impl TickRows {
@@ -19,6 +21,7 @@ impl TickRows {
         self.trajectory.clear();
         self.adaptation.clear();
         self.link.clear();
+        self.events.clear();
     }
 
     /// Whether there are no rows.

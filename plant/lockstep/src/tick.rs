@@ -5,7 +5,7 @@ use std::time::Instant;
 use plant::{NumericalFault, Plant, PlantConfig};
 
 use crate::command::{Command, RobotMeasurement};
-use crate::log::{AdaptationRow, LinkRow, TrajectoryRow};
+use crate::log::{AdaptationRow, EventKind, EventRow, LinkRow, TrajectoryRow};
 use crate::membership::{Change, Hello, JoinRequest, Leave, Membership, Refusal};
 use crate::rows::TickRows;
 
@@ -69,6 +69,9 @@ pub struct TickCore {
     missing: usize,
     /// Between [`measure`](TickCore::measure) and [`finish`](TickCore::finish).
     measuring: bool,
+    /// Whether each robot's law warned at the previous tick, by robot id (events are logged
+    /// where this changes).
+    warned: Vec<bool>,
 }
 
 impl TickCore {
@@ -85,6 +88,7 @@ impl TickCore {
             tick: 0,
             missing: 0,
             measuring: false,
+            warned: vec![],
         }
     }
 
@@ -153,6 +157,9 @@ impl TickCore {
         if let Some(&max) = self.plant.ids().last() {
             if self.commands.len() <= max as usize {
                 self.commands.resize(max as usize + 1, None);
+            }
+            if self.warned.len() <= max as usize {
+                self.warned.resize(max as usize + 1, false);
             }
         }
         self.frame.clear();
@@ -268,6 +275,24 @@ impl TickCore {
                 w2_norm: nn.map(|a| a.w2_norm),
                 rho_hat: nn.map(|a| a.rho_hat),
             });
+            let warns = d.warning.is_some();
+            if let Some(was) = self.warned.get_mut(m.robot as usize) {
+                if *was != warns {
+                    *was = warns;
+                    rows.events.push(EventRow {
+                        tick: k,
+                        t,
+                        robot: m.robot,
+                        leader: m.measurement.sensed.and(m.leader),
+                        event: if warns {
+                            EventKind::SeparationMismatch
+                        } else {
+                            EventKind::SeparationMismatchEnd
+                        },
+                        separation: m.measurement.sensed.map(|s| s.separation),
+                    });
+                }
+            }
             if let (Some(_), Some(slot)) = (m.measurement.sensed, robot.slot) {
                 rows.link.push(LinkRow {
                     tick: k,

@@ -128,6 +128,8 @@ pub struct LogPaths {
     pub adaptation: std::path::PathBuf,
     /// `link.csv`, if kept.
     pub link: Option<std::path::PathBuf>,
+    /// `events.csv`, if kept.
+    pub events: Option<std::path::PathBuf>,
 }
 
 /// Runs the simulation; returns the exit code.
@@ -149,7 +151,12 @@ pub fn run(
     let bus = Bus::new(names.clone(), &names.plant_node())?;
     let ports = Ports::open(&bus, settings.wait)?;
     // Every error of the logs names its file.
-    let log = RunLog::create(&logs.trajectory, &logs.adaptation, logs.link.as_deref())?;
+    let log = RunLog::create(
+        &logs.trajectory,
+        &logs.adaptation,
+        logs.link.as_deref(),
+        logs.events.as_deref(),
+    )?;
     let core = TickCore::new(config, MAX_ROBOTS as u32);
     ports.status(0, Phase::Starting, 0, core.ids().len());
 
@@ -337,6 +344,9 @@ impl Lockstep<'_> {
             // formatted while the next tick's commands are awaited. 4. Integrate.
             self.flush_pending()?;
             let more = self.core.finish(&mut self.rows)?;
+            self.log
+                .push_events(&self.rows.events)
+                .map_err(anyhow::Error::from)?;
             self.pending.extend(
                 self.rows
                     .iter()
