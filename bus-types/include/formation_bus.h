@@ -1,5 +1,5 @@
 /* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
- * bus schema v4, for agents and tools written in C. docs/protocol.md says how they are used.
+ * bus schema v5, for agents and tools written in C. docs/protocol.md says how they are used.
  *
  * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
  *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
@@ -12,7 +12,7 @@
 /* ---- Constants ---- */
 
 /* Version of the message layouts; bump it with any change to `messages`. */
-#define FORMATION_SCHEMA_VERSION UINT32_C(4)
+#define FORMATION_SCHEMA_VERSION UINT32_C(5)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
 /* Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
@@ -51,7 +51,7 @@
 /* Longest agent command of a `Request`, in bytes. */
 #define FORMATION_REQUEST_COMMAND 1024
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
-#define FORMATION_SCHEMA_VALUE "4"
+#define FORMATION_SCHEMA_VALUE "5"
 
 /* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
  * (or a pid) ---- */
@@ -288,7 +288,10 @@ _Static_assert(offsetof(FormationMeasurementFrame, robots) == 24, "FormationMeas
 _Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 5120, "FormationMeasurementFrame.robots: size");
 
 /* What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3): its
- * own measured `v, w, theta`. iceoryx2 type name "formation::Share", 40 bytes, alignment 8.
+ * own measured `v, w, theta`, and the newest sample of the formation root's reference it has (the
+ * root's own; a follower relays the one it heard last: one hop per tick). The paper's law ignores
+ * the sample; the trail law keeps its slot along it. iceoryx2 type name "formation::Share", 96
+ * bytes, alignment 8.
  */
 #define FORMATION_SHARE_TYPE_NAME "formation::Share"
 typedef struct FormationShare {
@@ -304,8 +307,24 @@ typedef struct FormationShare {
     double w_radps;
     /* Measured `theta` (unwrapped), in rad. */
     double theta_rad;
+    /* 1 if the `*_r` fields hold a sample of the root's reference, else 0 (and they are 0). */
+    uint32_t has_reference;
+    /* Explicit padding, 0. */
+    uint32_t _pad2;
+    /* The tick `k'` of the reference sample (at most `tick`). */
+    uint64_t ref_tick;
+    /* `x_r(t_k')`, in m. */
+    double x_r_m;
+    /* `y_r(t_k')`, in m. */
+    double y_r_m;
+    /* `theta_r(t_k')` (unwrapped), in rad. */
+    double theta_r_rad;
+    /* `v_r(t_k')`, in m/s. */
+    double v_r_mps;
+    /* `w_r(t_k')`, in rad/s. */
+    double w_r_radps;
 } FormationShare;
-_Static_assert(sizeof(FormationShare) == 40, "FormationShare: size");
+_Static_assert(sizeof(FormationShare) == 96, "FormationShare: size");
 _Static_assert(_Alignof(FormationShare) == 8, "FormationShare: alignment");
 _Static_assert(offsetof(FormationShare, tick) == 0, "FormationShare.tick: offset");
 _Static_assert(sizeof(((FormationShare *)0)->tick) == 8, "FormationShare.tick: size");
@@ -319,6 +338,22 @@ _Static_assert(offsetof(FormationShare, w_radps) == 24, "FormationShare.w_radps:
 _Static_assert(sizeof(((FormationShare *)0)->w_radps) == 8, "FormationShare.w_radps: size");
 _Static_assert(offsetof(FormationShare, theta_rad) == 32, "FormationShare.theta_rad: offset");
 _Static_assert(sizeof(((FormationShare *)0)->theta_rad) == 8, "FormationShare.theta_rad: size");
+_Static_assert(offsetof(FormationShare, has_reference) == 40, "FormationShare.has_reference: offset");
+_Static_assert(sizeof(((FormationShare *)0)->has_reference) == 4, "FormationShare.has_reference: size");
+_Static_assert(offsetof(FormationShare, _pad2) == 44, "FormationShare._pad2: offset");
+_Static_assert(sizeof(((FormationShare *)0)->_pad2) == 4, "FormationShare._pad2: size");
+_Static_assert(offsetof(FormationShare, ref_tick) == 48, "FormationShare.ref_tick: offset");
+_Static_assert(sizeof(((FormationShare *)0)->ref_tick) == 8, "FormationShare.ref_tick: size");
+_Static_assert(offsetof(FormationShare, x_r_m) == 56, "FormationShare.x_r_m: offset");
+_Static_assert(sizeof(((FormationShare *)0)->x_r_m) == 8, "FormationShare.x_r_m: size");
+_Static_assert(offsetof(FormationShare, y_r_m) == 64, "FormationShare.y_r_m: offset");
+_Static_assert(sizeof(((FormationShare *)0)->y_r_m) == 8, "FormationShare.y_r_m: size");
+_Static_assert(offsetof(FormationShare, theta_r_rad) == 72, "FormationShare.theta_r_rad: offset");
+_Static_assert(sizeof(((FormationShare *)0)->theta_r_rad) == 8, "FormationShare.theta_r_rad: size");
+_Static_assert(offsetof(FormationShare, v_r_mps) == 80, "FormationShare.v_r_mps: offset");
+_Static_assert(sizeof(((FormationShare *)0)->v_r_mps) == 8, "FormationShare.v_r_mps: size");
+_Static_assert(offsetof(FormationShare, w_r_radps) == 88, "FormationShare.w_r_radps: offset");
+_Static_assert(sizeof(((FormationShare *)0)->w_r_radps) == 8, "FormationShare.w_r_radps: size");
 
 /* An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2 type
  * name "formation::Command", 120 bytes, alignment 8.

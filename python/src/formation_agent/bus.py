@@ -1,4 +1,4 @@
-"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v4, as
+"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v5, as
 ctypes structures for agents written in Python. docs/protocol.md says how they are used.
 
 Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
@@ -15,7 +15,7 @@ import enum
 
 # ---- Constants ----
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 """Version of the message layouts; bump it with any change to `messages`."""
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
@@ -54,7 +54,7 @@ REPLY_TEXT = 240
 """Longest `Reply` message, in bytes."""
 REQUEST_COMMAND = 1024
 """Longest agent command of a `Request`, in bytes."""
-SCHEMA_VALUE = "4"
+SCHEMA_VALUE = "5"
 """The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal."""
 
 # ---- Codes ----
@@ -367,7 +367,10 @@ class MeasurementFrame(ctypes.Structure):
 
 class Share(ctypes.Structure):
     """What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3):
-    its own measured `v, w, theta`. iceoryx2 type name `formation::Share`, 40 bytes, alignment 8.
+    its own measured `v, w, theta`, and the newest sample of the formation root's reference it has
+    (the root's own; a follower relays the one it heard last: one hop per tick). The paper's law
+    ignores the sample; the trail law keeps its slot along it. iceoryx2 type name
+    `formation::Share`, 96 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -383,6 +386,22 @@ class Share(ctypes.Structure):
         ("w_radps", ctypes.c_double),
         # Measured `theta` (unwrapped), in rad.
         ("theta_rad", ctypes.c_double),
+        # 1 if the `*_r` fields hold a sample of the root's reference, else 0 (and they are 0).
+        ("has_reference", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad2", ctypes.c_uint32),
+        # The tick `k'` of the reference sample (at most `tick`).
+        ("ref_tick", ctypes.c_uint64),
+        # `x_r(t_k')`, in m.
+        ("x_r_m", ctypes.c_double),
+        # `y_r(t_k')`, in m.
+        ("y_r_m", ctypes.c_double),
+        # `theta_r(t_k')` (unwrapped), in rad.
+        ("theta_r_rad", ctypes.c_double),
+        # `v_r(t_k')`, in m/s.
+        ("v_r_mps", ctypes.c_double),
+        # `w_r(t_k')`, in rad/s.
+        ("w_r_radps", ctypes.c_double),
     ]
 
     @staticmethod
@@ -617,13 +636,21 @@ LAYOUT = {
         ("active_robots", 20, 4),
         ("robots", 24, 5120),
     )),
-    "Share": ("formation::Share", 40, 8, (
+    "Share": ("formation::Share", 96, 8, (
         ("tick", 0, 8),
         ("robot", 8, 4),
         ("_pad", 12, 4),
         ("v_mps", 16, 8),
         ("w_radps", 24, 8),
         ("theta_rad", 32, 8),
+        ("has_reference", 40, 4),
+        ("_pad2", 44, 4),
+        ("ref_tick", 48, 8),
+        ("x_r_m", 56, 8),
+        ("y_r_m", 64, 8),
+        ("theta_r_rad", 72, 8),
+        ("v_r_mps", 80, 8),
+        ("w_r_radps", 88, 8),
     )),
     "Command": ("formation::Command", 120, 8, (
         ("tick", 0, 8),

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from .adaptation import AdaptationRates, AdaptiveVoltage
 from .angle import wrap
 from .controller import Controller, Observation, Output
+from .link import ReferenceSample
 from .reference import ReferencePose, ReferenceSpec
 
 
@@ -82,6 +83,12 @@ class LeaderLaw(Controller):
             w2_norm=nn.w2_norm,
             rho_hat=nn.rho_hat,
         )
+
+    def reference_sample(self, tick: int) -> ReferenceSample:
+        """`q_r(t_k)` and `v_r(t_k), w_r(t_k)`: the reference sample this leader shares at tick
+        `tick` before it steps (issue 16), as the Rust law does."""
+        v, w = self.reference.velocity(float(tick) * self.h)
+        return ReferenceSample(tick, self.q_r.x, self.q_r.y, self.q_r.theta, v, w)
 
     def save(self) -> list[float]:
         """`x_r, y_r, theta_r`, then the adaptive state, as the Rust law saves it."""

@@ -51,12 +51,28 @@ def mix(x: int) -> int:
 
 
 @dataclass(frozen=True)
+class ReferenceSample:
+    """A sample of the formation root's reference at tick `tick` (`agents::ReferenceSample`):
+    `x_r, y_r` (m), `theta_r` (rad), `v_r` (m/s), `w_r` (rad/s)."""
+
+    tick: int
+    x: float
+    y: float
+    theta: float
+    v: float
+    w: float
+
+
+@dataclass(frozen=True)
 class Share:
-    """What a robot shares with its followers at a tick: its measured `v`, `w`, `theta`."""
+    """What a robot shares with its followers at a tick: its measured `v`, `w`, `theta`, and
+    the newest sample of the root's reference it has (the root's own; a follower relays the
+    one it heard last), if any."""
 
     v: float
     w: float
     theta: float
+    reference: Optional[ReferenceSample] = None
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import iceoryx2 as iox2
 
 from . import bus
 from .controller import Controller, LeaderObservation, Observation, Own, as_output
-from .link import LinkReceiver, LinkSettings, Share
+from .link import LinkReceiver, LinkSettings, ReferenceSample, Share
 from .wait import Waiter, WaitMode
 
 HELLO_EVERY = 0.050
@@ -315,7 +315,7 @@ class Ports:
                             )
                         continue
                     if p.tick == k:
-                        return Share(p.v_mps, p.w_radps, p.theta_rad)
+                        return Share(p.v_mps, p.w_radps, p.theta_rad, _reference_of(p))
                 finally:
                     sample.delete()
 
@@ -334,6 +334,28 @@ class Ports:
                 raise AgentFailed("the plant is gone")
 
         return lp.waiter.wait(poll, idle)
+
+
+def _reference_of(p: Any) -> Optional[ReferenceSample]:
+    """The reference sample a wire `Share` carries, if any."""
+    if not p.has_reference:
+        return None
+    return ReferenceSample(
+        p.ref_tick, p.x_r_m, p.y_r_m, p.theta_r_rad, p.v_r_mps, p.w_r_radps
+    )
+
+
+def _share_message(
+    k: int, robot: int, v: float, w: float, theta: float, ref: Optional[ReferenceSample]
+) -> bus.Share:
+    """The wire `Share` of tick `k`: own `v, w, theta` and the reference sample relayed."""
+    s = bus.Share(tick=k, robot=robot, v_mps=v, w_radps=w, theta_rad=theta)
+    if ref is not None:
+        s.has_reference = 1
+        s.ref_tick = ref.tick
+        s.x_r_m, s.y_r_m, s.theta_r_rad = ref.x, ref.y, ref.theta
+        s.v_r_mps, s.w_r_radps = ref.v, ref.w
+    return s
 
 
 class StopFlag:
@@ -373,6 +395,8 @@ def run(
     names = bus.ServiceNames(sim)
     ports = Ports(names, robot, leader, wait)
     receiver = LinkReceiver(link or LinkSettings(), robot)
+    # The newest sample of the root's reference heard, which the robot relays (issue 16).
+    relay: Optional[ReferenceSample] = None
     pid = os.getpid()
     admitted = False
     try:
@@ -392,15 +416,21 @@ def run(
             admitted = True
             ports.track_leader(slot)
             own = slot.own
-            # Share own v, w, theta first: the followers need it for this same tick.
-            ports.send_share(
-                bus.Share(tick=k, robot=robot, v_mps=own.v, w_radps=own.w, theta_rad=own.theta)
-            )
+            # Share own v, w, theta and the reference sample first: the followers need it for
+            # this same tick. A law that owns the reference shares its own sample, any other
+            # relays the newest it heard by the previous tick (one hop per tick).
+            own_sample = getattr(controller, "reference_sample", None)
+            ref = own_sample(k) if callable(own_sample) else relay
+            ports.send_share(_share_message(k, robot, own.v, own.w, own.theta, ref))
             leader_obs = None
             heard_tick = bus.NO_TICK
             if slot.has_leader and slot.leader != bus.NO_ROBOT:
                 sent = ports.leader_share(k, stop)
                 share, heard = receiver.receive(k, slot.leader, sent, own.theta)
+                if share.reference is not None and (
+                    relay is None or relay.tick < share.reference.tick
+                ):
+                    relay = share.reference
                 leader_obs = LeaderObservation(
                     separation=slot.separation,
                     bearing=slot.bearing,
