@@ -335,7 +335,12 @@ fn trail_table(page: &mut String, shape: Shape, spacing: f64, s: &Scenario, ls: 
 
 /// The heading response of both laws side by side: how far each robot's turn rate overshoots
 /// the reference's after the reversal, and that overshoot's gain to its leader's.
-fn heading_table(page: &mut String, shape: Shape, spacing: f64, by_law: &[(FormationLaw, Vec<Link>)]) {
+fn heading_table(
+    page: &mut String,
+    shape: Shape,
+    spacing: f64,
+    by_law: &[(FormationLaw, Vec<Link>)],
+) {
     let _ = writeln!(
         page,
         "### {shape}, L = {spacing} m: heading response, both laws\n\n\

@@ -142,6 +142,7 @@ proptest! {
         flag in prop::sample::select(vec![
             "--duration", "--robots", "--spacing", "--link-delay", "--link-drop", "--seed",
             "--realtime", "--scenario", "--tick-timeout", "--sim", "--wait", "--formation",
+            "--law",
         ]),
         value in prop_oneof![
             any::<f64>().prop_map(|f| f.to_string()),
@@ -151,9 +152,9 @@ proptest! {
         ],
     ) {
         let mut argv = vec![];
-        // --spacing needs --formation, which needs --robots.
+        // --spacing and --law need --formation, which needs --robots.
         match flag {
-            "--spacing" => argv.extend(["--robots", "5", "--formation", "column"]),
+            "--spacing" | "--law" => argv.extend(["--robots", "5", "--formation", "column"]),
             "--formation" => argv.extend(["--robots", "5"]),
             "--robots" => argv.extend(["--formation", "wedge"]),
             _ => {}
