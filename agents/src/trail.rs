@@ -191,3 +191,149 @@ impl Controller for TrailLaw {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::{LeaderObservation, ReferenceSample};
+    use crate::rbf::{RbfLayer, RbfSettings};
+    use plant::{ActuatorModel, BodyParams, LeaderSensing, OwnMeasurement};
+
+    const H: f64 = 0.001;
+
+    fn law(offset: TrailOffset) -> TrailLaw {
+        let gains = LeaderGains::default();
+        let voltage = AdaptiveVoltage::new(
+            RbfLayer::new(&RbfSettings::default()),
+            gains.rates(),
+            ActuatorModel::new(&BodyParams::default()),
+            H,
+            true,
+            None,
+        );
+        TrailLaw::new(
+            gains,
+            TrailSlot {
+                offset,
+                leader_offset: TrailOffset::default(),
+                warn_separation: Some(0.5),
+            },
+            0.25,
+            H,
+            voltage,
+        )
+    }
+
+    /// The straight reference `x_r = 5 t` along the x axis at tick `k`.
+    fn sample(k: u64) -> ReferenceSample {
+        ReferenceSample {
+            tick: k,
+            x: 5.0 * k as f64 * H,
+            y: 0.0,
+            theta: 0.0,
+            v: 5.0,
+            w: 0.0,
+        }
+    }
+
+    fn obs(k: u64, x: f64, relayed: Option<ReferenceSample>, sensed: Option<f64>) -> Observation {
+        Observation {
+            tick: k,
+            t: k as f64 * H,
+            own: OwnMeasurement {
+                x,
+                y: 0.0,
+                theta: 0.0,
+                v: 5.0,
+                w: 0.0,
+            },
+            leader: sensed.map(|separation| LeaderObservation {
+                sensed: LeaderSensing {
+                    separation,
+                    bearing: std::f64::consts::PI,
+                },
+                v: 5.0,
+                w: 0.0,
+                theta: 0.0,
+            }),
+            relayed,
+        }
+    }
+
+    const COLUMN: TrailOffset = TrailOffset {
+        behind: 2.25,
+        lateral: 0.0,
+    };
+
+    #[test]
+    fn before_any_sample_the_robot_holds_its_pose() {
+        let mut l = law(COLUMN);
+        let out = l.step(&obs(0, -2.25, None, Some(2.0))).unwrap();
+        assert_eq!(out.diagnostics.e, Some([0.0, 0.0, 0.0]));
+        assert_eq!(out.diagnostics.vc, Some([0.0, 0.0]));
+        assert_eq!(out.diagnostics.warning, None, "no slot, nothing to compare");
+    }
+
+    /// On its slot (2.25 m of arc behind the root's point, its front point 2 m from the root's
+    /// slot), the robot has no error, is commanded the root's speed and does not warn; its
+    /// leader sensed 1 m farther off makes it warn, and nothing else changes.
+    #[test]
+    fn on_its_slot_the_errors_are_zero_and_a_distant_leader_is_a_warning() {
+        let mut l = law(COLUMN);
+        let mut far = law(COLUMN);
+        for k in 0..100 {
+            let x = 5.0 * k as f64 * H - 2.25;
+            let a = l.step(&obs(k, x, Some(sample(k)), Some(2.0))).unwrap();
+            let b = far.step(&obs(k, x, Some(sample(k)), Some(3.0))).unwrap();
+            let e = a.diagnostics.e.unwrap();
+            assert!(e.iter().all(|e| e.abs() < 1e-12), "tick {k}: {e:?}");
+            let vc = a.diagnostics.vc.unwrap();
+            assert!((vc[0] - 5.0).abs() < 1e-9 && vc[1].abs() < 1e-12, "{vc:?}");
+            assert!((l.slot_separation(k).unwrap() - 2.0).abs() < 1e-12);
+            assert_eq!(a.diagnostics.warning, None);
+            assert_eq!(b.diagnostics.warning, Some(Warning::SeparationMismatch));
+            assert_eq!(a.u, b.u, "the warning does not change the law");
+        }
+        // The history holds what the slot needs: 2.25 m of arc is 450 ticks; 100 heard.
+        assert_eq!(l.kept(), 100);
+    }
+
+    /// A sample heard late, or not at all, moves the slot by nothing on a steady reference: the
+    /// root's arc length is extrapolated from the newest sample's tick.
+    #[test]
+    fn a_late_sample_is_extrapolated_to_the_current_tick() {
+        let mut fresh = law(COLUMN);
+        let mut late = law(COLUMN);
+        for k in 0..600u64 {
+            fresh.step(&obs(k, 0.0, Some(sample(k)), None)).unwrap();
+            let heard = k.checked_sub(20).map(sample);
+            late.step(&obs(k, 0.0, heard, None)).unwrap();
+            if k >= 20 {
+                let (a, b) = (fresh.slot_at(k).unwrap(), late.slot_at(k).unwrap());
+                assert!((a.pose.x - b.pose.x).abs() < 1e-9, "tick {k}");
+            }
+        }
+        // The history is forgotten behind the slot: about 450 samples kept, not 600.
+        assert!(fresh.kept() <= 452, "{}", fresh.kept());
+    }
+
+    #[test]
+    fn a_saved_law_continues_bit_for_bit() {
+        let mut a = law(COLUMN);
+        for k in 0..500 {
+            a.step(&obs(k, -2.0, Some(sample(k)), Some(2.1))).unwrap();
+        }
+        let saved = a.save();
+        let mut b = law(COLUMN);
+        b.restore(&saved).unwrap();
+        for k in 500..600 {
+            let o = obs(k, -2.0 + 0.001 * k as f64, Some(sample(k)), Some(2.1));
+            let (x, y) = (a.step(&o).unwrap(), b.step(&o).unwrap());
+            assert_eq!(x.u[0].to_bits(), y.u[0].to_bits());
+            assert_eq!(x.u[1].to_bits(), y.u[1].to_bits());
+            assert_eq!(x.diagnostics, y.diagnostics);
+        }
+        assert!(b.restore(&saved[..saved.len() - 1]).is_err());
+        assert!(b.restore(&[]).is_err());
+    }
+}

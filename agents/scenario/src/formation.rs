@@ -256,4 +256,35 @@ mod tests {
         let gap = ((start.x - slot.x).powi(2) + (start.y - slot.y).powi(2)).sqrt();
         assert!((gap - START_BEHIND).abs() < 1e-9);
     }
+
+    #[test]
+    fn a_trail_follower_starts_behind_its_trail_slot() {
+        let base = Scenario::load("wedge-s-curve").unwrap();
+        let s = generate_with_law(&base, Shape::Tree, 4, 2.0, FormationLaw::Trail).resolved();
+        s.validate().unwrap();
+        assert_eq!(s.name, "wedge-s-curve-tree-4-trail");
+        assert_eq!(s.robots[0].controller, Some(ControllerSpec::named("paper")));
+        // Robot 3: behind 1 behind 0 at +120 deg: S = 2.5 m, Y = 2 sqrt(3) m, from the
+        // reference's start (the origin, heading 0), then START_BEHIND further back.
+        let r = &s.robots[3];
+        assert_eq!(r.controller, Some(ControllerSpec::named("trail")));
+        assert!(
+            (r.pose.x + 2.5 + START_BEHIND).abs() < 1e-12,
+            "{:?}",
+            r.pose
+        );
+        assert!((r.pose.y - 2.0 * 3f64.sqrt()).abs() < 1e-12, "{:?}", r.pose);
+        assert_eq!(r.pose.theta_deg, 0.0);
+        // The paper's law is the default and generates what it always did.
+        let paper = generate_with_law(&base, Shape::Tree, 4, 2.0, FormationLaw::Paper);
+        assert_eq!(
+            paper.to_toml(),
+            generate(&base, Shape::Tree, 4, 2.0).to_toml()
+        );
+        assert_eq!("trail".parse::<FormationLaw>(), Ok(FormationLaw::Trail));
+        assert!("trial"
+            .parse::<FormationLaw>()
+            .unwrap_err()
+            .contains("known: paper, trail"));
+    }
 }

@@ -452,4 +452,44 @@ mod tests {
         let err = try_build_controller(&scenario, &robot).err().unwrap();
         assert!(err.contains("contradicts"), "{err}");
     }
+
+    #[test]
+    fn the_trail_law_composes_its_offset_up_the_tree_and_checks_its_parameters() {
+        let base = Scenario::load("wedge-s-curve").unwrap();
+        let s = crate::formation::generate_with_law(
+            &base,
+            crate::formation::Shape::Tree,
+            7,
+            2.0,
+            crate::formation::FormationLaw::Trail,
+        )
+        .resolved();
+        // Robot 3 follows 1 follows 0, both at +120 deg: 1.25 m of arc and sqrt(3) m a link.
+        let o = trail_offset(&s, s.robot(3).unwrap()).unwrap();
+        assert!((o.behind - 2.5).abs() < 1e-12 && (o.lateral - 2.0 * 3f64.sqrt()).abs() < 1e-12);
+        assert_eq!(build_controller(&s, s.robot(3).unwrap()).law(), "trail");
+        // The root with `trail` runs the paper's leader law.
+        let root = with_controller(s.robot(0).unwrap(), "\"trail\"");
+        assert_eq!(build_controller(&s, &root).law(), "paper-leader");
+        for (bad, says) in [
+            (
+                r#"{ law = "trail", warn_separation = 0.0 }"#,
+                "`warn_separation` must be",
+            ),
+            (r#"{ law = "trail", k1 = -1.0 }"#, "`k1` must be"),
+            (
+                r#"{ law = "trail", spacing = "leader" }"#,
+                "unknown field `spacing`",
+            ),
+        ] {
+            let r = with_controller(s.robot(3).unwrap(), bad);
+            let err = try_build_controller(&s, &r).err().unwrap();
+            assert!(
+                err.starts_with("controller `trail`: ") && err.contains(says),
+                "{err}"
+            );
+        }
+        assert!(s.may_warn());
+        assert!(!base.may_warn());
+    }
 }

@@ -308,7 +308,11 @@ fn trail_table(page: &mut String, shape: Shape, spacing: f64, s: &Scenario, ls: 
             .and_then(|r| scenario::laws::trail_offset(s, r).ok())
             .map_or(0.0, |o| o.lateral.abs())
     };
-    let lost: Vec<&Link> = ls.iter().filter(|l| !(l.peak_slot < SLOT_HELD)).collect();
+    // NaN (a diverged run) counts as lost.
+    let lost: Vec<&Link> = ls
+        .iter()
+        .filter(|l| l.peak_slot >= SLOT_HELD || l.peak_slot.is_nan())
+        .collect();
     let names = |ls: &[&Link]| {
         ls.iter()
             .map(|l| l.robot.to_string())

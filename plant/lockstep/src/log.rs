@@ -564,6 +564,34 @@ mod tests {
     use super::*;
 
     #[test]
+    fn an_event_row_names_its_event_and_leaves_what_it_lacks_empty() {
+        let mut out = vec![];
+        EventRow {
+            tick: 7,
+            t: 0.007,
+            robot: 2,
+            leader: Some(1),
+            event: EventKind::SeparationMismatch,
+            separation: Some(3.5),
+        }
+        .write_csv(&mut out);
+        EventRow {
+            tick: 9,
+            t: 0.009,
+            robot: 2,
+            leader: None,
+            event: EventKind::SeparationMismatchEnd,
+            separation: None,
+        }
+        .write_csv(&mut out);
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "7,0.007,2,1,separation-mismatch,3.5\n9,0.009,2,,separation-mismatch-end,\n"
+        );
+        assert_eq!(EVENTS_HEADER.split(',').count(), 6);
+    }
+
+    #[test]
     fn a_non_finite_number_is_refused_naming_line_and_column() {
         let text = format!(
             "{TRAJECTORY_HEADER}\n0,0,0,1,2,3,0,0,1,1,,,0,0,0\n1,0.001,0,NaN,2,3,0,0,1,1,,,0,0,0\n"
@@ -588,7 +616,7 @@ mod tests {
     fn a_failed_write_names_its_file() {
         // /dev/full takes the open and refuses every write with ENOSPC.
         let full = Path::new("/dev/full");
-        let e = RunLog::create(full, full, None)
+        let e = RunLog::create(full, full, None, None)
             .err()
             .expect("a full device");
         assert_eq!(e.kind(), io::ErrorKind::StorageFull);

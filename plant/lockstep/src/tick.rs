@@ -453,6 +453,39 @@ mod tests {
     }
 
     #[test]
+    fn a_warning_is_an_event_where_it_begins_and_where_it_ends() {
+        let mut core = TickCore::new(&config(None), 64);
+        let mut rows = TickRows::default();
+        // Robot 2 warns at ticks 1 and 2, and again at 4.
+        for k in 0..6 {
+            core.measure().unwrap();
+            core.accept_own(command(k, 0, 1.0)).unwrap();
+            let mut c = command(k, 2, 1.0);
+            if [1, 2, 4].contains(&k) {
+                c.output.diagnostics.warning = Some(agents::Warning::SeparationMismatch);
+            }
+            core.accept_own(c).unwrap();
+            core.finish(&mut rows).unwrap();
+        }
+        let events: Vec<_> = rows
+            .events
+            .iter()
+            .map(|e| (e.tick, e.robot, e.leader, e.event))
+            .collect();
+        use EventKind::*;
+        assert_eq!(
+            events,
+            [
+                (1, 2, Some(0), SeparationMismatch),
+                (3, 2, Some(0), SeparationMismatchEnd),
+                (4, 2, Some(0), SeparationMismatch),
+                (5, 2, Some(0), SeparationMismatchEnd),
+            ]
+        );
+        assert!(rows.events.iter().all(|e| e.separation.is_some()));
+    }
+
+    #[test]
     fn a_voltage_beyond_its_bound_stops_the_tick_before_any_row() {
         let mut core = TickCore::new(&config(None), 64);
         let mut rows = TickRows::default();

@@ -137,7 +137,7 @@ fn a_leader_far_from_its_slot_is_a_warning_event() {
     // Robot 1 overshoots its slot while it catches up: robot 2 warns twice (too far, then too
     // near), each warning a beginning and an end.
     assert!(
-        of_robot_2.len() >= 2 && of_robot_2.len() % 2 == 0,
+        of_robot_2.len() >= 2 && of_robot_2.len().is_multiple_of(2),
         "beginnings and ends:\n{events}"
     );
     for (i, f) in of_robot_2.iter().enumerate() {
