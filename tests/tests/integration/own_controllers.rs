@@ -131,7 +131,7 @@ fn a_law_the_built_in_agent_does_not_know_is_refused_without_an_agent_command() 
     assert_eq!(out.code(), Some(2));
     assert!(
         out.stderr
-            .contains("robot 2: unknown controller `slot-tracker` (known: paper, paper-no-nn; a law of your own needs `agent = { command = [...] }`)"),
+            .contains("robot 2: unknown controller `slot-tracker` (known: paper, paper-no-nn, trail; a law of your own needs `agent = { command = [...] }`)"),
         "{}",
         out.stderr
     );

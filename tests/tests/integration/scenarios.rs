@@ -294,7 +294,7 @@ fn a_good_scenario_loads_and_fills_defaults() {
         controller = "pid"
         pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
     "#},
-    "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn; a law of your own needs `agent = { command = [...] }`)"
+    "bad.toml: robot 0: unknown controller `pid` (known: paper, paper-no-nn, trail; a law of your own needs `agent = { command = [...] }`)"
     ; "an unknown controller"
 )]
 #[test_case(

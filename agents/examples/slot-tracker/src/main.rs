@@ -121,7 +121,7 @@ impl Controller for SlotTracker {
                     wrap(theta_i - theta_j),
                 ]),
                 vc: Some([vc[0], vc[1]]),
-                adaptation: None,
+                ..Diagnostics::default()
             },
         })
     }
