@@ -358,3 +358,32 @@ def test_a_python_agent_that_raises_exits_or_hangs_is_reported_like_a_rust_one(
     if how == "raise":
         assert "robot 2: error: tick 57: the controller (Failing) raised RuntimeError" in out, out
     assert_nothing_left(spawn)
+
+
+TRAIL = ("--duration", "2", "--robots", "4", "--formation", "column", "--law", "trail")
+
+
+def test_a_python_root_shares_the_reference_a_trail_column_follows(domain, tmp_path):
+    """Robot 0 in Python (the paper's leader law) puts its reference sample in its share; the
+    Rust trail followers behind it relay it and follow it as in the all-Rust run, bit for bit."""
+    flags = ("--scenario", "wedge-s-curve", *TRAIL)
+    spawn = run_with_python(domain, tmp_path, [0], flags=flags)
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *flags))
+    assert_nothing_left(spawn)
+
+
+def test_a_python_follower_relays_the_reference_to_the_trail_followers_behind_it(
+    domain, tmp_path
+):
+    """Robot 1 in Python runs the paper's follower law in a trail column: it relays the root's
+    reference sample in its share, one hop per tick, as the Rust agent does, so robots 2 and 3
+    (trail) move as in the all-Rust run, bit for bit."""
+    generated = simulate(tmp_path / "gen", "--scenario", "wedge-s-curve", *TRAIL)
+    text = (generated / "scenario.toml").read_text()
+    assert text.count('controller = "trail"') == 3, text
+    mixed = tmp_path / "mixed.toml"
+    mixed.write_text(text.replace('controller = "trail"', 'controller = "paper"', 1))
+    flags = ("--scenario", str(mixed), "--duration", "2")
+    spawn = run_with_python(domain, tmp_path, [1], flags=flags)
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *flags))
+    assert_nothing_left(spawn)
