@@ -47,6 +47,9 @@ pub struct SlotPoint {
     pub w: f64,
     /// The speed `v_r` of the root's point along the path (the arc length's rate), in m/s.
     pub v_path: f64,
+    /// The arc length along the root's path of the slot's point, in m (what the history must
+    /// still hold).
+    pub arc: f64,
 }
 
 /// A relayed sample with its arc length along the path.
@@ -63,6 +66,9 @@ pub struct PathHistory {
     h: f64,
     kept: VecDeque<Kept>,
 }
+
+/// Newton steps at most per link of [`PathHistory::slot_along_lanes`] (it converges in 2-3).
+const NEWTON_STEPS: usize = 8;
 
 /// Numbers per kept sample in [`PathHistory::save`].
 const SAVED_PER_SAMPLE: usize = 7;
@@ -157,6 +163,54 @@ impl PathHistory {
             v: v_r * (1.0 - offset.lateral * kappa),
             w: v_r.abs() * kappa,
             v_path: v_r,
+            arc: sigma,
+        })
+    }
+
+    /// The slot at tick `tick` of a robot whose links from the root are `chain` (each link's
+    /// `S` and `Y` increments in the straight-line formation), with each link's spacing measured
+    /// along its leader's own lane rather than along the root's path (the variant of issue 16).
+    ///
+    /// Along a lane `Y` beside the path the arc length is `ds (1 - Y kappa)`, so between root
+    /// arc lengths `a < b` it is `(b - a) - Y (theta(b) - theta(a))`. Link `m` puts its robot at
+    /// the root arc `a` where that lane length behind its leader's `b` equals the link's `S`
+    /// (solved by Newton's method), on the lane `Y_m = Y_(m-1) + dY`. The point moves at
+    /// `a' = b' (1 - Y kappa(b)) / (1 - Y kappa(a))`. `None` before any sample.
+    pub fn slot_along_lanes(&self, tick: u64, chain: &[TrailOffset]) -> Option<SlotPoint> {
+        let v_r = self.speed()?;
+        let (mut b, mut rate, mut lane) = (self.arc_at(tick)?, v_r.abs(), 0.0);
+        for link in chain {
+            let (at_b, kappa_b) = self.point(b);
+            let mut a = b - link.behind;
+            for _ in 0..NEWTON_STEPS {
+                let (at_a, kappa_a) = self.point(a);
+                let f = (b - a) - lane * (at_b.theta - at_a.theta) - link.behind;
+                let slope = -1.0 + lane * kappa_a;
+                if f.abs() < 1e-12 || slope == 0.0 {
+                    break;
+                }
+                a -= f / slope;
+            }
+            let (_, kappa_a) = self.point(a);
+            let den = 1.0 - lane * kappa_a;
+            if den != 0.0 {
+                rate *= (1.0 - lane * kappa_b) / den;
+            }
+            b = a;
+            lane += link.lateral;
+        }
+        let (q, kappa) = self.point(b);
+        let (sin, cos) = q.theta.sin_cos();
+        Some(SlotPoint {
+            pose: ReferencePose {
+                x: q.x - lane * sin,
+                y: q.y + lane * cos,
+                theta: q.theta,
+            },
+            v: rate * (1.0 - lane * kappa),
+            w: rate * kappa,
+            v_path: v_r,
+            arc: b,
         })
     }
 
@@ -320,6 +374,49 @@ mod tests {
         history.forget_before(5.0 * 1.999 - 5.0);
         assert!(history.len() < 2_000);
         assert_eq!(history.slot(1_999, lane), before);
+    }
+
+    /// Along lanes: on a straight path, or with every lane 0 (a column), the variant is the
+    /// root-path slot; in a turn, a link beside the path measures its spacing along its
+    /// leader's lane, which is shorter on the inside.
+    #[test]
+    fn spacing_along_the_leaders_lane_is_the_root_spacing_on_lane_zero() {
+        let h = 0.001;
+        let all = samples(&s_curve(), 3_000, h);
+        let mut history = PathHistory::new(h);
+        for s in &all {
+            history.push(*s);
+        }
+        let column = [TrailOffset {
+            behind: 2.25,
+            lateral: 0.0,
+        }; 3];
+        let sum = TrailOffset {
+            behind: 6.75,
+            lateral: 0.0,
+        };
+        let (a, b) = (
+            history.slot_along_lanes(2_999, &column).unwrap(),
+            history.slot(2_999, sum).unwrap(),
+        );
+        assert!((a.pose.x - b.pose.x).hypot(a.pose.y - b.pose.y) < 1e-9);
+        assert!((a.v - b.v).abs() < 1e-9 && (a.w - b.w).abs() < 1e-12);
+        // A link 2 m to the left of a left turn of radius 10, then 1 m behind along that lane
+        // (radius 8): 1 m of lane is 1.25 m of the root's path.
+        let tree = [
+            TrailOffset {
+                behind: 0.0,
+                lateral: 2.0,
+            },
+            TrailOffset {
+                behind: 1.0,
+                lateral: 0.0,
+            },
+        ];
+        let lane = history.slot_along_lanes(2_999, &tree).unwrap();
+        let root = history.arc_at(2_999).unwrap();
+        assert!((root - lane.arc - 1.25).abs() < 1e-9, "{}", root - lane.arc);
+        assert!((lane.v - 4.0).abs() < 1e-9, "{}", lane.v);
     }
 
     #[test]

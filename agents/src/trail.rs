@@ -24,6 +24,16 @@ use crate::controller::{
 };
 use crate::leader::{LeaderGains, LeaderLaw};
 use crate::path::{PathHistory, SlotPoint, TrailOffset};
+
+/// The sum of a chain's increments: the offset along the root's path.
+fn summed(chain: &[TrailOffset]) -> TrailOffset {
+    chain
+        .iter()
+        .fold(TrailOffset::default(), |o, l| TrailOffset {
+            behind: o.behind + l.behind,
+            lateral: o.lateral + l.lateral,
+        })
+}
 use crate::reference::ReferencePose;
 
 /// The least lane speed the lateral gain is scheduled on, as a fraction of `v_r`: a lane near
@@ -31,13 +41,26 @@ use crate::reference::ReferencePose;
 /// robot moves.
 pub const MIN_LANE_SPEED: f64 = 0.1;
 
+/// Along which path a trail follower measures each link's spacing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Spacing {
+    /// Along the root's reference path: the slot is `S` of the root's arc behind it, `S` and `Y`
+    /// summed over the links (the default, for trees too).
+    #[default]
+    Root,
+    /// Along each leader's own lane (the variant): each link's `S` is lane arc length behind
+    /// its leader's slot ([`PathHistory::slot_along_lanes`]).
+    Leader,
+}
+
 /// Where a trail follower's slot is and when it warns.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TrailSlot {
-    /// The robot's own offset along the root's path.
-    pub offset: TrailOffset,
-    /// Its leader's offset (the root's is zero), for the separation its slot implies.
-    pub leader_offset: TrailOffset,
+    /// Each link's `S` and `Y` increments from the root down to this robot, in the
+    /// straight-line formation ([`TrailOffset::then`] from zero, link by link).
+    pub chain: Vec<TrailOffset>,
+    /// How the spacing is measured.
+    pub spacing: Spacing,
     /// Warn when the sensed separation `l_ij` differs from the slots' by more than this, in m
     /// (`None`: never).
     pub warn_separation: Option<f64>,
@@ -72,16 +95,30 @@ impl TrailLaw {
         }
     }
 
+    /// The slot at tick `tick` of the robot at the end of `chain`, if a sample was heard.
+    fn slot_of(&self, tick: u64, chain: &[TrailOffset]) -> Option<SlotPoint> {
+        match self.slot.spacing {
+            Spacing::Root => self.history.slot(tick, summed(chain)),
+            Spacing::Leader => self.history.slot_along_lanes(tick, chain),
+        }
+    }
+
     /// The robot's slot at tick `tick`, if it has heard a sample.
     pub fn slot_at(&self, tick: u64) -> Option<SlotPoint> {
-        self.history.slot(tick, self.slot.offset)
+        self.slot_of(tick, &self.slot.chain)
+    }
+
+    /// Its leader's slot at tick `tick` (the root's: the reference itself).
+    fn leader_slot_at(&self, tick: u64) -> Option<SlotPoint> {
+        let n = self.slot.chain.len().saturating_sub(1);
+        self.slot_of(tick, &self.slot.chain[..n])
     }
 
     /// The separation `l_ij = |p_j - c_i|` the two slots imply at tick `tick` (robot on its
     /// slot, leader on its own).
     pub fn slot_separation(&self, tick: u64) -> Option<f64> {
-        let own = self.history.slot(tick, self.slot.offset)?.pose;
-        let leader = self.history.slot(tick, self.slot.leader_offset)?.pose;
+        let own = self.slot_at(tick)?.pose;
+        let leader = self.leader_slot_at(tick)?.pose;
         let (sin, cos) = own.theta.sin_cos();
         Some((own.x + self.d * cos - leader.x).hypot(own.y + self.d * sin - leader.y))
     }
@@ -102,7 +139,8 @@ impl Controller for TrailLaw {
             self.history.push(sample);
         }
         let own = &obs.own;
-        let target = self.slot_at(obs.tick).unwrap_or(SlotPoint {
+        let slot = self.slot_at(obs.tick);
+        let target = slot.unwrap_or(SlotPoint {
             pose: ReferencePose {
                 x: own.x,
                 y: own.y,
@@ -111,6 +149,7 @@ impl Controller for TrailLaw {
             v: 0.0,
             w: 0.0,
             v_path: 0.0,
+            arc: 0.0,
         });
         let g = &self.gains;
         let (v_s, w_s, v_r) = (target.v, target.w, target.v_path);
@@ -144,10 +183,10 @@ impl Controller for TrailLaw {
             _ => None,
         };
 
-        // Step 3: forget what neither this slot nor the leader's needs any more.
-        if let Some(s) = self.history.arc_at(obs.tick) {
-            let deepest = self.slot.offset.behind.max(self.slot.leader_offset.behind);
-            self.history.forget_before(s - deepest);
+        // Step 3: forget what neither this slot nor the leader's needs any more (the leader's
+        // slot is ahead of this one on the path).
+        if let Some(s) = slot {
+            self.history.forget_before(s.arc);
         }
         Ok(ControlOutput {
             u,
@@ -214,8 +253,8 @@ mod tests {
         TrailLaw::new(
             gains,
             TrailSlot {
-                offset,
-                leader_offset: TrailOffset::default(),
+                chain: vec![offset],
+                spacing: Spacing::Root,
                 warn_separation: Some(0.5),
             },
             0.25,

@@ -17,7 +17,7 @@ use agents::follower::{FollowerGains, FollowerLaw};
 use agents::leader::{LeaderGains, LeaderLaw};
 use agents::path::TrailOffset;
 use agents::rbf::RbfLayer;
-use agents::trail::{TrailLaw, TrailSlot};
+use agents::trail::{Spacing, TrailLaw, TrailSlot};
 use agents::Controller;
 
 /// How a law builds its controller for a robot from its parameter table; the error names the
@@ -57,7 +57,8 @@ pub const LAWS: &[Law] = &[
                   root's reference path (arc length behind the root and lane offset composed \
                   link by link) with the paper's leader law (28)-(33) and its adaptation; the \
                   root runs the paper's leader law; parameters: warn_separation (m, default \
-                  0.5), neural_network (bool), k1, k2, k3, eta1, eta2, eta3 (override the \
+                  0.5), spacing (\"root\", the default, or \"leader\": along each leader's \
+                  lane), neural_network (bool), k1, k2, k3, eta1, eta2, eta3 (override the \
                   leader gains)",
         warns: true,
         build: trail,
@@ -208,6 +209,8 @@ fn paper_law(
 struct TrailParams {
     /// Warn when the sensed separation differs from the slots' by more than this, in m.
     warn_separation: Option<f64>,
+    /// `"root"` (the default) or `"leader"`: along which path each link's spacing is measured.
+    spacing: Option<String>,
     neural_network: Option<bool>,
     k1: Option<f64>,
     k2: Option<f64>,
@@ -224,6 +227,17 @@ pub const WARN_SEPARATION_M: f64 = 0.5;
 /// The offset along the root's path of robot `robot`'s slot (zero for the root), composed link
 /// by link up the tree; the error names the robot whose leader is missing or who loops.
 pub fn trail_offset(scenario: &Scenario, robot: &RobotSpec) -> Result<TrailOffset, String> {
+    Ok(trail_chain(scenario, robot)?
+        .iter()
+        .fold(TrailOffset::default(), |o, l| TrailOffset {
+            behind: o.behind + l.behind,
+            lateral: o.lateral + l.lateral,
+        }))
+}
+
+/// Each link's `S` and `Y` increments from the root down to `robot`
+/// ([`TrailOffset::then`] of each link's separation and bearing).
+pub fn trail_chain(scenario: &Scenario, robot: &RobotSpec) -> Result<Vec<TrailOffset>, String> {
     let d = scenario.plant.body.front_offset;
     let mut links = vec![];
     let mut at = robot;
@@ -231,7 +245,7 @@ pub fn trail_offset(scenario: &Scenario, robot: &RobotSpec) -> Result<TrailOffse
         if links.len() > scenario.robots.len() {
             return Err(format!("robot {}: its chain of leaders loops", robot.id));
         }
-        links.push(slot);
+        links.push(TrailOffset::default().then(slot.separation, slot.bearing, d));
         at = scenario.robot(slot.leader).ok_or_else(|| {
             format!(
                 "robot {}: leader {} is not a robot of the scenario",
@@ -239,9 +253,8 @@ pub fn trail_offset(scenario: &Scenario, robot: &RobotSpec) -> Result<TrailOffse
             )
         })?;
     }
-    Ok(links.iter().rev().fold(TrailOffset::default(), |o, l| {
-        o.then(l.separation, l.bearing, d)
-    }))
+    links.reverse();
+    Ok(links)
 }
 
 fn trail(s: &Scenario, r: &RobotSpec, t: &toml::Table) -> Result<Box<dyn Controller>, String> {
@@ -261,23 +274,26 @@ fn trail(s: &Scenario, r: &RobotSpec, t: &toml::Table) -> Result<Box<dyn Control
         eta2: p.eta2,
         eta3: p.eta3,
     };
-    let Some(slot) = r.slot() else {
+    let spacing = match p.spacing.as_deref() {
+        None | Some("root") => Spacing::Root,
+        Some("leader") => Spacing::Leader,
+        Some(other) => {
+            return Err(format!(
+                "`spacing` must be \"root\" or \"leader\" (got \"{other}\")"
+            ))
+        }
+    };
+    if r.slot().is_none() {
         // The root tracks the reference itself: the paper's leader law.
         return paper_law(s, r, paper);
-    };
+    }
     check_gains(&paper)?;
-    let leader = s.robot(slot.leader).ok_or_else(|| {
-        format!(
-            "robot {}: leader {} is not a robot of the scenario",
-            r.id, slot.leader
-        )
-    })?;
     let g = overridden!(LeaderGains, s.leader_gains, paper);
     Ok(Box::new(TrailLaw::new(
         g,
         TrailSlot {
-            offset: trail_offset(s, r)?,
-            leader_offset: trail_offset(s, leader)?,
+            chain: trail_chain(s, r)?,
+            spacing,
             warn_separation: Some(warn),
         },
         s.plant.body.front_offset,
@@ -468,6 +484,11 @@ mod tests {
         let o = trail_offset(&s, s.robot(3).unwrap()).unwrap();
         assert!((o.behind - 2.5).abs() < 1e-12 && (o.lateral - 2.0 * 3f64.sqrt()).abs() < 1e-12);
         assert_eq!(build_controller(&s, s.robot(3).unwrap()).law(), "trail");
+        let lanes = with_controller(
+            s.robot(3).unwrap(),
+            r#"{ law = "trail", spacing = "leader" }"#,
+        );
+        assert_eq!(build_controller(&s, &lanes).law(), "trail");
         // The root with `trail` runs the paper's leader law.
         let root = with_controller(s.robot(0).unwrap(), "\"trail\"");
         assert_eq!(build_controller(&s, &root).law(), "paper-leader");
@@ -478,8 +499,12 @@ mod tests {
             ),
             (r#"{ law = "trail", k1 = -1.0 }"#, "`k1` must be"),
             (
-                r#"{ law = "trail", spacing = "leader" }"#,
-                "unknown field `spacing`",
+                r#"{ law = "trail", spacing = "lane" }"#,
+                "`spacing` must be",
+            ),
+            (
+                r#"{ law = "trail", offset = 1.0 }"#,
+                "unknown field `offset`",
             ),
         ] {
             let r = with_controller(s.robot(3).unwrap(), bad);
