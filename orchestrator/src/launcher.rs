@@ -77,7 +77,7 @@ impl Launcher {
             c.arg("--link-log").arg(out.link());
         }
         if config.run.scenario.may_warn() {
-            c.arg("--events-log").arg(out.events());
+            c.arg("--warnings-log").arg(out.warnings());
         }
         if let Some(b) = &config.bench {
             c.arg("--bench-out")

@@ -184,23 +184,23 @@ impl OutDir {
         self.dir.join("link.csv")
     }
 
-    /// `DIR/events.csv`.
-    pub fn events(&self) -> PathBuf {
-        self.dir.join("events.csv")
+    /// `DIR/warnings.csv`.
+    pub fn warnings(&self) -> PathBuf {
+        self.dir.join("warnings.csv")
     }
 
-    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv`, with `events`,
-    /// `events.csv`, for writing; every error of the logs names its file.
+    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv`, with `warnings`,
+    /// `warnings.csv`, for writing; every error of the logs names its file.
     pub fn run_log(
         &self,
         link: bool,
-        events: bool,
+        warnings: bool,
     ) -> std::io::Result<lockstep::log::RunLog<lockstep::log::LogFile>> {
         lockstep::log::RunLog::create(
             &self.trajectory(),
             &self.adaptation(),
             link.then(|| self.link()).as_deref(),
-            events.then(|| self.events()).as_deref(),
+            warnings.then(|| self.warnings()).as_deref(),
         )
     }
 

@@ -30,7 +30,7 @@ pub struct Law {
     pub name: &'static str,
     /// What it is, for humans.
     pub summary: &'static str,
-    /// Whether it can raise warnings (the run then keeps `events.csv`).
+    /// Whether it can raise warnings (the run then keeps `warnings.csv`).
     pub warns: bool,
     build: BuildLaw,
 }

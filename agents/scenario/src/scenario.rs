@@ -407,7 +407,7 @@ impl Scenario {
     }
 
     /// Whether a robot runs a built-in law that can raise warnings (the run keeps
-    /// `events.csv`).
+    /// `warnings.csv`).
     pub fn may_warn(&self) -> bool {
         self.robots.iter().any(|r| {
             r.controller

@@ -96,7 +96,7 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
             log.push(row, n, link)?;
             summary.push(row);
         }
-        log.push_events(&rows.events)?;
+        log.push_warnings(&rows.warnings)?;
         if run.tick().is_multiple_of(64) {
             progress.update(run.tick(), scenario.robots.len());
         }

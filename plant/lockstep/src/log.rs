@@ -165,12 +165,12 @@ impl CsvRow for LinkRow {
     }
 }
 
-/// The header line of `events.csv`, without the newline.
-pub const EVENTS_HEADER: &str = "tick,t,robot,leader,event,separation_m";
+/// The header line of `warnings.csv`, without the newline.
+pub const WARNINGS_HEADER: &str = "tick,t,robot,leader,warning,separation_m";
 
-/// What an [`EventRow`] reports.
+/// What an [`WarningRow`] reports.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum EventKind {
+pub enum WarningKind {
     /// From this tick on the robot's law warns that the separation it senses differs from its
     /// slot's by more than the scenario's threshold (the trail law: a stalled or lost leader).
     SeparationMismatch,
@@ -178,8 +178,8 @@ pub enum EventKind {
     SeparationMismatchEnd,
 }
 
-impl EventKind {
-    /// Its name in `events.csv`.
+impl WarningKind {
+    /// Its name in `warnings.csv`.
     pub fn name(&self) -> &'static str {
         match self {
             Self::SeparationMismatch => "separation-mismatch",
@@ -188,10 +188,10 @@ impl EventKind {
     }
 }
 
-/// One row of `events.csv`: a warning of a robot's law beginning or ending at tick `k` (not
+/// One row of `warnings.csv`: a warning of a robot's law beginning or ending at tick `k` (not
 /// part of SPEC's log; one row per change, not per tick).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct EventRow {
+pub struct WarningRow {
     /// Tick `k`.
     pub tick: u64,
     /// `t_k`, in s.
@@ -201,12 +201,12 @@ pub struct EventRow {
     /// Its leader at tick `k`, if it senses one.
     pub leader: Option<u32>,
     /// What happened.
-    pub event: EventKind,
+    pub event: WarningKind,
     /// The separation `l_ij` it senses at tick `k`, in m; empty without a leader.
     pub separation: Option<f64>,
 }
 
-impl CsvRow for EventRow {
+impl CsvRow for WarningRow {
     fn write_csv(&self, out: &mut Vec<u8>) {
         let _ = write!(out, "{},{},{},", self.tick, self.t, self.robot);
         let _ = match self.leader {
@@ -324,20 +324,20 @@ impl Write for LogFile {
 }
 
 impl RunLog<LogFile> {
-    /// Creates `trajectory` and `adaptation` and, if given, `link` and `events`, and starts the
+    /// Creates `trajectory` and `adaptation` and, if given, `link` and `warnings`, and starts the
     /// logs in them.
     pub fn create(
         trajectory: &Path,
         adaptation: &Path,
         link: Option<&Path>,
-        events: Option<&Path>,
+        warnings: Option<&Path>,
     ) -> io::Result<Self> {
         let mut log = Self::new(LogFile::create(trajectory)?, LogFile::create(adaptation)?)?;
         if let Some(p) = link {
             log = log.with_link(LogFile::create(p)?)?;
         }
-        if let Some(p) = events {
-            log = log.with_events(LogFile::create(p)?)?;
+        if let Some(p) = warnings {
+            log = log.with_warnings(LogFile::create(p)?)?;
         }
         Ok(log)
     }
@@ -352,8 +352,8 @@ pub struct RunLog<W: Write> {
     pub adaptation: CsvLog<W>,
     /// `link.csv`, if kept.
     pub link: Option<CsvLog<W>>,
-    /// `events.csv`, if kept (a scenario with a law that warns).
-    pub events: Option<CsvLog<W>>,
+    /// `warnings.csv`, if kept (a scenario with a law that warns).
+    pub warnings: Option<CsvLog<W>>,
 }
 
 impl<W: Write> RunLog<W> {
@@ -363,19 +363,19 @@ impl<W: Write> RunLog<W> {
             trajectory: CsvLog::new(trajectory, TRAJECTORY_HEADER)?,
             adaptation: CsvLog::new(adaptation, ADAPTATION_HEADER)?,
             link: None,
-            events: None,
+            warnings: None,
         })
     }
 
-    /// Also keeps `events.csv` on `events`.
-    pub fn with_events(mut self, events: W) -> io::Result<Self> {
-        self.events = Some(CsvLog::new(events, EVENTS_HEADER)?);
+    /// Also keeps `warnings.csv` on `events`.
+    pub fn with_warnings(mut self, warnings: W) -> io::Result<Self> {
+        self.warnings = Some(CsvLog::new(warnings, WARNINGS_HEADER)?);
         Ok(self)
     }
 
-    /// Adds event rows (if `events.csv` is kept).
-    pub fn push_events(&mut self, rows: &[EventRow]) -> io::Result<()> {
-        match &mut self.events {
+    /// Adds warning rows (if `warnings.csv` is kept).
+    pub fn push_warnings(&mut self, rows: &[WarningRow]) -> io::Result<()> {
+        match &mut self.warnings {
             Some(log) => rows.iter().try_for_each(|r| log.push(r)),
             None => Ok(()),
         }
@@ -409,7 +409,7 @@ impl<W: Write> RunLog<W> {
         if let Some(l) = self.link {
             l.finish()?;
         }
-        if let Some(e) = self.events {
+        if let Some(e) = self.warnings {
             e.finish()?;
         }
         Ok(())
@@ -566,21 +566,21 @@ mod tests {
     #[test]
     fn an_event_row_names_its_event_and_leaves_what_it_lacks_empty() {
         let mut out = vec![];
-        EventRow {
+        WarningRow {
             tick: 7,
             t: 0.007,
             robot: 2,
             leader: Some(1),
-            event: EventKind::SeparationMismatch,
+            event: WarningKind::SeparationMismatch,
             separation: Some(3.5),
         }
         .write_csv(&mut out);
-        EventRow {
+        WarningRow {
             tick: 9,
             t: 0.009,
             robot: 2,
             leader: None,
-            event: EventKind::SeparationMismatchEnd,
+            event: WarningKind::SeparationMismatchEnd,
             separation: None,
         }
         .write_csv(&mut out);
@@ -588,7 +588,7 @@ mod tests {
             String::from_utf8(out).unwrap(),
             "7,0.007,2,1,separation-mismatch,3.5\n9,0.009,2,,separation-mismatch-end,\n"
         );
-        assert_eq!(EVENTS_HEADER.split(',').count(), 6);
+        assert_eq!(WARNINGS_HEADER.split(',').count(), 6);
     }
 
     #[test]

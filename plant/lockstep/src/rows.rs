@@ -1,6 +1,6 @@
 //! The rows one tick adds to each log.
 
-use crate::log::{AdaptationRow, EventRow, LinkRow, TrajectoryRow};
+use crate::log::{AdaptationRow, LinkRow, TrajectoryRow, WarningRow};
 
 /// The rows of one or more ticks, in tick and then robot-id order.
 #[derive(Debug, Default, Clone)]
@@ -11,8 +11,8 @@ pub struct TickRows {
     pub adaptation: Vec<AdaptationRow>,
     /// `link.csv`: one row per follower that senses its leader.
     pub link: Vec<LinkRow>,
-    /// `events.csv`: a row where a robot's warning begins or ends.
-    pub events: Vec<EventRow>,
+    /// `warnings.csv`: a row where a robot's warning begins or ends.
+    pub warnings: Vec<WarningRow>,
 }
 
 impl TickRows {
@@ -21,7 +21,7 @@ impl TickRows {
         self.trajectory.clear();
         self.adaptation.clear();
         self.link.clear();
-        self.events.clear();
+        self.warnings.clear();
     }
 
     /// Whether there are no rows.

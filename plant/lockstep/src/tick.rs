@@ -5,7 +5,7 @@ use std::time::Instant;
 use plant::{NumericalFault, Plant, PlantConfig};
 
 use crate::command::{Command, RobotMeasurement};
-use crate::log::{AdaptationRow, EventKind, EventRow, LinkRow, TrajectoryRow};
+use crate::log::{AdaptationRow, LinkRow, TrajectoryRow, WarningKind, WarningRow};
 use crate::membership::{Change, Hello, JoinRequest, Leave, Membership, Refusal};
 use crate::rows::TickRows;
 
@@ -279,15 +279,15 @@ impl TickCore {
             if let Some(was) = self.warned.get_mut(m.robot as usize) {
                 if *was != warns {
                     *was = warns;
-                    rows.events.push(EventRow {
+                    rows.warnings.push(WarningRow {
                         tick: k,
                         t,
                         robot: m.robot,
                         leader: m.measurement.sensed.and(m.leader),
                         event: if warns {
-                            EventKind::SeparationMismatch
+                            WarningKind::SeparationMismatch
                         } else {
-                            EventKind::SeparationMismatchEnd
+                            WarningKind::SeparationMismatchEnd
                         },
                         separation: m.measurement.sensed.map(|s| s.separation),
                     });
@@ -467,14 +467,14 @@ mod tests {
             core.accept_own(c).unwrap();
             core.finish(&mut rows).unwrap();
         }
-        let events: Vec<_> = rows
-            .events
+        let warnings: Vec<_> = rows
+            .warnings
             .iter()
             .map(|e| (e.tick, e.robot, e.leader, e.event))
             .collect();
-        use EventKind::*;
+        use WarningKind::*;
         assert_eq!(
-            events,
+            warnings,
             [
                 (1, 2, Some(0), SeparationMismatch),
                 (3, 2, Some(0), SeparationMismatchEnd),
@@ -482,7 +482,7 @@ mod tests {
                 (5, 2, Some(0), SeparationMismatchEnd),
             ]
         );
-        assert!(rows.events.iter().all(|e| e.separation.is_some()));
+        assert!(rows.warnings.iter().all(|e| e.separation.is_some()));
     }
 
     #[test]

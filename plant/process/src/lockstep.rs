@@ -128,8 +128,8 @@ pub struct LogPaths {
     pub adaptation: std::path::PathBuf,
     /// `link.csv`, if kept.
     pub link: Option<std::path::PathBuf>,
-    /// `events.csv`, if kept.
-    pub events: Option<std::path::PathBuf>,
+    /// `warnings.csv`, if kept.
+    pub warnings: Option<std::path::PathBuf>,
 }
 
 /// Runs the simulation; returns the exit code.
@@ -155,7 +155,7 @@ pub fn run(
         &logs.trajectory,
         &logs.adaptation,
         logs.link.as_deref(),
-        logs.events.as_deref(),
+        logs.warnings.as_deref(),
     )?;
     let core = TickCore::new(config, MAX_ROBOTS as u32);
     ports.status(0, Phase::Starting, 0, core.ids().len());
@@ -345,7 +345,7 @@ impl Lockstep<'_> {
             self.flush_pending()?;
             let more = self.core.finish(&mut self.rows)?;
             self.log
-                .push_events(&self.rows.events)
+                .push_warnings(&self.rows.warnings)
                 .map_err(anyhow::Error::from)?;
             self.pending.extend(
                 self.rows

@@ -45,10 +45,10 @@ struct Args {
     /// (the orchestrator asks for it when the link is delayed or lossy).
     #[arg(long, value_name = "FILE")]
     link_log: Option<PathBuf>,
-    /// Also write events.csv here: where a robot's law begins or stops warning (the
+    /// Also write warnings.csv here: where a robot's law begins or stops warning (the
     /// orchestrator asks for it when a robot runs a law that warns, such as `trail`).
     #[arg(long, value_name = "FILE")]
-    events_log: Option<PathBuf>,
+    warnings_log: Option<PathBuf>,
     /// How to wait for samples: block (events) or spin (poll and yield); every process of a
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
@@ -112,7 +112,7 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
                 .clone()
                 .unwrap_or_else(|| args.log.with_file_name("adaptation.csv")),
             link: args.link_log.clone(),
-            events: args.events_log.clone(),
+            warnings: args.warnings_log.clone(),
         },
         settings,
         bench,

@@ -99,7 +99,7 @@ fn law_paper_is_the_default() {
     assert_eq!(reference_rows_of(&flags), reference_rows_of(&paper));
 }
 
-/// A stalled leader makes its trail follower warn in `events.csv`, once where it begins and
+/// A stalled leader makes its trail follower warn in `warnings.csv`, once where it begins and
 /// once where it ends, and the follower keeps its law (its row still has its slot errors).
 /// Robot 1 starts 6 m behind its slot (robot 2 senses it 2 m too far), catches up, and the
 /// warning ends.
@@ -126,9 +126,9 @@ fn a_leader_far_from_its_slot_is_a_warning_event() {
     s.robots[1].pose.x -= 6.0;
     std::fs::write(&scenario, s.to_toml()).unwrap();
     let done = Run::simulate("trail/warning-run").scenario(&scenario).run();
-    let events = done.file("events.csv");
+    let events = done.file("warnings.csv");
     let lines: Vec<&str> = events.lines().collect();
-    assert_eq!(lines[0], "tick,t,robot,leader,event,separation_m");
+    assert_eq!(lines[0], "tick,t,robot,leader,warning,separation_m");
     let of_robot_2: Vec<Vec<&str>> = lines[1..]
         .iter()
         .map(|l| l.split(',').collect::<Vec<_>>())
@@ -192,6 +192,6 @@ fn column_of_64_is_exact_in_the_co_simulation() {
         simulate.file("adaptation.csv"),
         spawn.file("adaptation.csv")
     );
-    assert_eq!(simulate.file("events.csv"), spawn.file("events.csv"));
+    assert_eq!(simulate.file("warnings.csv"), spawn.file("warnings.csv"));
     assert_eq!(bus_leftovers(spawn.sim()), Vec::<String>::new());
 }
