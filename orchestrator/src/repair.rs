@@ -10,6 +10,8 @@ use std::fs::OpenOptions;
 use std::io::{self, Read as _, Seek as _, SeekFrom};
 use std::path::Path;
 
+use lockstep::log::row_ticks;
+
 /// The most a cut can have left of one tick: 64 robots of a few hundred bytes each, with room.
 const TAIL: u64 = 1 << 17;
 
@@ -60,34 +62,15 @@ fn read_tail(f: &mut std::fs::File) -> io::Result<(u64, u64, Vec<u8>)> {
 /// log without rows (or that cannot be read).
 pub fn last_tick(path: &Path) -> Option<u64> {
     let (_, _, tail) = read_tail(&mut std::fs::File::open(path).ok()?).ok()?;
-    let complete = &tail[..tail.iter().rposition(|b| *b == b'\n')?];
-    let last = complete.rsplit(|b| *b == b'\n').next()?;
-    let cell = last.split(|b| *b == b',').next()?;
-    std::str::from_utf8(cell).ok()?.parse().ok()
+    row_ticks(&tail).last().map(|&(_, tick)| tick)
 }
 
 /// Where to cut `tail` (the end of a log) and the tick that goes; `None` when it ends with a
-/// complete tick. The first line of the tail is skipped: it is the header, or may be cut.
+/// complete tick. The first line of the tail is skipped: it is the header, or may be cut
+/// ([`row_ticks`], the logs' one reader, reads the rows).
 fn cut_point(tail: &[u8]) -> Option<(u64, usize)> {
-    let complete_end = tail.iter().rposition(|b| *b == b'\n')? + 1;
-    let partial = complete_end < tail.len();
-    // Complete lines of the tail, with their start offsets.
-    let mut lines = Vec::new();
-    let mut start = 0;
-    for (i, b) in tail[..complete_end].iter().enumerate() {
-        if *b == b'\n' {
-            lines.push((start, &tail[start..i]));
-            start = i + 1;
-        }
-    }
-    let rows: Vec<(usize, u64)> = lines
-        .iter()
-        .skip(1)
-        .filter_map(|(at, l)| {
-            let cell = l.split(|b| *b == b',').next()?;
-            Some((*at, std::str::from_utf8(cell).ok()?.parse::<u64>().ok()?))
-        })
-        .collect();
+    let partial = !tail.ends_with(b"\n");
+    let rows = row_ticks(tail);
     let &(_, last) = rows.last()?;
     let last_start = rows.iter().find(|(_, t)| *t == last).map(|(at, _)| *at)?;
     let in_last = rows.iter().filter(|(_, t)| *t == last).count();

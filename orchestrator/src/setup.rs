@@ -179,8 +179,15 @@ impl OutDir {
         self.dir.join("link.csv")
     }
 
-    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv` for writing; every
-    /// error of the logs names its file.
+    /// `DIR/membership.csv`.
+    pub fn membership(&self) -> PathBuf {
+        self.dir.join("membership.csv")
+    }
+
+    /// Opens `trajectory.csv`, `adaptation.csv`, `membership.csv` and, with `link`, `link.csv`
+    /// for writing; every error of the logs names its file. `membership.csv` is written by every
+    /// run, header only when no robot joins or leaves (always so in `simulate`), so that a run
+    /// directory has the same files whichever command wrote it.
     pub fn run_log(
         &self,
         link: bool,
@@ -189,7 +196,8 @@ impl OutDir {
             &self.trajectory(),
             &self.adaptation(),
             link.then(|| self.link()).as_deref(),
-        )
+        )?
+        .with_membership(lockstep::log::LogFile::create(&self.membership())?)
     }
 
     /// `DIR/plant.toml`: the plant process's configuration.

@@ -18,7 +18,7 @@ mod wait;
 pub use background::Background;
 pub use bus::{bus_leftovers, sweep_dead_nodes};
 pub use gate::{exclusive, Exclusive};
-pub use logs::{assert_whole_ticks, read, read_rows};
+pub use logs::{assert_whole_ticks, lines_of, read, read_rows};
 pub use process::{agent_of, children_of, fault_rng, memory_kib, process_alive};
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
 pub use run::{
@@ -29,7 +29,10 @@ pub use wait::{deadline_after, wait_until, LOAD_MARGIN};
 
 // The workspace's types and functions the tests use, for the test modules ...
 pub use bus_types::time::SLICE;
-pub use lockstep::log::{parse_trajectory, TrajectoryRow};
+pub use lockstep::log::{
+    parse_adaptation, parse_link, parse_membership, parse_trajectory, MembershipEvent,
+    TrajectoryRow,
+};
 pub use orchestrator::plot::FIGURES;
 pub use orchestrator::reference_run::ReferenceRun;
 pub use orchestrator::watch::GRACE as STOP_GRACE;
@@ -38,5 +41,4 @@ pub use scenario::scenario::BUILTIN as BUILTIN_SCENARIOS;
 pub use scenario::Scenario;
 // ... and for the helpers only.
 use bus_types::names::PREFIX as BUS_PREFIX;
-use lockstep::log::parse_adaptation;
 use orchestrator::cli::{Cli, Command as CliCommand};

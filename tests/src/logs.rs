@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::{parse_adaptation, parse_trajectory, TrajectoryRow};
+use crate::{parse_adaptation, parse_link, parse_trajectory, TrajectoryRow};
 
 /// Reads a file as text, with its path in the panic message.
 pub fn read(path: &Path) -> String {
@@ -38,15 +38,10 @@ pub fn assert_whole_ticks(path: &Path, robots: &[u32]) -> u64 {
             .iter()
             .map(|r| (r.tick, r.robot))
             .collect(),
-        // link.csv: tick and robot in cells 1 and 3, six cells a row.
-        _ => text
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let c: Vec<&str> = l.split(',').collect();
-                assert_eq!(c.len(), 6, "{}: `{l}`", path.display());
-                (c[0].parse().unwrap(), c[2].parse().unwrap())
-            })
+        _ => parse_link(&text)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+            .iter()
+            .map(|r| (r.tick, r.robot))
             .collect(),
     };
     assert_eq!(
@@ -62,4 +57,16 @@ pub fn assert_whole_ticks(path: &Path, robots: &[u32]) -> u64 {
         assert_eq!(chunk, want.as_slice(), "{}: tick {i}", path.display());
     }
     (ticks.len() / robots.len()) as u64
+}
+
+/// The lines of `csv` (a `trajectory.csv`) whose robot is in `ids`, as written (for byte-for-byte
+/// comparisons); the rows are read by the logs' one reader.
+pub fn lines_of(csv: &str, ids: &[u32]) -> Vec<String> {
+    let rows = parse_trajectory(csv).unwrap_or_else(|e| panic!("trajectory.csv: {e}"));
+    csv.lines()
+        .skip(1)
+        .zip(rows)
+        .filter(|(_, r)| ids.contains(&r.robot))
+        .map(|(l, _)| l.to_string())
+        .collect()
 }

@@ -5,15 +5,21 @@ use std::path::Path;
 
 use agents::reference::{ReferencePose, ReferenceSpec};
 use anyhow::{anyhow, Context as _};
-use lockstep::log::{parse_adaptation, parse_trajectory, AdaptationRow, TrajectoryRow};
+use lockstep::log::{
+    parse_adaptation, parse_membership, parse_trajectory, AdaptationRow, MembershipEvent,
+    TrajectoryRow,
+};
 use scenario::Scenario;
 
 /// One robot's logged rows.
 pub struct RobotSeries {
     /// Robot id.
     pub id: u32,
-    /// Its leader, if the scenario says.
+    /// Its leader at its first logged tick: from the scenario, or for a robot that joined the
+    /// run, from `membership.csv`.
     pub leader: Option<u32>,
+    /// Its later leaders (reassignments in `membership.csv`): from which tick, which leader.
+    pub relinks: Vec<(u64, u32)>,
     /// Whether its rows carry a formation error.
     pub follower: bool,
     /// Its trajectory rows, in tick order.
@@ -23,10 +29,25 @@ pub struct RobotSeries {
 }
 
 impl RobotSeries {
-    /// "robot 1 (follower of 0)", "robot 0 (leader)".
+    /// Its leader at tick `tick`.
+    pub fn leader_at(&self, tick: u64) -> Option<u32> {
+        self.relinks
+            .iter()
+            .rev()
+            .find(|(from, _)| *from <= tick)
+            .map(|(_, l)| *l)
+            .or(self.leader)
+    }
+
+    /// "robot 1 (follower of 0)", "robot 3 (follower of 1, then 0)", "robot 0 (leader)".
     pub fn label(&self) -> String {
+        let then: String = self
+            .relinks
+            .iter()
+            .map(|(_, l)| format!(", then {l}"))
+            .collect();
         match (self.follower, self.leader) {
-            (true, Some(l)) => format!("robot {} (follower of {l})", self.id),
+            (true, Some(l)) => format!("robot {} (follower of {l}{then})", self.id),
             (true, None) => format!("robot {} (follower)", self.id),
             (false, _) => format!("robot {} (leader)", self.id),
         }
@@ -46,8 +67,8 @@ pub struct RunData {
 }
 
 impl RunData {
-    /// Reads `DIR/trajectory.csv` (required), `DIR/adaptation.csv` and `DIR/scenario.toml`
-    /// (optional).
+    /// Reads `DIR/trajectory.csv` (required), `DIR/adaptation.csv`, `DIR/scenario.toml` and
+    /// `DIR/membership.csv` (optional; the leaders of robots that joined or were reassigned).
     pub fn read(dir: &Path) -> anyhow::Result<Self> {
         let path = dir.join("trajectory.csv");
         let text = std::fs::read_to_string(&path)
@@ -62,17 +83,40 @@ impl RunData {
             Err(_) => Vec::new(),
         };
         let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string()).ok();
+        let members_path = dir.join("membership.csv");
+        let members = match std::fs::read_to_string(&members_path) {
+            Ok(t) => {
+                parse_membership(&t).map_err(|e| anyhow!("{}: {e}", members_path.display()))?
+            }
+            Err(_) => Vec::new(),
+        };
         let mut robots: BTreeMap<u32, RobotSeries> = BTreeMap::new();
         for r in rows {
-            let e = robots.entry(r.robot).or_insert_with(|| RobotSeries {
-                id: r.robot,
-                leader: scenario
-                    .as_ref()
-                    .and_then(|s| s.robot(r.robot))
-                    .and_then(|s| s.leader),
-                follower: false,
-                rows: Vec::new(),
-                nn: Vec::new(),
+            let e = robots.entry(r.robot).or_insert_with(|| {
+                // A robot that joined at or before its first row takes that join's leader.
+                let joined = members
+                    .iter()
+                    .filter(|m| m.robot == r.robot && m.tick <= r.tick)
+                    .rfind(|m| m.event == MembershipEvent::Joined);
+                let leader = match joined {
+                    Some(m) => m.slot.map(|s| s.leader),
+                    None => scenario
+                        .as_ref()
+                        .and_then(|s| s.robot(r.robot))
+                        .and_then(|s| s.leader),
+                };
+                RobotSeries {
+                    id: r.robot,
+                    leader,
+                    relinks: members
+                        .iter()
+                        .filter(|m| m.robot == r.robot && m.event == MembershipEvent::Relinked)
+                        .filter_map(|m| Some((m.tick, m.slot?.leader)))
+                        .collect(),
+                    follower: false,
+                    rows: Vec::new(),
+                    nn: Vec::new(),
+                }
             });
             e.follower |= r.formation.is_some();
             e.rows.push(r);

@@ -339,20 +339,25 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
     }
     // The formation at regular instants: each follower joined to its leader.
-    let at = |r: &RobotSeries, t: f64| {
+    let row_at = |r: &RobotSeries, t: f64| {
         r.rows
             .iter()
             .min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()))
             .filter(|row| (row.t - t).abs() < 1e-6 + 0.5 * d.t_end / SNAPSHOTS as f64)
-            .map(|row| at_unit((row.state.x, row.state.y)))
+            .copied()
     };
+    let at = |r: &RobotSeries, t: f64| row_at(r, t).map(|row| at_unit((row.state.x, row.state.y)));
     for s in 0..=SNAPSHOTS {
         let t = d.t_end * s as f64 / SNAPSHOTS as f64;
         for r in &d.robots {
-            let (Some(me), Some(l)) = (
-                at(r, t),
-                r.leader.and_then(|l| d.robots.iter().find(|x| x.id == l)),
-            ) else {
+            let Some(row) = row_at(r, t) else {
+                continue;
+            };
+            let me = at_unit((row.state.x, row.state.y));
+            let Some(l) = r
+                .leader_at(row.tick)
+                .and_then(|l| d.robots.iter().find(|x| x.id == l))
+            else {
                 continue;
             };
             if let Some(lp) = at(l, t) {

@@ -14,7 +14,9 @@ use bus_types::{
     SCHEMA_VERSION,
 };
 use iceoryx2::prelude::PortFactory as _;
-use lockstep::log::{AdaptationRow, LinkRow, LogFile, RunLog, TrajectoryRow};
+use lockstep::log::{
+    AdaptationRow, LinkRow, LogFile, MembershipEvent, MembershipRow, RunLog, TrajectoryRow,
+};
 use lockstep::membership::DropReason;
 use lockstep::{Change, Hello, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
@@ -128,6 +130,8 @@ pub struct LogPaths {
     pub adaptation: std::path::PathBuf,
     /// `link.csv`, if kept.
     pub link: Option<std::path::PathBuf>,
+    /// `membership.csv`: the joins, removals and reassignments.
+    pub membership: std::path::PathBuf,
 }
 
 /// Runs the simulation; returns the exit code.
@@ -149,7 +153,8 @@ pub fn run(
     let bus = Bus::new(names.clone(), &names.plant_node())?;
     let ports = Ports::open(&bus, settings.wait)?;
     // Every error of the logs names its file.
-    let log = RunLog::create(&logs.trajectory, &logs.adaptation, logs.link.as_deref())?;
+    let log = RunLog::create(&logs.trajectory, &logs.adaptation, logs.link.as_deref())?
+        .with_membership(LogFile::create(&logs.membership)?)?;
     let core = TickCore::new(config, MAX_ROBOTS as u32);
     ports.status(0, Phase::Starting, 0, core.ids().len());
 
@@ -379,6 +384,26 @@ impl Lockstep<'_> {
             };
             changed |= kind != EventKind::JoinDropped;
             self.ports.event(kind, robot, k, leader);
+            let event = match kind {
+                EventKind::Joined => Some(MembershipEvent::Joined),
+                EventKind::Left => Some(MembershipEvent::Left),
+                EventKind::Relinked => Some(MembershipEvent::Relinked),
+                EventKind::JoinDropped => None,
+            };
+            if let Some(event) = event {
+                let slot = match event {
+                    MembershipEvent::Left => None,
+                    _ => self.core.plant().robot(robot).and_then(|r| r.slot),
+                };
+                self.log
+                    .push_membership(&MembershipRow {
+                        tick: k,
+                        robot,
+                        event,
+                        slot,
+                    })
+                    .map_err(|e| Halt::Failed(e.into()))?;
+            }
         }
         if changed {
             self.ports

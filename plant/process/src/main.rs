@@ -41,6 +41,10 @@ struct Args {
     /// beside --log].
     #[arg(long, value_name = "FILE")]
     adaptation_log: Option<PathBuf>,
+    /// Where to write the joins, removals and reassignments [default: membership.csv beside
+    /// --log].
+    #[arg(long, value_name = "FILE")]
+    membership_log: Option<PathBuf>,
     /// Also write link.csv here: which of its leader's shares each follower used at each tick
     /// (the orchestrator asks for it when the link is delayed or lossy).
     #[arg(long, value_name = "FILE")]
@@ -108,6 +112,10 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
                 .clone()
                 .unwrap_or_else(|| args.log.with_file_name("adaptation.csv")),
             link: args.link_log.clone(),
+            membership: args
+                .membership_log
+                .clone()
+                .unwrap_or_else(|| args.log.with_file_name("membership.csv")),
         },
         settings,
         bench,

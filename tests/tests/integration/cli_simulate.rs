@@ -1,7 +1,7 @@
 //! `orchestrator simulate` as a user runs it: outputs written, the resolved scenario reproduces
 //! the run byte for byte, bad input exits 2 with a message naming the file.
 
-use formation_tests::{scratch_dir, Run, BUILTIN_SCENARIOS};
+use formation_tests::{lines_of, scratch_dir, Run, BUILTIN_SCENARIOS};
 
 #[test]
 fn simulate_writes_outputs_and_the_resolved_scenario_reproduces_them() {
@@ -111,12 +111,7 @@ fn a_law_picked_for_one_robot_changes_only_that_robot() {
         .scenario(&file)
         .duration(6.0)
         .run();
-    let robot = |csv: &str, id: &str| -> Vec<String> {
-        csv.lines()
-            .filter(|l| l.split(',').nth(2) == Some(id))
-            .map(str::to_string)
-            .collect()
-    };
+    let robot = |csv: &str, id: &str| -> Vec<String> { lines_of(csv, &[id.parse().unwrap()]) };
     let (a, b) = (paper.file("trajectory.csv"), mixed.file("trajectory.csv"));
     assert!(robot(&a, "0") == robot(&b, "0") && robot(&a, "1") == robot(&b, "1"));
     assert!(

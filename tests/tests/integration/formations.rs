@@ -4,7 +4,8 @@
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    bus_leftovers, children_of, orchestrator, reference_rows_of, wait_until, Run, TrajectoryRow,
+    bus_leftovers, children_of, lines_of, orchestrator, reference_rows_of, wait_until, Run,
+    TrajectoryRow,
 };
 
 fn spawn_equals_simulate_16(shape: &str) {
@@ -64,18 +65,6 @@ fn nine_robot_wedge_holds_within_1_cm_between_3_and_10_s() {
 
 fn rows_of(rows: &[TrajectoryRow], robot: u32) -> Vec<&TrajectoryRow> {
     rows.iter().filter(|r| r.robot == robot).collect()
-}
-
-/// The CSV lines of the robots in `ids`.
-fn lines_of(csv: &str, ids: &[u32]) -> Vec<String> {
-    csv.lines()
-        .skip(1)
-        .filter(|l| {
-            let robot: u32 = l.split(',').nth(2).unwrap().parse().unwrap();
-            ids.contains(&robot)
-        })
-        .map(str::to_string)
-        .collect()
 }
 
 #[test]

@@ -3,39 +3,18 @@
 //! which share each follower used.
 
 use formation_tests::{
-    assert_whole_ticks, bus_leftovers, read, reference_rows, reference_rows_of, Run,
+    assert_whole_ticks, bus_leftovers, parse_link, read, reference_rows, reference_rows_of, Run,
 };
 use indoc::indoc;
 use test_case::test_case;
 
 /// `(tick, robot, leader, sent)` of every row of a `link.csv`.
 fn link_rows(path: &std::path::Path) -> Vec<(u64, u32, u32, Option<u64>)> {
-    let text = read(path);
-    let mut lines = text.lines();
-    assert_eq!(
-        lines.next(),
-        Some("tick,t,robot,leader,sent_tick,age_ticks")
-    );
-    lines
-        .map(|l| {
-            let c: Vec<&str> = l.split(',').collect();
-            assert_eq!(c.len(), 6, "{l}");
-            let sent = (!c[4].is_empty()).then(|| c[4].parse().unwrap());
-            if let Some(sent) = sent {
-                assert_eq!(
-                    c[5].parse::<u64>().unwrap(),
-                    c[0].parse::<u64>().unwrap() - sent
-                );
-            } else {
-                assert!(c[5].is_empty(), "{l}");
-            }
-            (
-                c[0].parse().unwrap(),
-                c[2].parse().unwrap(),
-                c[3].parse().unwrap(),
-                sent,
-            )
-        })
+    // The reader checks the header and that age_ticks = tick - sent_tick.
+    parse_link(&read(path))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .into_iter()
+        .map(|r| (r.tick, r.robot, r.leader, r.sent))
         .collect()
 }
 

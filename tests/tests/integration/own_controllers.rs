@@ -6,7 +6,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use formation_tests::{
-    orchestrator, read, scratch_dir, slot_tracker, wait_until, wrap, Run, TrajectoryRow,
+    orchestrator, parse_adaptation, read, scratch_dir, slot_tracker, wait_until, wrap, Run,
+    TrajectoryRow,
 };
 
 const FRONT_OFFSET: f64 = 0.25;
@@ -78,12 +79,18 @@ fn a_law_written_outside_the_workspace_runs_in_the_wedge_and_does_what_it_should
     assert!(rows[0].e.is_some() && rows[1].e.is_some());
     // It reports no adaptive estimates: its adaptation.csv cells stay empty.
     let adaptation = run.file("adaptation.csv");
-    let mine: Vec<&str> = adaptation
-        .lines()
-        .filter(|l| l.split(',').nth(2) == Some("2"))
+    let mine: Vec<_> = parse_adaptation(&adaptation)
+        .unwrap()
+        .into_iter()
+        .filter(|r| r.robot == 2)
         .collect();
     assert_eq!(mine.len(), 6001);
-    assert!(mine.iter().all(|l| l.ends_with(",,,")), "{}", mine[0]);
+    assert!(
+        mine.iter()
+            .all(|r| r.w1_norm.is_none() && r.w2_norm.is_none() && r.rho_hat.is_none()),
+        "{:?}",
+        mine[0]
+    );
     // The resolved scenario keeps the robot's law, parameters and process.
     let resolved = run.file("scenario.toml");
     assert!(resolved.contains("slot-tracker"), "{resolved}");

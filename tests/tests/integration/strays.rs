@@ -12,8 +12,8 @@ use bus_types::codes::{CommandKind, ControlKind};
 use bus_types::services::Access;
 use bus_types::{Bus, Command, PlantControl, ServiceNames, SCHEMA_VERSION};
 use formation_tests::{
-    agent_of, binary, bus_leftovers, children_of, memory_kib, orchestrator, process_alive,
-    wait_until, Run,
+    agent_of, binary, bus_leftovers, children_of, lines_of, memory_kib, orchestrator,
+    process_alive, wait_until, Run,
 };
 use iceoryx2::prelude::PortFactory as _;
 
@@ -445,18 +445,6 @@ fn issue_15_many_tools_at_once_each_get_their_answer_and_one_too_many_is_told_wh
     assert_eq!((refused, full), (MAX_TOOLS, 2));
     drop((requests, bus));
     bg.wait(Duration::from_secs_f64(duration) + MARGIN);
-}
-
-/// The CSV lines of `csv` (a trajectory.csv) whose robot is in `ids`.
-fn lines_of(csv: &str, ids: &[u32]) -> Vec<String> {
-    csv.lines()
-        .skip(1)
-        .filter(|l| {
-            let robot: u32 = l.split(',').nth(2).unwrap().parse().unwrap();
-            ids.contains(&robot)
-        })
-        .map(str::to_string)
-        .collect()
 }
 
 /// A join the plant drops because its leader left in the meantime: the orchestrator stops the

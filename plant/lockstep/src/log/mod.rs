@@ -1,4 +1,12 @@
-//! The trajectory log of SPEC section 8: one CSV row per tick and robot.
+//! The run's logs: `trajectory.csv` of SPEC section 8 (one CSV row per tick and robot),
+//! `adaptation.csv`, `link.csv` and `membership.csv`, written in whole ticks; and their one
+//! typed reader ([`read`]).
+
+mod read;
+
+pub use read::{
+    parse_adaptation, parse_link, parse_membership, parse_trajectory, row_ticks, ParseError,
+};
 
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
@@ -165,6 +173,63 @@ impl CsvRow for LinkRow {
     }
 }
 
+/// The header line of `membership.csv`, without the newline.
+pub const MEMBERSHIP_HEADER: &str = "tick,robot,event,leader,separation,bearing";
+
+/// What happened to a robot at a tick boundary, in `membership.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MembershipEvent {
+    /// The robot is in the run from this tick on, with the row's slot.
+    Joined,
+    /// The robot left; its last row is at the tick before.
+    Left,
+    /// The robot follows the row's leader, with the row's slot, from this tick on.
+    Relinked,
+}
+
+impl std::fmt::Display for MembershipEvent {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            MembershipEvent::Joined => "joined",
+            MembershipEvent::Left => "left",
+            MembershipEvent::Relinked => "relinked",
+        })
+    }
+}
+
+/// One row of `membership.csv`: a join, a removal or a reassignment at a tick boundary, so
+/// that a run's readers (replay, `plot`, `report`) know who follows whom after `scenario.toml`
+/// (written at the start) stops telling. The robots of the scenario have no rows.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MembershipRow {
+    /// The tick boundary: the first tick of the change.
+    pub tick: u64,
+    /// The robot.
+    pub robot: u32,
+    /// What happened.
+    pub event: MembershipEvent,
+    /// The robot's leader, desired separation `l_d` (m) and bearing `psi_d` (rad) from this
+    /// tick on; `None` (empty cells) for [`MembershipEvent::Left`].
+    pub slot: Option<plant::Slot>,
+}
+
+impl CsvRow for MembershipRow {
+    fn write_csv(&self, out: &mut Vec<u8>) {
+        let _ = match self.slot {
+            Some(s) => writeln!(
+                out,
+                "{},{},{},{},{},{}",
+                self.tick, self.robot, self.event, s.leader, s.separation, s.bearing
+            ),
+            None => writeln!(out, "{},{},{},,,", self.tick, self.robot, self.event),
+        };
+    }
+    fn tick(&self) -> u64 {
+        self.tick
+    }
+}
+
 /// Writes a CSV file in whole ticks: rows are buffered and handed to the writer (and flushed
 /// through it) only as every row of the ticks so far, so a log cut short by a crash, a
 /// `kill -9` or Ctrl-C still parses and ends with a complete tick.
@@ -285,6 +350,8 @@ pub struct RunLog<W: Write> {
     pub adaptation: CsvLog<W>,
     /// `link.csv`, if kept.
     pub link: Option<CsvLog<W>>,
+    /// `membership.csv`, if kept.
+    pub membership: Option<CsvLog<W>>,
 }
 
 impl<W: Write> RunLog<W> {
@@ -294,6 +361,7 @@ impl<W: Write> RunLog<W> {
             trajectory: CsvLog::new(trajectory, TRAJECTORY_HEADER)?,
             adaptation: CsvLog::new(adaptation, ADAPTATION_HEADER)?,
             link: None,
+            membership: None,
         })
     }
 
@@ -301,6 +369,24 @@ impl<W: Write> RunLog<W> {
     pub fn with_link(mut self, link: W) -> io::Result<Self> {
         self.link = Some(CsvLog::new(link, LINK_HEADER)?);
         Ok(self)
+    }
+
+    /// Also keeps `membership.csv` on `membership`.
+    pub fn with_membership(mut self, membership: W) -> io::Result<Self> {
+        self.membership = Some(CsvLog::new(membership, MEMBERSHIP_HEADER)?);
+        Ok(self)
+    }
+
+    /// Logs a change of membership at once (flushed: changes are rare, and a live view reads
+    /// the file while the run goes on), if `membership.csv` is kept.
+    pub fn push_membership(&mut self, row: &MembershipRow) -> io::Result<()> {
+        match &mut self.membership {
+            Some(log) => {
+                log.push(row)?;
+                log.flush()
+            }
+            None => Ok(()),
+        }
     }
 
     /// Adds one robot's rows of one tick (its link row only if `link.csv` is kept).
@@ -325,151 +411,11 @@ impl<W: Write> RunLog<W> {
         if let Some(l) = self.link {
             l.finish()?;
         }
+        if let Some(m) = self.membership {
+            m.finish()?;
+        }
         Ok(())
     }
-}
-
-/// Why a `trajectory.csv` could not be read.
-#[derive(Debug)]
-pub struct ParseError {
-    /// 1-based line number.
-    pub line: usize,
-    /// What is wrong.
-    pub problem: String,
-}
-
-impl std::fmt::Display for ParseError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "line {}: {}", self.line, self.problem)
-    }
-}
-
-impl std::error::Error for ParseError {}
-
-/// The number in cell `j` (0-based) of a row under `header`: finite, or an error naming the
-/// column. A run never logs NaN or infinities (the plant stops first), and no reader of a log
-/// (plots, summaries) has a meaning for them.
-fn number(cell: &str, j: usize, header: &str) -> Result<f64, String> {
-    let name = header.split(',').nth(j).unwrap_or("?");
-    match cell.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
-        Ok(_) => Err(format!(
-            "column {} ({name}): `{cell}` is not a finite number",
-            j + 1
-        )),
-        Err(e) => Err(format!("column {} ({name}): `{cell}`: {e}", j + 1)),
-    }
-}
-
-/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly. Every
-/// number must be finite.
-pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h == TRAJECTORY_HEADER => {}
-        Some((_, h)) => {
-            return Err(ParseError {
-                line: 1,
-                problem: format!("header is `{h}`, expected `{TRAJECTORY_HEADER}`"),
-            })
-        }
-        None => {
-            return Err(ParseError {
-                line: 1,
-                problem: "the file is empty (no header)".into(),
-            })
-        }
-    }
-    let mut rows = Vec::new();
-    for (i, line) in lines {
-        let bad = |problem: String| ParseError {
-            line: i + 1,
-            problem,
-        };
-        let cells: Vec<&str> = line.split(',').collect();
-        if cells.len() != 15 {
-            return Err(bad(format!("{} cells, expected 15", cells.len())));
-        }
-        let num = |j: usize| number(cells[j], j, TRAJECTORY_HEADER).map_err(bad);
-        let formation = if cells[10].is_empty() && cells[11].is_empty() {
-            None
-        } else {
-            Some(FormationError {
-                separation: num(10)?,
-                bearing: num(11)?,
-            })
-        };
-        rows.push(TrajectoryRow {
-            tick: cells[0]
-                .parse()
-                .map_err(|e| bad(format!("tick `{}`: {e}", cells[0])))?,
-            t: num(1)?,
-            robot: cells[2]
-                .parse()
-                .map_err(|e| bad(format!("robot `{}`: {e}", cells[2])))?,
-            state: BodyState {
-                x: num(3)?,
-                y: num(4)?,
-                theta: num(5)?,
-                v: num(6)?,
-                w: num(7)?,
-            },
-            u: [num(8)?, num(9)?],
-            formation,
-            e: if cells[12..15].iter().all(|c| c.is_empty()) {
-                None
-            } else {
-                Some([num(12)?, num(13)?, num(14)?])
-            },
-        });
-    }
-    Ok(rows)
-}
-
-/// Parses the text of an `adaptation.csv` back into rows.
-pub fn parse_adaptation(text: &str) -> Result<Vec<AdaptationRow>, ParseError> {
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h == ADAPTATION_HEADER => {}
-        other => {
-            return Err(ParseError {
-                line: 1,
-                problem: format!(
-                    "header is `{}`, expected `{ADAPTATION_HEADER}`",
-                    other.map_or("", |(_, h)| h)
-                ),
-            })
-        }
-    }
-    lines
-        .map(|(i, line)| {
-            let bad = |problem: String| ParseError {
-                line: i + 1,
-                problem,
-            };
-            let c: Vec<&str> = line.split(',').collect();
-            if c.len() != 6 {
-                return Err(bad(format!("{} cells, expected 6", c.len())));
-            }
-            let num = |j: usize| number(c[j], j, ADAPTATION_HEADER).map_err(bad);
-            let opt = |j: usize| match c[j] {
-                "" => Ok(None),
-                _ => num(j).map(Some),
-            };
-            Ok(AdaptationRow {
-                tick: c[0]
-                    .parse()
-                    .map_err(|e| bad(format!("tick `{}`: {e}", c[0])))?,
-                t: num(1)?,
-                robot: c[2]
-                    .parse()
-                    .map_err(|e| bad(format!("robot `{}`: {e}", c[2])))?,
-                w1_norm: opt(3)?,
-                w2_norm: opt(4)?,
-                rho_hat: opt(5)?,
-            })
-        })
-        .collect()
 }
 
 #[cfg(test)]
