@@ -19,21 +19,28 @@
  * from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
  */
 #define FORMATION_MAX_ROBOTS 64
-/* Processes that may open one service: every agent, the plant, the orchestrator, and a few
- * short-lived tools (`add-follower`, `remove`, monitors). The services of the tools, `requests` and
- * `replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
+/* Processes that may open one service: every agent, the plant, the orchestrator, a few short-lived
+ * tools (`add-follower`, `remove`, monitors), and up to `MAX_VIEWERS` viewers on top. The services
+ * of the tools, `requests` and `replies`, are opened by the orchestrator and at most `MAX_TOOLS`
+ * tools.
  */
-#define FORMATION_MAX_NODES 72
+#define FORMATION_MAX_NODES 76
 /* Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
  * `max_nodes`).
  */
-#define FORMATION_EVENT_PORTS 72
+#define FORMATION_EVENT_PORTS 76
 /* Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of `requests`
  * and the subscribers of `replies`. A tool holds its two ports from its request to its reply (a few
  * ms, or until the change it asked for is made at a tick boundary); one more finds the services
  * full and says so.
  */
 #define FORMATION_MAX_TOOLS 32
+/* Viewers (`orchestrator view --sim`) the measurement service has room for beyond every process a
+ * run needs: a viewer opens only that service, with one subscriber, so up to this many never take a
+ * robot's or a tool's place (its `max_nodes` and `max_subscribers` count them on top of
+ * `MAX_ROBOTS` agents, the plant, the orchestrator and monitors).
+ */
+#define FORMATION_MAX_VIEWERS 4
 /* "No robot" in a robot-id field. */
 #define FORMATION_NO_ROBOT UINT32_C(4294967295)
 /* "No tick" in a tick field. */
@@ -80,6 +87,8 @@
 #define FORMATION_NODE_AGENT "formation/%s/robot/%u"
 /* Node name of a tool process (`add-follower`, `remove`). */
 #define FORMATION_NODE_TOOL "formation/%s/tool/%u"
+/* Node name of a viewer (`orchestrator view --sim`), a read-only subscriber of the measurements. */
+#define FORMATION_NODE_VIEW "formation/%s/view/%u"
 
 /* ---- Codes ---- */
 

@@ -23,7 +23,7 @@ use crate::messages::{
     REPLY_TEXT, REQUEST_COMMAND,
 };
 use crate::names::ServiceNames;
-use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, SCHEMA_KEY};
+use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY};
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
 /// The element type of a field, in C terms.
@@ -349,6 +349,7 @@ pub fn constants() -> Vec<Constant> {
         c("MAX_NODES", Value::Count(MAX_NODES)),
         c("EVENT_PORTS", Value::Count(EVENT_PORTS)),
         c("MAX_TOOLS", Value::Count(MAX_TOOLS)),
+        c("MAX_VIEWERS", Value::Count(MAX_VIEWERS)),
         c("NO_ROBOT", Value::U32(NO_ROBOT)),
         c("NO_TICK", Value::U64(NO_TICK)),
         c("FRAME_STOP", Value::U32(FRAME_STOP)),
@@ -536,6 +537,7 @@ pub fn nodes() -> Vec<(String, &'static str)> {
         (n.plant_node(), "plant_node"),
         (n.agent_node_of("{id}"), "agent_node"),
         (n.tool_node_of("{pid}"), "tool_node"),
+        (n.view_node_of("{pid}"), "view_node"),
     ]
 }
 

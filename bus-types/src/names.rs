@@ -99,6 +99,17 @@ impl ServiceNames {
         self.name(&format!("tool/{pid}"))
     }
 
+    /// Node name of a viewer (`orchestrator view --sim`), a read-only subscriber of the
+    /// measurements.
+    pub fn view_node(&self, pid: u32) -> String {
+        self.view_node_of(pid)
+    }
+
+    /// [`Self::view_node`] of any pid text.
+    pub(crate) fn view_node_of(&self, pid: impl Display) -> String {
+        self.name(&format!("view/{pid}"))
+    }
+
     /// Node name of the orchestrator.
     pub fn orchestrator_node(&self) -> String {
         self.name("orchestrator")

@@ -25,10 +25,17 @@ pub type PubSub<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
 /// An event service.
 pub type Event = event::PortFactory<ipc::Service>;
 
-/// Processes that may open one service: every agent, the plant, the orchestrator, and a few
-/// short-lived tools (`add-follower`, `remove`, monitors). The services of the tools,
-/// `requests` and `replies`, are opened by the orchestrator and at most [`MAX_TOOLS`] tools.
-pub const MAX_NODES: usize = MAX_ROBOTS + 8;
+/// Processes that may open one service: every agent, the plant, the orchestrator, a few
+/// short-lived tools (`add-follower`, `remove`, monitors), and up to [`MAX_VIEWERS`] viewers
+/// on top. The services of the tools, `requests` and `replies`, are opened by the orchestrator
+/// and at most [`MAX_TOOLS`] tools.
+pub const MAX_NODES: usize = MAX_ROBOTS + 8 + MAX_VIEWERS;
+
+/// Viewers (`orchestrator view --sim`) the measurement service has room for beyond every
+/// process a run needs: a viewer opens only that service, with one subscriber, so up to this
+/// many never take a robot's or a tool's place (its `max_nodes` and `max_subscribers` count
+/// them on top of [`MAX_ROBOTS`] agents, the plant, the orchestrator and monitors).
+pub const MAX_VIEWERS: usize = 4;
 
 /// Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of
 /// `requests` and the subscribers of `replies`. A tool holds its two ports from its request to

@@ -38,6 +38,9 @@ pub enum Command {
     Remove(RemoveArgs),
     /// Draw a run's figures (PNG and SVG) into DIR/plots/ from DIR/trajectory.csv.
     Plot(PlotArgs),
+    /// Show the formation in a browser: replay a finished run (DIR) or watch a running
+    /// simulation live (--sim NAME); prints the page's URL.
+    View(crate::view::ViewArgs),
     /// Run the paper's experiments and write DIR/report.md with their figures and metrics.
     Report(crate::command::report::ReportArgs),
     /// Measure how errors grow from link to link in generated formations; writes

@@ -17,4 +17,5 @@ pub mod run_config;
 pub mod setup;
 pub mod simbus;
 pub mod summary;
+pub mod view;
 pub mod watch;

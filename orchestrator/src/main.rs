@@ -62,6 +62,7 @@ fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
             );
             Ok(OrchestratorExit::Ok)
         }
+        Command::View(args) => orchestrator::view::run(&args),
         Command::Report(args) => match command::report::run(&args)? {
             Some(path) => {
                 println!("wrote {}", path.display());

@@ -23,12 +23,12 @@ MAX_ROBOTS = 64
 """Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
 from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
 """
-MAX_NODES = 72
-"""Processes that may open one service: every agent, the plant, the orchestrator, and a few
-short-lived tools (`add-follower`, `remove`, monitors). The services of the tools, `requests` and
-`replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
+MAX_NODES = 76
+"""Processes that may open one service: every agent, the plant, the orchestrator, a few short-lived
+tools (`add-follower`, `remove`, monitors), and up to `MAX_VIEWERS` viewers on top. The services of
+the tools, `requests` and `replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
 """
-EVENT_PORTS = 72
+EVENT_PORTS = 76
 """Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
 `max_nodes`).
 """
@@ -37,6 +37,12 @@ MAX_TOOLS = 32
 and the subscribers of `replies`. A tool holds its two ports from its request to its reply (a few
 ms, or until the change it asked for is made at a tick boundary); one more finds the services full
 and says so.
+"""
+MAX_VIEWERS = 4
+"""Viewers (`orchestrator view --sim`) the measurement service has room for beyond every process a
+run needs: a viewer opens only that service, with one subscriber, so up to this many never take a
+robot's or a tool's place (its `max_nodes` and `max_subscribers` count them on top of `MAX_ROBOTS`
+agents, the plant, the orchestrator and monitors).
 """
 NO_ROBOT = 4294967295
 """"No robot" in a robot-id field."""
@@ -277,6 +283,12 @@ class ServiceNames:
     def tool_node(self, pid: int) -> str:
         """Node name of a tool process (`add-follower`, `remove`)."""
         return "formation/{sim}/tool/{pid}".format(sim=self.sim, pid=pid)
+
+    def view_node(self, pid: int) -> str:
+        """Node name of a viewer (`orchestrator view --sim`), a read-only subscriber of the
+        measurements.
+        """
+        return "formation/{sim}/view/{pid}".format(sim=self.sim, pid=pid)
 
 
 SERVICES = (

@@ -1,0 +1,256 @@
+//! A finished run, read once from its directory for `orchestrator view DIR`: every logged tick
+//! indexed, frames served every `stride` ticks for playback and any single tick exactly.
+
+use std::path::Path;
+
+use anyhow::anyhow;
+use lockstep::log::{parse_link, parse_membership, parse_trajectory, TrajectoryRow};
+use scenario::Scenario;
+
+use super::scene::{robots, Frame, Meta, ReferenceTrack, Sensed, Slots};
+use crate::setup::BadInput;
+
+/// Most frames the page is sent for playback; `stride` is chosen to keep to it.
+const MAX_FRAMES: u64 = 5000;
+
+/// Most points of the reference path sent.
+const REFERENCE_POINTS: u64 = 4000;
+
+/// A run's logs, ready to show.
+pub struct Replay {
+    /// What the page is told first.
+    pub meta: Meta,
+    rows: Vec<TrajectoryRow>,
+    /// `(tick, first row, end row)` of every logged tick, in order.
+    ticks: Vec<(u64, usize, usize)>,
+    slots: Slots,
+    reference: Option<Scenario>,
+    /// Leader of each follower row, from `link.csv`, when the run kept it.
+    links: Vec<(u64, u32, u32)>,
+}
+
+impl Replay {
+    /// Reads `DIR/trajectory.csv` (required; a missing or unreadable one is bad input, exit 2),
+    /// and `DIR/scenario.toml`, `DIR/membership.csv` and `DIR/link.csv` if they are there.
+    pub fn read(dir: &Path) -> anyhow::Result<Self> {
+        let path = dir.join("trajectory.csv");
+        let bad = |m: String| anyhow::Error::from(BadInput::flag(m));
+        let text = std::fs::read_to_string(&path).map_err(|e| {
+            bad(format!(
+                "{}: cannot read the run's trajectory ({e}): is {} the directory of a run (`--out` of simulate or spawn)?",
+                path.display(),
+                dir.display()
+            ))
+        })?;
+        let rows = parse_trajectory(&text).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        if rows.is_empty() {
+            return Err(bad(format!(
+                "{}: the log has no rows to show",
+                path.display()
+            )));
+        }
+        let scenario_path = dir.join("scenario.toml");
+        let scenario = if scenario_path.exists() {
+            Some(
+                Scenario::load(&scenario_path.display().to_string())
+                    .map_err(|e| bad(e.to_string()))?,
+            )
+        } else {
+            None
+        };
+        let optional = |name: &str| -> anyhow::Result<Option<String>> {
+            let p = dir.join(name);
+            match std::fs::read_to_string(&p) {
+                Ok(t) => Ok(Some(t)),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+                Err(e) => Err(anyhow!("cannot read {}: {e}", p.display())),
+            }
+        };
+        let members = match optional("membership.csv")? {
+            Some(t) => parse_membership(&t)
+                .map_err(|e| bad(format!("{}: {e}", dir.join("membership.csv").display())))?,
+            None => Vec::new(),
+        };
+        let links = match optional("link.csv")? {
+            Some(t) => parse_link(&t)
+                .map_err(|e| bad(format!("{}: {e}", dir.join("link.csv").display())))?
+                .into_iter()
+                .map(|l| (l.tick, l.robot, l.leader))
+                .collect(),
+            None => Vec::new(),
+        };
+        let mut ticks: Vec<(u64, usize, usize)> = Vec::new();
+        for (i, r) in rows.iter().enumerate() {
+            match ticks.last_mut() {
+                Some(last) if last.0 == r.tick => last.2 = i + 1,
+                Some(last) if last.0 > r.tick => {
+                    return Err(bad(format!(
+                        "{}: tick {} after tick {}: the rows are not in tick order",
+                        path.display(),
+                        r.tick,
+                        last.0
+                    )))
+                }
+                _ => ticks.push((r.tick, i, i + 1)),
+            }
+        }
+        let (first, last) = (ticks[0].0, ticks[ticks.len() - 1].0);
+        let stride = stride_for(last - first + 1);
+        let reference = scenario
+            .as_ref()
+            .map(|s| reference_path(s, last))
+            .unwrap_or_default();
+        let meta = Meta {
+            mode: "replay",
+            name: scenario.as_ref().map_or_else(
+                || {
+                    dir.file_name()
+                        .map_or("run".into(), |n| n.to_string_lossy().into_owned())
+                },
+                |s| s.name.clone(),
+            ),
+            step: scenario.as_ref().map_or_else(|| step_of(&rows), |s| s.step),
+            front_offset: scenario
+                .as_ref()
+                .map_or(0.25, |s| s.plant.body.front_offset),
+            first_tick: first,
+            last_tick: last,
+            stride,
+            reference,
+            sim: None,
+        };
+        Ok(Self {
+            meta,
+            slots: Slots::new(scenario.as_ref(), members),
+            reference: scenario,
+            rows,
+            ticks,
+            links,
+        })
+    }
+
+    /// Number of logged ticks.
+    pub fn len(&self) -> usize {
+        self.ticks.len()
+    }
+
+    /// Whether no tick was logged (never: [`Replay::read`] refuses an empty log).
+    pub fn is_empty(&self) -> bool {
+        self.ticks.is_empty()
+    }
+
+    /// The frames for playback: every `stride`-th logged tick and the last one.
+    pub fn frames(&self) -> Vec<Frame> {
+        let mut track = self.reference.as_ref().map(ReferenceTrack::new);
+        let stride = self.meta.stride;
+        let n = self.ticks.len();
+        self.ticks
+            .iter()
+            .enumerate()
+            .filter(|(i, (tick, _, _))| (tick - self.meta.first_tick) % stride == 0 || *i == n - 1)
+            .map(|(i, _)| self.frame(i, track.as_mut()))
+            .collect()
+    }
+
+    /// The frame of `tick` exactly, or of the last logged tick before it; `None` before the
+    /// first.
+    pub fn frame_at(&self, tick: u64) -> Option<Frame> {
+        let i = match self.ticks.binary_search_by_key(&tick, |t| t.0) {
+            Ok(i) => i,
+            Err(0) => return None,
+            Err(i) => i - 1,
+        };
+        let mut track = self.reference.as_ref().map(ReferenceTrack::new);
+        Some(self.frame(i, track.as_mut()))
+    }
+
+    fn frame(&self, i: usize, track: Option<&mut ReferenceTrack>) -> Frame {
+        let (tick, from, to) = self.ticks[i];
+        let rows = &self.rows[from..to];
+        let sensed: Vec<Sensed> = rows
+            .iter()
+            .map(|r| Sensed {
+                id: r.robot,
+                pose: [r.state.x, r.state.y, r.state.theta],
+                leader: self.leader_from_link(tick, r.robot),
+                errors: r.formation.map(|f| (f.separation, f.bearing)),
+                sensing: None,
+            })
+            .collect();
+        Frame {
+            tick,
+            t: rows[0].t,
+            reference: track.and_then(|t| t.at(tick)),
+            robots: robots(tick, &sensed, &self.slots),
+            tps: None,
+            realtime: None,
+            ended: false,
+        }
+    }
+
+    fn leader_from_link(&self, tick: u64, robot: u32) -> Option<u32> {
+        if self.links.is_empty() {
+            return None;
+        }
+        let at = self.links.partition_point(|l| l.0 < tick);
+        self.links[at..]
+            .iter()
+            .take_while(|l| l.0 == tick)
+            .find(|l| l.1 == robot)
+            .map(|l| l.2)
+    }
+}
+
+/// The smallest of 1, 2, 5, 10, 20, 50, ... ticks that keeps `ticks` to [`MAX_FRAMES`] frames.
+fn stride_for(ticks: u64) -> u64 {
+    let mut base = 1u64;
+    loop {
+        for m in [1, 2, 5] {
+            let s = base.saturating_mul(m);
+            if ticks.div_ceil(s) <= MAX_FRAMES || s == u64::MAX {
+                return s;
+            }
+        }
+        base = base.saturating_mul(10);
+    }
+}
+
+/// The step of a log without its scenario: `t / tick` of its last row.
+fn step_of(rows: &[TrajectoryRow]) -> f64 {
+    rows.iter()
+        .rev()
+        .find(|r| r.tick > 0)
+        .map_or(0.001, |r| r.t / r.tick as f64)
+}
+
+/// The reference path from tick 0 to `last`, at most [`REFERENCE_POINTS`] points.
+fn reference_path(s: &Scenario, last: u64) -> Vec<[f64; 2]> {
+    let last = last.min(super::scene::MAX_REFERENCE_TICKS);
+    let every = last.div_ceil(REFERENCE_POINTS).max(1);
+    let mut track = ReferenceTrack::new(s);
+    let mut out = Vec::new();
+    let mut k = 0;
+    loop {
+        if let Some(p) = track.at(k) {
+            out.push([p[0], p[1]]);
+        }
+        if k >= last {
+            break out;
+        }
+        k = (k + every).min(last);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stride_keeps_the_frames_few() {
+        assert_eq!(stride_for(1), 1);
+        assert_eq!(stride_for(5000), 1);
+        assert_eq!(stride_for(20001), 5);
+        assert_eq!(stride_for(60001), 20);
+        assert!(stride_for(u64::MAX) >= u64::MAX / MAX_FRAMES);
+    }
+}
