@@ -13,6 +13,8 @@ pub enum Role {
     Plant,
     /// The agent of robot `id`.
     Robot(u32),
+    /// The live view's server (`spawn --view`): no part of the lockstep.
+    View,
 }
 
 impl std::fmt::Display for Role {
@@ -20,6 +22,7 @@ impl std::fmt::Display for Role {
         match self {
             Role::Plant => f.write_str("the plant"),
             Role::Robot(id) => write!(f, "robot {id}"),
+            Role::View => f.write_str("the view"),
         }
     }
 }

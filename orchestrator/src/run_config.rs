@@ -102,6 +102,8 @@ pub struct SpawnConfig {
     pub bench: Option<BenchOutput>,
     /// Print nothing but errors while running.
     pub quiet: bool,
+    /// Start the live view (`orchestrator view --sim`) beside the run, serving on this address.
+    pub view: Option<std::net::SocketAddr>,
 }
 
 impl SpawnConfig {
@@ -118,6 +120,7 @@ impl SpawnConfig {
             bin_dir,
             bench: None,
             quiet: false,
+            view: None,
         }
     }
 

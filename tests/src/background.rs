@@ -73,6 +73,11 @@ impl Background {
         &self.out
     }
 
+    /// What the orchestrator has written to stdout so far.
+    pub fn stdout_so_far(&self) -> String {
+        String::from_utf8_lossy(&std::fs::read(&self.stdout_path).unwrap_or_default()).into_owned()
+    }
+
     /// Sends `signal` (`libc::SIGINT`, say) to the orchestrator.
     pub fn signal(&self, signal: libc::c_int) {
         unsafe {

@@ -7,6 +7,7 @@
 //! a type this block is the one place to follow it.
 
 mod background;
+mod browser;
 mod bus;
 mod gate;
 mod logs;
@@ -16,6 +17,7 @@ mod run;
 mod wait;
 
 pub use background::Background;
+pub use browser::{chromium, dump_dom, url_in, DomDump, Page, PageRobot, ViewServer};
 pub use bus::{bus_leftovers, sweep_dead_nodes};
 pub use gate::{exclusive, Exclusive};
 pub use logs::{assert_whole_ticks, lines_of, read, read_rows};
@@ -33,6 +35,7 @@ pub use lockstep::log::{
     parse_adaptation, parse_link, parse_membership, parse_trajectory, MembershipEvent,
     TrajectoryRow,
 };
+pub use orchestrator::plot::data::RunData;
 pub use orchestrator::plot::FIGURES;
 pub use orchestrator::reference_run::ReferenceRun;
 pub use orchestrator::watch::GRACE as STOP_GRACE;

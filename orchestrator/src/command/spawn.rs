@@ -59,6 +59,18 @@ pub struct SpawnArgs {
     /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
     #[arg(long)]
     pub plot: bool,
+    /// Also show the run live in a browser: starts `orchestrator view --sim NAME --out DIR`
+    /// beside the run and prints its URL (a read-only observer: the run is the same without it).
+    #[arg(long)]
+    pub view: bool,
+    /// With --view: the address the view serves on (port 0: any free port).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        default_value = "127.0.0.1:0",
+        requires = "view"
+    )]
+    pub view_listen: std::net::SocketAddr,
     /// Directory holding the `plant` and `agent` binaries [default: the orchestrator's own].
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
@@ -80,6 +92,7 @@ impl SpawnArgs {
             tick_timeout: self.tick_timeout,
             startup_timeout: self.startup_timeout,
             externals,
+            view: self.view.then_some(self.view_listen),
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         })
     }
@@ -145,6 +158,13 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
 
     let interrupts = crate::interrupt::Interrupts::start();
 
+    // The view opens the measurements the bus just created; it is no part of the lockstep,
+    // and nothing watches it: if it dies, the run goes on.
+    let mut view = match config.view {
+        Some(addr) => Some(start_view(&config.sim, &config.run.out, addr)?),
+        None => None,
+    };
+
     let log = out.trajectory();
     let launcher = Launcher::new(config, &out, wait, cpu);
     let plant_cmd = launcher.plant(config, &out);
@@ -198,6 +218,9 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     if let Some(p) = plant.as_mut() {
         p.shutdown_unless(GRACE, again);
     }
+    if let Some(v) = view.as_mut() {
+        v.shutdown_unless(GRACE, again);
+    }
     bus.cleanup_dead();
     drop(bus);
 
@@ -210,6 +233,21 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         summary,
         message,
     })
+}
+
+/// `orchestrator view --sim SIM --out OUT --listen ADDR`, this binary, as a child; it prints
+/// its URL.
+fn start_view(sim: &str, out: &Path, addr: std::net::SocketAddr) -> anyhow::Result<ChildProcess> {
+    let exe = std::env::current_exe().context("cannot find the orchestrator's own binary")?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.arg("view")
+        .arg("--sim")
+        .arg(sim)
+        .arg("--out")
+        .arg(out)
+        .arg("--listen")
+        .arg(addr.to_string());
+    ChildProcess::spawn(Role::View, cmd, None)
 }
 
 fn toml_of(c: &plant::PlantConfig) -> anyhow::Result<String> {

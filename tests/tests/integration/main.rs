@@ -21,3 +21,4 @@ mod robustness;
 mod scenarios;
 mod security;
 mod strays;
+mod view;

@@ -1,0 +1,305 @@
+//! `orchestrator view` in a real headless browser (Debian's `chromium`; the tests fail when it
+//! is missing): a replay shows the robots where the log puts them, a live view follows a paced
+//! run and a join, a view open or killed leaves the run's log byte for byte the same, and bad
+//! input is refused with the README's exit codes.
+
+use std::net::TcpListener;
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+use formation_tests::{
+    bus_leftovers, children_of, chromium, dump_dom, orchestrator, orchestrator_within,
+    parse_membership, process_alive, scratch_dir, url_in, wait_until, DomDump, MembershipEvent,
+    Run, ViewServer, LOAD_MARGIN, STOP_GRACE,
+};
+
+/// The page's hold (how long Chromium watches before it dumps) in the replay tests.
+const REPLAY_HOLD: Duration = Duration::from_millis(500);
+
+fn now_ms() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_millis() as u64
+}
+
+#[test]
+fn replay_of_the_s_curve_wedge_shows_the_robots_where_the_log_puts_them() {
+    chromium();
+    let run = Run::simulate("view/replay").run();
+    let dir = scratch_dir("view/replay-browser");
+    let view = ViewServer::start(&[run.path("").to_str().unwrap()], &dir);
+    let rows = run.rows();
+    for tick in [0u64, 5000, 12345, 20000] {
+        let page = dump_dom(
+            &format!(
+                "{}?tick={tick}&paused=1&hold={}",
+                view.url,
+                REPLAY_HOLD.as_millis()
+            ),
+            REPLAY_HOLD,
+            &dir,
+        );
+        assert_eq!(
+            page.status("data-tick"),
+            Some(tick),
+            "{}",
+            page.status_text()
+        );
+        assert!(
+            page.status_text().starts_with(&format!("tick {tick} · ")),
+            "{}",
+            page.status_text()
+        );
+        assert_eq!(page.status("data-robots"), Some(3));
+        let want: Vec<_> = rows.iter().filter(|r| r.tick == tick).collect();
+        let shown = page.robots();
+        assert_eq!(shown.len(), 3, "{shown:?}");
+        for (s, r) in shown.iter().zip(&want) {
+            // The page holds the log's numbers exactly (JSON and JavaScript both print an f64
+            // in shortest round-trip form).
+            assert_eq!(s.id, r.robot);
+            assert_eq!(
+                s.pose.map(f64::to_bits),
+                [r.state.x, r.state.y, r.state.theta].map(f64::to_bits),
+                "robot {} at tick {tick}",
+                r.robot
+            );
+            assert_eq!(s.leader, if r.robot == 0 { None } else { Some(0) });
+        }
+    }
+}
+
+#[test]
+fn a_screenshot_of_a_replay_is_written_by_the_view_itself() {
+    chromium();
+    let run = Run::simulate("view/shot").duration(4.0).run();
+    let png = run.path("view.png");
+    let dir = run.path("");
+    let out = orchestrator_within(
+        &[
+            "view",
+            dir.to_str().unwrap(),
+            "--screenshot",
+            png.to_str().unwrap(),
+            "--at",
+            "2000",
+            "--window",
+            "900x600",
+        ],
+        Duration::from_secs(60) + LOAD_MARGIN,
+    );
+    assert!(out.success(), "{}", out.stderr);
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
+    // The IHDR chunk: width and height, big-endian.
+    let size = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
+    assert_eq!((size(16), size(20)), (900, 600));
+
+    // Without a browser, the screenshot fails naming what is missing.
+    let none = Run::simulate("view/shot-none").duration(0.01);
+    let none = none.run();
+    let out = formation_tests::orchestrator_command(&[
+        "view",
+        none.path("").to_str().unwrap(),
+        "--screenshot",
+        none.path("x.png").to_str().unwrap(),
+    ])
+    .env("CHROMIUM", "/nonexistent/chromium")
+    .output()
+    .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("CHROMIUM=/nonexistent/chromium is not a file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_live_view_follows_a_paced_run_and_shows_a_joiner_within_a_second() {
+    chromium();
+    let mut bg = Run::spawn("view/live")
+        .unchecked()
+        .realtime(1.0)
+        .arg("--duration", "inf")
+        .wait("block")
+        .flag("--view")
+        .start();
+    let sim = bg.sim().to_string();
+    let url = wait_until(
+        "spawn --view to print the view's URL",
+        Duration::from_secs(20),
+        || url_in(&bg.stdout_so_far()),
+    );
+    let dir = scratch_dir("view/live-browser");
+
+    // The page watches for 6 s; a follower joins after 2 s of it.
+    let hold = Duration::from_secs(6);
+    let watching = DomDump::start(&format!("{url}?hold={}", hold.as_millis()), hold, &dir);
+    std::thread::sleep(Duration::from_secs(2));
+    let add = orchestrator(&[
+        "add-follower",
+        "--sim",
+        &sim,
+        "--leader",
+        "2",
+        "--bearing",
+        "-120",
+    ]);
+    assert!(add.success(), "{}", add.stderr);
+    let answered_ms = now_ms();
+    let page = watching.finish();
+
+    let (first, last) = (
+        page.status("data-first-tick").expect("a first tick"),
+        page.status("data-tick").expect("a tick"),
+    );
+    assert!(
+        last > first + 1000,
+        "the ticks advanced only from {first} to {last} in {hold:?} at real time"
+    );
+    let text = page.status_text();
+    assert!(
+        text.contains("4 robots") && text.contains("ticks/s") && text.contains("real time"),
+        "{text}"
+    );
+    let robots = page.robots();
+    let joiner = robots
+        .iter()
+        .find(|r| r.id == 3)
+        .unwrap_or_else(|| panic!("robot 3 is not on the page: {robots:?}"));
+    assert_eq!(joiner.leader, Some(2));
+    assert!(
+        joiner.seen_ms <= answered_ms + 1000,
+        "robot 3 appeared {} ms after add-follower said it joined",
+        joiner.seen_ms - answered_ms
+    );
+
+    bg.signal(libc::SIGINT);
+    let out = bg.wait(STOP_GRACE * 4 + LOAD_MARGIN);
+    assert_eq!(out.code(), Some(130));
+    // The join is logged with its leader and slot, for replay and plot.
+    let members = parse_membership(&out.file("membership.csv")).unwrap();
+    assert_eq!(members.len(), 1, "{members:?}");
+    let m = members[0];
+    assert_eq!((m.robot, m.event), (3, MembershipEvent::Joined));
+    let slot = m.slot.unwrap();
+    assert_eq!((slot.leader, slot.separation), (2, 2.0));
+    assert!((slot.bearing + 120f64.to_radians()).abs() < 1e-12);
+    let data = formation_tests::RunData::read(&out.path("")).unwrap();
+    let r3 = data.robots.iter().find(|r| r.id == 3).unwrap();
+    assert_eq!(r3.label(), "robot 3 (follower of 2)");
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}
+
+/// The view process `spawn --view` started.
+fn view_child(orchestrator: u32) -> u32 {
+    wait_until(
+        "the view child of spawn --view",
+        Duration::from_secs(10),
+        || {
+            children_of(orchestrator)
+                .into_iter()
+                .find(|(_, c)| c == "orchestrator")
+                .map(|(p, _)| p)
+        },
+    )
+}
+
+#[test]
+fn a_live_view_open_or_killed_leaves_the_log_byte_for_byte_the_same() {
+    chromium();
+    let paced = |name: &str| Run::spawn(name).duration(3.0).realtime(1.0).wait("block");
+    let without = paced("view/same-without").run();
+
+    // A browser watching the whole run.
+    let mut bg = paced("view/same-with").flag("--view").start();
+    let url = wait_until("the view's URL", Duration::from_secs(20), || {
+        url_in(&bg.stdout_so_far())
+    });
+    let dir = scratch_dir("view/same-browser");
+    let watching = DomDump::start(&format!("{url}?hold=2000"), Duration::from_secs(2), &dir);
+    let with = bg.wait(Duration::from_secs(3) + STOP_GRACE * 4 + LOAD_MARGIN * 2);
+    let page = watching.finish();
+    assert!(page.status("data-tick").is_some(), "{}", page.status_text());
+
+    // A view killed mid-run, a browser on it.
+    let mut bg = paced("view/same-killed").flag("--view").start();
+    let url = wait_until("the view's URL", Duration::from_secs(20), || {
+        url_in(&bg.stdout_so_far())
+    });
+    let view = view_child(bg.pid());
+    let watching = DomDump::start(&format!("{url}?hold=3000"), Duration::from_secs(3), &dir);
+    std::thread::sleep(Duration::from_millis(1000));
+    // SAFETY: kill(2) of the view process this test's run started.
+    unsafe {
+        libc::kill(view as i32, libc::SIGKILL);
+    }
+    wait_until("the view to die", Duration::from_secs(5), || {
+        (!process_alive(view)).then_some(())
+    });
+    let killed = bg.wait(Duration::from_secs(3) + STOP_GRACE * 4 + LOAD_MARGIN * 2);
+    drop(watching);
+
+    let reference = without.file("trajectory.csv");
+    assert!(
+        with.file("trajectory.csv") == reference,
+        "a view open changed the log"
+    );
+    assert!(
+        killed.file("trajectory.csv") == reference,
+        "a view killed changed the log"
+    );
+    assert_eq!(with.file("adaptation.csv"), without.file("adaptation.csv"));
+}
+
+#[test]
+fn bad_input_is_refused_with_the_readmes_exit_codes() {
+    // A directory without a trajectory: bad input.
+    let empty = scratch_dir("view/bad-empty");
+    let out = orchestrator(&["view", empty.to_str().unwrap()]);
+    assert_eq!(out.code(), Some(2), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains("trajectory.csv: cannot read the run's trajectory"),
+        "{}",
+        out.stderr
+    );
+    // Neither a directory nor a simulation.
+    let out = orchestrator(&["view"]);
+    assert_eq!(out.code(), Some(2), "{}", out.stderr);
+
+    // A port in use: the view cannot start.
+    let run = Run::simulate("view/bad-port").duration(0.01).run();
+    let taken = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = taken.local_addr().unwrap().to_string();
+    let out = orchestrator(&["view", run.path("").to_str().unwrap(), "--listen", &addr]);
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains(&format!("--listen {addr}: cannot listen there")),
+        "{}",
+        out.stderr
+    );
+
+    // A simulation that does not exist.
+    let sim = formation_tests::sim_name("view-none");
+    let out = orchestrator(&["view", "--sim", &sim]);
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains(&format!("no simulation named `{sim}` is running")),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}
+
+#[test]
+fn a_view_server_stops_on_ctrl_c_with_the_interrupted_code() {
+    let run = Run::simulate("view/stop").duration(0.1).run();
+    let dir = scratch_dir("view/stop-server");
+    let mut view = ViewServer::start(&[run.path("").to_str().unwrap()], &dir);
+    let status = view.stop(libc::SIGINT, STOP_GRACE + LOAD_MARGIN);
+    assert_eq!(status.code(), Some(130), "{status}");
+}
