@@ -63,6 +63,11 @@ pub struct BenchArgs {
     /// Keep every run's directory (logs of each transport) under DIR instead of deleting it.
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
+    /// Also run each iceoryx2 configuration with the live view attached (`spawn --view` and a
+    /// client reading its event stream), interleaved with the runs without it: rows
+    /// `iceoryx2+view`.
+    #[arg(long)]
+    pub view: bool,
 }
 
 /// Most ticks `--ticks` and `--warmup` may ask for (two weeks of the paper's 1 ms step).
@@ -240,6 +245,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
             for (wait_name, policy) in waits {
                 let mode = policy.map(|p| p.resolve(n as usize + 1, cores));
                 let mut reports = Vec::new();
+                let mut viewed = Vec::new();
                 for r in 0..args.repeat {
                     if interrupts.count() > 0 {
                         let _ = std::fs::remove_dir_all(&work);
@@ -258,12 +264,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                         .with_context(|| format!("cannot create {}", dir.display()))?;
                     let report = match (transport.as_str(), mode) {
                         ("in-process", _) => in_process(&scenario, args.warmup, &dir)?,
-                        ("iceoryx2", Some(_)) => iceoryx2(
-                            &scenario,
-                            policy.expect("a transport with a wait"),
-                            args.warmup,
-                            &dir,
-                        )?,
+                        ("iceoryx2", Some(_)) => {
+                            let wait = policy.expect("a transport with a wait");
+                            if args.view {
+                                let dir =
+                                    work.join(format!("{transport}+view-{wait_name}-{n}-{r}"));
+                                std::fs::create_dir_all(&dir)
+                                    .with_context(|| format!("cannot create {}", dir.display()))?;
+                                viewed.push(iceoryx2_viewed(&scenario, wait, args.warmup, &dir)?);
+                                if args.keep.is_none() {
+                                    let _ = std::fs::remove_dir_all(&dir);
+                                }
+                            }
+                            iceoryx2(&scenario, wait, args.warmup, &dir)?
+                        }
                         (t @ ("python-1" | "python-all"), Some(_)) => iceoryx2(
                             &with_python_agents(&scenario, t, &args.python),
                             policy.expect("a transport with a wait"),
@@ -300,6 +314,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                 results.push(summarize(
                     transport, &wait_name, mode, n, &scenario, &reports,
                 ));
+                if !viewed.is_empty() {
+                    results.push(summarize(
+                        "iceoryx2+view",
+                        &wait_name,
+                        mode,
+                        n,
+                        &scenario,
+                        &viewed,
+                    ));
+                }
             }
         }
     }
@@ -324,12 +348,87 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     Ok(file)
 }
 
+/// [`iceoryx2`] with the live view attached (`spawn --view`) and a client reading its event
+/// stream all along, as a browser would.
+fn iceoryx2_viewed(
+    scenario: &Scenario,
+    wait: WaitPolicy,
+    warmup: u64,
+    dir: &Path,
+) -> anyhow::Result<BenchReport> {
+    // A free port, taken for the view (a port freed here is taken again at once by nobody else
+    // but a race with another program).
+    let addr = std::net::TcpListener::bind("127.0.0.1:0")?.local_addr()?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let reader = {
+        let stop = stop.clone();
+        std::thread::spawn(move || read_stream(addr, &stop))
+    };
+    let report = iceoryx2_with(scenario, wait, warmup, dir, Some(addr));
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    let events = reader.join().unwrap_or(0);
+    if report.is_ok() && events == 0 {
+        return Err(anyhow!(
+            "the view attached to the benchmarked run sent no frame"
+        ));
+    }
+    report
+}
+
+/// Reads the view's `/api/stream` at `addr` until `stop`; returns the events read. A bench
+/// client only: it sends one fixed request and counts `data:` lines, it parses no HTTP.
+fn read_stream(addr: std::net::SocketAddr, stop: &std::sync::atomic::AtomicBool) -> u64 {
+    use std::io::{Read as _, Write as _};
+    use std::sync::atomic::Ordering;
+    let mut stream = loop {
+        if stop.load(Ordering::Relaxed) {
+            return 0;
+        }
+        match std::net::TcpStream::connect(addr) {
+            Ok(s) => break s,
+            Err(_) => std::thread::sleep(Duration::from_millis(20)),
+        }
+    };
+    let _ = stream.set_read_timeout(Some(Duration::from_millis(50)));
+    if stream
+        .write_all(b"GET /api/stream HTTP/1.1\r\nHost: bench\r\nAccept: text/event-stream\r\n\r\n")
+        .is_err()
+    {
+        return 0;
+    }
+    let (mut events, mut buf) = (0, vec![0u8; 1 << 16]);
+    while !stop.load(Ordering::Relaxed) {
+        match stream.read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => events += buf[..n].windows(5).filter(|w| w == b"data:").count() as u64,
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(_) => break,
+        }
+    }
+    events
+}
+
 /// The iceoryx2 lockstep through the real `spawn` path, timed by the plant.
 fn iceoryx2(
     scenario: &Scenario,
     wait: WaitPolicy,
     warmup: u64,
     dir: &Path,
+) -> anyhow::Result<BenchReport> {
+    iceoryx2_with(scenario, wait, warmup, dir, None)
+}
+
+/// [`iceoryx2`], with the live view on `view` if given.
+fn iceoryx2_with(
+    scenario: &Scenario,
+    wait: WaitPolicy,
+    warmup: u64,
+    dir: &Path,
+    view: Option<std::net::SocketAddr>,
 ) -> anyhow::Result<BenchReport> {
     let report_file = dir.join("bench.json");
     let run = RunConfig::new(scenario.clone(), dir.to_path_buf());
@@ -341,6 +440,7 @@ fn iceoryx2(
             warmup,
         }),
         quiet: true,
+        view,
         ..SpawnConfig::new(run, format!("bench-{}", std::process::id()), own_bin_dir()?)
     };
     let outcome = spawn::run(&config)?;

@@ -161,7 +161,12 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     // The view opens the measurements the bus just created; it is no part of the lockstep,
     // and nothing watches it: if it dies, the run goes on.
     let mut view = match config.view {
-        Some(addr) => Some(start_view(&config.sim, &config.run.out, addr)?),
+        Some(addr) => Some(start_view(
+            &config.sim,
+            &config.run.out,
+            addr,
+            config.quiet,
+        )?),
         None => None,
     };
 
@@ -236,8 +241,13 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
 }
 
 /// `orchestrator view --sim SIM --out OUT --listen ADDR`, this binary, as a child; it prints
-/// its URL.
-fn start_view(sim: &str, out: &Path, addr: std::net::SocketAddr) -> anyhow::Result<ChildProcess> {
+/// its URL (unless `quiet`).
+fn start_view(
+    sim: &str,
+    out: &Path,
+    addr: std::net::SocketAddr,
+    quiet: bool,
+) -> anyhow::Result<ChildProcess> {
     let exe = std::env::current_exe().context("cannot find the orchestrator's own binary")?;
     let mut cmd = std::process::Command::new(exe);
     cmd.arg("view")
@@ -247,6 +257,9 @@ fn start_view(sim: &str, out: &Path, addr: std::net::SocketAddr) -> anyhow::Resu
         .arg(out)
         .arg("--listen")
         .arg(addr.to_string());
+    if quiet {
+        cmd.stdout(std::process::Stdio::null());
+    }
     ChildProcess::spawn(Role::View, cmd, None)
 }
 
