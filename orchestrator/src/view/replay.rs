@@ -147,7 +147,9 @@ impl Replay {
         self.ticks
             .iter()
             .enumerate()
-            .filter(|(i, (tick, _, _))| (tick - self.meta.first_tick) % stride == 0 || *i == n - 1)
+            .filter(|(i, (tick, _, _))| {
+                (tick - self.meta.first_tick).is_multiple_of(stride) || *i == n - 1
+            })
             .map(|(i, _)| self.frame(i, track.as_mut()))
             .collect()
     }

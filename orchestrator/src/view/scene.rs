@@ -255,7 +255,7 @@ mod tests {
         let mut slots = Slots::default();
         slots.initial.insert(1, slot);
         let leader = [1.0, -1.0, 0.3];
-        let theta = 0.3;
+        let theta: f64 = 0.3;
         let front = [
             leader[0] + 2.0 * (0.3f64 + 2.0).cos(),
             leader[1] + 2.0 * (0.3f64 + 2.0).sin(),
