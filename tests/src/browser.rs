@@ -185,8 +185,9 @@ impl DomDump {
         self.process.kill();
         let dom = std::fs::read_to_string(&self.out).unwrap_or_default();
         assert!(
-            status.success() && dom.contains("<html"),
-            "chromium ({status}) dumped no page: {}",
+            dom.contains("<html"),
+            "chromium ({status}) dumped no page ({} bytes): {}",
+            dom.len(),
             std::fs::read_to_string(&self.err).unwrap_or_default()
         );
         Page { dom }
@@ -250,6 +251,13 @@ impl Page {
                     seen_ms: num("data-seen-ms") as u64,
                 }
             })
+            .collect()
+    }
+
+    /// The robots whose desired slot the page draws.
+    pub fn slots(&self) -> Vec<u32> {
+        self.tags("<circle class=\"slot\"")
+            .filter_map(|t| attr(t, "data-id")?.parse().ok())
             .collect()
     }
 

@@ -15,6 +15,10 @@
 //! - the service is sized for [`bus_types::services::MAX_VIEWERS`] observers beyond every
 //!   process a run needs, so viewers take no robot's or tool's place.
 //!
+//! - when the run is over (the plant's last frame, or no plant for a second) it lets go of the
+//!   bus at once, so the simulation's services go with its orchestrator and the name is free for
+//!   the next `spawn`, which it then shows too.
+//!
 //! Slots come from the run's directory (`--out`): `scenario.toml` once, `membership.csv` as it
 //! grows (the plant writes each join, removal and reassignment at its tick boundary).
 
@@ -28,6 +32,7 @@ use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::services::{Access, MAX_VIEWERS};
 use bus_types::{Bus, BusError, MeasurementFrame, ServiceNames};
 use iceoryx2::port::subscriber::SubscriberCreateError;
+use iceoryx2::prelude::PortFactory as _;
 use lockstep::log::parse_membership;
 use scenario::Scenario;
 use tokio::sync::watch;
@@ -93,18 +98,17 @@ pub fn start(sim: &str, out: Option<&Path>) -> anyhow::Result<Live> {
         .name("view-observer".into())
         .spawn(move || {
             let names = ServiceNames::new(&sim);
-            let opened = open(&names, &sim);
-            let sub = match opened {
-                Ok(s) => {
+            let port = match open(&names, &sim) {
+                Ok(p) => {
                     let _ = ready_tx.send(Ok(()));
-                    s
+                    p
                 }
                 Err(e) => {
                     let _ = ready_tx.send(Err(e));
                     return;
                 }
             };
-            observe(sub, scenario, membership, tx);
+            observe(port, names, scenario, membership, tx);
         })?;
     ready_rx
         .recv()
@@ -112,13 +116,20 @@ pub fn start(sim: &str, out: Option<&Path>) -> anyhow::Result<Live> {
     Ok(Live { meta, frames: rx })
 }
 
-type Subscriber = (
-    Bus,
-    iceoryx2::port::subscriber::Subscriber<iceoryx2::prelude::ipc::Service, MeasurementFrame, ()>,
-);
+/// The observer's node, the measurement service and its subscriber, held together: dropping
+/// them leaves nothing of the observer on the simulation's bus.
+struct Port {
+    sub: iceoryx2::port::subscriber::Subscriber<
+        iceoryx2::prelude::ipc::Service,
+        MeasurementFrame,
+        (),
+    >,
+    service: bus_types::services::PubSub<MeasurementFrame>,
+    _bus: Bus,
+}
 
 /// The observer's node and subscriber.
-fn open(names: &ServiceNames, sim: &str) -> anyhow::Result<Subscriber> {
+fn open(names: &ServiceNames, sim: &str) -> anyhow::Result<Port> {
     let bus = Bus::new(names.clone(), &names.view_node(std::process::id()))?;
     let service = bus.measurements(Access::Open).map_err(|e| match e {
         BusError::DoesNotExist(_) => anyhow!(
@@ -131,7 +142,11 @@ fn open(names: &ServiceNames, sim: &str) -> anyhow::Result<Subscriber> {
         SubscriberCreateError::ExceedsMaxSupportedSubscribers => full(sim),
         e => anyhow!("cannot subscribe to the measurements of `{sim}`: {e:?}"),
     })?;
-    Ok((bus, sub))
+    Ok(Port {
+        sub,
+        service,
+        _bus: bus,
+    })
 }
 
 fn full(sim: &str) -> anyhow::Error {
@@ -140,13 +155,27 @@ fn full(sim: &str) -> anyhow::Error {
     )
 }
 
-/// The observer's loop: newest frame in, JSON out at the display rate.
+/// How long the measurements may have no publisher (a plant killed) before the observer takes
+/// the run for over.
+const NO_PLANT: Duration = Duration::from_secs(1);
+
+/// How often an observer whose run is over looks for a new run of the same name.
+const REOPEN: Duration = Duration::from_millis(500);
+
+/// The observer's loop: newest frame in, JSON out at the display rate. When the run is over
+/// (the plant's last frame, or no plant for [`NO_PLANT`]), it lets go of the bus at once, so
+/// that the simulation's services go with its orchestrator and the name is free for the next
+/// `spawn`; then it watches for a new run of the same name.
 fn observe(
-    (_bus, sub): Subscriber,
+    port: Port,
+    names: ServiceNames,
     scenario: Option<Scenario>,
     membership: Option<PathBuf>,
     tx: watch::Sender<Arc<String>>,
 ) {
+    let mut port = Some(port);
+    let mut reopen_at = Instant::now();
+    let mut plant_seen = Instant::now();
     let mut slots = Slots::new(scenario.as_ref(), Vec::new());
     let mut track = scenario.as_ref().map(ReferenceTrack::new);
     let mut rate: VecDeque<(Instant, u64)> = VecDeque::new();
@@ -158,25 +187,41 @@ fn observe(
     let mut newest: Option<MeasurementFrame> = None;
     let h = scenario.as_ref().map_or(0.001, |s| s.step);
     loop {
-        // Copy every waiting frame out at once, keep the newest: at most the queue's 2.
-        loop {
-            match sub.receive() {
-                Ok(Some(s)) => {
-                    let f = *s.payload();
-                    drop(s);
-                    if f.flags & FRAME_STOP != 0 {
-                        ended = true;
-                    } else {
-                        let now = Instant::now();
-                        rate.push_back((now, f.tick));
-                        while rate.len() > 2 && now - rate[0].0 > Duration::from_secs(1) {
-                            rate.pop_front();
-                        }
-                        newest = Some(f);
+        if port.is_none() && reopen_at.elapsed() >= REOPEN {
+            reopen_at = Instant::now();
+            if let Ok(p) = open(&names, names.sim()) {
+                port = Some(p);
+                plant_seen = Instant::now();
+                (ended, newest, sent_tick) = (false, None, None);
+                rate.clear();
+                track = scenario.as_ref().map(ReferenceTrack::new);
+                members_len = None;
+            }
+        }
+        if let Some(p) = &port {
+            // Copy every waiting frame out at once, keep the newest: at most the queue's 2.
+            while let Ok(Some(s)) = p.sub.receive() {
+                let f = *s.payload();
+                drop(s);
+                if f.flags & FRAME_STOP != 0 {
+                    ended = true;
+                } else {
+                    let now = Instant::now();
+                    rate.push_back((now, f.tick));
+                    while rate.len() > 2 && now - rate[0].0 > Duration::from_secs(1) {
+                        rate.pop_front();
                     }
+                    newest = Some(f);
                 }
-                Ok(None) => break,
-                Err(_) => break,
+            }
+            if p.service.dynamic_config().number_of_publishers() > 0 {
+                plant_seen = Instant::now();
+            } else if plant_seen.elapsed() > NO_PLANT {
+                ended = true;
+            }
+            if ended {
+                port = None;
+                reopen_at = Instant::now();
             }
         }
         if let Some(path) = &membership {

@@ -63,6 +63,8 @@ pub struct ViewArgs {
 
 /// Runs `view`: serves until Ctrl-C (exit 130), or writes the screenshot (exit 0).
 pub fn run(args: &ViewArgs) -> anyhow::Result<OrchestratorExit> {
+    // Counting from before the URL is printed: a Ctrl-C once it is shown is never missed.
+    let interrupts = crate::interrupt::Interrupts::start();
     let (meta, source) = match (&args.dir, &args.sim) {
         (Some(dir), None) => {
             let replay = replay::Replay::read(dir)?;
@@ -116,7 +118,6 @@ pub fn run(args: &ViewArgs) -> anyhow::Result<OrchestratorExit> {
     }
     println!("view: {url}");
     let _ = std::io::stdout().flush();
-    let interrupts = crate::interrupt::Interrupts::start();
     server::serve(listener, &meta, source, async move {
         while interrupts.count() == 0 {
             tokio::time::sleep(Duration::from_millis(20)).await;

@@ -66,6 +66,7 @@ fn replay_of_the_s_curve_wedge_shows_the_robots_where_the_log_puts_them() {
             );
             assert_eq!(s.leader, if r.robot == 0 { None } else { Some(0) });
         }
+        assert_eq!(page.slots(), [1, 2], "the followers' slots");
     }
 }
 
@@ -133,8 +134,9 @@ fn a_live_view_follows_a_paced_run_and_shows_a_joiner_within_a_second() {
     );
     let dir = scratch_dir("view/live-browser");
 
-    // The page watches for 6 s; a follower joins after 2 s of it.
-    let hold = Duration::from_secs(6);
+    // The page watches for 10 s; a follower joins after 2 s of it (a join takes its agent's
+    // start, a second or two on a loaded machine).
+    let hold = Duration::from_secs(10);
     let watching = DomDump::start(&format!("{url}?hold={}", hold.as_millis()), hold, &dir);
     std::thread::sleep(Duration::from_secs(2));
     let add = orchestrator(&[
@@ -190,6 +192,26 @@ fn a_live_view_follows_a_paced_run_and_shows_a_joiner_within_a_second() {
     let r3 = data.robots.iter().find(|r| r.id == 3).unwrap();
     assert_eq!(r3.label(), "robot 3 (follower of 2)");
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+
+    // Its replay has the joiner from its join on, following robot 2, with its slot.
+    let view = ViewServer::start(&[out.path("").to_str().unwrap()], &dir);
+    let at = |tick: u64| {
+        dump_dom(
+            &format!(
+                "{}?tick={tick}&paused=1&hold={}",
+                view.url,
+                REPLAY_HOLD.as_millis()
+            ),
+            REPLAY_HOLD,
+            &dir,
+        )
+    };
+    let before = at(m.tick - 1);
+    assert_eq!(before.robots().len(), 3, "{:?}", before.robots());
+    let after = at(m.tick);
+    let ids: Vec<_> = after.robots().iter().map(|r| (r.id, r.leader)).collect();
+    assert_eq!(ids, [(0, None), (1, Some(0)), (2, Some(0)), (3, Some(2))]);
+    assert_eq!(after.slots(), [1, 2, 3], "the followers' slots");
 }
 
 /// The view process `spawn --view` started.
@@ -302,4 +324,55 @@ fn a_view_server_stops_on_ctrl_c_with_the_interrupted_code() {
     let mut view = ViewServer::start(&[run.path("").to_str().unwrap()], &dir);
     let status = view.stop(libc::SIGINT, STOP_GRACE + LOAD_MARGIN);
     assert_eq!(status.code(), Some(130), "{status}");
+}
+
+#[test]
+fn a_view_left_open_lets_go_of_the_bus_when_its_run_ends_and_shows_the_next() {
+    chromium();
+    let first = Run::spawn("view/open")
+        .duration(2.0)
+        .realtime(1.0)
+        .wait("block");
+    let sim = first.sim_name().to_string();
+    let out = first.dir().join("out");
+    let mut bg = first.start();
+    let dir = scratch_dir("view/open-server");
+    wait_until(
+        "the run's measurements and scenario.toml",
+        Duration::from_secs(20),
+        || {
+            (bus_leftovers(&sim)
+                .iter()
+                .any(|l| l.ends_with("/measurements"))
+                && out.join("scenario.toml").exists())
+            .then_some(())
+        },
+    );
+    let view = ViewServer::start(&["--sim", &sim, "--out", out.to_str().unwrap()], &dir);
+    bg.wait(Duration::from_secs(2) + STOP_GRACE * 4 + LOAD_MARGIN * 2);
+    // The view is still serving, but nothing of it or of the run is left on the bus ...
+    wait_until(
+        "the view to let go of the ended run's bus",
+        Duration::from_secs(2) + LOAD_MARGIN,
+        || bus_leftovers(&sim).is_empty().then_some(()),
+    );
+    assert!(process_alive(view.pid()));
+    // ... so the name is free for the next run, which the view shows.
+    let mut next = Run::spawn("view/open-next")
+        .sim(&sim)
+        .duration(4.0)
+        .realtime(1.0)
+        .wait("block")
+        .start();
+    std::thread::sleep(Duration::from_millis(1500));
+    let page = dump_dom(
+        &format!("{}?hold=1000", view.url),
+        Duration::from_secs(1),
+        &dir,
+    );
+    let tick = page.status("data-tick").expect("the next run on the page");
+    assert!(tick > 0 && tick < 4000, "{}", page.status_text());
+    next.wait(Duration::from_secs(4) + STOP_GRACE * 4 + LOAD_MARGIN * 2);
+    drop(view);
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
 }

@@ -1,8 +1,9 @@
 // The formation view: draws what the server sends (see orchestrator/src/view/scene.rs) as SVG.
 // Replay: /api/meta, /api/frames (every `stride` ticks), /api/frame?tick=N (one tick exactly),
 // played, paused, sought and sped up here. Live: /api/stream (server-sent events, newest frame).
-// URL parameters: tick=N|last (show that tick), paused=1, hold=MS (hold the page's load event
-// back MS ms, for a headless browser's --dump-dom).
+// URL parameters: tick=N|last (show that tick), paused=1, hold=MS (for a headless browser's
+// --dump-dom or --screenshot: the page loads its data synchronously, so that its load event
+// comes after its first drawing, and holds the load event back MS ms more).
 "use strict";
 
 const NS = "http://www.w3.org/2000/svg";
@@ -114,7 +115,7 @@ function drawWorld(frame, upToT) {
     if (r.slot) {
       const fx = r.x + d * Math.cos(r.theta), fy = r.y + d * Math.sin(r.theta);
       el("line", { x1: px(fx), y1: py(fy), x2: px(r.slot[0]), y2: py(r.slot[1]), stroke: color(r.id) }, slots);
-      el("circle", { cx: px(r.slot[0]), cy: py(r.slot[1]), r: 6, stroke: color(r.id),
+      el("circle", { class: "slot", cx: px(r.slot[0]), cy: py(r.slot[1]), r: 6, stroke: color(r.id),
         "data-id": r.id, "data-x": r.slot[0], "data-y": r.slot[1] }, slots);
     }
   }
@@ -222,7 +223,18 @@ function record(frame, cap) {
 
 // ---- replay ----
 
+// With `hold`, synchronously (the script, and so the load event, waits for the data; every
+// later step is a microtask, run before the parser goes on).
+const SYNC = params.has("hold");
+
 async function getJson(url) {
+  if (SYNC) {
+    const x = new XMLHttpRequest();
+    x.open("GET", url, false);
+    x.send();
+    if (x.status !== 200) throw new Error(url + ": " + x.status + " " + x.responseText);
+    return JSON.parse(x.responseText);
+  }
   const r = await fetch(url, { cache: "no-store" });
   if (!r.ok) throw new Error(url + ": " + r.status + " " + (await r.text()));
   return r.json();
@@ -299,16 +311,31 @@ async function startReplay() {
 
 // ---- live ----
 
-function startLive() {
+async function startLive() {
   document.body.classList.add("live");
   $("mode").textContent = "live: simulation " + state.meta.sim;
   state.bounds = fitBounds([]);
   drawGrid();
   let pending = null;
+  // The newest frame at once, then the stream.
+  const first = await getJson("/api/frame");
+  if (first !== null) {
+    state.received++;
+    record(first, LIVE_TRAIL);
+    const pts = first.robots.map((r) => [r.x, r.y]);
+    state.bounds = fitBounds(pts);
+    drawGrid();
+    render(first, undefined, first.tps, first.realtime, first.ended ? "run ended" : "live");
+  }
   const source = new EventSource("/api/stream");
   source.onmessage = (ev) => {
     const f = JSON.parse(ev.data);
     if (f === null) return;
+    if (state.shown && f.tick < state.shown.tick) {
+      // A new run of the same simulation name: start afresh.
+      state.trails.clear(); state.errors.clear(); state.seen.clear();
+      state.refTrail = []; state.firstTick = null;
+    }
     state.received++;
     record(f, LIVE_TRAIL);
     if (f.reference) {
@@ -349,7 +376,7 @@ function startLive() {
     state.meta = await getJson("/api/meta");
     $("title").textContent = state.meta.name;
     document.title = state.meta.name + " · formation view";
-    if (state.meta.mode === "replay") await startReplay(); else startLive();
+    if (state.meta.mode === "replay") await startReplay(); else await startLive();
     document.body.dataset.ready = "1";
   } catch (e) {
     $("status").textContent = "error: " + e.message;
