@@ -4,8 +4,8 @@
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    bus_leftovers, children_of, lines_of, orchestrator, reference_rows_of, wait_until, Run,
-    TrajectoryRow,
+    bus_leftovers, children_of, lines_of, orchestrator, parse_membership, reference_rows_of,
+    wait_until, MembershipEvent, Run, RunData, TrajectoryRow,
 };
 
 fn spawn_equals_simulate_16(shape: &str) {
@@ -197,6 +197,34 @@ fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
         .find(|r| r["id"] == 1)
         .unwrap();
     assert_eq!(s1["last_tick"], r1.last().unwrap().tick);
+
+    // membership.csv: both removals at the tick after each robot's last row, and the
+    // reassignment with the new leader and the old slot; plot names the new leader too.
+    let members = parse_membership(&out.file("membership.csv")).unwrap();
+    let events: Vec<_> = members
+        .iter()
+        .map(|m| (m.robot, m.event, m.slot.map(|s| s.leader)))
+        .collect();
+    assert_eq!(
+        events,
+        [
+            (3, MembershipEvent::Left, None),
+            (2, MembershipEvent::Relinked, Some(0)),
+            (1, MembershipEvent::Left, None),
+        ],
+        "{members:?}"
+    );
+    assert_eq!(members[0].tick, r3.last().unwrap().tick + 1);
+    assert_eq!(members[2].tick, r1.last().unwrap().tick + 1);
+    let slot = members[1].slot.unwrap();
+    assert_eq!(slot.separation, 2.0);
+    assert!(
+        (slot.bearing.abs() - std::f64::consts::PI).abs() < 1e-12,
+        "{slot:?}"
+    );
+    let data = RunData::read(&out.path("")).unwrap();
+    let label = data.robots.iter().find(|r| r.id == 2).unwrap().label();
+    assert_eq!(label, "robot 2 (follower of 1, then 0)");
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
 }
 
