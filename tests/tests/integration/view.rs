@@ -85,16 +85,76 @@ fn a_screenshot_of_a_replay_is_written_by_the_view_itself() {
             "--at",
             "2000",
             "--window",
-            "900x600",
+            "1280x800",
         ],
         Duration::from_secs(60) + LOAD_MARGIN,
     );
     assert!(out.success(), "{}", out.stderr);
-    let bytes = std::fs::read(&png).unwrap();
-    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
-    // The IHDR chunk: width and height, big-endian.
-    let size = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().unwrap());
-    assert_eq!((size(16), size(20)), (900, 600));
+    let decoder = png::Decoder::new(std::fs::File::open(&png).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    assert_eq!((info.width, info.height), (1280, 800));
+    let channels = info.line_size / info.width as usize;
+
+    // Each robot's body is drawn in its colour (opaque; trails and links are drawn faded);
+    // where those pixels are, in the drawing (left of the charts), is where the log puts the
+    // robots at that tick, through one scale and offset (the y axis up): fitted to the three,
+    // the pixels sit within a few of the fit.
+    let colours = [[0xd6, 0x27, 0x28], [0x1f, 0x77, 0xb4], [0x2c, 0xa0, 0x2c]];
+    let drawing_width = 860;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let seen: Vec<(f64, f64)> = colours
+        .iter()
+        .enumerate()
+        .map(|(id, colour)| {
+            let (mut xs, mut ys) = (Vec::new(), Vec::new());
+            for y in 0..info.height as usize {
+                for x in 0..drawing_width {
+                    let at = y * info.line_size + x * channels;
+                    if pixels[at..at + 3] == colour[..] {
+                        xs.push(x as f64);
+                        ys.push(y as f64);
+                    }
+                }
+            }
+            assert!(
+                xs.len() >= 30,
+                "robot {id}: {} pixels of its colour",
+                xs.len()
+            );
+            (median(xs), median(ys))
+        })
+        .collect();
+    let rows: Vec<_> = run.rows().into_iter().filter(|r| r.tick == 2000).collect();
+    let world: Vec<(f64, f64)> = rows.iter().map(|r| (r.state.x, r.state.y)).collect();
+    let mean = |v: &[(f64, f64)]| {
+        let n = v.len() as f64;
+        (
+            v.iter().map(|p| p.0).sum::<f64>() / n,
+            v.iter().map(|p| p.1).sum::<f64>() / n,
+        )
+    };
+    let (wm, sm) = (mean(&world), mean(&seen));
+    let (mut num, mut den) = (0.0, 0.0);
+    for (w, s) in world.iter().zip(&seen) {
+        num += (w.0 - wm.0) * (s.0 - sm.0) - (w.1 - wm.1) * (s.1 - sm.1);
+        den += (w.0 - wm.0).powi(2) + (w.1 - wm.1).powi(2);
+    }
+    let k = num / den;
+    assert!(k > 5.0, "{k} pixels per metre: {seen:?} for {world:?}");
+    for (id, (w, s)) in world.iter().zip(&seen).enumerate() {
+        let fit = (sm.0 + k * (w.0 - wm.0), sm.1 - k * (w.1 - wm.1));
+        let off = (fit.0 - s.0).hypot(fit.1 - s.1);
+        assert!(
+            off < 5.0,
+            "robot {id} drawn at {s:?}, {off:.1} px from where the log puts it ({fit:?}) in {}",
+            png.display()
+        );
+    }
 
     // Without a browser, the screenshot fails naming what is missing.
     let none = Run::simulate("view/shot-none").duration(0.01);
