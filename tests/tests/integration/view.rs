@@ -68,6 +68,19 @@ fn replay_of_the_s_curve_wedge_shows_the_robots_where_the_log_puts_them() {
         }
         assert_eq!(page.slots(), [1, 2], "the followers' slots");
     }
+    // Played from the start at 5 times real time, the page moves on by itself.
+    let page = dump_dom(
+        &format!("{}?speed=5&hold=1500", view.url),
+        REPLAY_HOLD,
+        &dir,
+    );
+    let tick = page.status("data-tick").expect("a tick");
+    assert!(tick > 0, "{}", page.status_text());
+    assert!(
+        page.status_text().ends_with("playing") || tick == 20000,
+        "{}",
+        page.status_text()
+    );
 }
 
 #[test]

@@ -1,7 +1,7 @@
 // The formation view: draws what the server sends (see orchestrator/src/view/scene.rs) as SVG.
 // Replay: /api/meta, /api/frames (every `stride` ticks), /api/frame?tick=N (one tick exactly),
 // played, paused, sought and sped up here. Live: /api/stream (server-sent events, newest frame).
-// URL parameters: tick=N|last (show that tick), paused=1, hold=MS (for a headless browser's
+// URL parameters: tick=N|last (show that tick), paused=1, speed=X (replay), hold=MS (for a headless browser's
 // --dump-dom or --screenshot: the page loads its data synchronously, so that its load event
 // comes after its first drawing, and holds the load event back MS ms more).
 "use strict";
@@ -289,6 +289,10 @@ async function startReplay() {
     state.simT = state.frames[state.index].t;
     replayFrame();
   };
+  if (params.has("speed") && Number(params.get("speed")) > 0) {
+    state.speed = Number(params.get("speed"));
+    $("speed").value = params.get("speed");
+  }
   $("speed").onchange = () => { state.speed = Number($("speed").value); };
   let last = performance.now();
   const step = (now) => {
