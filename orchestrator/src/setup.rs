@@ -189,8 +189,16 @@ impl OutDir {
         self.dir.join("warnings.csv")
     }
 
-    /// Opens `trajectory.csv`, `adaptation.csv` and, with `link`, `link.csv`, with `warnings`,
-    /// `warnings.csv`, for writing; every error of the logs names its file.
+    /// `DIR/membership.csv`.
+    pub fn membership(&self) -> PathBuf {
+        self.dir.join("membership.csv")
+    }
+
+    /// Opens `trajectory.csv`, `adaptation.csv`, `membership.csv`, with `link` `link.csv` and
+    /// with `warnings` `warnings.csv`, for writing; every error of the logs names its file.
+    /// `membership.csv` is written by every run, header only when no robot joins or leaves
+    /// (always so in `simulate`), so that a run directory has the same files whichever command
+    /// wrote it.
     pub fn run_log(
         &self,
         link: bool,
@@ -201,7 +209,8 @@ impl OutDir {
             &self.adaptation(),
             link.then(|| self.link()).as_deref(),
             warnings.then(|| self.warnings()).as_deref(),
-        )
+        )?
+        .with_membership(lockstep::log::LogFile::create(&self.membership())?)
     }
 
     /// `DIR/plant.toml`: the plant process's configuration.

@@ -22,3 +22,4 @@ mod scenarios;
 mod security;
 mod strays;
 mod trail;
+mod view;
