@@ -315,6 +315,34 @@ exit_code!(
     [Ok, RunFailed, BadInput, SimNameInUse, Interrupted]
 );
 
+/// Exit code of a `formation-host bridge` process (crate `formation-hosts`), the orchestrator's
+/// link to the robots it runs on another host: the orchestrator turns each into a message naming
+/// the host and its robots.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum BridgeExit {
+    /// The run ended (the plant's stop frame relayed, or SIGTERM from the orchestrator) and the
+    /// host stopped its agents.
+    Ok = 0,
+    /// A failure (see stderr): a bus or zenoh error.
+    Failed = 1,
+    /// Bad input: the command line, the scenario or the zenoh configuration was refused.
+    BadInput = 2,
+    /// The host's `formation-host serve` daemon went away mid-run (its zenoh liveliness token
+    /// was withdrawn: the daemon died, or the connection to it was lost).
+    HostLost = 3,
+    /// The host refused the simulation: another bus schema or layout, or a simulation of that
+    /// name already runs there.
+    Refused = 4,
+    /// No daemon of that host name answered within the startup timeout.
+    HostNotFound = 5,
+}
+exit_code!(
+    BridgeExit,
+    "bridge exit code",
+    [Ok, Failed, BadInput, HostLost, Refused, HostNotFound]
+);
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -410,6 +438,7 @@ mod tests {
         }
         check(PlantExit::ALL, PlantExit::code, &[0, 1, 2, 3, 4, 5]);
         check(AgentExit::ALL, AgentExit::code, &[0, 1, 2, 3]);
+        check(BridgeExit::ALL, BridgeExit::code, &[0, 1, 2, 3, 4, 5]);
         check(
             OrchestratorExit::ALL,
             OrchestratorExit::code,

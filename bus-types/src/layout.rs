@@ -14,13 +14,13 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 use crate::codes::{
-    AgentExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
+    AgentExit, BridgeExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
     ReplyStatus, RequestKind,
 };
 use crate::messages::{
     Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
     RobotMeasurement, Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
-    REPLY_TEXT, REQUEST_COMMAND,
+    REPLY_TEXT, REQUEST_COMMAND, REQUEST_HOST,
 };
 use crate::names::ServiceNames;
 use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, SCHEMA_KEY};
@@ -251,6 +251,7 @@ wire_struct!(Request {
     reassign,
     command_len,
     command[REQUEST_COMMAND],
+    host[REQUEST_HOST],
 });
 wire_struct!(Reply {
     nonce,
@@ -357,6 +358,7 @@ pub fn constants() -> Vec<Constant> {
         c("HAS_ADAPTATION", Value::U32(HAS_ADAPTATION)),
         c("REPLY_TEXT", Value::Count(REPLY_TEXT)),
         c("REQUEST_COMMAND", Value::Count(REQUEST_COMMAND)),
+        c("REQUEST_HOST", Value::Count(REQUEST_HOST)),
     ]
 }
 
@@ -430,6 +432,9 @@ pub fn codes() -> Vec<Codes> {
             (c.name(), c.code())
         }),
         exit("AgentExit", AgentExit::WHAT, AgentExit::ALL, |c| {
+            (c.name(), c.code())
+        }),
+        exit("BridgeExit", BridgeExit::WHAT, BridgeExit::ALL, |c| {
             (c.name(), c.code())
         }),
         exit(
@@ -536,6 +541,8 @@ pub fn nodes() -> Vec<(String, &'static str)> {
         (n.plant_node(), "plant_node"),
         (n.agent_node_of("{id}"), "agent_node"),
         (n.tool_node_of("{pid}"), "tool_node"),
+        (n.bridge_node_of("{host}"), "bridge_node"),
+        (n.host_node(), "host_node"),
     ]
 }
 
@@ -563,7 +570,7 @@ mod tests {
                 ("Command", "formation::Command", 120, 8),
                 ("PlantControl", "formation::PlantControl", 104, 8),
                 ("PlantEvent", "formation::PlantEvent", 24, 8),
-                ("Request", "formation::Request", 72 + REQUEST_COMMAND, 8),
+                ("Request", "formation::Request", 72 + REQUEST_COMMAND + REQUEST_HOST, 8),
                 ("Reply", "formation::Reply", 32 + REPLY_TEXT, 8),
                 ("PlantStatus", "formation::PlantStatus", 40, 8),
             ]

@@ -19,7 +19,7 @@ pub mod time;
 pub mod wait;
 
 pub use codes::{
-    AgentExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
+    AgentExit, BridgeExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
     ReplyStatus, RequestKind, UnknownCode,
 };
 pub use messages::*;
@@ -28,7 +28,7 @@ pub use services::{Bus, BusError};
 pub use wait::WaitMode;
 
 /// Version of the message layouts; bump it with any change to [`messages`].
-pub const SCHEMA_VERSION: u32 = 4;
+pub const SCHEMA_VERSION: u32 = 5;
 
 /// Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids
 /// run from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.

@@ -222,6 +222,9 @@ pub struct Request {
     /// ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
     /// NUL byte, UTF-8.
     pub command: [u8; REQUEST_COMMAND],
+    /// ADD_FOLLOWER: the host whose daemon runs the joiner's agent (README, "Robots on other
+    /// hosts"), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
+    pub host: [u8; REQUEST_HOST],
 }
 
 impl Default for Request {
@@ -238,12 +241,16 @@ impl Default for Request {
             reassign: 0,
             command_len: 0,
             command: [0; REQUEST_COMMAND],
+            host: [0; REQUEST_HOST],
         }
     }
 }
 
 /// Longest agent command of a [`Request`], in bytes.
 pub const REQUEST_COMMAND: usize = 1024;
+
+/// Longest host name of a [`Request`], in bytes.
+pub const REQUEST_HOST: usize = 32;
 
 impl Request {
     /// Sets the joiner's agent command; `None` if it does not fit in [`REQUEST_COMMAND`] bytes
@@ -260,6 +267,25 @@ impl Request {
         }
         self.command_len = at as u32;
         Some(self)
+    }
+
+    /// Sets the host that runs the joiner's agent; `None` if the name does not fit in
+    /// [`REQUEST_HOST`] bytes or holds a NUL byte.
+    pub fn with_host(mut self, host: &str) -> Option<Self> {
+        let b = host.as_bytes();
+        if b.len() > REQUEST_HOST || b.contains(&0) {
+            return None;
+        }
+        self.host = [0; REQUEST_HOST];
+        self.host[..b.len()].copy_from_slice(b);
+        Some(self)
+    }
+
+    /// The host that runs the joiner's agent, if another than the orchestrator's (and readable).
+    pub fn host(&self) -> Option<String> {
+        let n = self.host.iter().position(|&b| b == 0).unwrap_or(REQUEST_HOST);
+        let text = std::str::from_utf8(&self.host[..n]).ok()?;
+        (!text.is_empty()).then(|| text.to_string())
     }
 
     /// The joiner's agent command, if one was given (and is readable).
@@ -360,7 +386,7 @@ const _: () = {
     assert!(size_of::<Command>() == 120);
     assert!(size_of::<PlantControl>() == 104);
     assert!(size_of::<PlantEvent>() == 24);
-    assert!(size_of::<Request>() == 72 + REQUEST_COMMAND);
+    assert!(size_of::<Request>() == 72 + REQUEST_COMMAND + REQUEST_HOST);
     assert!(size_of::<Reply>() == 32 + REPLY_TEXT);
     assert!(size_of::<PlantStatus>() == 40);
 };

@@ -114,6 +114,28 @@ impl ServiceNames {
         self.agent_node_of(id)
     }
 
+    /// Node name of the bridge (`formation-host bridge`) that relays the robots of host `host`.
+    pub fn bridge_node(&self, host: &str) -> String {
+        self.bridge_node_of(host)
+    }
+
+    /// [`Self::bridge_node`] of any host text.
+    pub(crate) fn bridge_node_of(&self, host: impl Display) -> String {
+        self.name(&format!("bridge/{host}"))
+    }
+
+    /// Node name of the host daemon (`formation-host serve`) in the simulation it runs on its
+    /// own host (there the simulation is named [`Self::on_host`]).
+    pub fn host_node(&self) -> String {
+        self.name("host")
+    }
+
+    /// The name, on host `host`, of simulation `sim`'s part that runs there: `{sim}.{host}`, so
+    /// that it cannot collide with the simulation itself when both hosts share one machine.
+    pub fn on_host(&self, host: &str) -> Result<ServiceNames, String> {
+        check_sim_name(&format!("{}.{host}", self.sim)).map(|s| ServiceNames::new(&s))
+    }
+
     /// [`Self::agent_node`] of any id text.
     pub(crate) fn agent_node_of(&self, id: impl Display) -> String {
         self.name(&format!("robot/{id}"))

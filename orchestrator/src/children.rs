@@ -1,5 +1,7 @@
 //! Child processes the orchestrator owns: each in its own process group, told to die with the
-//! orchestrator, stopped by signal with a grace period, and always reaped.
+//! orchestrator, stopped by signal with a grace period, and always reaped. An agent on another
+//! host is one too: the same handle, whose signals and exit go through that host's bridge
+//! ([`crate::remote`]).
 
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -13,6 +15,8 @@ pub enum Role {
     Plant,
     /// The agent of robot `id`.
     Robot(u32),
+    /// The bridge to another host (`formation-host bridge`).
+    Bridge,
 }
 
 impl std::fmt::Display for Role {
@@ -20,6 +24,7 @@ impl std::fmt::Display for Role {
         match self {
             Role::Plant => f.write_str("the plant"),
             Role::Robot(id) => write!(f, "robot {id}"),
+            Role::Bridge => f.write_str("the bridge"),
         }
     }
 }
@@ -28,8 +33,16 @@ impl std::fmt::Display for Role {
 pub struct ChildProcess {
     /// What it is.
     pub role: Role,
-    child: Child,
+    child: Proc,
     status: Option<ExitStatus>,
+}
+
+/// Where a child runs.
+enum Proc {
+    /// A process of this host.
+    Local(Child),
+    /// An agent on another host, started, signalled and reaped by its daemon.
+    Remote(crate::remote::RemoteAgent),
 }
 
 impl ChildProcess {
@@ -37,8 +50,27 @@ impl ChildProcess {
     /// orchestrator, which stops the children in order), with SIGTERM sent to it should the
     /// orchestrator die, and, with `cpu`, bound to that one CPU.
     pub fn spawn(role: Role, mut cmd: Command, cpu: Option<usize>) -> anyhow::Result<Self> {
+        cmd.stdin(Stdio::null());
+        Self::start(role, cmd, cpu)
+    }
+
+    /// [`spawn`](Self::spawn), with its stdin and stdout piped to the orchestrator.
+    pub fn spawn_piped(
+        role: Role,
+        mut cmd: Command,
+    ) -> anyhow::Result<(Self, std::process::ChildStdin, std::process::ChildStdout)> {
+        cmd.stdin(Stdio::piped()).stdout(Stdio::piped());
+        let mut me = Self::start(role, cmd, None)?;
+        let Proc::Local(c) = &mut me.child else {
+            unreachable!("a started process is local")
+        };
+        let (stdin, stdout) = (c.stdin.take(), c.stdout.take());
+        Ok((me, stdin.expect("piped"), stdout.expect("piped")))
+    }
+
+    fn start(role: Role, mut cmd: Command, cpu: Option<usize>) -> anyhow::Result<Self> {
         use std::os::unix::process::CommandExt as _;
-        cmd.stdin(Stdio::null()).process_group(0);
+        cmd.process_group(0);
         // Recorded before the fork: the child compares its parent with it once the death
         // signal is armed.
         // SAFETY: getpid has no preconditions.
@@ -64,22 +96,51 @@ impl ChildProcess {
             .with_context(|| format!("cannot start {role} ({:?})", cmd.get_program()))?;
         Ok(Self {
             role,
-            child,
+            child: Proc::Local(child),
             status: None,
         })
     }
 
-    /// Process id.
+    /// The handle of robot `id`'s agent that runs on another host.
+    pub fn remote(id: u32, agent: crate::remote::RemoteAgent) -> Self {
+        Self {
+            role: Role::Robot(id),
+            child: Proc::Remote(agent),
+            status: None,
+        }
+    }
+
+    /// Process id (on its host).
     pub fn pid(&self) -> u32 {
-        self.child.id()
+        match &self.child {
+            Proc::Local(c) => c.id(),
+            Proc::Remote(r) => r.pid(),
+        }
+    }
+
+    /// The other host it runs on, if it does not run on this one.
+    pub fn host(&self) -> Option<&str> {
+        match &self.child {
+            Proc::Local(_) => None,
+            Proc::Remote(r) => Some(r.host()),
+        }
+    }
+
+    /// "robot 2 (pid 4121)", or "robot 2 (pid 4121 on host B)": what messages call it.
+    pub fn whom(&self) -> String {
+        match self.host() {
+            None => format!("{} (pid {})", self.role, self.pid()),
+            Some(h) => format!("{} (pid {} on host {h})", self.role, self.pid()),
+        }
     }
 
     /// The exit status, if it has exited (reaps it).
     pub fn poll(&mut self) -> Option<ExitStatus> {
         if self.status.is_none() {
-            if let Ok(Some(s)) = self.child.try_wait() {
-                self.status = Some(s);
-            }
+            self.status = match &mut self.child {
+                Proc::Local(c) => c.try_wait().ok().flatten(),
+                Proc::Remote(r) => r.exit_status(),
+            };
         }
         self.status
     }
@@ -87,9 +148,12 @@ impl ChildProcess {
     /// Sends `signal` to the child's process group.
     pub fn signal(&self, signal: libc::c_int) {
         if self.status.is_none() {
-            // SAFETY: kill(2) on our own child's process group.
-            unsafe {
-                libc::kill(-(self.child.id() as libc::pid_t), signal);
+            match &self.child {
+                // SAFETY: kill(2) on our own child's process group.
+                Proc::Local(c) => unsafe {
+                    libc::kill(-(c.id() as libc::pid_t), signal);
+                },
+                Proc::Remote(r) => r.signal(signal),
             }
         }
     }
@@ -148,7 +212,10 @@ impl ChildProcess {
             return s;
         }
         self.signal(libc::SIGKILL);
-        let s = self.child.wait().expect("waiting for a killed child");
+        let s = match &mut self.child {
+            Proc::Local(c) => c.wait().expect("waiting for a killed child"),
+            Proc::Remote(r) => r.wait_killed(),
+        };
         self.status = Some(s);
         s
     }
@@ -158,11 +225,7 @@ impl Drop for ChildProcess {
     /// The last line of defence: a child still running here is killed and reaped.
     fn drop(&mut self) {
         if self.poll().is_none() {
-            eprintln!(
-                "orchestrator: killing {} (pid {}) on the way out",
-                self.role,
-                self.pid()
-            );
+            eprintln!("orchestrator: killing {} on the way out", self.whom());
             self.kill();
         }
     }

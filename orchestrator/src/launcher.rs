@@ -125,12 +125,20 @@ pub fn shell_line(c: &Command) -> String {
     parts.join(" ")
 }
 
-/// Makes sure `plant` and `agent` are in `bin_dir`. Under `cargo run -p orchestrator` (which
-/// builds only this package) missing ones are built with the same cargo and profile first.
-pub fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
+/// Makes sure `plant` and `agent` (and, for a run with robots on other hosts, `remote`:
+/// `formation-host`) are in `bin_dir`. Under `cargo run -p orchestrator` (which builds only
+/// this package) missing ones are built with the same cargo and profile first; zenoh, which the
+/// bridge needs, takes minutes to build, so it is built only for a run that needs it.
+pub fn ensure_binaries(bin_dir: &Path, remote: bool) -> anyhow::Result<()> {
     use anyhow::Context as _;
-    let missing: Vec<&str> = ["plant", "agent"]
-        .into_iter()
+    let wanted: &[&str] = if remote {
+        &["plant", "agent", "formation-host"]
+    } else {
+        &["plant", "agent"]
+    };
+    let missing: Vec<&str> = wanted
+        .iter()
+        .copied()
         .filter(|b| !bin_dir.join(b).exists())
         .collect();
     if missing.is_empty() {
@@ -147,6 +155,9 @@ pub fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
     };
     let mut cmd = Command::new(cargo);
     cmd.args(["build", "-p", "plant-process", "-p", "agent-runtime"]);
+    if remote {
+        cmd.args(["-p", "formation-hosts"]);
+    }
     match bin_dir.file_name().and_then(|n| n.to_str()) {
         Some("release") => {
             cmd.arg("--release");
@@ -159,7 +170,7 @@ pub fn ensure_binaries(bin_dir: &Path) -> anyhow::Result<()> {
     }
     eprintln!("orchestrator: {hint}; building them: {}", shell_line(&cmd));
     let status = cmd.status().context("cannot run cargo")?;
-    if !status.success() || !bin_dir.join("plant").exists() || !bin_dir.join("agent").exists() {
+    if !status.success() || wanted.iter().any(|b| !bin_dir.join(b).exists()) {
         anyhow::bail!(hint);
     }
     Ok(())

@@ -12,6 +12,7 @@ pub mod membership;
 pub mod plot;
 pub mod progress;
 pub mod reference_run;
+pub mod remote;
 pub mod repair;
 pub mod run_config;
 pub mod setup;

@@ -102,6 +102,8 @@ pub struct SpawnConfig {
     pub bench: Option<BenchOutput>,
     /// Print nothing but errors while running.
     pub quiet: bool,
+    /// The robots whose agents run on other hosts.
+    pub remote: crate::remote::RemoteSpec,
 }
 
 impl SpawnConfig {
@@ -118,6 +120,7 @@ impl SpawnConfig {
             bin_dir,
             bench: None,
             quiet: false,
+            remote: crate::remote::RemoteSpec::default(),
         }
     }
 

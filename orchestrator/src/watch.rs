@@ -36,7 +36,10 @@ const JOIN_LIMIT: Duration = Duration::from_secs(15);
 enum End {
     PlantExited(ExitStatus),
     TimedOut(PlantStatus),
-    ChildDied(Role, u32, ExitStatus),
+    /// A child died: what messages call it ([`ChildProcess::whom`]), and how.
+    ChildDied(String, ExitStatus),
+    /// The bridge to another host ended mid-run.
+    BridgeDown(crate::remote::BridgeDown),
     Interrupted,
 }
 
@@ -55,6 +58,8 @@ pub struct Watch<'a> {
     plant_up: bool,
     /// Requests of tools that wait for the plant's ports.
     queued: Vec<Request>,
+    /// The bridges to the other hosts of the run.
+    hosts: &'a mut crate::remote::Hosts,
 }
 
 impl<'a> Watch<'a> {
@@ -65,6 +70,7 @@ impl<'a> Watch<'a> {
         launcher: &'a Launcher,
         interrupts: &'a Interrupts,
         log: &'a Path,
+        hosts: &'a mut crate::remote::Hosts,
     ) -> Self {
         let scenario = &config.run.scenario;
         Self {
@@ -79,6 +85,7 @@ impl<'a> Watch<'a> {
             status: PlantStatus::default(),
             plant_up: false,
             queued: Vec::new(),
+            hosts,
         }
     }
 
@@ -137,6 +144,10 @@ impl<'a> Watch<'a> {
                     self.on_request(&r, agents);
                 }
             }
+            // Before the agents: a bridge gone takes its host's agents' news with it.
+            if let Some(down) = self.hosts.check() {
+                break End::BridgeDown(down);
+            }
             if let Some(end) = self.reap(agents) {
                 break end;
             }
@@ -171,9 +182,8 @@ impl<'a> Watch<'a> {
                         for a in agents.iter_mut() {
                             if a.wait_for_unless(GRACE, || interrupts.count() > seen).is_none() {
                                 eprintln!(
-                                    "orchestrator: {} (pid {}) did not leave after the end; stopping it",
-                                    a.role,
-                                    a.pid()
+                                    "orchestrator: {} did not leave after the end; stopping it",
+                                    a.whom()
                                 );
                             }
                         }
@@ -213,13 +223,24 @@ impl<'a> Watch<'a> {
                 self.status = status;
                 self.timed_out(agents)
             }
-            End::ChildDied(role, pid, st) => {
+            End::ChildDied(whom, st) => {
                 let tick = self.stop_plant(plant);
                 (
                     OrchestratorExit::RunFailed,
                     format!(
-                        "error: {role} (pid {pid}) {} at tick {tick}; the other processes were stopped; {}",
+                        "error: {whom} {} at tick {tick}; the other processes were stopped; {}",
                         describe(st),
+                        self.where_log()
+                    ),
+                )
+            }
+            End::BridgeDown(down) => {
+                let tick = self.stop_plant(plant);
+                (
+                    OrchestratorExit::RunFailed,
+                    format!(
+                        "error: {} at tick {tick}; the other processes were stopped; {}",
+                        down.describe(),
                         self.where_log()
                     ),
                 )
@@ -275,14 +296,14 @@ impl<'a> Watch<'a> {
 
     fn timed_out(&self, agents: &[ChildProcess]) -> (OrchestratorExit, String) {
         let robot = self.status.robot;
-        let pid = agents
+        let whom = agents
             .iter()
             .find(|a| a.role == Role::Robot(robot))
-            .map_or("external".to_string(), |a| a.pid().to_string());
+            .map_or(format!("robot {robot} (pid external)"), ChildProcess::whom);
         (
             OrchestratorExit::RunFailed,
             format!(
-                "error: robot {robot} (pid {pid}) sent no command for tick {} within {} s; the other processes were stopped; {}",
+                "error: {whom} sent no command for tick {} within {} s; the other processes were stopped; {}",
                 self.status.tick,
                 self.tick_timeout.as_secs_f64(),
                 self.where_log()
@@ -334,7 +355,7 @@ impl<'a> Watch<'a> {
     fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<End> {
         let mut i = 0;
         while i < agents.len() {
-            let (role, pid) = (agents[i].role, agents[i].pid());
+            let (role, whom) = (agents[i].role, agents[i].whom());
             let Role::Robot(id) = role else {
                 i += 1;
                 continue;
@@ -344,7 +365,7 @@ impl<'a> Watch<'a> {
                 match state {
                     Some(State::Joining { nonce, since }) if since.elapsed() > JOIN_LIMIT => {
                         eprintln!(
-                            "orchestrator: robot {id} (pid {pid}) was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"
+                            "orchestrator: {whom} was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"
                         );
                         agents.remove(i).kill();
                         self.cancel_join(id, nonce, "it was not admitted in time");
@@ -352,7 +373,7 @@ impl<'a> Watch<'a> {
                     }
                     Some(State::Gone { logged, since }) if since.elapsed() > GRACE => {
                         eprintln!(
-                            "orchestrator: robot {id} (pid {pid}) did not exit within {GRACE:?} of leaving the simulation; killed it"
+                            "orchestrator: {whom} did not exit within {GRACE:?} of leaving the simulation; killed it"
                         );
                         agents.remove(i).kill();
                         self.release(id, logged);
@@ -366,7 +387,7 @@ impl<'a> Watch<'a> {
             match state {
                 Some(State::Joining { nonce, .. }) => {
                     eprintln!(
-                        "orchestrator: robot {id} (pid {pid}) {} during its handshake; dropped, the run goes on",
+                        "orchestrator: {whom} {} during its handshake; dropped, the run goes on",
                         describe(st)
                     );
                     agents.remove(i);
@@ -384,7 +405,7 @@ impl<'a> Watch<'a> {
                     continue;
                 }
                 // An agent exits 0 when the plant ends the run; any other exit is a death.
-                Some(_) if !st.success() => return Some(End::ChildDied(role, pid, st)),
+                Some(_) if !st.success() => return Some(End::ChildDied(whom, st)),
                 Some(_) => {}
             }
             i += 1;
@@ -446,7 +467,10 @@ impl<'a> Watch<'a> {
             agents
                 .iter()
                 .find(|a| a.role == Role::Robot(id))
-                .map_or("external".to_string(), |a| a.pid().to_string())
+                .map_or("external".to_string(), |a| match a.host() {
+                    Some(h) => format!("{} on host {h}", a.pid()),
+                    None => a.pid().to_string(),
+                })
         };
         match EventKind::try_from(e.kind) {
             Ok(EventKind::Joined) => {
@@ -538,6 +562,18 @@ impl<'a> Watch<'a> {
                     theta_deg: r.pose[2],
                 });
                 let slot = Some((r.separation_m, r.bearing_deg));
+                if let Some(h) = r.host().filter(|h| !self.hosts.has(h)) {
+                    return refuse(
+                        self.bus,
+                        format!(
+                            "no host {h} in this simulation (its hosts: {})",
+                            match self.hosts.names() {
+                                n if n.is_empty() => "none, every robot runs here".to_string(),
+                                n => n.join(", "),
+                            }
+                        ),
+                    );
+                }
                 let sanity = &self.scenario.plant.sanity;
                 if let Err(e) = scenario::check_start(sanity, pose.as_ref(), slot) {
                     return refuse(self.bus, format!("the new follower's {e}"));
@@ -593,14 +629,17 @@ impl<'a> Watch<'a> {
             separation: r.separation_m,
             bearing_deg: r.bearing_deg,
         };
-        let child = ChildProcess::spawn(
-            Role::Robot(id),
-            self.launcher.agent(id, Some(join), own.as_ref()),
-            self.launcher.cpu,
-        )?;
+        let child = match r.host() {
+            Some(h) => self.hosts.start_joiner(&h, id, join, r.command())?,
+            None => ChildProcess::spawn(
+                Role::Robot(id),
+                self.launcher.agent(id, Some(join), own.as_ref()),
+                self.launcher.cpu,
+            )?,
+        };
         eprintln!(
-            "orchestrator: starting robot {id} (pid {}) to follow robot {} at {} m, {} deg",
-            child.pid(),
+            "orchestrator: starting {} to follow robot {} at {} m, {} deg",
+            child.whom(),
             r.leader,
             r.separation_m,
             r.bearing_deg

@@ -16,6 +16,7 @@ use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
 use crate::children::{current_cpu, ChildProcess, Role};
 use crate::launcher::{ensure_binaries, shell_line, Launcher};
+use crate::remote::{BridgePlan, Hosts, RemoteSpec};
 use crate::run_config::{own_bin_dir, Externals, RunConfig, SpawnConfig};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
 use crate::simbus::{SimBus, SimBusError};
@@ -62,6 +63,18 @@ pub struct SpawnArgs {
     /// Directory holding the `plant` and `agent` binaries [default: the orchestrator's own].
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
+    /// Run robot ID's agent on host HOST, whose `formation-host serve --name HOST` daemon
+    /// starts it there; the plant stays here (README, "Robots on other hosts"). Repeatable.
+    #[arg(long, value_name = "ID@HOST")]
+    pub remote: Vec<String>,
+    /// A zenoh configuration file for the link to the other hosts, used as it is (endpoints,
+    /// TLS, authentication) [default: connect to --zenoh-connect, no scouting].
+    #[arg(long, value_name = "FILE", requires = "remote", conflicts_with = "zenoh_connect")]
+    pub zenoh_config: Option<PathBuf>,
+    /// The zenoh endpoint of the other hosts' daemons, without --zenoh-config
+    /// [default: tcp/127.0.0.1:7447].
+    #[arg(long, value_name = "ENDPOINT", requires = "remote")]
+    pub zenoh_connect: Option<String>,
 }
 
 impl SpawnArgs {
@@ -69,6 +82,16 @@ impl SpawnArgs {
     pub fn config(&self) -> anyhow::Result<SpawnConfig> {
         let scenario = self.scenario.resolve()?;
         let externals = Externals::parse(&self.external, &scenario)?;
+        let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
+        let mut remote = RemoteSpec::parse(&self.remote, &ids)?;
+        remote.zenoh_config = self.zenoh_config.clone();
+        remote.zenoh_connect = self.zenoh_connect.clone();
+        if let Some(id) = externals.robots.iter().find(|id| remote.host_of(**id).is_some()) {
+            return Err(BadInput::flag(format!(
+                "robot {id} is both --external and --remote"
+            ))
+            .into());
+        }
         let bin_dir = match &self.bin_dir {
             Some(d) => d.clone(),
             None => own_bin_dir()?,
@@ -80,6 +103,7 @@ impl SpawnArgs {
             tick_timeout: self.tick_timeout,
             startup_timeout: self.startup_timeout,
             externals,
+            remote,
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         })
     }
@@ -108,7 +132,14 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     }
     let externals = &config.externals;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let processes = scenario.robots.len() + 1;
+    let remote = &config.remote;
+    let here = scenario
+        .robots
+        .iter()
+        .filter(|r| remote.host_of(r.id).is_none())
+        .count();
+    // Each bridge is one more process here.
+    let processes = here + 1 + remote.hosts.len();
     // A paced run waits most of every tick: auto blocks then, instead of spinning through it.
     let wait = match (config.wait, config.run.realtime) {
         (WaitPolicy::Auto, Some(_)) => WaitMode::Block,
@@ -118,7 +149,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         Placement::OneCore => Some(current_cpu()),
         Placement::Spread => None,
     };
-    ensure_binaries(&config.bin_dir)?;
+    ensure_binaries(&config.bin_dir, remote.any())?;
 
     let names = ServiceNames::new(&config.sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
@@ -149,14 +180,42 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let launcher = Launcher::new(config, &out, wait, cpu);
     let plant_cmd = launcher.plant(config, &out);
 
+    // The other hosts first: they must run their robots' agents before the plant waits for
+    // every hello, and a host that cannot is reported before anything starts here.
+    let mut agents = Vec::new();
+    let mut hosts = Hosts::default();
+    if remote.any() {
+        let plan = BridgePlan {
+            bin_dir: &config.bin_dir,
+            sim: &config.sim,
+            scenario: &out.scenario(),
+            wait,
+            startup_timeout: config.startup_timeout.unwrap_or(Duration::from_secs(30)),
+        };
+        match Hosts::start(remote, &plan, &mut agents) {
+            Ok(h) => hosts = h,
+            Err(e) => {
+                drop(agents);
+                bus.cleanup_dead();
+                return Ok(SpawnOutcome {
+                    code: OrchestratorExit::RunFailed,
+                    summary: None,
+                    message: format!("error: {e:#}"),
+                });
+            }
+        }
+    }
+
     let mut plant = None;
     if externals.plant {
         println!("start the plant yourself:\n  {}", shell_line(&plant_cmd));
     } else {
         plant = Some(ChildProcess::spawn(Role::Plant, plant_cmd, cpu)?);
     }
-    let mut agents = Vec::new();
     for &id in &ids {
+        if remote.host_of(id).is_some() {
+            continue;
+        }
         if externals.robots.contains(&id) {
             println!(
                 "start robot {id} yourself:\n  {}",
@@ -184,7 +243,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         );
     }
 
-    let mut watch = Watch::new(&mut bus, config, &launcher, &interrupts, &log);
+    let mut watch = Watch::new(&mut bus, config, &launcher, &interrupts, &log, &mut hosts);
     let (code, message) = watch.run(plant.as_mut(), &mut agents);
     drop(watch);
 
@@ -198,6 +257,8 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     if let Some(p) = plant.as_mut() {
         p.shutdown_unless(GRACE, again);
     }
+    hosts.shutdown_unless(GRACE, again);
+    drop(agents);
     bus.cleanup_dead();
     drop(bus);
 

@@ -42,6 +42,11 @@ pub struct AddFollowerArgs {
     /// environment counts) and started by the running orchestrator, with its environment.
     #[arg(long, value_name = "COMMAND LINE")]
     pub command: Option<String>,
+    /// Run the joiner's agent on this other host of the simulation (one of its `spawn --remote
+    /// ID@HOST` hosts), started there by its `formation-host serve` daemon; a --command program
+    /// is then looked up there, not here.
+    #[arg(long, value_name = "HOST")]
+    pub host: Option<String>,
     /// Seconds to wait for the robot to be in.
     #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
@@ -85,7 +90,21 @@ fn parse_pose(s: &str) -> Result<[f64; 3], String> {
 pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit, String)> {
     // The numbers are checked by the running simulation's orchestrator, which knows its
     // scenario's sanity bounds, as it checks the scenario's own robots.
+    if let Some(h) = &args.host {
+        if let Err(e) = crate::remote::check_host(h) {
+            return Ok((OrchestratorExit::BadInput, format!("error: --host: {e}")));
+        }
+    }
     let command = match &args.command {
+        Some(line) if args.host.is_some() => match shlex::split(line) {
+            Some(argv) if !argv.is_empty() => Some(argv),
+            _ => {
+                return Ok((
+                    OrchestratorExit::BadInput,
+                    format!("error: --command: `{line}` is not a valid command line"),
+                ))
+            }
+        },
         Some(line) => match agent_command(line) {
             Ok(argv) => Some(argv),
             Err(e) => return Ok((OrchestratorExit::BadInput, format!("error: --command: {e}"))),
@@ -114,6 +133,10 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
                 ))
             }
         },
+        None => req,
+    };
+    let req = match &args.host {
+        Some(h) => req.with_host(h).expect("a checked host name fits"),
         None => req,
     };
     Ok(match ask(&args.sim, req, args.timeout)? {

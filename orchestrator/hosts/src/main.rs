@@ -1,0 +1,49 @@
+//! `formation-host`: robots' agents on other hosts over zenoh (see the crate docs and README,
+//! "Robots on other hosts").
+
+use std::process::ExitCode;
+
+use bus_types::codes::BridgeExit;
+use clap::Parser as _;
+use formation_hosts::{bridge, serve};
+
+/// Runs some robots' agents of a formation co-simulation on another host, over zenoh.
+///
+/// On the host with the agents: `formation-host serve --name B`. On the plant's host the
+/// orchestrator starts `formation-host bridge` itself (`spawn --remote ID@B`).
+///
+/// Exit codes of `bridge`: 0 the run ended, 1 failure, 2 bad input, 3 the host's daemon went
+/// away, 4 the host refused the simulation, 5 no daemon answered. `serve`: 0 stopped by
+/// SIGINT/SIGTERM, 1 failure, 2 bad input.
+#[derive(Debug, clap::Parser)]
+#[command(name = "formation-host", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Verb,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Verb {
+    /// The daemon of a host that runs robots' agents: waits for simulations, runs their agents
+    /// there, relays their bytes.
+    Serve(serve::ServeArgs),
+    /// The plant's host's end of the link to one host (started by `orchestrator spawn`).
+    Bridge(bridge::BridgeArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Verb::Serve(args) => match serve::run(&args) {
+            Ok(()) => ExitCode::SUCCESS,
+            Err(e) => {
+                eprintln!("formation-host: error: {e:#}");
+                ExitCode::from(1)
+            }
+        },
+        Verb::Bridge(args) => {
+            let code: BridgeExit = bridge::run(&args);
+            ExitCode::from(code as u8)
+        }
+    }
+}

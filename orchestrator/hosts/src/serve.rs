@@ -1,0 +1,598 @@
+//! `formation-host serve`: the daemon of a host that runs some robots' agents.
+//!
+//! It waits on zenoh for bridges ([`crate::proto::Open`]). For each simulation it takes, one
+//! thread ([`Session`]) creates the agent-side services on this host's iceoryx2 under
+//! `{sim}.{host}` with the schema attribute (so an agent of another schema is refused by name,
+//! exactly as on the plant's host), starts the agents, relays their bytes, reaps them, and
+//! removes the services when the run ends or the bridge goes away.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::{anyhow, Context as _};
+use bus_types::messages::{FRAME_STOP, NO_ROBOT};
+use bus_types::outbox::Outbox;
+use bus_types::services::{Access, Event, PubSub};
+use bus_types::{Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::ipc;
+use scenario::Scenario;
+use zenoh::sample::SampleKind;
+use zenoh::Wait as _;
+
+use crate::keys::Keys;
+use crate::proto::{Control, Join, Open, Report};
+use crate::remote_agents::{agent_command, own_command, Agent, Scratch, GRACE};
+use crate::wire;
+use crate::zconf::{Side, ZenohFlags};
+
+/// Flags of `serve`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServeArgs {
+    /// This host's name, as the orchestrator's `--remote ID@NAME` names it (1 to 32 letters,
+    /// digits, `-` or `_`).
+    #[arg(long, value_name = "NAME", value_parser = crate::keys::check_host_name)]
+    pub name: String,
+    /// zenoh configuration.
+    #[command(flatten)]
+    pub zenoh: ZenohFlags,
+    /// Directory holding the built-in `agent` binary [default: this program's own].
+    #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
+    pub bin_dir: Option<PathBuf>,
+    /// For tests: claim this bus schema in the handshake instead of this build's.
+    #[arg(long, value_name = "N", hide = true)]
+    pub claim_schema: Option<u32>,
+}
+
+/// How often the daemon and its sessions run their idle checks (reaping, liveness, signals).
+const IDLE_CHECK: Duration = Duration::from_millis(20);
+/// How long a relay loop polls with yields after its last message before it naps.
+pub const SPIN: Duration = Duration::from_millis(1);
+/// The nap of an idle relay loop.
+pub const NAP: Duration = Duration::from_micros(50);
+/// How long a session waits to see its bridge's liveliness token before it gives up on it.
+const BRIDGE_SEEN_WITHIN: Duration = Duration::from_secs(10);
+
+/// Runs the daemon until SIGINT or SIGTERM.
+pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
+    let host = args.name.clone();
+    let bin_dir = match &args.bin_dir {
+        Some(d) => d.clone(),
+        None => std::env::current_exe()
+            .context("cannot find this program's own path")?
+            .parent()
+            .expect("an executable lives in a directory")
+            .to_path_buf(),
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
+            .context("cannot install the SIGINT/SIGTERM handler")?;
+    }
+    // Whatever an earlier daemon killed with SIGKILL left on this host's bus goes now.
+    sweep_dead_nodes();
+    let config = args.zenoh.config(Side::Daemon)?;
+    let session = zenoh::open(config)
+        .wait()
+        .map_err(|e| anyhow!("cannot open the zenoh session: {e}"))?;
+    let opens = session
+        .declare_subscriber(Keys::open(&host))
+        .wait()
+        .map_err(|e| anyhow!("cannot subscribe on zenoh: {e}"))?;
+    let _token = session
+        .liveliness()
+        .declare_token(Keys::daemon_token(&host))
+        .wait()
+        .map_err(|e| anyhow!("cannot declare the liveliness token: {e}"))?;
+    let schema = args.claim_schema.unwrap_or(SCHEMA_VERSION);
+    eprintln!(
+        "formation-host: host {host} is serving (bus schema v{schema}, zenoh {}); Ctrl-C to stop",
+        args.zenoh
+            .zenoh_config
+            .as_ref()
+            .map_or_else(|| format!("listening on {}", args.zenoh.listen.as_deref().unwrap_or(crate::zconf::DEFAULT_ENDPOINT)), |f| format!("configured by {}", f.display()))
+    );
+    let mut running: HashMap<String, (u64, Arc<AtomicBool>, JoinHandle<()>)> = HashMap::new();
+    while !stop.load(Ordering::Relaxed) {
+        running.retain(|_, (_, _, t)| !t.is_finished());
+        let Ok(Some(sample)) = opens.recv_timeout(IDLE_CHECK) else {
+            continue;
+        };
+        let open: Open = match serde_json::from_slice(&sample.payload().to_bytes()) {
+            Ok(o) => o,
+            Err(e) => {
+                eprintln!("formation-host: ignored a request that is not one: {e}");
+                continue;
+            }
+        };
+        if bus_types::names::check_sim_name(&open.sim).is_err() {
+            eprintln!("formation-host: ignored a request for simulation `{}`: not a simulation name", open.sim);
+            continue;
+        }
+        let keys = Keys::new(&host, &open.sim);
+        let refuse = |reason: String| {
+            eprintln!("formation-host: refused simulation `{}`: {reason}", open.sim);
+            put_report(&session, &keys, &Report::Refused { reason });
+        };
+        match running.get(&open.sim) {
+            Some((nonce, _, _)) if *nonce == open.nonce => continue,
+            Some(_) => {
+                refuse(format!(
+                    "host {host} runs a simulation named `{}` already",
+                    open.sim
+                ));
+                continue;
+            }
+            None => {}
+        }
+        if open.schema != schema || (open.schema == SCHEMA_VERSION && open.fingerprint != wire::fingerprint()) {
+            refuse(format!(
+                "host {host} speaks bus schema v{schema} (layout {:016x}), simulation `{}` speaks v{} (layout {:016x}): build formation-host and the agents of both hosts from the same sources",
+                wire::fingerprint(),
+                open.sim,
+                open.schema,
+                open.fingerprint
+            ));
+            continue;
+        }
+        let session_stop = Arc::new(AtomicBool::new(false));
+        let (s, h, b, st) = (session.clone(), host.clone(), bin_dir.clone(), session_stop.clone());
+        let sim = open.sim.clone();
+        let nonce = open.nonce;
+        let thread = std::thread::Builder::new()
+            .name(format!("sim {sim}"))
+            .spawn(move || {
+                let keys = Keys::new(&h, &open.sim);
+                if let Err(e) = Session::run(&s, &h, &open, &b, &st) {
+                    let reason = format!("host {h}: {e:#}");
+                    eprintln!("formation-host: simulation `{}`: {reason}", open.sim);
+                    put_report(&s, &keys, &Report::Refused { reason });
+                }
+            })
+            .context("cannot start a session thread")?;
+        running.insert(sim, (nonce, session_stop, thread));
+    }
+    eprintln!("formation-host: host {host} stopping");
+    for (_, stop, _) in running.values() {
+        stop.store(true, Ordering::Relaxed);
+    }
+    for (_, (_, _, t)) in running.drain() {
+        let _ = t.join();
+    }
+    Ok(())
+}
+
+/// Publishes `report` for the bridge of `keys`.
+fn put_report(session: &zenoh::Session, keys: &Keys, report: &Report) {
+    let text = serde_json::to_string(report).expect("a report serializes");
+    if let Err(e) = session.put(keys.report(), text).wait() {
+        eprintln!("formation-host: cannot send a report: {e}");
+    }
+}
+
+/// Removes what dead processes left on this host's bus (creating a node does that).
+fn sweep_dead_nodes() {
+    use iceoryx2::prelude::*;
+    set_log_level_from_env_or(LogLevel::Error);
+    if let Ok(node) = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+    {
+        let _ = node.try_cleanup_dead_nodes();
+    }
+}
+
+fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
+    anyhow!("{e:?}")
+}
+
+/// A robot's share services on this host, and this daemon's port on them.
+enum SharePort {
+    /// A robot of this host: its agent publishes, the daemon subscribes (to send it up).
+    Ours {
+        _service: (PubSub<Share>, Event),
+        rx: Subscriber<ipc::Service, Share, ()>,
+    },
+    /// A robot elsewhere: the daemon publishes what comes down.
+    Theirs {
+        _service: PubSub<Share>,
+        tx: Outbox<Share>,
+    },
+}
+
+/// One simulation's part on this host.
+struct Session<'a> {
+    host: &'a str,
+    keys: Keys,
+    z: &'a zenoh::Session,
+    bus: Bus,
+    scenario: Scenario,
+    scenario_file: PathBuf,
+    bin_dir: &'a std::path::Path,
+    shares: BTreeMap<u32, SharePort>,
+    /// The robots whose agents run here.
+    ours: BTreeSet<u32>,
+    agents: Vec<Agent>,
+    /// Robots of this host that a robot elsewhere follows (from the newest frame).
+    needed_up: BTreeSet<u32>,
+}
+
+impl<'a> Session<'a> {
+    fn run(
+        z: &'a zenoh::Session,
+        host: &'a str,
+        open: &Open,
+        bin_dir: &'a std::path::Path,
+        stop: &AtomicBool,
+    ) -> anyhow::Result<()> {
+        let keys = Keys::new(host, &open.sim);
+        let local = ServiceNames::new(&open.sim)
+            .on_host(host)
+            .map_err(|e| anyhow!("simulation `{}` on host {host}: {e}", open.sim))?;
+        let scenario = Scenario::from_toml(&open.scenario, &format!("the scenario of simulation `{}`", open.sim))?;
+        for id in &open.robots {
+            if scenario.robot(*id).is_none() {
+                anyhow::bail!("robot {id} is not in the scenario of simulation `{}`", open.sim);
+            }
+        }
+        let bus = Bus::new(local.clone(), &local.host_node())?;
+        let measurements = bus.measurements(Access::Create)?;
+        let measurements_event = bus.measurements_event(Access::Create)?;
+        let commands = bus.commands(Access::Create)?;
+        let commands_event = bus.commands_event(Access::Create)?;
+        let frame_tx = measurements
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the measurement publisher")?;
+        let frames_out = Outbox::new(frame_tx, &measurements_event, WaitMode::Block, &local.measurements())?;
+        let command_rx = commands
+            .subscriber_builder()
+            .create()
+            .map_err(bus_err)
+            .context("cannot create the command subscriber")?;
+        let scratch = Scratch::create(local.sim())?;
+        let scenario_file = scratch.0.join("scenario.toml");
+        std::fs::write(&scenario_file, &open.scenario)
+            .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+        let mut me = Session {
+            host,
+            keys: keys.clone(),
+            z,
+            bus,
+            scenario,
+            scenario_file,
+            bin_dir,
+            shares: BTreeMap::new(),
+            ours: open.robots.iter().copied().collect(),
+            agents: Vec::new(),
+            needed_up: BTreeSet::new(),
+        };
+        let ids: Vec<u32> = me.scenario.robots.iter().map(|r| r.id).collect();
+        for id in ids {
+            me.ensure_share(id)?;
+        }
+        let zerr = |e: zenoh::Error| anyhow!("zenoh: {e}");
+        let frames_in = z.declare_subscriber(keys.frames()).wait().map_err(zerr)?;
+        let shares_in = z.declare_subscriber(keys.shares_down()).wait().map_err(zerr)?;
+        let control_in = z.declare_subscriber(keys.control()).wait().map_err(zerr)?;
+        let bridge = z
+            .liveliness()
+            .declare_subscriber(keys.bridge_token())
+            .history(true)
+            .wait()
+            .map_err(zerr)?;
+        let commands_up = z.declare_publisher(keys.commands()).express(true).wait().map_err(zerr)?;
+        let shares_up = z.declare_publisher(keys.shares_up()).express(true).wait().map_err(zerr)?;
+        for id in open.robots.clone() {
+            let own = own_command(&me.scenario, id);
+            let pid = me.start(id, own.as_ref(), None)?;
+            me.report(&Report::Started { robot: id, pid });
+        }
+        eprintln!(
+            "formation-host: simulation `{}`: robots {:?} running on host {host} as `{}`",
+            open.sim,
+            open.robots,
+            local.sim()
+        );
+        me.report(&Report::Ready {
+            local_sim: local.sim().to_string(),
+        });
+
+        let started = Instant::now();
+        let (mut bridge_seen, mut bridge_lost) = (false, false);
+        let mut stopping: Option<Instant> = None;
+        let mut last_busy = Instant::now();
+        let mut last_check = Instant::now();
+        let mut warned_frame = false;
+        let mut warned_share = false;
+        loop {
+            let mut busy = false;
+            while let Ok(Some(s)) = frames_in.try_recv() {
+                busy = true;
+                let Some(frame) = wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame) else {
+                    if !std::mem::replace(&mut warned_frame, true) {
+                        eprintln!("formation-host: simulation `{}`: dropped a frame that is not one (wrong length or values)", open.sim);
+                    }
+                    continue;
+                };
+                me.on_frame(&frame)?;
+                frames_out.send(frame)?;
+                if frame.flags & FRAME_STOP != 0 && stopping.is_none() {
+                    stopping = Some(Instant::now());
+                }
+            }
+            while let Ok(Some(s)) = shares_in.try_recv() {
+                busy = true;
+                match wire::read::<Share>(&s.payload().to_bytes()) {
+                    Some(share) if (share.robot as usize) < MAX_ROBOTS && !me.ours.contains(&share.robot) => {
+                        me.ensure_share(share.robot)?;
+                        if let Some(SharePort::Theirs { tx, .. }) = me.shares.get(&share.robot) {
+                            tx.send(share)?;
+                        }
+                    }
+                    _ => {
+                        if !std::mem::replace(&mut warned_share, true) {
+                            eprintln!("formation-host: simulation `{}`: dropped a share that is not one of a robot elsewhere", open.sim);
+                        }
+                    }
+                }
+            }
+            while let Ok(Some(s)) = control_in.try_recv() {
+                busy = true;
+                match serde_json::from_slice::<Control>(&s.payload().to_bytes()) {
+                    Ok(Control::Join(j)) => me.join(&j),
+                    Ok(Control::Signal { robot, pid, signal }) => {
+                        if let Some(a) = me.agents.iter_mut().find(|a| a.robot == robot && a.pid() == pid) {
+                            a.signal(signal);
+                        }
+                    }
+                    Ok(Control::End) => {
+                        stopping.get_or_insert_with(Instant::now);
+                        me.agents.iter_mut().for_each(Agent::terminate);
+                    }
+                    Err(e) => eprintln!("formation-host: ignored a control message: {e}"),
+                }
+            }
+            while let Some(c) = command_rx.receive().map_err(bus_err)? {
+                busy = true;
+                // Only this host's robots speak through this host; pid and schema go unchanged.
+                if me.ours.contains(&c.robot) {
+                    commands_up
+                        .put(wire::bytes_of::<Command>(&c).to_vec())
+                        .wait()
+                        .map_err(zerr)?;
+                }
+            }
+            for (id, port) in &me.shares {
+                if let SharePort::Ours { rx, .. } = port {
+                    while let Some(s) = rx.receive().map_err(bus_err)? {
+                        busy = true;
+                        if s.robot == *id && me.needed_up.contains(id) {
+                            shares_up.put(wire::bytes_of::<Share>(&s).to_vec()).wait().map_err(zerr)?;
+                        }
+                    }
+                }
+            }
+            if last_check.elapsed() >= IDLE_CHECK {
+                last_check = Instant::now();
+                while let Ok(Some(s)) = bridge.try_recv() {
+                    match s.kind() {
+                        SampleKind::Put => bridge_seen = true,
+                        SampleKind::Delete => bridge_lost = true,
+                    }
+                }
+                if !bridge_seen && started.elapsed() > BRIDGE_SEEN_WITHIN {
+                    bridge_lost = true;
+                }
+                if bridge_lost || stop.load(Ordering::Relaxed) {
+                    if bridge_lost {
+                        eprintln!(
+                            "formation-host: simulation `{}`: its bridge is gone; stopping robots {:?}",
+                            open.sim,
+                            me.agents.iter().map(|a| a.robot).collect::<Vec<_>>()
+                        );
+                    }
+                    me.agents.iter_mut().for_each(Agent::terminate);
+                    stopping.get_or_insert_with(Instant::now);
+                }
+                me.reap();
+                if let Some(since) = stopping {
+                    if since.elapsed() > GRACE {
+                        me.agents.iter_mut().for_each(Agent::terminate);
+                    }
+                    if since.elapsed() > GRACE * 2 {
+                        for a in &mut me.agents {
+                            eprintln!("formation-host: robot {}'s agent (pid {}) did not stop; killed it", a.robot, a.pid());
+                            a.kill();
+                        }
+                        me.reap();
+                    }
+                    if me.agents.is_empty() {
+                        break;
+                    }
+                }
+            }
+            if busy {
+                last_busy = Instant::now();
+            } else if last_busy.elapsed() < SPIN {
+                std::thread::yield_now();
+            } else {
+                std::thread::sleep(NAP);
+            }
+        }
+        // Ports and services go before the report, so that "done" means nothing is left here.
+        let (keys, z) = (me.keys.clone(), me.z);
+        drop(me);
+        drop((frames_out, command_rx, measurements, measurements_event, commands, commands_event));
+        drop(scratch);
+        eprintln!("formation-host: simulation `{}` ended on host {host}", open.sim);
+        if !bridge_lost {
+            put_report(z, &keys, &Report::Done);
+        }
+        Ok(())
+    }
+
+    fn report(&self, r: &Report) {
+        put_report(self.z, &self.keys, r);
+    }
+
+    /// Starts robot `id`'s agent (its share service first); returns its pid.
+    fn start(&mut self, id: u32, own: Option<&scenario::AgentCommand>, join: Option<&Join>) -> anyhow::Result<u32> {
+        self.ours.insert(id);
+        // A port of this robot made while it was another host's goes: it is ours now.
+        if matches!(self.shares.get(&id), Some(SharePort::Theirs { .. })) {
+            self.shares.remove(&id);
+        }
+        self.ensure_share(id)?;
+        let cmd = agent_command(self.bin_dir, self.bus.names.sim(), &self.scenario_file, id, own, join);
+        let agent = Agent::spawn(id, cmd)?;
+        let pid = agent.pid();
+        self.agents.push(agent);
+        Ok(pid)
+    }
+
+    /// A follower joining on this host.
+    fn join(&mut self, j: &Join) {
+        if j.robot as usize >= MAX_ROBOTS || j.leader as usize >= MAX_ROBOTS {
+            return self.report(&Report::Failed {
+                robot: j.robot,
+                reason: format!("robot {} or leader {} is past the bus limit", j.robot, j.leader),
+            });
+        }
+        if self.agents.iter().any(|a| a.robot == j.robot) {
+            return self.report(&Report::Failed {
+                robot: j.robot,
+                reason: format!("robot {}'s agent still runs on host {}", j.robot, self.host),
+            });
+        }
+        let own = j.command.clone().filter(|c| !c.is_empty()).map(|command| scenario::AgentCommand {
+            command,
+            env: Default::default(),
+        });
+        let result = self.ensure_share(j.leader).and_then(|()| self.start(j.robot, own.as_ref(), Some(j)));
+        match result {
+            Ok(pid) => {
+                eprintln!("formation-host: starting robot {} (pid {pid}) to follow robot {}", j.robot, j.leader);
+                self.report(&Report::Started { robot: j.robot, pid });
+            }
+            Err(e) => self.report(&Report::Failed {
+                robot: j.robot,
+                reason: format!("host {}: {e:#}", self.host),
+            }),
+        }
+    }
+
+    /// Creates robot `id`'s share services on this host, if they do not exist yet, with the
+    /// daemon's port: a subscriber for a robot of this host, an outbox for one elsewhere.
+    fn ensure_share(&mut self, id: u32) -> anyhow::Result<()> {
+        if self.shares.contains_key(&id) {
+            return Ok(());
+        }
+        let service = self.bus.share(id, Access::Create)?;
+        let event = self.bus.share_event(id, Access::Create)?;
+        let port = if self.ours.contains(&id) {
+            let rx = service
+                .subscriber_builder()
+                .create()
+                .map_err(bus_err)
+                .with_context(|| format!("cannot subscribe to robot {id}'s share"))?;
+            SharePort::Ours {
+                _service: (service, event),
+                rx,
+            }
+        } else {
+            let tx = service
+                .publisher_builder()
+                .create()
+                .map_err(bus_err)
+                .with_context(|| format!("cannot publish robot {id}'s share"))?;
+            let tx = Outbox::new(tx, &event, WaitMode::Block, &self.bus.names.share(id))?;
+            SharePort::Theirs {
+                _service: service,
+                tx,
+            }
+        };
+        self.shares.insert(id, port);
+        Ok(())
+    }
+
+    /// Before frame `f` goes to this host's agents: every robot in it has its share service
+    /// here, and the shares of this host's robots that robots elsewhere follow are known.
+    fn on_frame(&mut self, f: &MeasurementFrame) -> anyhow::Result<()> {
+        self.needed_up.clear();
+        for (i, slot) in f.robots.iter().enumerate() {
+            if slot.active == 0 {
+                continue;
+            }
+            self.ensure_share(i as u32)?;
+            if self.ours.contains(&(i as u32)) {
+                continue;
+            }
+            for l in [slot.leader, slot.next_leader] {
+                if l != NO_ROBOT && self.ours.contains(&l) {
+                    self.needed_up.insert(l);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Reaps exited agents and reports each.
+    fn reap(&mut self) {
+        let mut i = 0;
+        while i < self.agents.len() {
+            match self.agents[i].poll() {
+                Some(st) => {
+                    use std::os::unix::process::ExitStatusExt as _;
+                    let a = self.agents.remove(i);
+                    self.report(&Report::Exited {
+                        robot: a.robot,
+                        pid: a.pid(),
+                        status: st.into_raw(),
+                    });
+                }
+                None => i += 1,
+            }
+        }
+    }
+}
+
+/// Whether a frame from the plant's host is one: known flags, at most [`MAX_ROBOTS`] robots, each
+/// slot active or not and naming robots the bus has.
+fn valid_frame(f: &MeasurementFrame) -> bool {
+    let robot = |id: u32| id == NO_ROBOT || (id as usize) < MAX_ROBOTS;
+    f.flags & !FRAME_STOP == 0
+        && f.active_robots as usize <= MAX_ROBOTS
+        && f.robots.iter().all(|s| {
+            s.active <= 1 && s.has_leader <= 1 && (s.active == 0 || (robot(s.leader) && robot(s.next_leader)))
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frames_with_unknown_flags_or_robots_past_the_bus_are_refused() {
+        let mut f = MeasurementFrame::default();
+        assert!(valid_frame(&f));
+        f.robots[3].active = 1;
+        f.robots[3].leader = NO_ROBOT;
+        f.robots[3].next_leader = 2;
+        assert!(valid_frame(&f));
+        f.robots[3].next_leader = MAX_ROBOTS as u32;
+        assert!(!valid_frame(&f));
+        f.robots[3].next_leader = 2;
+        f.flags = 2;
+        assert!(!valid_frame(&f));
+        f.flags = FRAME_STOP;
+        f.robots[5].active = 7;
+        assert!(!valid_frame(&f));
+    }
+}
