@@ -494,6 +494,11 @@ impl Hosts {
             b.link.send(&json!("end"));
         }
         for b in &mut self.bridges {
+            // One that ended already was reported then.
+            if b.child.poll().is_some() {
+                b.link.stdin.lock().expect("not poisoned").take();
+                continue;
+            }
             let st = match b.child.wait_for_unless(grace, &mut give_up) {
                 Some(st) => st,
                 None => b.child.shutdown_unless(grace, &mut give_up),

@@ -26,6 +26,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use scenario::Scenario;
 use zenoh::sample::SampleKind;
+use zenoh::qos::CongestionControl;
 use zenoh::Wait as _;
 
 use crate::keys::Keys;
@@ -120,6 +121,10 @@ struct Up {
 
 struct Bridge {
     bus: Bus,
+    commands: (PubSub<Command>, Event),
+    /// One command publisher per robot of the host, as each local agent has its own: the
+    /// plant's queue of a publisher holds a few commands, not every robot's.
+    commands_out: BTreeMap<u32, Outbox<Command>>,
     wait: WaitMode,
     /// The robots on the host.
     ours: BTreeSet<u32>,
@@ -175,14 +180,10 @@ impl Bridge {
             .context("cannot create the measurement subscriber")?;
         let commands = bus.commands(Access::Open)?;
         let commands_event = bus.commands_event(Access::Open)?;
-        let command_tx = commands
-            .publisher_builder()
-            .create()
-            .map_err(bus_err)
-            .context("cannot create the command publisher")?;
-        let mut commands_out = Some(Outbox::new(command_tx, &commands_event, args.wait, &names.commands())?);
         let mut me = Bridge {
             bus,
+            commands: (commands, commands_event),
+            commands_out: BTreeMap::new(),
             wait: args.wait,
             ours: args.robots.iter().copied().collect(),
             down: BTreeMap::new(),
@@ -190,6 +191,9 @@ impl Bridge {
             needed_down: BTreeSet::new(),
         };
         // The leaders elsewhere of the host's robots: subscribed before tick 0.
+        for id in args.robots.clone() {
+            me.command_port(id)?;
+        }
         for r in &scenario.robots {
             if let Some(l) = r.leader.filter(|_| me.ours.contains(&r.id)) {
                 if !me.ours.contains(&l) {
@@ -208,8 +212,8 @@ impl Bridge {
             .wait()
             .map_err(zerr)?;
         let _token = z.liveliness().declare_token(keys.bridge_token()).wait().map_err(zerr)?;
-        let frames_down = z.declare_publisher(keys.frames()).express(true).wait().map_err(zerr)?;
-        let shares_down = z.declare_publisher(keys.shares_down()).express(true).wait().map_err(zerr)?;
+        let frames_down = z.declare_publisher(keys.frames()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+        let shares_down = z.declare_publisher(keys.shares_down()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
         let commands_in = z.declare_subscriber(keys.commands()).wait().map_err(zerr)?;
         let shares_in = z.declare_subscriber(keys.shares_up()).wait().map_err(zerr)?;
 
@@ -254,14 +258,14 @@ impl Bridge {
         let mut asked: Option<Instant> = None;
         loop {
             if stop.load(Ordering::Relaxed) {
-                let _ = z.put(keys.control(), serde_json::to_string(&Control::End)?).wait();
+                let _ = z.put(keys.control(), serde_json::to_string(&Control::End)?).congestion_control(CongestionControl::Block).wait();
                 return Ok(Exit(BridgeExit::Ok, String::new()));
             }
             if started.elapsed() > args.startup_timeout {
                 return Ok(not_found());
             }
             if asked.is_none_or(|t| t.elapsed() >= ASK_EVERY) {
-                z.put(Keys::open(host), open_text.clone()).wait().map_err(zerr)?;
+                z.put(Keys::open(host), open_text.clone()).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
                 asked = Some(Instant::now());
             }
             let Ok(Some(s)) = reports.recv_timeout(IDLE_CHECK) else {
@@ -293,7 +297,7 @@ impl Bridge {
                 frames_down.put(wire::bytes_of(&frame).to_vec()).wait().map_err(zerr)?;
                 if frame.flags & FRAME_STOP != 0 && stopping.is_none() {
                     // The run is over: the plant waits for every command publisher to close.
-                    commands_out = None;
+                    me.commands_out.clear();
                     me.up.clear();
                     stopping = Some(Instant::now());
                 }
@@ -311,7 +315,7 @@ impl Bridge {
                 match wire::read::<Command>(&s.payload().to_bytes()) {
                     // Only the host's robots speak through it; the plant checks the rest.
                     Some(c) if me.ours.contains(&c.robot) => {
-                        if let Some(out) = &commands_out {
+                        if let Some(out) = me.commands_out.get(&c.robot) {
                             out.send(c)?;
                         }
                     }
@@ -363,20 +367,23 @@ impl Bridge {
                     match c {
                         Some(Control::Join(j)) => {
                             me.ours.insert(j.robot);
+                            if stopping.is_none() {
+                                me.command_port(j.robot)?;
+                            }
                             if !me.ours.contains(&j.leader) {
                                 me.subscribe_down(j.leader)?;
                             }
-                            z.put(keys.control(), serde_json::to_string(&Control::Join(j))?).wait().map_err(zerr)?;
+                            z.put(keys.control(), serde_json::to_string(&Control::Join(j))?).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
                         }
                         Some(c @ Control::Signal { .. }) => {
-                            z.put(keys.control(), serde_json::to_string(&c)?).wait().map_err(zerr)?;
+                            z.put(keys.control(), serde_json::to_string(&c)?).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
                         }
                         Some(Control::End) | None => end = true,
                     }
                 }
                 if end && stopping.is_none() {
-                    z.put(keys.control(), serde_json::to_string(&Control::End)?).wait().map_err(zerr)?;
-                    commands_out = None;
+                    z.put(keys.control(), serde_json::to_string(&Control::End)?).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+                    me.commands_out.clear();
                     me.up.clear();
                     stopping = Some(Instant::now());
                 }
@@ -395,6 +402,23 @@ impl Bridge {
                 std::thread::sleep(NAP);
             }
         }
+    }
+
+    /// The command publisher of robot `id` of the host.
+    fn command_port(&mut self, id: u32) -> anyhow::Result<()> {
+        if self.commands_out.contains_key(&id) {
+            return Ok(());
+        }
+        let tx = self
+            .commands
+            .0
+            .publisher_builder()
+            .create()
+            .map_err(bus_err)
+            .with_context(|| format!("cannot create robot {id}'s command publisher"))?;
+        let out = Outbox::new(tx, &self.commands.1, self.wait, &self.bus.names.commands())?;
+        self.commands_out.insert(id, out);
+        Ok(())
     }
 
     /// Subscribes to the share of robot `id` (a robot here) for the host's followers.

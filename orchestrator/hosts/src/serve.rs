@@ -22,6 +22,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use scenario::Scenario;
 use zenoh::sample::SampleKind;
+use zenoh::qos::CongestionControl;
 use zenoh::Wait as _;
 
 use crate::keys::Keys;
@@ -170,7 +171,7 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
 /// Publishes `report` for the bridge of `keys`.
 fn put_report(session: &zenoh::Session, keys: &Keys, report: &Report) {
     let text = serde_json::to_string(report).expect("a report serializes");
-    if let Err(e) = session.put(keys.report(), text).wait() {
+    if let Err(e) = session.put(keys.report(), text).congestion_control(CongestionControl::Block).wait() {
         eprintln!("formation-host: cannot send a report: {e}");
     }
 }
@@ -287,8 +288,8 @@ impl<'a> Session<'a> {
             .history(true)
             .wait()
             .map_err(zerr)?;
-        let commands_up = z.declare_publisher(keys.commands()).express(true).wait().map_err(zerr)?;
-        let shares_up = z.declare_publisher(keys.shares_up()).express(true).wait().map_err(zerr)?;
+        let commands_up = z.declare_publisher(keys.commands()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+        let shares_up = z.declare_publisher(keys.shares_up()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
         for id in open.robots.clone() {
             let own = own_command(&me.scenario, id);
             let pid = me.start(id, own.as_ref(), None)?;

@@ -13,6 +13,7 @@ mod cosim;
 mod faults;
 mod formations;
 mod hostile;
+mod hosts;
 mod links;
 mod own_controllers;
 mod paper;

@@ -1,0 +1,384 @@
+//! Robots on other hosts (issue 13): some robots' agents run under a `formation-host serve`
+//! daemon, the "other host", reached over zenoh on loopback TCP; the plant and the orchestrator
+//! stay here. Both "hosts" are this machine: the daemon's part of a simulation `S` lives on the
+//! bus as `S.B`, so the two never share a service.
+//!
+//! Lockstep makes the logs independent of the latency: every run here writes the bytes of the
+//! same run with every agent local. A remote agent, the bridge or the daemon killed mid-run ends
+//! the run within the tick timeout naming the robot and the host, with whole logs and nothing
+//! left on either side.
+
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use formation_tests::{
+    agent_of, assert_whole_ticks, binary_command, bus_leftovers, children_of, deadline_after,
+    exclusive, orchestrator, process_alive, scratch_dir, wait_until, Background, Finished, Run,
+    LOAD_MARGIN,
+};
+
+/// The name of the other host in every test.
+const HOST: &str = "B";
+
+/// A free loopback TCP port (the kernel's pick, released for the daemon to take).
+fn free_port() -> u16 {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
+    l.local_addr().unwrap().port()
+}
+
+/// A `formation-host serve` daemon on a loopback port of its own; killed (and its agents with
+/// it) when dropped.
+struct Daemon {
+    child: Child,
+    endpoint: String,
+    stderr: PathBuf,
+}
+
+impl Daemon {
+    fn start(test: &str, extra: &[&str]) -> Self {
+        // Beside the test's runs, not in them: a run clears its own directory.
+        let dir = scratch_dir(&format!("{test}-daemon"));
+        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+        let stderr = dir.join("daemon.stderr");
+        let mut cmd: Command = binary_command("formation-host");
+        cmd.args(["serve", "--name", HOST, "--listen", &endpoint])
+            .args(extra)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(std::fs::File::create(&stderr).unwrap());
+        {
+            use std::os::unix::process::CommandExt as _;
+            cmd.process_group(0);
+        }
+        eprintln!("$ {cmd:?} &");
+        let child = cmd.spawn().expect("formation-host starts");
+        let d = Self {
+            child,
+            endpoint,
+            stderr,
+        };
+        wait_until("the daemon to listen", Duration::from_secs(20), || {
+            d.log().contains("is serving").then_some(())
+        });
+        d
+    }
+
+    fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    fn log(&self) -> String {
+        std::fs::read_to_string(&self.stderr).unwrap_or_default()
+    }
+
+    /// `--zenoh-connect` to this daemon.
+    fn connect(&self) -> [&str; 2] {
+        ["--zenoh-connect", &self.endpoint]
+    }
+
+    /// The agents it runs now.
+    fn agents(&self) -> Vec<(u32, String)> {
+        children_of(self.pid())
+    }
+
+    /// Stops it (SIGTERM) and waits for it; returns its stderr.
+    fn stop(mut self) -> String {
+        unsafe {
+            libc::kill(self.pid() as i32, libc::SIGTERM);
+        }
+        let what = format!("the daemon (pid {}) to exit", self.pid());
+        wait_until(&what, deadline_after(Duration::from_secs(6)), || {
+            self.child.try_wait().unwrap()
+        });
+        let log = self.log();
+        eprintln!("--- daemon stderr\n{log}---");
+        log
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        if self.child.try_wait().ok().flatten().is_none() {
+            let kids = self.agents();
+            let _ = self.child.kill();
+            let _ = self.child.wait();
+            for (pid, _) in kids {
+                unsafe {
+                    libc::kill(pid as i32, libc::SIGKILL);
+                }
+            }
+            eprintln!("killed the daemon left running; its stderr:\n{}", self.log());
+        }
+    }
+}
+
+/// `spawn` with each of `remote` on the other host.
+fn remote_run(name: &str, daemon: &Daemon, remote: &[u32]) -> Run {
+    let mut run = Run::spawn(name);
+    for id in remote {
+        run = run.arg("--remote", format!("{id}@{HOST}"));
+    }
+    let [flag, endpoint] = daemon.connect();
+    run.arg(flag, endpoint)
+}
+
+/// What no run may leave: nothing of `sim` on the bus, here or on the other host.
+fn assert_nothing_left(sim: &str) {
+    let on_host = format!("{sim}.{HOST}");
+    // The other host's part goes once its daemon has reaped the agents: give it its grace.
+    let what = format!("the services of {sim} and {on_host} to go");
+    wait_until(&what, deadline_after(Duration::from_secs(3)), || {
+        (bus_leftovers(sim).is_empty() && bus_leftovers(&on_host).is_empty()).then_some(())
+    });
+}
+
+fn assert_same_logs(a: &Finished, b: &Finished) {
+    for file in ["trajectory.csv", "adaptation.csv", "summary.json"] {
+        assert!(
+            a.file(file) == b.file(file),
+            "{file} differs between {} and {}",
+            a.out.display(),
+            b.out.display()
+        );
+    }
+}
+
+/// The s-curve wedge with `remote` on the other host writes the local run's bytes.
+fn same_as_local(name: &str, flags: &[(&str, &str)], remote: &[u32]) {
+    let daemon = Daemon::start(name, &[]);
+    let mut local = Run::spawn(&format!("{name}/local"));
+    let mut far = remote_run(&format!("{name}/remote"), &daemon, remote);
+    for (f, v) in flags {
+        local = local.arg(f, v);
+        far = far.arg(f, v);
+    }
+    let local = local.run();
+    let far = far.run();
+    assert_same_logs(&local, &far);
+    assert!(
+        far.stderr.contains(&format!("run on host {HOST}")),
+        "{}",
+        far.stderr
+    );
+    assert_nothing_left(far.sim());
+    let log = daemon.stop();
+    assert!(log.contains(&format!("simulation `{}` ended", far.sim())), "{log}");
+}
+
+#[test]
+fn robot_2_on_another_host_writes_the_local_logs_byte_for_byte() {
+    same_as_local("hosts-one", &[], &[2]);
+}
+
+#[test]
+fn all_three_agents_on_another_host_write_the_local_logs_byte_for_byte() {
+    same_as_local("hosts-all", &[], &[0, 1, 2]);
+}
+
+#[test]
+fn a_9_robot_wedge_split_over_two_hosts_writes_the_local_logs_byte_for_byte() {
+    // The leader and every other follower over there: shares cross both ways.
+    same_as_local(
+        "hosts-nine",
+        &[("--formation", "wedge"), ("--robots", "9")],
+        &[0, 2, 4, 6, 8],
+    );
+}
+
+/// A host of another bus schema refuses the simulation by name, before anything starts here.
+#[test]
+fn a_host_of_another_schema_is_refused_naming_both_versions() {
+    let name = "hosts-schema";
+    let other = bus_types::SCHEMA_VERSION + 1;
+    let daemon = Daemon::start(name, &["--claim-schema", &other.to_string()]);
+    let out = remote_run(name, &daemon, &[2]).unchecked().run();
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    let want = format!(
+        "robots 2 cannot run on host {HOST}: host {HOST} speaks bus schema v{other}"
+    );
+    assert!(out.stderr.contains(&want), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains(&format!("speaks v{}", bus_types::SCHEMA_VERSION)),
+        "{}",
+        out.stderr
+    );
+    assert!(daemon.agents().is_empty(), "the host started agents");
+    assert_nothing_left(out.sim());
+    daemon.stop();
+}
+
+/// Which participant a fault test kills.
+#[derive(Debug, Clone, Copy)]
+enum Victim {
+    RemoteAgent,
+    Bridge,
+    Daemon,
+}
+
+/// Starts a long run with robot 2 on the other host and waits until it logs; returns it.
+fn long_remote_run(name: &str, daemon: &Daemon, tick_timeout: f64) -> Background {
+    let bg = remote_run(name, daemon, &[2])
+        .duration(600.0)
+        .tick_timeout(tick_timeout)
+        .unchecked()
+        .start();
+    let log = bg.out().join("trajectory.csv");
+    let lines = || std::fs::read(&log).map_or(0, |b| b.iter().filter(|c| **c == b'\n').count());
+    wait_until("rows in the log", Duration::from_secs(30), || {
+        (lines() > 10).then_some(())
+    });
+    bg
+}
+
+fn kill_mid_run(victim: Victim) {
+    let _alone = exclusive();
+    let name = format!("hosts-kill-{victim:?}").to_lowercase();
+    let daemon = Daemon::start(&name, &[]);
+    let tick_timeout = 1.0;
+    let mut bg = long_remote_run(&name, &daemon, tick_timeout);
+    std::thread::sleep(Duration::from_millis(300));
+    let here = children_of(bg.pid());
+    let there = daemon.agents();
+    let bridge = here
+        .iter()
+        .find(|(_, c)| c == "formation-host")
+        .expect("a bridge")
+        .0;
+    let remote = agent_of(&there, 2);
+    let (pid, named) = match victim {
+        Victim::RemoteAgent => (
+            remote,
+            format!("robot 2 (pid {remote} on host {HOST}) was killed by signal 9 (SIGKILL)"),
+        ),
+        Victim::Bridge => (
+            bridge,
+            format!(
+                "the bridge to host {HOST} (pid {bridge}) was killed by signal 9 (SIGKILL): robot 2 on host {HOST} cut off"
+            ),
+        ),
+        Victim::Daemon => (
+            daemon.pid(),
+            format!("host {HOST} is gone"),
+        ),
+    };
+    eprintln!("kill -9 {victim:?} (pid {pid})");
+    let killed = Instant::now();
+    unsafe {
+        libc::kill(pid as i32, libc::SIGKILL);
+    }
+    let out = bg.wait(Duration::from_secs(60));
+    let took = killed.elapsed();
+    eprintln!("the orchestrator ended {took:?} after the kill");
+    let deadline = Duration::from_secs_f64(tick_timeout) + Duration::from_secs(1) + LOAD_MARGIN;
+    assert!(took < deadline, "took {took:?} (deadline {deadline:?})");
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    assert!(out.stderr.contains(&named), "{}", out.stderr);
+    if matches!(victim, Victim::Daemon) {
+        assert!(
+            out.stderr.contains(&format!("robot 2 on host {HOST} cut off")),
+            "{}",
+            out.stderr
+        );
+    }
+    assert!(out.stderr.contains("log kept in"), "{}", out.stderr);
+    assert_whole_ticks(&out.path("trajectory.csv"), &[0, 1, 2]);
+    assert_whole_ticks(&out.path("adaptation.csv"), &[0, 1, 2]);
+    // Nothing left running on either side, nothing left on either bus.
+    let what = "every process of the run, here and there, to end";
+    wait_until(what, deadline_after(Duration::from_secs(3)), || {
+        here.iter()
+            .chain(&there)
+            .all(|(p, _)| !process_alive(*p))
+            .then_some(())
+    });
+    assert_nothing_left(out.sim());
+    match victim {
+        Victim::Daemon => drop(daemon),
+        _ => {
+            let log = daemon.stop();
+            assert!(log.contains("ended on host"), "{log}");
+        }
+    }
+}
+
+#[test]
+fn kill_9_of_the_remote_agent_names_robot_and_host() {
+    kill_mid_run(Victim::RemoteAgent);
+}
+
+#[test]
+fn kill_9_of_the_bridge_names_robot_and_host() {
+    kill_mid_run(Victim::Bridge);
+}
+
+#[test]
+fn kill_9_of_the_daemon_names_robot_and_host() {
+    kill_mid_run(Victim::Daemon);
+}
+
+/// A follower added at run time on the other host joins and converges like a local one.
+#[test]
+fn a_remote_follower_added_at_run_time_converges() {
+    let name = "hosts-join";
+    let daemon = Daemon::start(name, &[]);
+    let (pace, duration) = (2.0, 12.0);
+    let mut bg = remote_run(name, &daemon, &[2])
+        .duration(duration)
+        .realtime(pace)
+        .wait("block")
+        .start();
+    let sim = bg.sim().to_string();
+    std::thread::sleep(Duration::from_millis(1000));
+    // It follows robot 2, which also runs over there: and robot 2's share must reach... itself.
+    let add = orchestrator(&[
+        "add-follower",
+        "--sim",
+        &sim,
+        "--leader",
+        "2",
+        "--bearing",
+        "-120",
+        "--host",
+        HOST,
+    ]);
+    assert!(add.success(), "{}", add.stderr);
+    assert!(
+        add.stdout.contains(&format!("robot 3 (pid")) && add.stdout.contains(&format!("on host {HOST}) joined at tick")),
+        "{}",
+        add.stdout
+    );
+    // And one here that follows the remote robot 2: its share comes up from the other host.
+    let add_here = orchestrator(&[
+        "add-follower", "--sim", &sim, "--leader", "3", "--bearing", "180",
+    ]);
+    assert!(add_here.success(), "{}", add_here.stderr);
+    let out = bg.wait(Duration::from_secs(60));
+    let rows = out.rows();
+    for id in [3, 4] {
+        let joiner: Vec<_> = rows.iter().filter(|r| r.robot == id).collect();
+        assert!(!joiner.is_empty(), "robot {id} has no rows");
+        let settled = joiner
+            .iter()
+            .find(|r| r.formation.unwrap().separation.abs() < 0.01)
+            .unwrap_or_else(|| panic!("robot {id} never settles"));
+        assert!(
+            settled.t - joiner[0].t < 3.0,
+            "robot {id} took {} s",
+            settled.t - joiner[0].t
+        );
+    }
+    // The others are untouched by the arrivals: the same lines as a run without them.
+    let alone = Run::simulate(&format!("{name}/alone")).duration(duration).run();
+    let lines = |csv: &str| -> Vec<String> {
+        csv.lines()
+            .skip(1)
+            .filter(|l| l.split(',').nth(2).unwrap().parse::<u32>().unwrap() < 3)
+            .map(str::to_string)
+            .collect()
+    };
+    assert!(lines(&out.file("trajectory.csv")) == lines(&alone.file("trajectory.csv")));
+    assert_nothing_left(&sim);
+    daemon.stop();
+}
