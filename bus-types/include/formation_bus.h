@@ -1,5 +1,5 @@
 /* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
- * bus schema v4, for agents and tools written in C. docs/protocol.md says how they are used.
+ * bus schema v5, for agents and tools written in C. docs/protocol.md says how they are used.
  *
  * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
  *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
@@ -12,7 +12,7 @@
 /* ---- Constants ---- */
 
 /* Version of the message layouts; bump it with any change to `messages`. */
-#define FORMATION_SCHEMA_VERSION UINT32_C(4)
+#define FORMATION_SCHEMA_VERSION UINT32_C(5)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
 /* Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
@@ -50,8 +50,10 @@
 #define FORMATION_REPLY_TEXT 240
 /* Longest agent command of a `Request`, in bytes. */
 #define FORMATION_REQUEST_COMMAND 1024
+/* Longest host name of a `Request`, in bytes. */
+#define FORMATION_REQUEST_HOST 32
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
-#define FORMATION_SCHEMA_VALUE "4"
+#define FORMATION_SCHEMA_VALUE "5"
 
 /* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
  * (or a pid) ---- */
@@ -80,6 +82,12 @@
 #define FORMATION_NODE_AGENT "formation/%s/robot/%u"
 /* Node name of a tool process (`add-follower`, `remove`). */
 #define FORMATION_NODE_TOOL "formation/%s/tool/%u"
+/* Node name of the bridge (`formation-host bridge`) that relays the robots of host `host`. */
+#define FORMATION_NODE_BRIDGE "formation/%s/bridge/{host}"
+/* Node name of the host daemon (`formation-host serve`) in the simulation it runs on its own host
+ * (there the simulation is named `Self::on_host`).
+ */
+#define FORMATION_NODE_HOST "formation/%s/host"
 
 /* ---- Codes ---- */
 
@@ -175,6 +183,29 @@
  * the frame's `owner_pid` names it), so this one is a stray and sent nothing.
  */
 #define FORMATION_AGENT_EXIT_REFUSED 3
+
+/* BridgeExit: Exit code of a `formation-host bridge` process (crate `formation-hosts`), the
+ * orchestrator's link to the robots it runs on another host: the orchestrator turns each into a
+ * message naming the host and its robots.
+ */
+/* The run ended (the plant's stop frame relayed, or SIGTERM from the orchestrator) and the host
+ * stopped its agents.
+ */
+#define FORMATION_BRIDGE_EXIT_OK 0
+/* A failure (see stderr): a bus or zenoh error. */
+#define FORMATION_BRIDGE_EXIT_FAILED 1
+/* Bad input: the command line, the scenario or the zenoh configuration was refused. */
+#define FORMATION_BRIDGE_EXIT_BAD_INPUT 2
+/* The host's `formation-host serve` daemon went away mid-run (its zenoh liveliness token was
+ * withdrawn: the daemon died, or the connection to it was lost).
+ */
+#define FORMATION_BRIDGE_EXIT_HOST_LOST 3
+/* The host refused the simulation: another bus schema or layout, or a simulation of that name
+ * already runs there.
+ */
+#define FORMATION_BRIDGE_EXIT_REFUSED 4
+/* No daemon of that host name answered within the startup timeout. */
+#define FORMATION_BRIDGE_EXIT_HOST_NOT_FOUND 5
 
 /* OrchestratorExit: Exit code of the `orchestrator`. */
 /* The run finished and every output was written. */
@@ -477,7 +508,7 @@ _Static_assert(offsetof(FormationPlantEvent, _pad) == 20, "FormationPlantEvent._
 _Static_assert(sizeof(((FormationPlantEvent *)0)->_pad) == 4, "FormationPlantEvent._pad: size");
 
 /* A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator. iceoryx2
- * type name "formation::Request", 1096 bytes, alignment 8.
+ * type name "formation::Request", 1128 bytes, alignment 8.
  */
 #define FORMATION_REQUEST_TYPE_NAME "formation::Request"
 typedef struct FormationRequest {
@@ -505,8 +536,12 @@ typedef struct FormationRequest {
      * byte, UTF-8.
      */
     uint8_t command[FORMATION_REQUEST_COMMAND];
+    /* ADD_FOLLOWER: the host whose daemon runs the joiner's agent (README, "Robots on other
+     * hosts"), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
+     */
+    uint8_t host[FORMATION_REQUEST_HOST];
 } FormationRequest;
-_Static_assert(sizeof(FormationRequest) == 1096, "FormationRequest: size");
+_Static_assert(sizeof(FormationRequest) == 1128, "FormationRequest: size");
 _Static_assert(_Alignof(FormationRequest) == 8, "FormationRequest: alignment");
 _Static_assert(offsetof(FormationRequest, nonce) == 0, "FormationRequest.nonce: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->nonce) == 8, "FormationRequest.nonce: size");
@@ -530,6 +565,8 @@ _Static_assert(offsetof(FormationRequest, command_len) == 68, "FormationRequest.
 _Static_assert(sizeof(((FormationRequest *)0)->command_len) == 4, "FormationRequest.command_len: size");
 _Static_assert(offsetof(FormationRequest, command) == 72, "FormationRequest.command: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->command) == 1024, "FormationRequest.command: size");
+_Static_assert(offsetof(FormationRequest, host) == 1096, "FormationRequest.host: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->host) == 32, "FormationRequest.host: size");
 
 /* The orchestrator's answer to a `Request`. iceoryx2 type name "formation::Reply", 272 bytes,
  * alignment 8.

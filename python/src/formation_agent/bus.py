@@ -1,4 +1,4 @@
-"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v4, as
+"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v5, as
 ctypes structures for agents written in Python. docs/protocol.md says how they are used.
 
 Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
@@ -15,7 +15,7 @@ import enum
 
 # ---- Constants ----
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 """Version of the message layouts; bump it with any change to `messages`."""
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
@@ -54,7 +54,9 @@ REPLY_TEXT = 240
 """Longest `Reply` message, in bytes."""
 REQUEST_COMMAND = 1024
 """Longest agent command of a `Request`, in bytes."""
-SCHEMA_VALUE = "4"
+REQUEST_HOST = 32
+"""Longest host name of a `Request`, in bytes."""
+SCHEMA_VALUE = "5"
 """The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal."""
 
 # ---- Codes ----
@@ -201,6 +203,37 @@ class AgentExit(enum.IntEnum):
     """
 
 
+class BridgeExit(enum.IntEnum):
+    """Exit code of a `formation-host bridge` process (crate `formation-hosts`), the orchestrator's
+    link to the robots it runs on another host: the orchestrator turns each into a message naming
+    the host and its robots; a process exit status (`u8`).
+    """
+
+    OK = 0
+    """The run ended (the plant's stop frame relayed, or SIGTERM from the orchestrator) and the host
+    stopped its agents.
+    """
+
+    FAILED = 1
+    """A failure (see stderr): a bus or zenoh error."""
+
+    BAD_INPUT = 2
+    """Bad input: the command line, the scenario or the zenoh configuration was refused."""
+
+    HOST_LOST = 3
+    """The host's `formation-host serve` daemon went away mid-run (its zenoh liveliness token was
+    withdrawn: the daemon died, or the connection to it was lost).
+    """
+
+    REFUSED = 4
+    """The host refused the simulation: another bus schema or layout, or a simulation of that name
+    already runs there.
+    """
+
+    HOST_NOT_FOUND = 5
+    """No daemon of that host name answered within the startup timeout."""
+
+
 class OrchestratorExit(enum.IntEnum):
     """Exit code of the `orchestrator`; a process exit status (`u8`)."""
 
@@ -277,6 +310,17 @@ class ServiceNames:
     def tool_node(self, pid: int) -> str:
         """Node name of a tool process (`add-follower`, `remove`)."""
         return "formation/{sim}/tool/{pid}".format(sim=self.sim, pid=pid)
+
+    def bridge_node(self, host: int) -> str:
+        """Node name of the bridge (`formation-host bridge`) that relays the robots of host `host`.
+        """
+        return "formation/{sim}/bridge/{host}".format(sim=self.sim, host=host)
+
+    def host_node(self) -> str:
+        """Node name of the host daemon (`formation-host serve`) in the simulation it runs on its
+        own host (there the simulation is named `Self::on_host`).
+        """
+        return "formation/{sim}/host".format(sim=self.sim)
 
 
 SERVICES = (
@@ -500,7 +544,7 @@ class PlantEvent(ctypes.Structure):
 
 class Request(ctypes.Structure):
     """A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
-    iceoryx2 type name `formation::Request`, 1096 bytes, alignment 8.
+    iceoryx2 type name `formation::Request`, 1128 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -527,6 +571,9 @@ class Request(ctypes.Structure):
         # ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
         # NUL byte, UTF-8.
         ("command", ctypes.c_uint8 * REQUEST_COMMAND),
+        # ADD_FOLLOWER: the host whose daemon runs the joiner's agent (README, "Robots on other
+        # hosts"), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
+        ("host", ctypes.c_uint8 * REQUEST_HOST),
     ]
 
     @staticmethod
@@ -662,7 +709,7 @@ LAYOUT = {
         ("leader", 16, 4),
         ("_pad", 20, 4),
     )),
-    "Request": ("formation::Request", 1096, 8, (
+    "Request": ("formation::Request", 1128, 8, (
         ("nonce", 0, 8),
         ("kind", 8, 4),
         ("robot", 12, 4),
@@ -674,6 +721,7 @@ LAYOUT = {
         ("reassign", 64, 4),
         ("command_len", 68, 4),
         ("command", 72, 1024),
+        ("host", 1096, 32),
     )),
     "Reply": ("formation::Reply", 272, 8, (
         ("nonce", 0, 8),
