@@ -570,7 +570,12 @@ mod tests {
                 ("Command", "formation::Command", 120, 8),
                 ("PlantControl", "formation::PlantControl", 104, 8),
                 ("PlantEvent", "formation::PlantEvent", 24, 8),
-                ("Request", "formation::Request", 72 + REQUEST_COMMAND + REQUEST_HOST, 8),
+                (
+                    "Request",
+                    "formation::Request",
+                    72 + REQUEST_COMMAND + REQUEST_HOST,
+                    8
+                ),
                 ("Reply", "formation::Reply", 32 + REPLY_TEXT, 8),
                 ("PlantStatus", "formation::PlantStatus", 40, 8),
             ]

@@ -283,7 +283,11 @@ impl Request {
 
     /// The host that runs the joiner's agent, if another than the orchestrator's (and readable).
     pub fn host(&self) -> Option<String> {
-        let n = self.host.iter().position(|&b| b == 0).unwrap_or(REQUEST_HOST);
+        let n = self
+            .host
+            .iter()
+            .position(|&b| b == 0)
+            .unwrap_or(REQUEST_HOST);
         let text = std::str::from_utf8(&self.host[..n]).ok()?;
         (!text.is_empty()).then(|| text.to_string())
     }

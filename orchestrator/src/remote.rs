@@ -153,7 +153,10 @@ impl Link {
         for line in std::io::BufReader::new(stdout).lines() {
             let Ok(line) = line else { break };
             let Ok(v) = serde_json::from_str::<Value>(&line) else {
-                eprintln!("orchestrator: the bridge to host {} said: {line}", self.host);
+                eprintln!(
+                    "orchestrator: the bridge to host {} said: {line}",
+                    self.host
+                );
                 continue;
             };
             let mut s = self.state.lock().expect("not poisoned");
@@ -171,7 +174,10 @@ impl Link {
                 }
             } else if let Some(r) = v.get("failed") {
                 if let Some(robot) = u32_of(r, "robot") {
-                    let why = r.get("reason").and_then(Value::as_str).unwrap_or("no reason");
+                    let why = r
+                        .get("reason")
+                        .and_then(Value::as_str)
+                        .unwrap_or("no reason");
                     s.started.push_back((robot, Err(why.to_string())));
                 }
             } else if let Some(r) = v.get("exited") {
@@ -318,6 +324,8 @@ pub struct BridgePlan<'a> {
     pub wait: WaitMode,
     /// How long a host may take to start its agents.
     pub startup_timeout: Duration,
+    /// Print nothing but errors.
+    pub quiet: bool,
 }
 
 impl Hosts {
@@ -382,7 +390,10 @@ impl Hosts {
                             link: b.link.clone(),
                         },
                     )),
-                    Err(why) => eprintln!("orchestrator: robot {robot} did not start on host {}: {why}", b.host),
+                    Err(why) => eprintln!(
+                        "orchestrator: robot {robot} did not start on host {}: {why}",
+                        b.host
+                    ),
                 }
             }
             if ready.is_none() {
@@ -396,10 +407,17 @@ impl Hosts {
                     b.host,
                     match (reason, st) {
                         (Some(r), _) => r,
-                        (None, Some(st)) => format!("its bridge {} (its message is above)", describe(st)),
-                        (None, None) => format!("the host did not start them within {} s", limit.as_secs_f64()),
+                        (None, Some(st)) =>
+                            format!("its bridge {} (its message is above)", describe(st)),
+                        (None, None) => format!(
+                            "the host did not start them within {} s",
+                            limit.as_secs_f64()
+                        ),
                     }
                 ));
+            }
+            if plan.quiet {
+                continue;
             }
             eprintln!(
                 "orchestrator: robots {:?} run on host {} (bridge pid {})",

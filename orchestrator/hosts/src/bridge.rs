@@ -21,12 +21,14 @@ use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::time::parse_seconds;
-use bus_types::{Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION};
+use bus_types::{
+    Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
+};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use scenario::Scenario;
-use zenoh::sample::SampleKind;
 use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
 use zenoh::Wait as _;
 
 use crate::keys::Keys;
@@ -95,7 +97,11 @@ pub fn run(args: &BridgeArgs) -> BridgeExit {
 /// Writes `report` as one JSON line on stdout, for the orchestrator.
 fn tell(report: &Report) {
     let mut out = std::io::stdout().lock();
-    let _ = writeln!(out, "{}", serde_json::to_string(report).expect("a report serializes"));
+    let _ = writeln!(
+        out,
+        "{}",
+        serde_json::to_string(report).expect("a report serializes")
+    );
     let _ = out.flush();
 }
 
@@ -143,7 +149,10 @@ impl Bridge {
         let scenario = Scenario::from_toml(&text, &args.scenario.display().to_string())?;
         for id in &args.robots {
             if scenario.robot(*id).is_none() {
-                return Ok(Exit(BridgeExit::BadInput, format!("robot {id} is not in {}", args.scenario.display())));
+                return Ok(Exit(
+                    BridgeExit::BadInput,
+                    format!("robot {id} is not in {}", args.scenario.display()),
+                ));
             }
         }
         let stop = Arc::new(AtomicBool::new(false));
@@ -203,7 +212,10 @@ impl Bridge {
         }
 
         let config = args.zenoh.config(Side::Bridge)?;
-        let z = zenoh::open(config).wait().map_err(zerr).context("cannot open the zenoh session")?;
+        let z = zenoh::open(config)
+            .wait()
+            .map_err(zerr)
+            .context("cannot open the zenoh session")?;
         let reports = z.declare_subscriber(keys.report()).wait().map_err(zerr)?;
         let daemon = z
             .liveliness()
@@ -211,19 +223,43 @@ impl Bridge {
             .history(true)
             .wait()
             .map_err(zerr)?;
-        let _token = z.liveliness().declare_token(keys.bridge_token()).wait().map_err(zerr)?;
-        let frames_down = z.declare_publisher(keys.frames()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
-        let shares_down = z.declare_publisher(keys.shares_down()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+        let _token = z
+            .liveliness()
+            .declare_token(keys.bridge_token())
+            .wait()
+            .map_err(zerr)?;
+        let frames_down = z
+            .declare_publisher(keys.frames())
+            .express(true)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
+        let shares_down = z
+            .declare_publisher(keys.shares_down())
+            .express(true)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
         let commands_in = z.declare_subscriber(keys.commands()).wait().map_err(zerr)?;
-        let shares_in = z.declare_subscriber(keys.shares_up()).wait().map_err(zerr)?;
+        let shares_in = z
+            .declare_subscriber(keys.shares_up())
+            .wait()
+            .map_err(zerr)?;
 
         // Find the daemon, then ask until it answers.
         let started = Instant::now();
-        let where_ = args
-            .zenoh
-            .zenoh_config
-            .as_ref()
-            .map_or_else(|| format!("at {}", args.zenoh.connect.as_deref().unwrap_or(crate::zconf::DEFAULT_ENDPOINT)), |f| format!("through {}", f.display()));
+        let where_ = args.zenoh.zenoh_config.as_ref().map_or_else(
+            || {
+                format!(
+                    "at {}",
+                    args.zenoh
+                        .connect
+                        .as_deref()
+                        .unwrap_or(crate::zconf::DEFAULT_ENDPOINT)
+                )
+            },
+            |f| format!("through {}", f.display()),
+        );
         let not_found = || {
             Exit(
                 BridgeExit::HostNotFound,
@@ -248,7 +284,9 @@ impl Bridge {
         }
         let open = Open {
             sim: args.sim.clone(),
-            nonce: u64::from(std::process::id()) << 32 ^ started.elapsed().as_nanos() as u64 ^ now_nanos(),
+            nonce: u64::from(std::process::id()) << 32
+                ^ started.elapsed().as_nanos() as u64
+                ^ now_nanos(),
             schema: SCHEMA_VERSION,
             fingerprint: wire::fingerprint(),
             scenario: text,
@@ -258,14 +296,20 @@ impl Bridge {
         let mut asked: Option<Instant> = None;
         loop {
             if stop.load(Ordering::Relaxed) {
-                let _ = z.put(keys.control(), serde_json::to_string(&Control::End)?).congestion_control(CongestionControl::Block).wait();
+                let _ = z
+                    .put(keys.control(), serde_json::to_string(&Control::End)?)
+                    .congestion_control(CongestionControl::Block)
+                    .wait();
                 return Ok(Exit(BridgeExit::Ok, String::new()));
             }
             if started.elapsed() > args.startup_timeout {
                 return Ok(not_found());
             }
             if asked.is_none_or(|t| t.elapsed() >= ASK_EVERY) {
-                z.put(Keys::open(host), open_text.clone()).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+                z.put(Keys::open(host), open_text.clone())
+                    .congestion_control(CongestionControl::Block)
+                    .wait()
+                    .map_err(zerr)?;
                 asked = Some(Instant::now());
             }
             let Ok(Some(s)) = reports.recv_timeout(IDLE_CHECK) else {
@@ -294,7 +338,10 @@ impl Bridge {
                 let frame: MeasurementFrame = *s.payload();
                 drop(s);
                 me.on_frame(&frame)?;
-                frames_down.put(wire::bytes_of(&frame).to_vec()).wait().map_err(zerr)?;
+                frames_down
+                    .put(wire::bytes_of(&frame).to_vec())
+                    .wait()
+                    .map_err(zerr)?;
                 if frame.flags & FRAME_STOP != 0 && stopping.is_none() {
                     // The run is over: the plant waits for every command publisher to close.
                     me.commands_out.clear();
@@ -306,7 +353,10 @@ impl Bridge {
                 while let Some(s) = d.rx.receive().map_err(bus_err)? {
                     busy = true;
                     if s.robot == *id && me.needed_down.contains(id) {
-                        shares_down.put(wire::bytes_of::<Share>(&s).to_vec()).wait().map_err(zerr)?;
+                        shares_down
+                            .put(wire::bytes_of::<Share>(&s).to_vec())
+                            .wait()
+                            .map_err(zerr)?;
                     }
                 }
             }
@@ -373,16 +423,25 @@ impl Bridge {
                             if !me.ours.contains(&j.leader) {
                                 me.subscribe_down(j.leader)?;
                             }
-                            z.put(keys.control(), serde_json::to_string(&Control::Join(j))?).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+                            z.put(keys.control(), serde_json::to_string(&Control::Join(j))?)
+                                .congestion_control(CongestionControl::Block)
+                                .wait()
+                                .map_err(zerr)?;
                         }
                         Some(c @ Control::Signal { .. }) => {
-                            z.put(keys.control(), serde_json::to_string(&c)?).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+                            z.put(keys.control(), serde_json::to_string(&c)?)
+                                .congestion_control(CongestionControl::Block)
+                                .wait()
+                                .map_err(zerr)?;
                         }
                         Some(Control::End) | None => end = true,
                     }
                 }
                 if end && stopping.is_none() {
-                    z.put(keys.control(), serde_json::to_string(&Control::End)?).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+                    z.put(keys.control(), serde_json::to_string(&Control::End)?)
+                        .congestion_control(CongestionControl::Block)
+                        .wait()
+                        .map_err(zerr)?;
                     me.commands_out.clear();
                     me.up.clear();
                     stopping = Some(Instant::now());
@@ -390,7 +449,10 @@ impl Bridge {
                 if stopping.is_some_and(|t| t.elapsed() > GRACE * 3) {
                     return Ok(Exit(
                         BridgeExit::Failed,
-                        format!("host {host} did not report the end of its agents within {} s", (GRACE * 3).as_secs()),
+                        format!(
+                            "host {host} did not report the end of its agents within {} s",
+                            (GRACE * 3).as_secs()
+                        ),
                     ));
                 }
             }
@@ -433,7 +495,13 @@ impl Bridge {
             .create()
             .map_err(bus_err)
             .with_context(|| format!("cannot subscribe to robot {id}'s share"))?;
-        self.down.insert(id, Down { _service: (service, event), rx });
+        self.down.insert(
+            id,
+            Down {
+                _service: (service, event),
+                rx,
+            },
+        );
         Ok(())
     }
 
@@ -449,7 +517,13 @@ impl Bridge {
                 .map_err(bus_err)
                 .with_context(|| format!("cannot publish robot {id}'s share"))?;
             let tx = Outbox::new(tx, &event, self.wait, &self.bus.names.share(id))?;
-            self.up.insert(id, Up { _service: service, tx });
+            self.up.insert(
+                id,
+                Up {
+                    _service: service,
+                    tx,
+                },
+            );
         }
         self.up[&id].tx.send(share)?;
         Ok(())

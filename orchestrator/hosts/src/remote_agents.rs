@@ -86,9 +86,12 @@ impl Agent {
                 Ok(())
             });
         }
-        let child = cmd
-            .spawn()
-            .with_context(|| format!("cannot start robot {robot}'s agent ({:?})", cmd.get_program()))?;
+        let child = cmd.spawn().with_context(|| {
+            format!(
+                "cannot start robot {robot}'s agent ({:?})",
+                cmd.get_program()
+            )
+        })?;
         Ok(Self {
             robot,
             child,
@@ -162,10 +165,8 @@ pub struct Scratch(pub PathBuf);
 impl Scratch {
     /// A fresh directory for simulation `local_sim`.
     pub fn create(local_sim: &str) -> anyhow::Result<Self> {
-        let d = std::env::temp_dir().join(format!(
-            "formation-host-{}-{local_sim}",
-            std::process::id()
-        ));
+        let d =
+            std::env::temp_dir().join(format!("formation-host-{}-{local_sim}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
         Ok(Self(d))

@@ -17,12 +17,14 @@ use anyhow::{anyhow, Context as _};
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
 use bus_types::services::{Access, Event, PubSub};
-use bus_types::{Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION};
+use bus_types::{
+    Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
+};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use scenario::Scenario;
-use zenoh::sample::SampleKind;
 use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
 use zenoh::Wait as _;
 
 use crate::keys::Keys;
@@ -93,10 +95,16 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
     let schema = args.claim_schema.unwrap_or(SCHEMA_VERSION);
     eprintln!(
         "formation-host: host {host} is serving (bus schema v{schema}, zenoh {}); Ctrl-C to stop",
-        args.zenoh
-            .zenoh_config
-            .as_ref()
-            .map_or_else(|| format!("listening on {}", args.zenoh.listen.as_deref().unwrap_or(crate::zconf::DEFAULT_ENDPOINT)), |f| format!("configured by {}", f.display()))
+        args.zenoh.zenoh_config.as_ref().map_or_else(
+            || format!(
+                "listening on {}",
+                args.zenoh
+                    .listen
+                    .as_deref()
+                    .unwrap_or(crate::zconf::DEFAULT_ENDPOINT)
+            ),
+            |f| format!("configured by {}", f.display())
+        )
     );
     let mut running: HashMap<String, (u64, Arc<AtomicBool>, JoinHandle<()>)> = HashMap::new();
     while !stop.load(Ordering::Relaxed) {
@@ -112,12 +120,18 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             }
         };
         if bus_types::names::check_sim_name(&open.sim).is_err() {
-            eprintln!("formation-host: ignored a request for simulation `{}`: not a simulation name", open.sim);
+            eprintln!(
+                "formation-host: ignored a request for simulation `{}`: not a simulation name",
+                open.sim
+            );
             continue;
         }
         let keys = Keys::new(&host, &open.sim);
         let refuse = |reason: String| {
-            eprintln!("formation-host: refused simulation `{}`: {reason}", open.sim);
+            eprintln!(
+                "formation-host: refused simulation `{}`: {reason}",
+                open.sim
+            );
             put_report(&session, &keys, &Report::Refused { reason });
         };
         match running.get(&open.sim) {
@@ -131,7 +145,9 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             }
             None => {}
         }
-        if open.schema != schema || (open.schema == SCHEMA_VERSION && open.fingerprint != wire::fingerprint()) {
+        if open.schema != schema
+            || (open.schema == SCHEMA_VERSION && open.fingerprint != wire::fingerprint())
+        {
             refuse(format!(
                 "host {host} speaks bus schema v{schema} (layout {:016x}), simulation `{}` speaks v{} (layout {:016x}): build formation-host and the agents of both hosts from the same sources",
                 wire::fingerprint(),
@@ -142,7 +158,12 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             continue;
         }
         let session_stop = Arc::new(AtomicBool::new(false));
-        let (s, h, b, st) = (session.clone(), host.clone(), bin_dir.clone(), session_stop.clone());
+        let (s, h, b, st) = (
+            session.clone(),
+            host.clone(),
+            bin_dir.clone(),
+            session_stop.clone(),
+        );
         let sim = open.sim.clone();
         let nonce = open.nonce;
         let thread = std::thread::Builder::new()
@@ -171,7 +192,11 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
 /// Publishes `report` for the bridge of `keys`.
 fn put_report(session: &zenoh::Session, keys: &Keys, report: &Report) {
     let text = serde_json::to_string(report).expect("a report serializes");
-    if let Err(e) = session.put(keys.report(), text).congestion_control(CongestionControl::Block).wait() {
+    if let Err(e) = session
+        .put(keys.report(), text)
+        .congestion_control(CongestionControl::Block)
+        .wait()
+    {
         eprintln!("formation-host: cannot send a report: {e}");
     }
 }
@@ -202,7 +227,7 @@ enum SharePort {
     /// A robot elsewhere: the daemon publishes what comes down.
     Theirs {
         _service: PubSub<Share>,
-        tx: Outbox<Share>,
+        tx: Box<Outbox<Share>>,
     },
 }
 
@@ -235,10 +260,16 @@ impl<'a> Session<'a> {
         let local = ServiceNames::new(&open.sim)
             .on_host(host)
             .map_err(|e| anyhow!("simulation `{}` on host {host}: {e}", open.sim))?;
-        let scenario = Scenario::from_toml(&open.scenario, &format!("the scenario of simulation `{}`", open.sim))?;
+        let scenario = Scenario::from_toml(
+            &open.scenario,
+            &format!("the scenario of simulation `{}`", open.sim),
+        )?;
         for id in &open.robots {
             if scenario.robot(*id).is_none() {
-                anyhow::bail!("robot {id} is not in the scenario of simulation `{}`", open.sim);
+                anyhow::bail!(
+                    "robot {id} is not in the scenario of simulation `{}`",
+                    open.sim
+                );
             }
         }
         let bus = Bus::new(local.clone(), &local.host_node())?;
@@ -251,7 +282,12 @@ impl<'a> Session<'a> {
             .create()
             .map_err(bus_err)
             .context("cannot create the measurement publisher")?;
-        let frames_out = Outbox::new(frame_tx, &measurements_event, WaitMode::Block, &local.measurements())?;
+        let frames_out = Outbox::new(
+            frame_tx,
+            &measurements_event,
+            WaitMode::Block,
+            &local.measurements(),
+        )?;
         let command_rx = commands
             .subscriber_builder()
             .create()
@@ -280,7 +316,10 @@ impl<'a> Session<'a> {
         }
         let zerr = |e: zenoh::Error| anyhow!("zenoh: {e}");
         let frames_in = z.declare_subscriber(keys.frames()).wait().map_err(zerr)?;
-        let shares_in = z.declare_subscriber(keys.shares_down()).wait().map_err(zerr)?;
+        let shares_in = z
+            .declare_subscriber(keys.shares_down())
+            .wait()
+            .map_err(zerr)?;
         let control_in = z.declare_subscriber(keys.control()).wait().map_err(zerr)?;
         let bridge = z
             .liveliness()
@@ -288,8 +327,18 @@ impl<'a> Session<'a> {
             .history(true)
             .wait()
             .map_err(zerr)?;
-        let commands_up = z.declare_publisher(keys.commands()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
-        let shares_up = z.declare_publisher(keys.shares_up()).express(true).congestion_control(CongestionControl::Block).wait().map_err(zerr)?;
+        let commands_up = z
+            .declare_publisher(keys.commands())
+            .express(true)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
+        let shares_up = z
+            .declare_publisher(keys.shares_up())
+            .express(true)
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
         for id in open.robots.clone() {
             let own = own_command(&me.scenario, id);
             let pid = me.start(id, own.as_ref(), None)?;
@@ -316,7 +365,9 @@ impl<'a> Session<'a> {
             let mut busy = false;
             while let Ok(Some(s)) = frames_in.try_recv() {
                 busy = true;
-                let Some(frame) = wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame) else {
+                let Some(frame) =
+                    wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame)
+                else {
                     if !std::mem::replace(&mut warned_frame, true) {
                         eprintln!("formation-host: simulation `{}`: dropped a frame that is not one (wrong length or values)", open.sim);
                     }
@@ -331,7 +382,10 @@ impl<'a> Session<'a> {
             while let Ok(Some(s)) = shares_in.try_recv() {
                 busy = true;
                 match wire::read::<Share>(&s.payload().to_bytes()) {
-                    Some(share) if (share.robot as usize) < MAX_ROBOTS && !me.ours.contains(&share.robot) => {
+                    Some(share)
+                        if (share.robot as usize) < MAX_ROBOTS
+                            && !me.ours.contains(&share.robot) =>
+                    {
                         me.ensure_share(share.robot)?;
                         if let Some(SharePort::Theirs { tx, .. }) = me.shares.get(&share.robot) {
                             tx.send(share)?;
@@ -349,7 +403,11 @@ impl<'a> Session<'a> {
                 match serde_json::from_slice::<Control>(&s.payload().to_bytes()) {
                     Ok(Control::Join(j)) => me.join(&j),
                     Ok(Control::Signal { robot, pid, signal }) => {
-                        if let Some(a) = me.agents.iter_mut().find(|a| a.robot == robot && a.pid() == pid) {
+                        if let Some(a) = me
+                            .agents
+                            .iter_mut()
+                            .find(|a| a.robot == robot && a.pid() == pid)
+                        {
                             a.signal(signal);
                         }
                     }
@@ -375,7 +433,10 @@ impl<'a> Session<'a> {
                     while let Some(s) = rx.receive().map_err(bus_err)? {
                         busy = true;
                         if s.robot == *id && me.needed_up.contains(id) {
-                            shares_up.put(wire::bytes_of::<Share>(&s).to_vec()).wait().map_err(zerr)?;
+                            shares_up
+                                .put(wire::bytes_of::<Share>(&s).to_vec())
+                                .wait()
+                                .map_err(zerr)?;
                         }
                     }
                 }
@@ -409,7 +470,11 @@ impl<'a> Session<'a> {
                     }
                     if since.elapsed() > GRACE * 2 {
                         for a in &mut me.agents {
-                            eprintln!("formation-host: robot {}'s agent (pid {}) did not stop; killed it", a.robot, a.pid());
+                            eprintln!(
+                                "formation-host: robot {}'s agent (pid {}) did not stop; killed it",
+                                a.robot,
+                                a.pid()
+                            );
                             a.kill();
                         }
                         me.reap();
@@ -430,9 +495,19 @@ impl<'a> Session<'a> {
         // Ports and services go before the report, so that "done" means nothing is left here.
         let (keys, z) = (me.keys.clone(), me.z);
         drop(me);
-        drop((frames_out, command_rx, measurements, measurements_event, commands, commands_event));
+        drop((
+            frames_out,
+            command_rx,
+            measurements,
+            measurements_event,
+            commands,
+            commands_event,
+        ));
         drop(scratch);
-        eprintln!("formation-host: simulation `{}` ended on host {host}", open.sim);
+        eprintln!(
+            "formation-host: simulation `{}` ended on host {host}",
+            open.sim
+        );
         if !bridge_lost {
             put_report(z, &keys, &Report::Done);
         }
@@ -444,14 +519,26 @@ impl<'a> Session<'a> {
     }
 
     /// Starts robot `id`'s agent (its share service first); returns its pid.
-    fn start(&mut self, id: u32, own: Option<&scenario::AgentCommand>, join: Option<&Join>) -> anyhow::Result<u32> {
+    fn start(
+        &mut self,
+        id: u32,
+        own: Option<&scenario::AgentCommand>,
+        join: Option<&Join>,
+    ) -> anyhow::Result<u32> {
         self.ours.insert(id);
         // A port of this robot made while it was another host's goes: it is ours now.
         if matches!(self.shares.get(&id), Some(SharePort::Theirs { .. })) {
             self.shares.remove(&id);
         }
         self.ensure_share(id)?;
-        let cmd = agent_command(self.bin_dir, self.bus.names.sim(), &self.scenario_file, id, own, join);
+        let cmd = agent_command(
+            self.bin_dir,
+            self.bus.names.sim(),
+            &self.scenario_file,
+            id,
+            own,
+            join,
+        );
         let agent = Agent::spawn(id, cmd)?;
         let pid = agent.pid();
         self.agents.push(agent);
@@ -463,7 +550,10 @@ impl<'a> Session<'a> {
         if j.robot as usize >= MAX_ROBOTS || j.leader as usize >= MAX_ROBOTS {
             return self.report(&Report::Failed {
                 robot: j.robot,
-                reason: format!("robot {} or leader {} is past the bus limit", j.robot, j.leader),
+                reason: format!(
+                    "robot {} or leader {} is past the bus limit",
+                    j.robot, j.leader
+                ),
             });
         }
         if self.agents.iter().any(|a| a.robot == j.robot) {
@@ -472,15 +562,27 @@ impl<'a> Session<'a> {
                 reason: format!("robot {}'s agent still runs on host {}", j.robot, self.host),
             });
         }
-        let own = j.command.clone().filter(|c| !c.is_empty()).map(|command| scenario::AgentCommand {
-            command,
-            env: Default::default(),
-        });
-        let result = self.ensure_share(j.leader).and_then(|()| self.start(j.robot, own.as_ref(), Some(j)));
+        let own =
+            j.command
+                .clone()
+                .filter(|c| !c.is_empty())
+                .map(|command| scenario::AgentCommand {
+                    command,
+                    env: Default::default(),
+                });
+        let result = self
+            .ensure_share(j.leader)
+            .and_then(|()| self.start(j.robot, own.as_ref(), Some(j)));
         match result {
             Ok(pid) => {
-                eprintln!("formation-host: starting robot {} (pid {pid}) to follow robot {}", j.robot, j.leader);
-                self.report(&Report::Started { robot: j.robot, pid });
+                eprintln!(
+                    "formation-host: starting robot {} (pid {pid}) to follow robot {}",
+                    j.robot, j.leader
+                );
+                self.report(&Report::Started {
+                    robot: j.robot,
+                    pid,
+                });
             }
             Err(e) => self.report(&Report::Failed {
                 robot: j.robot,
@@ -513,7 +615,12 @@ impl<'a> Session<'a> {
                 .create()
                 .map_err(bus_err)
                 .with_context(|| format!("cannot publish robot {id}'s share"))?;
-            let tx = Outbox::new(tx, &event, WaitMode::Block, &self.bus.names.share(id))?;
+            let tx = Box::new(Outbox::new(
+                tx,
+                &event,
+                WaitMode::Block,
+                &self.bus.names.share(id),
+            )?);
             SharePort::Theirs {
                 _service: service,
                 tx,
@@ -571,7 +678,9 @@ fn valid_frame(f: &MeasurementFrame) -> bool {
     f.flags & !FRAME_STOP == 0
         && f.active_robots as usize <= MAX_ROBOTS
         && f.robots.iter().all(|s| {
-            s.active <= 1 && s.has_leader <= 1 && (s.active == 0 || (robot(s.leader) && robot(s.next_leader)))
+            s.active <= 1
+                && s.has_leader <= 1
+                && (s.active == 0 || (robot(s.leader) && robot(s.next_leader)))
         })
 }
 

@@ -49,7 +49,9 @@ impl ZenohFlags {
         if let Some(path) = &self.zenoh_config {
             return zenoh::Config::from_file(path)
                 .map_err(|e| anyhow!("{e}"))
-                .with_context(|| format!("cannot read the zenoh configuration {}", path.display()));
+                .with_context(|| {
+                    format!("cannot read the zenoh configuration {}", path.display())
+                });
         }
         let (listen, connect) = match side {
             Side::Daemon => (
@@ -112,7 +114,10 @@ mod tests {
             ..ZenohFlags::default()
         };
         let c = flags.config(Side::Bridge).unwrap();
-        assert!(c.get_json("connect/endpoints").unwrap().contains("10.1.2.3:7000"));
+        assert!(c
+            .get_json("connect/endpoints")
+            .unwrap()
+            .contains("10.1.2.3:7000"));
         let _ = std::fs::remove_dir_all(dir);
     }
 }

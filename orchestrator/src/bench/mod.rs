@@ -3,7 +3,10 @@
 //!
 //! Transports: `iceoryx2` (the product), `bare` (the same iceoryx2 lockstep with no maths and no
 //! logging: what the transport alone costs), `uds` (the same lockstep over Unix domain sockets)
-//! and `in-process` (everything in one process, no IPC: the floor). For N = 3 the paper's
+//! and `in-process` (everything in one process, no IPC: the floor); opt-in, `zenoh-1` and
+//! `zenoh-all`: the iceoryx2 lockstep with the last robot's, or every robot's, agent on "another
+//! host" over zenoh on loopback (a `formation-host serve` daemon this bench starts; README,
+//! "Robots on other hosts"). For N = 3 the paper's
 //! `wedge-s-curve`; for other N the generated `wedge` on the same reference.
 
 pub mod bare;
@@ -47,7 +50,10 @@ pub struct BenchArgs {
     /// Transports to measure (`bare`: the iceoryx2 lockstep without maths or logging;
     /// `python-1`, `python-all`: the iceoryx2 lockstep with the last robot, or every robot, run
     /// by the Python paper agent of `python/`, which --python must have installed).
-    #[arg(long, value_name = "iceoryx2,bare,uds,in-process,python-1,python-all", value_delimiter = ',', default_values = TRANSPORTS)]
+    /// `zenoh-1`, `zenoh-all`: the iceoryx2 lockstep with the last robot's, or every robot's,
+    /// agent on another host over zenoh on loopback (needs `formation-host`, built by
+    /// `cargo build --release -p formation-hosts`).
+    #[arg(long, value_name = "iceoryx2,bare,uds,in-process,python-1,python-all,zenoh-1,zenoh-all", value_delimiter = ',', default_values = TRANSPORTS)]
     pub transport: Vec<String>,
     /// The Python interpreter of the python-1 and python-all rows (one with `pip install
     /// ./python` done), looked up in PATH.
@@ -73,6 +79,47 @@ pub const TRANSPORTS: [&str; 4] = ["iceoryx2", "bare", "uds", "in-process"];
 
 /// The transports with Python agents (opt-in: they need the `python/` package installed).
 pub const PYTHON_TRANSPORTS: [&str; 2] = ["python-1", "python-all"];
+
+/// The transports with agents on another host over zenoh (opt-in: they need `formation-host`).
+pub const ZENOH_TRANSPORTS: [&str; 2] = ["zenoh-1", "zenoh-all"];
+
+/// The robots of `scenario` that `zenoh-1` (the last) or `zenoh-all` (every one) runs on the
+/// bench's other host, named `host`.
+fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::remote::RemoteSpec {
+    let last = scenario.robots.iter().map(|r| r.id).max();
+    let ids: Vec<u32> = scenario
+        .robots
+        .iter()
+        .map(|r| r.id)
+        .filter(|id| transport == "zenoh-all" || Some(*id) == last)
+        .collect();
+    crate::remote::RemoteSpec {
+        hosts: [(host.to_string(), ids)].into_iter().collect(),
+        ..Default::default()
+    }
+}
+
+/// A `formation-host serve` daemon on a free loopback port, for the zenoh rows; stopped when
+/// dropped. Returns it with its endpoint.
+fn bench_daemon(host: &str) -> anyhow::Result<(crate::children::ChildProcess, String)> {
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .context("cannot find a free loopback port")?
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let bin = crate::remote::bridge_binary(&own_bin_dir()?);
+    if !bin.exists() {
+        return Err(anyhow!(
+            "{} is missing: the zenoh rows need it (cargo build --release -p formation-hosts)",
+            bin.display()
+        ));
+    }
+    let mut cmd = std::process::Command::new(bin);
+    cmd.args(["serve", "--name", host, "--listen", &endpoint])
+        .stderr(std::process::Stdio::null());
+    let child = crate::children::ChildProcess::spawn(crate::children::Role::Bridge, cmd, None)?;
+    Ok((child, endpoint))
+}
 
 /// `scenario` with the last robot (`python-1`) or every robot (`python-all`) run by the Python
 /// paper agent of `python`.
@@ -196,11 +243,15 @@ fn scenario_for(n: u32, ticks: u64, warmup: u64) -> anyhow::Result<Scenario> {
 /// Runs every configuration; prints a Markdown table; writes the JSON.
 pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     for t in &args.transport {
-        if !TRANSPORTS.contains(&t.as_str()) && !PYTHON_TRANSPORTS.contains(&t.as_str()) {
+        if !TRANSPORTS.contains(&t.as_str())
+            && !PYTHON_TRANSPORTS.contains(&t.as_str())
+            && !ZENOH_TRANSPORTS.contains(&t.as_str())
+        {
             return Err(anyhow!(
-                "unknown transport `{t}` (known: {}, {})",
+                "unknown transport `{t}` (known: {}, {}, {})",
                 TRANSPORTS.join(", "),
-                PYTHON_TRANSPORTS.join(", ")
+                PYTHON_TRANSPORTS.join(", "),
+                ZENOH_TRANSPORTS.join(", ")
             ));
         }
     }
@@ -223,6 +274,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     let started = Instant::now();
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let interrupts = crate::interrupt::Interrupts::start();
+    // One daemon for every zenoh row: the other host, on loopback.
+    let host = format!("bench{}", std::process::id());
+    let daemon = match args
+        .transport
+        .iter()
+        .any(|t| ZENOH_TRANSPORTS.contains(&t.as_str()))
+    {
+        true => Some(bench_daemon(&host)?),
+        false => None,
+    };
     for &n in &args.robots {
         let scenario = scenario_for(n, args.ticks, args.warmup)?;
         let scenario_file = work.join(format!("scenario-{n}.toml"));
@@ -239,6 +300,15 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
             };
             for (wait_name, policy) in waits {
                 let mode = policy.map(|p| p.resolve(n as usize + 1, cores));
+                // What spawn resolves a zenoh row's policy to: it counts the processes here.
+                let mode = match (transport.as_str(), policy) {
+                    (t, Some(p)) if ZENOH_TRANSPORTS.contains(&t) => {
+                        let spec = remote_robots(&scenario, t, &host);
+                        let here = n as usize - spec.hosts[&host].len();
+                        Some(p.resolve(here + 2, cores))
+                    }
+                    _ => mode,
+                };
                 let mut reports = Vec::new();
                 for r in 0..args.repeat {
                     if interrupts.count() > 0 {
@@ -263,12 +333,25 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                             policy.expect("a transport with a wait"),
                             args.warmup,
                             &dir,
+                            Default::default(),
                         )?,
+                        (t @ ("zenoh-1" | "zenoh-all"), Some(_)) => {
+                            let mut spec = remote_robots(&scenario, t, &host);
+                            spec.zenoh_connect = daemon.as_ref().map(|(_, e)| e.clone());
+                            iceoryx2(
+                                &scenario,
+                                policy.expect("a transport with a wait"),
+                                args.warmup,
+                                &dir,
+                                spec,
+                            )?
+                        }
                         (t @ ("python-1" | "python-all"), Some(_)) => iceoryx2(
                             &with_python_agents(&scenario, t, &args.python),
                             policy.expect("a transport with a wait"),
                             args.warmup,
                             &dir,
+                            Default::default(),
                         )?,
                         (t @ ("uds" | "bare"), Some(m)) => {
                             // The placement spawn gives the iceoryx2 row.
@@ -313,6 +396,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     if args.keep.is_none() {
         let _ = std::fs::remove_dir_all(&work);
     }
+    if let Some((mut d, _)) = daemon {
+        d.shutdown(Duration::from_secs(6));
+    }
     let file = BenchFile {
         machine: Machine::read(),
         results,
@@ -330,6 +416,7 @@ fn iceoryx2(
     wait: WaitPolicy,
     warmup: u64,
     dir: &Path,
+    remote: crate::remote::RemoteSpec,
 ) -> anyhow::Result<BenchReport> {
     let report_file = dir.join("bench.json");
     let run = RunConfig::new(scenario.clone(), dir.to_path_buf());
@@ -341,6 +428,7 @@ fn iceoryx2(
             warmup,
         }),
         quiet: true,
+        remote,
         ..SpawnConfig::new(run, format!("bench-{}", std::process::id()), own_bin_dir()?)
     };
     let outcome = spawn::run(&config)?;

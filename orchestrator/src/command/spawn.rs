@@ -69,7 +69,12 @@ pub struct SpawnArgs {
     pub remote: Vec<String>,
     /// A zenoh configuration file for the link to the other hosts, used as it is (endpoints,
     /// TLS, authentication) [default: connect to --zenoh-connect, no scouting].
-    #[arg(long, value_name = "FILE", requires = "remote", conflicts_with = "zenoh_connect")]
+    #[arg(
+        long,
+        value_name = "FILE",
+        requires = "remote",
+        conflicts_with = "zenoh_connect"
+    )]
     pub zenoh_config: Option<PathBuf>,
     /// The zenoh endpoint of the other hosts' daemons, without --zenoh-config
     /// [default: tcp/127.0.0.1:7447].
@@ -86,11 +91,14 @@ impl SpawnArgs {
         let mut remote = RemoteSpec::parse(&self.remote, &ids)?;
         remote.zenoh_config = self.zenoh_config.clone();
         remote.zenoh_connect = self.zenoh_connect.clone();
-        if let Some(id) = externals.robots.iter().find(|id| remote.host_of(**id).is_some()) {
-            return Err(BadInput::flag(format!(
-                "robot {id} is both --external and --remote"
-            ))
-            .into());
+        if let Some(id) = externals
+            .robots
+            .iter()
+            .find(|id| remote.host_of(**id).is_some())
+        {
+            return Err(
+                BadInput::flag(format!("robot {id} is both --external and --remote")).into(),
+            );
         }
         let bin_dir = match &self.bin_dir {
             Some(d) => d.clone(),
@@ -191,6 +199,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
             scenario: &out.scenario(),
             wait,
             startup_timeout: config.startup_timeout.unwrap_or(Duration::from_secs(30)),
+            quiet: config.quiet,
         };
         match Hosts::start(remote, &plan, &mut agents) {
             Ok(h) => hosts = h,

@@ -108,7 +108,10 @@ impl Drop for Daemon {
                     libc::kill(pid as i32, libc::SIGKILL);
                 }
             }
-            eprintln!("killed the daemon left running; its stderr:\n{}", self.log());
+            eprintln!(
+                "killed the daemon left running; its stderr:\n{}",
+                self.log()
+            );
         }
     }
 }
@@ -163,7 +166,10 @@ fn same_as_local(name: &str, flags: &[(&str, &str)], remote: &[u32]) {
     );
     assert_nothing_left(far.sim());
     let log = daemon.stop();
-    assert!(log.contains(&format!("simulation `{}` ended", far.sim())), "{log}");
+    assert!(
+        log.contains(&format!("simulation `{}` ended", far.sim())),
+        "{log}"
+    );
 }
 
 #[test]
@@ -194,9 +200,8 @@ fn a_host_of_another_schema_is_refused_naming_both_versions() {
     let daemon = Daemon::start(name, &["--claim-schema", &other.to_string()]);
     let out = remote_run(name, &daemon, &[2]).unchecked().run();
     assert_eq!(out.code(), Some(1), "{}", out.stderr);
-    let want = format!(
-        "robots 2 cannot run on host {HOST}: host {HOST} speaks bus schema v{other}"
-    );
+    let want =
+        format!("robots 2 cannot run on host {HOST}: host {HOST} speaks bus schema v{other}");
     assert!(out.stderr.contains(&want), "{}", out.stderr);
     assert!(
         out.stderr
@@ -277,7 +282,8 @@ fn kill_mid_run(victim: Victim) {
     assert!(out.stderr.contains(&named), "{}", out.stderr);
     if matches!(victim, Victim::Daemon) {
         assert!(
-            out.stderr.contains(&format!("robot 2 on host {HOST} cut off")),
+            out.stderr
+                .contains(&format!("robot 2 on host {HOST} cut off")),
             "{}",
             out.stderr
         );
@@ -331,7 +337,7 @@ fn a_remote_follower_added_at_run_time_converges() {
         .start();
     let sim = bg.sim().to_string();
     std::thread::sleep(Duration::from_millis(1000));
-    // It follows robot 2, which also runs over there: and robot 2's share must reach... itself.
+    // It follows robot 2, which runs over there too: the share never leaves the other host.
     let add = orchestrator(&[
         "add-follower",
         "--sim",
@@ -345,13 +351,22 @@ fn a_remote_follower_added_at_run_time_converges() {
     ]);
     assert!(add.success(), "{}", add.stderr);
     assert!(
-        add.stdout.contains(&format!("robot 3 (pid")) && add.stdout.contains(&format!("on host {HOST}) joined at tick")),
+        add.stdout.contains("robot 3 (pid")
+            && add
+                .stdout
+                .contains(&format!("on host {HOST}) joined at tick")),
         "{}",
         add.stdout
     );
-    // And one here that follows the remote robot 2: its share comes up from the other host.
+    // And one here that follows the remote joiner: its share comes up from the other host.
     let add_here = orchestrator(&[
-        "add-follower", "--sim", &sim, "--leader", "3", "--bearing", "180",
+        "add-follower",
+        "--sim",
+        &sim,
+        "--leader",
+        "3",
+        "--bearing",
+        "180",
     ]);
     assert!(add_here.success(), "{}", add_here.stderr);
     let out = bg.wait(Duration::from_secs(60));
@@ -370,7 +385,9 @@ fn a_remote_follower_added_at_run_time_converges() {
         );
     }
     // The others are untouched by the arrivals: the same lines as a run without them.
-    let alone = Run::simulate(&format!("{name}/alone")).duration(duration).run();
+    let alone = Run::simulate(&format!("{name}/alone"))
+        .duration(duration)
+        .run();
     let lines = |csv: &str| -> Vec<String> {
         csv.lines()
             .skip(1)
