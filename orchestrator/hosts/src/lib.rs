@@ -18,6 +18,7 @@
 
 pub mod bridge;
 pub mod keys;
+pub mod ping;
 pub mod proto;
 pub mod remote_agents;
 pub mod serve;

@@ -29,21 +29,33 @@ enum Verb {
     Serve(serve::ServeArgs),
     /// The plant's host's end of the link to one host (started by `orchestrator spawn`).
     Bridge(bridge::BridgeArgs),
+    /// Times zenoh round trips through a `pong` (BENCHMARKS.md).
+    #[command(hide = true)]
+    Ping(formation_hosts::ping::PingArgs),
+    /// Echoes `ping`'s samples.
+    #[command(hide = true)]
+    Pong(formation_hosts::ping::PingArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Verb::Serve(args) => match serve::run(&args) {
-            Ok(()) => ExitCode::SUCCESS,
-            Err(e) => {
-                eprintln!("formation-host: error: {e:#}");
-                ExitCode::from(1)
-            }
-        },
+        Verb::Serve(args) => report(serve::run(&args)),
+        Verb::Ping(args) => report(formation_hosts::ping::ping(&args)),
+        Verb::Pong(args) => report(formation_hosts::ping::pong(&args)),
         Verb::Bridge(args) => {
             let code: BridgeExit = bridge::run(&args);
             ExitCode::from(code as u8)
+        }
+    }
+}
+
+fn report(r: anyhow::Result<()>) -> ExitCode {
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("formation-host: error: {e:#}");
+            ExitCode::from(1)
         }
     }
 }

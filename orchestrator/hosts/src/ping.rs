@@ -1,0 +1,86 @@
+//! `formation-host ping` / `pong` (hidden): the cost of one zenoh hop between two processes, the
+//! unit of a remote robot's tick (BENCHMARKS.md, "Robots on other hosts"). `pong` echoes every
+//! sample on `formation/ping/a` back on `formation/ping/b`; `ping` sends `--count` samples of
+//! `--bytes` bytes one at a time and prints the round-trip percentiles.
+
+use std::time::{Duration, Instant};
+
+use anyhow::anyhow;
+use zenoh::qos::CongestionControl;
+use zenoh::Wait as _;
+
+use crate::zconf::{Side, ZenohFlags};
+
+/// Flags of `ping` and `pong`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PingArgs {
+    /// zenoh configuration (`pong` listens, `ping` connects).
+    #[command(flatten)]
+    pub zenoh: ZenohFlags,
+    /// Round trips to time (`ping`).
+    #[arg(long, default_value_t = 5000)]
+    pub count: usize,
+    /// Payload size in bytes (`ping`): 5144 is a measurement frame, 120 a command.
+    #[arg(long, default_value_t = 5144)]
+    pub bytes: usize,
+}
+
+fn zerr(e: zenoh::Error) -> anyhow::Error {
+    anyhow!("zenoh: {e}")
+}
+
+/// Echoes until killed.
+pub fn pong(args: &PingArgs) -> anyhow::Result<()> {
+    let z = zenoh::open(args.zenoh.config(Side::Daemon)?).wait().map_err(zerr)?;
+    let back = z
+        .declare_publisher("formation/ping/b")
+        .express(true)
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(zerr)?;
+    let sub = z.declare_subscriber("formation/ping/a").wait().map_err(zerr)?;
+    while let Ok(s) = sub.recv() {
+        back.put(s.payload().clone()).wait().map_err(zerr)?;
+    }
+    Ok(())
+}
+
+/// Times `count` round trips through a `pong`.
+pub fn ping(args: &PingArgs) -> anyhow::Result<()> {
+    let z = zenoh::open(args.zenoh.config(Side::Bridge)?).wait().map_err(zerr)?;
+    let out = z
+        .declare_publisher("formation/ping/a")
+        .express(true)
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(zerr)?;
+    let sub = z.declare_subscriber("formation/ping/b").wait().map_err(zerr)?;
+    let payload = vec![0u8; args.bytes];
+    // Until the pong answers.
+    loop {
+        out.put(payload.clone()).wait().map_err(zerr)?;
+        if sub.recv_timeout(Duration::from_millis(200)).map_err(zerr)?.is_some() {
+            break;
+        }
+    }
+    while sub.try_recv().map_err(zerr)?.is_some() {}
+    let mut rtt: Vec<f64> = Vec::with_capacity(args.count);
+    for _ in 0..args.count {
+        let t0 = Instant::now();
+        out.put(payload.clone()).wait().map_err(zerr)?;
+        sub.recv().map_err(zerr)?;
+        rtt.push(t0.elapsed().as_secs_f64() * 1e6);
+    }
+    rtt.sort_by(f64::total_cmp);
+    let p = |q: f64| rtt[((rtt.len() - 1) as f64 * q) as usize];
+    println!(
+        "{} round trips of {} bytes: p50 {:.1} us, p90 {:.1} us, p99 {:.1} us, max {:.1} us (one hop ~ p50 / 2)",
+        rtt.len(),
+        args.bytes,
+        p(0.5),
+        p(0.9),
+        p(0.99),
+        p(1.0)
+    );
+    Ok(())
+}
