@@ -31,14 +31,19 @@ fn zerr(e: zenoh::Error) -> anyhow::Error {
 
 /// Echoes until killed.
 pub fn pong(args: &PingArgs) -> anyhow::Result<()> {
-    let z = zenoh::open(args.zenoh.config(Side::Daemon)?).wait().map_err(zerr)?;
+    let z = zenoh::open(args.zenoh.config(Side::Daemon)?)
+        .wait()
+        .map_err(zerr)?;
     let back = z
         .declare_publisher("formation/ping/b")
         .express(true)
         .congestion_control(CongestionControl::Block)
         .wait()
         .map_err(zerr)?;
-    let sub = z.declare_subscriber("formation/ping/a").wait().map_err(zerr)?;
+    let sub = z
+        .declare_subscriber("formation/ping/a")
+        .wait()
+        .map_err(zerr)?;
     while let Ok(s) = sub.recv() {
         back.put(s.payload().clone()).wait().map_err(zerr)?;
     }
@@ -47,19 +52,28 @@ pub fn pong(args: &PingArgs) -> anyhow::Result<()> {
 
 /// Times `count` round trips through a `pong`.
 pub fn ping(args: &PingArgs) -> anyhow::Result<()> {
-    let z = zenoh::open(args.zenoh.config(Side::Bridge)?).wait().map_err(zerr)?;
+    let z = zenoh::open(args.zenoh.config(Side::Bridge)?)
+        .wait()
+        .map_err(zerr)?;
     let out = z
         .declare_publisher("formation/ping/a")
         .express(true)
         .congestion_control(CongestionControl::Block)
         .wait()
         .map_err(zerr)?;
-    let sub = z.declare_subscriber("formation/ping/b").wait().map_err(zerr)?;
+    let sub = z
+        .declare_subscriber("formation/ping/b")
+        .wait()
+        .map_err(zerr)?;
     let payload = vec![0u8; args.bytes];
     // Until the pong answers.
     loop {
         out.put(payload.clone()).wait().map_err(zerr)?;
-        if sub.recv_timeout(Duration::from_millis(200)).map_err(zerr)?.is_some() {
+        if sub
+            .recv_timeout(Duration::from_millis(200))
+            .map_err(zerr)?
+            .is_some()
+        {
             break;
         }
     }

@@ -324,9 +324,10 @@ fn kill_9_of_the_daemon_names_robot_and_host() {
     kill_mid_run(Victim::Daemon);
 }
 
-/// A follower added at run time on the other host joins and converges like a local one.
+/// A follower added at run time on the other host joins and converges like a local one, and
+/// `remove --reassign` takes it out again, handing its follower here to a robot over there.
 #[test]
-fn a_remote_follower_added_at_run_time_converges() {
+fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
     let name = "hosts-join";
     let daemon = Daemon::start(name, &[]);
     let (pace, duration) = (2.0, 12.0);
@@ -369,7 +370,31 @@ fn a_remote_follower_added_at_run_time_converges() {
         "180",
     ]);
     assert!(add_here.success(), "{}", add_here.stderr);
+    // Once both have settled (3 s simulated at twice real time), the remote joiner leaves and
+    // its follower here is handed to robot 2, over there: `remove` works across hosts too.
+    std::thread::sleep(Duration::from_millis(2500));
+    let remove = orchestrator(&["remove", "--sim", &sim, "--robot", "3", "--reassign"]);
+    assert!(remove.success(), "{}", remove.stderr);
     let out = bg.wait(Duration::from_secs(60));
+    let last = |id: u32| {
+        out.rows()
+            .iter()
+            .filter(|r| r.robot == id)
+            .map(|r| r.tick)
+            .max()
+    };
+    let end = (duration / 0.001) as u64;
+    assert!(
+        last(3).is_some_and(|t| t < end),
+        "robot 3 left: {:?}",
+        last(3)
+    );
+    assert_eq!(last(4), Some(end), "robot 4 runs to the end");
+    assert!(
+        out.stderr.contains("robot 4 follows robot 2 from tick"),
+        "{}",
+        out.stderr
+    );
     let rows = out.rows();
     for id in [3, 4] {
         let joiner: Vec<_> = rows.iter().filter(|r| r.robot == id).collect();
