@@ -220,6 +220,11 @@ enum Victim {
     RemoteAgent,
     Bridge,
     Daemon,
+    Plant,
+    /// kill -9 of the orchestrator: no message, its children end by themselves.
+    Orchestrator,
+    /// SIGINT to the orchestrator, as Ctrl-C: exit 130.
+    CtrlC,
 }
 
 /// Starts a long run with robot 2 on the other host and waits until it logs; returns it.
@@ -252,6 +257,7 @@ fn kill_mid_run(victim: Victim) {
         .expect("a bridge")
         .0;
     let remote = agent_of(&there, 2);
+    let plant = here.iter().find(|(_, c)| c == "plant").expect("a plant").0;
     let (pid, named) = match victim {
         Victim::RemoteAgent => (
             remote,
@@ -263,22 +269,34 @@ fn kill_mid_run(victim: Victim) {
                 "the bridge to host {HOST} (pid {bridge}) was killed by signal 9 (SIGKILL): robot 2 on host {HOST} cut off"
             ),
         ),
-        Victim::Daemon => (
-            daemon.pid(),
-            format!("host {HOST} is gone"),
+        Victim::Daemon => (daemon.pid(), format!("host {HOST} is gone")),
+        Victim::Plant => (
+            plant,
+            format!("the plant (pid {plant}) was killed by signal 9 (SIGKILL)"),
         ),
+        Victim::Orchestrator => (bg.pid(), String::new()),
+        Victim::CtrlC => (bg.pid(), "interrupted after tick".to_string()),
     };
-    eprintln!("kill -9 {victim:?} (pid {pid})");
+    let signal = match victim {
+        Victim::CtrlC => libc::SIGINT,
+        _ => libc::SIGKILL,
+    };
+    eprintln!("signal {signal} to {victim:?} (pid {pid})");
     let killed = Instant::now();
     unsafe {
-        libc::kill(pid as i32, libc::SIGKILL);
+        libc::kill(pid as i32, signal);
     }
     let out = bg.wait(Duration::from_secs(60));
     let took = killed.elapsed();
     eprintln!("the orchestrator ended {took:?} after the kill");
     let deadline = Duration::from_secs_f64(tick_timeout) + Duration::from_secs(1) + LOAD_MARGIN;
     assert!(took < deadline, "took {took:?} (deadline {deadline:?})");
-    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    let code = match victim {
+        Victim::Orchestrator => None,
+        Victim::CtrlC => Some(130),
+        _ => Some(1),
+    };
+    assert_eq!(out.code(), code, "{}", out.stderr);
     assert!(out.stderr.contains(&named), "{}", out.stderr);
     if matches!(victim, Victim::Daemon) {
         assert!(
@@ -288,7 +306,9 @@ fn kill_mid_run(victim: Victim) {
             out.stderr
         );
     }
-    assert!(out.stderr.contains("log kept in"), "{}", out.stderr);
+    if code == Some(1) {
+        assert!(out.stderr.contains("log kept in"), "{}", out.stderr);
+    }
     assert_whole_ticks(&out.path("trajectory.csv"), &[0, 1, 2]);
     assert_whole_ticks(&out.path("adaptation.csv"), &[0, 1, 2]);
     // Nothing left running on either side, nothing left on either bus.
@@ -299,7 +319,19 @@ fn kill_mid_run(victim: Victim) {
             .all(|(p, _)| !process_alive(*p))
             .then_some(())
     });
-    assert_nothing_left(out.sim());
+    match victim {
+        // What a killed orchestrator made here is swept by the next run of its name (see
+        // faults.rs); the other host's part its daemon removes.
+        Victim::Orchestrator => {
+            let on_host = format!("{}.{HOST}", out.sim());
+            wait_until(
+                "the other host's services to go",
+                deadline_after(Duration::from_secs(3)),
+                || bus_leftovers(&on_host).is_empty().then_some(()),
+            );
+        }
+        _ => assert_nothing_left(out.sim()),
+    }
     match victim {
         Victim::Daemon => drop(daemon),
         _ => {
@@ -322,6 +354,21 @@ fn kill_9_of_the_bridge_names_robot_and_host() {
 #[test]
 fn kill_9_of_the_daemon_names_robot_and_host() {
     kill_mid_run(Victim::Daemon);
+}
+
+#[test]
+fn kill_9_of_the_plant_stops_the_remote_agent_too() {
+    kill_mid_run(Victim::Plant);
+}
+
+#[test]
+fn kill_9_of_the_orchestrator_stops_both_hosts() {
+    kill_mid_run(Victim::Orchestrator);
+}
+
+#[test]
+fn ctrl_c_stops_both_hosts_with_whole_logs() {
+    kill_mid_run(Victim::CtrlC);
 }
 
 /// A follower added at run time on the other host joins and converges like a local one, and
