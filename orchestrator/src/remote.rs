@@ -243,7 +243,7 @@ impl RemoteAgent {
     pub fn wait_killed(&self) -> ExitStatus {
         let pid = self.pid;
         self.link
-            .wait_for(Duration::from_secs(5), |s| {
+            .wait_for(Duration::from_secs(2), |s| {
                 s.exited.get(&pid).map(|&raw| {
                     use std::os::unix::process::ExitStatusExt as _;
                     ExitStatus::from_raw(raw)
@@ -252,6 +252,10 @@ impl RemoteAgent {
             .unwrap_or_else(lost)
     }
 }
+
+/// How long a bridge told the run is over waits for its host to confirm before it is told
+/// again: a live daemon confirms within milliseconds of its agents' exit.
+const HOST_CONFIRMS: Duration = Duration::from_secs(1);
 
 /// One bridge.
 struct Bridge {
@@ -506,7 +510,9 @@ impl Hosts {
     }
 
     /// Stops every bridge: each has its host stop what is left of the run and remove its
-    /// services, then exits; SIGKILL after `grace` (or at once, once `give_up()` holds).
+    /// services, then exits. One whose host has not confirmed within [`HOST_CONFIRMS`] is told
+    /// again (SIGTERM) and quits at once (the daemon stops the run's agents when its bridge
+    /// goes); SIGKILL after `grace` (or at once, once `give_up()` holds).
     pub fn shutdown_unless(&mut self, grace: Duration, mut give_up: impl FnMut() -> bool) {
         for b in &mut self.bridges {
             b.link.send(&json!("end"));
@@ -517,7 +523,7 @@ impl Hosts {
                 b.link.stdin.lock().expect("not poisoned").take();
                 continue;
             }
-            let st = match b.child.wait_for_unless(grace, &mut give_up) {
+            let st = match b.child.wait_for_unless(HOST_CONFIRMS, &mut give_up) {
                 Some(st) => st,
                 None => b.child.shutdown_unless(grace, &mut give_up),
             };

@@ -10,7 +10,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::{BufRead as _, Write as _};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -155,12 +155,16 @@ impl Bridge {
                 ));
             }
         }
-        let stop = Arc::new(AtomicBool::new(false));
+        // SIGINT/SIGTERM received; a second one while the host winds down quits at once.
+        let stop = Arc::new(AtomicUsize::new(0));
         {
             let stop = stop.clone();
-            ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-                .context("cannot install the SIGINT/SIGTERM handler")?;
+            ctrlc::set_handler(move || {
+                stop.fetch_add(1, Ordering::Relaxed);
+            })
+            .context("cannot install the SIGINT/SIGTERM handler")?;
         }
+        let stopped = || stop.load(Ordering::Relaxed) > 0;
         // The orchestrator's requests; its end (EOF) counts as the end of the run.
         let (control_tx, control_rx) = mpsc::channel::<Option<Control>>();
         std::thread::spawn(move || {
@@ -270,7 +274,7 @@ impl Bridge {
             )
         };
         loop {
-            if stop.load(Ordering::Relaxed) {
+            if stopped() {
                 return Ok(Exit(BridgeExit::Ok, String::new()));
             }
             if started.elapsed() > args.startup_timeout {
@@ -295,7 +299,7 @@ impl Bridge {
         let open_text = serde_json::to_string(&open)?;
         let mut asked: Option<Instant> = None;
         loop {
-            if stop.load(Ordering::Relaxed) {
+            if stopped() {
                 let _ = z
                     .put(keys.control(), serde_json::to_string(&Control::End)?)
                     .congestion_control(CongestionControl::Block)
@@ -328,6 +332,8 @@ impl Bridge {
 
         // Relay.
         let mut stopping: Option<Instant> = None;
+        // The signals counted when the wind-down began.
+        let mut signals_then = 0;
         let mut last_busy = Instant::now();
         let mut last_check = Instant::now();
         let mut warned = false;
@@ -412,7 +418,14 @@ impl Bridge {
                         ));
                     }
                 }
-                let mut end = stop.load(Ordering::Relaxed);
+                let signals = stop.load(Ordering::Relaxed);
+                if stopping.is_some() && signals > signals_then {
+                    return Ok(Exit(
+                        BridgeExit::Failed,
+                        format!("host {host} had not reported the end of its agents when told to quit; its daemon stops them when this bridge is gone"),
+                    ));
+                }
+                let mut end = signals > 0;
                 while let Ok(c) = control_rx.try_recv() {
                     match c {
                         Some(Control::Join(j)) => {
@@ -436,6 +449,9 @@ impl Bridge {
                         }
                         Some(Control::End) | None => end = true,
                     }
+                }
+                if stopping.is_none() {
+                    signals_then = signals;
                 }
                 if end && stopping.is_none() {
                     z.put(keys.control(), serde_json::to_string(&Control::End)?)

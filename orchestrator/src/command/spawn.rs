@@ -260,13 +260,15 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     // before our services go.
     let seen = interrupts.count();
     let again = || interrupts.count() > seen;
+    // The other hosts first: each stops what is left of its agents and reports their ends, so
+    // that the remote handles below wait for nothing (even when a host no longer answers).
+    hosts.shutdown_unless(GRACE, again);
     for a in &mut agents {
         a.shutdown_unless(GRACE, again);
     }
     if let Some(p) = plant.as_mut() {
         p.shutdown_unless(GRACE, again);
     }
-    hosts.shutdown_unless(GRACE, again);
     drop(agents);
     bus.cleanup_dead();
     drop(bus);

@@ -225,6 +225,8 @@ enum Victim {
     Orchestrator,
     /// SIGINT to the orchestrator, as Ctrl-C: exit 130.
     CtrlC,
+    /// SIGSTOP of the daemon: the link stalls; the plant's tick timeout names robot and host.
+    Stall,
 }
 
 /// Starts a long run with robot 2 on the other host and waits until it logs; returns it.
@@ -276,9 +278,14 @@ fn kill_mid_run(victim: Victim) {
         ),
         Victim::Orchestrator => (bg.pid(), String::new()),
         Victim::CtrlC => (bg.pid(), "interrupted after tick".to_string()),
+        Victim::Stall => (
+            daemon.pid(),
+            format!("robot 2 (pid {remote} on host {HOST}) sent no command for tick"),
+        ),
     };
     let signal = match victim {
         Victim::CtrlC => libc::SIGINT,
+        Victim::Stall => libc::SIGSTOP,
         _ => libc::SIGKILL,
     };
     eprintln!("signal {signal} to {victim:?} (pid {pid})");
@@ -289,6 +296,12 @@ fn kill_mid_run(victim: Victim) {
     let out = bg.wait(Duration::from_secs(60));
     let took = killed.elapsed();
     eprintln!("the orchestrator ended {took:?} after the kill");
+    if let Victim::Stall = victim {
+        // The link is back: the daemon finds its bridge gone and stops its part of the run.
+        unsafe {
+            libc::kill(daemon.pid() as i32, libc::SIGCONT);
+        }
+    }
     let deadline = Duration::from_secs_f64(tick_timeout) + Duration::from_secs(1) + LOAD_MARGIN;
     assert!(took < deadline, "took {took:?} (deadline {deadline:?})");
     let code = match victim {
@@ -364,6 +377,11 @@ fn kill_9_of_the_plant_stops_the_remote_agent_too() {
 #[test]
 fn kill_9_of_the_orchestrator_stops_both_hosts() {
     kill_mid_run(Victim::Orchestrator);
+}
+
+#[test]
+fn a_stalled_host_is_named_after_the_tick_timeout() {
+    kill_mid_run(Victim::Stall);
 }
 
 #[test]
