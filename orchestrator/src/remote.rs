@@ -255,7 +255,7 @@ impl RemoteAgent {
 
 /// How long a bridge told the run is over waits for its host to confirm before it is told
 /// again: a live daemon confirms within milliseconds of its agents' exit.
-const HOST_CONFIRMS: Duration = Duration::from_secs(1);
+const HOST_CONFIRMS: Duration = Duration::from_millis(300);
 
 /// One bridge.
 struct Bridge {
