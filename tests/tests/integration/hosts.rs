@@ -393,9 +393,12 @@ fn ctrl_c_stops_both_hosts_with_whole_logs() {
 /// `remove --reassign` takes it out again, handing its follower here to a robot over there.
 #[test]
 fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
+    // Alone: under the whole suite's load a paced 12 s run once ended before the remote join
+    // was through; the run is longer for the same reason.
+    let _alone = exclusive();
     let name = "hosts-join";
     let daemon = Daemon::start(name, &[]);
-    let (pace, duration) = (2.0, 12.0);
+    let (pace, duration) = (2.0, 20.0);
     let mut bg = remote_run(name, &daemon, &[2])
         .duration(duration)
         .realtime(pace)
