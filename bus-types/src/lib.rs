@@ -19,7 +19,7 @@ pub mod time;
 pub mod wait;
 
 pub use codes::{
-    AgentExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
+    AgentExit, BridgeExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
     ReplyStatus, RequestKind, UnknownCode,
 };
 pub use messages::*;

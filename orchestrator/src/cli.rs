@@ -30,7 +30,7 @@ pub enum Command {
     Simulate(SimulateArgs),
     /// The multi-process co-simulation: one plant process, one agent process per robot,
     /// lockstep over iceoryx2 shared memory; writes the same files as `simulate`.
-    Spawn(SpawnArgs),
+    Spawn(Box<SpawnArgs>),
     /// Start one more follower in a running simulation; it joins at the next tick boundary and
     /// gets the next free id, which is printed.
     AddFollower(AddFollowerArgs),

@@ -104,6 +104,8 @@ pub struct SpawnConfig {
     pub quiet: bool,
     /// Start the live view (`orchestrator view --sim`) beside the run, serving on this address.
     pub view: Option<std::net::SocketAddr>,
+    /// The robots whose agents run on other hosts.
+    pub remote: crate::remote::RemoteSpec,
 }
 
 impl SpawnConfig {
@@ -121,6 +123,7 @@ impl SpawnConfig {
             bench: None,
             quiet: false,
             view: None,
+            remote: crate::remote::RemoteSpec::default(),
         }
     }
 
