@@ -387,3 +387,41 @@ def test_a_python_follower_relays_the_reference_to_the_trail_followers_behind_it
     spawn = run_with_python(domain, tmp_path, [1], flags=flags)
     assert_same_run(spawn.out, simulate(tmp_path / "ref", *flags))
     assert_nothing_left(spawn)
+
+
+def test_a_python_agent_on_another_host_gives_the_rust_run(domain, tmp_path):
+    """Robot 2's Python agent (the scenario's `agent = { command = [...] }`) runs under a
+    `formation-host serve` daemon, "host B", reached over zenoh on loopback (README, "Robots on
+    other hosts"): the same program as a local Python agent, and the run is the all-Rust
+    wedge-s-curve bit for bit, with nothing left on either side."""
+    import socket
+
+    host_bin = BIN_DIR / "formation-host"
+    if not host_bin.exists():
+        pytest.fail(f"{host_bin} is missing: cargo build --release -p formation-hosts")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    # The daemon starts robot 2's `python3 -m formation_agent.paper` through its PATH: the venv.
+    daemon = Process(
+        [str(host_bin), "serve", "--name", "B", "--listen", endpoint], domain.cwd, venv_path()
+    )
+    try:
+        flags = (
+            "--scenario",
+            str(SCENARIOS / "wedge-s-curve-python.toml"),
+            "--duration",
+            "2",
+            "--remote",
+            "2@B",
+            "--zenoh-connect",
+            endpoint,
+        )
+        spawn = Spawn(domain, tmp_path / "spawn", *flags, env=venv_path())
+        assert spawn.wait(spawn.deadline) == 0, spawn.output() + daemon.output()
+        assert "on host B" in spawn.output(), spawn.output()
+        assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    finally:
+        daemon.stop()
+    assert daemon.proc.returncode == 0, daemon.output()
+    assert_nothing_left(spawn)
