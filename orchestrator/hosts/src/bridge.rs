@@ -36,7 +36,7 @@ use crate::proto::{Control, Open, Report};
 use crate::remote_agents::GRACE;
 use crate::serve::{NAP, SPIN};
 use crate::wire;
-use crate::zconf::{Side, ZenohFlags};
+use crate::zconf::{lockstep_publisher, zerr, Side, ZenohFlags};
 
 /// Flags of `bridge`.
 #[derive(Debug, Clone, clap::Args)]
@@ -107,10 +107,6 @@ fn tell(report: &Report) {
 
 fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
     anyhow!("{e:?}")
-}
-
-fn zerr(e: zenoh::Error) -> anyhow::Error {
-    anyhow!("zenoh: {e}")
 }
 
 /// The share of a robot here that a robot on the host follows.
@@ -232,18 +228,8 @@ impl Bridge {
             .declare_token(keys.bridge_token())
             .wait()
             .map_err(zerr)?;
-        let frames_down = z
-            .declare_publisher(keys.frames())
-            .express(true)
-            .congestion_control(CongestionControl::Block)
-            .wait()
-            .map_err(zerr)?;
-        let shares_down = z
-            .declare_publisher(keys.shares_down())
-            .express(true)
-            .congestion_control(CongestionControl::Block)
-            .wait()
-            .map_err(zerr)?;
+        let frames_down = lockstep_publisher(&z, keys.frames())?;
+        let shares_down = lockstep_publisher(&z, keys.shares_down())?;
         let commands_in = z.declare_subscriber(keys.commands()).wait().map_err(zerr)?;
         let shares_in = z
             .declare_subscriber(keys.shares_up())

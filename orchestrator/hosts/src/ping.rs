@@ -5,11 +5,9 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::anyhow;
-use zenoh::qos::CongestionControl;
 use zenoh::Wait as _;
 
-use crate::zconf::{Side, ZenohFlags};
+use crate::zconf::{lockstep_publisher, zerr, Side, ZenohFlags};
 
 /// Flags of `ping` and `pong`.
 #[derive(Debug, Clone, clap::Args)]
@@ -25,21 +23,12 @@ pub struct PingArgs {
     pub bytes: usize,
 }
 
-fn zerr(e: zenoh::Error) -> anyhow::Error {
-    anyhow!("zenoh: {e}")
-}
-
 /// Echoes until killed.
 pub fn pong(args: &PingArgs) -> anyhow::Result<()> {
     let z = zenoh::open(args.zenoh.config(Side::Daemon)?)
         .wait()
         .map_err(zerr)?;
-    let back = z
-        .declare_publisher("formation/ping/b")
-        .express(true)
-        .congestion_control(CongestionControl::Block)
-        .wait()
-        .map_err(zerr)?;
+    let back = lockstep_publisher(&z, "formation/ping/b".to_string())?;
     let sub = z
         .declare_subscriber("formation/ping/a")
         .wait()
@@ -55,12 +44,7 @@ pub fn ping(args: &PingArgs) -> anyhow::Result<()> {
     let z = zenoh::open(args.zenoh.config(Side::Bridge)?)
         .wait()
         .map_err(zerr)?;
-    let out = z
-        .declare_publisher("formation/ping/a")
-        .express(true)
-        .congestion_control(CongestionControl::Block)
-        .wait()
-        .map_err(zerr)?;
+    let out = lockstep_publisher(&z, "formation/ping/a".to_string())?;
     let sub = z
         .declare_subscriber("formation/ping/b")
         .wait()

@@ -31,7 +31,7 @@ use crate::keys::Keys;
 use crate::proto::{Control, Join, Open, Report};
 use crate::remote_agents::{agent_command, own_command, Agent, Scratch, GRACE};
 use crate::wire;
-use crate::zconf::{Side, ZenohFlags};
+use crate::zconf::{lockstep_publisher, zerr, Side, ZenohFlags};
 
 /// Flags of `serve`.
 #[derive(Debug, Clone, clap::Args)]
@@ -314,7 +314,6 @@ impl<'a> Session<'a> {
         for id in ids {
             me.ensure_share(id)?;
         }
-        let zerr = |e: zenoh::Error| anyhow!("zenoh: {e}");
         let frames_in = z.declare_subscriber(keys.frames()).wait().map_err(zerr)?;
         let shares_in = z
             .declare_subscriber(keys.shares_down())
@@ -327,18 +326,8 @@ impl<'a> Session<'a> {
             .history(true)
             .wait()
             .map_err(zerr)?;
-        let commands_up = z
-            .declare_publisher(keys.commands())
-            .express(true)
-            .congestion_control(CongestionControl::Block)
-            .wait()
-            .map_err(zerr)?;
-        let shares_up = z
-            .declare_publisher(keys.shares_up())
-            .express(true)
-            .congestion_control(CongestionControl::Block)
-            .wait()
-            .map_err(zerr)?;
+        let commands_up = lockstep_publisher(z, keys.commands())?;
+        let shares_up = lockstep_publisher(z, keys.shares_up())?;
         for id in open.robots.clone() {
             let own = own_command(&me.scenario, id);
             let pid = me.start(id, own.as_ref(), None)?;

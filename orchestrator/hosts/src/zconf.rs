@@ -86,6 +86,27 @@ pub fn loopback_safe(listen: Option<&str>, connect: Option<&str>) -> anyhow::Res
     Ok(c)
 }
 
+/// A zenoh error as this crate reports it.
+pub fn zerr(e: zenoh::Error) -> anyhow::Error {
+    anyhow::anyhow!("zenoh: {e}")
+}
+
+/// A publisher of lockstep messages (frames, commands, shares): express, so zenoh sends each
+/// at once instead of batching it, and blocking when zenoh's queue is full, because a frame or
+/// command dropped (zenoh's default) would stall the lockstep until the tick timeout.
+pub fn lockstep_publisher(
+    session: &zenoh::Session,
+    key: String,
+) -> anyhow::Result<zenoh::pubsub::Publisher<'static>> {
+    use zenoh::Wait as _;
+    session
+        .declare_publisher(key)
+        .express(true)
+        .congestion_control(zenoh::qos::CongestionControl::Block)
+        .wait()
+        .map_err(zerr)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
