@@ -82,6 +82,10 @@ pub enum BusError {
         /// This binary's schema.
         ours: u32,
     },
+    /// A port (publisher, subscriber, notifier, listener) or a sample could not be made or
+    /// sent; iceoryx2's reason, as it states it.
+    #[error("{0}")]
+    Port(String),
     /// Any other iceoryx2 failure.
     #[error("{what} `{service}`: {reason}")]
     Other {
@@ -92,6 +96,12 @@ pub enum BusError {
         /// iceoryx2's reason.
         reason: String,
     },
+}
+
+/// A failure of an iceoryx2 port builder or sample, as a [`BusError::Port`]; for
+/// `.map_err(port_error)` wherever a process makes its ports.
+pub fn port_error(e: impl std::fmt::Debug) -> BusError {
+    BusError::Port(format!("{e:?}"))
 }
 
 /// Creating or opening a service.

@@ -9,6 +9,7 @@ use anyhow::{anyhow, Context as _};
 use bus_types::codes::CommandKind;
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
+use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
@@ -22,10 +23,6 @@ use lockstep::Agent;
 
 /// How often an agent not yet in a frame repeats its hello.
 const HELLO_EVERY: Duration = Duration::from_millis(50);
-
-fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("{e:?}")
-}
 
 /// The plant refused this agent: another process answers for its robot (its hello came
 /// first), so this one is a stray. It sent no share and no command.
@@ -54,6 +51,12 @@ impl From<anyhow::Error> for End {
     }
 }
 
+impl From<bus_types::BusError> for End {
+    fn from(e: bus_types::BusError) -> Self {
+        End::Failed(e.into())
+    }
+}
+
 /// The subscription to a leader's share.
 struct LeaderPort {
     id: u32,
@@ -71,7 +74,7 @@ impl LeaderPort {
         let rx = service
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .with_context(|| format!("cannot subscribe to robot {id}'s share"))?;
         let waiter = Waiter::new(wait, listener(&event, wait)?);
         Ok(Self {
@@ -89,7 +92,7 @@ fn listener(
     wait: WaitMode,
 ) -> anyhow::Result<Option<iceoryx2::port::listener::Listener<ipc::Service>>> {
     Ok(match wait {
-        WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
+        WaitMode::Block => Some(e.listener_builder().create().map_err(port_error)?),
         WaitMode::Spin | WaitMode::SpinNap { .. } => None,
     })
 }
@@ -181,19 +184,19 @@ impl Ports {
         let frame_rx = measurements
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the measurement subscriber")?;
         let frame_wait = Waiter::new(wait, listener(&measurements_event)?);
         let command_tx = commands
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the command publisher")?;
         let commands_out = Outbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
         let share_tx = share
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the share publisher")?;
         let shares_out = Outbox::new(share_tx, &share_event, wait, &bus.names.share(robot))?;
         let events = vec![measurements_event, commands_event, share_event];
@@ -265,7 +268,7 @@ impl Ports {
                     self.send_command(hello)?;
                     last_hello = Some(Instant::now());
                 }
-                while let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
+                while let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     if self.plant.is_plant(robot, s.origin()) {
                         let f = s.payload();
                         return Ok(Some((f.tick, f.t_s, f.flags, f.robots[robot as usize])));
@@ -301,7 +304,7 @@ impl Ports {
             .ok_or_else(|| anyhow!("tick {k}: no leader to follow"))?;
         waiter.wait(
             || -> Result<Option<_>, End> {
-                while let Some(s) = rx.receive().map_err(bus_err)? {
+                while let Some(s) = rx.receive().map_err(port_error)? {
                     let p = s.payload();
                     if p.robot != *id {
                         if !warned.replace(true) {
@@ -323,7 +326,7 @@ impl Ports {
                     return Err(End::Stopped);
                 }
                 // While the leader is silent the plant may have stopped the run.
-                if let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
+                if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     let stop = s.payload().flags & FRAME_STOP != 0;
                     if stop && self.plant.is_plant(self.robot, s.origin()) {
                         return Err(End::Stopped);

@@ -15,10 +15,11 @@ use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use anyhow::{anyhow, Context as _};
+use anyhow::Context as _;
 use bus_types::codes::BridgeExit;
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
+use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::time::parse_seconds;
 use bus_types::{
@@ -105,10 +106,6 @@ fn tell(report: &Report) {
     let _ = out.flush();
 }
 
-fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("{e:?}")
-}
-
 /// The share of a robot here that a robot on the host follows.
 struct Down {
     _service: (PubSub<Share>, Event),
@@ -185,7 +182,7 @@ impl Bridge {
         let frame_rx = measurements
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the measurement subscriber")?;
         let commands = bus.commands(Access::Open)?;
         let commands_event = bus.commands_event(Access::Open)?;
@@ -325,7 +322,7 @@ impl Bridge {
         let mut warned = false;
         loop {
             let mut busy = false;
-            while let Some(s) = frame_rx.receive().map_err(bus_err)? {
+            while let Some(s) = frame_rx.receive().map_err(port_error)? {
                 busy = true;
                 let frame: MeasurementFrame = *s.payload();
                 drop(s);
@@ -342,7 +339,7 @@ impl Bridge {
                 }
             }
             for (id, d) in &me.down {
-                while let Some(s) = d.rx.receive().map_err(bus_err)? {
+                while let Some(s) = d.rx.receive().map_err(port_error)? {
                     busy = true;
                     if s.robot == *id && me.needed_down.contains(id) {
                         shares_down
@@ -478,7 +475,7 @@ impl Bridge {
             .0
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .with_context(|| format!("cannot create robot {id}'s command publisher"))?;
         let out = Outbox::new(tx, &self.commands.1, self.wait, &self.bus.names.commands())?;
         self.commands_out.insert(id, out);
@@ -495,7 +492,7 @@ impl Bridge {
         let rx = service
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .with_context(|| format!("cannot subscribe to robot {id}'s share"))?;
         self.down.insert(
             id,
@@ -516,7 +513,7 @@ impl Bridge {
             let tx = service
                 .publisher_builder()
                 .create()
-                .map_err(bus_err)
+                .map_err(port_error)
                 .with_context(|| format!("cannot publish robot {id}'s share"))?;
             let tx = Outbox::new(tx, &event, self.wait, &self.bus.names.share(id))?;
             self.up.insert(

@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Context as _};
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
+use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
     Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
@@ -213,10 +214,6 @@ fn sweep_dead_nodes() {
     }
 }
 
-fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("{e:?}")
-}
-
 /// A robot's share services on this host, and this daemon's port on them.
 enum SharePort {
     /// A robot of this host: its agent publishes, the daemon subscribes (to send it up).
@@ -280,7 +277,7 @@ impl<'a> Session<'a> {
         let frame_tx = measurements
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the measurement publisher")?;
         let frames_out = Outbox::new(
             frame_tx,
@@ -291,7 +288,7 @@ impl<'a> Session<'a> {
         let command_rx = commands
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the command subscriber")?;
         let scratch = Scratch::create(local.sim())?;
         let scenario_file = scratch.0.join("scenario.toml");
@@ -407,7 +404,7 @@ impl<'a> Session<'a> {
                     Err(e) => eprintln!("formation-host: ignored a control message: {e}"),
                 }
             }
-            while let Some(c) = command_rx.receive().map_err(bus_err)? {
+            while let Some(c) = command_rx.receive().map_err(port_error)? {
                 busy = true;
                 // Only this host's robots speak through this host; pid and schema go unchanged.
                 if me.ours.contains(&c.robot) {
@@ -419,7 +416,7 @@ impl<'a> Session<'a> {
             }
             for (id, port) in &me.shares {
                 if let SharePort::Ours { rx, .. } = port {
-                    while let Some(s) = rx.receive().map_err(bus_err)? {
+                    while let Some(s) = rx.receive().map_err(port_error)? {
                         busy = true;
                         if s.robot == *id && me.needed_up.contains(id) {
                             shares_up
@@ -592,7 +589,7 @@ impl<'a> Session<'a> {
             let rx = service
                 .subscriber_builder()
                 .create()
-                .map_err(bus_err)
+                .map_err(port_error)
                 .with_context(|| format!("cannot subscribe to robot {id}'s share"))?;
             SharePort::Ours {
                 _service: (service, event),
@@ -602,7 +599,7 @@ impl<'a> Session<'a> {
             let tx = service
                 .publisher_builder()
                 .create()
-                .map_err(bus_err)
+                .map_err(port_error)
                 .with_context(|| format!("cannot publish robot {id}'s share"))?;
             let tx = Box::new(Outbox::new(
                 tx,

@@ -29,6 +29,7 @@ use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::codes::CommandKind;
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
+use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::{WaitMode, Waiter};
 use bus_types::{
@@ -63,13 +64,9 @@ pub fn sim_name() -> String {
     format!("bench-bare-{}", std::process::id())
 }
 
-fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("{e:?}")
-}
-
 fn listener(e: &Event, mode: WaitMode) -> anyhow::Result<Option<Listener<ipc::Service>>> {
     Ok(match mode {
-        WaitMode::Block => Some(e.listener_builder().create().map_err(bus_err)?),
+        WaitMode::Block => Some(e.listener_builder().create().map_err(port_error)?),
         WaitMode::Spin | WaitMode::SpinNap { .. } => None,
     })
 }
@@ -105,13 +102,13 @@ impl PlantSide {
         let frames = measurements
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the measurement publisher")?;
         let frames = Outbox::new(frames, &measurements_event, mode, &names.measurements())?;
         let command_rx = commands
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the command subscriber")?;
         let command_wait = Waiter::new(mode, listener(&commands_event, mode)?);
         Ok(Self {
@@ -147,7 +144,7 @@ impl PlantSide {
         let started = Instant::now();
         self.command_wait.wait(
             || -> anyhow::Result<Option<()>> {
-                while let Some(s) = self.command_rx.receive().map_err(bus_err)? {
+                while let Some(s) = self.command_rx.receive().map_err(port_error)? {
                     let c = s.payload();
                     if c.kind == kind && (kind != CommandKind::Voltages.as_u32() || c.tick == k) {
                         got.set(got.get() | (1u64.checked_shl(c.robot).unwrap_or(0) & want));
@@ -391,6 +388,12 @@ impl From<anyhow::Error> for End {
     }
 }
 
+impl From<bus_types::BusError> for End {
+    fn from(e: bus_types::BusError) -> Self {
+        End::Failed(e.into())
+    }
+}
+
 /// One agent's ports, opened on the services the plant side created.
 struct AgentPorts {
     robot: u32,
@@ -422,19 +425,19 @@ impl AgentPorts {
         let frame_rx = measurements
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the measurement subscriber")?;
         let frame_wait = Waiter::new(mode, listener(&measurements_event, mode)?);
         let command_tx = commands
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the command publisher")?;
         let commands_out = Outbox::new(command_tx, &commands_event, mode, &bus.names.commands())?;
         let share_tx = share
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the share publisher")?;
         let shares_out = Outbox::new(share_tx, &share_event, mode, &bus.names.share(robot))?;
         let leader = match leader {
@@ -444,7 +447,7 @@ impl AgentPorts {
                 let rx = service
                     .subscriber_builder()
                     .create()
-                    .map_err(bus_err)
+                    .map_err(port_error)
                     .with_context(|| format!("cannot subscribe to robot {l}'s share"))?;
                 let waiter = Waiter::new(mode, listener(&event, mode)?);
                 Some(LeaderPort {
@@ -504,7 +507,7 @@ impl AgentPorts {
                     self.send_command(greeting)?;
                     last_hello = Some(Instant::now());
                 }
-                let Some(s) = self.frame_rx.receive().map_err(bus_err)? else {
+                let Some(s) = self.frame_rx.receive().map_err(port_error)? else {
                     return Ok(None);
                 };
                 let f = s.payload();
@@ -523,7 +526,7 @@ impl AgentPorts {
         waiter
             .wait(
                 || -> Result<Option<_>, End> {
-                    while let Some(s) = rx.receive().map_err(bus_err)? {
+                    while let Some(s) = rx.receive().map_err(port_error)? {
                         let p = s.payload();
                         if p.robot == *id && p.tick == k {
                             return Ok(Some(*p));
@@ -534,7 +537,7 @@ impl AgentPorts {
                 || {
                     self.idle(stop)?;
                     // While the leader is silent the plant side may have stopped the run.
-                    if let Some(s) = self.frame_rx.receive().map_err(bus_err)? {
+                    if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                         if s.payload().flags & FRAME_STOP != 0 {
                             return Err(End::Stopped);
                         }

@@ -22,7 +22,8 @@ use lockstep::{Change, Hello, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
 
 use crate::ignored::{Controls, Reason, Rejected};
-use crate::ports::{bus_err, Ports};
+use crate::ports::Ports;
+use bus_types::services::port_error;
 
 /// How the plant runs.
 #[derive(Debug, Clone, Copy)]
@@ -100,6 +101,12 @@ impl From<anyhow::Error> for Halt {
     }
 }
 
+impl From<bus_types::BusError> for Halt {
+    fn from(e: bus_types::BusError) -> Self {
+        Halt::Failed(e.into())
+    }
+}
+
 impl From<plant::NumericalFault> for Halt {
     fn from(f: plant::NumericalFault) -> Self {
         Halt::Numerical(f)
@@ -110,7 +117,7 @@ impl From<plant::NumericalFault> for Halt {
 /// budget at once (only the newest counts, and it is only read at a boundary), the others are
 /// held for the next tick boundary (within [`crate::ignored::DEFERRED_MAX`]).
 fn read_control(ports: &Ports, controls: &mut Controls, permit: &mut u64) -> Result<(), Halt> {
-    while let Some(s) = ports.control_rx.receive().map_err(bus_err)? {
+    while let Some(s) = ports.control_rx.receive().map_err(port_error)? {
         let c = *s.payload();
         match ControlKind::try_from(c.kind) {
             Ok(ControlKind::Stop) => return Err(Halt::Stopped),
@@ -494,7 +501,7 @@ impl Lockstep<'_> {
                 // Done as soon as it is, not when the queue is empty: a stray that publishes as
                 // fast as the plant reads must not hold the tick.
                 while !is_done(core) {
-                    let Some(s) = ports.command_rx.receive().map_err(bus_err)? else {
+                    let Some(s) = ports.command_rx.receive().map_err(port_error)? else {
                         break;
                     };
                     let c = *s.payload();

@@ -4,6 +4,7 @@ use anyhow::{anyhow, Context as _};
 use bus_types::codes::{EventKind, Phase};
 use bus_types::messages::PlantEvent;
 use bus_types::outbox::Outbox;
+use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{Bus, Command, MeasurementFrame, PlantControl, PlantStatus, WaitMode};
@@ -11,10 +12,6 @@ use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, Node, NodeState, PortFactory as _};
-
-pub fn bus_err(e: impl std::fmt::Debug) -> anyhow::Error {
-    anyhow!("{e:?}")
-}
 
 /// The pid of the process whose publisher `service` has, if it can be found.
 fn publisher_pid(bus: &Bus, service: &PubSub<MeasurementFrame>) -> Option<u32> {
@@ -77,20 +74,20 @@ impl Ports {
                         "simulation `{sim}` already has a plant{pid}: a second plant cannot publish its measurements; it exits without touching the run (to run another simulation, give it its own --sim)"
                     )
                 }
-                e => bus_err(e).context("cannot create the measurement publisher"),
+                e => anyhow::Error::from(port_error(e)).context("cannot create the measurement publisher"),
             })?;
         let frames = Outbox::new(frames, &measurements_event, wait, &bus.names.measurements())?;
         let command_rx = commands
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the command subscriber")?;
         let command_listener = match wait {
             WaitMode::Block => Some(
                 commands_event
                     .listener_builder()
                     .create()
-                    .map_err(bus_err)
+                    .map_err(port_error)
                     .context("cannot create the command listener")?,
             ),
             WaitMode::Spin | WaitMode::SpinNap { .. } => None,
@@ -98,22 +95,22 @@ impl Ports {
         let control_rx = control
             .subscriber_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the control subscriber")?;
         let control_listener = control_event
             .listener_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the control listener")?;
         let status_tx = status
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the status publisher")?;
         let event_tx = events
             .publisher_builder()
             .create()
-            .map_err(bus_err)
+            .map_err(port_error)
             .context("cannot create the event publisher")?;
         Ok(Self {
             commands,
