@@ -18,6 +18,21 @@ fn bin_dir() -> PathBuf {
     deps.parent().expect("profile dir").to_path_buf()
 }
 
+/// Runs `cargo build ARGS` into this target directory with this profile (release or debug),
+/// panicking with `what` when it fails.
+fn cargo_build(args: &[&OsStr], what: &str) {
+    let profile = bin_dir();
+    let target = profile.parent().expect("target dir");
+    let mut cmd = Command::new(option_env!("CARGO").unwrap_or("cargo"));
+    cmd.arg("build").args(args).env("CARGO_TARGET_DIR", target);
+    if profile.file_name().is_some_and(|n| n == "release") {
+        cmd.arg("--release");
+    }
+    eprintln!("$ {cmd:?}");
+    let status = cmd.status().expect("cargo runs");
+    assert!(status.success(), "{what} does not build");
+}
+
 /// The example agent `agents/examples/slot-tracker` (a crate outside the workspace, built as
 /// a user builds one), built into this target directory on first use.
 pub fn slot_tracker() -> PathBuf {
@@ -26,27 +41,31 @@ pub fn slot_tracker() -> PathBuf {
     BUILT.call_once(|| {
         let manifest = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../agents/examples/slot-tracker/Cargo.toml");
-        let profile = bin_dir();
-        let target = profile.parent().expect("target dir");
-        let mut cmd = Command::new(option_env!("CARGO").unwrap_or("cargo"));
-        cmd.arg("build")
-            .arg("--manifest-path")
-            .arg(&manifest)
-            .env("CARGO_TARGET_DIR", target);
-        if profile.file_name().is_some_and(|n| n == "release") {
-            cmd.arg("--release");
-        }
-        eprintln!("$ {cmd:?}");
-        let status = cmd.status().expect("cargo runs");
-        assert!(status.success(), "the example agent does not build");
+        cargo_build(
+            &[OsStr::new("--manifest-path"), manifest.as_os_str()],
+            "the example agent",
+        );
     });
     assert!(exe.exists(), "{} was not built", exe.display());
     exe
 }
 
 /// Path of a workspace binary; panics with a hint when it was not built.
+///
+/// `cargo test` builds a package's binaries only when that package has integration tests of
+/// its own; `formation-host` (package formation-hosts) has none, so a plain `cargo test
+/// --workspace` does not build it, and it is built here on first use.
 fn bin(name: &str) -> PathBuf {
+    static FORMATION_HOST: std::sync::Once = std::sync::Once::new();
     let p = bin_dir().join(name);
+    if name == "formation-host" && !p.exists() {
+        FORMATION_HOST.call_once(|| {
+            cargo_build(
+                &[OsStr::new("-p"), OsStr::new("formation-hosts")],
+                "formation-host",
+            )
+        });
+    }
     assert!(
         p.exists(),
         "{} is missing: build the workspace first (cargo build --workspace, or run the tests with cargo test --workspace)",
