@@ -168,7 +168,9 @@ impl<'a> Watch<'a> {
     ) -> (OrchestratorExit, String) {
         match end {
             End::PlantExited(st) => {
-                if !phase_of(&self.status).is_some_and(Phase::is_over) {
+                // Only a plant that exited by itself published a final status; one killed by a
+                // signal did not, and waiting for it would only delay the message.
+                if st.code().is_some() && !phase_of(&self.status).is_some_and(Phase::is_over) {
                     if let Some(s) = self.bus.final_status(FINAL_STATUS_WAIT) {
                         self.status = s;
                     }
