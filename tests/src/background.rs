@@ -3,8 +3,8 @@
 //! children and what they left on the bus.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command};
-use std::time::Duration;
+use std::process::{Child, Command, ExitStatus};
+use std::time::{Duration, Instant};
 
 use crate::{children_of, gate, process_alive, sweep_dead_nodes, wait_until, Exit, Finished};
 
@@ -102,12 +102,49 @@ impl Background {
     /// `self` kills it); returns how the run ended. Fails the test when it did not exit 0,
     /// unless the run was [`unchecked`](crate::Run::unchecked).
     pub fn wait(&mut self, limit: Duration) -> Finished {
-        let what = format!(
+        let what = self.exit_awaited();
+        let status = wait_until(&what, limit, || self.child.try_wait().unwrap());
+        self.finish(status)
+    }
+
+    /// [`wait`](Self::wait) for a long run whose wall time depends on the machine's load (a
+    /// paced run with many hops per tick, say): fails the test only when the run's
+    /// `trajectory.csv` has not grown for `stall` (the run is stuck), or after
+    /// [`LONGEST_RUN`]. A correct run on a loaded machine is slow, not failed.
+    pub fn wait_while_progressing(&mut self, stall: Duration) -> Finished {
+        let what = self.exit_awaited();
+        let log = self.out.join("trajectory.csv");
+        let size = || std::fs::metadata(&log).map_or(0, |m| m.len());
+        let (mut last_size, mut last_growth) = (size(), Instant::now());
+        let status = wait_until(&what, LONGEST_RUN, || {
+            if let Some(status) = self.child.try_wait().unwrap() {
+                return Some(status);
+            }
+            let now = size();
+            if now != last_size {
+                (last_size, last_growth) = (now, Instant::now());
+            }
+            assert!(
+                last_growth.elapsed() < stall,
+                "{} stalled: {} did not grow for {stall:?}",
+                self.what,
+                log.display()
+            );
+            None
+        });
+        self.finish(status)
+    }
+
+    fn exit_awaited(&self) -> String {
+        format!(
             "the orchestrator (pid {}) of {} to exit",
             self.pid(),
             self.what
-        );
-        let status = wait_until(&what, limit, || self.child.try_wait().unwrap());
+        )
+    }
+
+    /// Reads the ended orchestrator's output and checks how it ended.
+    fn finish(&mut self, status: ExitStatus) -> Finished {
         let exit = Exit {
             status,
             stdout: String::from_utf8_lossy(&std::fs::read(&self.stdout_path).unwrap_or_default())
@@ -122,6 +159,9 @@ impl Background {
         Finished::check(exit, what, self.out.clone(), self.sim.clone(), self.checked)
     }
 }
+
+/// The longest any run waited on with [`Background::wait_while_progressing`] may take.
+const LONGEST_RUN: Duration = Duration::from_secs(15 * 60);
 
 impl Drop for Background {
     /// The last line of defence, for a test that failed with the run going: kills the

@@ -443,7 +443,10 @@ fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
     std::thread::sleep(Duration::from_millis(2500));
     let remove = orchestrator(&["remove", "--sim", &sim, "--robot", "3", "--reassign"]);
     assert!(remove.success(), "{}", remove.stderr);
-    let out = bg.wait(Duration::from_secs(60));
+    // 20 000 ticks with hops over zenoh each: 10 s paced, but far slower on a loaded machine
+    // (seen: 10 s simulated in a minute, with two busy loops beside the suite), so the run
+    // fails only when it stops moving.
+    let out = bg.wait_while_progressing(Duration::from_secs(30));
     let last = |id: u32| {
         out.rows()
             .iter()
