@@ -135,6 +135,35 @@ impl Background {
         self.finish(status)
     }
 
+    /// Waits until the run's `trajectory.csv` holds tick `tick`, so that a test acts at a
+    /// simulated time, not after a wall-clock sleep that a loaded machine stretches; fails when
+    /// the log did not grow for `stall`, or when the run ended first.
+    pub fn wait_for_tick(&mut self, tick: u64, stall: Duration) {
+        let log = self.out.join("trajectory.csv");
+        let what = format!("tick {tick} in {}", log.display());
+        let (mut last_tick, mut last_growth) = (None, Instant::now());
+        wait_until(&what, LONGEST_RUN, || {
+            let now = last_logged_tick(&log);
+            if now >= Some(tick) {
+                return Some(());
+            }
+            if now != last_tick {
+                (last_tick, last_growth) = (now, Instant::now());
+            }
+            assert!(
+                self.child.try_wait().unwrap().is_none(),
+                "{} ended before {what} (last logged: {last_tick:?})",
+                self.what
+            );
+            assert!(
+                last_growth.elapsed() < stall,
+                "{} stalled at tick {last_tick:?} waiting for {what}",
+                self.what
+            );
+            None
+        });
+    }
+
     fn exit_awaited(&self) -> String {
         format!(
             "the orchestrator (pid {}) of {} to exit",
@@ -158,6 +187,24 @@ impl Background {
         let what = std::mem::take(&mut self.what);
         Finished::check(exit, what, self.out.clone(), self.sim.clone(), self.checked)
     }
+}
+
+/// The tick of the last whole line of a growing `trajectory.csv` (`None` before the first): its
+/// last few kilobytes are read, not the whole file.
+fn last_logged_tick(log: &Path) -> Option<u64> {
+    use std::io::{Read as _, Seek as _, SeekFrom};
+    let mut f = std::fs::File::open(log).ok()?;
+    let len = f.metadata().ok()?.len();
+    f.seek(SeekFrom::Start(len.saturating_sub(8192))).ok()?;
+    let mut tail = Vec::new();
+    f.read_to_end(&mut tail).ok()?;
+    let tail = String::from_utf8_lossy(&tail);
+    // Only lines ended by a newline are whole; the first may be cut by the seek.
+    let whole = &tail[..tail.rfind('\n')?];
+    whole
+        .lines()
+        .rev()
+        .find_map(|l| l.split(',').next()?.parse().ok())
 }
 
 /// The longest any run waited on with [`Background::wait_while_progressing`] may take.

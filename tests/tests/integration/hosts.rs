@@ -438,9 +438,16 @@ fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
         "180",
     ]);
     assert!(add_here.success(), "{}", add_here.stderr);
-    // Once both have settled (3 s simulated at twice real time), the remote joiner leaves and
-    // its follower here is handed to robot 2, over there: `remove` works across hosts too.
-    std::thread::sleep(Duration::from_millis(2500));
+    // Once both have settled (3 s simulated after the second join: a simulated time, since a
+    // loaded machine runs this far slower than the pace), the remote joiner leaves and its
+    // follower here is handed to robot 2, over there: `remove` works across hosts too.
+    let joined: u64 = add_here
+        .stdout
+        .split("joined at tick ")
+        .nth(1)
+        .and_then(|t| t.split(',').next()?.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no join tick in {}", add_here.stdout));
+    bg.wait_for_tick(joined + 3000, Duration::from_secs(30));
     let remove = orchestrator(&["remove", "--sim", &sim, "--robot", "3", "--reassign"]);
     assert!(remove.success(), "{}", remove.stderr);
     // 20 000 ticks with hops over zenoh each: 10 s paced, but far slower on a loaded machine
