@@ -109,28 +109,17 @@ impl Background {
 
     /// [`wait`](Self::wait) for a long run whose wall time depends on the machine's load (a
     /// paced run with many hops per tick, say): fails the test only when the run's
-    /// `trajectory.csv` has not grown for `stall` (the run is stuck), or after
+    /// `trajectory.csv` has not moved on by a tick for `stall` (the run is stuck), or after
     /// [`LONGEST_RUN`]. A correct run on a loaded machine is slow, not failed.
     pub fn wait_while_progressing(&mut self, stall: Duration) -> Finished {
         let what = self.exit_awaited();
-        let log = self.out.join("trajectory.csv");
-        let size = || std::fs::metadata(&log).map_or(0, |m| m.len());
-        let (mut last_size, mut last_growth) = (size(), Instant::now());
+        let mut progress = Progress::new(&self.out, stall);
         let status = wait_until(&what, LONGEST_RUN, || {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return Some(status);
+            let status = self.child.try_wait().unwrap();
+            if status.is_none() {
+                progress.check(&self.what);
             }
-            let now = size();
-            if now != last_size {
-                (last_size, last_growth) = (now, Instant::now());
-            }
-            assert!(
-                last_growth.elapsed() < stall,
-                "{} stalled: {} did not grow for {stall:?}",
-                self.what,
-                log.display()
-            );
-            None
+            status
         });
         self.finish(status)
     }
@@ -139,26 +128,17 @@ impl Background {
     /// simulated time, not after a wall-clock sleep that a loaded machine stretches; fails when
     /// the log did not grow for `stall`, or when the run ended first.
     pub fn wait_for_tick(&mut self, tick: u64, stall: Duration) {
-        let log = self.out.join("trajectory.csv");
-        let what = format!("tick {tick} in {}", log.display());
-        let (mut last_tick, mut last_growth) = (None, Instant::now());
+        let mut progress = Progress::new(&self.out, stall);
+        let what = format!("tick {tick} in {}", progress.log.display());
         wait_until(&what, LONGEST_RUN, || {
-            let now = last_logged_tick(&log);
-            if now >= Some(tick) {
+            if progress.check(&self.what) >= Some(tick) {
                 return Some(());
-            }
-            if now != last_tick {
-                (last_tick, last_growth) = (now, Instant::now());
             }
             assert!(
                 self.child.try_wait().unwrap().is_none(),
-                "{} ended before {what} (last logged: {last_tick:?})",
-                self.what
-            );
-            assert!(
-                last_growth.elapsed() < stall,
-                "{} stalled at tick {last_tick:?} waiting for {what}",
-                self.what
+                "{} ended before {what} (last logged: {:?})",
+                self.what,
+                progress.last
             );
             None
         });
@@ -189,6 +169,44 @@ impl Background {
     }
 }
 
+/// Whether a run's `trajectory.csv` still moves: [`check`](Self::check) fails the test when its
+/// last logged tick has not changed for `stall`.
+struct Progress {
+    log: PathBuf,
+    stall: Duration,
+    last: Option<u64>,
+    since: Instant,
+}
+
+impl Progress {
+    fn new(out: &Path, stall: Duration) -> Self {
+        let log = out.join("trajectory.csv");
+        let last = last_logged_tick(&log);
+        Self {
+            log,
+            stall,
+            last,
+            since: Instant::now(),
+        }
+    }
+
+    /// The last logged tick now; panics, naming `run`, when it has been the same for `stall`.
+    fn check(&mut self, run: &str) -> Option<u64> {
+        let now = last_logged_tick(&self.log);
+        if now != self.last {
+            (self.last, self.since) = (now, Instant::now());
+        }
+        assert!(
+            self.since.elapsed() < self.stall,
+            "{run} stalled: {} stayed at tick {:?} for {:?}",
+            self.log.display(),
+            self.last,
+            self.stall
+        );
+        now
+    }
+}
+
 /// The tick of the last whole line of a growing `trajectory.csv` (`None` before the first): its
 /// last few kilobytes are read, not the whole file.
 fn last_logged_tick(log: &Path) -> Option<u64> {
@@ -207,7 +225,8 @@ fn last_logged_tick(log: &Path) -> Option<u64> {
         .find_map(|l| l.split(',').next()?.parse().ok())
 }
 
-/// The longest any run waited on with [`Background::wait_while_progressing`] may take.
+/// The longest any run waited on with [`Background::wait_while_progressing`] or
+/// [`Background::wait_for_tick`] may take.
 const LONGEST_RUN: Duration = Duration::from_secs(15 * 60);
 
 impl Drop for Background {
