@@ -20,6 +20,8 @@ fi
 if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv"
 fi
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$here" "pytest>=7"
+# The package with its test dependencies (pytest; eclipse-zenoh for the foreign peer of
+# tests/test_trust.py).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$here[test]"
 cd "$here"
 exec "$venv/bin/python" -m pytest -p no:cacheprovider "$@" tests

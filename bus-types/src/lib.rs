@@ -8,6 +8,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod bridge;
 pub mod codes;
 pub mod convert;
 pub mod layout;

@@ -17,9 +17,9 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
+use bus_types::bridge::{Control, Join, Report};
 use bus_types::codes::BridgeExit;
 use bus_types::WaitMode;
-use serde_json::{json, Value};
 
 use crate::children::{describe, ChildProcess, Role};
 use crate::launcher::JoinSlot;
@@ -33,8 +33,11 @@ pub struct RemoteSpec {
     /// A zenoh configuration file, passed to every bridge as it is.
     pub zenoh_config: Option<PathBuf>,
     /// The endpoint bridges connect to without a configuration file [default: the bridge's,
-    /// tcp/127.0.0.1:7447].
+    /// tls/127.0.0.1:7447].
     pub zenoh_connect: Option<String>,
+    /// The pairings directory [default: the bridge's, from FORMATION_PAIRINGS or the user's
+    /// config directory].
+    pub pairings: Option<PathBuf>,
 }
 
 impl RemoteSpec {
@@ -119,9 +122,10 @@ pub struct Link {
 
 impl Link {
     /// Sends one request; a bridge that is gone takes none.
-    fn send(&self, v: &Value) {
+    fn send(&self, c: &Control) {
+        let line = serde_json::to_string(c).expect("a control message serializes");
         if let Some(w) = self.stdin.lock().expect("not poisoned").as_mut() {
-            let _ = writeln!(w, "{v}").and_then(|()| w.flush());
+            let _ = writeln!(w, "{line}").and_then(|()| w.flush());
         }
     }
 
@@ -152,7 +156,7 @@ impl Link {
     fn read(self: Arc<Self>, stdout: std::process::ChildStdout) {
         for line in std::io::BufReader::new(stdout).lines() {
             let Ok(line) = line else { break };
-            let Ok(v) = serde_json::from_str::<Value>(&line) else {
+            let Ok(report) = serde_json::from_str::<Report>(&line) else {
                 eprintln!(
                     "orchestrator: the bridge to host {} said: {line}",
                     self.host
@@ -160,34 +164,15 @@ impl Link {
                 continue;
             };
             let mut s = self.state.lock().expect("not poisoned");
-            let u32_of = |v: &Value, k: &str| v.get(k).and_then(Value::as_u64).map(|n| n as u32);
-            if let Some(r) = v.get("ready") {
-                s.ready = Some(
-                    r.get("local_sim")
-                        .and_then(Value::as_str)
-                        .unwrap_or_default()
-                        .to_string(),
-                );
-            } else if let Some(r) = v.get("started") {
-                if let (Some(robot), Some(pid)) = (u32_of(r, "robot"), u32_of(r, "pid")) {
-                    s.started.push_back((robot, Ok(pid)));
+            match report {
+                Report::Ready { local_sim } => s.ready = Some(local_sim),
+                Report::Started { robot, pid } => s.started.push_back((robot, Ok(pid))),
+                Report::Failed { robot, reason } => s.started.push_back((robot, Err(reason))),
+                Report::Exited { pid, status, .. } => {
+                    s.exited.insert(pid, status);
                 }
-            } else if let Some(r) = v.get("failed") {
-                if let Some(robot) = u32_of(r, "robot") {
-                    let why = r
-                        .get("reason")
-                        .and_then(Value::as_str)
-                        .unwrap_or("no reason");
-                    s.started.push_back((robot, Err(why.to_string())));
-                }
-            } else if let Some(r) = v.get("exited") {
-                if let (Some(pid), Some(st)) =
-                    (u32_of(r, "pid"), r.get("status").and_then(Value::as_i64))
-                {
-                    s.exited.insert(pid, st as i32);
-                }
-            } else if let Some(r) = v.get("refused") {
-                s.reason = r.get("reason").and_then(Value::as_str).map(str::to_string);
+                Report::Refused { reason } => s.reason = Some(reason),
+                Report::Done => {}
             }
             drop(s);
             self.changed.notify_all();
@@ -234,9 +219,11 @@ impl RemoteAgent {
 
     /// Has the host's daemon send `signal` to it.
     pub fn signal(&self, signal: libc::c_int) {
-        self.link.send(&json!({ "signal": {
-            "robot": self.robot, "pid": self.pid, "signal": signal
-        }}));
+        self.link.send(&Control::Signal {
+            robot: self.robot,
+            pid: self.pid,
+            signal,
+        });
     }
 
     /// Waits (a few seconds at most) for the exit of an agent sent SIGKILL.
@@ -362,6 +349,9 @@ impl Hosts {
             } else if let Some(e) = &spec.zenoh_connect {
                 cmd.arg("--connect").arg(e);
             }
+            if let Some(d) = &spec.pairings {
+                cmd.arg("--pairings").arg(d);
+            }
             let (child, stdin, stdout) = ChildProcess::spawn_piped(Role::Bridge, cmd)
                 .with_context(|| format!("cannot start the bridge to host {host}"))?;
             let link = Arc::new(Link {
@@ -465,27 +455,27 @@ impl Hosts {
         None
     }
 
-    /// Has `host` start robot `id`'s agent, a follower in `slot` (with its own `command`, if
-    /// any); returns its handle once the host has started it.
+    /// Has `host` start robot `id`'s agent, a follower in `slot` (with one of the programs the
+    /// host declares, if named); returns its handle once the host has started it.
     pub fn start_joiner(
         &mut self,
         host: &str,
         id: u32,
         slot: JoinSlot,
-        command: Option<Vec<String>>,
+        program: Option<String>,
     ) -> anyhow::Result<ChildProcess> {
         let b = self
             .bridges
             .iter_mut()
             .find(|b| b.host == host)
             .ok_or_else(|| anyhow!("no host {host} in this run"))?;
-        b.link.send(&json!({ "join": {
-            "robot": id,
-            "leader": slot.leader,
-            "separation_m": slot.separation,
-            "bearing_deg": slot.bearing_deg,
-            "command": command,
-        }}));
+        b.link.send(&Control::Join(Join {
+            robot: id,
+            leader: slot.leader,
+            separation_m: slot.separation,
+            bearing_deg: slot.bearing_deg,
+            program,
+        }));
         let started = b.link.wait_for(Duration::from_secs(10), |s| {
             let at = s.started.iter().position(|(r, _)| *r == id)?;
             s.started.remove(at).map(|(_, pid)| pid)
@@ -515,7 +505,7 @@ impl Hosts {
     /// goes); SIGKILL after `grace` (or at once, once `give_up()` holds).
     pub fn shutdown_unless(&mut self, grace: Duration, mut give_up: impl FnMut() -> bool) {
         for b in &mut self.bridges {
-            b.link.send(&json!("end"));
+            b.link.send(&Control::End);
         }
         for b in &mut self.bridges {
             // One that ended already was reported then.

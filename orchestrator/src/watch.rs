@@ -624,6 +624,7 @@ impl<'a> Watch<'a> {
         self.bus.add_share(id)?;
         let own = r.command().map(|command| scenario::AgentCommand {
             command,
+            program: None,
             env: Default::default(),
         });
         let join = JoinSlot {
@@ -632,7 +633,11 @@ impl<'a> Watch<'a> {
             bearing_deg: r.bearing_deg,
         };
         let child = match r.host() {
-            Some(h) => self.hosts.start_joiner(&h, id, join, r.command())?,
+            // On another host `command` holds the name of a program that host declares.
+            Some(h) => {
+                let program = r.command().and_then(|c| c.into_iter().next());
+                self.hosts.start_joiner(&h, id, join, program)?
+            }
             None => ChildProcess::spawn(
                 Role::Robot(id),
                 self.launcher.agent(id, Some(join), own.as_ref()),

@@ -7,6 +7,7 @@ scenario: every column of every tick within a scaled difference of 1e-9, and bit
 """
 
 import signal
+import subprocess
 import sys
 import time
 
@@ -390,21 +391,42 @@ def test_a_python_follower_relays_the_reference_to_the_trail_followers_behind_it
 
 
 def test_a_python_agent_on_another_host_gives_the_rust_run(domain, tmp_path):
-    """Robot 2's Python agent (the scenario's `agent = { command = [...] }`) runs under a
-    `formation-host serve` daemon, "host B", reached over zenoh on loopback (README, "Robots on
-    other hosts"): the same program as a local Python agent, and the run is the all-Rust
+    """Robot 2's Python agent runs under a `formation-host serve` daemon, "host B", paired with
+    this orchestrator and reached over mutual TLS on loopback (README, "Robots on other hosts"):
+    the scenario's robot asks B for its declared program `paper-py` (`agent = { program =
+    "paper-py" }`), the same program as a local Python agent, and the run is the all-Rust
     wedge-s-curve bit for bit, with nothing left on either side."""
     import socket
 
     host_bin = BIN_DIR / "formation-host"
     if not host_bin.exists():
         pytest.fail(f"{host_bin} is missing: cargo build --release -p formation-hosts")
+    pairings = tmp_path / "pairings"
+    paired = subprocess.run(
+        [str(host_bin), "pair", "--host", "B", "--pairings", str(pairings)],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert paired.returncode == 0, paired.stderr
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
-    # The daemon starts robot 2's `python3 -m formation_agent.paper` through its PATH: the venv.
+        endpoint = f"tls/127.0.0.1:{s.getsockname()[1]}"
+    env = {**venv_path(), "FORMATION_PAIRINGS": str(pairings)}
+    # The daemon declares `paper-py` and finds its `python3` through its PATH: the venv.
     daemon = Process(
-        [str(host_bin), "serve", "--name", "B", "--listen", endpoint], domain.cwd, venv_path()
+        [
+            str(host_bin),
+            "serve",
+            "--name",
+            "B",
+            "--listen",
+            endpoint,
+            "--agent",
+            "paper-py=python3 -m formation_agent.paper",
+        ],
+        domain.cwd,
+        env,
     )
     try:
         flags = (
@@ -417,11 +439,12 @@ def test_a_python_agent_on_another_host_gives_the_rust_run(domain, tmp_path):
             "--zenoh-connect",
             endpoint,
         )
-        spawn = Spawn(domain, tmp_path / "spawn", *flags, env=venv_path())
+        spawn = Spawn(domain, tmp_path / "spawn", *flags, env=env)
         assert spawn.wait(spawn.deadline) == 0, spawn.output() + daemon.output()
         assert "on host B" in spawn.output(), spawn.output()
         assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
     finally:
         daemon.stop()
     assert daemon.proc.returncode == 0, daemon.output()
+    assert "programs: builtin, paper-py" in daemon.output(), daemon.output()
     assert_nothing_left(spawn)

@@ -63,7 +63,9 @@ impl<'de> Deserialize<'de> for ControllerSpec {
 }
 
 /// The process that controls a robot instead of the built-in `agent`: `agent = { command =
-/// ["python3", "-m", "formation_agent.paper"], env = { KEY = "VALUE" } }`. `spawn` starts it
+/// ["python3", "-m", "formation_agent.paper"], env = { KEY = "VALUE" } }` on the plant's host,
+/// `agent = { program = "NAME" }` on another host (both may be given, each used where it
+/// applies). `spawn` starts it
 /// with the same arguments as the built-in agent (`--sim NAME --scenario FILE --robot ID --wait
 /// MODE`, and for a joining robot `--leader ID --separation M --bearing-deg DEG`), resolving the
 /// program through `PATH` (so an activated virtual environment is used), and watches, stops and
@@ -71,8 +73,15 @@ impl<'de> Deserialize<'de> for ControllerSpec {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct AgentCommand {
-    /// The program and its first arguments.
+    /// The program and its first arguments, for a robot whose agent runs on the plant's host
+    /// (empty when only [`AgentCommand::program`] is given).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub command: Vec<String>,
+    /// For a robot whose agent runs on another host (`spawn --remote`): the name of one of the
+    /// programs that host's daemon declares (`formation-host serve --agent NAME=...`). A
+    /// command line is never sent to another host to run.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub program: Option<String>,
     /// Environment variables set for it (besides the orchestrator's own).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub env: BTreeMap<String, String>,

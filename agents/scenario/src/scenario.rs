@@ -602,10 +602,24 @@ impl Scenario {
         let known = IdList(leaders.keys().copied().collect());
         for r in &self.robots {
             match &r.agent {
-                Some(a) if a.command.first().is_none_or(|p| p.is_empty()) => {
+                Some(a) if a.command.is_empty() && a.program.is_none() => {
+                    return Err(ScenarioError::Controller {
+                        robot: r.id,
+                        problem: "`agent` needs `command = [...]` (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"]) or, on another host, `program = \"NAME\"`".into(),
+                    });
+                }
+                Some(a) if a.command.first().is_some_and(|p| p.is_empty()) => {
                     return Err(ScenarioError::Controller {
                         robot: r.id,
                         problem: "`agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])".into(),
+                    });
+                }
+                Some(crate::AgentCommand {
+                    program: Some(p), ..
+                }) if !program_name_ok(p) => {
+                    return Err(ScenarioError::Controller {
+                        robot: r.id,
+                        problem: format!("`agent.program = {p:?}` is not a program name: use 1 to 32 letters, digits, `-` or `_`"),
                     });
                 }
                 // Its own process builds and checks its law.
@@ -894,4 +908,13 @@ pub fn generated_friction(seed: u64, id: u32) -> Friction {
         mu3: next(),
         mu4: next(),
     }
+}
+
+/// Whether `name` can name a program a host declares: 1 to 32 ASCII letters, digits, `-` or
+/// `_` (as `bus_types::bridge::check_program_name`, which this crate cannot depend on).
+fn program_name_ok(name: &str) -> bool {
+    (1..=32).contains(&name.len())
+        && name
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_'))
 }

@@ -16,6 +16,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
+use bus_types::bridge::{Control, Open, Report};
 use bus_types::codes::BridgeExit;
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
@@ -33,8 +34,9 @@ use zenoh::sample::SampleKind;
 use zenoh::Wait as _;
 
 use crate::keys::Keys;
-use crate::proto::{Control, Open, Report};
+use crate::pairing::{Credentials, PairingFlags, Role};
 use crate::remote_agents::GRACE;
+use crate::secrets::{carries, Ignored};
 use crate::serve::{NAP, SPIN};
 use crate::wire;
 use crate::zconf::{lockstep_publisher, zerr, Side, ZenohFlags};
@@ -64,6 +66,9 @@ pub struct BridgeArgs {
     /// zenoh configuration.
     #[command(flatten)]
     pub zenoh: ZenohFlags,
+    /// Where the pairing's credentials are.
+    #[command(flatten)]
+    pub pairing: PairingFlags,
 }
 
 /// How often the bridge repeats its request until the daemon answers.
@@ -208,7 +213,23 @@ impl Bridge {
             }
         }
 
-        let config = args.zenoh.config(Side::Bridge)?;
+        let creds = match args
+            .pairing
+            .dir()
+            .and_then(|d| Credentials::load(&d, host, Role::Orchestrator))
+        {
+            Ok(c) => c,
+            Err(e) => return Ok(Exit(BridgeExit::BadInput, format!("{e:#}"))),
+        };
+        let config = match args.zenoh.config(Side::Bridge, host, &creds) {
+            Ok(c) => c,
+            Err(e) => return Ok(Exit(BridgeExit::BadInput, format!("{e:#}"))),
+        };
+        let secrets = crate::secrets::new_run()?;
+        let tag = secrets.bridge.clone();
+        let from_host = secrets.host.clone();
+        let who = format!("formation-host bridge: host {host}");
+        let mut ignored = Ignored::default();
         let z = zenoh::open(config)
             .wait()
             .map_err(zerr)
@@ -222,7 +243,7 @@ impl Bridge {
             .map_err(zerr)?;
         let _token = z
             .liveliness()
-            .declare_token(keys.bridge_token())
+            .declare_token(keys.bridge_token(&secrets.liveliness))
             .wait()
             .map_err(zerr)?;
         let frames_down = lockstep_publisher(&z, keys.frames())?;
@@ -251,7 +272,7 @@ impl Bridge {
             Exit(
                 BridgeExit::HostNotFound,
                 format!(
-                    "no daemon of host {host} answered within {} s {where_}: is `formation-host serve --name {host}` running there?",
+                    "no daemon of host {host} answered within {} s {where_}: is `formation-host serve --name {host}` running there, with the host's half of this pairing (a certificate of another pairing, or an address the host's certificate does not name, fails the TLS handshake: `formation-host pair --host {host} --address ADDRESS`)?",
                     args.startup_timeout.as_secs_f64()
                 ),
             )
@@ -278,6 +299,7 @@ impl Bridge {
             fingerprint: wire::fingerprint(),
             scenario: text,
             robots: args.robots.clone(),
+            secrets,
         };
         let open_text = serde_json::to_string(&open)?;
         let mut asked: Option<Instant> = None;
@@ -285,6 +307,7 @@ impl Bridge {
             if stopped() {
                 let _ = z
                     .put(keys.control(), serde_json::to_string(&Control::End)?)
+                    .attachment(tag.as_str())
                     .congestion_control(CongestionControl::Block)
                     .wait();
                 return Ok(Exit(BridgeExit::Ok, String::new()));
@@ -294,6 +317,7 @@ impl Bridge {
             }
             if asked.is_none_or(|t| t.elapsed() >= ASK_EVERY) {
                 z.put(Keys::open(host), open_text.clone())
+                    .attachment(tag.as_str())
                     .congestion_control(CongestionControl::Block)
                     .wait()
                     .map_err(zerr)?;
@@ -302,6 +326,10 @@ impl Bridge {
             let Ok(Some(s)) = reports.recv_timeout(IDLE_CHECK) else {
                 continue;
             };
+            if !carries(&s, &from_host) {
+                ignored.count(&who, "report");
+                continue;
+            }
             match serde_json::from_slice::<Report>(&s.payload().to_bytes()) {
                 Ok(Report::Refused { reason }) => return Ok(Exit(BridgeExit::Refused, reason)),
                 Ok(r @ Report::Ready { .. }) => {
@@ -329,6 +357,7 @@ impl Bridge {
                 me.on_frame(&frame)?;
                 frames_down
                     .put(wire::bytes_of(&frame).to_vec())
+                    .attachment(tag.as_str())
                     .wait()
                     .map_err(zerr)?;
                 if frame.flags & FRAME_STOP != 0 && stopping.is_none() {
@@ -344,6 +373,7 @@ impl Bridge {
                     if s.robot == *id && me.needed_down.contains(id) {
                         shares_down
                             .put(wire::bytes_of::<Share>(&s).to_vec())
+                            .attachment(tag.as_str())
                             .wait()
                             .map_err(zerr)?;
                     }
@@ -351,6 +381,10 @@ impl Bridge {
             }
             while let Ok(Some(s)) = commands_in.try_recv() {
                 busy = true;
+                if !carries(&s, &from_host) {
+                    ignored.count(&who, "command");
+                    continue;
+                }
                 match wire::read::<Command>(&s.payload().to_bytes()) {
                     // Only the host's robots speak through it; the plant checks the rest.
                     Some(c) if me.ours.contains(&c.robot) => {
@@ -367,6 +401,10 @@ impl Bridge {
             }
             while let Ok(Some(s)) = shares_in.try_recv() {
                 busy = true;
+                if !carries(&s, &from_host) {
+                    ignored.count(&who, "share");
+                    continue;
+                }
                 match wire::read::<Share>(&s.payload().to_bytes()) {
                     Some(share) if me.ours.contains(&share.robot) => {
                         if stopping.is_none() {
@@ -382,8 +420,15 @@ impl Bridge {
             }
             while let Ok(Some(s)) = reports.try_recv() {
                 busy = true;
+                if !carries(&s, &from_host) {
+                    ignored.count(&who, "report");
+                    continue;
+                }
                 match serde_json::from_slice::<Report>(&s.payload().to_bytes()) {
                     Ok(Report::Done) => {
+                        if let Some(s) = ignored.summary() {
+                            eprintln!("{who}: {s}");
+                        }
                         tell(&Report::Done);
                         return Ok(Exit(BridgeExit::Ok, String::new()));
                     }
@@ -420,12 +465,14 @@ impl Bridge {
                                 me.subscribe_down(j.leader)?;
                             }
                             z.put(keys.control(), serde_json::to_string(&Control::Join(j))?)
+                                .attachment(tag.as_str())
                                 .congestion_control(CongestionControl::Block)
                                 .wait()
                                 .map_err(zerr)?;
                         }
                         Some(c @ Control::Signal { .. }) => {
                             z.put(keys.control(), serde_json::to_string(&c)?)
+                                .attachment(tag.as_str())
                                 .congestion_control(CongestionControl::Block)
                                 .wait()
                                 .map_err(zerr)?;
@@ -438,6 +485,7 @@ impl Bridge {
                 }
                 if end && stopping.is_none() {
                     z.put(keys.control(), serde_json::to_string(&Control::End)?)
+                        .attachment(tag.as_str())
                         .congestion_control(CongestionControl::Block)
                         .wait()
                         .map_err(zerr)?;

@@ -46,7 +46,7 @@ impl Keys {
         format!("{PREFIX}/host/{host}")
     }
 
-    /// Bridge to daemon: a simulation asks to run robots there ([`crate::proto::Open`], JSON).
+    /// Bridge to daemon: a simulation asks to run robots there ([`bus_types::bridge::Open`], JSON).
     pub fn open(host: &str) -> String {
         format!("{PREFIX}/host/{host}/open")
     }
@@ -55,17 +55,23 @@ impl Keys {
         format!("{PREFIX}/host/{}/sim/{}/{what}", self.host, self.sim)
     }
 
-    /// Liveliness token of the simulation's bridge.
-    pub fn bridge_token(&self) -> String {
-        self.session("bridge")
+    /// Liveliness token of the simulation's bridge: its last chunk is the run's
+    /// [`bus_types::bridge::RunSecrets::liveliness`], so no other peer's token matches it.
+    pub fn bridge_token(&self, liveliness: &str) -> String {
+        format!("{}/{liveliness}", self.session("bridge"))
     }
 
-    /// Bridge to daemon: joins, signals, the end ([`crate::proto::Control`], JSON).
+    /// Every liveliness token of the simulation's bridges (what the daemon watches).
+    pub fn bridge_tokens(&self) -> String {
+        format!("{}/*", self.session("bridge"))
+    }
+
+    /// Bridge to daemon: joins, signals, the end ([`bus_types::bridge::Control`], JSON).
     pub fn control(&self) -> String {
         self.session("control")
     }
 
-    /// Daemon to bridge: ready, refused, agents started and exited ([`crate::proto::Report`],
+    /// Daemon to bridge: ready, refused, agents started and exited ([`bus_types::bridge::Report`],
     /// JSON).
     pub fn report(&self) -> String {
         self.session("report")
@@ -99,6 +105,58 @@ impl Keys {
     }
 }
 
+/// The key expressions of every simulation of host `host`, for its access control: what a
+/// bridge puts and what a daemon puts.
+pub struct Patterns {
+    host: String,
+}
+
+impl Patterns {
+    /// The patterns of host `host`.
+    pub fn new(host: &str) -> Self {
+        Self {
+            host: host.to_string(),
+        }
+    }
+
+    fn any_sim(&self, what: &str) -> String {
+        format!("{PREFIX}/host/{}/sim/*/{what}", self.host)
+    }
+
+    fn any_data(&self, what: &str) -> String {
+        format!("{PREFIX}/*/*/{}/{what}", self.host)
+    }
+
+    /// What a bridge puts: requests, control, frames, shares down.
+    pub fn bridge_puts(&self) -> Vec<String> {
+        vec![
+            Keys::open(&self.host),
+            self.any_sim("control"),
+            self.any_data("frames"),
+            self.any_data("shares/down"),
+        ]
+    }
+
+    /// What a daemon puts: reports, commands, shares up.
+    pub fn daemon_puts(&self) -> Vec<String> {
+        vec![
+            self.any_sim("report"),
+            self.any_data("commands"),
+            self.any_data("shares/up"),
+        ]
+    }
+
+    /// Every bridge's liveliness token.
+    pub fn bridge_tokens(&self) -> String {
+        self.any_sim("bridge/*")
+    }
+
+    /// The daemon's liveliness token.
+    pub fn daemon_token(&self) -> String {
+        Keys::daemon_token(&self.host)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +178,24 @@ mod tests {
             format!("formation/v{SCHEMA_VERSION}/wedge/B/frames")
         );
         assert_eq!(Keys::open("B"), "formation/host/B/open");
-        assert_eq!(k.bridge_token(), "formation/host/B/sim/wedge/bridge");
+        assert_eq!(
+            k.bridge_token("00ff"),
+            "formation/host/B/sim/wedge/bridge/00ff"
+        );
+        let p = Patterns::new("B");
+        let ke = |s: &str| zenoh::key_expr::OwnedKeyExpr::new(s.to_string()).unwrap();
+        let covers = |patterns: &[String], key: &str| {
+            patterns.iter().any(|p| ke(p).intersects(&ke(key)))
+        };
+        for key in [Keys::open("B"), k.control(), k.frames(), k.shares_down()] {
+            assert!(covers(&p.bridge_puts(), &key), "{key}");
+            assert!(!covers(&p.daemon_puts(), &key), "{key}");
+        }
+        for key in [k.report(), k.commands(), k.shares_up()] {
+            assert!(covers(&p.daemon_puts(), &key), "{key}");
+            assert!(!covers(&p.bridge_puts(), &key), "{key}");
+        }
+        assert!(covers(&[p.bridge_tokens()], &k.bridge_token("ab")));
+        assert!(!covers(&[p.bridge_tokens()], &Keys::daemon_token("B")));
     }
 }

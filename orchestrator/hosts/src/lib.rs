@@ -18,9 +18,11 @@
 
 pub mod bridge;
 pub mod keys;
+pub mod pairing;
 pub mod ping;
-pub mod proto;
+pub mod programs;
 pub mod remote_agents;
+pub mod secrets;
 pub mod serve;
 pub mod wire;
 pub mod zconf;

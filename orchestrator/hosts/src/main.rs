@@ -9,8 +9,9 @@ use formation_hosts::{bridge, serve};
 
 /// Runs some robots' agents of a formation co-simulation on another host, over zenoh.
 ///
-/// On the host with the agents: `formation-host serve --name B`. On the plant's host the
-/// orchestrator starts `formation-host bridge` itself (`spawn --remote ID@B`).
+/// On the plant's host, once: `formation-host pair --host B` (copy the host's half to B). On the
+/// host with the agents: `formation-host serve --name B`. On the plant's host the orchestrator
+/// starts `formation-host bridge` itself (`spawn --remote ID@B`).
 ///
 /// Exit codes of `bridge`: 0 the run ended, 1 failure, 2 bad input, 3 the host's daemon went
 /// away, 4 the host refused the simulation, 5 no daemon answered. `serve`: 0 stopped by
@@ -24,8 +25,12 @@ struct Cli {
 
 #[derive(Debug, clap::Subcommand)]
 enum Verb {
-    /// The daemon of a host that runs robots' agents: waits for simulations, runs their agents
-    /// there, relays their bytes.
+    /// Pairs this machine's orchestrator with a host: writes the two certificates of a new
+    /// pairing (README, "Security") and says what to copy to the host.
+    Pair(formation_hosts::pairing::PairArgs),
+    /// The daemon of a host that runs robots' agents: waits for simulations from the
+    /// orchestrator it is paired with, runs their agents there (only the programs it declares),
+    /// relays their bytes.
     Serve(serve::ServeArgs),
     /// The plant's host's end of the link to one host (started by `orchestrator spawn`).
     Bridge(bridge::BridgeArgs),
@@ -40,6 +45,7 @@ enum Verb {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
+        Verb::Pair(args) => report(formation_hosts::pairing::pair(&args)),
         Verb::Serve(args) => report(serve::run(&args)),
         Verb::Ping(args) => report(formation_hosts::ping::ping(&args)),
         Verb::Pong(args) => report(formation_hosts::ping::pong(&args)),

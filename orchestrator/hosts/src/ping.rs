@@ -7,14 +7,39 @@ use std::time::{Duration, Instant};
 
 use zenoh::Wait as _;
 
+use crate::pairing::{Credentials, PairingFlags, Role};
 use crate::zconf::{lockstep_publisher, zerr, Side, ZenohFlags};
+
+impl PingArgs {
+    /// The secured configuration of one end; `pong` drops the daemon's access control, which
+    /// knows only the simulation keys.
+    fn config(&self, side: Side) -> anyhow::Result<zenoh::Config> {
+        let role = match side {
+            Side::Daemon => Role::Host,
+            Side::Bridge => Role::Orchestrator,
+        };
+        let creds = Credentials::load(&self.pairing.dir()?, &self.host, role)?;
+        let mut c = self.zenoh.config(side, &self.host, &creds)?;
+        c.insert_json5("access_control/enabled", "false")
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        Ok(c)
+    }
+}
 
 /// Flags of `ping` and `pong`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct PingArgs {
-    /// zenoh configuration (`pong` listens, `ping` connects).
+    /// zenoh configuration (`pong` listens, `ping` connects), over the TLS of the pairing with
+    /// `--host`.
     #[command(flatten)]
     pub zenoh: ZenohFlags,
+    /// The host whose pairing secures the hop (`ping` presents its orchestrator half, `pong`
+    /// its host half).
+    #[arg(long, value_name = "NAME", default_value = "B")]
+    pub host: String,
+    /// Where the pairing's credentials are.
+    #[command(flatten)]
+    pub pairing: PairingFlags,
     /// Round trips to time (`ping`).
     #[arg(long, default_value_t = 5000)]
     pub count: usize,
@@ -25,7 +50,7 @@ pub struct PingArgs {
 
 /// Echoes until killed.
 pub fn pong(args: &PingArgs) -> anyhow::Result<()> {
-    let z = zenoh::open(args.zenoh.config(Side::Daemon)?)
+    let z = zenoh::open(args.config(Side::Daemon)?)
         .wait()
         .map_err(zerr)?;
     let back = lockstep_publisher(&z, "formation/ping/b".to_string())?;
@@ -41,7 +66,7 @@ pub fn pong(args: &PingArgs) -> anyhow::Result<()> {
 
 /// Times `count` round trips through a `pong`.
 pub fn ping(args: &PingArgs) -> anyhow::Result<()> {
-    let z = zenoh::open(args.zenoh.config(Side::Bridge)?)
+    let z = zenoh::open(args.config(Side::Bridge)?)
         .wait()
         .map_err(zerr)?;
     let out = lockstep_publisher(&z, "formation/ping/a".to_string())?;

@@ -7,30 +7,25 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use scenario::{AgentCommand, Scenario};
+use bus_types::bridge::Join;
+
+use crate::programs::Program;
 
 /// How long agents get to exit by themselves once told to (the orchestrator's grace).
 pub const GRACE: Duration = Duration::from_secs(3);
 
-/// The command line of robot `id`'s agent on this host: the program its scenario robot (or its
-/// join) names, else the built-in `agent` of `bin_dir`, with the arguments the orchestrator gives
-/// a local agent (`--sim`, `--scenario`, `--robot`, `--wait block`, and a joiner's slot).
+/// The command line of robot `id`'s agent on this host: the declared `program` (or the built-in
+/// agent), with the arguments the orchestrator gives a local agent (`--sim`, `--scenario`,
+/// `--robot`, `--wait block`, and a joiner's slot).
 pub fn agent_command(
-    bin_dir: &Path,
+    program: &Program,
     sim: &str,
     scenario_file: &Path,
     id: u32,
-    own: Option<&AgentCommand>,
-    join: Option<&crate::proto::Join>,
+    join: Option<&Join>,
 ) -> Command {
-    let mut c = match own {
-        Some(a) => {
-            let mut c = Command::new(&a.command[0]);
-            c.args(&a.command[1..]).envs(&a.env);
-            c
-        }
-        None => Command::new(bin_dir.join("agent")),
-    };
+    let mut c = Command::new(&program.command[0]);
+    c.args(&program.command[1..]).envs(&program.env);
     c.arg("--sim")
         .arg(sim)
         .arg("--scenario")
@@ -48,11 +43,6 @@ pub fn agent_command(
             .arg(j.bearing_deg.to_string());
     }
     c
-}
-
-/// The agent program a scenario robot names, if any.
-pub fn own_command(scenario: &Scenario, id: u32) -> Option<AgentCommand> {
-    scenario.robot(id).and_then(|r| r.agent.clone())
 }
 
 /// One running agent.

@@ -1,10 +1,17 @@
 //! `formation-host serve`: the daemon of a host that runs some robots' agents.
 //!
-//! It waits on zenoh for bridges ([`crate::proto::Open`]). For each simulation it takes, one
+//! It waits on zenoh for bridges ([`bus_types::bridge::Open`]), over mutual TLS with the
+//! pairing's certificates and zenoh's access control ([`crate::zconf`]); it refuses to start
+//! without a pairing. For each simulation it takes, one
 //! thread ([`Session`]) creates the agent-side services on this host's iceoryx2 under
 //! `{sim}.{host}` with the schema attribute (so an agent of another schema is refused by name,
 //! exactly as on the plant's host), starts the agents, relays their bytes, reaps them, and
 //! removes the services when the run ends or the bridge goes away.
+//!
+//! What it runs is its own operator's choice: the programs declared with `--agent` and
+//! `--agents` ([`crate::programs`]) and the built-in agent, asked for by name; how much one
+//! peer may start is bounded (`--max-sims`, `--max-robots`, [`MAX_OPEN_BYTES`]). Within a
+//! simulation every message must carry the run's tag ([`crate::secrets`]).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
@@ -14,6 +21,7 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
+use bus_types::bridge::{Control, Join, Open, Report, MAX_CONTROL_BYTES, MAX_OPEN_BYTES};
 use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
 use bus_types::services::port_error;
@@ -29,8 +37,10 @@ use zenoh::sample::SampleKind;
 use zenoh::Wait as _;
 
 use crate::keys::Keys;
-use crate::proto::{Control, Join, Open, Report};
-use crate::remote_agents::{agent_command, own_command, Agent, Scratch, GRACE};
+use crate::pairing::{Credentials, PairingFlags, Role};
+use crate::programs::{Program, Programs};
+use crate::remote_agents::{agent_command, Agent, Scratch, GRACE};
+use crate::secrets::{carries, Ignored};
 use crate::wire;
 use crate::zconf::{lockstep_publisher, zerr, Side, ZenohFlags};
 
@@ -47,6 +57,25 @@ pub struct ServeArgs {
     /// Directory holding the built-in `agent` binary [default: this program's own].
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
+    /// Declares an agent program this host may run, as NAME=PROGRAM [ARGS] (one shell-quoted
+    /// line, e.g. paper-py="python3 -m formation_agent.paper"); a robot asks for it with
+    /// `agent = { program = "NAME" }`, a joiner with `add-follower --host HOST --program NAME`.
+    /// The built-in agent is always offered as `builtin`. Repeatable.
+    #[arg(long = "agent", value_name = "NAME=PROGRAM [ARGS]")]
+    pub agents: Vec<String>,
+    /// A TOML file of declared programs: `[programs.NAME]` tables with `command = [...]` and
+    /// optional `env = { KEY = "VALUE" }`.
+    #[arg(long = "agents", value_name = "FILE")]
+    pub agents_file: Option<PathBuf>,
+    /// Most simulations this host runs at once.
+    #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=64))]
+    pub max_sims: u32,
+    /// Most robots one simulation may run here (its scenario robots and joiners).
+    #[arg(long, value_name = "N", default_value_t = MAX_ROBOTS as u32, value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
+    pub max_robots: u32,
+    /// Where the pairing's credentials are.
+    #[command(flatten)]
+    pub pairing: PairingFlags,
     /// For tests: claim this bus schema in the handshake instead of this build's.
     #[arg(long, value_name = "N", hide = true)]
     pub claim_schema: Option<u32>,
@@ -78,9 +107,15 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
         ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
             .context("cannot install the SIGINT/SIGTERM handler")?;
     }
+    let programs = Programs::new(&host, &bin_dir, &args.agents, args.agents_file.as_deref())?;
+    let creds = Credentials::load(&args.pairing.dir()?, &host, Role::Host)?;
+    let config = args.zenoh.config(Side::Daemon, &host, &creds)?;
+    let limits = Limits {
+        sims: args.max_sims as usize,
+        robots: args.max_robots as usize,
+    };
     // Whatever an earlier daemon killed with SIGKILL left on this host's bus goes now.
     sweep_dead_nodes();
-    let config = args.zenoh.config(Side::Daemon)?;
     let session = zenoh::open(config)
         .wait()
         .map_err(|e| anyhow!("cannot open the zenoh session: {e}"))?;
@@ -95,7 +130,7 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
         .map_err(|e| anyhow!("cannot declare the liveliness token: {e}"))?;
     let schema = args.claim_schema.unwrap_or(SCHEMA_VERSION);
     eprintln!(
-        "formation-host: host {host} is serving (bus schema v{schema}, zenoh {}); Ctrl-C to stop",
+        "formation-host: host {host} is serving (bus schema v{schema}, zenoh {}, TLS with the pairing in {}); programs: {}; Ctrl-C to stop",
         args.zenoh.zenoh_config.as_ref().map_or_else(
             || format!(
                 "listening on {}",
@@ -105,16 +140,33 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
                     .unwrap_or(crate::zconf::DEFAULT_ENDPOINT)
             ),
             |f| format!("configured by {}", f.display())
-        )
+        ),
+        creds.ca.parent().map_or(String::new(), |d| d.display().to_string()),
+        programs.describe()
     );
+    let programs = Arc::new(programs);
+    let mut ignored = Ignored::default();
     let mut running: HashMap<String, (u64, Arc<AtomicBool>, JoinHandle<()>)> = HashMap::new();
     while !stop.load(Ordering::Relaxed) {
         running.retain(|_, (_, _, t)| !t.is_finished());
         let Ok(Some(sample)) = opens.recv_timeout(IDLE_CHECK) else {
             continue;
         };
-        let open: Open = match serde_json::from_slice(&sample.payload().to_bytes()) {
-            Ok(o) => o,
+        // Bounded before it is parsed.
+        if sample.payload().len() > MAX_OPEN_BYTES {
+            eprintln!(
+                "formation-host: ignored a request of {} bytes, more than the {MAX_OPEN_BYTES} a request may have",
+                sample.payload().len()
+            );
+            ignored.count("formation-host", "request");
+            continue;
+        }
+        let open: Open = match serde_json::from_slice::<Open>(&sample.payload().to_bytes()) {
+            Ok(o) if o.secrets.well_formed() => o,
+            Ok(_) => {
+                ignored.count("formation-host", "request without well-formed run tags");
+                continue;
+            }
             Err(e) => {
                 eprintln!("formation-host: ignored a request that is not one: {e}");
                 continue;
@@ -133,7 +185,7 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
                 "formation-host: refused simulation `{}`: {reason}",
                 open.sim
             );
-            put_report(&session, &keys, &Report::Refused { reason });
+            put_report(&session, &keys, &open.secrets.host, &Report::Refused { reason });
         };
         match running.get(&open.sim) {
             Some((nonce, _, _)) if *nonce == open.nonce => continue,
@@ -145,6 +197,22 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
                 continue;
             }
             None => {}
+        }
+        if running.len() >= limits.sims {
+            refuse(format!(
+                "host {host} runs {} simulations already, the most it takes at once (serve --max-sims)",
+                running.len()
+            ));
+            continue;
+        }
+        if open.robots.len() > limits.robots {
+            refuse(format!(
+                "simulation `{}` asks host {host} to run {} robots, more than its limit of {} (serve --max-robots)",
+                open.sim,
+                open.robots.len(),
+                limits.robots
+            ));
+            continue;
         }
         if open.schema != schema
             || (open.schema == SCHEMA_VERSION && open.fingerprint != wire::fingerprint())
@@ -159,10 +227,10 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             continue;
         }
         let session_stop = Arc::new(AtomicBool::new(false));
-        let (s, h, b, st) = (
+        let (s, h, p, st) = (
             session.clone(),
             host.clone(),
-            bin_dir.clone(),
+            programs.clone(),
             session_stop.clone(),
         );
         let sim = open.sim.clone();
@@ -171,14 +239,17 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             .name(format!("sim {sim}"))
             .spawn(move || {
                 let keys = Keys::new(&h, &open.sim);
-                if let Err(e) = Session::run(&s, &h, &open, &b, &st) {
+                if let Err(e) = Session::run(&s, &h, &open, &p, limits, &st) {
                     let reason = format!("host {h}: {e:#}");
                     eprintln!("formation-host: simulation `{}`: {reason}", open.sim);
-                    put_report(&s, &keys, &Report::Refused { reason });
+                    put_report(&s, &keys, &open.secrets.host, &Report::Refused { reason });
                 }
             })
             .context("cannot start a session thread")?;
         running.insert(sim, (nonce, session_stop, thread));
+    }
+    if let Some(s) = ignored.summary() {
+        eprintln!("formation-host: host {host}: {s}");
     }
     eprintln!("formation-host: host {host} stopping");
     for (_, stop, _) in running.values() {
@@ -190,11 +261,21 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Publishes `report` for the bridge of `keys`.
-fn put_report(session: &zenoh::Session, keys: &Keys, report: &Report) {
+/// How much one simulation may ask of this host.
+#[derive(Debug, Clone, Copy)]
+struct Limits {
+    /// Simulations at once.
+    sims: usize,
+    /// Robots per simulation.
+    robots: usize,
+}
+
+/// Publishes `report` for the bridge of `keys`, tagged `tag`.
+fn put_report(session: &zenoh::Session, keys: &Keys, tag: &str, report: &Report) {
     let text = serde_json::to_string(report).expect("a report serializes");
     if let Err(e) = session
         .put(keys.report(), text)
+        .attachment(tag)
         .congestion_control(CongestionControl::Block)
         .wait()
     {
@@ -236,7 +317,10 @@ struct Session<'a> {
     bus: Bus,
     scenario: Scenario,
     scenario_file: PathBuf,
-    bin_dir: &'a std::path::Path,
+    programs: &'a Programs,
+    limits: Limits,
+    /// The run's tag on what this side sends.
+    tag: String,
     shares: BTreeMap<u32, SharePort>,
     /// The robots whose agents run here.
     ours: BTreeSet<u32>,
@@ -250,7 +334,8 @@ impl<'a> Session<'a> {
         z: &'a zenoh::Session,
         host: &'a str,
         open: &Open,
-        bin_dir: &'a std::path::Path,
+        programs: &'a Programs,
+        limits: Limits,
         stop: &AtomicBool,
     ) -> anyhow::Result<()> {
         let keys = Keys::new(host, &open.sim);
@@ -261,6 +346,8 @@ impl<'a> Session<'a> {
             &open.scenario,
             &format!("the scenario of simulation `{}`", open.sim),
         )?;
+        // Every robot's program is one this host offers, before anything is created.
+        let mut wanted = Vec::new();
         for id in &open.robots {
             if scenario.robot(*id).is_none() {
                 anyhow::bail!(
@@ -268,6 +355,7 @@ impl<'a> Session<'a> {
                     open.sim
                 );
             }
+            wanted.push((*id, programs.for_robot(&scenario, *id).map_err(|e| anyhow!(e))?));
         }
         let bus = Bus::new(local.clone(), &local.host_node())?;
         let measurements = bus.measurements(Access::Create)?;
@@ -301,7 +389,9 @@ impl<'a> Session<'a> {
             bus,
             scenario,
             scenario_file,
-            bin_dir,
+            programs,
+            limits,
+            tag: open.secrets.host.clone(),
             shares: BTreeMap::new(),
             ours: open.robots.iter().copied().collect(),
             agents: Vec::new(),
@@ -317,17 +407,21 @@ impl<'a> Session<'a> {
             .wait()
             .map_err(zerr)?;
         let control_in = z.declare_subscriber(keys.control()).wait().map_err(zerr)?;
+        // Every bridge token of the simulation is seen, only the run's own counts.
+        let bridge_key = keys.bridge_token(&open.secrets.liveliness);
         let bridge = z
             .liveliness()
-            .declare_subscriber(keys.bridge_token())
+            .declare_subscriber(keys.bridge_tokens())
             .history(true)
             .wait()
             .map_err(zerr)?;
+        let from_bridge = open.secrets.bridge.as_str();
+        let who = format!("formation-host: simulation `{}`", open.sim);
+        let mut ignored = Ignored::default();
         let commands_up = lockstep_publisher(z, keys.commands())?;
         let shares_up = lockstep_publisher(z, keys.shares_up())?;
-        for id in open.robots.clone() {
-            let own = own_command(&me.scenario, id);
-            let pid = me.start(id, own.as_ref(), None)?;
+        for (id, program) in wanted {
+            let pid = me.start(id, &program, None)?;
             me.report(&Report::Started { robot: id, pid });
         }
         eprintln!(
@@ -351,6 +445,10 @@ impl<'a> Session<'a> {
             let mut busy = false;
             while let Ok(Some(s)) = frames_in.try_recv() {
                 busy = true;
+                if !carries(&s, from_bridge) {
+                    ignored.count(&who, "frame");
+                    continue;
+                }
                 let Some(frame) =
                     wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame)
                 else {
@@ -367,6 +465,10 @@ impl<'a> Session<'a> {
             }
             while let Ok(Some(s)) = shares_in.try_recv() {
                 busy = true;
+                if !carries(&s, from_bridge) {
+                    ignored.count(&who, "share");
+                    continue;
+                }
                 match wire::read::<Share>(&s.payload().to_bytes()) {
                     Some(share)
                         if (share.robot as usize) < MAX_ROBOTS
@@ -386,6 +488,10 @@ impl<'a> Session<'a> {
             }
             while let Ok(Some(s)) = control_in.try_recv() {
                 busy = true;
+                if !carries(&s, from_bridge) || s.payload().len() > MAX_CONTROL_BYTES {
+                    ignored.count(&who, "control message");
+                    continue;
+                }
                 match serde_json::from_slice::<Control>(&s.payload().to_bytes()) {
                     Ok(Control::Join(j)) => me.join(&j),
                     Ok(Control::Signal { robot, pid, signal }) => {
@@ -410,6 +516,7 @@ impl<'a> Session<'a> {
                 if me.ours.contains(&c.robot) {
                     commands_up
                         .put(wire::bytes_of::<Command>(&c).to_vec())
+                        .attachment(me.tag.as_str())
                         .wait()
                         .map_err(zerr)?;
                 }
@@ -421,6 +528,7 @@ impl<'a> Session<'a> {
                         if s.robot == *id && me.needed_up.contains(id) {
                             shares_up
                                 .put(wire::bytes_of::<Share>(&s).to_vec())
+                                .attachment(me.tag.as_str())
                                 .wait()
                                 .map_err(zerr)?;
                         }
@@ -430,6 +538,10 @@ impl<'a> Session<'a> {
             if last_check.elapsed() >= IDLE_CHECK {
                 last_check = Instant::now();
                 while let Ok(Some(s)) = bridge.try_recv() {
+                    if s.key_expr().as_str() != bridge_key {
+                        ignored.count(&who, "bridge liveliness token");
+                        continue;
+                    }
                     match s.kind() {
                         SampleKind::Put => bridge_seen = true,
                         SampleKind::Delete => bridge_lost = true,
@@ -478,8 +590,11 @@ impl<'a> Session<'a> {
                 std::thread::sleep(NAP);
             }
         }
+        if let Some(s) = ignored.summary() {
+            eprintln!("{who}: {s}");
+        }
         // Ports and services go before the report, so that "done" means nothing is left here.
-        let (keys, z) = (me.keys.clone(), me.z);
+        let (keys, z, tag) = (me.keys.clone(), me.z, me.tag.clone());
         drop(me);
         drop((
             frames_out,
@@ -495,36 +610,31 @@ impl<'a> Session<'a> {
             open.sim
         );
         if !bridge_lost {
-            put_report(z, &keys, &Report::Done);
+            put_report(z, &keys, &tag, &Report::Done);
         }
         Ok(())
     }
 
     fn report(&self, r: &Report) {
-        put_report(self.z, &self.keys, r);
+        put_report(self.z, &self.keys, &self.tag, r);
     }
 
     /// Starts robot `id`'s agent (its share service first); returns its pid.
-    fn start(
-        &mut self,
-        id: u32,
-        own: Option<&scenario::AgentCommand>,
-        join: Option<&Join>,
-    ) -> anyhow::Result<u32> {
+    fn start(&mut self, id: u32, program: &Program, join: Option<&Join>) -> anyhow::Result<u32> {
+        if !self.ours.contains(&id) && self.ours.len() >= self.limits.robots {
+            anyhow::bail!(
+                "host {} runs {} robots of this simulation already, its limit (serve --max-robots)",
+                self.host,
+                self.ours.len()
+            );
+        }
         self.ours.insert(id);
         // A port of this robot made while it was another host's goes: it is ours now.
         if matches!(self.shares.get(&id), Some(SharePort::Theirs { .. })) {
             self.shares.remove(&id);
         }
         self.ensure_share(id)?;
-        let cmd = agent_command(
-            self.bin_dir,
-            self.bus.names.sim(),
-            &self.scenario_file,
-            id,
-            own,
-            join,
-        );
+        let cmd = agent_command(program, self.bus.names.sim(), &self.scenario_file, id, join);
         let agent = Agent::spawn(id, cmd)?;
         let pid = agent.pid();
         self.agents.push(agent);
@@ -548,17 +658,23 @@ impl<'a> Session<'a> {
                 reason: format!("robot {}'s agent still runs on host {}", j.robot, self.host),
             });
         }
-        let own =
-            j.command
-                .clone()
-                .filter(|c| !c.is_empty())
-                .map(|command| scenario::AgentCommand {
-                    command,
-                    env: Default::default(),
+        let program = match self.programs.get(j.program.as_deref()) {
+            Ok(p) => p,
+            Err(reason) => {
+                eprintln!(
+                    "formation-host: refused robot {} of simulation `{}`: {reason}",
+                    j.robot,
+                    self.keys_sim()
+                );
+                return self.report(&Report::Failed {
+                    robot: j.robot,
+                    reason,
                 });
+            }
+        };
         let result = self
             .ensure_share(j.leader)
-            .and_then(|()| self.start(j.robot, own.as_ref(), Some(j)));
+            .and_then(|()| self.start(j.robot, &program, Some(j)));
         match result {
             Ok(pid) => {
                 eprintln!(
@@ -575,6 +691,11 @@ impl<'a> Session<'a> {
                 reason: format!("host {}: {e:#}", self.host),
             }),
         }
+    }
+
+    /// The simulation's name on the plant's host.
+    fn keys_sim(&self) -> &str {
+        self.bus.names.sim()
     }
 
     /// Creates robot `id`'s share services on this host, if they do not exist yet, with the

@@ -104,14 +104,18 @@ fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::rem
     }
 }
 
-/// A `formation-host serve` daemon on a free loopback port, for the zenoh rows; stopped when
-/// dropped. Returns it with its endpoint.
-fn bench_daemon(host: &str) -> anyhow::Result<(crate::children::ChildProcess, String)> {
+/// A `formation-host serve` daemon on a free loopback port, paired with this bench through a
+/// pairing of its own in `work/pairings` (mutual TLS and access control, as every run), for
+/// the zenoh rows; stopped when dropped. Returns it with its endpoint and the pairings.
+fn bench_daemon(
+    host: &str,
+    work: &std::path::Path,
+) -> anyhow::Result<(crate::children::ChildProcess, String, PathBuf)> {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .context("cannot find a free loopback port")?
         .port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = format!("tls/127.0.0.1:{port}");
     let bin = crate::remote::bridge_binary(&own_bin_dir()?);
     if !bin.exists() {
         return Err(anyhow!(
@@ -119,11 +123,26 @@ fn bench_daemon(host: &str) -> anyhow::Result<(crate::children::ChildProcess, St
             bin.display()
         ));
     }
+    let pairings = work.join("pairings");
+    let _ = std::fs::remove_dir_all(&pairings);
+    let paired = std::process::Command::new(&bin)
+        .args(["pair", "--host", host, "--pairings"])
+        .arg(&pairings)
+        .output()
+        .with_context(|| format!("cannot run {}", bin.display()))?;
+    if !paired.status.success() {
+        return Err(anyhow!(
+            "{} pair: {}",
+            bin.display(),
+            String::from_utf8_lossy(&paired.stderr)
+        ));
+    }
     let mut cmd = std::process::Command::new(bin);
-    cmd.args(["serve", "--name", host, "--listen", &endpoint])
+    cmd.args(["serve", "--name", host, "--listen", &endpoint, "--pairings"])
+        .arg(&pairings)
         .stderr(std::process::Stdio::null());
     let child = crate::children::ChildProcess::spawn(crate::children::Role::Bridge, cmd, None)?;
-    Ok((child, endpoint))
+    Ok((child, endpoint, pairings))
 }
 
 /// `scenario` with the last robot (`python-1`) or every robot (`python-all`) run by the Python
@@ -135,6 +154,7 @@ fn with_python_agents(scenario: &Scenario, transport: &str, python: &str) -> Sce
         if transport == "python-all" || Some(r.id) == last {
             r.agent = Some(scenario::AgentCommand {
                 command: vec![python.into(), "-m".into(), "formation_agent.paper".into()],
+                program: None,
                 env: Default::default(),
             });
         }
@@ -286,7 +306,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
         .iter()
         .any(|t| ZENOH_TRANSPORTS.contains(&t.as_str()))
     {
-        true => Some(bench_daemon(&host)?),
+        true => Some(bench_daemon(&host, &work)?),
         false => None,
     };
     for &n in &args.robots {
@@ -350,7 +370,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
                         }
                         (t @ ("zenoh-1" | "zenoh-all"), Some(_)) => {
                             let mut spec = remote_robots(&scenario, t, &host);
-                            spec.zenoh_connect = daemon.as_ref().map(|(_, e)| e.clone());
+                            spec.zenoh_connect = daemon.as_ref().map(|(_, e, _)| e.clone());
+                            spec.pairings = daemon.as_ref().map(|(_, _, p)| p.clone());
                             iceoryx2(
                                 &scenario,
                                 policy.expect("a transport with a wait"),
@@ -419,7 +440,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     if args.keep.is_none() {
         let _ = std::fs::remove_dir_all(&work);
     }
-    if let Some((mut d, _)) = daemon {
+    if let Some((mut d, _, _)) = daemon {
         d.shutdown(Duration::from_secs(6));
     }
     let file = BenchFile {

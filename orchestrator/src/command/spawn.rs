@@ -79,8 +79,9 @@ pub struct SpawnArgs {
     /// starts it there; the plant stays here (README, "Robots on other hosts"). Repeatable.
     #[arg(long, value_name = "ID@HOST")]
     pub remote: Vec<String>,
-    /// A zenoh configuration file for the link to the other hosts, used as it is (endpoints,
-    /// TLS, authentication) [default: connect to --zenoh-connect, no scouting].
+    /// A zenoh configuration file for the link to the other hosts (its endpoints, all tls/,
+    /// scouting, buffers); the bridges set the pairing's TLS certificates over it [default:
+    /// connect to --zenoh-connect, no scouting].
     #[arg(
         long,
         value_name = "FILE",
@@ -89,7 +90,8 @@ pub struct SpawnArgs {
     )]
     pub zenoh_config: Option<PathBuf>,
     /// The zenoh endpoint of the other hosts' daemons, without --zenoh-config
-    /// [default: tcp/127.0.0.1:7447].
+    /// [default: tls/127.0.0.1:7447]; the pairing with each host comes from FORMATION_PAIRINGS
+    /// or the user's config directory (`formation-host pair`, README "Security").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,
 }
@@ -112,6 +114,7 @@ impl SpawnArgs {
                 BadInput::flag(format!("robot {id} is both --external and --remote")).into(),
             );
         }
+        check_agents_where_they_run(&scenario, &remote)?;
         let bin_dir = match &self.bin_dir {
             Some(d) => d.clone(),
             None => own_bin_dir()?,
@@ -128,6 +131,34 @@ impl SpawnArgs {
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         })
     }
+}
+
+/// A robot's own agent is started by a command line here and by a program's name on another
+/// host (whose daemon runs only the programs it declares): each robot has what its place needs.
+fn check_agents_where_they_run(
+    scenario: &scenario::Scenario,
+    remote: &RemoteSpec,
+) -> Result<(), BadInput> {
+    for r in &scenario.robots {
+        let Some(a) = &r.agent else { continue };
+        match remote.host_of(r.id) {
+            Some(host) if a.program.is_none() => {
+                return Err(BadInput::flag(format!(
+                    "--remote {id}@{host}: robot {id}'s agent is a command line, and no host runs a command line sent over the network; name one of the programs host {host} declares (`formation-host serve --agent NAME=PROGRAM`) with `agent = {{ program = \"NAME\" }}` in the scenario",
+                    id = r.id
+                )))
+            }
+            None if a.command.is_empty() => {
+                return Err(BadInput::flag(format!(
+                    "robot {id}'s agent names only `program = {:?}`, a program of another host: run it there with --remote {id}@HOST, or give it `command = [...]` to run here",
+                    a.program.as_deref().unwrap_or_default(),
+                    id = r.id
+                )))
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 /// How a co-simulation ended.

@@ -40,13 +40,17 @@ pub struct AddFollowerArgs {
     /// command line (e.g. "python3 -m formation_agent.paper"); it gets the same arguments as
     /// every agent. The program is looked up in this shell's PATH (an activated virtual
     /// environment counts) and started by the running orchestrator, with its environment.
-    #[arg(long, value_name = "COMMAND LINE")]
+    #[arg(long, value_name = "COMMAND LINE", conflicts_with = "host")]
     pub command: Option<String>,
     /// Run the joiner's agent on this other host of the simulation (one of its `spawn --remote
-    /// ID@HOST` hosts), started there by its `formation-host serve` daemon; a --command program
-    /// is then looked up there, not here.
+    /// ID@HOST` hosts), started there by its `formation-host serve` daemon: the built-in agent,
+    /// or the one of the host's declared programs that --program names.
     #[arg(long, value_name = "HOST")]
     pub host: Option<String>,
+    /// With --host: the name of one of the agent programs that host declares (`formation-host
+    /// serve --agent NAME=PROGRAM`); no command line is ever sent to another host.
+    #[arg(long, value_name = "NAME", requires = "host", value_parser = bus_types::bridge::check_program_name)]
+    pub program: Option<String>,
     /// Seconds to wait for the robot to be in.
     #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
@@ -95,16 +99,9 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
             return Ok((OrchestratorExit::BadInput, format!("error: --host: {e}")));
         }
     }
+    // On another host the request's command holds the declared program's name alone.
     let command = match &args.command {
-        Some(line) if args.host.is_some() => match shlex::split(line) {
-            Some(argv) if !argv.is_empty() => Some(argv),
-            _ => {
-                return Ok((
-                    OrchestratorExit::BadInput,
-                    format!("error: --command: `{line}` is not a valid command line"),
-                ))
-            }
-        },
+        _ if args.program.is_some() => args.program.clone().map(|p| vec![p]),
         Some(line) => match agent_command(line) {
             Ok(argv) => Some(argv),
             Err(e) => return Ok((OrchestratorExit::BadInput, format!("error: --command: {e}"))),
