@@ -24,7 +24,7 @@ pub use logs::{assert_whole_ticks, lines_of, read, read_rows};
 pub use process::{agent_of, children_of, fault_rng, memory_kib, process_alive};
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
 pub use run::{
-    binary, binary_command, orchestrator, orchestrator_command, orchestrator_with_pid,
+    bin_path, binary, binary_command, orchestrator, orchestrator_command, orchestrator_with_pid,
     orchestrator_within, scratch_dir, sim_name, slot_tracker, Exit, Finished, Run,
 };
 pub use wait::{deadline_after, wait_until, LOAD_MARGIN};

@@ -74,6 +74,11 @@ fn bin(name: &str) -> PathBuf {
     p
 }
 
+/// Path of a workspace binary (built on first use where [`binary_command`] would be).
+pub fn bin_path(name: &str) -> PathBuf {
+    bin(name)
+}
+
 /// A fresh, empty scratch directory, `test-scratch/<name>` under the target directory. `name`
 /// may have `/` in it: `test/run` is a run's own folder inside its test's.
 pub fn scratch_dir(name: &str) -> PathBuf {

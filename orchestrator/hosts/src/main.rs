@@ -43,6 +43,10 @@ enum Verb {
 }
 
 fn main() -> ExitCode {
+    // zenoh's own log (a refused TLS handshake, a closed link) when RUST_LOG asks for it.
+    if std::env::var_os("RUST_LOG").is_some() {
+        zenoh::init_log_from_env_or("error");
+    }
     let cli = Cli::parse();
     match cli.command {
         Verb::Pair(args) => report(formation_hosts::pairing::pair(&args)),

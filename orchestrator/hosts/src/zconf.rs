@@ -1,5 +1,5 @@
-//! The zenoh configuration of a bridge or a daemon: always mutual TLS with the pairing's two
-//! certificates ([`crate::pairing`]), and on the daemon zenoh's access control, set over either a
+//! The zenoh configuration of a bridge or a daemon: always QUIC with mutual TLS 1.3 and the
+//! pairing's two certificates ([`crate::pairing`]), and on the daemon zenoh's access control, set over either a
 //! loopback default built from one endpoint or the user's own zenoh config file (its mode,
 //! endpoints, scouting, buffers and the rest stay as the file says; see
 //! <https://zenoh.io/docs/manual/configuration/>).
@@ -7,8 +7,13 @@
 //! The default never scouts: multicast scouting and gossip are off, so nothing is announced to
 //! or looked for on the network; the session talks only to the endpoint it is given (`--listen`
 //! on the host with the agents, `--connect` on the plant's host). Both default to
-//! [`DEFAULT_ENDPOINT`], the loopback interface. Every endpoint must be `tls/`: loopback is no
-//! safer than the network (any local user can connect to it).
+//! [`DEFAULT_ENDPOINT`], the loopback interface. Every endpoint must be `quic/`: loopback is no
+//! safer than the network (any local user can connect to it). zenoh's `tls/` (TCP) link is
+//! refused although it speaks the same TLS: in zenoh 1.10 it reads and writes one rustls
+//! session from two tasks at once (eclipse-zenoh/zenoh#2557), which under the lockstep's
+//! two-way traffic closes the link within seconds ("TX task failed: handshake not complete",
+//! seen here with a joiner on each side); the QUIC link keeps its send and receive streams
+//! apart.
 //!
 //! The daemon's access control ([`access_control`]) denies by default and lets the orchestrator's
 //! certificate ([`crate::pairing::ORCHESTRATOR_NAME`]) only put requests, frames, shares and
@@ -23,8 +28,8 @@ use anyhow::{anyhow, bail, Context as _};
 use crate::pairing::{Credentials, ORCHESTRATOR_NAME};
 
 /// The endpoint the default configuration listens on (daemon) or connects to (bridge):
-/// loopback TLS, port 7447 (zenoh's own default port).
-pub const DEFAULT_ENDPOINT: &str = "tls/127.0.0.1:7447";
+/// loopback QUIC, port 7447 (zenoh's own default port).
+pub const DEFAULT_ENDPOINT: &str = "quic/127.0.0.1:7447";
 
 /// Largest zenoh message either side takes, in bytes: an [`bus_types::bridge::Open`] of the
 /// largest scenario, with room.
@@ -39,12 +44,12 @@ pub struct ZenohFlags {
     /// connects to (bridge) the one endpoint given.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["listen", "connect"])]
     pub zenoh_config: Option<PathBuf>,
-    /// The zenoh endpoint to listen on, e.g. tls/0.0.0.0:7447 (TLS only) [default:
-    /// tls/127.0.0.1:7447 for `serve`, none for `bridge`].
+    /// The zenoh endpoint to listen on, e.g. quic/0.0.0.0:7447 (QUIC only) [default:
+    /// quic/127.0.0.1:7447 for `serve`, none for `bridge`].
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
-    /// The zenoh endpoint to connect to, e.g. tls/192.168.1.20:7447 (TLS only) [default:
-    /// tls/127.0.0.1:7447 for `bridge`, none for `serve`].
+    /// The zenoh endpoint to connect to, e.g. quic/192.168.1.20:7447 (QUIC only) [default:
+    /// quic/127.0.0.1:7447 for `bridge`, none for `serve`].
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Option<String>,
 }
@@ -94,10 +99,15 @@ impl ZenohFlags {
             .into_iter()
             .chain(endpoints(&c, "connect/endpoints")?)
         {
-            if !e.starts_with("tls/") {
-                let tls = e.split_once('/').map_or(e.clone(), |(_, a)| format!("tls/{a}"));
+            if !e.starts_with("quic/") {
+                let quic = e.split_once('/').map_or(e.clone(), |(_, a)| format!("quic/{a}"));
+                let why = if e.starts_with("tls/") {
+                    " (zenoh 1.10's tls/ link drops under two-way load, eclipse-zenoh/zenoh#2557; quic/ is TLS 1.3 too)"
+                } else {
+                    ""
+                };
                 bail!(
-                    "zenoh endpoint {e}: the link between hosts is TLS only (say {tls}), with the certificates of the pairing with host {host}"
+                    "zenoh endpoint {e}: the link between hosts is QUIC with mutual TLS only (say {quic}), with the certificates of the pairing with host {host}{why}"
                 );
             }
         }
@@ -283,7 +293,7 @@ mod tests {
             .config(Side::Daemon, "B", &creds)
             .unwrap();
         let json = format!("{c}");
-        assert!(json.contains("tls/127.0.0.1:7447"), "{json}");
+        assert!(json.contains("quic/127.0.0.1:7447"), "{json}");
         assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(c.get_json("transport/link/tls/enable_mtls").unwrap(), "true");
         assert_eq!(c.get_json("access_control/enabled").unwrap(), "true");
@@ -305,11 +315,11 @@ mod tests {
             .config(Side::Daemon, "B", &creds)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("TLS only (say tls/0.0.0.0:7447)"), "{e}");
+        assert!(e.contains("QUIC with mutual TLS only (say quic/0.0.0.0:7447)"), "{e}");
         let f = d.join("z.json5");
         std::fs::write(
             &f,
-            r#"{ mode: "peer", connect: { endpoints: ["tls/10.1.2.3:7000"] }, scouting: { multicast: { enabled: false } } }"#,
+            r#"{ mode: "peer", connect: { endpoints: ["quic/10.1.2.3:7000"] }, scouting: { multicast: { enabled: false } } }"#,
         )
         .unwrap();
         let flags = ZenohFlags {

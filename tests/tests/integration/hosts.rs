@@ -1,5 +1,6 @@
 //! Robots on other hosts (issue 13): some robots' agents run under a `formation-host serve`
-//! daemon, the "other host", reached over zenoh on loopback TCP; the plant and the orchestrator
+//! daemon, the "other host", paired with this orchestrator (`formation-host pair`, one pairing
+//! for the whole binary) and reached over mutual TLS on loopback; the plant and the orchestrator
 //! stay here. Both "hosts" are this machine: the daemon's part of a simulation `S` lives on the
 //! bus as `S.B`, so the two never share a service.
 //!
@@ -21,9 +22,28 @@ use formation_tests::{
 /// The name of the other host in every test.
 const HOST: &str = "B";
 
-/// A free loopback TCP port (the kernel's pick, released for the daemon to take).
+/// The pairings directory of every test here: one pairing with host B, made on first use.
+fn pairings() -> &'static PathBuf {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let dir = scratch_dir("hosts-pairings");
+        let out = binary_command("formation-host")
+            .args(["pair", "--host", HOST, "--pairings"])
+            .arg(&dir)
+            .output()
+            .expect("formation-host pair runs");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        dir
+    })
+}
+
+/// A free loopback UDP port for QUIC (the kernel's pick, released for the daemon to take).
 fn free_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
+    let l = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind a loopback port");
     l.local_addr().unwrap().port()
 }
 
@@ -39,10 +59,11 @@ impl Daemon {
     fn start(test: &str, extra: &[&str]) -> Self {
         // Beside the test's runs, not in them: a run clears its own directory.
         let dir = scratch_dir(&format!("{test}-daemon"));
-        let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+        let endpoint = format!("quic/127.0.0.1:{}", free_port());
         let stderr = dir.join("daemon.stderr");
         let mut cmd: Command = binary_command("formation-host");
         cmd.args(["serve", "--name", HOST, "--listen", &endpoint])
+            .env("FORMATION_PAIRINGS", pairings())
             .args(extra)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
@@ -124,6 +145,55 @@ fn remote_run(name: &str, daemon: &Daemon, remote: &[u32]) -> Run {
     }
     let [flag, endpoint] = daemon.connect();
     run.arg(flag, endpoint)
+        .env("FORMATION_PAIRINGS", &pairings().display().to_string())
+}
+
+/// Without a pairing with the host, `spawn --remote` fails before tick 0 saying how to pair.
+#[test]
+fn spawn_remote_without_a_pairing_says_how_to_pair() {
+    let name = "hosts-unpaired";
+    let empty = scratch_dir(&format!("{name}-pairings"));
+    let out = Run::spawn(name)
+        .arg("--remote", format!("2@{HOST}"))
+        .env("FORMATION_PAIRINGS", &empty.display().to_string())
+        .unchecked()
+        .run();
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    for want in [
+        "robots 2 cannot run on host B: no pairing with host B",
+        "formation-host pair --host B",
+    ] {
+        assert!(out.stderr.contains(want), "{want}: {}", out.stderr);
+    }
+    assert_nothing_left(out.sim());
+}
+
+/// A robot whose agent is only a command line cannot run on another host: refused by name before
+/// anything starts, saying to name a declared program.
+#[test]
+fn a_command_line_agent_is_not_sent_to_another_host() {
+    let name = "hosts-command";
+    let dir = scratch_dir(name);
+    let scenario = dir.join("s.toml");
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve-python.toml"
+    ))
+        .unwrap()
+        .replace(r#", program = "paper-py""#, "");
+    std::fs::write(&scenario, text).unwrap();
+    let out = Run::spawn(&format!("{name}/run"))
+        .scenario(&scenario)
+        .arg("--remote", format!("2@{HOST}"))
+        .unchecked()
+        .run();
+    assert_eq!(out.code(), Some(2), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains("robot 2's agent is a command line, and no host runs a command line sent over the network"),
+        "{}",
+        out.stderr
+    );
 }
 
 /// What no run may leave: nothing of `sim` on the bus, here or on the other host.
@@ -397,7 +467,12 @@ fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
     // was through; the run is longer for the same reason.
     let _alone = exclusive();
     let name = "hosts-join";
-    let daemon = Daemon::start(name, &[]);
+    // The joiner over there runs a program the host declares (here the agent binary itself).
+    let declared = format!(
+        "declared-agent={}",
+        formation_tests::bin_path("agent").display()
+    );
+    let daemon = Daemon::start(name, &["--agent", &declared]);
     let (pace, duration) = (2.0, 20.0);
     let mut bg = remote_run(name, &daemon, &[2])
         .duration(duration)
@@ -405,7 +480,27 @@ fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
         .wait("block")
         .start();
     let sim = bg.sim().to_string();
-    std::thread::sleep(Duration::from_millis(1000));
+    bg.wait_for_tick(100, Duration::from_secs(30));
+    // A program the host does not declare is refused, naming what it offers.
+    let refused = orchestrator(&[
+        "add-follower",
+        "--sim",
+        &sim,
+        "--leader",
+        "2",
+        "--host",
+        HOST,
+        "--program",
+        "sh",
+    ]);
+    assert!(!refused.success(), "{}", refused.stdout);
+    assert!(
+        refused
+            .stderr
+            .contains("host B does not offer a program `sh`; it offers: builtin, declared-agent"),
+        "{}",
+        refused.stderr
+    );
     // It follows robot 2, which runs over there too: the share never leaves the other host.
     let add = orchestrator(&[
         "add-follower",
@@ -417,6 +512,8 @@ fn a_remote_follower_added_at_run_time_converges_and_leaves_with_remove() {
         "-120",
         "--host",
         HOST,
+        "--program",
+        "declared-agent",
     ]);
     assert!(add.success(), "{}", add.stderr);
     assert!(
