@@ -35,6 +35,9 @@ pub const DEFAULT_ENDPOINT: &str = "quic/127.0.0.1:7447";
 /// largest scenario, with room.
 pub const MAX_MESSAGE_BYTES: usize = 2 * bus_types::bridge::MAX_OPEN_BYTES;
 
+/// How long a silent zenoh peer is kept, in ms (see [`secure`]).
+pub const LEASE_MS: u64 = 2000;
+
 /// Flags that choose the zenoh configuration.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ZenohFlags {
@@ -164,6 +167,10 @@ fn secure(
         "transport/link/rx/max_message_size",
         &MAX_MESSAGE_BYTES.to_string(),
     )?;
+    // QUIC runs over UDP: a peer killed with SIGKILL (or a host that crashed) closes nothing,
+    // and is noticed by its silence. A lease of LEASE_MS (keep-alives every quarter of it)
+    // ends a run whose other side died within about that, instead of zenoh's 10 s.
+    set(c, "transport/link/tx/lease", &LEASE_MS.to_string())?;
     if side == Side::Daemon {
         set(c, "access_control", &access_control(host).to_string())?;
     }

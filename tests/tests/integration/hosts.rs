@@ -341,7 +341,10 @@ fn kill_mid_run(victim: Victim) {
                 "the bridge to host {HOST} (pid {bridge}) was killed by signal 9 (SIGKILL): robot 2 on host {HOST} cut off"
             ),
         ),
-        Victim::Daemon => (daemon.pid(), format!("host {HOST} is gone")),
+        // QUIC runs over UDP: a killed daemon closes nothing, so its silence is noticed by
+        // zenoh's lease or by the plant's tick timeout, whichever comes first; both name the
+        // host (checked below).
+        Victim::Daemon => (daemon.pid(), String::new()),
         Victim::Plant => (
             plant,
             format!("the plant (pid {plant}) was killed by signal 9 (SIGKILL)"),
@@ -372,7 +375,14 @@ fn kill_mid_run(victim: Victim) {
             libc::kill(daemon.pid() as i32, libc::SIGCONT);
         }
     }
-    let deadline = Duration::from_secs_f64(tick_timeout) + Duration::from_secs(1) + LOAD_MARGIN;
+    // A peer's silence over QUIC is noticed within zenoh's lease (2 s), not at once.
+    let deadline = Duration::from_secs_f64(tick_timeout)
+        + Duration::from_secs(1)
+        + LOAD_MARGIN
+        + match victim {
+            Victim::Daemon | Victim::Bridge => Duration::from_secs(2),
+            _ => Duration::ZERO,
+        };
     assert!(took < deadline, "took {took:?} (deadline {deadline:?})");
     let code = match victim {
         Victim::Orchestrator => None,
@@ -382,9 +392,10 @@ fn kill_mid_run(victim: Victim) {
     assert_eq!(out.code(), code, "{}", out.stderr);
     assert!(out.stderr.contains(&named), "{}", out.stderr);
     if matches!(victim, Victim::Daemon) {
+        let gone = format!("host {HOST} is gone");
+        let silent = format!("on host {HOST}) sent no command for tick");
         assert!(
-            out.stderr
-                .contains(&format!("robot 2 on host {HOST} cut off")),
+            out.stderr.contains(&gone) || out.stderr.contains(&silent),
             "{}",
             out.stderr
         );
@@ -396,7 +407,8 @@ fn kill_mid_run(victim: Victim) {
     assert_whole_ticks(&out.path("adaptation.csv"), &[0, 1, 2]);
     // Nothing left running on either side, nothing left on either bus.
     let what = "every process of the run, here and there, to end";
-    wait_until(what, deadline_after(Duration::from_secs(3)), || {
+    // The daemon notices a killed bridge by zenoh's lease (2 s over QUIC), then stops its agents.
+    wait_until(what, deadline_after(Duration::from_secs(5)), || {
         here.iter()
             .chain(&there)
             .all(|(p, _)| !process_alive(*p))
