@@ -94,6 +94,11 @@ impl ZenohFlags {
                 loopback_safe(listen, connect)?
             }
         };
+        // The bridge connects to its daemon and nothing else: it never listens (a zenoh file
+        // without `listen` would listen on tcp/[::]:0, every interface, unauthenticated).
+        if side == Side::Bridge {
+            set(&mut c, "listen/endpoints", "[]")?;
+        }
         let which = match side {
             Side::Daemon => "listen/endpoints",
             Side::Bridge => "connect/endpoints",
@@ -277,8 +282,8 @@ pub fn lockstep_publisher(
 mod tests {
     use super::*;
 
-    fn creds() -> (PathBuf, Credentials) {
-        let d = std::env::temp_dir().join(format!("zconf-test-{}", std::process::id()));
+    fn creds(test: &str) -> (PathBuf, Credentials) {
+        let d = std::env::temp_dir().join(format!("zconf-{test}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         crate::pairing::pair(&crate::pairing::PairArgs {
             host: "B".into(),
@@ -294,8 +299,8 @@ mod tests {
     }
 
     #[test]
-    fn the_default_is_tls_on_loopback_scouts_nothing_and_controls_access() {
-        let (d, creds) = creds();
+    fn the_default_is_quic_on_loopback_scouts_nothing_and_controls_access() {
+        let (d, creds) = creds("default");
         let c = ZenohFlags::default()
             .config(Side::Daemon, "B", &creds)
             .unwrap();
@@ -313,7 +318,7 @@ mod tests {
 
     #[test]
     fn plain_tcp_is_refused_and_a_users_file_is_kept_but_secured() {
-        let (d, creds) = creds();
+        let (d, creds) = creds("file");
         let flags = ZenohFlags {
             listen: Some("tcp/0.0.0.0:7447".into()),
             ..ZenohFlags::default()
