@@ -14,6 +14,13 @@ impl PingArgs {
     /// The secured configuration of one end; `pong` drops the daemon's access control, which
     /// knows only the simulation keys.
     fn config(&self, side: Side) -> anyhow::Result<zenoh::Config> {
+        if self.unsecured {
+            let (l, c) = match side {
+                Side::Daemon => (self.zenoh.listen.as_deref(), None),
+                Side::Bridge => (None, self.zenoh.connect.as_deref()),
+            };
+            return crate::zconf::loopback_safe(l, c);
+        }
         let role = match side {
             Side::Daemon => Role::Host,
             Side::Bridge => Role::Orchestrator,
@@ -46,6 +53,10 @@ pub struct PingArgs {
     /// Payload size in bytes (`ping`): 5144 is a measurement frame, 120 a command.
     #[arg(long, default_value_t = 5144)]
     pub bytes: usize,
+    /// Measure zenoh's link as it is, without the pairing's security (any endpoint: tcp/ for the
+    /// unsecured baseline of BENCHMARKS.md). This tool runs nothing and opens no simulation.
+    #[arg(long)]
+    pub unsecured: bool,
 }
 
 /// Echoes until killed.
