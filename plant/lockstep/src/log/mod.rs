@@ -2,7 +2,10 @@
 //! `adaptation.csv`, `link.csv` and `membership.csv`, written in whole ticks; and their one
 //! typed reader ([`read`]).
 
+mod cut;
 mod read;
+
+pub use cut::{cut_to_common_tick, Kept, KeptFile, EVENT_LOGS, PER_TICK_LOGS};
 
 pub use read::{
     parse_adaptation, parse_link, parse_membership, parse_trajectory, row_ticks, ParseError,
@@ -291,11 +294,17 @@ impl CsvRow for MembershipRow {
 /// Writes a CSV file in whole ticks: rows are buffered and handed to the writer (and flushed
 /// through it) only as every row of the ticks so far, so a log cut short by a crash, a
 /// `kill -9` or Ctrl-C still parses and ends with a complete tick.
+///
+/// A write that fails (a full disk) may have left part of its bytes in the file: the log then
+/// writes nothing more (every later write returns the first error again), so that the file holds
+/// whole ticks up to a cut, and [`cut_to_common_tick`] can cut it back to the last whole tick.
 pub struct CsvLog<W: Write> {
     out: W,
     buf: Vec<u8>,
     /// The tick of the last buffered row.
     tick: Option<u64>,
+    /// The first failed write, returned again by every later one.
+    failed: Option<(io::ErrorKind, String)>,
 }
 
 /// Buffered bytes after which [`CsvLog::push`] writes them out.
@@ -310,26 +319,42 @@ impl<W: Write> CsvLog<W> {
             out,
             buf: Vec::with_capacity(2 * FLUSH_AT),
             tick: None,
+            failed: None,
         })
     }
 
     /// Adds one row; rows come in tick order. Once [`FLUSH_AT`] bytes are buffered, the first
     /// row of a new tick writes out the ticks before it.
     pub fn push(&mut self, row: &impl CsvRow) -> io::Result<()> {
-        let tick = row.tick();
-        if self.buf.len() >= FLUSH_AT && self.tick != Some(tick) {
+        if self.buf.len() >= FLUSH_AT && self.tick != Some(row.tick()) {
             self.flush()?;
         }
-        self.tick = Some(tick);
-        row.write_csv(&mut self.buf);
+        self.buffer(row);
         Ok(())
+    }
+
+    /// Adds one row to the buffer only: the caller flushes ([`RunLog`] flushes its logs
+    /// together, at one tick boundary).
+    fn buffer(&mut self, row: &impl CsvRow) {
+        self.tick = Some(row.tick());
+        row.write_csv(&mut self.buf);
     }
 
     /// Writes every buffered row out and flushes the underlying writer.
     pub fn flush(&mut self) -> io::Result<()> {
-        self.out.write_all(&self.buf)?;
+        if let Some((kind, message)) = &self.failed {
+            return Err(io::Error::new(*kind, message.clone()));
+        }
+        let written = self
+            .out
+            .write_all(&self.buf)
+            .and_then(|()| self.out.flush());
+        if let Err(e) = &written {
+            self.failed = Some((e.kind(), e.to_string()));
+        }
+        written?;
         self.buf.clear();
-        self.out.flush()
+        Ok(())
     }
 
     /// Flushes and returns the underlying writer.
@@ -343,16 +368,59 @@ impl<W: Write> CsvLog<W> {
 /// space left on device`, never a bare `No space left on device` that leaves the user to guess
 /// which output failed.
 pub struct LogFile {
-    out: BufWriter<File>,
+    out: BufWriter<Disk>,
     path: PathBuf,
 }
+
+/// The environment variable that gives the logs of a process a disk of that many bytes: once
+/// they have written as many in all, every write fails as on a full disk (`No space left on
+/// device`), after writing the part that fits. For the tests of a full disk where no small
+/// file system can be mounted (not root); unset, the logs write to the real disk only.
+pub const DISK_BYTES_ENV: &str = "FORMATION_TEST_LOG_DISK_BYTES";
+
+/// What is left of the [`DISK_BYTES_ENV`] disk, if one is set.
+fn disk_left() -> Option<&'static std::sync::atomic::AtomicU64> {
+    static LEFT: std::sync::OnceLock<Option<std::sync::atomic::AtomicU64>> =
+        std::sync::OnceLock::new();
+    LEFT.get_or_init(|| {
+        let bytes = std::env::var(DISK_BYTES_ENV).ok()?.parse().ok()?;
+        Some(std::sync::atomic::AtomicU64::new(bytes))
+    })
+    .as_ref()
+}
+
+/// A log's file, on the [`DISK_BYTES_ENV`] disk when one is set.
+struct Disk(File);
+
+impl Write for Disk {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let Some(left) = disk_left() else {
+            return self.0.write(buf);
+        };
+        use std::sync::atomic::Ordering::SeqCst;
+        let fits = (buf.len() as u64).min(left.load(SeqCst)) as usize;
+        if fits == 0 && !buf.is_empty() {
+            return Err(io::Error::from_raw_os_error(ENOSPC));
+        }
+        let n = self.0.write(&buf[..fits])?;
+        left.fetch_sub(n as u64, SeqCst);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.0.flush()
+    }
+}
+
+/// `ENOSPC` (No space left on device) on Linux.
+const ENOSPC: i32 = 28;
 
 impl LogFile {
     /// Creates (or truncates) the file at `path`.
     pub fn create(path: &Path) -> io::Result<Self> {
         let file = File::create(path).map_err(|e| named("cannot create", path, e))?;
         Ok(Self {
-            out: BufWriter::new(file),
+            out: BufWriter::new(Disk(file)),
             path: path.to_path_buf(),
         })
     }
@@ -421,6 +489,8 @@ pub struct RunLog<W: Write> {
     pub warnings: Option<CsvLog<W>>,
     /// `membership.csv`, if kept.
     pub membership: Option<CsvLog<W>>,
+    /// The tick of the last row pushed.
+    tick: Option<u64>,
 }
 
 impl<W: Write> RunLog<W> {
@@ -432,6 +502,7 @@ impl<W: Write> RunLog<W> {
             link: None,
             warnings: None,
             membership: None,
+            tick: None,
         })
     }
 
@@ -444,7 +515,10 @@ impl<W: Write> RunLog<W> {
     /// Adds warning rows (if `warnings.csv` is kept).
     pub fn push_warnings(&mut self, rows: &[WarningRow]) -> io::Result<()> {
         match &mut self.warnings {
-            Some(log) => rows.iter().try_for_each(|r| log.push(r)),
+            Some(log) => {
+                rows.iter().for_each(|r| log.buffer(r));
+                Ok(())
+            }
             None => Ok(()),
         }
     }
@@ -473,19 +547,36 @@ impl<W: Write> RunLog<W> {
         }
     }
 
-    /// Adds one robot's rows of one tick (its link row only if `link.csv` is kept).
+    /// Adds one robot's rows of one tick (its link row only if `link.csv` is kept). Once
+    /// `trajectory.csv` has [`FLUSH_AT`] bytes buffered, the first row of a new tick writes out
+    /// the ticks before it to every log at once, so that the files on disk differ by at most the
+    /// one write under way when a run is cut short.
     pub fn push(
         &mut self,
         row: &TrajectoryRow,
         nn: &AdaptationRow,
         link: Option<&LinkRow>,
     ) -> io::Result<()> {
-        self.trajectory.push(row)?;
-        self.adaptation.push(nn)?;
-        match (&mut self.link, link) {
-            (Some(log), Some(l)) => log.push(l),
-            _ => Ok(()),
+        if self.tick != Some(row.tick) && self.trajectory.buf.len() >= FLUSH_AT {
+            self.flush_ticks()?;
         }
+        self.tick = Some(row.tick);
+        self.trajectory.buffer(row);
+        self.adaptation.buffer(nn);
+        if let (Some(log), Some(l)) = (&mut self.link, link) {
+            log.buffer(l);
+        }
+        Ok(())
+    }
+
+    /// Writes out the buffered rows of every log but `membership.csv` (written at once).
+    fn flush_ticks(&mut self) -> io::Result<()> {
+        self.trajectory.flush()?;
+        self.adaptation.flush()?;
+        for log in [&mut self.link, &mut self.warnings].into_iter().flatten() {
+            log.flush()?;
+        }
+        Ok(())
     }
 
     /// Flushes every log.
@@ -663,5 +754,136 @@ mod whole_ticks {
             assert_eq!(rows.len() % 3, 0, "cut inside a tick at byte {end}");
             assert!(text.ends_with('\n'));
         }
+    }
+
+    /// Two files on one disk of `room` bytes: writes fail once it is full, after writing the
+    /// part that fits, as `write(2)` does.
+    #[derive(Clone)]
+    struct SmallDisk {
+        room: std::rc::Rc<std::cell::Cell<usize>>,
+        bytes: std::rc::Rc<std::cell::RefCell<Vec<u8>>>,
+    }
+
+    impl SmallDisk {
+        fn new(room: &std::rc::Rc<std::cell::Cell<usize>>) -> Self {
+            Self {
+                room: room.clone(),
+                bytes: Default::default(),
+            }
+        }
+    }
+
+    impl Write for SmallDisk {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            let n = b.len().min(self.room.get());
+            if n == 0 && !b.is_empty() {
+                return Err(io::Error::from_raw_os_error(ENOSPC));
+            }
+            self.room.set(self.room.get() - n);
+            self.bytes.borrow_mut().extend_from_slice(&b[..n]);
+            Ok(n)
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            Ok(())
+        }
+    }
+
+    fn rows(tick: u64, robot: u32) -> (TrajectoryRow, AdaptationRow) {
+        let nn = AdaptationRow {
+            tick,
+            t: tick as f64 * 1e-3,
+            robot,
+            w1_norm: Some(0.1),
+            w2_norm: Some(0.2),
+            rho_hat: Some(1.0 / 3.0),
+        };
+        let row = TrajectoryRow {
+            tick,
+            t: nn.t,
+            robot,
+            state: BodyState {
+                x: 1.0,
+                y: 2.0,
+                theta: 0.5,
+                v: 0.25,
+                w: 0.125,
+            },
+            u: [1.0, -1.0],
+            formation: None,
+            e: None,
+        };
+        (row, nn)
+    }
+
+    #[test]
+    fn the_logs_are_written_out_together_and_not_after_a_failed_write() {
+        let room = std::rc::Rc::new(std::cell::Cell::new(usize::MAX));
+        let (t, a) = (SmallDisk::new(&room), SmallDisk::new(&room));
+        let mut log = RunLog::new(t.clone(), a.clone()).unwrap();
+        let mut tick = 0;
+        // Until the first write out: both files hold the same ticks.
+        while t.bytes.borrow().len() < 100 {
+            for robot in 0..3 {
+                let (row, nn) = rows(tick, robot);
+                log.push(&row, &nn, None).unwrap();
+            }
+            tick += 1;
+        }
+        let t_rows = parse_trajectory(std::str::from_utf8(&t.bytes.borrow()).unwrap()).unwrap();
+        let a_rows = parse_adaptation(std::str::from_utf8(&a.bytes.borrow()).unwrap()).unwrap();
+        assert_eq!(t_rows.len(), a_rows.len());
+        assert_eq!(t_rows.len() % 3, 0);
+        // The disk fills inside the next write out: it fails, and nothing is written after.
+        room.set(1000);
+        let failed = (tick..tick + 10_000).find_map(|tick| {
+            (0..3).find_map(|robot| {
+                let (row, nn) = rows(tick, robot);
+                log.push(&row, &nn, None).err()
+            })
+        });
+        let e = failed.expect("the disk fills");
+        assert_eq!(e.kind(), io::ErrorKind::StorageFull);
+        let written = (t.bytes.borrow().len(), a.bytes.borrow().len());
+        room.set(usize::MAX);
+        let (row, nn) = rows(tick + 20_000, 0);
+        let again = log.push(&row, &nn, None).and_then(|()| log.finish());
+        assert_eq!(again.unwrap_err().kind(), io::ErrorKind::StorageFull);
+        assert_eq!(
+            (t.bytes.borrow().len(), a.bytes.borrow().len()),
+            written,
+            "no byte after the failed write"
+        );
+    }
+
+    #[test]
+    fn a_set_disk_size_fails_the_writes_beyond_it() {
+        // Only this test sets it, and only in a child process: the disk is the process's.
+        if std::env::var_os("DISK_CHILD").is_none() {
+            let exe = std::env::current_exe().unwrap();
+            let st = std::process::Command::new(exe)
+                .args([
+                    "--exact",
+                    "log::whole_ticks::a_set_disk_size_fails_the_writes_beyond_it",
+                ])
+                .env("DISK_CHILD", "1")
+                .env(DISK_BYTES_ENV, "100")
+                .status()
+                .unwrap();
+            assert!(st.success());
+            return;
+        }
+        let p = std::env::temp_dir().join(format!("disk-{}.csv", std::process::id()));
+        let mut f = LogFile::create(&p).unwrap();
+        f.write_all(&[b'x'; 60]).unwrap();
+        f.flush().unwrap();
+        let e = f
+            .write_all(&[b'y'; 60])
+            .and_then(|()| f.flush())
+            .unwrap_err();
+        assert_eq!(e.kind(), io::ErrorKind::StorageFull);
+        assert!(e.to_string().contains("No space left on device"), "{e}");
+        drop(f);
+        assert_eq!(std::fs::read(&p).unwrap().len(), 100);
+        let _ = std::fs::remove_file(&p);
     }
 }

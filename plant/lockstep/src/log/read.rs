@@ -302,6 +302,26 @@ pub fn parse_membership(text: &str) -> Result<Vec<MembershipRow>, ParseError> {
 /// row starts, skipping the tail's first line (the header, or a line cut by where the tail
 /// starts). A row whose first cell is not a tick is skipped. What the log repair reads.
 pub fn row_ticks(tail: &[u8]) -> Vec<(usize, u64)> {
+    tail_rows(tail, 0)
+        .into_iter()
+        .map(|r| (r.at, r.tick))
+        .collect()
+}
+
+/// A complete row of a log's tail ([`tail_rows`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TailRow {
+    /// Where it starts in the tail.
+    pub at: usize,
+    /// Its tick (first cell).
+    pub tick: u64,
+    /// Whether its cell of the asked column is non-empty.
+    pub filled: bool,
+}
+
+/// The complete rows of a log's tail, as [`row_ticks`], each with whether its cell `column`
+/// (0-based) is filled (`trajectory.csv`'s `sep_err`: the robot is a follower).
+pub fn tail_rows(tail: &[u8], column: usize) -> Vec<TailRow> {
     let complete = match tail.iter().rposition(|b| *b == b'\n') {
         Some(i) => &tail[..=i],
         None => return Vec::new(),
@@ -324,10 +344,21 @@ pub fn row_ticks(tail: &[u8]) -> Vec<(usize, u64)> {
             .and_then(|c| std::str::from_utf8(c).ok())
             .and_then(|c| c.parse::<u64>().ok());
         if let (Some(tick), Some(p)) = (tick, record.position()) {
-            out.push((p.byte() as usize, tick));
+            out.push(TailRow {
+                at: p.byte() as usize,
+                tick,
+                filled: record.get(column).is_some_and(|c| !c.is_empty()),
+            });
         }
     }
     out
+}
+
+/// The tick (first cell) of a log line, if the line has one followed by a comma: `70` of
+/// `70,0.07,4,-1.52`, nothing of `7` (a line cut inside its first cell).
+pub fn line_tick(line: &[u8]) -> Option<u64> {
+    let comma = line.iter().position(|b| *b == b',')?;
+    std::str::from_utf8(&line[..comma]).ok()?.parse().ok()
 }
 
 #[cfg(test)]
@@ -364,6 +395,18 @@ mod tests {
         assert!(e.problem.contains("needs leader"), "{e}");
         let e = parse_membership(&format!("{MEMBERSHIP_HEADER}\n5,3,flew,,,\n")).unwrap_err();
         assert!(e.problem.starts_with("column 3 (event)"), "{e}");
+    }
+
+    #[test]
+    fn a_line_has_a_tick_only_before_its_first_comma() {
+        assert_eq!(line_tick(b"70,0.07,4,-1.52"), Some(70));
+        assert_eq!(line_tick(b"7"), None);
+        assert_eq!(line_tick(b"tick,t"), None);
+        let rows = tail_rows(b"tick,a,b\n0,1,\n0,2,x\n1,", 2);
+        assert_eq!(
+            rows.iter().map(|r| r.filled).collect::<Vec<_>>(),
+            [false, true]
+        );
     }
 
     #[test]
