@@ -33,18 +33,16 @@ fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
             }
             if let Some(f) = &outcome.fault {
                 eprintln!(
-                    "error: {f}; log kept in {} ({})",
-                    args.out.join("trajectory.csv").display(),
-                    outcome.summary.logged()
+                    "error: {f}; {}",
+                    orchestrator::repair::keep_whole_ticks(&args.out)
                 );
                 return Ok(OrchestratorExit::RunFailed);
             }
             if outcome.interrupted {
                 eprintln!(
-                    "interrupted after tick {}; log kept in {} ({})",
+                    "interrupted after tick {}; {}",
                     outcome.summary.ticks.saturating_sub(1),
-                    args.out.join("trajectory.csv").display(),
-                    outcome.summary.logged()
+                    orchestrator::repair::keep_whole_ticks(&args.out)
                 );
                 return Ok(OrchestratorExit::Interrupted);
             }

@@ -230,14 +230,21 @@ impl OutDir {
              # `orchestrator simulate --scenario THIS_FILE` reproduces the run byte for byte.\n{}",
             s.to_toml()
         );
-        std::fs::write(self.scenario(), text)
-            .with_context(|| format!("cannot write {}", self.scenario().display()))
+        write_whole(&self.scenario(), text.as_bytes())
     }
 
     /// Writes `summary.json`.
     pub fn write_summary(&self, summary: &crate::summary::Summary) -> anyhow::Result<()> {
         let json = serde_json::to_string_pretty(summary)?;
-        std::fs::write(self.summary(), json + "\n")
-            .with_context(|| format!("cannot write {}", self.summary().display()))
+        write_whole(&self.summary(), (json + "\n").as_bytes())
     }
+}
+
+/// Writes `bytes` to `path`; a write that fails (a full disk) removes what it wrote, so that no
+/// output is left cut short.
+fn write_whole(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    std::fs::write(path, bytes).map_err(|e| {
+        let _ = std::fs::remove_file(path);
+        anyhow::anyhow!("cannot write {}: {e}", path.display())
+    })
 }

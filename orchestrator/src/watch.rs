@@ -89,7 +89,10 @@ impl<'a> Watch<'a> {
         }
     }
 
-    /// Watches until the run ends; returns the exit code and the message for the user.
+    /// Watches until the run ends; returns the exit code and the message for the user. The
+    /// message of a run that failed or was interrupted does not say what the log holds: the
+    /// caller adds that once every process has stopped writing
+    /// ([`crate::repair::keep_whole_ticks`]).
     pub fn run(
         &mut self,
         mut plant: Option<&mut ChildProcess>,
@@ -176,7 +179,6 @@ impl<'a> Watch<'a> {
                     }
                 }
                 let plant_pid = plant.as_ref().map_or(0, |p| p.pid());
-                self.mend_log_if_killed(st);
                 match st.code().map(PlantExit::try_from) {
                     Some(Ok(PlantExit::Finished)) => {
                         // A Ctrl-C now cuts the agents' grace short.
@@ -203,20 +205,18 @@ impl<'a> Watch<'a> {
                     Some(Ok(PlantExit::NumericalFault)) => (
                         OrchestratorExit::RunFailed,
                         format!(
-                            "error: {}; the other processes were stopped; {}",
+                            "error: {}; the other processes were stopped",
                             fault_of(&self.status).map_or_else(
                                 || format!("the plant (pid {plant_pid}) stopped the run on a numerical fault (its report of robot, tick and quantity did not reach the orchestrator; the plant's own message is above)"),
                                 |f| f.to_string()
-                            ),
-                            self.where_log()
+                            )
                         ),
                     ),
                     _ => (
                         OrchestratorExit::RunFailed,
                         format!(
-                            "error: the plant (pid {plant_pid}) {}; the other processes were stopped; {}",
-                            describe(st),
-                            self.where_log()
+                            "error: the plant (pid {plant_pid}) {}; the other processes were stopped",
+                            describe(st)
                         ),
                     ),
                 }
@@ -230,9 +230,8 @@ impl<'a> Watch<'a> {
                 (
                     OrchestratorExit::RunFailed,
                     format!(
-                        "error: {whom} {} at tick {tick}; the other processes were stopped; {}",
-                        describe(st),
-                        self.where_log()
+                        "error: {whom} {} at tick {tick}; the other processes were stopped",
+                        describe(st)
                     ),
                 )
             }
@@ -241,9 +240,8 @@ impl<'a> Watch<'a> {
                 (
                     OrchestratorExit::RunFailed,
                     format!(
-                        "error: {} at tick {tick}; the other processes were stopped; {}",
-                        down.describe(),
-                        self.where_log()
+                        "error: {} at tick {tick}; the other processes were stopped",
+                        down.describe()
                     ),
                 )
             }
@@ -258,42 +256,10 @@ impl<'a> Watch<'a> {
                 };
                 (
                     OrchestratorExit::Interrupted,
-                    format!("interrupted {done}; {}", self.where_log()),
+                    format!("interrupted {done}"),
                 )
             }
         }
-    }
-
-    /// A plant killed by a signal may have died inside a write: cut its logs back to whole ticks.
-    fn mend_log_if_killed(&self, plant: ExitStatus) {
-        use std::os::unix::process::ExitStatusExt as _;
-        if plant.signal().is_none() {
-            return;
-        }
-        for file in ["trajectory.csv", "adaptation.csv", "link.csv", "events.csv"] {
-            let path = self.log.with_file_name(file);
-            if !path.exists() {
-                continue;
-            }
-            match crate::repair::whole_ticks(&path) {
-                Ok(crate::repair::Mended::Intact) => {}
-                Ok(crate::repair::Mended::DroppedTick { tick, bytes }) => eprintln!(
-                    "orchestrator: the plant died writing tick {tick} to {}: its {bytes} bytes were cut off, the file ends with tick {}",
-                    path.display(),
-                    tick.saturating_sub(1)
-                ),
-                Err(e) => eprintln!("orchestrator: cannot mend {}: {e}", path.display()),
-            }
-        }
-    }
-
-    /// "log kept in FILE (ticks 0 to N)", from the log as it is now.
-    fn where_log(&self) -> String {
-        format!(
-            "log kept in {} ({})",
-            self.log.display(),
-            crate::summary::logged_ticks(crate::repair::last_tick(self.log))
-        )
     }
 
     fn timed_out(&self, agents: &[ChildProcess]) -> (OrchestratorExit, String) {
@@ -305,10 +271,9 @@ impl<'a> Watch<'a> {
         (
             OrchestratorExit::RunFailed,
             format!(
-                "error: {whom} sent no command for tick {} within {} s; the other processes were stopped; {}",
+                "error: {whom} sent no command for tick {} within {} s; the other processes were stopped",
                 self.status.tick,
-                self.tick_timeout.as_secs_f64(),
-                self.where_log()
+                self.tick_timeout.as_secs_f64()
             ),
         )
     }
@@ -341,8 +306,7 @@ impl<'a> Watch<'a> {
                 }
                 std::thread::sleep(Duration::from_millis(2));
             }
-            let st = p.shutdown(Duration::ZERO);
-            self.mend_log_if_killed(st);
+            p.shutdown(Duration::ZERO);
         }
         if let Some(s) = self.bus.latest_status() {
             self.status = s;

@@ -73,6 +73,8 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
     let progress = Progress::new(scenario.last_tick(), scenario.step);
     let pacing = config.realtime.map(|f| Pacing::new(f, scenario.step));
     let mut fault = None;
+    // A failed write ends the run like a fault: the logs are then cut back to whole ticks.
+    let mut failed = None;
     loop {
         if interrupts.count() > 0 {
             break;
@@ -92,11 +94,17 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
             }
             Err(e) => return Err(e.into()),
         };
-        for (row, n, link) in rows.iter() {
-            log.push(row, n, link)?;
-            summary.push(row);
+        let pushed = rows
+            .iter()
+            .try_for_each(|(row, n, link)| {
+                summary.push(row);
+                log.push(row, n, link)
+            })
+            .and_then(|()| log.push_warnings(&rows.warnings));
+        if let Err(e) = pushed {
+            failed = Some(e);
+            break;
         }
-        log.push_warnings(&rows.warnings)?;
         if run.tick().is_multiple_of(64) {
             progress.update(run.tick(), scenario.robots.len());
         }
@@ -105,8 +113,17 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
         }
     }
     progress.finish();
-    // Its errors name the file.
-    log.finish()?;
+    // Its errors name the file; the files are closed before they are cut.
+    let written = match failed {
+        Some(e) => {
+            drop(log);
+            Err(e)
+        }
+        None => log.finish(),
+    };
+    if let Err(e) = written {
+        anyhow::bail!("{e}; {}", crate::repair::keep_whole_ticks(&config.out));
+    }
     let summary = summary.finish(&scenario.name);
     out.write_summary(&summary)?;
     Ok(SimulateOutcome {

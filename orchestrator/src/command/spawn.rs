@@ -333,9 +333,23 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     bus.cleanup_dead();
     drop(bus);
 
+    // A run that failed or was interrupted: every log cut back to the last tick all of them
+    // hold whole, now that no process writes them (a plant started by hand may still: its logs
+    // are only read).
+    let message = match code {
+        OrchestratorExit::Ok => message,
+        _ if plant.is_none() => format!("{message}; {}", crate::repair::as_it_is(&out.dir)),
+        _ => format!("{message}; {}", crate::repair::keep_whole_ticks(&out.dir)),
+    };
     let summary = summarize(&log, &scenario.name);
+    let mut message = message;
     if let Some(s) = &summary {
-        out.write_summary(s)?;
+        match out.write_summary(s) {
+            Ok(()) => {}
+            Err(e) if code == OrchestratorExit::Ok => return Err(e),
+            // The run's own failure comes first (a full disk fails both).
+            Err(e) => message = format!("{message}; {e:#}"),
+        }
     }
     Ok(SpawnOutcome {
         code,
