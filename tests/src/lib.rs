@@ -9,6 +9,7 @@
 mod background;
 mod browser;
 mod bus;
+mod disk;
 mod gate;
 mod logs;
 mod process;
@@ -19,6 +20,7 @@ mod wait;
 pub use background::Background;
 pub use browser::{chromium, dump_dom, url_in, DomDump, Page, PageRobot, ViewServer};
 pub use bus::{bus_leftovers, sweep_dead_nodes};
+pub use disk::SmallDisk;
 pub use gate::{exclusive, Exclusive};
 pub use logs::{assert_whole_ticks, lines_of, read, read_rows};
 pub use process::{agent_of, children_of, fault_rng, memory_kib, process_alive};

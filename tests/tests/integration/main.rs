@@ -24,3 +24,4 @@ mod security;
 mod strays;
 mod trail;
 mod view;
+mod whole_ticks;

@@ -538,6 +538,9 @@ impl<W: Write> RunLog<W> {
     /// Logs a change of membership at once (flushed: changes are rare, and a live view reads
     /// the file while the run goes on), if `membership.csv` is kept.
     pub fn push_membership(&mut self, row: &MembershipRow) -> io::Result<()> {
+        if let Some(e) = self.failure() {
+            return Err(e);
+        }
         match &mut self.membership {
             Some(log) => {
                 log.push(row)?;
@@ -569,30 +572,41 @@ impl<W: Write> RunLog<W> {
         Ok(())
     }
 
-    /// Writes out the buffered rows of every log but `membership.csv` (written at once).
+    /// Writes out the buffered rows of every log but `membership.csv` (written at once): the
+    /// small ones first, so that a disk that fills on the way cuts `trajectory.csv`, the largest,
+    /// and the others hold its ticks. Once a write of any log has failed, nothing more is
+    /// written to any (the first error is returned again).
     fn flush_ticks(&mut self) -> io::Result<()> {
-        self.trajectory.flush()?;
-        self.adaptation.flush()?;
-        for log in [&mut self.link, &mut self.warnings].into_iter().flatten() {
+        if let Some(e) = self.failure() {
+            return Err(e);
+        }
+        for log in [&mut self.warnings, &mut self.link].into_iter().flatten() {
             log.flush()?;
         }
-        Ok(())
+        self.adaptation.flush()?;
+        self.trajectory.flush()
+    }
+
+    /// The first failed write of its logs, if one failed.
+    fn failure(&self) -> Option<io::Error> {
+        [&self.trajectory, &self.adaptation]
+            .into_iter()
+            .chain(
+                [&self.link, &self.warnings, &self.membership]
+                    .into_iter()
+                    .flatten(),
+            )
+            .find_map(|l| l.failed.as_ref())
+            .map(|(kind, message)| io::Error::new(*kind, message.clone()))
     }
 
     /// Flushes every log.
-    pub fn finish(self) -> io::Result<()> {
-        self.trajectory.finish()?;
-        self.adaptation.finish()?;
-        if let Some(l) = self.link {
-            l.finish()?;
+    pub fn finish(mut self) -> io::Result<()> {
+        self.flush_ticks()?;
+        match &mut self.membership {
+            Some(m) => m.flush(),
+            None => Ok(()),
         }
-        if let Some(e) = self.warnings {
-            e.finish()?;
-        }
-        if let Some(m) = self.membership {
-            m.finish()?;
-        }
-        Ok(())
     }
 }
 
