@@ -254,10 +254,7 @@ impl<'a> Watch<'a> {
                     0 => "before tick 0".to_string(),
                     t => format!("after tick {}", t - 1),
                 };
-                (
-                    OrchestratorExit::Interrupted,
-                    format!("interrupted {done}"),
-                )
+                (OrchestratorExit::Interrupted, format!("interrupted {done}"))
             }
         }
     }
