@@ -9,6 +9,7 @@
 pub mod control;
 pub mod formation;
 pub mod laws;
+pub mod limits;
 pub mod scenario;
 
 pub use control::{AgentCommand, ControllerSpec};

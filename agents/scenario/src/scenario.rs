@@ -288,6 +288,34 @@ pub enum ScenarioError {
         /// What is wrong, and with which key.
         problem: StartError,
     },
+    /// A scenario text beyond [`crate::limits::MAX_SCENARIO_BYTES`], refused unread.
+    #[error("the scenario is {bytes} bytes, more than the {max} bytes ({} MiB) a scenario may have", *.max >> 20)]
+    TooLarge {
+        /// Its size.
+        bytes: u64,
+        /// The limit.
+        max: u64,
+    },
+    /// More robots than a scenario (or a co-simulation) holds.
+    #[error("robots: {count} robots, more than the {max} (ids 0 to {}) {holder}", *.max - 1)]
+    TooManyRobots {
+        /// How many.
+        count: usize,
+        /// The limit.
+        max: usize,
+        /// Who holds at most `max`: `a scenario may hold`.
+        holder: &'static str,
+    },
+    /// A string beyond its limit ([`crate::limits`]).
+    #[error("{field}: {bytes} bytes long, more than the {max} bytes allowed")]
+    TooLong {
+        /// Dotted key.
+        field: String,
+        /// Its length.
+        bytes: usize,
+        /// The limit.
+        max: usize,
+    },
     /// A malformed piecewise schedule.
     #[error("reference.{field}: {problem}")]
     BadSchedule {
@@ -337,17 +365,21 @@ impl Scenario {
             return Self::from_toml(text, &format!("built-in scenario {name}"));
         }
         let path = Path::new(name_or_path);
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
-            ScenarioFileError {
-                origin: name_or_path.to_string(),
-                problem: ScenarioError::Syntax(format!(
-                    "cannot read the file ({e}); it is not a built-in scenario either (built-in: {})",
-                    names.join(", ")
-                )),
+        let origin = path.display().to_string();
+        let text = read_bounded(path, &origin).map_err(|e| match e {
+            Read::Io(e) => {
+                let names: Vec<&str> = BUILTIN.iter().map(|(n, _)| *n).collect();
+                ScenarioFileError {
+                    origin: name_or_path.to_string(),
+                    problem: ScenarioError::Syntax(format!(
+                        "cannot read the file ({e}); it is not a built-in scenario either (built-in: {})",
+                        names.join(", ")
+                    )),
+                }
             }
+            Read::Limit(e) => e,
         })?;
-        Self::from_toml(&text, &path.display().to_string())
+        Self::from_toml(&text, &origin)
     }
 
     /// Parses, validates and resolves a scenario; `origin` names it in errors.
@@ -356,8 +388,12 @@ impl Scenario {
             origin: origin.to_string(),
             problem,
         };
-        let scenario: Scenario = serde_path_to_error::deserialize(toml::Deserializer::new(text))
-            .map_err(|e| wrap(ScenarioError::Syntax(one_line(&e, text))))?;
+        crate::limits::check_text_size(text, origin)?;
+        let mut scenario: Scenario =
+            serde_path_to_error::deserialize(toml::Deserializer::new(text))
+                .map_err(|e| wrap(ScenarioError::Syntax(one_line(&e, text))))?;
+        // In id order (as resolved), so that looking a robot up is a bisection.
+        scenario.robots.sort_by_key(|r| r.id);
         scenario.validate().map_err(wrap)?;
         Ok(scenario.resolved())
     }
@@ -416,9 +452,14 @@ impl Scenario {
         })
     }
 
-    /// The robot of id `id`.
+    /// The robot of id `id`. Found by bisection when the robots are in id order (as every
+    /// loaded, resolved or generated scenario holds them: a law that walks a chain of 4096
+    /// leaders looks each up in a few steps), else by a scan.
     pub fn robot(&self, id: u32) -> Option<&RobotSpec> {
-        self.robots.iter().find(|r| r.id == id)
+        match self.robots.binary_search_by_key(&id, |r| r.id) {
+            Ok(i) if self.robots[i].id == id => Some(&self.robots[i]),
+            _ => self.robots.iter().find(|r| r.id == id),
+        }
     }
 
     /// Ids of the robots that follow `id`.
@@ -431,6 +472,7 @@ impl Scenario {
 
     /// Checks every rule of a scenario; the first problem found is returned.
     pub fn validate(&self) -> Result<(), ScenarioError> {
+        self.check_sizes()?;
         // TOML integers are signed: a larger number could not be written to scenario.toml.
         for (field, value) in [
             ("friction_seed", self.friction_seed),
@@ -583,6 +625,54 @@ impl Scenario {
         self.validate_robots()
     }
 
+    /// The bounds of [`crate::limits`]: robots, then strings; first, so that nothing costly
+    /// runs on a scenario beyond them.
+    fn check_sizes(&self) -> Result<(), ScenarioError> {
+        use crate::limits::{check_string, check_value_strings, MAX_NAME_BYTES, MAX_STRING_BYTES};
+        crate::limits::check_robot_count(self.robots.len())?;
+        check_string(|| "name".into(), &self.name, MAX_NAME_BYTES)?;
+        for r in &self.robots {
+            if let Some(c) = &r.controller {
+                check_string(
+                    || format!("robot {}: controller", r.id),
+                    &c.law,
+                    MAX_NAME_BYTES,
+                )?;
+                for (k, v) in &c.params {
+                    let at = || format!("robot {}: controller.{k}", r.id);
+                    check_string(
+                        || format!("robot {}: controller: a key", r.id),
+                        k,
+                        MAX_NAME_BYTES,
+                    )?;
+                    check_value_strings(&at(), v)?;
+                }
+            }
+            if let Some(a) = &r.agent {
+                for (i, word) in a.command.iter().enumerate() {
+                    check_string(
+                        || format!("robot {}: agent.command[{i}]", r.id),
+                        word,
+                        MAX_STRING_BYTES,
+                    )?;
+                }
+                for (k, v) in &a.env {
+                    check_string(
+                        || format!("robot {}: agent.env: a key", r.id),
+                        k,
+                        MAX_STRING_BYTES,
+                    )?;
+                    check_string(
+                        || format!("robot {}: agent.env.{k}", r.id),
+                        v,
+                        MAX_STRING_BYTES,
+                    )?;
+                }
+            }
+        }
+        Ok(())
+    }
+
     fn validate_robots(&self) -> Result<(), ScenarioError> {
         if self.robots.is_empty() {
             return Err(ScenarioError::NoRobots);
@@ -680,12 +770,18 @@ impl Scenario {
         if leaders.values().all(Option::is_some) {
             return Err(ScenarioError::NoLeaderlessRobot);
         }
-        // Walk up from every robot; a walk that revisits a robot has found a cycle.
+        // Walk up from every robot; a walk that revisits a robot has found a cycle. A walk stops
+        // at a robot an earlier walk found to reach a root (each robot is walked through once: a
+        // column of 4096 robots is not walked 4096 times).
+        let mut rooted = BTreeSet::new();
         for &start in leaders.keys() {
             let mut path = vec![start];
             let mut seen = BTreeSet::from([start]);
             let mut at = start;
             while let Some(Some(next)) = leaders.get(&at) {
+                if rooted.contains(next) {
+                    break;
+                }
                 path.push(*next);
                 if !seen.insert(*next) {
                     let from = path.iter().position(|id| id == next).unwrap_or(0);
@@ -693,6 +789,7 @@ impl Scenario {
                 }
                 at = *next;
             }
+            rooted.extend(path);
         }
         Ok(())
     }
@@ -917,4 +1014,42 @@ fn program_name_ok(name: &str) -> bool {
         && name
             .bytes()
             .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_'))
+}
+
+/// Why [`read_bounded`] could not read a file.
+enum Read {
+    /// It cannot be read.
+    Io(std::io::Error),
+    /// It is larger than a scenario may be.
+    Limit(ScenarioFileError),
+}
+
+/// The text of the scenario file at `path`: its size is checked (`stat`) before it is read, and
+/// no more than [`crate::limits::MAX_SCENARIO_BYTES`] are read (a file that grows, or a device
+/// without a size, is refused at the limit too).
+fn read_bounded(path: &Path, origin: &str) -> Result<String, Read> {
+    use std::io::Read as _;
+    let max = crate::limits::MAX_SCENARIO_BYTES;
+    let file = std::fs::File::open(path).map_err(Read::Io)?;
+    let len = file.metadata().map_err(Read::Io)?.len();
+    crate::limits::check_len(len, origin).map_err(Read::Limit)?;
+    let mut bytes = Vec::with_capacity(len as usize);
+    file.take(max + 1)
+        .read_to_end(&mut bytes)
+        .map_err(Read::Io)?;
+    if bytes.len() as u64 > max {
+        return Err(Read::Limit(ScenarioFileError {
+            origin: origin.to_string(),
+            problem: ScenarioError::Syntax(format!(
+                "the file holds more than the {max} bytes ({} MiB) a scenario may have (read up to there: it said its size was {len} bytes)",
+                max >> 20
+            )),
+        }));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        Read::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("it is not UTF-8 text: {e}"),
+        ))
+    })
 }
