@@ -70,6 +70,15 @@ fn parse_probability(s: &str) -> Result<f64, String> {
 pub struct BadInput(#[from] pub ScenarioFileError);
 
 impl BadInput {
+    /// Bad input in the file at `path` (a log, a run's directory), with the message for the
+    /// user: `out/trajectory.csv: line 3: ...`.
+    pub fn in_file(path: &Path, message: String) -> Self {
+        BadInput(ScenarioFileError {
+            origin: path.display().to_string(),
+            problem: ScenarioError::Syntax(message),
+        })
+    }
+
     /// A bad command-line value, with the message for the user.
     pub fn flag(message: String) -> Self {
         BadInput(ScenarioFileError {
@@ -80,6 +89,41 @@ impl BadInput {
 }
 
 impl ScenarioFlags {
+    /// Where the robots of a resolved scenario come from, for errors: the file (or built-in
+    /// name), or the flags of a generated formation.
+    fn robots_origin(&self) -> String {
+        match (self.formation, self.robots) {
+            (Some(shape), Some(n)) => format!("--robots {n} --formation {shape}"),
+            _ => self.scenario.clone(),
+        }
+    }
+
+    /// Refuses a scenario beyond the bus of a co-simulation: more than
+    /// [`bus_types::MAX_ROBOTS`] robots, or a robot id from it on; the error names the file (or
+    /// the flags) the robots come from.
+    pub fn check_bus_limit(&self, s: &Scenario) -> Result<(), BadInput> {
+        use bus_types::MAX_ROBOTS;
+        let problem = if s.robots.len() > MAX_ROBOTS {
+            ScenarioError::TooManyRobots {
+                count: s.robots.len(),
+                max: MAX_ROBOTS,
+                holder: "a co-simulation holds (the bus's limit; `simulate` runs up to 4096)",
+            }
+        } else if let Some(r) = s.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+            ScenarioError::Syntax(format!(
+                "robot {}: id is above the bus limit: a co-simulation holds robot ids 0 to {} ({MAX_ROBOTS} robots)",
+                r.id,
+                MAX_ROBOTS - 1
+            ))
+        } else {
+            return Ok(());
+        };
+        Err(BadInput(ScenarioFileError {
+            origin: self.robots_origin(),
+            problem,
+        }))
+    }
+
     /// Loads the scenario and applies the overrides; errors are [`BadInput`].
     pub fn resolve(&self) -> Result<Scenario, BadInput> {
         let mut s = Scenario::load(&self.scenario)?;

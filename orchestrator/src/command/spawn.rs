@@ -100,6 +100,7 @@ impl SpawnArgs {
     /// The co-simulation these flags describe, validated.
     pub fn config(&self) -> anyhow::Result<SpawnConfig> {
         let scenario = self.scenario.resolve()?;
+        self.scenario.check_bus_limit(&scenario)?;
         let externals = Externals::parse(&self.external, &scenario)?;
         let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
         let mut remote = RemoteSpec::parse(&self.remote, &ids)?;
@@ -174,6 +175,7 @@ pub struct SpawnOutcome {
 /// Runs the co-simulation.
 pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let scenario = &config.run.scenario;
+    // Checked with the file's name by `SpawnArgs::config`; again for a config built otherwise.
     if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
         return Err(BadInput::flag(format!(
             "robot id {} is above the bus limit: a co-simulation holds robot ids 0 to {} ({MAX_ROBOTS} robots)",

@@ -61,10 +61,9 @@ pub struct Live {
 /// `scenario.toml`, the view shows no slots and no errors).
 pub fn start(sim: &str, out: Option<&Path>) -> anyhow::Result<Live> {
     let scenario = match out.map(|d| d.join("scenario.toml")) {
-        Some(p) if p.exists() => Some(
-            Scenario::load(&p.display().to_string())
-                .map_err(|e| crate::setup::BadInput::flag(e.to_string()))?,
-        ),
+        Some(p) if p.exists() => {
+            Some(Scenario::load(&p.display().to_string()).map_err(crate::setup::BadInput)?)
+        }
         Some(p) => {
             eprintln!(
                 "view: {} not found: the view shows no slots and no errors (give the run's --out)",

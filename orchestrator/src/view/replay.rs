@@ -34,26 +34,26 @@ impl Replay {
     /// and `DIR/scenario.toml`, `DIR/membership.csv` and `DIR/link.csv` if they are there.
     pub fn read(dir: &Path) -> anyhow::Result<Self> {
         let path = dir.join("trajectory.csv");
-        let bad = |m: String| anyhow::Error::from(BadInput::flag(m));
+        // Bad input in a file: the error names it.
+        let bad = |p: &Path, m: String| anyhow::Error::from(BadInput::in_file(p, m));
         let text = std::fs::read_to_string(&path).map_err(|e| {
-            bad(format!(
-                "{}: cannot read the run's trajectory ({e}): is {} the directory of a run (`--out` of simulate or spawn)?",
-                path.display(),
-                dir.display()
-            ))
+            bad(
+                &path,
+                format!(
+                    "cannot read the run's trajectory ({e}): is {} the directory of a run (`--out` of simulate or spawn)?",
+                    dir.display()
+                ),
+            )
         })?;
-        let rows = parse_trajectory(&text).map_err(|e| bad(format!("{}: {e}", path.display())))?;
+        let rows = parse_trajectory(&text).map_err(|e| bad(&path, e.to_string()))?;
         if rows.is_empty() {
-            return Err(bad(format!(
-                "{}: the log has no rows to show",
-                path.display()
-            )));
+            return Err(bad(&path, "the log has no rows to show".into()));
         }
         let scenario_path = dir.join("scenario.toml");
         let scenario = if scenario_path.exists() {
             Some(
                 Scenario::load(&scenario_path.display().to_string())
-                    .map_err(|e| bad(e.to_string()))?,
+                    .map_err(|e| anyhow::Error::from(BadInput(e)))?,
             )
         } else {
             None
@@ -67,13 +67,14 @@ impl Replay {
             }
         };
         let members = match optional("membership.csv")? {
-            Some(t) => parse_membership(&t)
-                .map_err(|e| bad(format!("{}: {e}", dir.join("membership.csv").display())))?,
+            Some(t) => {
+                parse_membership(&t).map_err(|e| bad(&dir.join("membership.csv"), e.to_string()))?
+            }
             None => Vec::new(),
         };
         let links = match optional("link.csv")? {
             Some(t) => parse_link(&t)
-                .map_err(|e| bad(format!("{}: {e}", dir.join("link.csv").display())))?
+                .map_err(|e| bad(&dir.join("link.csv"), e.to_string()))?
                 .into_iter()
                 .map(|l| (l.tick, l.robot, l.leader))
                 .collect(),
@@ -84,12 +85,13 @@ impl Replay {
             match ticks.last_mut() {
                 Some(last) if last.0 == r.tick => last.2 = i + 1,
                 Some(last) if last.0 > r.tick => {
-                    return Err(bad(format!(
-                        "{}: tick {} after tick {}: the rows are not in tick order",
-                        path.display(),
-                        r.tick,
-                        last.0
-                    )))
+                    return Err(bad(
+                        &path,
+                        format!(
+                            "tick {} after tick {}: the rows are not in tick order",
+                            r.tick, last.0
+                        ),
+                    ))
                 }
                 _ => ticks.push((r.tick, i, i + 1)),
             }

@@ -623,3 +623,178 @@ fn a_missing_file_names_the_built_in_scenarios() {
         "{e}"
     );
 }
+
+/// Issue 19: a scenario is bounded before it costs anything. Each limit of
+/// `scenario::limits` (bytes of the file, robots, bytes of a string) and the bus's robots for
+/// `spawn` is refused at once (well under a second: before the text is read, or parsed, or
+/// checked further), with exit 2 and a message naming the file, the limit and the value.
+mod limits {
+    use std::time::{Duration, Instant};
+
+    use formation_tests::{orchestrator, scratch_dir, sim_name};
+
+    use super::{follower, HEAD, LEADER};
+
+    /// A scenario of `robots` robots: robot 0 and its followers, every one valid.
+    fn robots(robots: u32) -> String {
+        let mut text = format!("{HEAD}{LEADER}");
+        (1..robots).for_each(|id| text.push_str(&follower(id, 0)));
+        text
+    }
+
+    /// Runs `orchestrator VERB --scenario FILE` on `text` written to `FILE` (FILE itself when
+    /// `text` is `None`); checks exit 2, the time, and that the last line names the file and
+    /// holds every one of `want`.
+    fn refused(test: &str, verb: &str, text: Option<&str>, file: Option<&str>, want: &[&str]) {
+        let dir = scratch_dir(&format!("scenario-limits/{test}"));
+        let path = match file {
+            Some(f) => f.to_string(),
+            None => dir.join("scenario.toml").display().to_string(),
+        };
+        if let Some(t) = text {
+            std::fs::write(&path, t).unwrap();
+        }
+        let out = dir.join("out").display().to_string();
+        let sim = sim_name(&format!("limits-{test}"));
+        let mut args = vec![verb, "--scenario", &path, "--out", &out];
+        if verb == "spawn" {
+            args.extend(["--sim", &sim]);
+        }
+        let started = Instant::now();
+        let o = orchestrator(&args);
+        let took = started.elapsed();
+        assert_eq!(o.code(), Some(2), "{test}: {}", o.stderr);
+        assert!(
+            took < Duration::from_secs(2),
+            "{test}: refused after {took:?}, not at once"
+        );
+        let last = o.stderr.lines().last().unwrap_or("");
+        assert!(
+            last.starts_with(&format!("error: {path}: ")),
+            "{test}: the message names the file: {last}"
+        );
+        assert!(!last.contains("command line"), "{test}: {last}");
+        for w in want {
+            assert!(last.contains(w), "{test}: the message says {w:?}: {last}");
+        }
+        assert!(!dir.join("out").exists(), "{test}: nothing written");
+    }
+
+    #[test]
+    fn a_file_beyond_2_mib_is_refused_unread() {
+        // 100,000 robots, 12 MB: once parsed for 5 s and 398 MB.
+        let text = robots(100_000);
+        assert!(text.len() > 10 << 20);
+        let bytes = text.len().to_string();
+        refused(
+            "file-size",
+            "simulate",
+            Some(&text),
+            None,
+            &[
+                "the scenario is",
+                &bytes,
+                "more than the 2097152 bytes (2 MiB)",
+            ],
+        );
+        // A device that says it is empty reads only up to the limit.
+        refused(
+            "device",
+            "simulate",
+            None,
+            Some("/dev/zero"),
+            &["more than the 2097152 bytes (2 MiB)"],
+        );
+    }
+
+    #[test]
+    fn more_robots_than_a_scenario_holds_are_refused() {
+        let text = robots(5000);
+        assert!(text.len() < 2 << 20, "under the size limit");
+        refused(
+            "robots",
+            "simulate",
+            Some(&text),
+            None,
+            &["robots: 5000 robots, more than the 4096 (ids 0 to 4095) a scenario may hold"],
+        );
+    }
+
+    #[test]
+    fn spawn_refuses_more_robots_than_the_bus_holds_naming_the_file() {
+        // Valid for `simulate`; `spawn` once said `command line: ...` of it.
+        refused(
+            "bus",
+            "spawn",
+            Some(&robots(4096)),
+            None,
+            &["robots: 4096 robots, more than the 64 (ids 0 to 63) a co-simulation holds"],
+        );
+        let text = format!("{HEAD}{LEADER}{}", follower(100, 0));
+        refused(
+            "bus-id",
+            "spawn",
+            Some(&text),
+            None,
+            &["robot 100: id is above the bus limit", "ids 0 to 63"],
+        );
+    }
+
+    #[test]
+    fn a_string_beyond_its_limit_is_refused_naming_its_key() {
+        let long = "x".repeat(1 << 20);
+        let text = format!(
+            "{}{LEADER}",
+            HEAD.replace("name = \"t\"", &format!("name = \"{long}\""))
+        );
+        refused(
+            "name",
+            "simulate",
+            Some(&text),
+            None,
+            &["name: 1048576 bytes long, more than the 256 bytes allowed"],
+        );
+        let word = "y".repeat(5000);
+        let text = format!("{HEAD}{}agent = {{ command = [\"{word}\"] }}\n", LEADER);
+        refused(
+            "command",
+            "spawn",
+            Some(&text),
+            None,
+            &["robot 0: agent.command[0]: 5000 bytes long, more than the 4096 bytes allowed"],
+        );
+        let text = format!("{HEAD}{}controller = \"{}\"\n", LEADER, "z".repeat(300));
+        refused(
+            "law",
+            "simulate",
+            Some(&text),
+            None,
+            &["robot 0: controller: 300 bytes long, more than the 256 bytes allowed"],
+        );
+    }
+
+    #[test]
+    fn a_cut_log_is_named_by_its_file_not_the_command_line() {
+        let dir = scratch_dir("scenario-limits/cut-log");
+        let out = dir.join("out");
+        let o = orchestrator(&[
+            "simulate",
+            "--duration",
+            "0.01",
+            "--out",
+            &out.display().to_string(),
+        ]);
+        assert!(o.success());
+        let log = out.join("trajectory.csv");
+        let text = std::fs::read(&log).unwrap();
+        std::fs::write(&log, &text[..text.len() - 20]).unwrap();
+        let o = orchestrator(&["view", &out.display().to_string()]);
+        assert_eq!(o.code(), Some(2), "{}", o.stderr);
+        let want = format!("error: {}: line ", log.display());
+        assert!(o.stderr.contains(&want), "{}", o.stderr);
+        assert!(!o.stderr.contains("command line"), "{}", o.stderr);
+        let o = orchestrator(&["plot", &out.display().to_string()]);
+        assert_eq!(o.code(), Some(1), "{}", o.stderr);
+        assert!(o.stderr.contains(&want), "{}", o.stderr);
+    }
+}
