@@ -382,13 +382,16 @@ mod tests {
         d
     }
 
-    fn text(header: &str, rows: impl Iterator<Item = Box<dyn Fn(&mut Vec<u8>)>>) -> Vec<u8> {
+    /// A row, to be written.
+    type Row = Box<dyn Fn(&mut Vec<u8>)>;
+
+    fn text(header: &str, rows: impl Iterator<Item = Row>) -> Vec<u8> {
         let mut out = format!("{header}\n").into_bytes();
         rows.for_each(|r| r(&mut out));
         out
     }
 
-    fn row<R: CsvRow + 'static>(r: R) -> Box<dyn Fn(&mut Vec<u8>)> {
+    fn row<R: CsvRow + 'static>(r: R) -> Row {
         Box::new(move |out| r.write_csv(out))
     }
 
