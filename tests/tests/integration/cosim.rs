@@ -157,7 +157,9 @@ fn more_robots_than_the_bus_holds_is_refused_before_anything_starts() {
     assert_eq!(out.code(), Some(2));
     let err = &out.stderr;
     assert!(
-        err.contains("robot id 64 is above the bus limit: a co-simulation holds robot ids 0 to 63"),
+        err.contains(
+            "error: --robots 65 --formation column: robots: 65 robots, more than the 64 (ids 0 to 63) a co-simulation holds"
+        ),
         "{err}"
     );
     assert!(!out.path("trajectory.csv").exists());
