@@ -100,6 +100,7 @@ impl SpawnArgs {
     /// The co-simulation these flags describe, validated.
     pub fn config(&self) -> anyhow::Result<SpawnConfig> {
         let scenario = self.scenario.resolve()?;
+        self.scenario.check_bus_limit(&scenario)?;
         let externals = Externals::parse(&self.external, &scenario)?;
         let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
         let mut remote = RemoteSpec::parse(&self.remote, &ids)?;
@@ -174,6 +175,7 @@ pub struct SpawnOutcome {
 /// Runs the co-simulation.
 pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let scenario = &config.run.scenario;
+    // Checked with the file's name by `SpawnArgs::config`; again for a config built otherwise.
     if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
         return Err(BadInput::flag(format!(
             "robot id {} is above the bus limit: a co-simulation holds robot ids 0 to {} ({MAX_ROBOTS} robots)",
@@ -333,9 +335,23 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     bus.cleanup_dead();
     drop(bus);
 
+    // A run that failed or was interrupted: every log cut back to the last tick all of them
+    // hold whole, now that no process writes them (a plant started by hand may still: its logs
+    // are only read).
+    let message = match code {
+        OrchestratorExit::Ok => message,
+        _ if plant.is_none() => format!("{message}; {}", crate::repair::as_it_is(&out.dir)),
+        _ => format!("{message}; {}", crate::repair::keep_whole_ticks(&out.dir)),
+    };
     let summary = summarize(&log, &scenario.name);
+    let mut message = message;
     if let Some(s) = &summary {
-        out.write_summary(s)?;
+        match out.write_summary(s) {
+            Ok(()) => {}
+            Err(e) if code == OrchestratorExit::Ok => return Err(e),
+            // The run's own failure comes first (a full disk fails both).
+            Err(e) => message = format!("{message}; {e:#}"),
+        }
     }
     Ok(SpawnOutcome {
         code,
