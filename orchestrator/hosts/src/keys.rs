@@ -184,9 +184,8 @@ mod tests {
         );
         let p = Patterns::new("B");
         let ke = |s: &str| zenoh::key_expr::OwnedKeyExpr::new(s.to_string()).unwrap();
-        let covers = |patterns: &[String], key: &str| {
-            patterns.iter().any(|p| ke(p).intersects(&ke(key)))
-        };
+        let covers =
+            |patterns: &[String], key: &str| patterns.iter().any(|p| ke(p).intersects(&ke(key)));
         for key in [Keys::open("B"), k.control(), k.frames(), k.shares_down()] {
             assert!(covers(&p.bridge_puts(), &key), "{key}");
             assert!(!covers(&p.daemon_puts(), &key), "{key}");

@@ -110,7 +110,10 @@ impl Credentials {
         };
         for f in [&c.ca, &c.cert, &c.key] {
             if !f.is_file() {
-                bail!("no pairing with host {host}: {} is missing; {how}", f.display());
+                bail!(
+                    "no pairing with host {host}: {} is missing; {how}",
+                    f.display()
+                );
             }
         }
         let meta = std::fs::metadata(&c.key)
@@ -172,7 +175,11 @@ pub fn pair(args: &PairArgs) -> anyhow::Result<()> {
         std::fs::remove_dir_all(&at).with_context(|| format!("cannot remove {}", at.display()))?;
     }
     for (role, cert, key) in [
-        (Role::Orchestrator, &made.orchestrator_cert, &made.orchestrator_key),
+        (
+            Role::Orchestrator,
+            &made.orchestrator_cert,
+            &made.orchestrator_key,
+        ),
         (Role::Host, &made.host_cert, &made.host_key),
     ] {
         let d = at.join(role.dir_name());
@@ -251,8 +258,10 @@ pub fn make(host: &str, names: &[String]) -> anyhow::Result<Made> {
     };
     let ca_key = KeyPair::generate().map_err(err)?;
     let mut ca = CertificateParams::new(Vec::<String>::new()).map_err(err)?;
-    ca.distinguished_name
-        .push(DnType::CommonName, format!("formation pairing with host {host}"));
+    ca.distinguished_name.push(
+        DnType::CommonName,
+        format!("formation pairing with host {host}"),
+    );
     ca.is_ca = IsCa::Ca(BasicConstraints::Constrained(0));
     ca.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign];
     validity(&mut ca);
@@ -341,7 +350,9 @@ mod tests {
         let key = d.join("B/host/key.pem");
         use std::os::unix::fs::PermissionsExt as _;
         std::fs::set_permissions(&key, std::fs::Permissions::from_mode(0o644)).unwrap();
-        let e = Credentials::load(&d, "B", Role::Host).unwrap_err().to_string();
+        let e = Credentials::load(&d, "B", Role::Host)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("chmod 600"), "{e}");
         let _ = std::fs::remove_dir_all(d);
     }

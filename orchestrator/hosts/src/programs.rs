@@ -161,9 +161,8 @@ fn program_exists(program: &str) -> bool {
     if program.contains('/') {
         return Path::new(program).is_file();
     }
-    std::env::var_os("PATH").is_some_and(|paths| {
-        std::env::split_paths(&paths).any(|d| d.join(program).is_file())
-    })
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join(program).is_file()))
 }
 
 #[cfg(test)]
@@ -184,7 +183,10 @@ mod tests {
             ["sh", "-c", "exec python3 -m formation_agent.paper"]
         );
         assert_eq!(p.get(None).unwrap().command, ["/opt/formation/agent"]);
-        assert_eq!(p.get(Some("builtin")).unwrap().command, ["/opt/formation/agent"]);
+        assert_eq!(
+            p.get(Some("builtin")).unwrap().command,
+            ["/opt/formation/agent"]
+        );
         let e = p.get(Some("/bin/sh")).unwrap_err();
         assert!(e.contains("does not offer a program `/bin/sh`"), "{e}");
         assert!(e.contains("it offers: builtin, paper-py"), "{e}");

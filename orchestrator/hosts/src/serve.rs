@@ -185,7 +185,12 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
                 "formation-host: refused simulation `{}`: {reason}",
                 open.sim
             );
-            put_report(&session, &keys, &open.secrets.host, &Report::Refused { reason });
+            put_report(
+                &session,
+                &keys,
+                &open.secrets.host,
+                &Report::Refused { reason },
+            );
         };
         match running.get(&open.sim) {
             Some((nonce, _, _)) if *nonce == open.nonce => continue,
@@ -355,7 +360,10 @@ impl<'a> Session<'a> {
                     open.sim
                 );
             }
-            wanted.push((*id, programs.for_robot(&scenario, *id).map_err(|e| anyhow!(e))?));
+            wanted.push((
+                *id,
+                programs.for_robot(&scenario, *id).map_err(|e| anyhow!(e))?,
+            ));
         }
         let bus = Bus::new(local.clone(), &local.host_node())?;
         let measurements = bus.measurements(Access::Create)?;

@@ -108,7 +108,9 @@ impl ZenohFlags {
             .chain(endpoints(&c, "connect/endpoints")?)
         {
             if !e.starts_with("quic/") {
-                let quic = e.split_once('/').map_or(e.clone(), |(_, a)| format!("quic/{a}"));
+                let quic = e
+                    .split_once('/')
+                    .map_or(e.clone(), |(_, a)| format!("quic/{a}"));
                 let why = if e.starts_with("tls/") {
                     " (zenoh 1.10's tls/ link drops under two-way load, eclipse-zenoh/zenoh#2557; quic/ is TLS 1.3 too)"
                 } else {
@@ -130,7 +132,9 @@ impl ZenohFlags {
 /// The endpoints listed under `key` (`listen/endpoints` or `connect/endpoints`), whatever the
 /// mode they are given for.
 fn endpoints(c: &zenoh::Config, key: &str) -> anyhow::Result<Vec<String>> {
-    let json = c.get_json(key).map_err(|e| anyhow!("zenoh configuration {key}: {e}"))?;
+    let json = c
+        .get_json(key)
+        .map_err(|e| anyhow!("zenoh configuration {key}: {e}"))?;
     let v: serde_json::Value = serde_json::from_str(&json)?;
     let mut out = Vec::new();
     let mut take = |v: &serde_json::Value| {
@@ -158,7 +162,11 @@ fn secure(
     creds: &Credentials,
 ) -> anyhow::Result<()> {
     let path = |p: &std::path::Path| serde_json::to_string(&p.display().to_string());
-    set(c, "transport/link/tls/root_ca_certificate", &path(&creds.ca)?)?;
+    set(
+        c,
+        "transport/link/tls/root_ca_certificate",
+        &path(&creds.ca)?,
+    )?;
     set(c, "transport/link/tls/enable_mtls", "true")?;
     set(c, "transport/link/tls/verify_name_on_connect", "true")?;
     let (key, cert) = match side {
@@ -166,7 +174,11 @@ fn secure(
         Side::Bridge => ("connect_private_key", "connect_certificate"),
     };
     set(c, &format!("transport/link/tls/{key}"), &path(&creds.key)?)?;
-    set(c, &format!("transport/link/tls/{cert}"), &path(&creds.cert)?)?;
+    set(
+        c,
+        &format!("transport/link/tls/{cert}"),
+        &path(&creds.cert)?,
+    )?;
     set(
         c,
         "transport/link/rx/max_message_size",
@@ -307,7 +319,10 @@ mod tests {
         let json = format!("{c}");
         assert!(json.contains("quic/127.0.0.1:7447"), "{json}");
         assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
-        assert_eq!(c.get_json("transport/link/tls/enable_mtls").unwrap(), "true");
+        assert_eq!(
+            c.get_json("transport/link/tls/enable_mtls").unwrap(),
+            "true"
+        );
         assert_eq!(c.get_json("access_control/enabled").unwrap(), "true");
         assert_eq!(
             c.get_json("access_control/default_permission").unwrap(),
@@ -327,7 +342,10 @@ mod tests {
             .config(Side::Daemon, "B", &creds)
             .unwrap_err()
             .to_string();
-        assert!(e.contains("QUIC with mutual TLS only (say quic/0.0.0.0:7447)"), "{e}");
+        assert!(
+            e.contains("QUIC with mutual TLS only (say quic/0.0.0.0:7447)"),
+            "{e}"
+        );
         let f = d.join("z.json5");
         std::fs::write(
             &f,
@@ -343,7 +361,10 @@ mod tests {
             .get_json("connect/endpoints")
             .unwrap()
             .contains("10.1.2.3:7000"));
-        assert_eq!(c.get_json("transport/link/tls/enable_mtls").unwrap(), "true");
+        assert_eq!(
+            c.get_json("transport/link/tls/enable_mtls").unwrap(),
+            "true"
+        );
         std::fs::write(
             &f,
             r#"{ mode: "peer", connect: { endpoints: ["tcp/10.1.2.3:7000"] } }"#,

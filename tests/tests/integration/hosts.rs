@@ -168,6 +168,48 @@ fn spawn_remote_without_a_pairing_says_how_to_pair() {
     assert_nothing_left(out.sim());
 }
 
+/// A daemon takes at most `--max-sims` simulations at once and `--max-robots` robots each; a
+/// run past either is refused before tick 0, naming the limit.
+#[test]
+fn a_daemon_refuses_runs_past_its_limits_naming_them() {
+    let name = "hosts-limits";
+    let daemon = Daemon::start(name, &["--max-sims", "1", "--max-robots", "1"]);
+    let two = remote_run(&format!("{name}/two"), &daemon, &[1, 2])
+        .unchecked()
+        .run();
+    assert_eq!(two.code(), Some(1), "{}", two.stderr);
+    assert!(
+        two.stderr
+            .contains("asks host B to run 2 robots, more than its limit of 1 (serve --max-robots)"),
+        "{}",
+        two.stderr
+    );
+    // One run holds the host's one simulation; a second is refused meanwhile.
+    let mut first = remote_run(&format!("{name}/first"), &daemon, &[2])
+        .duration(600.0)
+        .unchecked()
+        .start();
+    first.wait_for_tick(10, Duration::from_secs(30));
+    let second = remote_run(&format!("{name}/second"), &daemon, &[2])
+        .unchecked()
+        .run();
+    assert_eq!(second.code(), Some(1), "{}", second.stderr);
+    assert!(
+        second.stderr.contains(
+            "host B runs 1 simulations already, the most it takes at once (serve --max-sims)"
+        ),
+        "{}",
+        second.stderr
+    );
+    unsafe {
+        libc::kill(first.pid() as i32, libc::SIGINT);
+    }
+    let out = first.wait(Duration::from_secs(30));
+    assert_eq!(out.code(), Some(130), "{}", out.stderr);
+    assert_nothing_left(out.sim());
+    daemon.stop();
+}
+
 /// A robot whose agent is only a command line cannot run on another host: refused by name before
 /// anything starts, saying to name a declared program.
 #[test]
@@ -179,8 +221,8 @@ fn a_command_line_agent_is_not_sent_to_another_host() {
         env!("CARGO_MANIFEST_DIR"),
         "/../scenarios/wedge-s-curve-python.toml"
     ))
-        .unwrap()
-        .replace(r#", program = "paper-py""#, "");
+    .unwrap()
+    .replace(r#", program = "paper-py""#, "");
     std::fs::write(&scenario, text).unwrap();
     let out = Run::spawn(&format!("{name}/run"))
         .scenario(&scenario)

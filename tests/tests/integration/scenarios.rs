@@ -362,8 +362,22 @@ fn a_good_scenario_loads_and_fills_defaults() {
         agent = { command = [] }
         pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
     "#},
-    "bad.toml: robot 0: `agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])"
+    "bad.toml: robot 0: `agent` needs `command = [...]` (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"]) or, on another host, `program = \"NAME\"`"
     ; "an agent without a command"
+)]
+#[test_case(
+    indoc! {r#"
+        duration = 1.0
+        [reference]
+        turn_rate = [{ value = 0.5 }]
+
+        [[robots]]
+        id = 0
+        agent = { program = "/bin/sh" }
+        pose = { x = 0.0, y = 0.0, theta_deg = 0.0 }
+    "#},
+    "bad.toml: robot 0: `agent.program = \"/bin/sh\"` is not a program name: use 1 to 32 letters, digits, `-` or `_`"
+    ; "an agent program that is not a name"
 )]
 #[test_case(
     indoc! {r#"
