@@ -367,8 +367,11 @@ fn a_good_scenario_loads_and_fills_defaults() {
 )]
 #[test_case(
     indoc! {r#"
+        name = "t"
         duration = 1.0
         [reference]
+        mode = "turn-rate"
+        speed = [{ value = 5.0 }]
         turn_rate = [{ value = 0.5 }]
 
         [[robots]]
