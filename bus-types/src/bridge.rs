@@ -28,8 +28,9 @@ pub const MAX_CONTROL_BYTES: usize = 4096;
 /// A declared program's name: 1 to 32 ASCII letters, digits, `-` or `_`.
 pub type ProgramName = String;
 
-/// Checks a program name as hosts declare and robots ask for them.
-pub fn check_program_name(name: &str) -> Result<ProgramName, String> {
+/// Checks a name that becomes part of zenoh keys, node names or a program's lookup: 1 to 32
+/// ASCII letters, digits, `-` or `_`; `what` names it in the refusal ("a host name").
+fn check_name(name: &str, what: &str) -> Result<String, String> {
     let ok = (1..=32).contains(&name.len())
         && name
             .bytes()
@@ -38,9 +39,20 @@ pub fn check_program_name(name: &str) -> Result<ProgramName, String> {
         Ok(name.to_string())
     } else {
         Err(format!(
-            "`{name}` is not a program name: use 1 to 32 letters, digits, `-` or `_`"
+            "`{name}` is not {what}: use 1 to 32 letters, digits, `-` or `_`"
         ))
     }
+}
+
+/// Checks a program name as hosts declare and robots ask for them.
+pub fn check_program_name(name: &str) -> Result<ProgramName, String> {
+    check_name(name, "a program name")
+}
+
+/// Checks a host name (`serve --name`, `--remote ID@HOST`): it becomes part of zenoh keys,
+/// simulation names and node names.
+pub fn check_host_name(host: &str) -> Result<String, String> {
+    check_name(host, "a host name")
 }
 
 /// The per-run tags of one simulation on one host, chosen at random by its bridge (128 bits

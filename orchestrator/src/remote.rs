@@ -84,17 +84,7 @@ impl RemoteSpec {
 
 /// A host name as `formation-host` accepts it: 1 to 32 letters, digits, `-` or `_`.
 pub fn check_host(host: &str) -> Result<(), String> {
-    let ok = (1..=32).contains(&host.len())
-        && host
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_'));
-    if ok {
-        Ok(())
-    } else {
-        Err(format!(
-            "`{host}` is not a host name: use 1 to 32 letters, digits, `-` or `_`"
-        ))
-    }
+    bus_types::bridge::check_host_name(host).map(|_| ())
 }
 
 /// What a bridge has reported, filled by the thread that reads its stdout.

@@ -9,21 +9,7 @@ use bus_types::SCHEMA_VERSION;
 /// Prefix of every key of this project on zenoh.
 pub const PREFIX: &str = "formation";
 
-/// Checks a host name: 1 to 32 ASCII letters, digits, `-` or `_` (it becomes part of zenoh keys,
-/// simulation names and node names).
-pub fn check_host_name(host: &str) -> Result<String, String> {
-    let ok = (1..=32).contains(&host.len())
-        && host
-            .bytes()
-            .all(|b| b.is_ascii_alphanumeric() || matches!(b, b'-' | b'_'));
-    if ok {
-        Ok(host.to_string())
-    } else {
-        Err(format!(
-            "`{host}` is not a host name: use 1 to 32 letters, digits, `-` or `_`"
-        ))
-    }
-}
+pub use bus_types::bridge::check_host_name;
 
 /// The keys between the bridge of simulation `sim` and the daemon of host `host`.
 #[derive(Debug, Clone)]
