@@ -33,7 +33,7 @@ pub struct RemoteSpec {
     /// A zenoh configuration file, passed to every bridge as it is.
     pub zenoh_config: Option<PathBuf>,
     /// The endpoint bridges connect to without a configuration file [default: the bridge's,
-    /// quic/127.0.0.1:7447].
+    /// tls/127.0.0.1:7447].
     pub zenoh_connect: Option<String>,
     /// The pairings directory [default: the bridge's, from FORMATION_PAIRINGS or the user's
     /// config directory].

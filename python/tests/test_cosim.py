@@ -409,9 +409,9 @@ def test_a_python_agent_on_another_host_gives_the_rust_run(domain, tmp_path):
         timeout=30,
     )
     assert paired.returncode == 0, paired.stderr
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+    with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
-        endpoint = f"quic/127.0.0.1:{s.getsockname()[1]}"
+        endpoint = f"tls/127.0.0.1:{s.getsockname()[1]}"
     env = {**venv_path(), "FORMATION_PAIRINGS": str(pairings)}
     # The daemon declares `paper-py` and finds its `python3` through its PATH: the venv.
     daemon = Process(

@@ -1,7 +1,7 @@
 """Trust between hosts (README, "Security"): a foreign zenoh peer, written with the PyPI
 `eclipse-zenoh` package, attacks a real `formation-host serve` daemon during a real remote run
 (robot 2's agent on "host B", over loopback), once with each kind of credentials an attacker may
-have: none, a QUIC client without a certificate, the certificates of another pairing, the host's
+have: none, a TLS client without a certificate, the certificates of another pairing, the host's
 half of the run's own pairing, and the orchestrator's half of it (a peer with credentials that is
 not the run's bridge). Each time no program of the attacker runs (its marker file stays absent),
 the run exits 0 with the bytes of the all-local run, and the daemon names what it refused.
@@ -50,7 +50,7 @@ def pair(pairings: Path) -> None:
 
 
 def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+    with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
 
@@ -185,15 +185,15 @@ def test_a_foreign_peer_can_neither_run_a_program_nor_touch_a_remote_run(domain,
     other = tmp_path / "other-pairing"
     pair(pairings)
     pair(other)
-    endpoint = f"quic/127.0.0.1:{free_port()}"
+    endpoint = f"tls/127.0.0.1:{free_port()}"
     env = {"FORMATION_PAIRINGS": str(pairings)}
     daemon = Process(
         [str(formation_host()), "serve", "--name", HOST, "--listen", endpoint], domain.cwd, env
     )
     marker = tmp_path / "marker"
     kinds = {
-        "no credentials (plain TCP to the port)": (endpoint.replace("quic/", "tcp/"), None, True),
-        "a QUIC client without a certificate": (endpoint, pairings / HOST / "host", False),
+        "no credentials (plain TCP to the TLS port)": (endpoint.replace("tls/", "tcp/"), None, True),
+        "a TLS client without a certificate": (endpoint, pairings / HOST / "host", False),
         "the certificates of another pairing": (endpoint, other / HOST / "orchestrator", True),
         "the host's half of this pairing": (endpoint, pairings / HOST / "host", True),
         "the orchestrator's half of this pairing": (endpoint, pairings / HOST / "orchestrator", True),

@@ -199,7 +199,7 @@ pub fn pair(args: &PairArgs) -> anyhow::Result<()> {
          Copy the host's half to host {host}, to the same path there, for instance:\n\
          \x20 ssh {host} mkdir -p -m 700 {rel}\n\
          \x20 scp -rp {} {host}:{rel}/\n\
-         Then on host {host}: formation-host serve --name {host} --listen quic/0.0.0.0:7447\n\
+         Then on host {host}: formation-host serve --name {host} --listen tls/0.0.0.0:7447\n\
          (On one machine both halves are in place already.)",
         names.join(", "),
         at.join("orchestrator").display(),

@@ -1,5 +1,5 @@
-//! The zenoh configuration of a bridge or a daemon: always QUIC with mutual TLS 1.3 and the
-//! pairing's two certificates ([`crate::pairing`]), and on the daemon zenoh's access control, set over either a
+//! The zenoh configuration of a bridge or a daemon: always mutual TLS 1.3 with the pairing's two
+//! certificates ([`crate::pairing`]), and on the daemon zenoh's access control, set over either a
 //! loopback default built from one endpoint or the user's own zenoh config file (its mode,
 //! endpoints, scouting, buffers and the rest stay as the file says; see
 //! <https://zenoh.io/docs/manual/configuration/>).
@@ -7,13 +7,13 @@
 //! The default never scouts: multicast scouting and gossip are off, so nothing is announced to
 //! or looked for on the network; the session talks only to the endpoint it is given (`--listen`
 //! on the host with the agents, `--connect` on the plant's host). Both default to
-//! [`DEFAULT_ENDPOINT`], the loopback interface. Every endpoint must be `quic/`: loopback is no
-//! safer than the network (any local user can connect to it). zenoh's `tls/` (TCP) link is
-//! refused although it speaks the same TLS: in zenoh 1.10 it reads and writes one rustls
+//! [`DEFAULT_ENDPOINT`], the loopback interface. Every endpoint must be `tls/` (TLS over TCP)
+//! or `quic/` (QUIC, TLS 1.3 inside): loopback is no safer than the network (any local user can
+//! connect to it). The `tls/` link is zenoh's, patched in this workspace
+//! (`orchestrator/hosts/vendor/zenoh-link-tls`): in zenoh 1.10 it read and wrote one rustls
 //! session from two tasks at once (eclipse-zenoh/zenoh#2557), which under the lockstep's
-//! two-way traffic closes the link within seconds ("TX task failed: handshake not complete",
-//! seen here with a joiner on each side); the QUIC link keeps its send and receive streams
-//! apart.
+//! two-way traffic closed the link within seconds ("TX task failed: handshake not complete").
+//! `quic/` costs about twice as much per hop here (BENCHMARKS.md).
 //!
 //! The daemon's access control ([`access_control`]) denies by default and lets the orchestrator's
 //! certificate ([`crate::pairing::ORCHESTRATOR_NAME`]) only put requests, frames, shares and
@@ -28,8 +28,8 @@ use anyhow::{anyhow, bail, Context as _};
 use crate::pairing::{Credentials, ORCHESTRATOR_NAME};
 
 /// The endpoint the default configuration listens on (daemon) or connects to (bridge):
-/// loopback QUIC, port 7447 (zenoh's own default port).
-pub const DEFAULT_ENDPOINT: &str = "quic/127.0.0.1:7447";
+/// loopback TLS, port 7447 (zenoh's own default port).
+pub const DEFAULT_ENDPOINT: &str = "tls/127.0.0.1:7447";
 
 /// Largest zenoh message either side takes, in bytes: an [`bus_types::bridge::Open`] of the
 /// largest scenario, with room.
@@ -47,12 +47,12 @@ pub struct ZenohFlags {
     /// connects to (bridge) the one endpoint given.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["listen", "connect"])]
     pub zenoh_config: Option<PathBuf>,
-    /// The zenoh endpoint to listen on, e.g. quic/0.0.0.0:7447 (QUIC only) [default:
-    /// quic/127.0.0.1:7447 for `serve`, none for `bridge`].
+    /// The zenoh endpoint to listen on, e.g. tls/0.0.0.0:7447 (tls/ or quic/ only) [default:
+    /// tls/127.0.0.1:7447 for `serve`, none for `bridge`].
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
-    /// The zenoh endpoint to connect to, e.g. quic/192.168.1.20:7447 (QUIC only) [default:
-    /// quic/127.0.0.1:7447 for `bridge`, none for `serve`].
+    /// The zenoh endpoint to connect to, e.g. tls/192.168.1.20:7447 (tls/ or quic/ only)
+    /// [default: tls/127.0.0.1:7447 for `bridge`, none for `serve`].
     #[arg(long, value_name = "ENDPOINT")]
     pub connect: Option<String>,
 }
@@ -107,17 +107,12 @@ impl ZenohFlags {
             .into_iter()
             .chain(endpoints(&c, "connect/endpoints")?)
         {
-            if !e.starts_with("quic/") {
-                let quic = e
+            if !e.starts_with("tls/") && !e.starts_with("quic/") {
+                let tls = e
                     .split_once('/')
-                    .map_or(e.clone(), |(_, a)| format!("quic/{a}"));
-                let why = if e.starts_with("tls/") {
-                    " (zenoh 1.10's tls/ link drops under two-way load, eclipse-zenoh/zenoh#2557; quic/ is TLS 1.3 too)"
-                } else {
-                    ""
-                };
+                    .map_or(e.clone(), |(_, a)| format!("tls/{a}"));
                 bail!(
-                    "zenoh endpoint {e}: the link between hosts is QUIC with mutual TLS only (say {quic}), with the certificates of the pairing with host {host}{why}"
+                    "zenoh endpoint {e}: the link between hosts is mutual TLS only (say {tls}, or quic/), with the certificates of the pairing with host {host}"
                 );
             }
         }
@@ -184,8 +179,8 @@ fn secure(
         "transport/link/rx/max_message_size",
         &MAX_MESSAGE_BYTES.to_string(),
     )?;
-    // QUIC runs over UDP: a peer killed with SIGKILL (or a host that crashed) closes nothing,
-    // and is noticed by its silence. A lease of LEASE_MS (keep-alives every quarter of it)
+    // A host that crashed or lost its cable (or any peer over QUIC, which runs over UDP)
+    // closes nothing, and is noticed by its silence. A lease of LEASE_MS (keep-alives every quarter of it)
     // ends a run whose other side died within about that, instead of zenoh's 10 s.
     set(c, "transport/link/tx/lease", &LEASE_MS.to_string())?;
     if side == Side::Daemon {
@@ -311,13 +306,13 @@ mod tests {
     }
 
     #[test]
-    fn the_default_is_quic_on_loopback_scouts_nothing_and_controls_access() {
+    fn the_default_is_tls_on_loopback_scouts_nothing_and_controls_access() {
         let (d, creds) = creds("default");
         let c = ZenohFlags::default()
             .config(Side::Daemon, "B", &creds)
             .unwrap();
         let json = format!("{c}");
-        assert!(json.contains("quic/127.0.0.1:7447"), "{json}");
+        assert!(json.contains("tls/127.0.0.1:7447"), "{json}");
         assert_eq!(c.get_json("scouting/multicast/enabled").unwrap(), "false");
         assert_eq!(
             c.get_json("transport/link/tls/enable_mtls").unwrap(),
@@ -343,7 +338,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("QUIC with mutual TLS only (say quic/0.0.0.0:7447)"),
+            e.contains("mutual TLS only (say tls/0.0.0.0:7447, or quic/)"),
             "{e}"
         );
         let f = d.join("z.json5");

@@ -111,11 +111,11 @@ fn bench_daemon(
     host: &str,
     work: &std::path::Path,
 ) -> anyhow::Result<(crate::children::ChildProcess, String, PathBuf)> {
-    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .context("cannot find a free loopback port")?
         .port();
-    let endpoint = format!("quic/127.0.0.1:{port}");
+    let endpoint = format!("tls/127.0.0.1:{port}");
     let bin = crate::remote::bridge_binary(&own_bin_dir()?);
     if !bin.exists() {
         return Err(anyhow!(

@@ -79,7 +79,7 @@ pub struct SpawnArgs {
     /// starts it there; the plant stays here (README, "Robots on other hosts"). Repeatable.
     #[arg(long, value_name = "ID@HOST")]
     pub remote: Vec<String>,
-    /// A zenoh configuration file for the link to the other hosts (its endpoints, all quic/,
+    /// A zenoh configuration file for the link to the other hosts (its endpoints, all tls/ or quic/,
     /// scouting, buffers); the bridges set the pairing's TLS certificates over it [default:
     /// connect to --zenoh-connect, no scouting].
     #[arg(
@@ -90,7 +90,7 @@ pub struct SpawnArgs {
     )]
     pub zenoh_config: Option<PathBuf>,
     /// The zenoh endpoint of the other hosts' daemons, without --zenoh-config
-    /// [default: quic/127.0.0.1:7447]; the pairing with each host comes from FORMATION_PAIRINGS
+    /// [default: tls/127.0.0.1:7447]; the pairing with each host comes from FORMATION_PAIRINGS
     /// or the user's config directory (`formation-host pair`, README "Security").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,

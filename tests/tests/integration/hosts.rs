@@ -41,9 +41,9 @@ fn pairings() -> &'static PathBuf {
     })
 }
 
-/// A free loopback UDP port for QUIC (the kernel's pick, released for the daemon to take).
+/// A free loopback TCP port (the kernel's pick, released for the daemon to take).
 fn free_port() -> u16 {
-    let l = std::net::UdpSocket::bind("127.0.0.1:0").expect("bind a loopback port");
+    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
     l.local_addr().unwrap().port()
 }
 
@@ -59,7 +59,7 @@ impl Daemon {
     fn start(test: &str, extra: &[&str]) -> Self {
         // Beside the test's runs, not in them: a run clears its own directory.
         let dir = scratch_dir(&format!("{test}-daemon"));
-        let endpoint = format!("quic/127.0.0.1:{}", free_port());
+        let endpoint = format!("tls/127.0.0.1:{}", free_port());
         let stderr = dir.join("daemon.stderr");
         let mut cmd: Command = binary_command("formation-host");
         cmd.args(["serve", "--name", HOST, "--listen", &endpoint])
@@ -383,8 +383,8 @@ fn kill_mid_run(victim: Victim) {
                 "the bridge to host {HOST} (pid {bridge}) was killed by signal 9 (SIGKILL): robot 2 on host {HOST} cut off"
             ),
         ),
-        // QUIC runs over UDP: a killed daemon closes nothing, so its silence is noticed by
-        // zenoh's lease or by the plant's tick timeout, whichever comes first; both name the
+        // Its end is noticed by the closed connection, or (over QUIC, or a host that crashed)
+        // by zenoh's lease or the plant's tick timeout, whichever comes first; each names the
         // host (checked below).
         Victim::Daemon => (daemon.pid(), String::new()),
         Victim::Plant => (
@@ -417,7 +417,7 @@ fn kill_mid_run(victim: Victim) {
             libc::kill(daemon.pid() as i32, libc::SIGCONT);
         }
     }
-    // A peer's silence over QUIC is noticed within zenoh's lease (2 s), not at once.
+    // A silent peer (no closed connection) is noticed within zenoh's lease (2 s).
     let deadline = Duration::from_secs_f64(tick_timeout)
         + Duration::from_secs(1)
         + LOAD_MARGIN
@@ -449,7 +449,8 @@ fn kill_mid_run(victim: Victim) {
     assert_whole_ticks(&out.path("adaptation.csv"), &[0, 1, 2]);
     // Nothing left running on either side, nothing left on either bus.
     let what = "every process of the run, here and there, to end";
-    // The daemon notices a killed bridge by zenoh's lease (2 s over QUIC), then stops its agents.
+    // The daemon notices a killed bridge (at once, or within zenoh's lease of 2 s), then stops
+    // its agents.
     wait_until(what, deadline_after(Duration::from_secs(5)), || {
         here.iter()
             .chain(&there)
