@@ -227,6 +227,8 @@ impl Bridge {
         };
         let secrets = crate::secrets::new_run()?;
         let tag = secrets.bridge.clone();
+        // The tag of every lockstep message, built once: cloning it per message shares its bytes.
+        let tag_bytes = zenoh::bytes::ZBytes::from(tag.clone());
         let from_host = secrets.host.clone();
         let who = format!("formation-host bridge: host {host}");
         let mut ignored = Ignored::default();
@@ -357,7 +359,7 @@ impl Bridge {
                 me.on_frame(&frame)?;
                 frames_down
                     .put(wire::bytes_of(&frame).to_vec())
-                    .attachment(tag.as_str())
+                    .attachment(tag_bytes.clone())
                     .wait()
                     .map_err(zerr)?;
                 if frame.flags & FRAME_STOP != 0 && stopping.is_none() {
@@ -373,7 +375,7 @@ impl Bridge {
                     if s.robot == *id && me.needed_down.contains(id) {
                         shares_down
                             .put(wire::bytes_of::<Share>(&s).to_vec())
-                            .attachment(tag.as_str())
+                            .attachment(tag_bytes.clone())
                             .wait()
                             .map_err(zerr)?;
                     }

@@ -426,6 +426,8 @@ impl<'a> Session<'a> {
         let from_bridge = open.secrets.bridge.as_str();
         let who = format!("formation-host: simulation `{}`", open.sim);
         let mut ignored = Ignored::default();
+        // The tag of every lockstep message, built once: cloning it per message shares its bytes.
+        let tag_bytes = zenoh::bytes::ZBytes::from(open.secrets.host.clone());
         let commands_up = lockstep_publisher(z, keys.commands())?;
         let shares_up = lockstep_publisher(z, keys.shares_up())?;
         for (id, program) in wanted {
@@ -524,7 +526,7 @@ impl<'a> Session<'a> {
                 if me.ours.contains(&c.robot) {
                     commands_up
                         .put(wire::bytes_of::<Command>(&c).to_vec())
-                        .attachment(me.tag.as_str())
+                        .attachment(tag_bytes.clone())
                         .wait()
                         .map_err(zerr)?;
                 }
@@ -536,7 +538,7 @@ impl<'a> Session<'a> {
                         if s.robot == *id && me.needed_up.contains(id) {
                             shares_up
                                 .put(wire::bytes_of::<Share>(&s).to_vec())
-                                .attachment(me.tag.as_str())
+                                .attachment(tag_bytes.clone())
                                 .wait()
                                 .map_err(zerr)?;
                         }
