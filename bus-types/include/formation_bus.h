@@ -11,7 +11,7 @@
 
 /* ---- Constants ---- */
 
-/* Version of the message layouts; bump it with any change to `messages`. */
+/* Version of the message layouts; bump it with any change to a bus payload. */
 #define FORMATION_SCHEMA_VERSION UINT32_C(5)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"

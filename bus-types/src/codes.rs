@@ -1,5 +1,5 @@
 //! Every numeric code of the project, one enum per concept: the kinds, phases and statuses that
-//! travel in the payloads of [`crate::messages`] (as `u32`), and the exit codes of the three
+//! travel in the bus payloads (as `u32`), and the exit codes of the three
 //! processes (as `u8`).
 //!
 //! The numbers are the wire's and the shell's: they never change without a bump of

@@ -17,13 +17,13 @@ use crate::codes::{
     AgentExit, BridgeExit, CommandKind, ControlKind, EventKind, OrchestratorExit, Phase, PlantExit,
     ReplyStatus, RequestKind,
 };
-use crate::messages::{
+use crate::names::ServiceNames;
+use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY};
+use crate::{
     Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
     RobotMeasurement, Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
     REPLY_TEXT, REQUEST_COMMAND, REQUEST_HOST,
 };
-use crate::names::ServiceNames;
-use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY};
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
 /// The element type of a field, in C terms.

@@ -14,10 +14,10 @@ use iceoryx2::service::builder::publish_subscribe::{
 };
 use iceoryx2::service::port_factory::{event, publish_subscribe};
 
-use crate::messages::{
+use crate::names::ServiceNames;
+use crate::{
     Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request, Share,
 };
-use crate::names::ServiceNames;
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
 /// A pub-sub service of payload `T`.

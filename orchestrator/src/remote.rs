@@ -17,8 +17,9 @@ use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::bridge::{Control, Join, Report};
 use bus_types::codes::BridgeExit;
+use bus_types::host_to_orchestrator::Report;
+use bus_types::orchestrator_to_host::{Control, Join};
 use bus_types::WaitMode;
 
 use crate::children::{describe, ChildProcess, Role};
@@ -84,7 +85,7 @@ impl RemoteSpec {
 
 /// A host name as `formation-host` accepts it: 1 to 32 letters, digits, `-` or `_`.
 pub fn check_host(host: &str) -> Result<(), String> {
-    bus_types::bridge::check_host_name(host).map(|_| ())
+    bus_types::orchestrator_to_host::check_host_name(host).map(|_| ())
 }
 
 /// What a bridge has reported, filled by the thread that reads its stdout.

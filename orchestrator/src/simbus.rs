@@ -2,11 +2,11 @@
 //! for the run, and owns them until every child is gone.
 
 use bus_types::codes::{ControlKind, Phase};
-use bus_types::messages::{PlantEvent, Reply, Request};
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
     Bus, BusError, Command, MeasurementFrame, PlantControl, PlantStatus, ServiceNames, Share,
 };
+use bus_types::{PlantEvent, Reply, Request};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;

@@ -8,8 +8,8 @@ use std::time::{Duration, Instant};
 use bus_types::codes::{
     ControlKind, EventKind, OrchestratorExit, Phase, PlantExit, ReplyStatus, RequestKind,
 };
-use bus_types::messages::{PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
 use bus_types::PlantStatus;
+use bus_types::{PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
 use scenario::scenario::generated_friction;
 use scenario::Scenario;
 

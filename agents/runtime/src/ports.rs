@@ -7,7 +7,6 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::CommandKind;
-use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
@@ -16,6 +15,7 @@ use bus_types::{
     Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, WaitMode, MAX_ROBOTS,
     SCHEMA_VERSION,
 };
+use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory as _};
@@ -316,7 +316,7 @@ impl Ports {
                         continue;
                     }
                     if p.tick == k {
-                        return Ok(Some(p.to_domain()));
+                        return Ok(Some(lockstep::wire::share_from_wire(&p)));
                     }
                 }
                 Ok(None)
@@ -386,10 +386,10 @@ pub fn run_on_bus(
             }
             admitted = true;
             ports.track_leader(&bus, &entry)?;
-            let m = entry.to_domain(robot);
+            let m = lockstep::RobotMeasurement::from_wire(robot, &entry);
             // Share own v, w, theta (and the reference sample relayed) first: the followers
             // need it for this same tick.
-            ports.send_share(Share::from_domain(k, robot, &agent.share(k, &m)))?;
+            ports.send_share(lockstep::wire::share_to_wire(k, robot, &agent.share(k, &m)))?;
             let leader_share = match Agent::leader(&m) {
                 Some(_) => Some(ports.leader_share(k, stop)?),
                 None => None,
@@ -397,7 +397,7 @@ pub fn run_on_bus(
             let command = agent
                 .step(k, t, &m, leader_share)
                 .map_err(|e| anyhow!("tick {k}: {e}"))?;
-            ports.send_command(Command::from_domain(&command, pid))?;
+            ports.send_command(command.to_wire(pid))?;
         }
     })();
     match result {

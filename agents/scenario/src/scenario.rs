@@ -1008,7 +1008,7 @@ pub fn generated_friction(seed: u64, id: u32) -> Friction {
 }
 
 /// Whether `name` can name a program a host declares: 1 to 32 ASCII letters, digits, `-` or
-/// `_` (as `bus_types::bridge::check_program_name`, which this crate cannot depend on).
+/// `_` (as `bus_types::orchestrator_to_host::check_program_name`, which this crate cannot depend on).
 fn program_name_ok(name: &str) -> bool {
     (1..=32).contains(&name.len())
         && name

@@ -3,7 +3,7 @@
 //!
 //! Why from the source and not written beside the field list of `bus_types::layout`: one place
 //! for each fact. A field's unit and meaning are written once, in its doc comment in
-//! messages.rs, where rustdoc shows them and where whoever changes the field sees them; the
+//! the module of its direction (plant_to_agent.rs, ...), where rustdoc shows them and where whoever changes the field sees them; the
 //! layout listing holds only names, which the compiler checks against the structs. `syn` is a
 //! dev-dependency, so the binaries do not carry any of this.
 
@@ -31,12 +31,19 @@ pub struct Docs {
 }
 
 impl Docs {
-    /// Reads `lib.rs`, `messages.rs`, `codes.rs`, `names.rs` and `services.rs` of `src`.
+    /// Reads `lib.rs`, the bus payloads' modules (one per direction), `codes.rs`, `names.rs`
+    /// and `services.rs` of `src`.
     pub fn read(src: &Path) -> Self {
         let mut docs = Docs::default();
         for file in [
             "lib.rs",
-            "messages.rs",
+            "plant_to_agent.rs",
+            "agent_to_agent.rs",
+            "agent_to_plant.rs",
+            "orchestrator_to_plant.rs",
+            "plant_to_orchestrator.rs",
+            "tool_to_orchestrator.rs",
+            "orchestrator_to_tool.rs",
             "codes.rs",
             "names.rs",
             "services.rs",

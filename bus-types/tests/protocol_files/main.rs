@@ -278,7 +278,7 @@ fn the_sources_document_every_listed_field_and_code() {
         let listed: Vec<&str> = p.fields.iter().map(|f| f.name).collect();
         assert_eq!(
             listed, source,
-            "fields of {} in layout.rs and messages.rs",
+            "fields of {} in layout.rs and the payload modules",
             p.name
         );
         assert!(!item.doc.is_empty(), "{} has no doc comment", p.name);

@@ -16,9 +16,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use bus_types::bridge::{Control, Open, Report};
 use bus_types::codes::BridgeExit;
-use bus_types::messages::{FRAME_STOP, NO_ROBOT};
+use bus_types::host_to_orchestrator::Report;
+use bus_types::orchestrator_to_host::{Control, Open};
 use bus_types::outbox::Outbox;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
@@ -26,6 +26,7 @@ use bus_types::time::parse_seconds;
 use bus_types::{
     Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
 };
+use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use scenario::Scenario;

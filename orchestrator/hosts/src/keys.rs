@@ -9,7 +9,7 @@ use bus_types::SCHEMA_VERSION;
 /// Prefix of every key of this project on zenoh.
 pub const PREFIX: &str = "formation";
 
-pub use bus_types::bridge::check_host_name;
+pub use bus_types::orchestrator_to_host::check_host_name;
 
 /// The keys between the bridge of simulation `sim` and the daemon of host `host`.
 #[derive(Debug, Clone)]
@@ -32,7 +32,7 @@ impl Keys {
         format!("{PREFIX}/host/{host}")
     }
 
-    /// Bridge to daemon: a simulation asks to run robots there ([`bus_types::bridge::Open`], JSON).
+    /// Bridge to daemon: a simulation asks to run robots there ([`bus_types::orchestrator_to_host::Open`], JSON).
     pub fn open(host: &str) -> String {
         format!("{PREFIX}/host/{host}/open")
     }
@@ -42,7 +42,7 @@ impl Keys {
     }
 
     /// Liveliness token of the simulation's bridge: its last chunk is the run's
-    /// [`bus_types::bridge::RunSecrets::liveliness`], so no other peer's token matches it.
+    /// [`bus_types::orchestrator_to_host::RunSecrets::liveliness`], so no other peer's token matches it.
     pub fn bridge_token(&self, liveliness: &str) -> String {
         format!("{}/{liveliness}", self.session("bridge"))
     }
@@ -52,12 +52,12 @@ impl Keys {
         format!("{}/*", self.session("bridge"))
     }
 
-    /// Bridge to daemon: joins, signals, the end ([`bus_types::bridge::Control`], JSON).
+    /// Bridge to daemon: joins, signals, the end ([`bus_types::orchestrator_to_host::Control`], JSON).
     pub fn control(&self) -> String {
         self.session("control")
     }
 
-    /// Daemon to bridge: ready, refused, agents started and exited ([`bus_types::bridge::Report`],
+    /// Daemon to bridge: ready, refused, agents started and exited ([`bus_types::host_to_orchestrator::Report`],
     /// JSON).
     pub fn report(&self) -> String {
         self.session("report")

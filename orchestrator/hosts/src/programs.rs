@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{anyhow, bail, Context as _};
-use bus_types::bridge::{check_program_name, BUILTIN_PROGRAM};
+use bus_types::orchestrator_to_host::{check_program_name, BUILTIN_PROGRAM};
 use serde::Deserialize;
 
 /// One declared program: what the daemon starts, with the agent's arguments appended.

@@ -7,7 +7,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
-use bus_types::bridge::Join;
+use bus_types::orchestrator_to_host::Join;
 
 use crate::programs::Program;
 

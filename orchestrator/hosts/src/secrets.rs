@@ -1,11 +1,11 @@
-//! The per-run tags of [`bus_types::bridge::RunSecrets`]: made by the bridge from the kernel's
+//! The per-run tags of [`bus_types::orchestrator_to_host::RunSecrets`]: made by the bridge from the kernel's
 //! random source, attached to every zenoh message of the run, checked by the receiver. A message
 //! without the run's tag is not acted on: it is counted, and the first of each kind is named on
 //! stderr.
 
 use std::io::Read as _;
 
-use bus_types::bridge::RunSecrets;
+use bus_types::orchestrator_to_host::RunSecrets;
 use zenoh::sample::Sample;
 
 /// 128 random bits as 32 lowercase hex digits.

@@ -1,6 +1,6 @@
 //! `formation-host serve`: the daemon of a host that runs some robots' agents.
 //!
-//! It waits on zenoh for bridges ([`bus_types::bridge::Open`]), over mutual TLS with the
+//! It waits on zenoh for bridges ([`bus_types::orchestrator_to_host::Open`]), over mutual TLS with the
 //! pairing's certificates and zenoh's access control ([`crate::zconf`]); it refuses to start
 //! without a pairing. For each simulation it takes, one
 //! thread ([`Session`]) creates the agent-side services on this host's iceoryx2 under
@@ -21,14 +21,15 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::bridge::{Control, Join, Open, Report, MAX_CONTROL_BYTES, MAX_OPEN_BYTES};
-use bus_types::messages::{FRAME_STOP, NO_ROBOT};
+use bus_types::host_to_orchestrator::Report;
+use bus_types::orchestrator_to_host::{Control, Join, Open, MAX_CONTROL_BYTES, MAX_OPEN_BYTES};
 use bus_types::outbox::Outbox;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
     Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
 };
+use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::ipc;
 use scenario::Scenario;

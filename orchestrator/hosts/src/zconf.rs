@@ -31,9 +31,9 @@ use crate::pairing::{Credentials, ORCHESTRATOR_NAME};
 /// loopback TLS, port 7447 (zenoh's own default port).
 pub const DEFAULT_ENDPOINT: &str = "tls/127.0.0.1:7447";
 
-/// Largest zenoh message either side takes, in bytes: an [`bus_types::bridge::Open`] of the
+/// Largest zenoh message either side takes, in bytes: an [`bus_types::orchestrator_to_host::Open`] of the
 /// largest scenario, with room.
-pub const MAX_MESSAGE_BYTES: usize = 2 * bus_types::bridge::MAX_OPEN_BYTES;
+pub const MAX_MESSAGE_BYTES: usize = 2 * bus_types::orchestrator_to_host::MAX_OPEN_BYTES;
 
 /// How long a silent zenoh peer is kept, in ms (see [`secure`]).
 pub const LEASE_MS: u64 = 2000;

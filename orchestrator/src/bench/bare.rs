@@ -25,20 +25,21 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::codes::CommandKind;
-use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::outbox::Outbox;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::{WaitMode, Waiter};
+use bus_types::BenchReport;
 use bus_types::{
     Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, MAX_ROBOTS,
     SCHEMA_VERSION,
 };
+use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, PortFactory as _};
+use lockstep::bench::cpu_time_ns;
 use scenario::Scenario;
 
 use crate::children::{describe, ChildProcess, Role};
@@ -318,7 +319,7 @@ fn lockstep(
             ..RobotMeasurement::default()
         };
     }
-    let mut latency = bus_types::bench::latency_histogram();
+    let mut latency = lockstep::bench::latency_histogram();
     let mut started = None;
     for k in 0..=last {
         if k == warmup {
@@ -351,7 +352,7 @@ fn lockstep(
     Ok(BenchReport {
         warmup_ticks: warmup,
         ticks: (last + 1).saturating_sub(warmup),
-        latency_ns: bus_types::bench::percentiles(&latency),
+        latency_ns: lockstep::bench::percentiles(&latency),
         wall_s,
         cpu_s,
     })
@@ -585,7 +586,7 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
         schema: SCHEMA_VERSION,
         u_r_v: 1.0,
         u_l_v: 1.0,
-        heard_tick: bus_types::messages::NO_TICK,
+        heard_tick: bus_types::NO_TICK,
         ..Command::default()
     };
     let mut greet = true;
@@ -608,7 +609,7 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
             })?;
             let heard = ports.leader_share(k, &stop)?;
             command.tick = k;
-            command.heard_tick = heard.map_or(bus_types::messages::NO_TICK, |s| s.tick);
+            command.heard_tick = heard.map_or(bus_types::NO_TICK, |s| s.tick);
             ports.send_command(command)?;
         }
     })();

@@ -17,8 +17,9 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::wait::{Placement, WaitMode, WaitPolicy};
+use bus_types::BenchReport;
+use lockstep::bench::cpu_time_ns;
 use scenario::formation::{generate, Shape};
 use scenario::Scenario;
 use serde::Serialize;
@@ -566,7 +567,7 @@ fn iceoryx2_with(
 fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<BenchReport> {
     let mut run = ReferenceRun::new(scenario);
     let mut log = crate::setup::OutDir::create(dir)?.run_log(false, false)?;
-    let mut latency = bus_types::bench::latency_histogram();
+    let mut latency = lockstep::bench::latency_histogram();
     let mut rows = lockstep::TickRows::default();
     let me = std::process::id();
     let mut started = None;
@@ -601,7 +602,7 @@ fn in_process(scenario: &Scenario, warmup: u64, dir: &Path) -> anyhow::Result<Be
     Ok(BenchReport {
         warmup_ticks: warmup,
         ticks,
-        latency_ns: bus_types::bench::percentiles(&latency),
+        latency_ns: lockstep::bench::percentiles(&latency),
         wall_s,
         cpu_s,
     })

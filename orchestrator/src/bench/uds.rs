@@ -19,9 +19,10 @@ use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
-use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::wait::{WaitMode, BLOCK_SPIN, NAP};
+use bus_types::BenchReport;
 use bus_types::{Command, RobotMeasurement, Share};
+use lockstep::bench::cpu_time_ns;
 use lockstep::{Agent, TickCore, TickRows};
 use scenario::{build_controller, Scenario};
 
@@ -250,7 +251,7 @@ pub fn run(
         return Err(anyhow!("a benchmark needs a finite duration"));
     }
     let mut log = crate::setup::OutDir::create(dir)?.run_log(false, false)?;
-    let mut latency = bus_types::bench::latency_histogram();
+    let mut latency = lockstep::bench::latency_histogram();
     let n = links.len();
     let mut bufs = vec![Command::default(); n];
     let mut got = vec![0usize; n];
@@ -276,7 +277,7 @@ pub fn run(
             debug_assert_eq!(*id, m.robot);
             link.send(&Frame {
                 tick: k,
-                slot: RobotMeasurement::from_domain(m),
+                slot: m.into(),
             })?;
         }
         // Every command of tick k: polls across all sockets (sleeping in poll(2) in block mode).
@@ -324,7 +325,7 @@ pub fn run(
             latency.saturating_record((t0.elapsed().as_nanos() as u64).max(1));
         }
         for c in &bufs {
-            core.accept(c.to_domain(), c.pid)
+            core.accept(lockstep::Command::from(c), c.pid)
                 .map_err(|e| anyhow!("robot {}: {e}", c.robot))?;
         }
         for (row, nn) in &pending[pending_done..] {
@@ -363,7 +364,7 @@ pub fn run(
     Ok(BenchReport {
         warmup_ticks: warmup,
         ticks: last + 1 - warmup,
-        latency_ns: bus_types::bench::percentiles(&latency),
+        latency_ns: lockstep::bench::percentiles(&latency),
         wall_s,
         cpu_s,
     })
@@ -428,17 +429,17 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
         if f.tick == STOP_TICK {
             return Ok(());
         }
-        let m = f.slot.to_domain(args.robot);
-        let share = Share::from_domain(f.tick, args.robot, &agent.share(f.tick, &m));
+        let m = lockstep::RobotMeasurement::from_wire(args.robot, &f.slot);
+        let share = lockstep::wire::share_to_wire(f.tick, args.robot, &agent.share(f.tick, &m));
         for link in &mut followers {
             link.send(&share)?;
         }
         let leader_share = match &mut leader {
-            Some(l) => Some(l.recv::<Share>()?.to_domain()),
+            Some(l) => Some(lockstep::wire::share_from_wire(&l.recv::<Share>()?)),
             None => None,
         };
         let t = f.tick as f64 * scenario.step;
         let command = agent.step(f.tick, t, &m, leader_share)?;
-        plant.send(&Command::from_domain(&command, pid))?;
+        plant.send(&command.to_wire(pid))?;
     }
 }

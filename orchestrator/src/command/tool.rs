@@ -5,9 +5,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
 use bus_types::codes::{OrchestratorExit, ReplyStatus, RequestKind};
-use bus_types::messages::{Reply, Request};
 use bus_types::services::{Access, MAX_TOOLS};
 use bus_types::{Bus, BusError, ServiceNames};
+use bus_types::{Reply, Request};
 use iceoryx2::port::publisher::PublisherCreateError;
 use iceoryx2::port::subscriber::SubscriberCreateError;
 
@@ -49,7 +49,7 @@ pub struct AddFollowerArgs {
     pub host: Option<String>,
     /// With --host: the name of one of the agent programs that host declares (`formation-host
     /// serve --agent NAME=PROGRAM`); no command line is ever sent to another host.
-    #[arg(long, value_name = "NAME", requires = "host", value_parser = bus_types::bridge::check_program_name)]
+    #[arg(long, value_name = "NAME", requires = "host", value_parser = bus_types::orchestrator_to_host::check_program_name)]
     pub program: Option<String>,
     /// Seconds to wait for the robot to be in.
     #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
@@ -125,7 +125,7 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
                     OrchestratorExit::BadInput,
                     format!(
                         "error: --command: longer than {} bytes",
-                        bus_types::messages::REQUEST_COMMAND
+                        bus_types::REQUEST_COMMAND
                     ),
                 ))
             }

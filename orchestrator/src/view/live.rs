@@ -28,9 +28,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
-use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::services::{Access, MAX_VIEWERS};
 use bus_types::{Bus, BusError, MeasurementFrame, ServiceNames};
+use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::PortFactory as _;
 use lockstep::log::parse_membership;

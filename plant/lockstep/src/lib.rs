@@ -13,15 +13,19 @@
 //! function call (`orchestrator simulate`), iceoryx2 (the `plant` and `agent` processes), or Unix
 //! sockets (the bench's baseline). Because they all call this code, their logs agree byte for
 //! byte. Nothing here does IO, reads a clock or touches a bus; the one notion of time is the
-//! [`Instant`](std::time::Instant) a driver passes in for the join timeout.
+//! [`Instant`](std::time::Instant) a driver passes in for the join timeout. Two modules serve
+//! the runners beside the core: [`wire`] converts to and from the bus's messages, and [`bench`]
+//! holds the bench's clocks (the one place that reads them).
 #![warn(missing_docs)]
 
 pub mod agent;
+pub mod bench;
 pub mod command;
 pub mod log;
 pub mod membership;
 pub mod rows;
 pub mod tick;
+pub mod wire;
 
 pub use agent::Agent;
 pub use command::{Command, RobotMeasurement};

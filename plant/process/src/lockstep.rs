@@ -8,11 +8,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::{CommandKind, ControlKind, EventKind, Phase, PlantExit};
-use bus_types::messages::{FRAME_STOP, NO_ROBOT};
 use bus_types::{
     Bus, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode, MAX_ROBOTS,
     SCHEMA_VERSION,
 };
+use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::prelude::PortFactory as _;
 use lockstep::log::{
     AdaptationRow, LinkRow, LogFile, MembershipEvent, MembershipRow, RunLog, TrajectoryRow,
@@ -59,11 +59,11 @@ impl Bench {
     fn cpu_now(&self) -> u64 {
         std::iter::once(std::process::id())
             .chain(self.pids.iter().copied())
-            .filter_map(bus_types::bench::cpu_time_ns)
+            .filter_map(lockstep::bench::cpu_time_ns)
             .sum()
     }
 
-    fn report(&self, ticks_done: u64) -> bus_types::bench::BenchReport {
+    fn report(&self, ticks_done: u64) -> bus_types::BenchReport {
         let (wall_s, cpu_s) = match self.started {
             Some((t0, c0)) => (
                 t0.elapsed().as_secs_f64(),
@@ -72,10 +72,10 @@ impl Bench {
             None => (0.0, 0.0),
         };
         let h = &self.latency;
-        bus_types::bench::BenchReport {
+        bus_types::BenchReport {
             warmup_ticks: self.settings.warmup,
             ticks: ticks_done.saturating_sub(self.settings.warmup),
-            latency_ns: bus_types::bench::percentiles(h),
+            latency_ns: lockstep::bench::percentiles(h),
             wall_s,
             cpu_s,
         }
@@ -187,7 +187,7 @@ pub fn run(
         rejected: Rejected::default(),
         bench: bench.map(|settings| Bench {
             settings,
-            latency: bus_types::bench::latency_histogram(),
+            latency: lockstep::bench::latency_histogram(),
             started: None,
             pids: Vec::new(),
         }),
@@ -333,7 +333,7 @@ impl Lockstep<'_> {
             let measured = self.core.measure()?;
             frame.active_robots = measured.len() as u32;
             for m in measured {
-                frame.robots[m.robot as usize] = RobotMeasurement::from_domain(m);
+                frame.robots[m.robot as usize] = m.into();
             }
             if let Some(b) = &mut self.bench {
                 if k == b.settings.warmup {
@@ -516,7 +516,7 @@ impl Lockstep<'_> {
                     }
                     match CommandKind::try_from(c.kind) {
                         Ok(CommandKind::Voltages) => {
-                            if let Err(why) = core.accept(c.to_domain(), c.pid) {
+                            if let Err(why) = core.accept(lockstep::Command::from(&c), c.pid) {
                                 rejected.note(&c, Reason::from(&why), || why.to_string());
                             }
                         }

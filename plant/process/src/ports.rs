@@ -2,11 +2,11 @@
 
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::{EventKind, Phase};
-use bus_types::messages::PlantEvent;
 use bus_types::outbox::Outbox;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::wait::Waiter;
+use bus_types::PlantEvent;
 use bus_types::{Bus, Command, MeasurementFrame, PlantControl, PlantStatus, WaitMode};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};

@@ -16,7 +16,7 @@ import enum
 # ---- Constants ----
 
 SCHEMA_VERSION = 5
-"""Version of the message layouts; bump it with any change to `messages`."""
+"""Version of the message layouts; bump it with any change to a bus payload."""
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
 MAX_ROBOTS = 64

@@ -1,8 +1,9 @@
-//! The control messages of robots on other hosts: between the orchestrator and its
-//! `formation-host bridge` (JSON lines on the bridge's stdin and stdout) and between the bridge
-//! and a host's `formation-host serve` daemon (JSON on zenoh). Every side that writes or reads
-//! them uses these types. The lockstep's own bytes never go through here: they are the bus's
-//! `#[repr(C)]` messages, copied as they are.
+//! Orchestrator to host: the control messages of robots on other hosts, from the orchestrator to
+//! its `formation-host bridge` (JSON lines on the bridge's stdin) and on from the bridge to a
+//! host's `formation-host serve` daemon (JSON on zenoh); the answers are
+//! [`crate::host_to_orchestrator`]'s. Every side that writes or reads them uses these types. The
+//! lockstep's own bytes never go through here: they are the bus's `#[repr(C)]` messages, copied
+//! as they are.
 //!
 //! Trust (docs/protocol.md, "Trust between hosts"): the link is mutual TLS with the two
 //! certificates of one pairing, and the daemon's zenoh access control lets only the
@@ -137,49 +138,6 @@ pub enum Control {
     },
     /// The run is over: stop what is left of it and remove its services.
     End,
-}
-
-/// Daemon to bridge, on the run's `report` key; the bridge passes each on to the orchestrator
-/// as a JSON line on its stdout.
-#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
-#[serde(rename_all = "snake_case")]
-pub enum Report {
-    /// The host took the simulation: its services exist and its agents were started.
-    Ready {
-        /// The simulation's name on the host (`{sim}.{host}`).
-        local_sim: String,
-    },
-    /// The host will not run the simulation (another schema, the name in use, a program it
-    /// does not declare, a limit, a bad scenario); the text says why.
-    Refused {
-        /// The reason, naming the host.
-        reason: String,
-    },
-    /// An agent was started.
-    Started {
-        /// Its robot.
-        robot: u32,
-        /// Its process id on the host.
-        pid: u32,
-    },
-    /// An agent could not be started.
-    Failed {
-        /// Its robot.
-        robot: u32,
-        /// Why.
-        reason: String,
-    },
-    /// An agent exited.
-    Exited {
-        /// Its robot.
-        robot: u32,
-        /// Its process id on the host.
-        pid: u32,
-        /// Its raw wait status (`ExitStatusExt::into_raw`).
-        status: i32,
-    },
-    /// Every agent of the simulation is gone and its services were removed on the host.
-    Done,
 }
 
 #[cfg(test)]

@@ -1,24 +1,6 @@
-//! What a benchmarked lockstep reports: the plant's per-tick latency and the CPU time of every
-//! process, for `orchestrator bench`. Crosses a process boundary as a small JSON file.
-
-use serde::{Deserialize, Serialize};
-
-/// Figures of one benchmarked run, over its timed ticks (warm-up excluded).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct BenchReport {
-    /// Warm-up ticks run before timing started.
-    pub warmup_ticks: u64,
-    /// Ticks timed.
-    pub ticks: u64,
-    /// Per-tick latency from publishing tick k's measurements to holding every command of
-    /// tick k, in ns: 50th, 90th, 99th, 99.9th percentile and maximum. No outlier is dropped.
-    pub latency_ns: [u64; 5],
-    /// Wall time of the timed ticks, in s.
-    pub wall_s: f64,
-    /// CPU time of every process of the run (the plant and all agents) over the timed ticks,
-    /// in s.
-    pub cpu_s: f64,
-}
+//! The bench's clocks, shared by the plant process and the bench's baselines (the bare iceoryx2
+//! lockstep and the Unix-socket one): a latency histogram, its percentiles, and the CPU time of
+//! a process. The one module of this crate that reads clocks; nothing of the tick core uses it.
 
 /// A latency histogram in ns, 1 ns to 100 s at 3 significant digits.
 pub fn latency_histogram() -> hdrhistogram::Histogram<u64> {

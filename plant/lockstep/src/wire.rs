@@ -1,16 +1,16 @@
 //! Every bus message to and from its domain type, the one conversion every runner shares: the
-//! plant process, the agent runtime and the socket baseline.
+//! plant process, the agent runtime and the socket baseline. The wire types are the protocol
+//! crate's ([`bus_types`]), which knows nothing of the simulator's.
 
 use agents::{AdaptationDiagnostics, ControlOutput, Diagnostics, ReferenceSample, Warning};
+use bus_types::codes::CommandKind;
+use bus_types::{
+    HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK, SCHEMA_VERSION, WARN_SEPARATION,
+};
 use nalgebra::Vector2;
 use plant::{LeaderSensing, Measurement, OwnMeasurement};
 
-use crate::codes::CommandKind;
-use crate::messages::{
-    Command, RobotMeasurement, Share, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
-    WARN_SEPARATION,
-};
-use crate::SCHEMA_VERSION;
+use crate::{Command, RobotMeasurement};
 
 fn id_or_none(id: Option<u32>) -> u32 {
     id.unwrap_or(NO_ROBOT)
@@ -20,9 +20,9 @@ fn some_id(id: u32) -> Option<u32> {
     (id != NO_ROBOT).then_some(id)
 }
 
-impl RobotMeasurement {
-    /// The wire form of a robot's measurement at one tick.
-    pub fn from_domain(m: &lockstep::RobotMeasurement) -> Self {
+impl From<&RobotMeasurement> for bus_types::RobotMeasurement {
+    /// The wire form of a robot's measurement at one tick: its entry of the frame.
+    fn from(m: &RobotMeasurement) -> Self {
         let own = &m.measurement.own;
         let (has_leader, separation_m, bearing_rad) = match m.measurement.sensed {
             Some(s) => (1, s.separation, s.bearing),
@@ -44,51 +44,53 @@ impl RobotMeasurement {
             bearing_rad,
         }
     }
+}
 
-    /// The measurement of robot `robot` this entry carries.
-    pub fn to_domain(&self, robot: u32) -> lockstep::RobotMeasurement {
-        lockstep::RobotMeasurement {
+impl RobotMeasurement {
+    /// The measurement of robot `robot` that its entry `w` of a frame carries.
+    pub fn from_wire(robot: u32, w: &bus_types::RobotMeasurement) -> Self {
+        Self {
             robot,
             measurement: Measurement {
                 own: OwnMeasurement {
-                    x: self.x_m,
-                    y: self.y_m,
-                    theta: self.theta_rad,
-                    v: self.v_mps,
-                    w: self.w_radps,
+                    x: w.x_m,
+                    y: w.y_m,
+                    theta: w.theta_rad,
+                    v: w.v_mps,
+                    w: w.w_radps,
                 },
-                sensed: (self.has_leader != 0).then_some(LeaderSensing {
-                    separation: self.separation_m,
-                    bearing: self.bearing_rad,
+                sensed: (w.has_leader != 0).then_some(LeaderSensing {
+                    separation: w.separation_m,
+                    bearing: w.bearing_rad,
                 }),
             },
-            leader: some_id(self.leader),
-            next_leader: some_id(self.next_leader),
-            owner: (self.owner_pid != 0).then_some(self.owner_pid),
+            leader: some_id(w.leader),
+            next_leader: some_id(w.next_leader),
+            owner: (w.owner_pid != 0).then_some(w.owner_pid),
         }
     }
 }
 
 impl Command {
-    /// The wire form of a robot's answer, sent by process `pid`.
-    pub fn from_domain(c: &lockstep::Command, pid: u32) -> Self {
-        let d = &c.output.diagnostics;
+    /// The wire form of this answer, sent by process `pid`.
+    pub fn to_wire(&self, pid: u32) -> bus_types::Command {
+        let d = &self.output.diagnostics;
         let nn = d.adaptation;
         let flag = |on: bool, f: u32| if on { f } else { 0 };
-        Self {
-            tick: c.tick,
-            robot: c.robot,
+        bus_types::Command {
+            tick: self.tick,
+            robot: self.robot,
             kind: CommandKind::Voltages as u32,
             pid,
             schema: SCHEMA_VERSION,
-            u_r_v: c.output.u[0],
-            u_l_v: c.output.u[1],
+            u_r_v: self.output.u[0],
+            u_l_v: self.output.u[1],
             e: d.e.unwrap_or_default(),
             vc: d.vc.unwrap_or_default(),
             w1_norm: nn.map_or(0.0, |a| a.w1_norm),
             w2_norm: nn.map_or(0.0, |a| a.w2_norm),
             rho_hat: nn.map_or(0.0, |a| a.rho_hat),
-            heard_tick: c.heard.unwrap_or(NO_TICK),
+            heard_tick: self.heard.unwrap_or(NO_TICK),
             diagnostics: flag(d.e.is_some(), HAS_E)
                 | flag(d.vc.is_some(), HAS_VC)
                 | flag(nn.is_some(), HAS_ADAPTATION)
@@ -99,73 +101,69 @@ impl Command {
             _pad: 0,
         }
     }
+}
 
-    fn has(&self, flag: u32) -> bool {
-        self.diagnostics & flag != 0
-    }
-
+impl From<&bus_types::Command> for Command {
     /// The answer a voltages command carries.
-    pub fn to_domain(&self) -> lockstep::Command {
-        lockstep::Command {
-            tick: self.tick,
-            robot: self.robot,
+    fn from(w: &bus_types::Command) -> Self {
+        let has = |flag: u32| w.diagnostics & flag != 0;
+        Self {
+            tick: w.tick,
+            robot: w.robot,
             output: ControlOutput {
-                u: Vector2::new(self.u_r_v, self.u_l_v),
+                u: Vector2::new(w.u_r_v, w.u_l_v),
                 diagnostics: Diagnostics {
-                    e: self.has(HAS_E).then_some(self.e),
-                    vc: self.has(HAS_VC).then_some(self.vc),
-                    adaptation: self.has(HAS_ADAPTATION).then_some(AdaptationDiagnostics {
-                        w1_norm: self.w1_norm,
-                        w2_norm: self.w2_norm,
-                        rho_hat: self.rho_hat,
+                    e: has(HAS_E).then_some(w.e),
+                    vc: has(HAS_VC).then_some(w.vc),
+                    adaptation: has(HAS_ADAPTATION).then_some(AdaptationDiagnostics {
+                        w1_norm: w.w1_norm,
+                        w2_norm: w.w2_norm,
+                        rho_hat: w.rho_hat,
                     }),
-                    warning: self
-                        .has(WARN_SEPARATION)
-                        .then_some(Warning::SeparationMismatch),
+                    warning: has(WARN_SEPARATION).then_some(Warning::SeparationMismatch),
                 },
             },
-            heard: (self.heard_tick != NO_TICK).then_some(self.heard_tick),
+            heard: (w.heard_tick != NO_TICK).then_some(w.heard_tick),
         }
     }
 }
 
-impl Share {
-    /// The wire form of what robot `robot` shares at tick `tick`.
-    pub fn from_domain(tick: u64, robot: u32, s: &agents::Share) -> Self {
-        let r = s.reference.unwrap_or_default();
-        Self {
-            tick,
-            robot,
-            _pad: 0,
-            v_mps: s.v,
-            w_radps: s.w,
-            theta_rad: s.theta,
-            has_reference: u32::from(s.reference.is_some()),
-            _pad2: 0,
-            ref_tick: r.tick,
-            x_r_m: r.x,
-            y_r_m: r.y,
-            theta_r_rad: r.theta,
-            v_r_mps: r.v,
-            w_r_radps: r.w,
-        }
+/// The wire form of what robot `robot` shares at tick `tick` (a function, not a `From`: both
+/// types are other crates').
+pub fn share_to_wire(tick: u64, robot: u32, s: &agents::Share) -> bus_types::Share {
+    let r = s.reference.unwrap_or_default();
+    bus_types::Share {
+        tick,
+        robot,
+        _pad: 0,
+        v_mps: s.v,
+        w_radps: s.w,
+        theta_rad: s.theta,
+        has_reference: u32::from(s.reference.is_some()),
+        _pad2: 0,
+        ref_tick: r.tick,
+        x_r_m: r.x,
+        y_r_m: r.y,
+        theta_r_rad: r.theta,
+        v_r_mps: r.v,
+        w_r_radps: r.w,
     }
+}
 
-    /// What the share carries.
-    pub fn to_domain(&self) -> agents::Share {
-        agents::Share {
-            v: self.v_mps,
-            w: self.w_radps,
-            theta: self.theta_rad,
-            reference: (self.has_reference != 0).then_some(ReferenceSample {
-                tick: self.ref_tick,
-                x: self.x_r_m,
-                y: self.y_r_m,
-                theta: self.theta_r_rad,
-                v: self.v_r_mps,
-                w: self.w_r_radps,
-            }),
-        }
+/// What a share on the wire carries.
+pub fn share_from_wire(w: &bus_types::Share) -> agents::Share {
+    agents::Share {
+        v: w.v_mps,
+        w: w.w_radps,
+        theta: w.theta_rad,
+        reference: (w.has_reference != 0).then_some(ReferenceSample {
+            tick: w.ref_tick,
+            x: w.x_r_m,
+            y: w.y_r_m,
+            theta: w.theta_r_rad,
+            v: w.v_r_mps,
+            w: w.w_r_radps,
+        }),
     }
 }
 
@@ -173,8 +171,8 @@ impl Share {
 mod tests {
     use super::*;
 
-    fn measurement(sensed: bool) -> lockstep::RobotMeasurement {
-        lockstep::RobotMeasurement {
+    fn measurement(sensed: bool) -> RobotMeasurement {
+        RobotMeasurement {
             robot: 3,
             measurement: Measurement {
                 own: OwnMeasurement {
@@ -199,13 +197,13 @@ mod tests {
     fn a_measurement_survives_the_bus_bit_for_bit() {
         for sensed in [true, false] {
             let m = measurement(sensed);
-            assert_eq!(RobotMeasurement::from_domain(&m).to_domain(3), m);
+            assert_eq!(RobotMeasurement::from_wire(3, &(&m).into()), m);
         }
     }
 
     #[test]
     fn a_command_and_a_share_survive_the_bus_bit_for_bit() {
-        let c = lockstep::Command {
+        let c = Command {
             tick: 7,
             robot: 2,
             output: ControlOutput {
@@ -223,21 +221,21 @@ mod tests {
             },
             heard: Some(5),
         };
-        let wire = Command::from_domain(&c, 42);
+        let wire = c.to_wire(42);
         assert_eq!((wire.pid, wire.schema), (42, SCHEMA_VERSION));
-        assert_eq!(wire.to_domain(), c);
-        let none = lockstep::Command { heard: None, ..c };
-        assert_eq!(Command::from_domain(&none, 1).to_domain(), none);
+        assert_eq!(Command::from(&wire), c);
+        let none = Command { heard: None, ..c };
+        assert_eq!(Command::from(&none.to_wire(1)), none);
         let mut quiet = c;
         quiet.output.diagnostics = Diagnostics::default();
-        assert_eq!(Command::from_domain(&quiet, 1).to_domain(), quiet);
+        assert_eq!(Command::from(&quiet.to_wire(1)), quiet);
         let s = agents::Share {
             v: 4.0,
             w: -0.5,
             theta: 12.0,
             reference: None,
         };
-        assert_eq!(Share::from_domain(7, 2, &s).to_domain(), s);
+        assert_eq!(share_from_wire(&share_to_wire(7, 2, &s)), s);
         let relayed = agents::Share {
             reference: Some(ReferenceSample {
                 tick: 5,
@@ -249,6 +247,6 @@ mod tests {
             }),
             ..s
         };
-        assert_eq!(Share::from_domain(7, 2, &relayed).to_domain(), relayed);
+        assert_eq!(share_from_wire(&share_to_wire(7, 2, &relayed)), relayed);
     }
 }
