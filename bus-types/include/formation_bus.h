@@ -59,6 +59,20 @@
 #define FORMATION_REQUEST_COMMAND 1024
 /* Longest host name of a `Request`, in bytes. */
 #define FORMATION_REQUEST_HOST 32
+/* The flag naming the simulation (the bus namespace shared with the orchestrator and plant). */
+#define FORMATION_SIM_FLAG "--sim"
+/* The flag naming the resolved scenario file (the run's `OUT/scenario.toml`) or a built-in. */
+#define FORMATION_SCENARIO_FLAG "--scenario"
+/* The flag with the agent's robot id. */
+#define FORMATION_ROBOT_FLAG "--robot"
+/* The flag with the run's wait mode (`WaitMode`'s text). */
+#define FORMATION_WAIT_FLAG "--wait"
+/* The flag with a joining robot's leader id. */
+#define FORMATION_LEADER_FLAG "--leader"
+/* The flag with a joining robot's desired separation `l_d`, in m. */
+#define FORMATION_SEPARATION_FLAG "--separation"
+/* The flag with a joining robot's desired bearing `psi_d`, in degrees. */
+#define FORMATION_BEARING_DEG_FLAG "--bearing-deg"
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
 #define FORMATION_SCHEMA_VALUE "5"
 

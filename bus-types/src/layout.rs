@@ -18,6 +18,9 @@ use crate::codes::{
     ReplyStatus, RequestKind,
 };
 use crate::names::ServiceNames;
+use crate::orchestrator_to_agent::{
+    BEARING_DEG_FLAG, LEADER_FLAG, ROBOT_FLAG, SCENARIO_FLAG, SEPARATION_FLAG, SIM_FLAG, WAIT_FLAG,
+};
 use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY};
 use crate::{
     Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
@@ -368,6 +371,13 @@ pub fn constants() -> Vec<Constant> {
         c("REPLY_TEXT", Value::Count(REPLY_TEXT)),
         c("REQUEST_COMMAND", Value::Count(REQUEST_COMMAND)),
         c("REQUEST_HOST", Value::Count(REQUEST_HOST)),
+        c("SIM_FLAG", Value::Str(SIM_FLAG)),
+        c("SCENARIO_FLAG", Value::Str(SCENARIO_FLAG)),
+        c("ROBOT_FLAG", Value::Str(ROBOT_FLAG)),
+        c("WAIT_FLAG", Value::Str(WAIT_FLAG)),
+        c("LEADER_FLAG", Value::Str(LEADER_FLAG)),
+        c("SEPARATION_FLAG", Value::Str(SEPARATION_FLAG)),
+        c("BEARING_DEG_FLAG", Value::Str(BEARING_DEG_FLAG)),
     ]
 }
 

@@ -13,15 +13,12 @@
 //!     wait: WaitMode::Block,
 //!     join: Some(JoinSlot { leader: 1, separation_m: 2.0, bearing_deg: -30.0 }),
 //! };
-//! let line: Vec<String> = args.command_line().iter().map(|a| a.to_string_lossy().into()).collect();
 //! assert_eq!(
-//!     line.join(" "),
+//!     args.command_line().join(" "),
 //!     "--sim formation --scenario out/scenario.toml --robot 3 --wait block \
 //!      --leader 1 --separation 2 --bearing-deg -30"
 //! );
 //! ```
-
-use std::ffi::OsString;
 
 use crate::WaitMode;
 
@@ -68,8 +65,9 @@ pub struct JoinSlot {
 pub struct AgentArgs {
     /// The simulation's name.
     pub sim: String,
-    /// The resolved scenario file, or a built-in scenario's name.
-    pub scenario: OsString,
+    /// The resolved scenario file, or a built-in scenario's name (text: an agent reads it as
+    /// either).
+    pub scenario: String,
     /// The robot the agent answers for.
     pub robot: u32,
     /// How every process of the run waits for samples.
@@ -82,25 +80,25 @@ impl AgentArgs {
     /// The command line, without the program: `--sim S --scenario F --robot ID --wait MODE`,
     /// and for a joiner `--leader ID --separation M --bearing-deg DEG`. Numbers are written as
     /// Rust's `Display` writes them (the shortest text that reads back to the same `f64`).
-    pub fn command_line(&self) -> Vec<OsString> {
-        let mut line: Vec<OsString> = vec![
+    pub fn command_line(&self) -> Vec<String> {
+        let mut line = vec![
             SIM_FLAG.into(),
-            self.sim.clone().into(),
+            self.sim.clone(),
             SCENARIO_FLAG.into(),
             self.scenario.clone(),
             ROBOT_FLAG.into(),
-            self.robot.to_string().into(),
+            self.robot.to_string(),
             WAIT_FLAG.into(),
-            self.wait.to_string().into(),
+            self.wait.to_string(),
         ];
         if let Some(j) = self.join {
             line.extend([
                 LEADER_FLAG.into(),
-                j.leader.to_string().into(),
+                j.leader.to_string(),
                 SEPARATION_FLAG.into(),
-                j.separation_m.to_string().into(),
+                j.separation_m.to_string(),
                 BEARING_DEG_FLAG.into(),
-                j.bearing_deg.to_string().into(),
+                j.bearing_deg.to_string(),
             ]);
         }
         line

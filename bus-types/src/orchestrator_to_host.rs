@@ -120,6 +120,17 @@ pub struct Join {
     pub program: Option<ProgramName>,
 }
 
+impl Join {
+    /// The new robot's slot.
+    pub fn slot(&self) -> crate::JoinSlot {
+        crate::JoinSlot {
+            leader: self.leader,
+            separation_m: self.separation_m,
+            bearing_deg: self.bearing_deg,
+        }
+    }
+}
+
 /// Bridge to daemon, on the run's `control` key; also what the orchestrator writes on the
 /// bridge's stdin (one JSON object a line).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]

@@ -5,22 +5,11 @@ use std::process::Command;
 
 use std::collections::BTreeMap;
 
-use bus_types::WaitMode;
+use bus_types::{AgentArgs, JoinSlot, WaitMode};
 use scenario::AgentCommand;
 
 use crate::run_config::SpawnConfig;
 use crate::setup::OutDir;
-
-/// How a joining follower is placed: leader, separation (m), bearing (deg).
-#[derive(Debug, Clone, Copy)]
-pub struct JoinSlot {
-    /// The leader's id.
-    pub leader: u32,
-    /// Desired separation, in m.
-    pub separation: f64,
-    /// Desired bearing, in degrees.
-    pub bearing_deg: f64,
-}
 
 /// The command lines of the plant and the agents of one simulation.
 #[derive(Debug, Clone)]
@@ -101,22 +90,16 @@ impl Launcher {
             }
             None => Command::new(self.bin_dir.join("agent")),
         };
-        c.arg("--sim")
-            .arg(&self.sim)
-            .arg("--scenario")
-            .arg(&self.scenario)
-            .arg("--robot")
-            .arg(id.to_string())
-            .arg("--wait")
-            .arg(self.wait.to_string());
-        if let Some(j) = join {
-            c.arg("--leader")
-                .arg(j.leader.to_string())
-                .arg("--separation")
-                .arg(j.separation.to_string())
-                .arg("--bearing-deg")
-                .arg(j.bearing_deg.to_string());
-        }
+        c.args(
+            AgentArgs {
+                sim: self.sim.clone(),
+                scenario: self.scenario.to_string_lossy().into_owned(),
+                robot: id,
+                wait: self.wait,
+                join,
+            }
+            .command_line(),
+        );
         c
     }
 }

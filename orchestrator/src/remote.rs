@@ -23,8 +23,8 @@ use bus_types::orchestrator_to_host::{Control, Join};
 use bus_types::WaitMode;
 
 use crate::children::{describe, ChildProcess, Role};
-use crate::launcher::JoinSlot;
 use crate::setup::BadInput;
+use bus_types::JoinSlot;
 
 /// Which robots run on which other host, and how to reach them.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -463,7 +463,7 @@ impl Hosts {
         b.link.send(&Control::Join(Join {
             robot: id,
             leader: slot.leader,
-            separation_m: slot.separation,
+            separation_m: slot.separation_m,
             bearing_deg: slot.bearing_deg,
             program,
         }));

@@ -15,11 +15,12 @@ use scenario::Scenario;
 
 use crate::children::{describe, ChildProcess, Role};
 use crate::interrupt::Interrupts;
-use crate::launcher::{JoinSlot, Launcher};
+use crate::launcher::Launcher;
 use crate::membership::{Membership, State};
 use crate::progress::{Pacing, Progress};
 use crate::run_config::SpawnConfig;
 use crate::simbus::SimBus;
+use bus_types::JoinSlot;
 
 /// How long children get to exit by themselves once told to.
 pub const GRACE: Duration = Duration::from_secs(3);
@@ -590,7 +591,7 @@ impl<'a> Watch<'a> {
         });
         let join = JoinSlot {
             leader: r.leader,
-            separation: r.separation_m,
+            separation_m: r.separation_m,
             bearing_deg: r.bearing_deg,
         };
         let child = match r.host() {

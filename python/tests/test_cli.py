@@ -133,3 +133,27 @@ def test_an_agent_without_its_orchestrator_exits_1_naming_the_service(domain):
         "is an orchestrator running this simulation (`--sim`)?"
     ) in run.stderr
     assert domain.shm_leftovers() == [] and domain.record_leftovers() == []
+
+
+def test_the_agent_reads_the_command_line_the_orchestrator_writes():
+    """The flags are the protocol's (`bus.*_FLAG`, generated from `bus_types::AgentArgs`), in the
+    order and number format `AgentArgs::command_line` writes them (Rust's shortest round-trip
+    text of each `f64`)."""
+    from formation_agent.cli import parser
+
+    written = [
+        bus.SIM_FLAG, "wedge.b-1",
+        bus.SCENARIO_FLAG, "/tmp/out dir/scenario.toml",
+        bus.ROBOT_FLAG, "7",
+        bus.WAIT_FLAG, "spin-nap:2000",
+        bus.LEADER_FLAG, "2",
+        bus.SEPARATION_FLAG, "0.3333333333333333",
+        bus.BEARING_DEG_FLAG, "-120.5",
+    ]  # fmt: skip
+    args = parser("agent", "test").parse_args(written)
+    assert (args.sim, args.scenario, args.robot) == ("wedge.b-1", "/tmp/out dir/scenario.toml", 7)
+    assert str(args.wait) == "spin-nap:2000"
+    assert (args.leader, args.separation, args.bearing_deg) == (2, 1.0 / 3.0, -120.5)
+    flags = {a for action in parser("agent", "test")._actions for a in action.option_strings}
+    protocol = {v for k, v in vars(bus).items() if k.endswith("_FLAG")}
+    assert protocol <= flags, protocol - flags

@@ -28,7 +28,7 @@ use std::sync::Arc;
 use agents::Controller;
 use anyhow::Context as _;
 use bus_types::codes::AgentExit;
-use bus_types::{ServiceNames, WaitMode};
+use bus_types::{AgentArgs, JoinSlot, ServiceNames, WaitMode};
 use clap::Parser;
 use lockstep::Agent;
 use plant::Slot;
@@ -80,7 +80,7 @@ pub fn run<C: Controller + 'static>(make: impl FnOnce(&Robot) -> C) -> ExitCode 
 /// the message is printed naming the robot and the process exits with
 /// [`AgentExit::BadInput`].
 pub fn try_run(make: impl FnOnce(&Robot) -> Result<Box<dyn Controller>, String>) -> ExitCode {
-    let args = Args::parse();
+    let args = Args::parse().into_agent_args();
     let scenario = match Scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => {
@@ -156,27 +156,49 @@ struct Args {
     bearing_deg: Option<f64>,
 }
 
+impl Args {
+    /// The protocol's form of the arguments (clap has checked that the join flags come
+    /// together).
+    fn into_agent_args(self) -> AgentArgs {
+        let join = match (self.leader, self.separation, self.bearing_deg) {
+            (Some(leader), Some(separation_m), Some(bearing_deg)) => Some(JoinSlot {
+                leader,
+                separation_m,
+                bearing_deg,
+            }),
+            _ => None,
+        };
+        AgentArgs {
+            sim: self.sim,
+            scenario: self.scenario,
+            robot: self.robot,
+            wait: self.wait,
+            join,
+        }
+    }
+}
+
 /// Milliseconds a joining agent waits before it opens its ports (tests only).
 const JOIN_DELAY_ENV: &str = "FORMATION_JOIN_DELAY_MS";
 
 /// The robot this process runs: one of the scenario's, or a joiner described by `--leader`,
 /// `--separation`, `--bearing-deg`.
-fn robot_spec(args: &Args, scenario: &Scenario) -> Result<RobotSpec, String> {
-    match (scenario.robot(args.robot), args.leader) {
+fn robot_spec(args: &AgentArgs, scenario: &Scenario) -> Result<RobotSpec, String> {
+    match (scenario.robot(args.robot), args.join) {
         (Some(_), Some(_)) => Err(format!(
             "robot {} is in the scenario; --leader is only for a robot that joins",
             args.robot
         )),
         (Some(r), None) => Ok(r.clone()),
-        (None, Some(leader)) => {
+        (None, Some(join)) => {
             // A joiner's slot, checked as a scenario robot's is (its pose is the plant's).
-            let slot = args.separation.zip(args.bearing_deg);
+            let slot = Some((join.separation_m, join.bearing_deg));
             scenario::check_start(&scenario.plant.sanity, None, slot).map_err(|e| e.to_string())?;
             Ok(RobotSpec {
                 id: args.robot,
-                leader: Some(leader),
-                separation: args.separation,
-                bearing_deg: args.bearing_deg,
+                leader: Some(join.leader),
+                separation: Some(join.separation_m),
+                bearing_deg: Some(join.bearing_deg),
                 // The controller does not use the pose; the plant holds the body.
                 pose: scenario::PoseSpec {
                     x: 0.0,
@@ -201,7 +223,7 @@ fn robot_spec(args: &Args, scenario: &Scenario) -> Result<RobotSpec, String> {
 }
 
 fn serve(
-    args: &Args,
+    args: &AgentArgs,
     scenario: &Scenario,
     spec: &RobotSpec,
     controller: Box<dyn Controller>,
@@ -214,7 +236,7 @@ fn serve(
     }
     // Fault injection for tests: a joiner that is slow to come up, so that it can be killed in
     // the middle of its handshake.
-    if args.leader.is_some() {
+    if args.join.is_some() {
         if let Some(ms) = std::env::var(JOIN_DELAY_ENV)
             .ok()
             .and_then(|v| v.parse::<u64>().ok())
@@ -235,4 +257,36 @@ fn serve(
         args.wait,
         &stop,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// What the orchestrator and the hosts' daemon write ([`AgentArgs::command_line`]) is what
+    /// this parser reads back, for a scenario robot and a joiner, in every wait mode.
+    #[test]
+    fn the_sdk_reads_the_command_line_the_orchestrator_writes() {
+        for wait in ["block", "spin", "spin-nap:2000"] {
+            for join in [
+                None,
+                Some(JoinSlot {
+                    leader: 2,
+                    separation_m: 1.0 / 3.0,
+                    bearing_deg: -120.5,
+                }),
+            ] {
+                let written = AgentArgs {
+                    sim: "wedge.b-1".into(),
+                    scenario: "/tmp/out dir/scenario.toml".into(),
+                    robot: 7,
+                    wait: wait.parse().unwrap(),
+                    join,
+                };
+                let line = std::iter::once("agent".to_string()).chain(written.command_line());
+                let read = Args::try_parse_from(line).unwrap().into_agent_args();
+                assert_eq!(read, written);
+            }
+        }
+    }
 }

@@ -44,6 +44,7 @@ impl Docs {
             "plant_to_orchestrator.rs",
             "tool_to_orchestrator.rs",
             "orchestrator_to_tool.rs",
+            "orchestrator_to_agent.rs",
             "codes.rs",
             "names.rs",
             "services.rs",

@@ -8,6 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::Context as _;
 use bus_types::orchestrator_to_host::Join;
+use bus_types::{AgentArgs, WaitMode};
 
 use crate::programs::Program;
 
@@ -25,23 +26,16 @@ pub fn agent_command(
     join: Option<&Join>,
 ) -> Command {
     let mut c = Command::new(&program.command[0]);
-    c.args(&program.command[1..]).envs(&program.env);
-    c.arg("--sim")
-        .arg(sim)
-        .arg("--scenario")
-        .arg(scenario_file)
-        .arg("--robot")
-        .arg(id.to_string())
-        .arg("--wait")
-        .arg("block");
-    if let Some(j) = join {
-        c.arg("--leader")
-            .arg(j.leader.to_string())
-            .arg("--separation")
-            .arg(j.separation_m.to_string())
-            .arg("--bearing-deg")
-            .arg(j.bearing_deg.to_string());
-    }
+    let args = AgentArgs {
+        sim: sim.to_string(),
+        scenario: scenario_file.to_string_lossy().into_owned(),
+        robot: id,
+        wait: WaitMode::Block,
+        join: join.map(Join::slot),
+    };
+    c.args(&program.command[1..])
+        .args(args.command_line())
+        .envs(&program.env);
     c
 }
 

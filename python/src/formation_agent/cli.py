@@ -68,40 +68,41 @@ def _finite(text: str) -> float:
 
 
 def parser(prog: str, description: str) -> argparse.ArgumentParser:
-    """The agent command line."""
+    """The agent command line; its flags are the protocol's (`bus.*_FLAG`, generated from the
+    Rust `bus_types::orchestrator_to_agent`), which the orchestrator and the hosts write."""
     p = _Parser(prog=prog, description=description)
     p.add_argument(
-        "--sim",
+        bus.SIM_FLAG,
         default="formation",
         type=_sim_name,
         metavar="NAME",
         help="simulation name: the bus namespace shared with the orchestrator and the plant",
     )
     p.add_argument(
-        "--scenario",
+        bus.SCENARIO_FLAG,
         required=True,
         metavar="FILE",
         help="the resolved scenario (OUT/scenario.toml of the orchestrator)",
     )
-    p.add_argument("--robot", required=True, type=int, metavar="ID", help="this agent's robot id")
+    p.add_argument(bus.ROBOT_FLAG, required=True, type=int, metavar="ID", help="this agent's robot id")
     p.add_argument(
-        "--wait",
+        bus.WAIT_FLAG,
         default=WaitMode("block"),
         type=_wait,
         metavar="MODE",
         help="how to wait for samples: block, spin or spin-nap:US (as every process of the run)",
     )
     p.add_argument(
-        "--leader", type=int, metavar="ID", help="for a robot that joins: its leader's id"
+        bus.LEADER_FLAG, type=int, metavar="ID", help="for a robot that joins: its leader's id"
     )
     p.add_argument(
-        "--separation",
+        bus.SEPARATION_FLAG,
         type=_finite,
         metavar="M",
         help="for a joining robot: desired separation l_d, in m",
     )
     p.add_argument(
-        "--bearing-deg",
+        bus.BEARING_DEG_FLAG,
         type=_finite,
         metavar="DEG",
         help="for a joining robot: desired bearing psi_d in the leader's frame, in degrees",
