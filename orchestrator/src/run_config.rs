@@ -105,7 +105,7 @@ pub struct SpawnConfig {
     /// Start the live view (`orchestrator view --sim`) beside the run, serving on this address.
     pub view: Option<std::net::SocketAddr>,
     /// The robots whose agents run on other hosts.
-    pub remote: crate::remote::RemoteSpec,
+    pub remote: crate::cosim::remote::RemoteSpec,
 }
 
 impl SpawnConfig {
@@ -123,7 +123,7 @@ impl SpawnConfig {
             bench: None,
             quiet: false,
             view: None,
-            remote: crate::remote::RemoteSpec::default(),
+            remote: crate::cosim::remote::RemoteSpec::default(),
         }
     }
 

@@ -40,7 +40,7 @@ pub use lockstep::log::{
 pub use orchestrator::plot::data::RunData;
 pub use orchestrator::plot::FIGURES;
 pub use orchestrator::reference_run::ReferenceRun;
-pub use orchestrator::watch::GRACE as STOP_GRACE;
+pub use orchestrator::cosim::watch::GRACE as STOP_GRACE;
 pub use plant::wrap;
 pub use scenario::scenario::BUILTIN as BUILTIN_SCENARIOS;
 pub use scenario::Scenario;

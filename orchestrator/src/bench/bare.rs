@@ -42,7 +42,7 @@ use iceoryx2::prelude::{ipc, PortFactory as _};
 use lockstep::bench::cpu_time_ns;
 use scenario::Scenario;
 
-use crate::children::{describe, ChildProcess, Role};
+use crate::cosim::children::{describe, ChildProcess, Role};
 use crate::interrupt::Interrupts;
 
 /// Longest wait for one tick's commands, as the iceoryx2 row's `--tick-timeout`.

@@ -24,7 +24,7 @@ use scenario::formation::{generate, Shape};
 use scenario::Scenario;
 use serde::Serialize;
 
-use crate::children::current_cpu;
+use crate::cosim::children::current_cpu;
 use crate::command::spawn;
 use crate::reference_run::ReferenceRun;
 use crate::run_config::{own_bin_dir, BenchOutput, RunConfig, SpawnConfig};
@@ -91,7 +91,7 @@ pub const ZENOH_TRANSPORTS: [&str; 2] = ["zenoh-1", "zenoh-all"];
 
 /// The robots of `scenario` that `zenoh-1` (the last) or `zenoh-all` (every one) runs on the
 /// bench's other host, named `host`.
-fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::remote::RemoteSpec {
+fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::cosim::remote::RemoteSpec {
     let last = scenario.robots.iter().map(|r| r.id).max();
     let ids: Vec<u32> = scenario
         .robots
@@ -99,7 +99,7 @@ fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::rem
         .map(|r| r.id)
         .filter(|id| transport == "zenoh-all" || Some(*id) == last)
         .collect();
-    crate::remote::RemoteSpec {
+    crate::cosim::remote::RemoteSpec {
         hosts: [(host.to_string(), ids)].into_iter().collect(),
         ..Default::default()
     }
@@ -111,13 +111,13 @@ fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::rem
 fn bench_daemon(
     host: &str,
     work: &std::path::Path,
-) -> anyhow::Result<(crate::children::ChildProcess, String, PathBuf)> {
+) -> anyhow::Result<(crate::cosim::children::ChildProcess, String, PathBuf)> {
     let port = std::net::TcpListener::bind("127.0.0.1:0")
         .and_then(|l| l.local_addr())
         .context("cannot find a free loopback port")?
         .port();
     let endpoint = format!("tls/127.0.0.1:{port}");
-    let bin = crate::remote::bridge_binary(&own_bin_dir()?);
+    let bin = crate::cosim::remote::bridge_binary(&own_bin_dir()?);
     if !bin.exists() {
         return Err(anyhow!(
             "{} is missing: the zenoh rows need it (cargo build --release -p formation-hosts)",
@@ -142,7 +142,7 @@ fn bench_daemon(
     cmd.args(["serve", "--name", host, "--listen", &endpoint, "--pairings"])
         .arg(&pairings)
         .stderr(std::process::Stdio::null());
-    let child = crate::children::ChildProcess::spawn(crate::children::Role::Bridge, cmd, None)?;
+    let child = crate::cosim::children::ChildProcess::spawn(crate::cosim::children::Role::Bridge, cmd, None)?;
     Ok((child, endpoint, pairings))
 }
 
@@ -525,7 +525,7 @@ fn iceoryx2(
     wait: WaitPolicy,
     warmup: u64,
     dir: &Path,
-    remote: crate::remote::RemoteSpec,
+    remote: crate::cosim::remote::RemoteSpec,
 ) -> anyhow::Result<BenchReport> {
     iceoryx2_with(scenario, wait, warmup, dir, None, remote)
 }
@@ -537,7 +537,7 @@ fn iceoryx2_with(
     warmup: u64,
     dir: &Path,
     view: Option<std::net::SocketAddr>,
-    remote: crate::remote::RemoteSpec,
+    remote: crate::cosim::remote::RemoteSpec,
 ) -> anyhow::Result<BenchReport> {
     let report_file = dir.join("bench.json");
     let run = RunConfig::new(scenario.clone(), dir.to_path_buf());

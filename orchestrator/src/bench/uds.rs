@@ -26,7 +26,7 @@ use lockstep::bench::cpu_time_ns;
 use lockstep::{Agent, TickCore, TickRows};
 use scenario::{build_controller, Scenario};
 
-use crate::children::{describe, ChildProcess, Role};
+use crate::cosim::children::{describe, ChildProcess, Role};
 use crate::interrupt::Interrupts;
 
 /// One robot's frame on its socket: the tick and its measurement slot.

@@ -1,7 +1,7 @@
 //! `orchestrator spawn`: the multi-process co-simulation in lockstep over iceoryx2.
 //!
 //! The orchestrator creates every service, starts the plant and one agent per robot, watches
-//! them (see [`crate::watch`]), and turns every way a run can end into one message and one exit
+//! them (see [`crate::cosim::watch`]), and turns every way a run can end into one message and one exit
 //! code. It is never on the per-tick path: the plant and the agents run the lockstep between
 //! themselves.
 
@@ -14,14 +14,14 @@ use bus_types::time::parse_seconds;
 use bus_types::wait::{Placement, WaitPolicy};
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
-use crate::children::{current_cpu, ChildProcess, Role};
-use crate::launcher::{ensure_binaries, shell_line, Launcher};
-use crate::remote::{BridgePlan, Hosts, RemoteSpec};
+use crate::cosim::children::{current_cpu, ChildProcess, Role};
+use crate::cosim::launcher::{ensure_binaries, shell_line, Launcher};
+use crate::cosim::remote::{BridgePlan, Hosts, RemoteSpec};
 use crate::run_config::{own_bin_dir, Externals, RunConfig, SpawnConfig};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
-use crate::simbus::{SimBus, SimBusError};
+use crate::cosim::simbus::{SimBus, SimBusError};
 use crate::summary::SummaryBuilder;
-use crate::watch::{Watch, GRACE};
+use crate::cosim::watch::{Watch, GRACE};
 
 /// Flags of `spawn`.
 #[derive(Clone, Debug, clap::Args)]

@@ -95,7 +95,7 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
     // The numbers are checked by the running simulation's orchestrator, which knows its
     // scenario's sanity bounds, as it checks the scenario's own robots.
     if let Some(h) = &args.host {
-        if let Err(e) = crate::remote::check_host(h) {
+        if let Err(e) = crate::cosim::remote::check_host(h) {
             return Ok((OrchestratorExit::BadInput, format!("error: --host: {e}")));
         }
     }

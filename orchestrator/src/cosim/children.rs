@@ -1,7 +1,7 @@
 //! Child processes the orchestrator owns: each in its own process group, told to die with the
 //! orchestrator, stopped by signal with a grace period, and always reaped. An agent on another
-//! host is one too: the same handle, whose signals and exit go through that host's bridge
-//! ([`crate::remote`]).
+//! host is one too: the same handle around a [`RemoteProcess`], whose signals and exit go
+//! through that host's bridge (`crate::cosim::remote` implements it).
 
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -45,7 +45,22 @@ enum Proc {
     /// A process of this host.
     Local(Child),
     /// An agent on another host, started, signalled and reaped by its daemon.
-    Remote(crate::remote::RemoteAgent),
+    Remote(Box<dyn RemoteProcess>),
+}
+
+/// A process on another host, as a [`ChildProcess`] handles it: started, signalled and reaped
+/// there by someone this host talks to.
+pub trait RemoteProcess: Send {
+    /// Its pid on its host.
+    fn pid(&self) -> u32;
+    /// Its host.
+    fn host(&self) -> &str;
+    /// Its exit status, once known (or once it can no longer be learnt).
+    fn exit_status(&self) -> Option<ExitStatus>;
+    /// Has `signal` sent to it.
+    fn signal(&self, signal: libc::c_int);
+    /// Waits (a few seconds at most) for its exit after SIGKILL.
+    fn wait_killed(&self) -> ExitStatus;
 }
 
 impl ChildProcess {
@@ -105,10 +120,10 @@ impl ChildProcess {
     }
 
     /// The handle of robot `id`'s agent that runs on another host.
-    pub fn remote(id: u32, agent: crate::remote::RemoteAgent) -> Self {
+    pub fn remote(id: u32, agent: impl RemoteProcess + 'static) -> Self {
         Self {
             role: Role::Robot(id),
-            child: Proc::Remote(agent),
+            child: Proc::Remote(Box::new(agent)),
             status: None,
         }
     }

@@ -13,13 +13,13 @@ use bus_types::{PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
 use scenario::scenario::generated_friction;
 use scenario::Scenario;
 
-use crate::children::{describe, ChildProcess, Role};
+use crate::cosim::children::{describe, ChildProcess, Role};
 use crate::interrupt::Interrupts;
-use crate::launcher::Launcher;
-use crate::membership::{Membership, State};
+use crate::cosim::launcher::Launcher;
+use crate::cosim::membership::{Membership, State};
 use crate::progress::{Pacing, Progress};
 use crate::run_config::SpawnConfig;
-use crate::simbus::SimBus;
+use crate::cosim::simbus::SimBus;
 use bus_types::JoinSlot;
 
 /// How long children get to exit by themselves once told to.
@@ -40,7 +40,7 @@ enum End {
     /// A child died: what messages call it ([`ChildProcess::whom`]), and how.
     ChildDied(String, ExitStatus),
     /// The bridge to another host ended mid-run.
-    BridgeDown(crate::remote::BridgeDown),
+    BridgeDown(crate::cosim::remote::BridgeDown),
     Interrupted,
 }
 
@@ -60,7 +60,7 @@ pub struct Watch<'a> {
     /// Requests of tools that wait for the plant's ports.
     queued: Vec<Request>,
     /// The bridges to the other hosts of the run.
-    hosts: &'a mut crate::remote::Hosts,
+    hosts: &'a mut crate::cosim::remote::Hosts,
 }
 
 impl<'a> Watch<'a> {
@@ -71,7 +71,7 @@ impl<'a> Watch<'a> {
         launcher: &'a Launcher,
         interrupts: &'a Interrupts,
         log: &'a Path,
-        hosts: &'a mut crate::remote::Hosts,
+        hosts: &'a mut crate::cosim::remote::Hosts,
     ) -> Self {
         let scenario = &config.run.scenario;
         Self {
@@ -405,7 +405,7 @@ impl<'a> Watch<'a> {
         logged: bool,
         terminate: bool,
         agents: &[ChildProcess],
-    ) -> Option<crate::membership::Member> {
+    ) -> Option<crate::cosim::membership::Member> {
         match agents.iter().find(|a| a.role == Role::Robot(id)) {
             Some(a) => {
                 if terminate {
@@ -420,7 +420,7 @@ impl<'a> Watch<'a> {
 
     /// Robot `id`'s process is gone: frees what was made for it (its share services) and its
     /// id. Returns what it was.
-    fn release(&mut self, id: u32, logged: bool) -> Option<crate::membership::Member> {
+    fn release(&mut self, id: u32, logged: bool) -> Option<crate::cosim::membership::Member> {
         self.bus.remove_share(id);
         self.membership.release(id, logged)
     }

@@ -22,7 +22,7 @@ use bus_types::host_to_orchestrator::Report;
 use bus_types::orchestrator_to_host::{Control, Join};
 use bus_types::WaitMode;
 
-use crate::children::{describe, ChildProcess, Role};
+use crate::cosim::children::{describe, ChildProcess, RemoteProcess, Role};
 use crate::setup::BadInput;
 use bus_types::JoinSlot;
 
@@ -186,19 +186,19 @@ fn lost() -> ExitStatus {
     ExitStatus::from_raw(libc::SIGKILL)
 }
 
-impl RemoteAgent {
+impl RemoteProcess for RemoteAgent {
     /// Its pid on its host.
-    pub fn pid(&self) -> u32 {
+    fn pid(&self) -> u32 {
         self.pid
     }
 
     /// Its host.
-    pub fn host(&self) -> &str {
+    fn host(&self) -> &str {
         &self.link.host
     }
 
     /// Its exit status, once its daemon has reported it (or its bridge is gone).
-    pub fn exit_status(&self) -> Option<ExitStatus> {
+    fn exit_status(&self) -> Option<ExitStatus> {
         use std::os::unix::process::ExitStatusExt as _;
         let s = self.link.state.lock().expect("not poisoned");
         match s.exited.get(&self.pid) {
@@ -209,7 +209,7 @@ impl RemoteAgent {
     }
 
     /// Has the host's daemon send `signal` to it.
-    pub fn signal(&self, signal: libc::c_int) {
+    fn signal(&self, signal: libc::c_int) {
         self.link.send(&Control::Signal {
             robot: self.robot,
             pid: self.pid,
@@ -218,7 +218,7 @@ impl RemoteAgent {
     }
 
     /// Waits (a few seconds at most) for the exit of an agent sent SIGKILL.
-    pub fn wait_killed(&self) -> ExitStatus {
+    fn wait_killed(&self) -> ExitStatus {
         let pid = self.pid;
         self.link
             .wait_for(Duration::from_secs(2), |s| {
