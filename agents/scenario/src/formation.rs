@@ -5,7 +5,7 @@
 //! robot's initial pose; every follower starts [`START_BEHIND`] behind its slot, with the apex
 //! leader's heading, at rest. A robot whose id the base scenario also has keeps that robot's
 //! friction (so the paper's robots 0-2 keep SPEC's table); the others are drawn from the seeded
-//! generator ([`crate::scenario::generated_friction`]).
+//! generator ([`crate::generated_friction`]).
 //!
 //! With [`FormationLaw::Trail`] (`--law trail`) every follower runs the trail law (issue 16)
 //! and starts [`START_BEHIND`] behind its *trail* slot at `t = 0`: on the straight line behind
@@ -19,7 +19,7 @@ use agents::path::TrailOffset;
 use plant::{slot_pose, Pose};
 
 use crate::control::ControllerSpec;
-use crate::scenario::{PoseSpec, RobotSpec, Scenario};
+use crate::model::{PoseSpec, RobotSpec, Scenario};
 
 /// How far behind its slot (along the apex leader's heading) a generated follower starts, in m.
 pub const START_BEHIND: f64 = 0.5;

@@ -11,7 +11,7 @@ use plant::ActuatorModel;
 use serde::Deserialize;
 
 use crate::control::ControllerSpec;
-use crate::scenario::{RobotSpec, Scenario};
+use crate::model::{RobotSpec, Scenario};
 use agents::adaptation::AdaptiveVoltage;
 use agents::follower::{FollowerGains, FollowerLaw};
 use agents::leader::{LeaderGains, LeaderLaw};
@@ -73,6 +73,18 @@ pub fn law(name: &str) -> Option<&'static Law> {
 /// The names of the built-in laws, for messages.
 pub fn names() -> String {
     LAWS.iter().map(|l| l.name).collect::<Vec<_>>().join(", ")
+}
+
+impl Scenario {
+    /// Whether a robot runs a built-in law that can raise warnings (the run keeps
+    /// `warnings.csv`).
+    pub fn may_warn(&self) -> bool {
+        self.robots.iter().any(|r| {
+            r.controller
+                .as_ref()
+                .is_some_and(|c| law(&c.law).is_some_and(|l| l.warns))
+        })
+    }
 }
 
 /// The controller `robot`'s law asks for, at its first tick; the error names the law and the

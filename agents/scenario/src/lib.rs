@@ -7,14 +7,20 @@
 #![warn(missing_docs)]
 
 pub mod control;
+mod error;
 pub mod formation;
 pub mod laws;
 pub mod limits;
+mod load;
+mod model;
+mod resolve;
 pub mod scenario;
+mod start;
+mod validate;
 
 pub use control::{AgentCommand, ControllerSpec};
+pub use error::{ScenarioError, ScenarioFileError, StartError};
 pub use laws::{build_controller, try_build_controller, LAWS};
-pub use scenario::{
-    check_start, generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
-    ScenarioFileError, StartError,
-};
+pub use model::{ControlSettings, PoseSpec, RobotSpec, Scenario};
+pub use resolve::generated_friction;
+pub use start::check_start;

@@ -7,7 +7,8 @@
 //! every default filled in, is about 1.2 MB: it is read back by the agents and by
 //! `simulate --scenario`, so [`MAX_SCENARIO_BYTES`] leaves it room.
 
-use crate::scenario::{ScenarioError, ScenarioFileError, MAX_ROBOT_ID};
+use crate::error::{ScenarioError, ScenarioFileError};
+use crate::model::MAX_ROBOT_ID;
 
 /// Most bytes a scenario's text may have: 2 MiB. Parsed in about 0.3 s; more is refused
 /// before it is read.
