@@ -46,10 +46,7 @@ impl ReferenceRun {
             .collect();
         let slots = scenario.robots.iter().map(|r| r.id).max().unwrap_or(0) as usize + 1;
         Self {
-            core: TickCore::new(
-                &scenario.plant_config(),
-                scenario::scenario::MAX_ROBOT_ID + 1,
-            ),
+            core: TickCore::new(&scenario.plant_config(), scenario::MAX_ROBOT_ID + 1),
             agents,
             shares: vec![Share::default(); slots],
             frame: Vec::with_capacity(slots),

@@ -133,11 +133,11 @@ impl ScenarioFlags {
             problem,
         };
         match (self.formation, self.robots) {
-            (Some(_), Some(n)) if n > scenario::scenario::MAX_ROBOT_ID + 1 => {
+            (Some(_), Some(n)) if n > scenario::MAX_ROBOT_ID + 1 => {
                 return Err(bad(ScenarioError::Syntax(format!(
                     "--robots {n}: a scenario holds at most {} robots (ids 0 to {})",
-                    scenario::scenario::MAX_ROBOT_ID + 1,
-                    scenario::scenario::MAX_ROBOT_ID
+                    scenario::MAX_ROBOT_ID + 1,
+                    scenario::MAX_ROBOT_ID
                 )))
                 .into());
             }

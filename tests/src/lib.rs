@@ -37,13 +37,13 @@ pub use lockstep::log::{
     parse_adaptation, parse_link, parse_membership, parse_trajectory, MembershipEvent,
     TrajectoryRow,
 };
+pub use orchestrator::cosim::watch::GRACE as STOP_GRACE;
 pub use orchestrator::plot::data::RunData;
 pub use orchestrator::plot::FIGURES;
 pub use orchestrator::reference_run::ReferenceRun;
-pub use orchestrator::cosim::watch::GRACE as STOP_GRACE;
 pub use plant::wrap;
-pub use scenario::scenario::BUILTIN as BUILTIN_SCENARIOS;
 pub use scenario::Scenario;
+pub use scenario::BUILTIN as BUILTIN_SCENARIOS;
 // ... and for the helpers only.
 use bus_types::names::PREFIX as BUS_PREFIX;
 use orchestrator::cli::{Cli, Command as CliCommand};

@@ -7,14 +7,21 @@
 #![warn(missing_docs)]
 
 pub mod control;
+mod error;
 pub mod formation;
 pub mod laws;
 pub mod limits;
-pub mod scenario;
+mod load;
+mod model;
+mod resolve;
+mod start;
+mod validate;
 
 pub use control::{AgentCommand, ControllerSpec};
+pub use error::{shown, Cycle, IdList, ScenarioError, ScenarioFileError, StartError};
 pub use laws::{build_controller, try_build_controller, LAWS};
-pub use scenario::{
-    check_start, generated_friction, ControlSettings, PoseSpec, RobotSpec, Scenario, ScenarioError,
-    ScenarioFileError, StartError,
-};
+pub use load::BUILTIN;
+pub use model::{ControlSettings, PoseSpec, RobotSpec, Scenario, MAX_ROBOT_ID};
+pub use resolve::generated_friction;
+pub use start::check_start;
+pub use validate::{MAX_RBF_UNITS, MAX_TICKS};

@@ -24,8 +24,8 @@ use scenario::formation::{generate, Shape};
 use scenario::Scenario;
 use serde::Serialize;
 
-use crate::cosim::children::current_cpu;
 use crate::command::spawn;
+use crate::cosim::children::current_cpu;
 use crate::reference_run::ReferenceRun;
 use crate::run_config::{own_bin_dir, BenchOutput, RunConfig, SpawnConfig};
 use crate::setup::DEFAULT_SPACING;
@@ -91,7 +91,11 @@ pub const ZENOH_TRANSPORTS: [&str; 2] = ["zenoh-1", "zenoh-all"];
 
 /// The robots of `scenario` that `zenoh-1` (the last) or `zenoh-all` (every one) runs on the
 /// bench's other host, named `host`.
-fn remote_robots(scenario: &Scenario, transport: &str, host: &str) -> crate::cosim::remote::RemoteSpec {
+fn remote_robots(
+    scenario: &Scenario,
+    transport: &str,
+    host: &str,
+) -> crate::cosim::remote::RemoteSpec {
     let last = scenario.robots.iter().map(|r| r.id).max();
     let ids: Vec<u32> = scenario
         .robots
@@ -142,7 +146,11 @@ fn bench_daemon(
     cmd.args(["serve", "--name", host, "--listen", &endpoint, "--pairings"])
         .arg(&pairings)
         .stderr(std::process::Stdio::null());
-    let child = crate::cosim::children::ChildProcess::spawn(crate::cosim::children::Role::Bridge, cmd, None)?;
+    let child = crate::cosim::children::ChildProcess::spawn(
+        crate::cosim::children::Role::Bridge,
+        cmd,
+        None,
+    )?;
     Ok((child, endpoint, pairings))
 }
 

@@ -17,11 +17,11 @@ use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 use crate::cosim::children::{current_cpu, ChildProcess, Role};
 use crate::cosim::launcher::{ensure_binaries, shell_line, Launcher};
 use crate::cosim::remote::{BridgePlan, Hosts, RemoteSpec};
+use crate::cosim::simbus::{SimBus, SimBusError};
+use crate::cosim::watch::{Watch, GRACE};
 use crate::run_config::{own_bin_dir, Externals, RunConfig, SpawnConfig};
 use crate::setup::{BadInput, OutDir, ScenarioFlags};
-use crate::cosim::simbus::{SimBus, SimBusError};
 use crate::summary::SummaryBuilder;
-use crate::cosim::watch::{Watch, GRACE};
 
 /// Flags of `spawn`.
 #[derive(Clone, Debug, clap::Args)]

@@ -10,16 +10,16 @@ use bus_types::codes::{
 };
 use bus_types::PlantStatus;
 use bus_types::{PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
-use scenario::scenario::generated_friction;
+use scenario::generated_friction;
 use scenario::Scenario;
 
 use crate::cosim::children::{describe, ChildProcess, Role};
-use crate::interrupt::Interrupts;
 use crate::cosim::launcher::Launcher;
 use crate::cosim::membership::{Membership, State};
+use crate::cosim::simbus::SimBus;
+use crate::interrupt::Interrupts;
 use crate::progress::{Pacing, Progress};
 use crate::run_config::SpawnConfig;
-use crate::cosim::simbus::SimBus;
 use bus_types::JoinSlot;
 
 /// How long children get to exit by themselves once told to.
