@@ -1,0 +1,234 @@
+//! Supervision of a running co-simulation: the run loop over the child processes, the plant's
+//! status and membership events, and pacing (here); what it does with an agent that exits or
+//! overstays ([`reaping`]); the requests of `add-follower` and `remove` and the membership
+//! events that answer them ([`requests`]); and every way a run ends ([`ending`]).
+
+mod ending;
+mod reaping;
+mod requests;
+
+use std::path::Path;
+use std::process::ExitStatus;
+use std::time::{Duration, Instant};
+
+use bus_types::codes::{ControlKind, OrchestratorExit, Phase};
+use bus_types::PlantStatus;
+use bus_types::Request;
+use scenario::Scenario;
+
+use crate::cosim::children::{describe, ChildProcess, Role};
+use crate::cosim::launcher::Launcher;
+use crate::cosim::membership::Membership;
+use crate::cosim::simbus::SimBus;
+use crate::interrupt::Interrupts;
+use crate::progress::{Pacing, Progress};
+use crate::run_config::SpawnConfig;
+use ending::Ending;
+use reaping::{Exited, Running};
+
+/// How long children get to exit by themselves once told to.
+pub const GRACE: Duration = Duration::from_secs(3);
+
+/// How long a plant told to stop gets before it is sent SIGTERM.
+const STOP_BY_SIGNAL: Duration = Duration::from_millis(500);
+/// How long the plant's final status may take to be read after the plant exited.
+const FINAL_STATUS_WAIT: Duration = Duration::from_millis(500);
+
+/// How long a started follower may take to be admitted before it is dropped.
+const JOIN_LIMIT: Duration = Duration::from_secs(15);
+
+/// Watches one running simulation.
+pub struct Watch<'a> {
+    bus: &'a mut SimBus,
+    scenario: &'a Scenario,
+    launcher: &'a Launcher,
+    interrupts: &'a Interrupts,
+    log: &'a Path,
+    tick_timeout: Duration,
+    realtime: Option<f64>,
+    membership: Membership,
+    status: PlantStatus,
+    /// Whether the plant has published a status (its ports exist).
+    plant_up: bool,
+    /// Requests of tools that wait for the plant's ports.
+    queued: Vec<Request>,
+    /// The bridges to the other hosts of the run.
+    hosts: &'a mut crate::cosim::remote::Hosts,
+}
+
+impl<'a> Watch<'a> {
+    /// A watch over the simulation of `config`, logging into `log`.
+    pub fn new(
+        bus: &'a mut SimBus,
+        config: &'a SpawnConfig,
+        launcher: &'a Launcher,
+        interrupts: &'a Interrupts,
+        log: &'a Path,
+        hosts: &'a mut crate::cosim::remote::Hosts,
+    ) -> Self {
+        let scenario = &config.run.scenario;
+        Self {
+            bus,
+            scenario,
+            launcher,
+            interrupts,
+            log,
+            tick_timeout: config.tick_timeout,
+            realtime: config.run.realtime,
+            membership: Membership::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
+            status: PlantStatus::default(),
+            plant_up: false,
+            queued: Vec::new(),
+            hosts,
+        }
+    }
+
+    /// Watches until the run ends; returns the exit code and the message for the user. The
+    /// message of a run that failed or was interrupted does not say what the log holds: the
+    /// caller adds that once every process has stopped writing
+    /// ([`crate::repair::keep_whole_ticks`]).
+    pub fn run(
+        &mut self,
+        mut plant: Option<&mut ChildProcess>,
+        agents: &mut Vec<ChildProcess>,
+    ) -> (OrchestratorExit, String) {
+        let progress = Progress::new(self.scenario.last_tick(), self.scenario.step);
+        let mut pacing: Option<Pacing> = None;
+        let mut permit = None;
+        // Whether the plant has published a status: its control port exists from then on.
+        let end = loop {
+            if self.interrupts.count() > 0 {
+                break Ending::Interrupted;
+            }
+            // Pace from the first tick on (the plant holds tick 0 until every agent is ready).
+            if let Some(f) = self.realtime {
+                let p = *pacing.get_or_insert_with(|| Pacing::new(f, self.scenario.step));
+                let now = p.permitted_tick();
+                if permit != Some(now) {
+                    permit = Some(now);
+                    let _ = self.bus.send_control(ControlKind::RunUntil, now);
+                }
+            }
+            if let Some(s) = self.bus.latest_status() {
+                self.status = s;
+                self.plant_up = true;
+            }
+            progress.update(self.status.tick, self.status.active_robots as usize);
+            if phase_of(&self.status) == Some(Phase::TimedOut) {
+                break Ending::TimedOut(self.status);
+            }
+            match plant.as_deref_mut() {
+                Some(p) => {
+                    if let Some(st) = p.poll() {
+                        break Ending::PlantExited(st);
+                    }
+                }
+                None if phase_of(&self.status).is_some_and(Phase::is_over)
+                    && agents.iter_mut().all(|a| a.poll().is_some()) =>
+                {
+                    break Ending::PlantExited(success());
+                }
+                None => {}
+            }
+            for e in self.bus.events() {
+                self.on_event(&e, agents);
+            }
+            // A request that arrives before the plant has its ports waits for them: a control
+            // message sent before its subscriber exists would be lost.
+            self.queued.extend(self.bus.requests());
+            if self.plant_up {
+                for r in std::mem::take(&mut self.queued) {
+                    self.on_request(&r, agents);
+                }
+            }
+            // Before the agents: a bridge gone takes its host's agents' news with it.
+            if let Some(down) = self.hosts.check() {
+                break Ending::BridgeDown(down);
+            }
+            if let Some(end) = self.reap(agents) {
+                break end;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        progress.finish();
+        let result = self.conclude(end, plant, agents);
+        self.answer_pending("the simulation ended");
+        result
+    }
+
+    /// Reaps agents that exited and kills those overdue, as [`reaping`] decides: a joiner that
+    /// died in its handshake is dropped and the run goes on; an agent out of the simulation frees
+    /// its id; an agent of a robot in the lockstep that died ends the run.
+    fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<Ending> {
+        let mut i = 0;
+        while i < agents.len() {
+            let (role, whom) = (agents[i].role, agents[i].whom());
+            let Role::Robot(id) = role else {
+                i += 1;
+                continue;
+            };
+            let state = self.membership.get(id).map(|m| m.state);
+            let Some(st) = agents[i].poll() else {
+                match reaping::running(state, Instant::now()) {
+                    Running::Keep => i += 1,
+                    Running::KillJoiner { nonce } => {
+                        eprintln!(
+                            "orchestrator: {whom} was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"
+                        );
+                        agents.remove(i).kill();
+                        self.cancel_join(id, nonce, "it was not admitted in time");
+                    }
+                    Running::KillLeaver { logged } => {
+                        eprintln!(
+                            "orchestrator: {whom} did not exit within {GRACE:?} of leaving the simulation; killed it"
+                        );
+                        agents.remove(i).kill();
+                        self.release(id, logged);
+                    }
+                }
+                continue;
+            };
+            match reaping::exited(state, st.success()) {
+                Exited::DropJoiner { nonce } => {
+                    eprintln!(
+                        "orchestrator: {whom} {} during its handshake; dropped, the run goes on",
+                        describe(st)
+                    );
+                    agents.remove(i);
+                    self.cancel_join(id, nonce, &format!("its agent {}", describe(st)));
+                }
+                Exited::Release { logged } => {
+                    agents.remove(i);
+                    self.release(id, logged);
+                }
+                Exited::Forget => {
+                    agents.remove(i);
+                }
+                Exited::EndRun => return Some(Ending::ChildDied(whom, st)),
+                Exited::Expected => i += 1,
+            }
+        }
+        None
+    }
+}
+
+/// The numerical fault a plant's last status reports, if any.
+fn fault_of(s: &PlantStatus) -> Option<plant::NumericalFault> {
+    Some(plant::NumericalFault {
+        robot: s.robot,
+        tick: s.tick,
+        quantity: plant::Quantity::from_code(s.fault_quantity)?,
+        value: s.fault_value,
+        bound: (!s.fault_bound.is_nan()).then_some(s.fault_bound),
+    })
+}
+
+/// The phase a status reports; `None` for a number no phase has.
+fn phase_of(s: &PlantStatus) -> Option<Phase> {
+    Phase::try_from(s.phase).ok()
+}
+
+fn success() -> ExitStatus {
+    use std::os::unix::process::ExitStatusExt as _;
+    ExitStatus::from_raw(0)
+}
