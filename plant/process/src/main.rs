@@ -4,7 +4,7 @@
 //! orchestrator with `--external plant` and use the command line it prints.
 
 mod ignored;
-mod lockstep;
+mod driver;
 mod ports;
 
 use std::path::PathBuf;
@@ -96,20 +96,20 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
         ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst))
             .context("cannot install the SIGINT/SIGTERM handler")?;
     }
-    let settings = lockstep::Settings {
+    let settings = driver::Settings {
         wait: args.wait,
         tick_timeout: args.tick_timeout,
         startup_timeout: args.startup_timeout,
         paced: args.paced,
     };
-    let bench = args.bench_out.as_ref().map(|path| lockstep::BenchSettings {
+    let bench = args.bench_out.as_ref().map(|path| driver::BenchSettings {
         out: path.clone(),
         warmup: args.warmup,
     });
-    lockstep::run(
+    driver::run(
         &ServiceNames::new(&args.sim),
         &config,
-        &lockstep::LogPaths {
+        &driver::LogPaths {
             trajectory: args.log.clone(),
             adaptation: args
                 .adaptation_log
