@@ -54,6 +54,6 @@ pub use wait::WaitMode;
 /// Version of the message layouts; bump it with any change to a bus payload.
 pub const SCHEMA_VERSION: u32 = 5;
 
-/// Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids
+/// Most robots one simulation can hold: the measurement frame has one entry per robot id, so ids
 /// run from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
 pub const MAX_ROBOTS: usize = 64;

@@ -10,7 +10,7 @@ use crate::MAX_ROBOTS;
 #[repr(C)]
 #[type_name("formation::RobotMeasurement")]
 pub struct RobotMeasurement {
-    /// 1 if the robot is in the simulation at this tick, 0 for an empty slot (all of whose
+    /// 1 if the robot is in the simulation at this tick, 0 for an empty entry (all of whose
     /// fields are 0).
     pub active: u32,
     /// 1 if `separation_m` and `bearing_rad` hold the sensing of a leader, else 0.
@@ -21,7 +21,7 @@ pub struct RobotMeasurement {
     /// so that the follower can subscribe to its new leader's share in time.
     pub next_leader: u32,
     /// Process id of the agent whose commands count for this robot: the one whose hello the
-    /// plant heard first. An agent of another pid that finds its robot's slot active with this
+    /// plant heard first. An agent of another pid that finds its robot's entry active with this
     /// pid is a stray and exits ([`AgentExit::Refused`](crate::codes::AgentExit::Refused)).
     pub owner_pid: u32,
     /// Explicit padding, 0.
@@ -48,7 +48,7 @@ pub const NO_ROBOT: u32 = u32::MAX;
 /// Flag of [`MeasurementFrame::flags`]: the run is over; agents exit.
 pub const FRAME_STOP: u32 = 1;
 
-/// One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
+/// One tick's measurements of every robot, published by the plant; entry `i` is robot id `i`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::MeasurementFrame")]

@@ -38,22 +38,22 @@ pub struct Refused {
 }
 
 /// Why the agent's loop ends.
-enum End {
+enum LoopEnd {
     /// The plant's stop frame, a signal: a normal end.
     Stopped,
     /// A failure.
     Failed(anyhow::Error),
 }
 
-impl From<anyhow::Error> for End {
+impl From<anyhow::Error> for LoopEnd {
     fn from(e: anyhow::Error) -> Self {
-        End::Failed(e)
+        LoopEnd::Failed(e)
     }
 }
 
-impl From<bus_types::BusError> for End {
+impl From<bus_types::BusError> for LoopEnd {
     fn from(e: bus_types::BusError) -> Self {
-        End::Failed(e.into())
+        LoopEnd::Failed(e.into())
     }
 }
 
@@ -250,7 +250,7 @@ impl Ports {
         robot: u32,
         admitted: bool,
         stop: &AtomicBool,
-    ) -> Result<(u64, f64, u32, RobotMeasurement), End> {
+    ) -> Result<(u64, f64, u32, RobotMeasurement), LoopEnd> {
         // Built only while not admitted: `process::id` is a system call, too dear per tick.
         let hello = (!admitted).then(|| Command {
             robot,
@@ -261,7 +261,7 @@ impl Ports {
         });
         let mut last_hello: Option<Instant> = None;
         self.frame_wait.wait(
-            || -> Result<Option<_>, End> {
+            || -> Result<Option<_>, LoopEnd> {
                 if let Some(hello) =
                     hello.filter(|_| last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY))
                 {
@@ -278,20 +278,20 @@ impl Ports {
             },
             || {
                 if stop.load(Ordering::Relaxed) {
-                    return Err(End::Stopped);
+                    return Err(LoopEnd::Stopped);
                 }
                 // A plant that went away (or was killed and cleaned up) ends this agent too.
                 if self.plant.is_gone(&self.measurements) {
-                    return Err(End::Failed(anyhow!("the plant is gone")));
+                    return Err(LoopEnd::Failed(anyhow!("the plant is gone")));
                 }
                 Ok(())
             },
-            |e| End::Failed(anyhow!("measurement listener failed: {e}")),
+            |e| LoopEnd::Failed(anyhow!("measurement listener failed: {e}")),
         )
     }
 
     /// The leader's share of tick `k`.
-    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<agents::Share, End> {
+    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<agents::Share, LoopEnd> {
         let LeaderPort {
             id,
             rx,
@@ -303,7 +303,7 @@ impl Ports {
             .as_ref()
             .ok_or_else(|| anyhow!("tick {k}: no leader to follow"))?;
         waiter.wait(
-            || -> Result<Option<_>, End> {
+            || -> Result<Option<_>, LoopEnd> {
                 while let Some(s) = rx.receive().map_err(port_error)? {
                     let p = s.payload();
                     if p.robot != *id {
@@ -323,18 +323,18 @@ impl Ports {
             },
             || {
                 if stop.load(Ordering::Relaxed) {
-                    return Err(End::Stopped);
+                    return Err(LoopEnd::Stopped);
                 }
                 // While the leader is silent the plant may have stopped the run.
                 if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     let stop = s.payload().flags & FRAME_STOP != 0;
                     if stop && self.plant.is_plant(self.robot, s.origin()) {
-                        return Err(End::Stopped);
+                        return Err(LoopEnd::Stopped);
                     }
                 }
                 Ok(())
             },
-            |e| End::Failed(anyhow!("share listener failed: {e}")),
+            |e| LoopEnd::Failed(anyhow!("share listener failed: {e}")),
         )
     }
 }
@@ -359,23 +359,23 @@ pub fn run_on_bus(
     let mut ports = Ports::open(&bus, robot, leader, wait)?;
     let pid = std::process::id();
     let mut admitted = false;
-    let result = (|| -> Result<(), End> {
+    let result = (|| -> Result<(), LoopEnd> {
         loop {
             let (k, t, flags, entry) = ports.next_frame(robot, admitted, stop)?;
             if flags & FRAME_STOP != 0 {
-                return Err(End::Stopped);
+                return Err(LoopEnd::Stopped);
             }
             if entry.active == 0 {
                 if admitted {
                     eprintln!("robot {robot}: left the simulation before tick {k}");
-                    return Err(End::Stopped);
+                    return Err(LoopEnd::Stopped);
                 }
                 continue;
             }
             // A frame names who answers for each robot; an agent that is not the one is a stray
             // (a second `agent --robot ID` by hand) and must not act on its robot's behalf.
             if entry.owner_pid != 0 && entry.owner_pid != pid {
-                return Err(End::Failed(
+                return Err(LoopEnd::Failed(
                     Refused {
                         sim: names.sim().to_string(),
                         robot,
@@ -401,8 +401,8 @@ pub fn run_on_bus(
         }
     })();
     match result {
-        Ok(()) | Err(End::Stopped) => Ok(()),
-        Err(End::Failed(e)) => Err(e),
+        Ok(()) | Err(LoopEnd::Stopped) => Ok(()),
+        Err(LoopEnd::Failed(e)) => Err(e),
     }
 }
 

@@ -29,12 +29,12 @@ use scenario::{build_controller, Scenario};
 use crate::cosim::children::{describe, ChildProcess, Role};
 use crate::interrupt::Interrupts;
 
-/// One robot's frame on its socket: the tick and its measurement slot.
+/// One robot's message on its socket: the tick and its entry of the measurement frame.
 #[derive(Clone, Copy, Default)]
 #[repr(C)]
-struct Frame {
+struct EntryMessage {
     tick: u64,
-    slot: RobotMeasurement,
+    entry: RobotMeasurement,
 }
 
 /// `tick` of the frame that ends the run.
@@ -51,7 +51,7 @@ const PAUSES_PER_CHECK: u32 = 64;
 
 /// Plain `#[repr(C)]` messages of integers and floats only, read and written as bytes.
 trait Wire: Copy + Default {}
-impl Wire for Frame {}
+impl Wire for EntryMessage {}
 impl Wire for Command {}
 impl Wire for Share {}
 
@@ -67,12 +67,12 @@ fn as_bytes_mut<T: Wire>(v: &mut T) -> &mut [u8] {
 }
 
 /// A socket read in one wait mode.
-struct Link {
+struct Socket {
     s: UnixStream,
     mode: WaitMode,
 }
 
-impl Link {
+impl Socket {
     fn new(s: UnixStream, mode: WaitMode) -> anyhow::Result<Self> {
         // Always non-blocking: block mode sleeps in poll(2) once its spin is over.
         s.set_nonblocking(true)?;
@@ -215,7 +215,7 @@ pub fn run(
         children.push(ChildProcess::spawn(Role::Robot(r.id), c, cpu)?);
     }
     let pids: Vec<u32> = children.iter().map(ChildProcess::pid).collect();
-    let mut links: Vec<(u32, Link)> = Vec::new();
+    let mut links: Vec<(u32, Socket)> = Vec::new();
     let started = Instant::now();
     for _ in &scenario.robots {
         let mut s = loop {
@@ -242,7 +242,7 @@ pub fn run(
         s.set_nonblocking(false)?;
         let mut id = [0u8; 4];
         s.read_exact(&mut id)?;
-        links.push((u32::from_le_bytes(id), Link::new(s, mode)?));
+        links.push((u32::from_le_bytes(id), Socket::new(s, mode)?));
     }
     links.sort_by_key(|(id, _)| *id);
 
@@ -275,9 +275,9 @@ pub fn run(
         let measured = core.measure()?;
         for ((id, link), m) in links.iter_mut().zip(measured) {
             debug_assert_eq!(*id, m.robot);
-            link.send(&Frame {
+            link.send(&EntryMessage {
                 tick: k,
-                slot: m.into(),
+                entry: m.into(),
             })?;
         }
         // Every command of tick k: polls across all sockets (sleeping in poll(2) in block mode).
@@ -352,9 +352,9 @@ pub fn run(
     });
     log.finish()?;
     for (_, link) in &mut links {
-        let _ = link.send(&Frame {
+        let _ = link.send(&EntryMessage {
             tick: STOP_TICK,
-            slot: RobotMeasurement::default(),
+            entry: RobotMeasurement::default(),
         });
     }
     for c in &mut children {
@@ -412,24 +412,24 @@ pub fn agent(args: &UdsAgentArgs) -> anyhow::Result<()> {
                     Err(e) => return Err(anyhow!("cannot reach robot {l}: {e}")),
                 }
             };
-            Some(Link::new(s, mode)?)
+            Some(Socket::new(s, mode)?)
         }
         None => None,
     };
     let mut followers = Vec::new();
     for _ in scenario.followers_of(args.robot) {
         let (s, _) = me.accept()?;
-        followers.push(Link::new(s, mode)?);
+        followers.push(Socket::new(s, mode)?);
     }
     let mut plant = UnixStream::connect(sock(&args.dir, "plant"))?;
     plant.write_all(&args.robot.to_le_bytes())?;
-    let mut plant = Link::new(plant, mode)?;
+    let mut plant = Socket::new(plant, mode)?;
     loop {
-        let f: Frame = plant.recv()?;
+        let f: EntryMessage = plant.recv()?;
         if f.tick == STOP_TICK {
             return Ok(());
         }
-        let m = lockstep::RobotMeasurement::from_wire(args.robot, &f.slot);
+        let m = lockstep::RobotMeasurement::from_wire(args.robot, &f.entry);
         let share = lockstep::wire::share_to_wire(f.tick, args.robot, &agent.share(f.tick, &m));
         for link in &mut followers {
             link.send(&share)?;

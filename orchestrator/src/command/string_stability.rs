@@ -44,7 +44,7 @@ const AFTER_START: f64 = 3.0;
 const SETTLED: f64 = 0.01;
 
 /// One follower's figures in one run.
-struct Link {
+struct FollowerFigures {
     robot: u32,
     leader: u32,
     depth: u32,
@@ -65,8 +65,8 @@ struct Link {
     turn_excess: f64,
 }
 
-fn links(scenario: &Scenario, rows: &[TrajectoryRow]) -> Vec<Link> {
-    let mut out: Vec<Link> = scenario
+fn links(scenario: &Scenario, rows: &[TrajectoryRow]) -> Vec<FollowerFigures> {
+    let mut out: Vec<FollowerFigures> = scenario
         .robots
         .iter()
         .filter_map(|r| {
@@ -77,7 +77,7 @@ fn links(scenario: &Scenario, rows: &[TrajectoryRow]) -> Vec<Link> {
                 depth += 1;
                 at = up;
             }
-            Some(Link {
+            Some(FollowerFigures {
                 robot: r.id,
                 leader,
                 depth,
@@ -221,7 +221,14 @@ pub fn run(args: &StringStabilityArgs) -> anyhow::Result<PathBuf> {
 }
 
 /// The paper's law's table of one shape and spacing.
-fn paper_table(page: &mut String, shape: Shape, spacing: f64, d: f64, s: &Scenario, ls: &[Link]) {
+fn paper_table(
+    page: &mut String,
+    shape: Shape,
+    spacing: f64,
+    d: f64,
+    s: &Scenario,
+    ls: &[FollowerFigures],
+) {
     let _ = writeln!(
         page,
         "### {shape}, L = {spacing} m (l_d / d = {:.0} per unit of separation)\n",
@@ -259,7 +266,13 @@ fn paper_table(page: &mut String, shape: Shape, spacing: f64, d: f64, s: &Scenar
 const SLOT_HELD: f64 = 0.05;
 
 /// The trail law's table of one shape and spacing.
-fn trail_table(page: &mut String, shape: Shape, spacing: f64, s: &Scenario, ls: &[Link]) {
+fn trail_table(
+    page: &mut String,
+    shape: Shape,
+    spacing: f64,
+    s: &Scenario,
+    ls: &[FollowerFigures],
+) {
     let _ = writeln!(page, "### {shape}, L = {spacing} m, trail law\n");
     let _ = writeln!(
         page,
@@ -303,17 +316,17 @@ fn trail_table(page: &mut String, shape: Shape, spacing: f64, s: &Scenario, ls: 
         .filter(|(_, w)| *w != 0.0)
         .map(|(v, w)| (v / w).abs())
         .fold(f64::INFINITY, f64::min);
-    let lane = |l: &Link| {
+    let lane = |l: &FollowerFigures| {
         s.robot(l.robot)
             .and_then(|r| scenario::laws::trail_offset(s, r).ok())
             .map_or(0.0, |o| o.lateral.abs())
     };
     // NaN (a diverged run) counts as lost.
-    let lost: Vec<&Link> = ls
+    let lost: Vec<&FollowerFigures> = ls
         .iter()
         .filter(|l| l.peak_slot >= SLOT_HELD || l.peak_slot.is_nan())
         .collect();
-    let names = |ls: &[&Link]| {
+    let names = |ls: &[&FollowerFigures]| {
         ls.iter()
             .map(|l| l.robot.to_string())
             .collect::<Vec<_>>()
@@ -343,7 +356,7 @@ fn heading_table(
     page: &mut String,
     shape: Shape,
     spacing: f64,
-    by_law: &[(FormationLaw, Vec<Link>)],
+    by_law: &[(FormationLaw, Vec<FollowerFigures>)],
 ) {
     let _ = writeln!(
         page,
@@ -401,10 +414,10 @@ const LOST: f64 = 1.0;
 const UNSATURATED: f64 = 0.1;
 
 /// The measured reading of one table.
-fn reading(shape: Shape, s: &Scenario, ls: &[Link]) -> String {
+fn reading(shape: Shape, s: &Scenario, ls: &[FollowerFigures]) -> String {
     match shape {
         Shape::Column | Shape::Tree => {
-            let gain = |pick: fn(&Link) -> f64| {
+            let gain = |pick: fn(&FollowerFigures) -> f64| {
                 let gains: Vec<f64> = ls
                     .iter()
                     .filter_map(|l| {
@@ -436,7 +449,8 @@ fn reading(shape: Shape, s: &Scenario, ls: &[Link]) -> String {
             )
         }
         Shape::Wedge => {
-            let mut by_p: std::collections::BTreeMap<u32, Vec<&Link>> = Default::default();
+            let mut by_p: std::collections::BTreeMap<u32, Vec<&FollowerFigures>> =
+                Default::default();
             for l in ls {
                 by_p.entry(l.robot.div_ceil(2)).or_default().push(l);
             }

@@ -104,14 +104,14 @@ struct LinkState {
 }
 
 /// The orchestrator's end of one bridge.
-pub struct Link {
+pub struct BridgePipe {
     host: String,
     stdin: Mutex<Option<ChildStdin>>,
     state: Mutex<LinkState>,
     changed: Condvar,
 }
 
-impl Link {
+impl BridgePipe {
     /// Sends one request; a bridge that is gone takes none.
     fn send(&self, c: &Control) {
         let line = serde_json::to_string(c).expect("a control message serializes");
@@ -177,7 +177,7 @@ impl Link {
 pub struct RemoteAgent {
     robot: u32,
     pid: u32,
-    link: Arc<Link>,
+    link: Arc<BridgePipe>,
 }
 
 /// What a remote agent is taken to have ended with when its bridge went away before saying.
@@ -241,7 +241,7 @@ struct Bridge {
     /// The robots it relays (scenario robots and joiners).
     robots: Vec<u32>,
     child: ChildProcess,
-    link: Arc<Link>,
+    link: Arc<BridgePipe>,
 }
 
 /// A bridge that ended mid-run.
@@ -345,7 +345,7 @@ impl Hosts {
             }
             let (child, stdin, stdout) = ChildProcess::spawn_piped(Role::Bridge, cmd)
                 .with_context(|| format!("cannot start the bridge to host {host}"))?;
-            let link = Arc::new(Link {
+            let link = Arc::new(BridgePipe {
                 host: host.clone(),
                 stdin: Mutex::new(Some(stdin)),
                 state: Mutex::new(LinkState::default()),

@@ -37,7 +37,7 @@ use lockstep::log::parse_membership;
 use scenario::Scenario;
 use tokio::sync::watch;
 
-use super::scene::{robots, Frame, Meta, ReferenceTrack, Sensed, Slots};
+use super::scene::{robots, Meta, ReferenceTrack, Sensed, Slots, Snapshot};
 
 /// How often the observer looks for a new frame.
 const POLL: Duration = Duration::from_millis(10);
@@ -272,7 +272,7 @@ fn frame_of(
     tps: Option<f64>,
     h: f64,
     ended: bool,
-) -> Frame {
+) -> Snapshot {
     let sensed: Vec<Sensed> = f
         .robots
         .iter()
@@ -286,7 +286,7 @@ fn frame_of(
             sensing: (m.has_leader == 1).then_some((m.separation_m, m.bearing_rad)),
         })
         .collect();
-    Frame {
+    Snapshot {
         tick: f.tick,
         t: f.t_s,
         reference: track.and_then(|t| t.at(f.tick)),

@@ -7,7 +7,7 @@ use anyhow::anyhow;
 use lockstep::log::{parse_link, parse_membership, parse_trajectory, TrajectoryRow};
 use scenario::Scenario;
 
-use super::scene::{robots, Frame, Meta, ReferenceTrack, Sensed, Slots};
+use super::scene::{robots, Meta, ReferenceTrack, Sensed, Slots, Snapshot};
 use crate::setup::BadInput;
 
 /// Most frames the page is sent for playback; `stride` is chosen to keep to it.
@@ -142,7 +142,7 @@ impl Replay {
     }
 
     /// The frames for playback: every `stride`-th logged tick and the last one.
-    pub fn frames(&self) -> Vec<Frame> {
+    pub fn frames(&self) -> Vec<Snapshot> {
         let mut track = self.reference.as_ref().map(ReferenceTrack::new);
         let stride = self.meta.stride;
         let n = self.ticks.len();
@@ -158,7 +158,7 @@ impl Replay {
 
     /// The frame of `tick` exactly, or of the last logged tick before it; `None` before the
     /// first.
-    pub fn frame_at(&self, tick: u64) -> Option<Frame> {
+    pub fn frame_at(&self, tick: u64) -> Option<Snapshot> {
         let i = match self.ticks.binary_search_by_key(&tick, |t| t.0) {
             Ok(i) => i,
             Err(0) => return None,
@@ -168,7 +168,7 @@ impl Replay {
         Some(self.frame(i, track.as_mut()))
     }
 
-    fn frame(&self, i: usize, track: Option<&mut ReferenceTrack>) -> Frame {
+    fn frame(&self, i: usize, track: Option<&mut ReferenceTrack>) -> Snapshot {
         let (tick, from, to) = self.ticks[i];
         let rows = &self.rows[from..to];
         let sensed: Vec<Sensed> = rows
@@ -181,7 +181,7 @@ impl Replay {
                 sensing: None,
             })
             .collect();
-        Frame {
+        Snapshot {
             tick,
             t: rows[0].t,
             reference: track.and_then(|t| t.at(tick)),

@@ -1,5 +1,5 @@
 //! What the page draws, in the JSON the server sends: the run's description ([`Meta`]) and one
-//! [`Frame`] per shown tick, built from a finished run's logs (replay) or from the plant's
+//! [`Snapshot`] per shown tick, built from a finished run's logs (replay) or from the plant's
 //! measurement frames (live). The page does no formation maths: each follower's desired slot
 //! and, in live mode, its errors are worked out here, with the plant's own formulas.
 
@@ -58,7 +58,7 @@ pub struct Robot {
 
 /// Everything shown at one tick.
 #[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Frame {
+pub struct Snapshot {
     /// Tick `k`.
     pub tick: u64,
     /// `t_k`, in s.

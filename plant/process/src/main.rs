@@ -3,8 +3,8 @@
 //! Normally started by `orchestrator spawn`; to start it by hand (say, under a debugger), run an
 //! orchestrator with `--external plant` and use the command line it prints.
 
-mod ignored;
 mod driver;
+mod ignored;
 mod ports;
 
 use std::path::PathBuf;

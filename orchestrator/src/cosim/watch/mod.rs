@@ -18,7 +18,7 @@ use scenario::Scenario;
 
 use crate::cosim::children::{describe, ChildProcess, Role};
 use crate::cosim::launcher::Launcher;
-use crate::cosim::membership::Membership;
+use crate::cosim::roster::Roster;
 use crate::cosim::simbus::SimBus;
 use crate::interrupt::Interrupts;
 use crate::progress::{Pacing, Progress};
@@ -46,7 +46,7 @@ pub struct Watch<'a> {
     log: &'a Path,
     tick_timeout: Duration,
     realtime: Option<f64>,
-    membership: Membership,
+    roster: Roster,
     status: PlantStatus,
     /// Whether the plant has published a status (its ports exist).
     plant_up: bool,
@@ -75,7 +75,7 @@ impl<'a> Watch<'a> {
             log,
             tick_timeout: config.tick_timeout,
             realtime: config.run.realtime,
-            membership: Membership::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
+            roster: Roster::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
             status: PlantStatus::default(),
             plant_up: false,
             queued: Vec::new(),
@@ -167,7 +167,7 @@ impl<'a> Watch<'a> {
                 i += 1;
                 continue;
             };
-            let state = self.membership.get(id).map(|m| m.state);
+            let state = self.roster.get(id).map(|m| m.state);
             let Some(st) = agents[i].poll() else {
                 match reaping::running(state, Instant::now()) {
                     Running::Keep => i += 1,

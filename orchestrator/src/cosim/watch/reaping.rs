@@ -5,7 +5,7 @@
 use std::time::Instant;
 
 use super::{GRACE, JOIN_LIMIT};
-use crate::cosim::membership::State;
+use crate::cosim::roster::State;
 
 /// An agent still running.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

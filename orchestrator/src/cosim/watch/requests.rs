@@ -9,7 +9,7 @@ use scenario::generated_friction;
 
 use super::Watch;
 use crate::cosim::children::{ChildProcess, Role};
-use crate::cosim::membership::{Member, State};
+use crate::cosim::roster::{Member, State};
 use crate::cosim::simbus::SimBus;
 
 impl Watch<'_> {
@@ -48,7 +48,7 @@ impl Watch<'_> {
                     a.signal(libc::SIGTERM);
                     a.signal(libc::SIGCONT);
                 }
-                self.membership.gone(id, logged)
+                self.roster.gone(id, logged)
             }
             None => self.release(id, logged),
         }
@@ -58,7 +58,7 @@ impl Watch<'_> {
     /// id. Returns what it was.
     pub(super) fn release(&mut self, id: u32, logged: bool) -> Option<Member> {
         self.bus.remove_share(id);
-        self.membership.release(id, logged)
+        self.roster.release(id, logged)
     }
 
     /// A membership change the plant made at a tick boundary.
@@ -74,7 +74,7 @@ impl Watch<'_> {
         };
         match EventKind::try_from(e.kind) {
             Ok(EventKind::Joined) => {
-                if let Some(m) = self.membership.get_mut(e.robot) {
+                if let Some(m) = self.roster.get_mut(e.robot) {
                     if let State::Joining { nonce, .. } = m.state {
                         m.state = State::Active;
                         let text = format!(
@@ -97,7 +97,7 @@ impl Watch<'_> {
             }
             Ok(EventKind::JoinDropped) => {
                 if let Some(State::Joining { nonce, .. }) =
-                    self.membership.get(e.robot).map(|m| m.state)
+                    self.roster.get(e.robot).map(|m| m.state)
                 {
                     eprintln!(
                         "orchestrator: the plant dropped robot {}'s join; stopping its agent (pid {}), the run goes on",
@@ -134,7 +134,7 @@ impl Watch<'_> {
                     "orchestrator: robot {} follows robot {} from tick {} on",
                     e.robot, e.leader, e.tick
                 );
-                if let Some(m) = self.membership.get_mut(e.robot) {
+                if let Some(m) = self.roster.get_mut(e.robot) {
                     m.leader = Some(e.leader);
                 }
             }
@@ -178,7 +178,7 @@ impl Watch<'_> {
                 if let Err(e) = scenario::check_start(sanity, pose.as_ref(), slot) {
                     return refuse(self.bus, format!("the new follower's {e}"));
                 }
-                let id = match self.membership.add(r.leader, r.nonce) {
+                let id = match self.roster.add(r.leader, r.nonce) {
                     Ok(id) => id,
                     Err(e) => return refuse(self.bus, e.0),
                 };
@@ -195,10 +195,10 @@ impl Watch<'_> {
             }
             Ok(RequestKind::Remove) => {
                 let reassign = r.reassign != 0;
-                if let Err(e) = self.membership.check_remove(r.robot, reassign) {
+                if let Err(e) = self.roster.check_remove(r.robot, reassign) {
                     return refuse(self.bus, e.0);
                 }
-                if let Some(m) = self.membership.get_mut(r.robot) {
+                if let Some(m) = self.roster.get_mut(r.robot) {
                     m.state = State::Leaving { nonce: r.nonce };
                 }
                 let _ = self.bus.send(PlantControl {
@@ -285,7 +285,7 @@ impl Watch<'_> {
             ));
         }
         for id in 0..bus_types::MAX_ROBOTS as u32 {
-            let nonce = match self.membership.get(id).map(|m| m.state) {
+            let nonce = match self.roster.get(id).map(|m| m.state) {
                 Some(State::Joining { nonce, .. }) | Some(State::Leaving { nonce }) => nonce,
                 _ => continue,
             };

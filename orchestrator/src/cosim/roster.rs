@@ -1,4 +1,5 @@
-//! Who is in a running co-simulation, as the orchestrator knows it, and the rules for changing
+//! The roster: who is in a running co-simulation as the orchestrator knows it (each robot and the
+//! life of its agent: joining, active, leaving, gone), and the rules for changing
 //! it: `add-follower` and `remove` requests are checked here before anything is started or sent.
 //!
 //! **Ids.** A join takes the lowest id that no robot of the run has had in the log: never used,
@@ -31,7 +32,7 @@ pub enum State {
         nonce: u64,
     },
     /// Out of the simulation (it left, or its join was dropped), its agent told to stop and not
-    /// yet gone: its id is not free until [`Membership::release`].
+    /// yet gone: its id is not free until [`Roster::release`].
     Gone {
         /// Whether the log has its rows (it was in the run).
         logged: bool,
@@ -51,7 +52,7 @@ pub struct Member {
 
 /// The robots of a running simulation.
 #[derive(Debug, Clone)]
-pub struct Membership {
+pub struct Roster {
     members: BTreeMap<u32, Member>,
     /// Ids of robots that left (their rows are in the log), free again, the oldest first.
     retired: VecDeque<u32>,
@@ -61,7 +62,7 @@ pub struct Membership {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Refused(pub String);
 
-impl Membership {
+impl Roster {
     /// The robots of a scenario, all active.
     pub fn new(robots: impl IntoIterator<Item = (u32, Option<u32>)>) -> Self {
         let members: BTreeMap<u32, Member> = robots
@@ -233,8 +234,8 @@ fn list(ids: &[u32]) -> String {
 mod tests {
     use super::*;
 
-    fn wedge() -> Membership {
-        Membership::new([(0, None), (1, Some(0)), (2, Some(0))])
+    fn wedge() -> Roster {
+        Roster::new([(0, None), (1, Some(0)), (2, Some(0))])
     }
 
     #[test]
@@ -341,7 +342,7 @@ mod tests {
             .unwrap_err()
             .0
             .contains("robot 7 is not in this simulation"));
-        let alone = Membership::new([(0, None)]);
+        let alone = Roster::new([(0, None)]);
         assert!(alone
             .check_remove(0, false)
             .unwrap_err()
