@@ -1,5 +1,5 @@
 //! The voltage law shared by both controllers and its adaptation laws (16)-(18)
-//! (SPEC section 5).
+//! (docs/model.md §5).
 //!
 //! `u = alpha1 X V_c + alpha2 B^-1 (varpi + f_hat + rho_hat sgn(e_c))`, with the RBF estimate
 //! `f_hat` and the robust gain `rho_hat`, both adapted by explicit Euler after `u_k`.
@@ -54,7 +54,7 @@ pub struct AdaptiveVoltage {
 impl AdaptiveVoltage {
     /// A fresh law: all estimates 0, no previous `V_c`.
     ///
-    /// `use_nn = false` is the ablation of SPEC section 7 (`f_hat = 0` and `rho_hat = 0` in `u`,
+    /// `use_nn = false` is the ablation of docs/model.md §7 (`f_hat = 0` and `rho_hat = 0` in `u`,
     /// the adaptation still runs). `voltage_limit` clamps each voltage to `[-limit, limit]` V
     /// (opt-in; the paper has none).
     pub fn new(
@@ -87,10 +87,10 @@ impl AdaptiveVoltage {
     }
 
     /// Computes `u_k` from `V_c(k)`, `e_c(k) = V_c - V` and `varpi(k)`, then updates `W1_hat`,
-    /// `W2_hat`, `rho_hat` and the stored `V_c` (SPEC section 7, steps 2 and 3).
+    /// `W2_hat`, `rho_hat` and the stored `V_c` (docs/model.md §7, steps 2 and 3).
     ///
     /// The network input is `x = [e_c1; e_c2; v_c'; w_c']` with `V_c'` the backward difference
-    /// `(V_c(k) - V_c(k-1)) / h`, zero at the first tick (SPEC section 5 **[choice]**).
+    /// `(V_c(k) - V_c(k-1)) / h`, zero at the first tick (docs/model.md §5 **[choice]**).
     pub fn voltages(
         &mut self,
         vc: Vector2<f64>,

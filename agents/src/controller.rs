@@ -38,7 +38,7 @@ pub struct Observation {
 /// what it has: what it leaves `None` stays empty in the logs, never made up.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Diagnostics {
-    /// The law's own errors `e1, e2, e3` (for the paper's laws: SPEC sections 3 and 4).
+    /// The law's own errors `e1, e2, e3` (for the paper's laws: docs/model.md §3 and 4).
     pub e: Option<[f64; 3]>,
     /// The velocity command `V_c(k) = [v_c; w_c]`, in m/s and rad/s.
     pub vc: Option<[f64; 2]>,
@@ -57,7 +57,7 @@ pub enum Warning {
     SeparationMismatch,
 }
 
-/// An adaptive law's estimates after a tick (SPEC section 5).
+/// An adaptive law's estimates after a tick (docs/model.md §5).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AdaptationDiagnostics {
     /// `|W1_hat|_2`.
@@ -100,7 +100,7 @@ pub enum ControlError {
 
 /// A robot's control law.
 ///
-/// `step` is called once per tick, in tick order, and does SPEC section 7 steps 2 and 3 for its
+/// `step` is called once per tick, in tick order, and does docs/model.md §7 steps 2 and 3 for its
 /// robot: it computes `u_k` from the observation of tick `k`, then advances its own state to
 /// `k + 1`. Between two calls the state can be saved and restored exactly.
 pub trait Controller: Send {
@@ -125,7 +125,7 @@ pub trait Controller: Send {
     }
 }
 
-/// A sample of the formation root's virtual reference robot (SPEC section 2) at tick `tick`:
+/// A sample of the formation root's virtual reference robot (docs/model.md §2) at tick `tick`:
 /// what the root puts in its share and every follower relays down the tree (issue 16).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct ReferenceSample {

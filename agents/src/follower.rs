@@ -1,4 +1,4 @@
-//! The follower law, eqs. (4)-(18) (SPEC section 4): separation-bearing control to a leader.
+//! The follower law, eqs. (4)-(18) (docs/model.md §4): separation-bearing control to a leader.
 
 use nalgebra::Vector2;
 use plant::wrap;
@@ -9,7 +9,7 @@ use crate::controller::{
     AdaptationDiagnostics, ControlError, ControlOutput, Controller, Diagnostics, Observation,
 };
 
-/// Gains of the follower law; the defaults are the paper's (SPEC section 4).
+/// Gains of the follower law; the defaults are the paper's (docs/model.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FollowerGains {
@@ -73,7 +73,7 @@ pub struct FollowerLaw {
     d: f64,
     h: f64,
     /// `theta_jr`, the reference orientation of eq. (5); `None` until the first tick, which sets
-    /// it to the robot's heading (SPEC section 4 **[choice]**).
+    /// it to the robot's heading (docs/model.md §4 **[choice]**).
     pub theta_jr: Option<f64>,
     voltage: AdaptiveVoltage,
 }
@@ -116,7 +116,8 @@ impl FollowerLaw {
         let e1 = l_d * gamma_d.cos() - l * (psi + theta_ij).cos();
         let e2 = l_d * gamma_d.sin() - l * (psi + theta_ij).sin();
         let e3 = wrap(theta_jr - obs.own.theta);
-        // Eq. (5), with theta_ijr wrapped; the paper's mu_j uses the leader's v_i (SPEC [typo]).
+        // Eq. (5), with theta_ijr wrapped; the paper's mu_j uses the leader's v_i (a typo: see
+        // docs/model.md, Deviations).
         let theta_jr_dot = (leader.w * l_d * gamma_d.cos()
             + leader.v * wrap(leader.theta - theta_jr).sin()
             + g.k2 * e2)

@@ -1,4 +1,4 @@
-//! The leader law, eqs. (28)-(33) (SPEC section 3): tracking of the virtual reference robot.
+//! The leader law, eqs. (28)-(33) (docs/model.md §3): tracking of the virtual reference robot.
 
 use nalgebra::Vector2;
 use plant::wrap;
@@ -11,7 +11,7 @@ use crate::controller::{
 };
 use crate::reference::{ReferencePose, ReferenceSpec};
 
-/// Gains of the leader law; the defaults are the paper's (SPEC section 3).
+/// Gains of the leader law; the defaults are the paper's (docs/model.md §3).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LeaderGains {

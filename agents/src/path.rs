@@ -2,7 +2,7 @@
 //! samples relayed down the tree, their arc length, and the slot a robot keeps along them.
 //!
 //! Between two samples the reference moves on the exact arc of the first sample's `v_r, w_r`
-//! (SPEC section 2), so a point at any arc length is found exactly by moving the sample before
+//! (docs/model.md §2), so a point at any arc length is found exactly by moving the sample before
 //! it along that arc. Before the oldest sample kept the path is the straight line behind it
 //! along its heading (the formation's straight line before the start); after the newest it is
 //! the newest sample's arc continued (what a follower does while relayed samples are in flight).
@@ -26,8 +26,8 @@ pub struct TrailOffset {
 impl TrailOffset {
     /// The offset of a follower whose leader has offset `self`, keeping separation `l_d` (m) and
     /// bearing `psi_d` (rad) in the straight-line formation: `S += d - l_d cos(psi_d)`,
-    /// `Y += l_d sin(psi_d)` (its axle `c_j = c_i + l_d e(theta + psi_d) - d e(theta)`, SPEC
-    /// section 1, with every heading equal).
+    /// `Y += l_d sin(psi_d)` (its axle `c_j = c_i + l_d e(theta + psi_d) - d e(theta)`,
+    /// docs/model.md §1, with every heading equal).
     pub fn then(self, separation_d: f64, bearing_d: f64, d: f64) -> Self {
         Self {
             behind: self.behind + d - separation_d * bearing_d.cos(),
@@ -94,7 +94,7 @@ impl PathHistory {
 
     /// Adds a sample heard; one not newer than the newest kept (a relayed share heard again) is
     /// ignored. Its arc length is the previous sample's plus `|v_r| h` per tick between them
-    /// (exact when no sample was lost in between, SPEC section 2).
+    /// (exact when no sample was lost in between, docs/model.md §2).
     pub fn push(&mut self, sample: ReferenceSample) {
         let s = match self.kept.back() {
             Some(last) if sample.tick <= last.sample.tick => return,

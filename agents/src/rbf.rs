@@ -1,8 +1,8 @@
-//! The radial-basis-function network of eqs. (13)-(14) (SPEC section 5).
+//! The radial-basis-function network of eqs. (13)-(14) (docs/model.md §5).
 
 use serde::{Deserialize, Serialize};
 
-/// Shape of the RBF network; the defaults are SPEC section 5's **[choice]**.
+/// Shape of the RBF network; the defaults are docs/model.md §5's **[choice]**.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RbfSettings {

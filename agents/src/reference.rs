@@ -1,4 +1,4 @@
-//! The virtual reference robot of SPEC section 2, owned by a leader's controller.
+//! The virtual reference robot of docs/model.md §2, owned by a leader's controller.
 
 use serde::{Deserialize, Serialize};
 
@@ -33,7 +33,7 @@ pub fn value_at(schedule: &[Piece], t: f64) -> f64 {
     schedule.last().map_or(0.0, |p| p.value)
 }
 
-/// How the reference moves (SPEC section 2).
+/// How the reference moves (docs/model.md §2).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "mode", rename_all = "kebab-case", deny_unknown_fields)]
 pub enum ReferenceSpec {
@@ -99,7 +99,7 @@ impl ReferenceSpec {
     }
 
     /// Advances the pose at `t_k` by one step `h` to `t_next = t_{k+1}`, with `v_r(t_k)` and
-    /// `w_r(t_k)` held (SPEC section 2).
+    /// `w_r(t_k)` held (docs/model.md §2).
     pub fn advance(&self, q: ReferencePose, t_k: f64, t_next: f64, h: f64) -> ReferencePose {
         let (v, w) = self.velocity(t_k);
         match self {

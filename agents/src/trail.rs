@@ -4,8 +4,8 @@
 //! The slot of robot `j` is the root's reference delayed by the arc length `S_j` behind it and
 //! shifted `Y_j` to its left ([`TrailOffset`], composed link by link from each link's separation
 //! and bearing in the straight-line formation). The robot tracks that slot with the paper's
-//! leader law, eqs. (28)-(29) with the leader's gains (SPEC section 3), and the paper's voltage
-//! law and adaptation (SPEC section 5) as the inner loop. It steers on its own pose and the
+//! leader law, eqs. (28)-(29) with the leader's gains (docs/model.md §3), and the paper's voltage
+//! law and adaptation (docs/model.md §5) as the inner loop. It steers on its own pose and the
 //! relayed reference samples only: what it senses of its leader feeds a warning, never the law.
 //!
 //! Because every follower tracks the same path, an error does not pass from link to link: the

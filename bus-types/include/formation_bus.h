@@ -15,7 +15,7 @@
 #define FORMATION_SCHEMA_VERSION UINT32_C(5)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
-/* Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
+/* Most robots one simulation can hold: the measurement frame has one entry per robot id, so ids run
  * from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
  */
 #define FORMATION_MAX_ROBOTS 64
@@ -244,12 +244,12 @@
 
 /* ---- Payloads ---- */
 
-/* What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type name
+/* What the plant measures of one robot at tick `k` (docs/model.md §1, Sensors). iceoryx2 type name
  * "formation::RobotMeasurement", 80 bytes, alignment 8.
  */
 #define FORMATION_ROBOT_MEASUREMENT_TYPE_NAME "formation::RobotMeasurement"
 typedef struct FormationRobotMeasurement {
-    /* 1 if the robot is in the simulation at this tick, 0 for an empty slot (all of whose fields
+    /* 1 if the robot is in the simulation at this tick, 0 for an empty entry (all of whose fields
      * are 0).
      */
     uint32_t active;
@@ -262,7 +262,7 @@ typedef struct FormationRobotMeasurement {
      */
     uint32_t next_leader;
     /* Process id of the agent whose commands count for this robot: the one whose hello the plant
-     * heard first. An agent of another pid that finds its robot's slot active with this pid is a
+     * heard first. An agent of another pid that finds its robot's entry active with this pid is a
      * stray and exits (`AgentExit::Refused`).
      */
     uint32_t owner_pid;
@@ -312,7 +312,7 @@ _Static_assert(sizeof(((FormationRobotMeasurement *)0)->separation_m) == 8, "For
 _Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 72, "FormationRobotMeasurement.bearing_rad: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->bearing_rad) == 8, "FormationRobotMeasurement.bearing_rad: size");
 
-/* One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
+/* One tick's measurements of every robot, published by the plant; entry `i` is robot id `i`.
  * iceoryx2 type name "formation::MeasurementFrame", 5144 bytes, alignment 8.
  */
 #define FORMATION_MEASUREMENT_FRAME_TYPE_NAME "formation::MeasurementFrame"

@@ -5,7 +5,7 @@ use iceoryx2::prelude::ZeroCopySend;
 
 use crate::MAX_ROBOTS;
 
-/// What the plant measures of one robot at tick `k` (SPEC section 1, Sensors).
+/// What the plant measures of one robot at tick `k` (docs/model.md §1, Sensors).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::RobotMeasurement")]

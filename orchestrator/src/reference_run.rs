@@ -70,7 +70,7 @@ impl ReferenceRun {
         more
     }
 
-    /// Runs one tick (SPEC section 7) and appends its rows to every log's list in `rows`.
+    /// Runs one tick (docs/model.md §7) and appends its rows to every log's list in `rows`.
     /// Returns whether there are more ticks.
     pub fn step_logged(&mut self, rows: &mut TickRows) -> Result<bool, RunError> {
         self.measure()?;

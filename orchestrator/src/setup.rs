@@ -20,7 +20,7 @@ pub struct ScenarioFlags {
     /// Ctrl-C.
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// The ablation of SPEC section 7: no RBF estimate and no robust term in the voltages.
+    /// The ablation of docs/model.md §7: no RBF estimate and no robust term in the voltages.
     #[arg(long)]
     pub no_nn: bool,
     /// Keep the mass and inertia for the whole run (no load change at 5 s).

@@ -1,4 +1,4 @@
-//! Angle helpers of SPEC's preamble.
+//! Angle helpers of the conventions of docs/model.md.
 
 use std::f64::consts::{PI, TAU};
 
@@ -12,7 +12,8 @@ pub fn wrap(a: f64) -> f64 {
     }
 }
 
-/// Sign with `sgn(0) = 0` (SPEC preamble), unlike `f64::signum`, which gives `signum(0.0) = 1`.
+/// Sign with `sgn(0) = 0` (docs/model.md, Conventions), unlike `f64::signum`, which gives
+/// `signum(0.0) = 1`.
 pub fn sgn(x: f64) -> f64 {
     if x > 0.0 {
         1.0

@@ -1,4 +1,4 @@
-//! One robot body: its state, its friction, and its RK4 step (SPEC section 1).
+//! One robot body: its state, its friction, and its RK4 step (docs/model.md §1).
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};

@@ -1,4 +1,4 @@
-//! The body dynamics of eq. (2) with `C = 0`, and the axle-midpoint kinematics (SPEC section 1).
+//! The body dynamics of eq. (2) with `C = 0`, and the axle-midpoint kinematics (docs/model.md §1).
 
 use nalgebra::{SVector, Vector2};
 

@@ -3,7 +3,7 @@
 //! Nothing in this crate does IO, reads a clock or touches a bus: it depends on maths and serde
 //! only, so that a robot model can be embedded anywhere. The tick core (crate `lockstep`) drives
 //! it identically in every runner, so they agree bit for bit. Equation numbers are those of the
-//! paper; section numbers refer to `SPEC.md`.
+//! paper; section numbers refer to docs/model.md.
 #![warn(missing_docs)]
 
 pub mod angle;

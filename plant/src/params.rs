@@ -1,4 +1,4 @@
-//! Parameters of the robot body and its DC motors (SPEC section 1).
+//! Parameters of the robot body and its DC motors (docs/model.md §1).
 //!
 //! The defaults are the paper's values; they are the only place those numbers are written.
 //! Scenario files may override any of them.
@@ -6,9 +6,9 @@
 use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
-/// Physical constants of one robot and its two DC motors, shared by all robots (SPEC section 1).
+/// Physical constants of one robot and its two DC motors, shared by all robots (docs/model.md §1).
 ///
-/// Controllers know these nominal values (SPEC section 5), except `mass` and `inertia`, which
+/// Controllers know these nominal values (docs/model.md §5), except `mass` and `inertia`, which
 /// only the plant uses.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -49,7 +49,7 @@ impl Default for BodyParams {
     }
 }
 
-/// The load change of SPEC section 1: from `at` on, the plant uses `mass` and `inertia`.
+/// The load change of docs/model.md §1: from `at` on, the plant uses `mass` and `inertia`.
 ///
 /// The controllers are never told.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -73,7 +73,8 @@ impl Default for LoadChange {
     }
 }
 
-/// The disturbance torque `tau_d(t) = amplitude [sin(t - shift); sin(t - shift)]` (SPEC section 1).
+/// The disturbance torque `tau_d(t) = amplitude [sin(t - shift); sin(t - shift)]`
+/// (docs/model.md §1).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Disturbance {
@@ -170,7 +171,7 @@ impl PlantParams {
 ///
 /// `B = (1/r) [[1, 1], [R, -R]]`, `X = (1/r) [[1, R], [1, -R]]`, `a1 = N^2 K_T K_b / R_a`,
 /// `a2 = N K_T / R_a`, and for the controllers `alpha1 = a1 / a2` and `alpha2 = 1 / a2`
-/// (SPEC section 5).
+/// (docs/model.md §5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ActuatorModel {
     /// `B`, input matrix of eq. (2).

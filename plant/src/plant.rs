@@ -8,7 +8,7 @@ use crate::params::{ActuatorModel, Friction, PlantParams};
 use crate::sensors::{FormationError, LeaderSensing, OwnMeasurement};
 
 /// A follower's slot: its leader and its desired separation `l_d` and bearing `psi_d` in the
-/// leader's frame (SPEC section 4).
+/// leader's frame (docs/model.md §4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Slot {
@@ -29,7 +29,7 @@ pub struct PlantRobot {
     pub slot: Option<Slot>,
 }
 
-/// Everything a robot measures at one tick (SPEC section 1, Sensors).
+/// Everything a robot measures at one tick (docs/model.md §1, Sensors).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measurement {
     /// Own pose and velocities.
@@ -139,7 +139,7 @@ impl Plant {
         })
     }
 
-    /// The formation error of robot `id` against its slot (SPEC section 8); `None` for a robot
+    /// The formation error of robot `id` against its slot (docs/model.md §8); `None` for a robot
     /// without a leader.
     pub fn formation_error(&self, id: u32, measurement: &Measurement) -> Option<FormationError> {
         let slot = self.robot(id)?.slot?;

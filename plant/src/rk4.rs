@@ -1,4 +1,4 @@
-//! The classic fourth-order Runge-Kutta step (SPEC section 1, Integration).
+//! The classic fourth-order Runge-Kutta step (docs/model.md §1, Integration).
 
 use nalgebra::SVector;
 

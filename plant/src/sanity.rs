@@ -1,7 +1,8 @@
 //! Numerical faults: a state or a command that is not finite, or so large that no robot of this
 //! model could reach it (huge gains, an unstable law under development). The run stops with a
 //! [`NumericalFault`] naming the robot, the tick and the quantity, instead of logging NaNs for
-//! the rest of the run. SPEC is silent here; the bounds are this project's.
+//! the rest of the run. The paper is silent here; the bounds are this project's (docs/model.md,
+//! Numerical sanity bounds).
 
 use serde::{Deserialize, Serialize};
 

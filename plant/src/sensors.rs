@@ -1,4 +1,4 @@
-//! The sensor model of SPEC section 1 (Assumptions 1 and 6): separation and bearing.
+//! The sensor model of docs/model.md §1 (Assumptions 1 and 6): separation and bearing.
 
 use crate::angle::wrap;
 use crate::body::Body;
@@ -58,7 +58,7 @@ impl LeaderSensing {
     }
 }
 
-/// A follower's formation error, as logged (SPEC section 8).
+/// A follower's formation error, as logged (docs/model.md §8).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FormationError {
     /// `sep_err = l_d - l_ij`, in m.
@@ -78,7 +78,7 @@ impl FormationError {
 }
 
 /// The pose of a follower on its slot: its front point at separation `l_d` and bearing `psi_d`
-/// from `leader` (`p_j = c_i + l_d e(theta_i + psi_d)`, SPEC section 1), heading `theta_i`, then
+/// from `leader` (`p_j = c_i + l_d e(theta_i + psi_d)`, docs/model.md §1), heading `theta_i`, then
 /// moved `behind` m back along that heading.
 pub fn slot_pose(
     leader: &crate::Pose,

@@ -1,10 +1,10 @@
-//! The state of one robot body (SPEC section 1).
+//! The state of one robot body (docs/model.md §1).
 
 use nalgebra::SVector;
 
 /// State of one robot body: axle-midpoint pose and body velocities.
 ///
-/// `theta` is integrated unwrapped (SPEC section 1).
+/// `theta` is integrated unwrapped (docs/model.md §1).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BodyState {
     /// Axle midpoint `x`, in m.

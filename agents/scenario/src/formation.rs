@@ -4,8 +4,8 @@
 //! duration, gains, plant). Robot 0 is the apex leader at the scenario's first leader-less
 //! robot's initial pose; every follower starts [`START_BEHIND`] behind its slot, with the apex
 //! leader's heading, at rest. A robot whose id the base scenario also has keeps that robot's
-//! friction (so the paper's robots 0-2 keep SPEC's table); the others are drawn from the seeded
-//! generator ([`crate::generated_friction`]).
+//! friction (so the paper's robots 0-2 keep the model's table, docs/model.md §1); the others
+//! are drawn from the seeded generator ([`crate::generated_friction`]).
 //!
 //! With [`FormationLaw::Trail`] (`--law trail`) every follower runs the trail law (issue 16)
 //! and starts [`START_BEHIND`] behind its *trail* slot at `t = 0`: on the straight line behind
@@ -228,7 +228,7 @@ mod tests {
             assert_eq!(s.robots.len(), 16);
             assert_eq!(
                 s.robots[1].friction, base.robots[1].friction,
-                "paper robots keep SPEC's friction"
+                "paper robots keep the model's friction table"
             );
         }
         let one = generate(&base, Shape::Column, 1, 2.0).resolved();

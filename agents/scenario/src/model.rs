@@ -3,7 +3,7 @@
 //!
 //! Units: lengths in m, times in s, speeds in m/s, turn rates in rad/s. Angles whose key ends in
 //! `_deg` (bearings, initial headings, reference headings) are in **degrees** in the file; every
-//! other angle is in radians. The defaults are the paper's (SPEC sections 1-6), written once, in
+//! other angle is in radians. The defaults are the paper's (docs/model.md §1-6), written once, in
 //! the `Default` impls of the parameter types.
 
 use plant::{Friction, PlantConfig, PlantParams, PlantRobotConfig, Pose, Slot};
@@ -27,7 +27,7 @@ pub struct Scenario {
     pub name: String,
     /// Duration `T`, in s; `inf` runs until stopped.
     pub duration: f64,
-    /// Step `h`, in s. Default 0.001 (SPEC section 1 **[choice]**).
+    /// Step `h`, in s. Default 0.001 (docs/model.md §1 **[choice]**).
     #[serde(default = "default_step")]
     pub step: f64,
     /// Seed of the friction generator for robots without a `friction` table.
@@ -66,7 +66,7 @@ fn default_step() -> f64 {
 #[serde(deny_unknown_fields, default)]
 pub struct ControlSettings {
     /// Use the RBF estimate `f_hat` and robust term `rho_hat` in `u`. Default true; false is the
-    /// "no NN" ablation of SPEC section 7.
+    /// "no NN" ablation of docs/model.md §7.
     pub neural_network: bool,
     /// Clamp each motor voltage to `[-limit, limit]`, in V. Default none (the paper has none).
     #[serde(skip_serializing_if = "Option::is_none")]

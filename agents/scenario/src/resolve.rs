@@ -22,7 +22,7 @@ impl Scenario {
 }
 
 /// The friction of a robot without a `friction` table: `mu1..mu4` uniform on `[0, 1)`, drawn
-/// from SplitMix64 seeded with `seed ^ (id * 0x9E37_79B9_7F4A_7C15)` (SPEC section 1).
+/// from SplitMix64 seeded with `seed ^ (id * 0x9E37_79B9_7F4A_7C15)` (docs/model.md §1).
 ///
 /// SplitMix64 (Steele, Lea, Flood 2014) is written out here rather than taken from a crate so
 /// that the draw can never change under a dependency upgrade: a scenario reproduces forever.

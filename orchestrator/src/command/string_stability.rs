@@ -156,7 +156,7 @@ pub fn run(args: &StringStabilityArgs) -> anyhow::Result<PathBuf> {
          (single-process reference runs of scenario `{sc}`, {dur} s; the co-simulation gives the \
          same numbers bit for bit). Do not edit by hand.\n\n\
          Each follower keys its law to its own leader's measured motion and front-point geometry \
-         (SPEC section 4). In a chain a disturbance therefore passes from link to link, and the \
+         (docs/model.md §4). In a chain a disturbance therefore passes from link to link, and the \
          follower's separation error answers its leader's heading wobble through the lever arm \
          `l_d / d` (here `d = {d}` m; 8 with the paper's spacing `l_d = 2` m). An independent \
          implementation of SPEC measured the error growing by roughly that factor per link in a \

@@ -117,7 +117,7 @@ impl Slots {
     }
 }
 
-/// The reference pose, stepped along as the ticks go (SPEC section 2).
+/// The reference pose, stepped along as the ticks go (docs/model.md §2).
 #[derive(Debug, Clone)]
 pub struct ReferenceTrack {
     spec: ReferenceSpec,

@@ -1,4 +1,4 @@
-//! One robot's side of a tick (SPEC section 7, steps 2 and 3), the same in every runner.
+//! One robot's side of a tick (docs/model.md §7, steps 2 and 3), the same in every runner.
 
 use agents::{
     ControlError, Controller, LinkReceiver, LinkSettings, Observation, ReferenceSample, Share,

@@ -1,4 +1,4 @@
-//! The tick core of the formation co-simulation: SPEC section 7, one tick in order, written once
+//! The tick core of the formation co-simulation: docs/model.md §7, one tick in order, written once
 //! as plain code that every runner drives.
 //!
 //! - [`TickCore`] is the plant's side: at each tick boundary it applies membership changes

@@ -1,4 +1,4 @@
-//! The plant's side of SPEC section 7: one tick, in order, for every runner.
+//! The plant's side of docs/model.md §7: one tick, in order, for every runner.
 
 use std::time::Instant;
 

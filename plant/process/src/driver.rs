@@ -131,7 +131,7 @@ fn read_control(ports: &Ports, controls: &mut Controls, permit: &mut u64) -> Res
 /// Where the run's logs go.
 #[derive(Debug, Clone)]
 pub struct LogPaths {
-    /// `trajectory.csv` (SPEC section 8).
+    /// `trajectory.csv` (docs/model.md §8).
     pub trajectory: std::path::PathBuf,
     /// `adaptation.csv`.
     pub adaptation: std::path::PathBuf,

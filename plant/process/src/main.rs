@@ -34,7 +34,7 @@ struct Args {
     /// Plant configuration (physics and robots), as written by the orchestrator to OUT/plant.toml.
     #[arg(long, value_name = "FILE")]
     config: PathBuf,
-    /// Where to write the trajectory log (SPEC section 8).
+    /// Where to write the trajectory log (docs/model.md §8).
     #[arg(long, value_name = "FILE")]
     log: PathBuf,
     /// Where to write the adaptive estimates of every robot and tick [default: adaptation.csv

@@ -1,4 +1,4 @@
-"""The nominal actuator model the controllers know (SPEC sections 1 and 5), as
+"""The nominal actuator model the controllers know (docs/model.md §1 and 5), as
 `plant::ActuatorModel` builds it from the scenario's `[plant.body]`."""
 
 from dataclasses import dataclass

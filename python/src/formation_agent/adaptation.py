@@ -1,5 +1,5 @@
 """The voltage law shared by both paper controllers and its adaptation laws (16)-(18)
-(SPEC section 5), as `agents::adaptation`.
+(docs/model.md §5), as `agents::adaptation`.
 
 `u = alpha1 X V_c + alpha2 B^-1 (varpi + f_hat + rho_hat sgn(e_c))`, with the RBF estimate
 `f_hat` and the robust gain `rho_hat`, both adapted by explicit Euler after `u_k`. Every sum and
@@ -51,7 +51,7 @@ class AdaptiveVoltage:
     """The adaptive voltage law: the RBF network, its weights `W1_hat`, `W2_hat`, `rho_hat` and
     the stored `V_c(k-1)`.
 
-    `use_nn = False` is the ablation of SPEC section 7 (`f_hat = 0` and `rho_hat = 0` in `u`, the
+    `use_nn = False` is the ablation of docs/model.md §7 (`f_hat = 0` and `rho_hat = 0` in `u`, the
     adaptation still runs); `voltage_limit` clamps each voltage to `[-limit, limit]` V.
     """
 
@@ -82,7 +82,7 @@ class AdaptiveVoltage:
 
     def voltages(self, vc: Vec2, ec: Vec2, varpi: Vec2) -> tuple[Vec2, AdaptiveDiagnostics]:
         """`u_k` from `V_c(k)`, `e_c(k) = V_c - V` and `varpi(k)`; then updates `W1_hat`,
-        `W2_hat`, `rho_hat` and the stored `V_c` (SPEC section 7, steps 2 and 3).
+        `W2_hat`, `rho_hat` and the stored `V_c` (docs/model.md §7, steps 2 and 3).
 
         The network input is `x = [e_c1; e_c2; v_c'; w_c']` with `V_c'` the backward difference
         `(V_c(k) - V_c(k-1)) / h`, zero at the first tick.

@@ -1,4 +1,4 @@
-"""Angle helpers of SPEC's preamble, computed as `plant::angle` computes them.
+"""Angle helpers of the conventions of docs/model.md, computed as `plant::angle` computes them.
 
 Every function here does the floating-point operations of its Rust twin in the same order, with
 the same C library (`math.sin`, `math.fmod` and the others call the system libm, as Rust's `f64`
@@ -27,7 +27,7 @@ def wrap(a: float) -> float:
 
 
 def sgn(x: float) -> float:
-    """Sign with `sgn(0) = 0` (SPEC preamble); NaN gives 0, as in Rust."""
+    """Sign with `sgn(0) = 0` (docs/model.md, Conventions); NaN gives 0, as in Rust."""
     if x > 0.0:
         return 1.0
     if x < 0.0:

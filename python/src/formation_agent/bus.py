@@ -20,7 +20,7 @@ SCHEMA_VERSION = 5
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
 MAX_ROBOTS = 64
-"""Most robots one simulation can hold: the measurement frame has one slot per robot id, so ids run
+"""Most robots one simulation can hold: the measurement frame has one entry per robot id, so ids run
 from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
 """
 MAX_NODES = 76
@@ -368,13 +368,13 @@ attribute `SCHEMA_KEY` = `SCHEMA_VALUE`, no user header.
 
 
 class RobotMeasurement(ctypes.Structure):
-    """What the plant measures of one robot at tick `k` (SPEC section 1, Sensors). iceoryx2 type
+    """What the plant measures of one robot at tick `k` (docs/model.md §1, Sensors). iceoryx2 type
     name `formation::RobotMeasurement`, 80 bytes, alignment 8.
     """
 
     _fields_ = [
-        # 1 if the robot is in the simulation at this tick, 0 for an empty slot (all of whose fields
-        # are 0).
+        # 1 if the robot is in the simulation at this tick, 0 for an empty entry (all of whose
+        # fields are 0).
         ("active", ctypes.c_uint32),
         # 1 if `separation_m` and `bearing_rad` hold the sensing of a leader, else 0.
         ("has_leader", ctypes.c_uint32),
@@ -384,8 +384,8 @@ class RobotMeasurement(ctypes.Structure):
         # that the follower can subscribe to its new leader's share in time.
         ("next_leader", ctypes.c_uint32),
         # Process id of the agent whose commands count for this robot: the one whose hello the plant
-        # heard first. An agent of another pid that finds its robot's slot active with this pid is a
-        # stray and exits (`AgentExit::Refused`).
+        # heard first. An agent of another pid that finds its robot's entry active with this pid is
+        # a stray and exits (`AgentExit::Refused`).
         ("owner_pid", ctypes.c_uint32),
         # Explicit padding, 0.
         ("_pad", ctypes.c_uint32),
@@ -412,7 +412,7 @@ class RobotMeasurement(ctypes.Structure):
 
 
 class MeasurementFrame(ctypes.Structure):
-    """One tick's measurements of every robot, published by the plant; slot `i` is robot id `i`.
+    """One tick's measurements of every robot, published by the plant; entry `i` is robot id `i`.
     iceoryx2 type name `formation::MeasurementFrame`, 5144 bytes, alignment 8.
     """
 

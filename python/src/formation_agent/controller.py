@@ -94,7 +94,7 @@ class Controller:
     """A robot's control law, written in Python.
 
     The runtime calls `step` once per tick, in tick order: it computes `u_k` from the
-    observation of tick `k`, then advances the law's own state to `k + 1` (SPEC section 7,
+    observation of tick `k`, then advances the law's own state to `k + 1` (docs/model.md §7,
     steps 2 and 3). An exception raised by `step` ends the agent with exit code 1 and a message
     naming the robot and the tick.
     """

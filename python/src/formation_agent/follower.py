@@ -1,4 +1,4 @@
-"""The paper's follower law, eqs. (4)-(18) (SPEC section 4): separation-bearing control to a
+"""The paper's follower law, eqs. (4)-(18) (docs/model.md §4): separation-bearing control to a
 leader, as `agents::follower::FollowerLaw`, operation for operation."""
 
 import math
@@ -55,7 +55,7 @@ class FollowerLaw(Controller):
         self.voltage = voltage
         self.theta_jr: Optional[float] = None
         """`theta_jr` of eq. (5); None until the first tick, which sets it to the robot's heading
-        (SPEC section 4 [choice])."""
+        (docs/model.md §4 [choice])."""
 
     def step(self, obs: Observation) -> Output:
         leader = obs.leader
@@ -78,7 +78,8 @@ class FollowerLaw(Controller):
         e1 = l_d * math.cos(gamma_d) - l_ij * math.cos(psi + theta_ij)
         e2 = l_d * math.sin(gamma_d) - l_ij * math.sin(psi + theta_ij)
         e3 = wrap(theta_jr - own.theta)
-        # Eq. (5), with theta_ijr wrapped; the paper's mu_j uses the leader's v_i (SPEC [typo]).
+        # Eq. (5), with theta_ijr wrapped; the paper's mu_j uses the leader's v_i (a typo: see
+        # docs/model.md, Deviations).
         theta_jr_dot = (
             leader.w * l_d * math.cos(gamma_d)
             + leader.v * math.sin(wrap(leader.theta - theta_jr))

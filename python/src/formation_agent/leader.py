@@ -1,4 +1,4 @@
-"""The paper's leader law, eqs. (28)-(33) (SPEC section 3): tracking of the virtual reference
+"""The paper's leader law, eqs. (28)-(33) (docs/model.md §3): tracking of the virtual reference
 robot, as `agents::leader::LeaderLaw`, operation for operation."""
 
 import math

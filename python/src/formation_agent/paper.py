@@ -54,7 +54,7 @@ def entry() -> None:
         main(
             factory,
             prog="python -m formation_agent.paper",
-            description="The paper's leader and follower laws (SPEC sections 3-5), ported to "
+            description="The paper's leader and follower laws (docs/model.md §3-5), ported to "
             "Python, "
             "as one robot's agent in the formation co-simulation.",
         )

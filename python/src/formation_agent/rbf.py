@@ -1,4 +1,4 @@
-"""The radial-basis-function network of eqs. (13)-(14) (SPEC section 5), as `agents::rbf`."""
+"""The radial-basis-function network of eqs. (13)-(14) (docs/model.md §5), as `agents::rbf`."""
 
 import math
 from dataclasses import dataclass
@@ -9,7 +9,7 @@ INPUT_DIM = 4
 
 @dataclass(frozen=True)
 class RbfSettings:
-    """Shape of the RBF network (scenario `[rbf]`); the defaults are SPEC section 5's."""
+    """Shape of the RBF network (scenario `[rbf]`); the defaults are docs/model.md §5's."""
 
     units: int = 7
     """Number of Gaussian units."""

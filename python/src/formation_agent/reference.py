@@ -1,4 +1,4 @@
-"""The virtual reference robot of SPEC section 2, owned by a leader's controller, as
+"""The virtual reference robot of docs/model.md §2, owned by a leader's controller, as
 `agents::reference`."""
 
 import math
