@@ -99,7 +99,7 @@ impl Controller for LeaderLaw {
         let own = &obs.own;
         let (v_r, w_r) = self.reference.velocity(obs.t);
         let e = Self::errors(&self.q_r, own.x, own.y, own.theta);
-        // V_c, eq. (29).
+        // V_c, eq. (28).
         let vc = Vector2::new(
             v_r * e[2].cos() + g.k1 * e[0],
             w_r + g.k2 * v_r * e[1] + g.k3 * v_r * e[2].sin(),

@@ -61,7 +61,7 @@ class LeaderLaw(Controller):
         own = obs.own
         v_r, w_r = self.reference.velocity(obs.t)
         e = errors(self.q_r, own.x, own.y, own.theta)
-        # V_c, eq. (29).
+        # V_c, eq. (28).
         vc = (
             v_r * math.cos(e[2]) + g.k1 * e[0],
             w_r + g.k2 * v_r * e[1] + g.k3 * v_r * math.sin(e[2]),
