@@ -153,8 +153,8 @@ impl Controller for TrailLaw {
         });
         let g = &self.gains;
         let (v_s, w_s, v_r) = (target.v, target.w, target.v_path);
-        // The slot's errors (as the leader's, docs/model.md §3) and V_c, eq. (28), with the slot as the reference, its
-        // feedback scheduled so that every lane has the root's lateral loop: the gain from e2
+        // The slot's errors (as the leader's, docs/model.md §3) and V_c, eq. (28), with the slot
+        // as the reference, its feedback scheduled so that every lane has the root's lateral loop: the gain from e2
         // to the heading rate to e2 again is k2 v e2 times the lane speed v_s, so the lane
         // uses k2 v_r^2 / v_s on e2 and k3 v_r on sin(e3). On the column (lane 0, v_s = v_r)
         // this is eq. (28) exactly. With eq. (28)'s k2 v_s, k3 v_s the outer lanes of a tree
