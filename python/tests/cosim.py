@@ -198,6 +198,31 @@ class Spawn(Process):
                 waiting_for = "plant"
         return found
 
+    def logged_tick(self) -> Optional[int]:
+        """The tick of the last whole row of the run's `trajectory.csv` so far (the plant writes
+        it in whole ticks, some tens of kilobytes at a time), None before the first."""
+        try:
+            text = (self.out / "trajectory.csv").read_text()
+        except FileNotFoundError:
+            return None
+        lines = text[: text.rfind("\n") + 1].splitlines()
+        if len(lines) < 2:
+            return None
+        header = lines[0].split(",")
+        return int(lines[-1].split(",")[header.index("tick")])
+
+    def wait_for_tick(self, tick: int) -> None:
+        """Waits until the run has logged tick `tick` (so that a test acts at a simulated time,
+        not after a wall-clock sleep a loaded machine stretches), until the run's deadline;
+        fails if the run ends first."""
+        while (self.logged_tick() or -1) < tick:
+            if self.proc.poll() is not None:
+                pytest.fail(f"the run ended before tick {tick}:\n{self.output()}")
+            if time.monotonic() > self.deadline:
+                self.kill()
+                pytest.fail(f"the run logged no tick {tick} before its deadline:\n{self.output()}")
+            time.sleep(0.02)
+
     def start_plant(self) -> Process:
         """Starts the plant with the printed command line."""
         return Process(self.commands["plant"], self.domain.cwd)

@@ -100,6 +100,56 @@ def compare_logs(ours: Path, reference: Path) -> Comparison:
     return Comparison(len(a), worst, where, first)
 
 
+RUNNER_OWN = ("plant.toml",)
+"""Files of a run's output directory that say how one runner ran, not what the run was (only
+`spawn` writes `plant.toml`, which names its bus): not compared. The same as the Rust tests'
+`formation_tests::RUNNER_OWN`."""
+
+
+NUMERIC_LOGS = ("trajectory.csv", "adaptation.csv", "link.csv")
+"""The logs whose every cell is a number (`compare_logs` compares them)."""
+
+
+def output_files(out: Path) -> set[str]:
+    """The files of an output directory, relative to it, but `RUNNER_OWN`."""
+    return {str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()} - set(RUNNER_OWN)
+
+
+def assert_same_output(out: Path, reference: Path, differ: tuple[str, ...] = ()) -> None:
+    """`out` holds the files `reference` holds (but `RUNNER_OWN`), byte for byte, as the Rust
+    tests' `formation_tests::assert_same_output` checks: the logs of numbers (`NUMERIC_LOGS`)
+    are compared cell by cell first (within 1e-9 scaled, then bit for bit), so that a difference is named by row and
+    column. `differ` are files that may differ on purpose (the `scenario.toml` of a run given
+    another but equivalent scenario file); they must still be there."""
+    files, theirs = output_files(reference), output_files(out)
+    assert files == theirs, (
+        f"{out} and {reference} hold other files: only in the reference "
+        f"{sorted(files - theirs)}, only in {out} {sorted(theirs - files)}"
+    )
+    assert "trajectory.csv" in files, f"{reference} has no trajectory.csv: {sorted(files)}"
+    for name in sorted(files - set(differ)):
+        if name in NUMERIC_LOGS:
+            c = compare_logs(out / name, reference / name)
+            assert c.within(), f"{name}: scaled difference {c.max_scaled:.3g} at {c.worst}"
+            assert c.bit_identical(), (
+                f"{name}: within 1e-9 but not bit for bit, first at {c.first_bit_difference}"
+            )
+        a, b = (reference / name).read_bytes(), (out / name).read_bytes()
+        if a != b:
+            la, lb = a.splitlines(), b.splitlines()
+            line = next(
+                (i for i, (x, y) in enumerate(zip(la, lb)) if x != y), min(len(la), len(lb))
+            )
+
+            def shown(lines: list[bytes]) -> str:
+                return repr(lines[line]) if line < len(lines) else "(the file ends before it)"
+
+            raise AssertionError(
+                f"{name} differs from the reference's, first at line {line + 1}:\n"
+                f"  reference: {shown(la)}\n  this run:  {shown(lb)}"
+            )
+
+
 def struct_bits(x: float) -> int:
     """The bits of a float."""
     return ctypes.c_uint64.from_buffer(ctypes.c_double(x)).value

@@ -9,7 +9,6 @@ scenario: every column of every tick within a scaled difference of 1e-9, and bit
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -19,21 +18,21 @@ from support import (
     ORCHESTRATOR,
     REPO,
     SCENARIOS,
-    compare_logs,
+    assert_same_output,
     processes_mentioning,
+    read_csv,
     simulate,
 )
 
 SCENARIO = ("--scenario", "wedge-s-curve", "--duration", "2")
 
 
-def assert_same_run(out, reference, logs=("trajectory.csv", "adaptation.csv")):
-    for log in logs:
-        c = compare_logs(out / log, reference / log)
-        assert c.within(), f"{log}: scaled difference {c.max_scaled:.3g} at {c.worst}"
-        assert c.bit_identical(), (
-            f"{log}: within 1e-9 but not bit for bit, first at {c.first_bit_difference}"
-        )
+def assert_same_run(out, reference, same_scenario=True):
+    """Every file of the reference run, byte for byte (`support.assert_same_output`, the files
+    the Rust tests compare). A run given the Python scenario file (the wedge with robot 2's agent
+    named) is compared with the all-Rust wedge: its `scenario.toml` names that agent, and alone
+    differs."""
+    assert_same_output(out, reference, differ=() if same_scenario else ("scenario.toml",))
 
 
 def assert_nothing_left(spawn: Spawn):
@@ -74,18 +73,15 @@ def test_all_three_robots_in_python_give_the_rust_run(domain, tmp_path):
 def test_the_python_scenario_is_the_paper_wedge_with_robot_2_in_python(domain, tmp_path):
     flags = ("--scenario", str(SCENARIOS / "wedge-s-curve-python.toml"), "--duration", "2")
     spawn = run_with_python(domain, tmp_path, [2], flags=flags)
-    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO), same_scenario=False)
     assert_nothing_left(spawn)
 
 
 def test_a_python_follower_hears_a_lossy_link_as_the_rust_one(domain, tmp_path):
     flags = (*SCENARIO, "--link-delay", "3", "--link-drop", "0.2", "--seed", "7")
     spawn = run_with_python(domain, tmp_path, [1, 2], flags=flags)
-    assert_same_run(
-        spawn.out,
-        simulate(tmp_path / "ref", *flags),
-        logs=("trajectory.csv", "adaptation.csv", "link.csv"),
-    )
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *flags))
+    assert (spawn.out / "link.csv").exists(), "a lossy link is logged"
     assert_nothing_left(spawn)
 
 
@@ -122,7 +118,7 @@ def test_sigterm_ends_a_python_agent_with_0(domain, tmp_path):
         tick_timeout=1.0,
     )
     agent = spawn.start_python("2")
-    time.sleep(1.5)  # into the paced run
+    spawn.wait_for_tick(500)  # into the paced run: the agent has answered 500 ticks
     assert agent.proc.poll() is None, agent.output()
     agent.signal(signal.SIGTERM)
     assert agent.wait(spawn.deadline) == 0, agent.output()
@@ -146,7 +142,7 @@ def test_a_python_agent_ends_with_1_when_the_plant_is_gone(domain, tmp_path):
     )
     plant = spawn.start_plant()
     agent = spawn.start_python("2")
-    time.sleep(1.5)
+    spawn.wait_for_tick(500)  # into the paced run: the plant and the agent are running
     assert agent.proc.poll() is None, agent.output()
     plant.kill()
     assert agent.wait(spawn.deadline) == 1, agent.output()
@@ -198,7 +194,8 @@ def test_python_agents_join_leave_and_follow_a_new_leader(domain, tmp_path):
         "block",
         bin_dir=python_bin_dir(tmp_path),
     )
-    time.sleep(1.0)
+    # The run is going (its services are there for add-follower): it has logged a tick.
+    spawn.wait_for_tick(1)
     join = Process(
         [
             str(ORCHESTRATOR),
@@ -221,9 +218,9 @@ def test_python_agents_join_leave_and_follow_a_new_leader(domain, tmp_path):
     )
     assert remove.wait(spawn.deadline) == 0, remove.output() + spawn.output()
     assert spawn.wait(spawn.deadline) == 0, spawn.output()
-    rows = [line.split(",") for line in (spawn.out / "trajectory.csv").read_text().splitlines()[1:]]
-    last = int(rows[-1][0])
-    robots_at_end = sorted(int(r[2]) for r in rows if int(r[0]) == last)
+    rows = read_csv(spawn.out / "trajectory.csv")
+    last = int(rows[-1]["tick"])
+    robots_at_end = sorted(int(r["robot"]) for r in rows if int(r["tick"]) == last)
     assert robots_at_end == [0, 1, 3], f"robots at the last tick {last}: {robots_at_end}"
     assert_nothing_left(spawn)
 
@@ -265,7 +262,7 @@ def test_the_python_scenario_runs_its_agent_command_and_gives_the_rust_run(domai
     flags = ("--scenario", str(SCENARIOS / "wedge-s-curve-python.toml"), "--duration", "2")
     spawn = Spawn(domain, tmp_path / "spawn", *flags, "--wait", "block", env=venv_path())
     assert spawn.wait(spawn.deadline) == 0, spawn.output()
-    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO), same_scenario=False)
     assert_nothing_left(spawn)
 
 
@@ -285,6 +282,8 @@ def test_a_python_follower_joins_with_add_follower_command_and_converges(domain,
         "block",
         env=venv_path(),
     )
+    # The run is going (its services are there for add-follower): it has logged a tick.
+    spawn.wait_for_tick(1)
     join = Process(
         [
             str(ORCHESTRATOR),
@@ -300,20 +299,13 @@ def test_a_python_follower_joins_with_add_follower_command_and_converges(domain,
         ],
         domain.cwd,
     )
-    # A request sent before the simulation's services exist is refused: try again.
-    for _ in range(100):
-        code = join.wait(spawn.deadline)
-        if code == 0 or "is running (start one" not in join.output():
-            break
-        time.sleep(0.05)
-        join = Process(join.args, domain.cwd)
-    assert code == 0, join.output() + spawn.output()
+    assert join.wait(spawn.deadline) == 0, join.output() + spawn.output()
     assert spawn.wait(spawn.deadline) == 0, spawn.output()
-    rows = [line.split(",") for line in (spawn.out / "trajectory.csv").read_text().splitlines()[1:]]
-    joiner = [r for r in rows if r[2] == "3"]
+    rows = read_csv(spawn.out / "trajectory.csv")
+    joiner = [r for r in rows if r["robot"] == "3"]
     assert joiner, "robot 3 is logged"
-    t0 = float(joiner[0][1])
-    settled = next((float(r[1]) for r in joiner if abs(float(r[10])) < 0.01), None)
+    t0 = float(joiner[0]["t"])
+    settled = next((float(r["t"]) for r in joiner if abs(float(r["sep_err"])) < 0.01), None)
     assert settled is not None and settled - t0 < 3.0, f"joined at {t0} s, settled at {settled}"
     assert_nothing_left(spawn)
 
@@ -442,7 +434,7 @@ def test_a_python_agent_on_another_host_gives_the_rust_run(domain, tmp_path):
         spawn = Spawn(domain, tmp_path / "spawn", *flags, env=env)
         assert spawn.wait(spawn.deadline) == 0, spawn.output() + daemon.output()
         assert "on host B" in spawn.output(), spawn.output()
-        assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO))
+        assert_same_run(spawn.out, simulate(tmp_path / "ref", *SCENARIO), same_scenario=False)
     finally:
         daemon.stop()
     assert daemon.proc.returncode == 0, daemon.output()

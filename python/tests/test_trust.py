@@ -22,7 +22,7 @@ from pathlib import Path
 import pytest
 
 from cosim import Process, Spawn
-from support import BIN_DIR, processes_mentioning, simulate
+from support import BIN_DIR, assert_same_output, processes_mentioning, simulate
 from formation_agent import bus
 
 zenoh = pytest.importorskip("zenoh", reason="eclipse-zenoh is a test dependency (pip)")
@@ -220,8 +220,10 @@ def test_a_foreign_peer_can_neither_run_a_program_nor_touch_a_remote_run(domain,
             attacker.close()
             assert code == 0, f"{kind}: " + spawn.output() + daemon.output()
             assert not marker.exists(), f"{kind}: the attacker's program ran: {marker.read_text()}"
-            for f in ("trajectory.csv", "adaptation.csv"):
-                assert (spawn.out / f).read_bytes() == (reference / f).read_bytes(), f"{kind}: {f}"
+            try:
+                assert_same_output(spawn.out, reference)
+            except AssertionError as e:
+                raise AssertionError(f"{kind}: {e}") from e
             assert attacker.frames == 0, f"{kind}: the peer read {attacker.frames} frames"
             # Only a peer with this pairing's credentials gets a zenoh session at all.
             assert connected == kind.endswith("of this pairing"), kind

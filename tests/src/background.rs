@@ -6,7 +6,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus};
 use std::time::{Duration, Instant};
 
-use crate::{children_of, gate, process_alive, sweep_dead_nodes, wait_until, Exit, Finished};
+use crate::wait::poll_until;
+use crate::{
+    children_of, deadline_after, gate, process_alive, sweep_dead_nodes, wait_until, Exit, Finished,
+    LOAD_MARGIN, STOP_GRACE,
+};
 
 /// An `orchestrator` started in the background, in a process group of its own. Dropping it
 /// before [`wait`](Self::wait) returned (a failing test) kills the orchestrator, whose children
@@ -240,16 +244,16 @@ impl Drop for Background {
         let kids = children_of(self.pid());
         let _ = self.child.kill();
         let _ = self.child.wait();
-        std::thread::sleep(Duration::from_millis(300));
+        // Its children stop when they see it gone, within their grace; the others are killed.
+        let gone = || kids.iter().all(|(p, _)| !process_alive(*p)).then_some(());
+        let _ = poll_until(deadline_after(STOP_GRACE), gone);
         let survivors: Vec<_> = kids.iter().filter(|(p, _)| process_alive(*p)).collect();
         for (pid, _) in &survivors {
             unsafe {
                 libc::kill(*pid as i32, libc::SIGKILL);
             }
         }
-        if !survivors.is_empty() {
-            std::thread::sleep(Duration::from_millis(100));
-        }
+        let _ = poll_until(LOAD_MARGIN, gone);
         sweep_dead_nodes();
         eprintln!(
             "killed the orchestrator (pid {}) of {} left running by a failed test, then \

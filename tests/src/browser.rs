@@ -127,6 +127,34 @@ pub fn url_in(stdout: &str) -> Option<String> {
         .map(|u| u.trim().to_string())
 }
 
+/// The port of a `http://HOST:PORT/...` URL.
+pub fn port_of(url: &str) -> u16 {
+    url.strip_prefix("http://")
+        .and_then(|rest| rest.split('/').next()?.rsplit(':').next()?.parse().ok())
+        .unwrap_or_else(|| panic!("no port in {url}"))
+}
+
+/// The body of `GET path` from the server of `url` (`http://127.0.0.1:PORT/`), if it answers
+/// 200 within a few seconds: for a test that waits for what a view serves.
+pub fn http_get(url: &str, path: &str) -> Option<String> {
+    use std::io::{Read as _, Write as _};
+    let addr = std::net::SocketAddr::from(([127, 0, 0, 1], port_of(url)));
+    let timeout = Duration::from_secs(5);
+    let mut s = std::net::TcpStream::connect_timeout(&addr, timeout).ok()?;
+    s.set_read_timeout(Some(timeout)).ok()?;
+    write!(
+        s,
+        "GET {path} HTTP/1.0\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+    )
+    .ok()?;
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).ok()?;
+    let (head, body) = reply.split_once("\r\n\r\n")?;
+    head.starts_with("HTTP/1.1 200")
+        .then(|| body.to_string())
+        .or_else(|| head.starts_with("HTTP/1.0 200").then(|| body.to_string()))
+}
+
 /// A headless Chromium loading a page and dumping its DOM (`--dump-dom`) once the page's load
 /// event fired, which a `hold=MS` parameter of the page delays by `MS` ms.
 pub struct DomDump {

@@ -9,6 +9,7 @@
 mod background;
 mod browser;
 mod bus;
+mod conformance;
 mod disk;
 mod gate;
 mod logs;
@@ -18,18 +19,27 @@ mod run;
 mod wait;
 
 pub use background::Background;
-pub use browser::{chromium, dump_dom, url_in, DomDump, Page, PageRobot, ViewServer};
+pub use browser::{
+    chromium, dump_dom, http_get, port_of, url_in, DomDump, Page, PageRobot, ViewServer,
+};
 pub use bus::{bus_leftovers, sweep_dead_nodes};
+pub use conformance::{
+    assert_same_output, Agreement, Conformance, LONGEST_SPAWN, RUNNER_OWN, WAIT_MODES,
+};
 pub use disk::SmallDisk;
 pub use gate::{exclusive, Exclusive};
 pub use logs::{assert_whole_ticks, lines_of, read, read_rows};
-pub use process::{agent_of, children_of, fault_rng, memory_kib, process_alive};
+pub use process::{
+    agent_of, children_of, connections_to, fault_rng, in_timed_sleep, memory_kib, process_alive,
+};
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
 pub use run::{
     bin_path, binary, binary_command, orchestrator, orchestrator_command, orchestrator_with_pid,
     orchestrator_within, scratch_dir, sim_name, slot_tracker, Exit, Finished, Run,
 };
-pub use wait::{deadline_after, wait_until, LOAD_MARGIN};
+pub use wait::{
+    deadline_after, wait_until, DEFAULT_STALL, LOAD_MARGIN, STARTUP_TIMEOUT, TICK_TIMEOUT,
+};
 
 // The workspace's types and functions the tests use, for the test modules ...
 pub use bus_types::time::SLICE;

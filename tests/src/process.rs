@@ -44,6 +44,54 @@ pub fn process_alive(pid: u32) -> bool {
     }
 }
 
+/// Whether process `pid` is asleep in a timed sleep (`std::thread::sleep`, as a paced run sleeps
+/// between its ticks, in slices): its kernel wait channel is a nanosleep. Where the kernel hides
+/// wait channels (`/proc/PID/wchan` reads `0`), whether it is asleep at all.
+pub fn in_timed_sleep(pid: u32) -> bool {
+    let Ok(wchan) = std::fs::read_to_string(format!("/proc/{pid}/wchan")) else {
+        return false;
+    };
+    if wchan.contains("nanosleep") {
+        return true;
+    }
+    wchan.trim() == "0"
+        && std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+            stat.rsplit(')')
+                .next()
+                .unwrap_or("")
+                .trim_start()
+                .starts_with('S')
+        })
+}
+
+/// How many TCP connections to the local `port` are established now (the server's ends, from
+/// `/proc/net/tcp` and `tcp6`): whether a browser has a page of a server open.
+pub fn connections_to(port: u16) -> usize {
+    let mut n = 0;
+    for table in ["/proc/net/tcp", "/proc/net/tcp6"] {
+        let Ok(text) = std::fs::read_to_string(table) else {
+            continue;
+        };
+        // sl local_address rem_address st ...: the addresses are HEX_IP:HEX_PORT, state 01 is
+        // ESTABLISHED.
+        n += text
+            .lines()
+            .skip(1)
+            .filter(|l| {
+                let f: Vec<&str> = l.split_whitespace().collect();
+                f.len() > 3
+                    && f[3] == "01"
+                    && f[1]
+                        .rsplit(':')
+                        .next()
+                        .and_then(|p| u16::from_str_radix(p, 16).ok())
+                        == Some(port)
+            })
+            .count();
+    }
+    n
+}
+
 /// The pid of robot `robot`'s agent among `kids`: its command line names it.
 pub fn agent_of(kids: &[(u32, String)], robot: u32) -> u32 {
     let flag = format!("--robot\u{0}{robot}\u{0}");

@@ -1,74 +1,37 @@
 //! The multi-process co-simulation as a user runs it: `orchestrator spawn` against the
-//! single-process `simulate`, byte for byte, in every wait mode; its processes and names (the
-//! faults are in `faults.rs`).
+//! single-process `simulate`, byte for byte, in every wait mode (`formation_tests::Conformance`);
+//! its processes and names (the faults are in `faults.rs`).
 
 use std::time::Duration;
 
-use formation_tests::{bus_leftovers, process_alive, Run};
+use formation_tests::{bus_leftovers, process_alive, Conformance, Run, WAIT_MODES};
 
-/// `spawn` writes the same `trajectory.csv` as `simulate`, byte for byte.
-fn spawn_matches_simulate(scenario: &str, duration: f64, wait: &str) {
-    let test = format!("match-{scenario}-{wait}");
-    let reference = Run::simulate(&format!("{test}/simulate"))
-        .scenario(scenario)
-        .duration(duration)
-        .run();
-    let cosim = Run::spawn(&format!("{test}/spawn"))
-        .robots(3)
-        .scenario(scenario)
-        .duration(duration)
-        .wait(wait)
-        .run();
-    let stdout = &cosim.stdout;
-    assert!(
-        stdout.contains("separation (m)"),
-        "the summary is printed:\n{stdout}"
-    );
-    let (a, b) = (
-        reference.file("trajectory.csv"),
-        cosim.file("trajectory.csv"),
-    );
-    assert!(a.lines().count() > 1000);
-    if a != b {
-        let first = a.lines().zip(b.lines()).position(|(x, y)| x != y);
-        panic!("trajectory.csv differs from simulate's, first at line {first:?}");
+/// `spawn` in every wait mode writes `simulate`'s files of `scenario`, byte for byte, and
+/// prints the summary.
+fn spawn_matches_simulate_in_every_wait_mode(name: &str, scenario: &str, duration: f64) {
+    let runs = Conformance::new(name)
+        .waits(WAIT_MODES)
+        .check(|run| run.robots(3).scenario(scenario).duration(duration));
+    let ticks = (duration / 0.001).round() as usize + 1;
+    let lines = runs.reference.file("trajectory.csv").lines().count();
+    assert_eq!(lines, 1 + 3 * ticks, "a header and every tick of the run");
+    for (wait, spawn) in &runs.spawns {
+        let stdout = &spawn.stdout;
+        assert!(
+            stdout.contains("separation (m)"),
+            "--wait {wait}: the summary is printed:\n{stdout}"
+        );
     }
-    assert_eq!(reference.file("summary.json"), cosim.file("summary.json"));
-    assert!(
-        reference.file("adaptation.csv") == cosim.file("adaptation.csv"),
-        "adaptation.csv differs from simulate's"
-    );
-    assert_eq!(bus_leftovers(cosim.sim()), Vec::<String>::new());
 }
 
 #[test]
-fn s_curve_spawn_equals_simulate_block() {
-    spawn_matches_simulate("wedge-s-curve", 20.0, "block");
+fn the_s_curve_wedge_is_the_same_bytes_in_simulate_and_spawn_in_every_wait_mode() {
+    spawn_matches_simulate_in_every_wait_mode("match-s-curve", "wedge-s-curve", 20.0);
 }
 
 #[test]
-fn s_curve_spawn_equals_simulate_spin() {
-    spawn_matches_simulate("wedge-s-curve", 20.0, "spin");
-}
-
-#[test]
-fn s_curve_spawn_equals_simulate_auto() {
-    spawn_matches_simulate("wedge-s-curve", 20.0, "auto");
-}
-
-#[test]
-fn right_angle_spawn_equals_simulate_block() {
-    spawn_matches_simulate("wedge-right-angle", 10.0, "block");
-}
-
-#[test]
-fn right_angle_spawn_equals_simulate_spin() {
-    spawn_matches_simulate("wedge-right-angle", 10.0, "spin");
-}
-
-#[test]
-fn right_angle_spawn_equals_simulate_auto() {
-    spawn_matches_simulate("wedge-right-angle", 10.0, "auto");
+fn the_right_angle_wedge_is_the_same_bytes_in_simulate_and_spawn_in_every_wait_mode() {
+    spawn_matches_simulate_in_every_wait_mode("match-right-angle", "wedge-right-angle", 10.0);
 }
 
 #[test]

@@ -5,25 +5,15 @@ use std::time::{Duration, Instant};
 
 use formation_tests::{
     bus_leftovers, children_of, lines_of, orchestrator, parse_membership, reference_rows_of,
-    wait_until, MembershipEvent, Run, RunData, TrajectoryRow,
+    wait_until, Conformance, MembershipEvent, Run, RunData, TrajectoryRow, DEFAULT_STALL,
 };
 
+/// A generated 16-robot formation of `shape`: `spawn` writes `simulate`'s files, byte for byte.
 fn spawn_equals_simulate_16(shape: &str) {
-    let test = format!("n16-{shape}");
-    let n16 = |run: Run| run.robots(16).formation(shape).duration(3.0).run();
-    let simulate = n16(Run::simulate(&format!("{test}/simulate")));
-    let spawn = n16(Run::spawn(&format!("{test}/spawn")));
-    let (x, y) = (
-        simulate.file("trajectory.csv"),
-        spawn.file("trajectory.csv"),
-    );
-    assert_eq!(x.lines().count(), 1 + 16 * 3001);
-    assert!(
-        x == y,
-        "{shape}: spawn's trajectory.csv differs from simulate's"
-    );
-    assert_eq!(simulate.file("scenario.toml"), spawn.file("scenario.toml"));
-    assert_eq!(bus_leftovers(spawn.sim()), Vec::<String>::new());
+    let runs = Conformance::new(&format!("n16-{shape}"))
+        .check(|run| run.robots(16).formation(shape).duration(3.0));
+    let lines = runs.reference.file("trajectory.csv").lines().count();
+    assert_eq!(lines, 1 + 16 * 3001, "a header and every tick of the run");
 }
 
 #[test]
@@ -80,8 +70,8 @@ fn a_follower_joins_a_paced_run_and_takes_its_place() {
         .wait("block")
         .start();
     let sim = bg.sim().to_string();
-    // About t = 2 s of simulated time: 1 s of wall time at twice real time.
-    std::thread::sleep(Duration::from_millis(1000));
+    // At about t = 2 s of simulated time (the formation settled), however long that takes.
+    bg.wait_for_tick(2000, DEFAULT_STALL);
     let add = orchestrator(&[
         "add-follower",
         "--sim",
@@ -154,7 +144,8 @@ fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
         .wait("block")
         .start();
     let sim = bg.sim().to_string();
-    std::thread::sleep(Duration::from_millis(1000));
+    // At t = 2 s of simulated time: the column has settled before robot 1 leaves.
+    bg.wait_for_tick(2000, DEFAULT_STALL);
     let refused = orchestrator(&["remove", "--sim", &sim, "--robot", "1"]);
     assert_eq!(refused.code(), Some(2));
     let err = &refused.stderr;
@@ -231,8 +222,8 @@ fn removing_a_leaf_and_refusing_or_reassigning_a_leader() {
 #[test]
 fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
     // The joiner sleeps (in slices) far longer than the test takes to kill it, so the kill
-    // lands in its handshake however loaded the machine; the run, 5 s of wall time, outlasts
-    // both.
+    // lands in its handshake however loaded the machine; the run, 5 s of wall time once going,
+    // outlasts both.
     let mut bg = Run::spawn("join-kill")
         .robots(3)
         .duration(10.0)
@@ -240,7 +231,8 @@ fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
         .wait("block")
         .env("FORMATION_JOIN_DELAY_MS", "600000")
         .start();
-    std::thread::sleep(Duration::from_millis(500));
+    // The run is going: add-follower finds its services.
+    bg.wait_for_tick(1, DEFAULT_STALL);
     let sim = bg.sim().to_string();
     let adder =
         std::thread::spawn(move || orchestrator(&["add-follower", "--sim", &sim, "--leader", "0"]));
@@ -275,7 +267,7 @@ fn a_joiner_killed_in_its_handshake_leaves_the_run_going() {
 /// function, the same sanity bounds) before anything starts: refused (exit 2) naming the rule,
 /// and the run goes on to its end untouched.
 #[test]
-fn issue_15_a_join_out_of_bounds_is_refused_and_the_run_goes_on() {
+fn a_join_out_of_bounds_is_refused_and_the_run_goes_on() {
     let mut bg = Run::spawn("join-refused")
         .robots(3)
         .duration(8.0)

@@ -1,317 +1,19 @@
-//! Hostile numbers (issue 15): no number from a flag, a file or the bus can break or silently
-//! corrupt a run. Real `simulate` and `spawn` runs with random flag values and mutated
-//! scenarios (proptest, seeded and printed) never panic, never hang, exit only 0, 1 or 2 and
-//! leave nothing on the bus; every sleep and wait gives way to Ctrl-C and SIGTERM; every failed
-//! write names its file.
+//! Hostile numbers, hand-picked: no number from a flag, a file or the bus can break or silently
+//! corrupt a run. Paces out of range are refused by name; every sleep and wait gives way to
+//! Ctrl-C and SIGTERM; every failed write names its file; the other commands range-check their
+//! numbers. (The property tests of random flag values and scenarios, in this process and in
+//! real runs, are in `robustness.rs`.)
 
-use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use formation_tests::{
-    bus_leftovers, children_of, deadline_after, orchestrator_command, orchestrator_within,
-    process_alive, wait_until, Run, SLICE, STOP_GRACE,
+    bus_leftovers, children_of, deadline_after, in_timed_sleep, orchestrator_command,
+    orchestrator_within, process_alive, wait_until, Run, SLICE, STARTUP_TIMEOUT, STOP_GRACE,
 };
-use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed, TestRunner};
-
-use crate::robustness::{base_text, numeric_values, replacement};
-
-/// The seed of this binary's process-level property tests: `HOSTILE_SEED`, or the clock;
-/// printed so that a failing run can be repeated.
-fn seed(test: &str) -> u64 {
-    let seed = std::env::var("HOSTILE_SEED")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or_else(|| {
-            std::time::SystemTime::now()
-                .duration_since(std::time::UNIX_EPOCH)
-                .map_or(1, |d| d.as_nanos() as u64)
-        });
-    eprintln!("{test}: proptest seed {seed} (repeat with HOSTILE_SEED={seed})");
-    seed
-}
-
-/// Values out of a seconds flag's range, and some that are no number.
-const BAD_SECONDS: &[&str] = &[
-    "0", "-1", "nan", "inf", "-inf", "1e300", "86400.5", "0.0001", "1e-300", "x", "",
-];
-
-/// Values out of `--duration`'s range (or not whole steps), and some that are no number; not
-/// `inf` nor a long finite duration, which are valid and run as long as they say.
-const BAD_DURATIONS: &[&str] = &[
-    "0", "-1", "-0", "nan", "-inf", "0.0205", "1e300", "1e13", "5e-324", "-1e308", "x", "",
-];
-
-/// Values out of `--realtime`'s range, and some that are no number.
-const BAD_PACES: &[&str] = &[
-    "0", "-1", "nan", "inf", "1e-300", "1e-10", "0.0001", "1e300", "1000.5",
-];
-
-/// Any number-ish text a flag may be given.
-fn any_number() -> impl Strategy<Value = String> {
-    prop_oneof![
-        any::<f64>().prop_map(|f| f.to_string()),
-        any::<i64>().prop_map(|i| i.to_string()),
-        any::<u64>().prop_map(|u| u.to_string()),
-        prop::sample::select(vec![
-            "0", "-0", "nan", "inf", "1e308", "-1e-308", "5e-324", "x"
-        ])
-        .prop_map(str::to_string),
-    ]
-}
-
-/// One run: its flags (each `--flag=value`) and, maybe, one number of the scenario replaced.
-#[derive(Clone, Debug)]
-struct Case {
-    flags: Vec<String>,
-    mutation: Option<(prop::sample::Index, String)>,
-}
-
-/// A valid value of each flag a run of `verb` takes (a run of 20 ms at most, paced to at most
-/// 20 ms), as `(flag, value)`; a flag may be left out.
-fn valid_flags(
-    verb: &'static str,
-    max_robots: u32,
-) -> impl Strategy<Value = Vec<(&'static str, String)>> {
-    // Only spawn takes timeouts and a wait mode.
-    let spawn = verb == "spawn";
-    (
-        prop::sample::select(vec!["0.02", "0.01", "0.005", "0.001"]),
-        prop::option::of(prop::sample::select(vec!["1", "7.5", "1000"])),
-        prop::option::of((
-            1..=max_robots,
-            prop::sample::select(vec!["wedge", "column", "tree"]),
-            prop::option::of(0.5f64..5.0),
-        )),
-        prop::option::weighted(0.3, 0u64..40),
-        prop::option::weighted(0.3, 0.0f64..=1.0),
-        prop::option::weighted(0.3, any::<u32>()),
-        prop::option::of(0.3f64..4.0),
-        prop::option::of(0.3f64..4.0),
-        prop::option::of(prop::sample::select(vec![
-            "block",
-            "spin",
-            "auto",
-            "spin-nap:100",
-        ])),
-    )
-        .prop_map(
-            move |(duration, pace, formation, delay, drop, seed, tick, startup, wait)| {
-                let mut f = vec![("--duration", duration.to_string())];
-                f.extend(pace.map(|p| ("--realtime", p.to_string())));
-                if let Some((n, shape, spacing)) = formation {
-                    f.push(("--robots", n.to_string()));
-                    f.push(("--formation", shape.to_string()));
-                    f.extend(spacing.map(|l| ("--spacing", format!("{l:.3}"))));
-                }
-                f.extend(delay.map(|d| ("--link-delay", d.to_string())));
-                f.extend(drop.map(|p| ("--link-drop", format!("{p:.3}"))));
-                f.extend(seed.map(|s| ("--seed", s.to_string())));
-                if spawn {
-                    f.extend(tick.map(|t| ("--tick-timeout", format!("{t:.3}"))));
-                    f.extend(startup.map(|t| ("--startup-timeout", format!("{t:.3}"))));
-                    f.extend(wait.map(|w| ("--wait", w.to_string())));
-                }
-                f
-            },
-        )
-}
-
-/// A hostile value for one flag of `verb`: `(flag, value)`, the value out of the flag's range or
-/// no number at all.
-fn hostile_flag(verb: &'static str) -> impl Strategy<Value = (&'static str, String)> {
-    let mut flags = vec![
-        "--duration",
-        "--realtime",
-        "--robots",
-        "--spacing",
-        "--link-delay",
-        "--link-drop",
-        "--seed",
-    ];
-    if verb == "spawn" {
-        flags.extend(["--tick-timeout", "--startup-timeout", "--wait"]);
-    }
-    (
-        prop::sample::select(flags),
-        any_number(),
-        any::<prop::sample::Index>(),
-    )
-        .prop_map(|(flag, number, pick)| {
-            let value = match flag {
-                "--tick-timeout" | "--startup-timeout" => pick.get(BAD_SECONDS).to_string(),
-                "--realtime" => pick.get(BAD_PACES).to_string(),
-                "--duration" => pick.get(BAD_DURATIONS).to_string(),
-                "--wait" => pick.get(&["fast", "spin-nap:x", "", "auto "]).to_string(),
-                _ => number,
-            };
-            (flag, value)
-        })
-}
-
-/// A case of `verb`: valid flags, then (a third of the time) one of them given a hostile value, and
-/// (as often) one number of the scenario replaced, so that about half the cases run and
-/// the rest are refused.
-fn case(verb: &'static str, max_robots: u32) -> impl Strategy<Value = Case> {
-    (
-        valid_flags(verb, max_robots),
-        prop::option::weighted(0.35, hostile_flag(verb)),
-        prop::option::weighted(0.35, (any::<prop::sample::Index>(), replacement())),
-        any::<(bool, bool)>(),
-    )
-        .prop_map(|(mut flags, hostile, mutation, (no_nn, no_load))| {
-            if let Some((flag, value)) = hostile {
-                flags.retain(|(f, _)| *f != flag);
-                flags.push((flag, value));
-            }
-            let mut flags: Vec<String> =
-                flags.into_iter().map(|(f, v)| format!("{f}={v}")).collect();
-            if no_nn {
-                flags.push("--no-nn".into());
-            }
-            if no_load {
-                flags.push("--no-load-change".into());
-            }
-            Case { flags, mutation }
-        })
-}
-
-/// Writes the scenario of `case` into `dir` (a copy of the s-curve with one number replaced, any
-/// but `duration` and `step`, which alone decide how long a valid run is: the parsing proptests
-/// of `robustness` replace those too); returns its path, if the case has one.
-fn scenario_file(case: &Case, dir: &Path) -> Option<String> {
-    let (pick, new) = case.mutation.as_ref()?;
-    let text = base_text();
-    let values: Vec<_> = numeric_values(&text)
-        .into_iter()
-        .filter(|(k, _, _)| k != "duration" && k != "step")
-        .collect();
-    let (key, start, end) = &values[pick.index(values.len())];
-    eprintln!("scenario: `{key}` = {new}");
-    let path = dir.join("mutated.toml");
-    std::fs::write(&path, format!("{}{new}{}", &text[..*start], &text[*end..])).unwrap();
-    Some(path.to_str().unwrap().to_string())
-}
-
-/// The value of `--flag=` in `flags`, if given.
-fn flag<'a>(flags: &'a [String], name: &str) -> Option<&'a str> {
-    let prefix = format!("{name}=");
-    flags.iter().find_map(|f| f.strip_prefix(&prefix))
-}
-
-/// A configured number of seconds (a timeout) if the flag has a valid one.
-fn configured(flags: &[String], name: &str) -> Option<Duration> {
-    flag(flags, name).and_then(|v| bus_types::time::parse_seconds(v).ok())
-}
-
-/// The wall time a valid run of `flags` is paced to: its duration over its pace.
-fn paced(flags: &[String]) -> Duration {
-    let duration: f64 = flag(flags, "--duration")
-        .and_then(|d| d.parse().ok())
-        .unwrap_or(0.0);
-    let pace: f64 = flag(flags, "--realtime")
-        .and_then(|r| r.parse().ok())
-        .unwrap_or(0.0);
-    if (1e-3..=1e3).contains(&pace) && (0.0..=1.0).contains(&duration) {
-        Duration::from_secs_f64(duration / pace)
-    } else {
-        Duration::ZERO
-    }
-}
-
-/// What every case must end as: exit 0, 1 or 2 (never a panic's 101, never 130: no one
-/// interrupted it), no panic message of any of its processes.
-fn check_end(code: Option<i32>, stderr: &str) -> Result<(), TestCaseError> {
-    prop_assert!(
-        matches!(code, Some(0..=2)),
-        "exit {code:?} (only 0, 1 or 2 allowed); stderr:\n{stderr}"
-    );
-    prop_assert!(
-        !stderr.contains("panicked"),
-        "a process panicked:\n{stderr}"
-    );
-    prop_assert!(!stderr.contains("code 101"), "a child panicked:\n{stderr}");
-    Ok(())
-}
-
-/// Runs the cases of `strategy` with `test`, 'cases' of them, seeded.
-fn run_cases(
-    test: &str,
-    cases: u32,
-    strategy: impl Strategy<Value = Case>,
-    run: impl Fn(usize, &Case) -> Result<(), TestCaseError>,
-) {
-    let config = Config {
-        cases,
-        rng_seed: RngSeed::Fixed(seed(test)),
-        failure_persistence: None,
-        // Each shrink step is a real run: a few, to name a smaller case without taking long.
-        max_shrink_iters: 8,
-        ..Config::default()
-    };
-    let counter = AtomicUsize::new(0);
-    let result = TestRunner::new(config).run(&strategy, |case| {
-        let i = counter.fetch_add(1, Ordering::SeqCst);
-        eprintln!("{test} case {i}: {case:?}");
-        run(i, &case)
-    });
-    if let Err(e) = result {
-        panic!("{test}: {e}");
-    }
-}
-
-#[test]
-fn simulate_with_hostile_flags_and_scenarios_never_panics_or_hangs() {
-    let strategy = case("simulate", 12);
-    run_cases("simulate", 48, strategy, |i, case| {
-        let run = Run::simulate(&format!("hostile-simulate/{i}"));
-        let mut args = vec!["simulate".to_string(), "--out".into()];
-        args.push(run.dir().join("out").to_str().unwrap().into());
-        if let Some(file) = scenario_file(case, run.dir()) {
-            args.push(format!("--scenario={file}"));
-        }
-        args.extend(case.flags.iter().cloned());
-        let args: Vec<&str> = args.iter().map(String::as_str).collect();
-        // A valid run is paced to at most its duration; starting and writing take the rest.
-        let out = orchestrator_within(
-            &args,
-            deadline_after(paced(&case.flags) + Duration::from_secs(10)),
-        );
-        check_end(out.code(), &out.stderr)
-    });
-}
-
-#[test]
-fn spawn_with_hostile_flags_and_scenarios_never_panics_hangs_or_leaves_anything() {
-    let strategy = case("spawn", 6);
-    run_cases("spawn", 24, strategy, |i, case| {
-        let mut run = Run::spawn(&format!("hostile-spawn/{i}")).unchecked();
-        if let Some(file) = scenario_file(case, run.dir()) {
-            run = run.arg("--scenario", file);
-        }
-        for f in &case.flags {
-            run = run.flag(f);
-        }
-        let sim = run.sim_name().to_string();
-        // The longest a run of these flags may take without hanging: everyone up within the
-        // startup timeout, each tick answered within the tick timeout, the run paced to its
-        // duration, and the stop's grace.
-        let startup =
-            configured(&case.flags, "--startup-timeout").unwrap_or(Duration::from_secs(30));
-        let tick = configured(&case.flags, "--tick-timeout").unwrap_or(Duration::from_secs(2));
-        let limit = deadline_after(startup + tick + paced(&case.flags) + STOP_GRACE);
-        let out = run.start().wait(limit);
-        check_end(out.code(), &out.stderr)?;
-        prop_assert_eq!(bus_leftovers(&sim), Vec::<String>::new(), "left on the bus");
-        Ok(())
-    });
-}
-
 /// Out-of-range paces once panicked (`1e-300`: a `Duration` overflow) or slept for ages per
 /// tick (`1e-10`); they are refused by name.
 #[test]
-fn issue_15_a_pace_out_of_its_range_is_refused_by_name() {
+fn a_pace_out_of_its_range_is_refused_by_name() {
     for verb in ["simulate", "spawn"] {
         for pace in [
             "1e-300", "1e-10", "0", "-1", "nan", "inf", "1e300", "1000.5",
@@ -331,7 +33,7 @@ fn issue_15_a_pace_out_of_its_range_is_refused_by_name() {
 /// The slowest pace waits a second per tick of 1 ms: Ctrl-C and SIGTERM still end the run
 /// within a sleep slice, in both verbs (with a margin for a loaded machine), exit 130.
 #[test]
-fn issue_15_a_slow_pace_gives_way_to_ctrl_c_and_sigterm() {
+fn a_slow_pace_gives_way_to_ctrl_c_and_sigterm() {
     for (i, signal) in [libc::SIGINT, libc::SIGTERM].into_iter().enumerate() {
         let name = format!("hostile-slow/simulate-{i}");
         let mut bg = Run::simulate(&name)
@@ -340,10 +42,13 @@ fn issue_15_a_slow_pace_gives_way_to_ctrl_c_and_sigterm() {
             .unchecked()
             .start();
         let log = bg.out().join("trajectory.csv");
-        wait_until("the slow run's log", Duration::from_secs(20), || {
-            log.exists().then_some(())
-        });
-        std::thread::sleep(Duration::from_millis(300));
+        // In its pace: the log begun, the run asleep between two ticks.
+        let pid = bg.pid();
+        wait_until(
+            "the slow run to sleep in its pace",
+            deadline_after(Duration::from_secs(10)),
+            || (log.exists() && in_timed_sleep(pid)).then_some(()),
+        );
         bg.signal(signal);
         let o = bg.wait(deadline_after(SLICE));
         assert_eq!(o.code(), Some(130), "signal {signal}");
@@ -356,7 +61,14 @@ fn issue_15_a_slow_pace_gives_way_to_ctrl_c_and_sigterm() {
             .unchecked()
             .start();
         let kids = bg.wait_for_children();
-        std::thread::sleep(Duration::from_millis(300));
+        // In its pace: the plant asleep between two ticks (or before, waiting for the agents'
+        // hellos within the startup timeout).
+        let plant = kids.iter().find(|(_, c)| c == "plant").expect("a plant").0;
+        wait_until(
+            "the slow run's plant to sleep in its pace",
+            deadline_after(STARTUP_TIMEOUT),
+            || in_timed_sleep(plant).then_some(()),
+        );
         bg.signal(signal);
         // The orchestrator stops the plant (which flushes the log and tells the agents) within
         // its grace.
@@ -372,7 +84,7 @@ fn issue_15_a_slow_pace_gives_way_to_ctrl_c_and_sigterm() {
 /// `add-follower` waits for its answer; Ctrl-C ends that wait (exit 130), and SIGTERM ends a
 /// joiner still starting (it sleeps in slices) with the rest of the run.
 #[test]
-fn issue_15_a_tool_waiting_for_its_answer_gives_way_to_ctrl_c() {
+fn a_tool_waiting_for_its_answer_gives_way_to_ctrl_c() {
     let mut bg = Run::spawn("hostile-tool")
         .robots(3)
         .duration(600.0)
@@ -428,7 +140,7 @@ fn issue_15_a_tool_waiting_for_its_answer_gives_way_to_ctrl_c() {
 /// made unwritable (a link to /dev/full, which refuses every write): the run fails (exit 1)
 /// naming that file.
 #[test]
-fn issue_15_a_failed_write_names_its_file() {
+fn a_failed_write_names_its_file() {
     for (verb, file) in [
         ("simulate", "trajectory.csv"),
         ("simulate", "adaptation.csv"),
@@ -458,7 +170,7 @@ fn issue_15_a_failed_write_names_its_file() {
 /// The other commands' numbers are range-checked where they enter too: a robot count or a
 /// tick count sizes allocations and runs, and a NaN duration once shortened nothing, silently.
 #[test]
-fn issue_15_other_commands_refuse_numbers_out_of_range_by_name() {
+fn other_commands_refuse_numbers_out_of_range_by_name() {
     for (args, flag) in [
         (&["bench", "--robots", "0"][..], "--robots"),
         (&["bench", "--robots", "3,65"], "--robots"),

@@ -14,9 +14,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    agent_of, assert_whole_ticks, binary_command, bus_leftovers, children_of, deadline_after,
-    exclusive, orchestrator, process_alive, scratch_dir, wait_until, Background, Finished, Run,
-    LOAD_MARGIN,
+    agent_of, assert_same_output, assert_whole_ticks, binary_command, bus_leftovers, children_of,
+    deadline_after, exclusive, orchestrator, process_alive, scratch_dir, wait_until, Background,
+    Run, LOAD_MARGIN,
 };
 
 /// The name of the other host in every test.
@@ -248,17 +248,6 @@ fn assert_nothing_left(sim: &str) {
     });
 }
 
-fn assert_same_logs(a: &Finished, b: &Finished) {
-    for file in ["trajectory.csv", "adaptation.csv", "summary.json"] {
-        assert!(
-            a.file(file) == b.file(file),
-            "{file} differs between {} and {}",
-            a.out.display(),
-            b.out.display()
-        );
-    }
-}
-
 /// The s-curve wedge with `remote` on the other host writes the local run's bytes.
 fn same_as_local(name: &str, flags: &[(&str, &str)], remote: &[u32]) {
     let daemon = Daemon::start(name, &[]);
@@ -270,7 +259,7 @@ fn same_as_local(name: &str, flags: &[(&str, &str)], remote: &[u32]) {
     }
     let local = local.run();
     let far = far.run();
-    assert_same_logs(&local, &far);
+    assert_same_output(&local, &far);
     assert!(
         far.stderr.contains(&format!("run on host {HOST}")),
         "{}",
@@ -362,9 +351,24 @@ fn kill_mid_run(victim: Victim) {
     let daemon = Daemon::start(&name, &[]);
     let tick_timeout = 1.0;
     let mut bg = long_remote_run(&name, &daemon, tick_timeout);
-    std::thread::sleep(Duration::from_millis(300));
-    let here = children_of(bg.pid());
-    let there = daemon.agents();
+    // Every participant the test may kill: the bridge and the plant here, robot 2's agent there
+    // (all running once ticks are logged; looked for until they are seen, to be sure).
+    let robot_2 = "--robot\u{0}2\u{0}";
+    let (here, there) = wait_until(
+        "the bridge and the plant here, robot 2's agent on the other host",
+        deadline_after(Duration::from_secs_f64(tick_timeout)),
+        || {
+            let (here, there) = (children_of(bg.pid()), daemon.agents());
+            let up = ["formation-host", "plant"]
+                .iter()
+                .all(|name| here.iter().any(|(_, c)| c == name))
+                && there.iter().any(|(p, _)| {
+                    std::fs::read_to_string(format!("/proc/{p}/cmdline"))
+                        .is_ok_and(|c| c.contains(robot_2))
+                });
+            up.then_some((here, there))
+        },
+    );
     let bridge = here
         .iter()
         .find(|(_, c)| c == "formation-host")

@@ -134,7 +134,7 @@ fn log_dir(name: &str, rows: &[&str]) -> std::path::PathBuf {
 /// endless loop; every figure is drawn, and a non-finite number is refused by file, line and
 /// column.
 #[test]
-fn issue_15_plots_draw_any_finite_data_and_refuse_the_rest() {
+fn plots_draw_any_finite_data_and_refuse_the_rest() {
     let deadline = formation_tests::deadline_after(std::time::Duration::from_secs(20));
     for (name, rows) in [
         (

@@ -5,7 +5,7 @@ use std::collections::BTreeSet;
 use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};
 use std::path::{Path, PathBuf};
 
-use formation_tests::{bus_leftovers, Run};
+use formation_tests::{bus_leftovers, Run, DEFAULT_STALL};
 
 /// Every entry under the places iceoryx2 keeps its state, recursively.
 fn bus_entries() -> BTreeSet<PathBuf> {
@@ -40,8 +40,9 @@ fn the_bus_of_a_simulation_is_closed_to_other_users() {
         .unchecked();
     let before = bus_entries();
     let mut bg = run.start();
-    bg.wait_for_children();
-    std::thread::sleep(std::time::Duration::from_millis(500));
+    // Once ticks are logged, every process has made its ports: the whole bus of the run is
+    // there.
+    bg.wait_for_tick(1, DEFAULT_STALL);
     let during = bus_entries();
     let me = unsafe { libc::geteuid() };
     let new: Vec<&PathBuf> = during.difference(&before).collect();

@@ -48,7 +48,7 @@ fn count_in(text: &str, prefix: &str, marker: &str) -> Option<u64> {
 /// fast as the plant takes them, each command claiming a pid of its own: the plant's memory
 /// does not grow, its log of them is bounded, and the run's log is a clean run's.
 #[test]
-fn issue_15_a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
+fn a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
     let duration = 5.0;
     let mut bg = Run::spawn("strays-flood")
         .robots(3)
@@ -216,7 +216,7 @@ fn issue_15_a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bo
 /// command not from a robot's owner, each second agent exits 3 naming the owner's pid, and the
 /// run's log is a clean run's.
 #[test]
-fn issue_15_a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched() {
+fn a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched() {
     let duration = 4.0;
     let mut bg = Run::spawn("strays-agent")
         .robots(3)
@@ -316,7 +316,7 @@ fn issue_15_a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched(
 /// simulation and the running plant's pid, without opening the log; the run finishes with a
 /// clean run's log.
 #[test]
-fn issue_15_a_second_plant_exits_at_once_and_the_run_is_untouched() {
+fn a_second_plant_exits_at_once_and_the_run_is_untouched() {
     let duration = 3.0;
     let mut bg = Run::spawn("strays-plant")
         .robots(3)
@@ -387,7 +387,7 @@ impl Drop for Tools {
 /// wait, two more find the services full and say so; once it goes on, each of the first gets its
 /// refusal, and the run finishes.
 #[test]
-fn issue_15_many_tools_at_once_each_get_their_answer_and_one_too_many_is_told_why() {
+fn many_tools_at_once_each_get_their_answer_and_one_too_many_is_told_why() {
     use bus_types::services::MAX_TOOLS;
     let duration = 4.0;
     let mut bg = Run::spawn("strays-tools")
@@ -451,7 +451,7 @@ fn issue_15_many_tools_at_once_each_get_their_answer_and_one_too_many_is_told_wh
 /// joiner's agent and removes its share services while the run goes on, and the next join takes
 /// its id again.
 #[test]
-fn issue_15_a_dropped_join_has_its_agent_stopped_its_services_removed_and_its_id_reused() {
+fn a_dropped_join_has_its_agent_stopped_its_services_removed_and_its_id_reused() {
     // The joiner waits this long before it opens its ports; the test stops it (SIGSTOP) as
     // soon as it sees it, so that it cannot say hello before its leader is gone.
     let delay = Duration::from_millis(1000);

@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
-use formation_tests::{bus_leftovers, exclusive, reference_rows_of, Run, TrajectoryRow};
+use formation_tests::{exclusive, reference_rows_of, Conformance, Run, TrajectoryRow};
 
 /// Where every measured window starts, in s.
 const FROM: f64 = 3.0;
@@ -171,27 +171,15 @@ fn column_of_64_is_exact_in_the_co_simulation() {
             .arg("--law", "trail")
             .duration(duration)
     };
-    let simulate = n64(Run::simulate("trail/n64-simulate")).run();
     let (startup, tick) = (60.0, 10.0);
-    let mut spawn = n64(Run::spawn("trail/n64-spawn"))
-        .startup_timeout(startup)
-        .tick_timeout(tick)
-        .start();
     // 2001 ticks at well under 50 ms each on a loaded machine (measured: 6 ms), after the
     // startup.
     let ticks = 2001.0;
     let limit = Duration::from_secs_f64(startup + tick + ticks * 0.05 + 60.0);
-    let spawn = spawn.wait(limit);
-    let (x, y) = (
-        simulate.file("trajectory.csv"),
-        spawn.file("trajectory.csv"),
-    );
-    assert_eq!(x.lines().count(), 1 + 64 * 2001);
-    assert!(x == y, "spawn's trajectory.csv differs from simulate's");
-    assert_eq!(
-        simulate.file("adaptation.csv"),
-        spawn.file("adaptation.csv")
-    );
-    assert_eq!(simulate.file("warnings.csv"), spawn.file("warnings.csv"));
-    assert_eq!(bus_leftovers(spawn.sim()), Vec::<String>::new());
+    let runs = Conformance::new("trail/n64")
+        .within(limit)
+        .spawn_with(move |run| run.startup_timeout(startup).tick_timeout(tick))
+        .check(n64);
+    let lines = runs.reference.file("trajectory.csv").lines().count();
+    assert_eq!(lines, 1 + 64 * 2001, "a header and every tick of the run");
 }

@@ -7,9 +7,10 @@ use std::net::TcpListener;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 use formation_tests::{
-    bus_leftovers, children_of, chromium, dump_dom, orchestrator, orchestrator_within,
-    parse_membership, process_alive, scratch_dir, url_in, wait_until, DomDump, MembershipEvent,
-    Run, ViewServer, LOAD_MARGIN, STOP_GRACE,
+    assert_same_output, bus_leftovers, children_of, chromium, connections_to, deadline_after,
+    dump_dom, http_get, orchestrator, orchestrator_within, parse_membership, port_of,
+    process_alive, scratch_dir, url_in, wait_until, DomDump, MembershipEvent, Run, ViewServer,
+    DEFAULT_STALL, LOAD_MARGIN, STARTUP_TIMEOUT, STOP_GRACE,
 };
 
 /// The page's hold (how long Chromium watches before it dumps) in the replay tests.
@@ -207,11 +208,11 @@ fn a_live_view_follows_a_paced_run_and_shows_a_joiner_within_a_second() {
     );
     let dir = scratch_dir("view/live-browser");
 
-    // The page watches for 10 s; a follower joins after 2 s of it (a join takes its agent's
-    // start, a second or two on a loaded machine).
+    // The page watches for 10 s; a follower joins once it is watching (a join takes its
+    // agent's start, a second or two on a loaded machine).
     let hold = Duration::from_secs(10);
     let watching = DomDump::start(&format!("{url}?hold={}", hold.as_millis()), hold, &dir);
-    std::thread::sleep(Duration::from_secs(2));
+    wait_for_the_page(&url);
     let add = orchestrator(&[
         "add-follower",
         "--sim",
@@ -258,6 +259,11 @@ fn a_live_view_follows_a_paced_run_and_shows_a_joiner_within_a_second() {
     assert_eq!(members.len(), 1, "{members:?}");
     let m = members[0];
     assert_eq!((m.robot, m.event), (3, MembershipEvent::Joined));
+    assert!(
+        first < m.tick,
+        "the page showed its first tick, {first}, only after the join at tick {}",
+        m.tick
+    );
     let slot = m.slot.unwrap();
     assert_eq!((slot.leader, slot.separation), (2, 2.0));
     assert!((slot.bearing + 120f64.to_radians()).abs() < 1e-12);
@@ -285,6 +291,19 @@ fn a_live_view_follows_a_paced_run_and_shows_a_joiner_within_a_second() {
     let ids: Vec<_> = after.robots().iter().map(|r| (r.id, r.leader)).collect();
     assert_eq!(ids, [(0, None), (1, Some(0)), (2, Some(0)), (3, Some(2))]);
     assert_eq!(after.slots(), [1, 2, 3], "the followers' slots");
+}
+
+/// Waits until a browser has the live page of the view at `url` open and watching: the page
+/// keeps two connections open, its `hold` image and its stream of frames (after a couple of
+/// requests on a third, which it may keep too).
+fn wait_for_the_page(url: &str) {
+    let port = port_of(url);
+    // Chromium's start and the page's load: the DomDump's own deadline.
+    wait_until(
+        "the browser to open the live page",
+        deadline_after(Duration::from_secs(15)),
+        || (connections_to(port) >= 2).then_some(()),
+    );
 }
 
 /// The view process `spawn --view` started.
@@ -325,7 +344,9 @@ fn a_live_view_open_or_killed_leaves_the_log_byte_for_byte_the_same() {
     });
     let view = view_child(bg.pid());
     let watching = DomDump::start(&format!("{url}?hold=3000"), Duration::from_secs(3), &dir);
-    std::thread::sleep(Duration::from_millis(1000));
+    // Mid-run (1 s of the 3), with the browser on the page.
+    wait_for_the_page(&url);
+    bg.wait_for_tick(1000, DEFAULT_STALL);
     // SAFETY: kill(2) of the view process this test's run started.
     unsafe {
         libc::kill(view as i32, libc::SIGKILL);
@@ -336,16 +357,9 @@ fn a_live_view_open_or_killed_leaves_the_log_byte_for_byte_the_same() {
     let killed = bg.wait(Duration::from_secs(3) + STOP_GRACE * 4 + LOAD_MARGIN * 2);
     drop(watching);
 
-    let reference = without.file("trajectory.csv");
-    assert!(
-        with.file("trajectory.csv") == reference,
-        "a view open changed the log"
-    );
-    assert!(
-        killed.file("trajectory.csv") == reference,
-        "a view killed changed the log"
-    );
-    assert_eq!(with.file("adaptation.csv"), without.file("adaptation.csv"));
+    // A view open, and a view killed, leave every file of the run as it is without one.
+    assert_same_output(&without, &with);
+    assert_same_output(&without, &killed);
 }
 
 #[test]
@@ -437,7 +451,18 @@ fn a_view_left_open_lets_go_of_the_bus_when_its_run_ends_and_shows_the_next() {
         .realtime(1.0)
         .wait("block")
         .start();
-    std::thread::sleep(Duration::from_millis(1500));
+    // The view has found the next run: it serves a frame of it (a run going, not the first
+    // one's last), within its look for a new run (every 0.5 s) once the run is going.
+    let reopen = Duration::from_millis(500);
+    wait_until(
+        "the view to serve a frame of the next run",
+        deadline_after(STARTUP_TIMEOUT + reopen),
+        || {
+            http_get(&view.url, "/api/frame")
+                .filter(|f| f.contains("\"ended\":false"))
+                .map(|_| ())
+        },
+    );
     let page = dump_dom(
         &format!("{}?hold=1000", view.url),
         Duration::from_secs(1),
