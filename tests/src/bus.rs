@@ -43,3 +43,22 @@ pub fn bus_leftovers(sim: &str) -> Vec<String> {
     });
     left
 }
+
+/// Waits until simulation `sim` publishes a measurement frame (its plant has had every agent's
+/// hello and runs ticks), at most `deadline`, and returns the frame's tick: a test sees a run
+/// under way, even one whose log (written in whole chunks of ticks) shows nothing yet. It reads
+/// as the view does, an observer the run does not wait for.
+pub fn wait_for_a_frame(sim: &str, deadline: std::time::Duration) -> u64 {
+    use bus_types::services::Access;
+    use bus_types::{Bus, ServiceNames};
+    let what = format!("a measurement frame of simulation `{sim}`");
+    let bus = Bus::new(ServiceNames::new(sim), "test-observer").expect("a node on the bus");
+    let frames = crate::wait_until(&what, deadline, || bus.measurements(Access::Open).ok());
+    let rx = frames
+        .subscriber_builder()
+        .create()
+        .expect("a subscriber of the measurements");
+    crate::wait_until(&what, deadline, || {
+        rx.receive().ok().flatten().map(|f| f.payload().tick)
+    })
+}

@@ -8,7 +8,8 @@ use std::time::Duration;
 
 use formation_tests::{
     bus_leftovers, children_of, deadline_after, in_timed_sleep, orchestrator_command,
-    orchestrator_within, process_alive, wait_until, Run, SLICE, STARTUP_TIMEOUT, STOP_GRACE,
+    orchestrator_within, process_alive, wait_for_a_frame, wait_until, Run, SLICE, STARTUP_TIMEOUT,
+    STOP_GRACE,
 };
 /// Out-of-range paces once panicked (`1e-300`: a `Duration` overflow) or slept for ages per
 /// tick (`1e-10`); they are refused by name.
@@ -61,14 +62,9 @@ fn a_slow_pace_gives_way_to_ctrl_c_and_sigterm() {
             .unchecked()
             .start();
         let kids = bg.wait_for_children();
-        // In its pace: the plant asleep between two ticks (or before, waiting for the agents'
-        // hellos within the startup timeout).
-        let plant = kids.iter().find(|(_, c)| c == "plant").expect("a plant").0;
-        wait_until(
-            "the slow run's plant to sleep in its pace",
-            deadline_after(STARTUP_TIMEOUT),
-            || in_timed_sleep(plant).then_some(()),
-        );
+        // In its pace: tick 0 is out (every agent's hello within the startup timeout), the next
+        // a second away.
+        wait_for_a_frame(bg.sim(), deadline_after(STARTUP_TIMEOUT));
         bg.signal(signal);
         // The orchestrator stops the plant (which flushes the log and tells the agents) within
         // its grace.
