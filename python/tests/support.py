@@ -118,8 +118,8 @@ def output_files(out: Path) -> set[str]:
 def assert_same_output(out: Path, reference: Path, differ: tuple[str, ...] = ()) -> None:
     """`out` holds the files `reference` holds (but `RUNNER_OWN`), byte for byte, as the Rust
     tests' `formation_tests::assert_same_output` checks: the logs of numbers (`NUMERIC_LOGS`)
-    are compared cell by cell first (within 1e-9 scaled, then bit for bit), so that a difference is named by row and
-    column. `differ` are files that may differ on purpose (the `scenario.toml` of a run given
+    are compared cell by cell first (within 1e-9 scaled, then bit for bit), so that a difference
+    is named by row and column. `differ` are files that may differ on purpose (the `scenario.toml` of a run given
     another but equivalent scenario file); they must still be there."""
     files, theirs = output_files(reference), output_files(out)
     assert files == theirs, (

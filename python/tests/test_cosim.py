@@ -6,6 +6,7 @@ prints, waits with a deadline, and compares the logs with `orchestrator simulate
 scenario: every column of every tick within a scaled difference of 1e-9, and bit for bit.
 """
 
+import json
 import signal
 import subprocess
 import sys
@@ -30,9 +31,16 @@ SCENARIO = ("--scenario", "wedge-s-curve", "--duration", "2")
 def assert_same_run(out, reference, same_scenario=True):
     """Every file of the reference run, byte for byte (`support.assert_same_output`, the files
     the Rust tests compare). A run given the Python scenario file (the wedge with robot 2's agent
-    named) is compared with the all-Rust wedge: its `scenario.toml` names that agent, and alone
-    differs."""
-    assert_same_output(out, reference, differ=() if same_scenario else ("scenario.toml",))
+    named) is compared with the all-Rust wedge: its `scenario.toml` names that agent, and its
+    `summary.json` that scenario, which alone differ."""
+    if same_scenario:
+        assert_same_output(out, reference)
+        return
+    assert_same_output(out, reference, differ=("scenario.toml", "summary.json"))
+    ours, theirs = (json.loads((d / "summary.json").read_text()) for d in (out, reference))
+    assert ours.pop("scenario") == "wedge-s-curve-python", ours
+    theirs.pop("scenario")
+    assert ours == theirs, "summary.json differs from the reference's beyond the scenario's name"
 
 
 def assert_nothing_left(spawn: Spawn):
