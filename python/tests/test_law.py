@@ -115,9 +115,9 @@ def test_a_delayed_lossy_link_is_heard_as_the_rust_agents_hear_it(tmp_path):
     assert result["differing"] == 0, result
 
 
-# The check values of SPEC section 8 (the s-curve wedge, tick 0; 12 significant digits), which
+# The check values of docs/model.md §8 (the s-curve wedge, tick 0; 12 significant digits), which
 # need no binary: at tick 0 every robot is at rest at its scenario pose.
-SPEC_TICK_0 = {
+CHECK_TICK_0 = {
     0: (577.212850573, 63.9185109061),
     1: (271.109669398, 200.525633704),
     2: (-10.6835732228, -171.245811879),
@@ -143,8 +143,8 @@ def test_tick_0_gives_the_voltages_of_spec_section_8():
             sep, bearing = sensing(me, lp, sc.body.front_offset)
             leader = LeaderObservation(sep, bearing, 0.0, 0.0, lp["theta"], r.leader)
         out = build_controller(sc, r).step(Observation(0, 0.0, r.id, own, leader))
-        for got, want in zip((out.u_r, out.u_l), SPEC_TICK_0[r.id], strict=True):
-            assert abs(got - want) <= 1e-9 * abs(want), f"robot {r.id}: {got} vs SPEC's {want}"
+        for got, want in zip((out.u_r, out.u_l), CHECK_TICK_0[r.id], strict=True):
+            assert abs(got - want) <= 1e-9 * abs(want), f"robot {r.id}: {got} vs the check value {want}"
 
 
 def test_a_follower_without_its_leader_is_refused_with_the_tick():

@@ -1,4 +1,4 @@
-//! The implementation against SPEC.md: its check values, the first ticks of both paper runs, the
+//! The implementation against the check values of docs/model.md §8, the first ticks of both paper runs, the
 //! paper's derivatives (6) and (7), and the error bounds of the paper's runs.
 
 use formation_tests::{parse_trajectory, reference_rows, scaled_diff, wrap, TrajectoryRow};
@@ -50,7 +50,7 @@ fn spec_section_8_check_values() {
     );
 }
 
-/// The first 21 ticks of both runs against SPEC's vectors (12 significant digits).
+/// The first 21 ticks of both runs against the check vectors of tests/data (12 significant digits).
 #[test]
 fn first_ticks_match_spec_vectors() {
     for (name, file) in [
@@ -226,7 +226,7 @@ fn follower_errors_obey_equation_7() {
         eprintln!("robot {j}: e1' {d1:?}, e2' {d2:?}, e3' {d3:?}");
         d1.assert_within(1e-7, 1e-3, "e1' against eq. (7)");
         d2.assert_within(1e-7, 1e-3, "e2' against eq. (7)");
-        // theta_jr advances by explicit Euler (SPEC section 4), so on the kinks e3's central
+        // theta_jr advances by explicit Euler (docs/model.md §4), so on the kinks e3's central
         // difference is only O(h) accurate; the median stays tight.
         d3.assert_within(1e-6, 5e-2, "e3' against eq. (7)");
     }
