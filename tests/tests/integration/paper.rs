@@ -1,5 +1,5 @@
-//! The implementation against the check values of docs/model.md §8, the first ticks of both paper runs, the
-//! paper's derivatives (6) and (7), and the error bounds of the paper's runs.
+//! The implementation against the check values of docs/model.md §8, the first ticks of both
+//! paper runs, the paper's derivatives (6) and (7), and the error bounds of the paper's runs.
 
 use formation_tests::{parse_trajectory, reference_rows, scaled_diff, wrap, TrajectoryRow};
 
