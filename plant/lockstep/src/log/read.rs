@@ -10,7 +10,7 @@
 //!
 //! Reading is exact: the writer prints every `f64` in shortest round-trip form and the `csv`
 //! crate hands the cell to Rust's `f64` parser, so `parse(write(row)) == row` bit for bit
-//! (`rows_round_trip_exactly` in the module above).
+//! (`rows_round_trip_exactly` in `schema.rs`).
 
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
