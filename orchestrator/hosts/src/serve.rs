@@ -315,6 +315,9 @@ enum SharePort {
 }
 
 /// One simulation's part on this host.
+///
+/// Its fields drop in order: the bus node, the share services and the agents' handles first,
+/// then the plant-facing services ([`LocalSide`]), then the scratch directory.
 struct Session<'a> {
     host: &'a str,
     keys: Keys,
@@ -332,18 +335,25 @@ struct Session<'a> {
     agents: Vec<Agent>,
     /// Robots of this host that a robot elsewhere follows (from the newest frame).
     needed_up: BTreeSet<u32>,
+    /// The measurement and command services and the daemon's ports on them.
+    local: LocalSide,
+    /// The directory of the scenario file the agents read.
+    _scratch: Scratch,
 }
 
-impl<'a> Session<'a> {
-    fn run(
-        z: &'a zenoh::Session,
-        host: &'a str,
-        open: &Open,
-        programs: &'a Programs,
-        limits: Limits,
-        stop: &AtomicBool,
-    ) -> anyhow::Result<()> {
-        let keys = Keys::new(host, &open.sim);
+/// What an [`Open`] asks of this host, checked before anything is created: the simulation's
+/// service names on this host, its scenario, and each of its robots here with its program,
+/// every one a program this host offers.
+struct Request {
+    local: ServiceNames,
+    scenario: Scenario,
+    wanted: Vec<(u32, Program)>,
+}
+
+impl Request {
+    /// Checks `open`: a simulation name this host can take, a scenario that parses, and robots
+    /// of that scenario each asking for a program this host offers ([`Programs::for_robot`]).
+    fn check(host: &str, open: &Open, programs: &Programs) -> anyhow::Result<Self> {
         let local = ServiceNames::new(&open.sim)
             .on_host(host)
             .map_err(|e| anyhow!("simulation `{}` on host {host}: {e}", open.sim))?;
@@ -365,7 +375,30 @@ impl<'a> Session<'a> {
                 programs.for_robot(&scenario, *id).map_err(|e| anyhow!(e))?,
             ));
         }
-        let bus = Bus::new(local.clone(), &local.host_node())?;
+        Ok(Self {
+            local,
+            scenario,
+            wanted,
+        })
+    }
+}
+
+/// The plant-facing services of a simulation on this host's iceoryx2, created by the daemon
+/// (the plant's role here): the measurements, which it publishes to this host's agents, and
+/// the commands, to which it subscribes. Its ports drop before the services.
+struct LocalSide {
+    /// The frames from the plant's host, to this host's agents.
+    frames_out: Outbox<MeasurementFrame>,
+    /// The commands of this host's agents.
+    command_rx: Subscriber<ipc::Service, Command, ()>,
+    /// The measurement and command services with their events.
+    _services: (PubSub<MeasurementFrame>, Event, PubSub<Command>, Event),
+}
+
+impl LocalSide {
+    /// Creates the measurement and command services on `bus` with the daemon's ports on them.
+    fn create(bus: &Bus) -> anyhow::Result<Self> {
+        let local = &bus.names;
         let measurements = bus.measurements(Access::Create)?;
         let measurements_event = bus.measurements_event(Access::Create)?;
         let commands = bus.commands(Access::Create)?;
@@ -386,29 +419,40 @@ impl<'a> Session<'a> {
             .create()
             .map_err(port_error)
             .context("cannot create the command subscriber")?;
-        let scratch = Scratch::create(local.sim())?;
-        let scenario_file = scratch.0.join("scenario.toml");
-        std::fs::write(&scenario_file, &open.scenario)
-            .with_context(|| format!("cannot write {}", scenario_file.display()))?;
-        let mut me = Session {
-            host,
-            keys: keys.clone(),
-            z,
-            bus,
-            scenario,
-            scenario_file,
-            programs,
-            limits,
-            tag: open.secrets.host.clone(),
-            shares: BTreeMap::new(),
-            ours: open.robots.iter().copied().collect(),
-            agents: Vec::new(),
-            needed_up: BTreeSet::new(),
-        };
-        let ids: Vec<u32> = me.scenario.robots.iter().map(|r| r.id).collect();
-        for id in ids {
-            me.ensure_share(id)?;
-        }
+        Ok(Self {
+            frames_out,
+            command_rx,
+            _services: (measurements, measurements_event, commands, commands_event),
+        })
+    }
+}
+
+/// A zenoh subscriber of a session, read by polling.
+type Inbox = zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>;
+
+/// A session's side of the zenoh link to its bridge: what comes down (frames, shares of robots
+/// elsewhere, control messages, the bridges' liveliness tokens) and what goes up (commands and
+/// shares of this host's robots), with the run's tags. Declared before the agents start, so
+/// that nothing of theirs is missed; dropped after the session's last report.
+struct Links {
+    shares_up: zenoh::pubsub::Publisher<'static>,
+    commands_up: zenoh::pubsub::Publisher<'static>,
+    /// The tag of every lockstep message, built once: cloning it per message shares its bytes.
+    tag_bytes: zenoh::bytes::ZBytes,
+    /// The tag every message from the bridge must carry.
+    from_bridge: String,
+    /// Every bridge token of the simulation.
+    bridge: Inbox,
+    /// The key of the run's own bridge token: only it counts.
+    bridge_key: String,
+    control_in: Inbox,
+    shares_in: Inbox,
+    frames_in: Inbox,
+}
+
+impl Links {
+    /// Subscribes to what the bridge of `open` sends to `keys` and declares what goes up.
+    fn declare(z: &zenoh::Session, keys: &Keys, open: &Open) -> anyhow::Result<Self> {
         let frames_in = z.declare_subscriber(keys.frames()).wait().map_err(zerr)?;
         let shares_in = z
             .declare_subscriber(keys.shares_down())
@@ -423,173 +467,157 @@ impl<'a> Session<'a> {
             .history(true)
             .wait()
             .map_err(zerr)?;
-        let from_bridge = open.secrets.bridge.as_str();
-        let who = format!("formation-host: simulation `{}`", open.sim);
-        let mut ignored = Ignored::default();
-        // The tag of every lockstep message, built once: cloning it per message shares its bytes.
+        let from_bridge = open.secrets.bridge.clone();
         let tag_bytes = zenoh::bytes::ZBytes::from(open.secrets.host.clone());
         let commands_up = lockstep_publisher(z, keys.commands())?;
         let shares_up = lockstep_publisher(z, keys.shares_up())?;
-        for (id, program) in wanted {
-            let pid = me.start(id, &program, None)?;
-            me.report(&Report::Started { robot: id, pid });
-        }
-        eprintln!(
-            "formation-host: simulation `{}`: robots {:?} running on host {host} as `{}`",
-            open.sim,
-            open.robots,
-            local.sim()
-        );
-        me.report(&Report::Ready {
-            local_sim: local.sim().to_string(),
-        });
+        Ok(Self {
+            shares_up,
+            commands_up,
+            tag_bytes,
+            from_bridge,
+            bridge,
+            bridge_key,
+            control_in,
+            shares_in,
+            frames_in,
+        })
+    }
+}
 
-        let started = Instant::now();
-        let (mut bridge_seen, mut bridge_lost) = (false, false);
-        let mut stopping: Option<Instant> = None;
+/// The state of a session's relay loop from one turn to the next.
+struct Relay {
+    /// The simulation's name, as the bridge gave it.
+    sim: String,
+    /// Who reports ignored messages.
+    who: String,
+    ignored: Ignored,
+    /// When the relay began (the bridge's token must be seen within [`BRIDGE_SEEN_WITHIN`]).
+    started: Instant,
+    bridge_seen: bool,
+    bridge_lost: bool,
+    /// Since when the agents are being stopped, if they are.
+    stopping: Option<Instant>,
+    /// The last idle check.
+    last_check: Instant,
+    /// Whether a bad frame was reported already.
+    warned_frame: bool,
+    /// Whether a bad share was reported already.
+    warned_share: bool,
+}
+
+impl<'a> Session<'a> {
+    /// Runs simulation `open` on this host until it ends, its bridge goes away or the daemon
+    /// stops (`stop`): checks the request, sets up the services and the zenoh links, starts the
+    /// agents, relays, and tears down. On an error what was made goes as the session drops
+    /// (agents still running are killed, services and scratch directory removed); the caller
+    /// reports the error.
+    fn run(
+        z: &'a zenoh::Session,
+        host: &'a str,
+        open: &Open,
+        programs: &'a Programs,
+        limits: Limits,
+        stop: &AtomicBool,
+    ) -> anyhow::Result<()> {
+        let request = Request::check(host, open, programs)?;
+        let local_sim = request.local.sim().to_string();
+        let (mut me, wanted) = Session::set_up(z, host, open, programs, limits, request)?;
+        let links = Links::declare(z, &me.keys, open)?;
+        me.start_agents(wanted)?;
+        eprintln!(
+            "formation-host: simulation `{}`: robots {:?} running on host {host} as `{local_sim}`",
+            open.sim, open.robots,
+        );
+        me.report(&Report::Ready { local_sim });
+        let bridge_lost = me.relay(&links, &open.sim, stop)?;
+        me.tear_down(&open.sim, bridge_lost);
+        Ok(())
+    }
+
+    /// Creates what simulation `open` needs on this host's iceoryx2, named by `request`: the
+    /// bus node, the plant-facing services ([`LocalSide`]), a scratch directory with the
+    /// scenario file, and the share services of every robot of the scenario. Returns the
+    /// session with the robots to start here and their programs.
+    fn set_up(
+        z: &'a zenoh::Session,
+        host: &'a str,
+        open: &Open,
+        programs: &'a Programs,
+        limits: Limits,
+        request: Request,
+    ) -> anyhow::Result<(Self, Vec<(u32, Program)>)> {
+        let Request {
+            local,
+            scenario,
+            wanted,
+        } = request;
+        let bus = Bus::new(local.clone(), &local.host_node())?;
+        let local_side = LocalSide::create(&bus)?;
+        let scratch = Scratch::create(local.sim())?;
+        let scenario_file = scratch.0.join("scenario.toml");
+        std::fs::write(&scenario_file, &open.scenario)
+            .with_context(|| format!("cannot write {}", scenario_file.display()))?;
+        let mut me = Session {
+            host,
+            keys: Keys::new(host, &open.sim),
+            z,
+            bus,
+            scenario,
+            scenario_file,
+            programs,
+            limits,
+            tag: open.secrets.host.clone(),
+            shares: BTreeMap::new(),
+            ours: open.robots.iter().copied().collect(),
+            agents: Vec::new(),
+            needed_up: BTreeSet::new(),
+            local: local_side,
+            _scratch: scratch,
+        };
+        let ids: Vec<u32> = me.scenario.robots.iter().map(|r| r.id).collect();
+        for id in ids {
+            me.ensure_share(id)?;
+        }
+        Ok((me, wanted))
+    }
+
+    /// Starts the agent of each robot of `wanted` with its program and reports each.
+    fn start_agents(&mut self, wanted: Vec<(u32, Program)>) -> anyhow::Result<()> {
+        for (id, program) in wanted {
+            let pid = self.start(id, &program, None)?;
+            self.report(&Report::Started { robot: id, pid });
+        }
+        Ok(())
+    }
+
+    /// Relays between the bridge (`links`) and this host's agents until the agents are gone
+    /// after the run's end, the bridge's loss or `stop`; returns whether the bridge was lost.
+    /// Every message from the bridge must carry its tag; what is not well formed is dropped.
+    fn relay(&mut self, links: &Links, sim: &str, stop: &AtomicBool) -> anyhow::Result<bool> {
+        let mut relay = Relay {
+            sim: sim.to_string(),
+            who: format!("formation-host: simulation `{sim}`"),
+            ignored: Ignored::default(),
+            started: Instant::now(),
+            bridge_seen: false,
+            bridge_lost: false,
+            stopping: None,
+            last_check: Instant::now(),
+            warned_frame: false,
+            warned_share: false,
+        };
         let mut last_busy = Instant::now();
-        let mut last_check = Instant::now();
-        let mut warned_frame = false;
-        let mut warned_share = false;
         loop {
-            let mut busy = false;
-            while let Ok(Some(s)) = frames_in.try_recv() {
-                busy = true;
-                if !carries(&s, from_bridge) {
-                    ignored.count(&who, "frame");
-                    continue;
-                }
-                let Some(frame) =
-                    wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame)
-                else {
-                    if !std::mem::replace(&mut warned_frame, true) {
-                        eprintln!("formation-host: simulation `{}`: dropped a frame that is not one (wrong length or values)", open.sim);
-                    }
-                    continue;
-                };
-                me.on_frame(&frame)?;
-                frames_out.send(frame)?;
-                if frame.flags & FRAME_STOP != 0 && stopping.is_none() {
-                    stopping = Some(Instant::now());
-                }
-            }
-            while let Ok(Some(s)) = shares_in.try_recv() {
-                busy = true;
-                if !carries(&s, from_bridge) {
-                    ignored.count(&who, "share");
-                    continue;
-                }
-                match wire::read::<Share>(&s.payload().to_bytes()) {
-                    Some(share)
-                        if (share.robot as usize) < MAX_ROBOTS
-                            && !me.ours.contains(&share.robot) =>
-                    {
-                        me.ensure_share(share.robot)?;
-                        if let Some(SharePort::Theirs { tx, .. }) = me.shares.get(&share.robot) {
-                            tx.send(share)?;
-                        }
-                    }
-                    _ => {
-                        if !std::mem::replace(&mut warned_share, true) {
-                            eprintln!("formation-host: simulation `{}`: dropped a share that is not one of a robot elsewhere", open.sim);
-                        }
-                    }
-                }
-            }
-            while let Ok(Some(s)) = control_in.try_recv() {
-                busy = true;
-                if !carries(&s, from_bridge) || s.payload().len() > MAX_CONTROL_BYTES {
-                    ignored.count(&who, "control message");
-                    continue;
-                }
-                match serde_json::from_slice::<Control>(&s.payload().to_bytes()) {
-                    Ok(Control::Join(j)) => me.join(&j),
-                    Ok(Control::Signal { robot, pid, signal }) => {
-                        if let Some(a) = me
-                            .agents
-                            .iter_mut()
-                            .find(|a| a.robot == robot && a.pid() == pid)
-                        {
-                            a.signal(signal);
-                        }
-                    }
-                    Ok(Control::End) => {
-                        stopping.get_or_insert_with(Instant::now);
-                        me.agents.iter_mut().for_each(Agent::terminate);
-                    }
-                    Err(e) => eprintln!("formation-host: ignored a control message: {e}"),
-                }
-            }
-            while let Some(c) = command_rx.receive().map_err(port_error)? {
-                busy = true;
-                // Only this host's robots speak through this host; pid and schema go unchanged.
-                if me.ours.contains(&c.robot) {
-                    commands_up
-                        .put(wire::bytes_of::<Command>(&c).to_vec())
-                        .attachment(tag_bytes.clone())
-                        .wait()
-                        .map_err(zerr)?;
-                }
-            }
-            for (id, port) in &me.shares {
-                if let SharePort::Ours { rx, .. } = port {
-                    while let Some(s) = rx.receive().map_err(port_error)? {
-                        busy = true;
-                        if s.robot == *id && me.needed_up.contains(id) {
-                            shares_up
-                                .put(wire::bytes_of::<Share>(&s).to_vec())
-                                .attachment(tag_bytes.clone())
-                                .wait()
-                                .map_err(zerr)?;
-                        }
-                    }
-                }
-            }
-            if last_check.elapsed() >= IDLE_CHECK {
-                last_check = Instant::now();
-                while let Ok(Some(s)) = bridge.try_recv() {
-                    if s.key_expr().as_str() != bridge_key {
-                        ignored.count(&who, "bridge liveliness token");
-                        continue;
-                    }
-                    match s.kind() {
-                        SampleKind::Put => bridge_seen = true,
-                        SampleKind::Delete => bridge_lost = true,
-                    }
-                }
-                if !bridge_seen && started.elapsed() > BRIDGE_SEEN_WITHIN {
-                    bridge_lost = true;
-                }
-                if bridge_lost || stop.load(Ordering::Relaxed) {
-                    if bridge_lost {
-                        eprintln!(
-                            "formation-host: simulation `{}`: its bridge is gone; stopping robots {:?}",
-                            open.sim,
-                            me.agents.iter().map(|a| a.robot).collect::<Vec<_>>()
-                        );
-                    }
-                    me.agents.iter_mut().for_each(Agent::terminate);
-                    stopping.get_or_insert_with(Instant::now);
-                }
-                me.reap();
-                if let Some(since) = stopping {
-                    if since.elapsed() > GRACE {
-                        me.agents.iter_mut().for_each(Agent::terminate);
-                    }
-                    if since.elapsed() > GRACE * 2 {
-                        for a in &mut me.agents {
-                            eprintln!(
-                                "formation-host: robot {}'s agent (pid {}) did not stop; killed it",
-                                a.robot,
-                                a.pid()
-                            );
-                            a.kill();
-                        }
-                        me.reap();
-                    }
-                    if me.agents.is_empty() {
-                        break;
-                    }
+            let mut busy = self.frames_down(links, &mut relay)?;
+            busy |= self.shares_down(links, &mut relay)?;
+            busy |= self.control(links, &mut relay);
+            busy |= self.commands_up(links)?;
+            busy |= self.shares_up(links)?;
+            if relay.last_check.elapsed() >= IDLE_CHECK {
+                relay.last_check = Instant::now();
+                if self.idle_check(links, &mut relay, stop) {
+                    break;
                 }
             }
             if busy {
@@ -600,29 +628,203 @@ impl<'a> Session<'a> {
                 std::thread::sleep(NAP);
             }
         }
-        if let Some(s) = ignored.summary() {
-            eprintln!("{who}: {s}");
+        if let Some(s) = relay.ignored.summary() {
+            eprintln!("{}: {s}", relay.who);
         }
-        // Ports and services go before the report, so that "done" means nothing is left here.
-        let (keys, z, tag) = (me.keys.clone(), me.z, me.tag.clone());
-        drop(me);
-        drop((
-            frames_out,
-            command_rx,
-            measurements,
-            measurements_event,
-            commands,
-            commands_event,
-        ));
-        drop(scratch);
-        eprintln!(
-            "formation-host: simulation `{}` ended on host {host}",
-            open.sim
-        );
+        Ok(relay.bridge_lost)
+    }
+
+    /// Hands the bridge's frames to this host's agents: only tagged, well-formed ones
+    /// ([`valid_frame`]), after [`Session::on_frame`]. A stop frame starts the agents' end.
+    /// Returns whether there was any.
+    fn frames_down(&mut self, links: &Links, relay: &mut Relay) -> anyhow::Result<bool> {
+        let mut busy = false;
+        while let Ok(Some(s)) = links.frames_in.try_recv() {
+            busy = true;
+            if !carries(&s, &links.from_bridge) {
+                relay.ignored.count(&relay.who, "frame");
+                continue;
+            }
+            let Some(frame) =
+                wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame)
+            else {
+                if !std::mem::replace(&mut relay.warned_frame, true) {
+                    eprintln!("formation-host: simulation `{}`: dropped a frame that is not one (wrong length or values)", relay.sim);
+                }
+                continue;
+            };
+            self.on_frame(&frame)?;
+            self.local.frames_out.send(frame)?;
+            if frame.flags & FRAME_STOP != 0 && relay.stopping.is_none() {
+                relay.stopping = Some(Instant::now());
+            }
+        }
+        Ok(busy)
+    }
+
+    /// Hands the bridge's shares of robots elsewhere to this host's followers: only tagged ones
+    /// of robots on the bus and not of this host. Returns whether there was any.
+    fn shares_down(&mut self, links: &Links, relay: &mut Relay) -> anyhow::Result<bool> {
+        let mut busy = false;
+        while let Ok(Some(s)) = links.shares_in.try_recv() {
+            busy = true;
+            if !carries(&s, &links.from_bridge) {
+                relay.ignored.count(&relay.who, "share");
+                continue;
+            }
+            match wire::read::<Share>(&s.payload().to_bytes()) {
+                Some(share)
+                    if (share.robot as usize) < MAX_ROBOTS && !self.ours.contains(&share.robot) =>
+                {
+                    self.ensure_share(share.robot)?;
+                    if let Some(SharePort::Theirs { tx, .. }) = self.shares.get(&share.robot) {
+                        tx.send(share)?;
+                    }
+                }
+                _ => {
+                    if !std::mem::replace(&mut relay.warned_share, true) {
+                        eprintln!("formation-host: simulation `{}`: dropped a share that is not one of a robot elsewhere", relay.sim);
+                    }
+                }
+            }
+        }
+        Ok(busy)
+    }
+
+    /// Obeys the bridge's control messages (only tagged ones of at most [`MAX_CONTROL_BYTES`]):
+    /// a join, a signal to one of this session's agents (by robot and pid), the run's end.
+    /// Returns whether there was any.
+    fn control(&mut self, links: &Links, relay: &mut Relay) -> bool {
+        let mut busy = false;
+        while let Ok(Some(s)) = links.control_in.try_recv() {
+            busy = true;
+            if !carries(&s, &links.from_bridge) || s.payload().len() > MAX_CONTROL_BYTES {
+                relay.ignored.count(&relay.who, "control message");
+                continue;
+            }
+            match serde_json::from_slice::<Control>(&s.payload().to_bytes()) {
+                Ok(Control::Join(j)) => self.join(&j),
+                Ok(Control::Signal { robot, pid, signal }) => {
+                    if let Some(a) = self
+                        .agents
+                        .iter_mut()
+                        .find(|a| a.robot == robot && a.pid() == pid)
+                    {
+                        a.signal(signal);
+                    }
+                }
+                Ok(Control::End) => {
+                    relay.stopping.get_or_insert_with(Instant::now);
+                    self.agents.iter_mut().for_each(Agent::terminate);
+                }
+                Err(e) => eprintln!("formation-host: ignored a control message: {e}"),
+            }
+        }
+        busy
+    }
+
+    /// Sends this host's robots' commands up to the bridge, tagged. Returns whether there was
+    /// any.
+    fn commands_up(&self, links: &Links) -> anyhow::Result<bool> {
+        let mut busy = false;
+        while let Some(c) = self.local.command_rx.receive().map_err(port_error)? {
+            busy = true;
+            // Only this host's robots speak through this host; pid and schema go unchanged.
+            if self.ours.contains(&c.robot) {
+                links
+                    .commands_up
+                    .put(wire::bytes_of::<Command>(&c).to_vec())
+                    .attachment(links.tag_bytes.clone())
+                    .wait()
+                    .map_err(zerr)?;
+            }
+        }
+        Ok(busy)
+    }
+
+    /// Sends up the shares of this host's robots that robots elsewhere follow, tagged. Returns
+    /// whether there was any.
+    fn shares_up(&self, links: &Links) -> anyhow::Result<bool> {
+        let mut busy = false;
+        for (id, port) in &self.shares {
+            if let SharePort::Ours { rx, .. } = port {
+                while let Some(s) = rx.receive().map_err(port_error)? {
+                    busy = true;
+                    if s.robot == *id && self.needed_up.contains(id) {
+                        links
+                            .shares_up
+                            .put(wire::bytes_of::<Share>(&s).to_vec())
+                            .attachment(links.tag_bytes.clone())
+                            .wait()
+                            .map_err(zerr)?;
+                    }
+                }
+            }
+        }
+        Ok(busy)
+    }
+
+    /// The relay's idle check: follows the run's bridge token (lost when it goes, or is not
+    /// seen within [`BRIDGE_SEEN_WITHIN`]), stops the agents when the bridge is lost or the
+    /// daemon stops, reaps them, and kills those that outlive the grace. Returns whether the
+    /// session is over: it is stopping and no agent is left.
+    fn idle_check(&mut self, links: &Links, relay: &mut Relay, stop: &AtomicBool) -> bool {
+        while let Ok(Some(s)) = links.bridge.try_recv() {
+            if s.key_expr().as_str() != links.bridge_key {
+                relay.ignored.count(&relay.who, "bridge liveliness token");
+                continue;
+            }
+            match s.kind() {
+                SampleKind::Put => relay.bridge_seen = true,
+                SampleKind::Delete => relay.bridge_lost = true,
+            }
+        }
+        if !relay.bridge_seen && relay.started.elapsed() > BRIDGE_SEEN_WITHIN {
+            relay.bridge_lost = true;
+        }
+        if relay.bridge_lost || stop.load(Ordering::Relaxed) {
+            if relay.bridge_lost {
+                eprintln!(
+                    "formation-host: simulation `{}`: its bridge is gone; stopping robots {:?}",
+                    relay.sim,
+                    self.agents.iter().map(|a| a.robot).collect::<Vec<_>>()
+                );
+            }
+            self.agents.iter_mut().for_each(Agent::terminate);
+            relay.stopping.get_or_insert_with(Instant::now);
+        }
+        self.reap();
+        if let Some(since) = relay.stopping {
+            if since.elapsed() > GRACE {
+                self.agents.iter_mut().for_each(Agent::terminate);
+            }
+            if since.elapsed() > GRACE * 2 {
+                for a in &mut self.agents {
+                    eprintln!(
+                        "formation-host: robot {}'s agent (pid {}) did not stop; killed it",
+                        a.robot,
+                        a.pid()
+                    );
+                    a.kill();
+                }
+                self.reap();
+            }
+            if self.agents.is_empty() {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Ends the session: its ports and services go before the last report, so that "done"
+    /// means nothing is left here; no report goes to a bridge that is lost.
+    fn tear_down(self, sim: &str, bridge_lost: bool) {
+        let (keys, z, tag, host) = (self.keys.clone(), self.z, self.tag.clone(), self.host);
+        drop(self);
+        eprintln!("formation-host: simulation `{sim}` ended on host {host}");
         if !bridge_lost {
             put_report(z, &keys, &tag, &Report::Done);
         }
-        Ok(())
     }
 
     fn report(&self, r: &Report) {
