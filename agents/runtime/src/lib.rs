@@ -7,7 +7,7 @@
 //! `agent` binary of this crate runs the built-in laws of a scenario (see `scenario::laws`).
 #![warn(missing_docs)]
 
-mod ports;
+pub mod ports;
 pub mod sdk;
 
 pub use ports::{run_on_bus, Refused};

@@ -1,6 +1,11 @@
 //! One robot's agent over iceoryx2: it drives the robot's side of the tick core
 //! ([`lockstep::Agent`], SPEC section 7, steps 2 and 3) with the frames, shares and commands of
 //! the bus. The order inside a tick is the core's; this file only moves bytes.
+//!
+//! Its ports ([`Ports`]: the services an agent opens, its hello, its waits, its checks of the
+//! plant's frames) are public for the bench's bare baseline (`orchestrator bench --transport
+//! bare`), whose agents run them without a controller, so that the two rows differ by the
+//! stack only.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -22,7 +27,7 @@ use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory as _};
 use lockstep::Agent;
 
 /// How often an agent not yet in a frame repeats its hello.
-const HELLO_EVERY: Duration = Duration::from_millis(50);
+pub const HELLO_EVERY: Duration = Duration::from_millis(50);
 
 /// The plant refused this agent: another process answers for its robot (its hello came
 /// first), so this one is a stray. It sent no share and no command.
@@ -38,7 +43,7 @@ pub struct Refused {
 }
 
 /// Why the agent's loop ends.
-enum End {
+pub enum End {
     /// The plant's stop frame, a signal: a normal end.
     Stopped,
     /// A failure.
@@ -58,7 +63,7 @@ impl From<bus_types::BusError> for End {
 }
 
 /// The subscription to a leader's share.
-struct LeaderPort {
+pub struct LeaderPort {
     id: u32,
     _service: (PubSub<Share>, Event),
     rx: Subscriber<ipc::Service, Share, ()>,
@@ -68,7 +73,8 @@ struct LeaderPort {
 }
 
 impl LeaderPort {
-    fn open(bus: &Bus, id: u32, wait: WaitMode) -> anyhow::Result<Self> {
+    /// Opens robot `id`'s share services and subscribes to its share.
+    pub fn open(bus: &Bus, id: u32, wait: WaitMode) -> anyhow::Result<Self> {
         let service = bus.share(id, Access::Open)?;
         let event = bus.share_event(id, Access::Open)?;
         let rx = service
@@ -87,7 +93,9 @@ impl LeaderPort {
     }
 }
 
-fn listener(
+/// A listener on event service `e` in wait mode `wait`: one for [`WaitMode::Block`], none for
+/// the spinning modes (which take no notifications).
+pub fn listener(
     e: &Event,
     wait: WaitMode,
 ) -> anyhow::Result<Option<iceoryx2::port::listener::Listener<ipc::Service>>> {
@@ -97,7 +105,9 @@ fn listener(
     })
 }
 
-struct Ports {
+/// An agent's ports on the services the orchestrator created: the measurements it reads (and
+/// waits on), its commands and its share it publishes, its leader's share it reads.
+pub struct Ports {
     /// This agent's robot.
     robot: u32,
     measurements: PubSub<MeasurementFrame>,
@@ -173,7 +183,14 @@ impl PlantPort {
 }
 
 impl Ports {
-    fn open(bus: &Bus, robot: u32, leader: Option<u32>, wait: WaitMode) -> anyhow::Result<Self> {
+    /// Opens the services of robot `robot` on `bus` and its ports, in wait mode `wait`, and
+    /// subscribes to the share of `leader` (its leader at its start, if any).
+    pub fn open(
+        bus: &Bus,
+        robot: u32,
+        leader: Option<u32>,
+        wait: WaitMode,
+    ) -> anyhow::Result<Self> {
         let listener = |e: &Event| listener(e, wait);
         let measurements = bus.measurements(Access::Open)?;
         let measurements_event = bus.measurements_event(Access::Open)?;
@@ -218,7 +235,7 @@ impl Ports {
 
     /// Follows the plant's view of this robot's leader: subscribes one tick ahead to a leader
     /// it will have from the next tick on, and switches when that tick comes.
-    fn track_leader(&mut self, bus: &Bus, slot: &RobotMeasurement) -> anyhow::Result<()> {
+    pub fn track_leader(&mut self, bus: &Bus, slot: &RobotMeasurement) -> anyhow::Result<()> {
         let now = (slot.leader != NO_ROBOT).then_some(slot.leader);
         let next = (slot.next_leader != NO_ROBOT).then_some(slot.next_leader);
         if now != self.leader_rx.as_ref().map(|l| l.id) {
@@ -236,16 +253,20 @@ impl Ports {
         Ok(())
     }
 
-    fn send_command(&self, c: Command) -> anyhow::Result<()> {
+    /// Publishes command `c` (and, in block mode, wakes the plant).
+    pub fn send_command(&self, c: Command) -> anyhow::Result<()> {
         Ok(self.commands_out.send(c)?)
     }
 
-    fn send_share(&self, s: Share) -> anyhow::Result<()> {
+    /// Publishes this robot's share `s` (and, in block mode, wakes its followers).
+    pub fn send_share(&self, s: Share) -> anyhow::Result<()> {
         Ok(self.shares_out.send(s)?)
     }
 
-    /// The next frame: `(tick, t, flags, this robot's entry)`.
-    fn next_frame(
+    /// The next frame of the run's plant: `(tick, t, flags, this robot's entry)`. Until
+    /// `admitted` it repeats its hello every [`HELLO_EVERY`]. A signal (`stop`) ends the wait,
+    /// and so does the plant's going away.
+    pub fn next_frame(
         &self,
         robot: u32,
         admitted: bool,
@@ -290,8 +311,9 @@ impl Ports {
         )
     }
 
-    /// The leader's share of tick `k`.
-    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<agents::Share, End> {
+    /// The leader's share of tick `k`. A signal (`stop`) or the plant's stop frame ends the
+    /// wait.
+    pub fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<Share, End> {
         let LeaderPort {
             id,
             rx,
@@ -316,7 +338,7 @@ impl Ports {
                         continue;
                     }
                     if p.tick == k {
-                        return Ok(Some(p.to_domain()));
+                        return Ok(Some(*p));
                     }
                 }
                 Ok(None)
@@ -391,7 +413,7 @@ pub fn run_on_bus(
             // need it for this same tick.
             ports.send_share(Share::from_domain(k, robot, &agent.share(k, &m)))?;
             let leader_share = match Agent::leader(&m) {
-                Some(_) => Some(ports.leader_share(k, stop)?),
+                Some(_) => Some(ports.leader_share(k, stop)?.to_domain()),
                 None => None,
             };
             let command = agent

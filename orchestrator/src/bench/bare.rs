@@ -16,7 +16,9 @@
 //!
 //! The plant side runs in the bench process, which creates every service before the agents
 //! start and removes them all when the run ends; the agents are the hidden `bench-bare-agent`
-//! subcommand of the orchestrator binary.
+//! subcommand of the orchestrator binary. They run the agent runtime's own ports
+//! ([`agent_runtime::ports::Ports`]: its services, hello, waits and checks of the plant's
+//! frames), not a copy, so that the ports and waits of the two rows are one code.
 
 use std::path::Path;
 use std::process::Command as Process;
@@ -24,6 +26,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use agent_runtime::ports::{listener, End, Ports};
 use anyhow::{anyhow, Context as _};
 use bus_types::bench::{cpu_time_ns, BenchReport};
 use bus_types::codes::CommandKind;
@@ -36,9 +39,8 @@ use bus_types::{
     Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, MAX_ROBOTS,
     SCHEMA_VERSION,
 };
-use iceoryx2::port::listener::Listener;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, PortFactory as _};
+use iceoryx2::prelude::ipc;
 use scenario::Scenario;
 
 use crate::children::{describe, ChildProcess, Role};
@@ -56,19 +58,9 @@ const GRACE: Duration = Duration::from_secs(3);
 /// Ticks between two looks at the interrupt counter (an atomic load; rare, to keep the loop bare).
 const INTERRUPT_CHECK: u64 = 256;
 
-/// How often an agent repeats its hello until it sees a frame.
-const HELLO_EVERY: Duration = Duration::from_millis(50);
-
 /// The simulation name of the bare runs of this bench process.
 pub fn sim_name() -> String {
     format!("bench-bare-{}", std::process::id())
-}
-
-fn listener(e: &Event, mode: WaitMode) -> anyhow::Result<Option<Listener<ipc::Service>>> {
-    Ok(match mode {
-        WaitMode::Block => Some(e.listener_builder().create().map_err(port_error)?),
-        WaitMode::Spin | WaitMode::SpinNap { .. } => None,
-    })
 }
 
 /// The bench process as the plant: it creates every service of the run and holds the
@@ -374,196 +366,11 @@ pub struct BareAgentArgs {
     pub wait: WaitMode,
 }
 
-/// Why an agent's loop ends.
-enum End {
-    /// The stop frame or a signal: a normal end.
-    Stopped,
-    /// A failure.
-    Failed(anyhow::Error),
-}
-
-impl From<anyhow::Error> for End {
-    fn from(e: anyhow::Error) -> Self {
-        End::Failed(e)
-    }
-}
-
-impl From<bus_types::BusError> for End {
-    fn from(e: bus_types::BusError) -> Self {
-        End::Failed(e.into())
-    }
-}
-
-/// One agent's ports, opened on the services the plant side created.
-struct AgentPorts {
-    robot: u32,
-    measurements: PubSub<MeasurementFrame>,
-    _services: (PubSub<Command>, PubSub<Share>, Vec<Event>),
-    frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
-    frame_wait: Waiter,
-    commands_out: Outbox<Command>,
-    shares_out: Outbox<Share>,
-    leader: Option<LeaderPort>,
-}
-
-/// The subscription to the leader's share.
-struct LeaderPort {
-    id: u32,
-    _service: (PubSub<Share>, Event),
-    rx: Subscriber<ipc::Service, Share, ()>,
-    waiter: Waiter,
-}
-
-impl AgentPorts {
-    fn open(bus: &Bus, robot: u32, leader: Option<u32>, mode: WaitMode) -> anyhow::Result<Self> {
-        let measurements = bus.measurements(Access::Open)?;
-        let measurements_event = bus.measurements_event(Access::Open)?;
-        let commands = bus.commands(Access::Open)?;
-        let commands_event = bus.commands_event(Access::Open)?;
-        let share = bus.share(robot, Access::Open)?;
-        let share_event = bus.share_event(robot, Access::Open)?;
-        let frame_rx = measurements
-            .subscriber_builder()
-            .create()
-            .map_err(port_error)
-            .context("cannot create the measurement subscriber")?;
-        let frame_wait = Waiter::new(mode, listener(&measurements_event, mode)?);
-        let command_tx = commands
-            .publisher_builder()
-            .create()
-            .map_err(port_error)
-            .context("cannot create the command publisher")?;
-        let commands_out = Outbox::new(command_tx, &commands_event, mode, &bus.names.commands())?;
-        let share_tx = share
-            .publisher_builder()
-            .create()
-            .map_err(port_error)
-            .context("cannot create the share publisher")?;
-        let shares_out = Outbox::new(share_tx, &share_event, mode, &bus.names.share(robot))?;
-        let leader = match leader {
-            Some(l) => {
-                let service = bus.share(l, Access::Open)?;
-                let event = bus.share_event(l, Access::Open)?;
-                let rx = service
-                    .subscriber_builder()
-                    .create()
-                    .map_err(port_error)
-                    .with_context(|| format!("cannot subscribe to robot {l}'s share"))?;
-                let waiter = Waiter::new(mode, listener(&event, mode)?);
-                Some(LeaderPort {
-                    id: l,
-                    _service: (service, event),
-                    rx,
-                    waiter,
-                })
-            }
-            None => None,
-        };
-        Ok(Self {
-            robot,
-            measurements,
-            _services: (
-                commands,
-                share,
-                vec![measurements_event, commands_event, share_event],
-            ),
-            frame_rx,
-            frame_wait,
-            commands_out,
-            shares_out,
-            leader,
-        })
-    }
-
-    fn send_command(&self, c: Command) -> anyhow::Result<()> {
-        Ok(self.commands_out.send(c)?)
-    }
-
-    fn send_share(&self, s: Share) -> anyhow::Result<()> {
-        Ok(self.shares_out.send(s)?)
-    }
-
-    /// The next frame's tick, flags and this robot's slot. Before the first frame (`greet`) it
-    /// repeats its hello every [`HELLO_EVERY`], as the agent does until it is admitted.
-    fn next_frame(
-        &self,
-        greet: bool,
-        stop: &AtomicBool,
-    ) -> Result<(u64, u32, RobotMeasurement), End> {
-        let mut last_hello: Option<Instant> = None;
-        // Built only before the first frame, as the agent does: `process::id` is a system call.
-        let greeting = greet.then(|| Command {
-            robot: self.robot,
-            kind: CommandKind::Hello.as_u32(),
-            pid: std::process::id(),
-            schema: SCHEMA_VERSION,
-            ..Command::default()
-        });
-        self.frame_wait.wait(
-            || -> Result<Option<_>, End> {
-                if let Some(greeting) =
-                    greeting.filter(|_| last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY))
-                {
-                    self.send_command(greeting)?;
-                    last_hello = Some(Instant::now());
-                }
-                let Some(s) = self.frame_rx.receive().map_err(port_error)? else {
-                    return Ok(None);
-                };
-                let f = s.payload();
-                Ok(Some((f.tick, f.flags, f.robots[self.robot as usize])))
-            },
-            || self.idle(stop),
-            |e| End::Failed(anyhow!("measurement listener failed: {e}")),
-        )
-    }
-
-    /// The leader's share of tick `k`, if this robot has a leader.
-    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<Option<Share>, End> {
-        let Some(LeaderPort { id, rx, waiter, .. }) = &self.leader else {
-            return Ok(None);
-        };
-        waiter
-            .wait(
-                || -> Result<Option<_>, End> {
-                    while let Some(s) = rx.receive().map_err(port_error)? {
-                        let p = s.payload();
-                        if p.robot == *id && p.tick == k {
-                            return Ok(Some(*p));
-                        }
-                    }
-                    Ok(None)
-                },
-                || {
-                    self.idle(stop)?;
-                    // While the leader is silent the plant side may have stopped the run.
-                    if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
-                        if s.payload().flags & FRAME_STOP != 0 {
-                            return Err(End::Stopped);
-                        }
-                    }
-                    Ok(())
-                },
-                |e| End::Failed(anyhow!("share listener failed: {e}")),
-            )
-            .map(Some)
-    }
-
-    /// The idle check of every wait: a signal ends the agent, and so does a plant side gone.
-    fn idle(&self, stop: &AtomicBool) -> Result<(), End> {
-        if stop.load(Ordering::Relaxed) {
-            return Err(End::Stopped);
-        }
-        if self.measurements.dynamic_config().number_of_publishers() == 0 {
-            return Err(End::Failed(anyhow!("the plant side is gone")));
-        }
-        Ok(())
-    }
-}
-
-/// One agent of the bare lockstep: each tick it reads the frame, shares its slot's
-/// `v, w, theta`, reads its leader's share of the same tick, and answers with a constant
-/// command of that tick. No controller.
+/// One agent of the bare lockstep, on the agent runtime's [`Ports`]: each tick it reads the
+/// frame, shares its slot's `v, w, theta`, reads its leader's share of the same tick, and
+/// answers with a constant command of that tick. No controller; the frame's robots and
+/// leaders are the scenario's all along, so there is no admission and no reassignment to
+/// follow.
 pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
     let robot = args.robot;
     if robot as usize >= MAX_ROBOTS {
@@ -577,7 +384,7 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
     }
     let names = ServiceNames::new(&args.sim);
     let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
-    let ports = AgentPorts::open(&bus, robot, args.leader, args.wait)?;
+    let ports = Ports::open(&bus, robot, args.leader, args.wait)?;
     let mut command = Command {
         robot,
         kind: CommandKind::Voltages.as_u32(),
@@ -588,11 +395,12 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
         heard_tick: bus_types::messages::NO_TICK,
         ..Command::default()
     };
-    let mut greet = true;
+    // Hellos until the first frame, as the agent does until it is admitted.
+    let mut admitted = false;
     let result = (|| -> Result<(), End> {
         loop {
-            let (k, flags, slot) = ports.next_frame(greet, &stop)?;
-            greet = false;
+            let (k, _, flags, slot) = ports.next_frame(robot, admitted, &stop)?;
+            admitted = true;
             if flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);
             }
@@ -606,7 +414,10 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
                 theta_rad: slot.theta_rad,
                 ..Share::default()
             })?;
-            let heard = ports.leader_share(k, &stop)?;
+            let heard = match args.leader {
+                Some(_) => Some(ports.leader_share(k, &stop)?),
+                None => None,
+            };
             command.tick = k;
             command.heard_tick = heard.map_or(bus_types::messages::NO_TICK, |s| s.tick);
             ports.send_command(command)?;
