@@ -2,6 +2,7 @@
 //! [`RunConfig`] for every run, [`SpawnConfig`] for a co-simulation. `simulate`, `spawn`,
 //! `bench` and `report` all build one of these; nothing downstream re-reads a flag.
 
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -105,7 +106,7 @@ pub struct SpawnConfig {
     /// Start the live view (`orchestrator view --sim`) beside the run, serving on this address.
     pub view: Option<std::net::SocketAddr>,
     /// The robots whose agents run on other hosts.
-    pub remote: crate::cosim::remote::RemoteSpec,
+    pub remote: RemoteSpec,
 }
 
 impl SpawnConfig {
@@ -123,7 +124,7 @@ impl SpawnConfig {
             bench: None,
             quiet: false,
             view: None,
-            remote: crate::cosim::remote::RemoteSpec::default(),
+            remote: RemoteSpec::default(),
         }
     }
 
@@ -145,4 +146,66 @@ pub fn own_bin_dir() -> anyhow::Result<PathBuf> {
         .parent()
         .expect("an executable lives in a directory")
         .to_path_buf())
+}
+
+/// Which robots run on which other host, and how to reach them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RemoteSpec {
+    /// Host name to the robots whose agents run there.
+    pub hosts: BTreeMap<String, Vec<u32>>,
+    /// A zenoh configuration file, passed to every bridge as it is.
+    pub zenoh_config: Option<PathBuf>,
+    /// The endpoint bridges connect to without a configuration file [default: the bridge's,
+    /// tls/127.0.0.1:7447].
+    pub zenoh_connect: Option<String>,
+    /// The pairings directory [default: the bridge's, from FORMATION_PAIRINGS or the user's
+    /// config directory].
+    pub pairings: Option<PathBuf>,
+}
+
+impl RemoteSpec {
+    /// The `--remote ID@HOST` values, checked against the scenario's robot ids.
+    pub fn parse(flags: &[String], ids: &[u32]) -> Result<Self, BadInput> {
+        let mut spec = RemoteSpec::default();
+        for f in flags {
+            let bad = |why: String| BadInput::flag(format!("--remote {f}: {why}"));
+            let (id, host) = f
+                .split_once('@')
+                .ok_or_else(|| bad("not ID@HOST (say, 2@B)".into()))?;
+            let id: u32 = id
+                .parse()
+                .map_err(|_| bad(format!("`{id}` is not a robot id")))?;
+            if !ids.contains(&id) {
+                let list: Vec<String> = ids.iter().map(u32::to_string).collect();
+                return Err(bad(format!(
+                    "robot {id} is not in the scenario (robots: {})",
+                    list.join(", ")
+                )));
+            }
+            check_host(host).map_err(bad)?;
+            if let Some((h, _)) = spec.hosts.iter().find(|(_, r)| r.contains(&id)) {
+                return Err(bad(format!("robot {id} runs on host {h} already")));
+            }
+            spec.hosts.entry(host.to_string()).or_default().push(id);
+        }
+        Ok(spec)
+    }
+
+    /// Whether any robot runs elsewhere.
+    pub fn any(&self) -> bool {
+        !self.hosts.is_empty()
+    }
+
+    /// The host robot `id` of the scenario runs on, if another.
+    pub fn host_of(&self, id: u32) -> Option<&str> {
+        self.hosts
+            .iter()
+            .find(|(_, r)| r.contains(&id))
+            .map(|(h, _)| h.as_str())
+    }
+}
+
+/// A host name as `formation-host` accepts it: 1 to 32 letters, digits, `-` or `_`.
+pub fn check_host(host: &str) -> Result<(), String> {
+    bus_types::orchestrator_to_host::check_host_name(host).map(|_| ())
 }

@@ -1,6 +1,11 @@
 //! One robot's agent over iceoryx2: it drives the robot's side of the tick core
-//! ([`lockstep::Agent`], SPEC section 7, steps 2 and 3) with the frames, shares and commands of
+//! ([`lockstep::Agent`], docs/model.md §7, steps 2 and 3) with the frames, shares and commands of
 //! the bus. The order inside a tick is the core's; this file only moves bytes.
+//!
+//! Its ports ([`Ports`]: the services an agent opens, its hello, its waits, its checks of the
+//! plant's frames) are public for the bench's bare baseline (`orchestrator bench --transport
+//! bare`), whose agents run them without a controller, so that the two rows differ by the
+//! stack only.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -22,7 +27,7 @@ use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory as _};
 use lockstep::Agent;
 
 /// How often an agent not yet in a frame repeats its hello.
-const HELLO_EVERY: Duration = Duration::from_millis(50);
+pub const HELLO_EVERY: Duration = Duration::from_millis(50);
 
 /// The plant refused this agent: another process answers for its robot (its hello came
 /// first), so this one is a stray. It sent no share and no command.
@@ -38,27 +43,27 @@ pub struct Refused {
 }
 
 /// Why the agent's loop ends.
-enum LoopEnd {
+pub enum End {
     /// The plant's stop frame, a signal: a normal end.
     Stopped,
     /// A failure.
     Failed(anyhow::Error),
 }
 
-impl From<anyhow::Error> for LoopEnd {
+impl From<anyhow::Error> for End {
     fn from(e: anyhow::Error) -> Self {
-        LoopEnd::Failed(e)
+        End::Failed(e)
     }
 }
 
-impl From<bus_types::BusError> for LoopEnd {
+impl From<bus_types::BusError> for End {
     fn from(e: bus_types::BusError) -> Self {
-        LoopEnd::Failed(e.into())
+        End::Failed(e.into())
     }
 }
 
 /// The subscription to a leader's share.
-struct LeaderPort {
+pub struct LeaderPort {
     id: u32,
     _service: (PubSub<Share>, Event),
     rx: Subscriber<ipc::Service, Share, ()>,
@@ -68,7 +73,8 @@ struct LeaderPort {
 }
 
 impl LeaderPort {
-    fn open(bus: &Bus, id: u32, wait: WaitMode) -> anyhow::Result<Self> {
+    /// Opens robot `id`'s share services and subscribes to its share.
+    pub fn open(bus: &Bus, id: u32, wait: WaitMode) -> anyhow::Result<Self> {
         let service = bus.share(id, Access::Open)?;
         let event = bus.share_event(id, Access::Open)?;
         let rx = service
@@ -87,7 +93,9 @@ impl LeaderPort {
     }
 }
 
-fn listener(
+/// A listener on event service `e` in wait mode `wait`: one for [`WaitMode::Block`], none for
+/// the spinning modes (which take no notifications).
+pub fn listener(
     e: &Event,
     wait: WaitMode,
 ) -> anyhow::Result<Option<iceoryx2::port::listener::Listener<ipc::Service>>> {
@@ -97,7 +105,9 @@ fn listener(
     })
 }
 
-struct Ports {
+/// An agent's ports on the services the orchestrator created: the measurements it reads (and
+/// waits on), its commands and its share it publishes, its leader's share it reads.
+pub struct Ports {
     /// This agent's robot.
     robot: u32,
     measurements: PubSub<MeasurementFrame>,
@@ -173,7 +183,14 @@ impl PlantPort {
 }
 
 impl Ports {
-    fn open(bus: &Bus, robot: u32, leader: Option<u32>, wait: WaitMode) -> anyhow::Result<Self> {
+    /// Opens the services of robot `robot` on `bus` and its ports, in wait mode `wait`, and
+    /// subscribes to the share of `leader` (its leader at its start, if any).
+    pub fn open(
+        bus: &Bus,
+        robot: u32,
+        leader: Option<u32>,
+        wait: WaitMode,
+    ) -> anyhow::Result<Self> {
         let listener = |e: &Event| listener(e, wait);
         let measurements = bus.measurements(Access::Open)?;
         let measurements_event = bus.measurements_event(Access::Open)?;
@@ -218,7 +235,7 @@ impl Ports {
 
     /// Follows the plant's view of this robot's leader: subscribes one tick ahead to a leader
     /// it will have from the next tick on, and switches when that tick comes.
-    fn track_leader(&mut self, bus: &Bus, slot: &RobotMeasurement) -> anyhow::Result<()> {
+    pub fn track_leader(&mut self, bus: &Bus, slot: &RobotMeasurement) -> anyhow::Result<()> {
         let now = (slot.leader != NO_ROBOT).then_some(slot.leader);
         let next = (slot.next_leader != NO_ROBOT).then_some(slot.next_leader);
         if now != self.leader_rx.as_ref().map(|l| l.id) {
@@ -236,21 +253,25 @@ impl Ports {
         Ok(())
     }
 
-    fn send_command(&self, c: Command) -> anyhow::Result<()> {
+    /// Publishes command `c` (and, in block mode, wakes the plant).
+    pub fn send_command(&self, c: Command) -> anyhow::Result<()> {
         Ok(self.commands_out.send(c)?)
     }
 
-    fn send_share(&self, s: Share) -> anyhow::Result<()> {
+    /// Publishes this robot's share `s` (and, in block mode, wakes its followers).
+    pub fn send_share(&self, s: Share) -> anyhow::Result<()> {
         Ok(self.shares_out.send(s)?)
     }
 
-    /// The next frame: `(tick, t, flags, this robot's entry)`.
-    fn next_frame(
+    /// The next frame of the run's plant: `(tick, t, flags, this robot's entry)`. Until
+    /// `admitted` it repeats its hello every [`HELLO_EVERY`]. A signal (`stop`) ends the wait,
+    /// and so does the plant's going away.
+    pub fn next_frame(
         &self,
         robot: u32,
         admitted: bool,
         stop: &AtomicBool,
-    ) -> Result<(u64, f64, u32, RobotMeasurement), LoopEnd> {
+    ) -> Result<(u64, f64, u32, RobotMeasurement), End> {
         // Built only while not admitted: `process::id` is a system call, too dear per tick.
         let hello = (!admitted).then(|| Command {
             robot,
@@ -261,7 +282,7 @@ impl Ports {
         });
         let mut last_hello: Option<Instant> = None;
         self.frame_wait.wait(
-            || -> Result<Option<_>, LoopEnd> {
+            || -> Result<Option<_>, End> {
                 if let Some(hello) =
                     hello.filter(|_| last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY))
                 {
@@ -278,20 +299,21 @@ impl Ports {
             },
             || {
                 if stop.load(Ordering::Relaxed) {
-                    return Err(LoopEnd::Stopped);
+                    return Err(End::Stopped);
                 }
                 // A plant that went away (or was killed and cleaned up) ends this agent too.
                 if self.plant.is_gone(&self.measurements) {
-                    return Err(LoopEnd::Failed(anyhow!("the plant is gone")));
+                    return Err(End::Failed(anyhow!("the plant is gone")));
                 }
                 Ok(())
             },
-            |e| LoopEnd::Failed(anyhow!("measurement listener failed: {e}")),
+            |e| End::Failed(anyhow!("measurement listener failed: {e}")),
         )
     }
 
-    /// The leader's share of tick `k`.
-    fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<agents::Share, LoopEnd> {
+    /// The leader's share of tick `k`. A signal (`stop`) or the plant's stop frame ends the
+    /// wait.
+    pub fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<Share, End> {
         let LeaderPort {
             id,
             rx,
@@ -303,7 +325,7 @@ impl Ports {
             .as_ref()
             .ok_or_else(|| anyhow!("tick {k}: no leader to follow"))?;
         waiter.wait(
-            || -> Result<Option<_>, LoopEnd> {
+            || -> Result<Option<_>, End> {
                 while let Some(s) = rx.receive().map_err(port_error)? {
                     let p = s.payload();
                     if p.robot != *id {
@@ -316,25 +338,25 @@ impl Ports {
                         continue;
                     }
                     if p.tick == k {
-                        return Ok(Some(lockstep::wire::share_from_wire(&p)));
+                        return Ok(Some(*p));
                     }
                 }
                 Ok(None)
             },
             || {
                 if stop.load(Ordering::Relaxed) {
-                    return Err(LoopEnd::Stopped);
+                    return Err(End::Stopped);
                 }
                 // While the leader is silent the plant may have stopped the run.
                 if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     let stop = s.payload().flags & FRAME_STOP != 0;
                     if stop && self.plant.is_plant(self.robot, s.origin()) {
-                        return Err(LoopEnd::Stopped);
+                        return Err(End::Stopped);
                     }
                 }
                 Ok(())
             },
-            |e| LoopEnd::Failed(anyhow!("share listener failed: {e}")),
+            |e| End::Failed(anyhow!("share listener failed: {e}")),
         )
     }
 }
@@ -359,23 +381,23 @@ pub fn run_on_bus(
     let mut ports = Ports::open(&bus, robot, leader, wait)?;
     let pid = std::process::id();
     let mut admitted = false;
-    let result = (|| -> Result<(), LoopEnd> {
+    let result = (|| -> Result<(), End> {
         loop {
             let (k, t, flags, entry) = ports.next_frame(robot, admitted, stop)?;
             if flags & FRAME_STOP != 0 {
-                return Err(LoopEnd::Stopped);
+                return Err(End::Stopped);
             }
             if entry.active == 0 {
                 if admitted {
                     eprintln!("robot {robot}: left the simulation before tick {k}");
-                    return Err(LoopEnd::Stopped);
+                    return Err(End::Stopped);
                 }
                 continue;
             }
             // A frame names who answers for each robot; an agent that is not the one is a stray
             // (a second `agent --robot ID` by hand) and must not act on its robot's behalf.
             if entry.owner_pid != 0 && entry.owner_pid != pid {
-                return Err(LoopEnd::Failed(
+                return Err(End::Failed(
                     Refused {
                         sim: names.sim().to_string(),
                         robot,
@@ -391,7 +413,9 @@ pub fn run_on_bus(
             // need it for this same tick.
             ports.send_share(lockstep::wire::share_to_wire(k, robot, &agent.share(k, &m)))?;
             let leader_share = match Agent::leader(&m) {
-                Some(_) => Some(ports.leader_share(k, stop)?),
+                Some(_) => Some(lockstep::wire::share_from_wire(
+                    &ports.leader_share(k, stop)?,
+                )),
                 None => None,
             };
             let command = agent
@@ -401,8 +425,8 @@ pub fn run_on_bus(
         }
     })();
     match result {
-        Ok(()) | Err(LoopEnd::Stopped) => Ok(()),
-        Err(LoopEnd::Failed(e)) => Err(e),
+        Ok(()) | Err(End::Stopped) => Ok(()),
+        Err(End::Failed(e)) => Err(e),
     }
 }
 

@@ -40,7 +40,7 @@ pub fn agent_command(
 }
 
 /// One running agent.
-pub struct Agent {
+pub struct AgentProcess {
     /// Its robot.
     pub robot: u32,
     child: Child,
@@ -49,7 +49,7 @@ pub struct Agent {
     pub told: Option<Instant>,
 }
 
-impl Agent {
+impl AgentProcess {
     /// Starts `cmd` for `robot` in a process group of its own, with SIGTERM sent to it should the
     /// calling thread die.
     pub fn spawn(robot: u32, mut cmd: Command) -> anyhow::Result<Self> {
@@ -130,7 +130,7 @@ impl Agent {
     }
 }
 
-impl Drop for Agent {
+impl Drop for AgentProcess {
     fn drop(&mut self) {
         if self.poll().is_none() {
             eprintln!(

@@ -9,7 +9,7 @@
 //! watched like a child's: a bridge that exits non-zero mid-run ends the run with a message
 //! naming the host and its robots ([`Hosts::check`]).
 
-use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::collections::{HashMap, VecDeque};
 use std::io::{BufRead as _, Write as _};
 use std::path::{Path, PathBuf};
 use std::process::{ChildStdin, Command, ExitStatus};
@@ -23,74 +23,12 @@ use bus_types::orchestrator_to_host::{Control, Join};
 use bus_types::WaitMode;
 
 use crate::cosim::children::{describe, ChildProcess, RemoteProcess, Role};
-use crate::setup::BadInput;
+use crate::run_config::RemoteSpec;
 use bus_types::JoinSlot;
-
-/// Which robots run on which other host, and how to reach them.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct RemoteSpec {
-    /// Host name to the robots whose agents run there.
-    pub hosts: BTreeMap<String, Vec<u32>>,
-    /// A zenoh configuration file, passed to every bridge as it is.
-    pub zenoh_config: Option<PathBuf>,
-    /// The endpoint bridges connect to without a configuration file [default: the bridge's,
-    /// tls/127.0.0.1:7447].
-    pub zenoh_connect: Option<String>,
-    /// The pairings directory [default: the bridge's, from FORMATION_PAIRINGS or the user's
-    /// config directory].
-    pub pairings: Option<PathBuf>,
-}
-
-impl RemoteSpec {
-    /// The `--remote ID@HOST` values, checked against the scenario's robot ids.
-    pub fn parse(flags: &[String], ids: &[u32]) -> Result<Self, BadInput> {
-        let mut spec = RemoteSpec::default();
-        for f in flags {
-            let bad = |why: String| BadInput::flag(format!("--remote {f}: {why}"));
-            let (id, host) = f
-                .split_once('@')
-                .ok_or_else(|| bad("not ID@HOST (say, 2@B)".into()))?;
-            let id: u32 = id
-                .parse()
-                .map_err(|_| bad(format!("`{id}` is not a robot id")))?;
-            if !ids.contains(&id) {
-                let list: Vec<String> = ids.iter().map(u32::to_string).collect();
-                return Err(bad(format!(
-                    "robot {id} is not in the scenario (robots: {})",
-                    list.join(", ")
-                )));
-            }
-            check_host(host).map_err(bad)?;
-            if let Some((h, _)) = spec.hosts.iter().find(|(_, r)| r.contains(&id)) {
-                return Err(bad(format!("robot {id} runs on host {h} already")));
-            }
-            spec.hosts.entry(host.to_string()).or_default().push(id);
-        }
-        Ok(spec)
-    }
-
-    /// Whether any robot runs elsewhere.
-    pub fn any(&self) -> bool {
-        !self.hosts.is_empty()
-    }
-
-    /// The host robot `id` of the scenario runs on, if another.
-    pub fn host_of(&self, id: u32) -> Option<&str> {
-        self.hosts
-            .iter()
-            .find(|(_, r)| r.contains(&id))
-            .map(|(h, _)| h.as_str())
-    }
-}
-
-/// A host name as `formation-host` accepts it: 1 to 32 letters, digits, `-` or `_`.
-pub fn check_host(host: &str) -> Result<(), String> {
-    bus_types::orchestrator_to_host::check_host_name(host).map(|_| ())
-}
 
 /// What a bridge has reported, filled by the thread that reads its stdout.
 #[derive(Default)]
-struct LinkState {
+struct BridgeState {
     /// The host's simulation name, once it is ready.
     ready: Option<String>,
     /// Agents started (robot, pid) or not (robot, reason), in order.
@@ -107,7 +45,7 @@ struct LinkState {
 pub struct BridgePipe {
     host: String,
     stdin: Mutex<Option<ChildStdin>>,
-    state: Mutex<LinkState>,
+    state: Mutex<BridgeState>,
     changed: Condvar,
 }
 
@@ -124,7 +62,7 @@ impl BridgePipe {
     fn wait_for<T>(
         &self,
         limit: Duration,
-        mut f: impl FnMut(&mut LinkState) -> Option<T>,
+        mut f: impl FnMut(&mut BridgeState) -> Option<T>,
     ) -> Option<T> {
         let start = Instant::now();
         let mut s = self.state.lock().expect("not poisoned");
@@ -348,7 +286,7 @@ impl Hosts {
             let link = Arc::new(BridgePipe {
                 host: host.clone(),
                 stdin: Mutex::new(Some(stdin)),
-                state: Mutex::new(LinkState::default()),
+                state: Mutex::new(BridgeState::default()),
                 changed: Condvar::new(),
             });
             let reader = link.clone();

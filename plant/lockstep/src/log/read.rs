@@ -10,7 +10,7 @@
 //!
 //! Reading is exact: the writer prints every `f64` in shortest round-trip form and the `csv`
 //! crate hands the cell to Rust's `f64` parser, so `parse(write(row)) == row` bit for bit
-//! (`rows_round_trip_exactly` in the module above).
+//! (`rows_round_trip_exactly` in `schema.rs`).
 
 use serde::de::DeserializeOwned;
 use serde::Deserialize;
@@ -31,7 +31,7 @@ pub struct ParseError {
     pub problem: String,
 }
 
-/// One line of `trajectory.csv`, column by column (SPEC section 8).
+/// One line of `trajectory.csv`, column by column (docs/model.md §8).
 #[derive(Debug, Deserialize)]
 struct TrajectoryRecord {
     tick: u64,
@@ -277,7 +277,7 @@ where
     Ok(rows)
 }
 
-/// Parses the text of a `trajectory.csv` (SPEC section 8) back into rows, exactly. Every
+/// Parses the text of a `trajectory.csv` (docs/model.md §8) back into rows, exactly. Every
 /// number must be finite.
 pub fn parse_trajectory(text: &str) -> Result<Vec<TrajectoryRow>, ParseError> {
     read::<TrajectoryRecord, _>(text, TRAJECTORY_HEADER)
