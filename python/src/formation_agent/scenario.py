@@ -9,9 +9,10 @@ of one's own (say, a table of extra gains).
 
 import math
 import tomllib
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any, Optional
+from types import MappingProxyType
+from typing import Any, Mapping, Optional, TypeVar, get_type_hints
 
 from .actuator import BodyParams
 from .angle import to_radians
@@ -20,6 +21,8 @@ from .leader import LeaderGains
 from .link import LinkSettings
 from .rbf import RbfSettings
 from .reference import Piece, ReferenceSpec
+
+P = TypeVar("P")
 
 LAWS = ("paper", "paper-no-nn")
 """The paper's law names a scenario robot may have as `controller`."""
@@ -42,6 +45,43 @@ class RobotSpec:
     """Desired bearing `psi_d` in the leader's frame, in degrees (followers only)."""
     controller: str = "paper"
     """The law the scenario names (`paper`, `paper-no-nn`, or a name of one's own)."""
+    params: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    """The law's parameters from the scenario (`controller = { law = "...", k = 3.0 }` gives
+    `{"k": 3.0}`), as TOML typed them; read-only. `params_as` checks them against a dataclass."""
+
+    def params_as(self, schema: "type[P]") -> "P":
+        """The law's parameters as an instance of the dataclass `schema`, with the refusals the
+        Rust laws make (`#[serde(deny_unknown_fields)]`): a key `schema` has no field for, a
+        field without a default that is missing, or a value of the wrong type (an integer is a
+        good `float`) is a `ValueError` naming the law and the key (`main` adds the robot). A factory that
+        lets it propagate makes the agent exit with `AgentExit.BAD_INPUT`."""
+        if not is_dataclass(schema):
+            raise TypeError(f"{schema!r} is not a dataclass")
+        who = f"law `{self.controller}`"
+        known = {f.name: f for f in fields(schema)}
+        unknown = sorted(set(self.params) - set(known))
+        if unknown:
+            raise ValueError(
+                f"{who}: unknown parameter `{unknown[0]}` (known: {', '.join(known) or 'none'})"
+            )
+        hints = get_type_hints(schema)
+        values = {}
+        for name, f in known.items():
+            if name not in self.params:
+                if f.default is MISSING and f.default_factory is MISSING:
+                    raise ValueError(f"{who}: parameter `{name}` is missing")
+                continue
+            v, want = self.params[name], hints.get(name, Any)
+            if want is float and isinstance(v, int) and not isinstance(v, bool):
+                v = float(v)
+            if want in (float, int, bool, str) and not (
+                isinstance(v, want) and not (want is int and isinstance(v, bool))
+            ):
+                raise ValueError(
+                    f"{who}: parameter `{name}` must be {want.__name__}, not {type(v).__name__} ({v!r})"
+                )
+            values[name] = v
+        return schema(**values)
 
     @property
     def bearing(self) -> Optional[float]:
@@ -165,12 +205,24 @@ def _robots(raw: dict[str, Any], origin: str) -> tuple[RobotSpec, ...]:
                 leader=None if leader is None else int(leader),
                 separation=None if separation is None else float(separation),
                 bearing_deg=None if bearing is None else float(bearing),
-                controller=str(r.get("controller", "paper")),
+                **_controller(r.get("controller", "paper"), rid, origin),
             )
         )
     if not robots:
         raise ScenarioError(f"{origin}: robots: the scenario has no robot")
     return tuple(sorted(robots, key=lambda r: r.id))
+
+
+def _controller(c: Any, rid: int, origin: str) -> dict:
+    """A robot's `controller`: a law's name, or a table of its name (`law`) and its parameters."""
+    if isinstance(c, str):
+        return {"controller": c}
+    if isinstance(c, dict) and isinstance(c.get("law"), str):
+        params = {k: v for k, v in c.items() if k != "law"}
+        return {"controller": c["law"], "params": MappingProxyType(params)}
+    raise ScenarioError(
+        f"{origin}: robot {rid}: `controller` must be a law's name or a table with `law`"
+    )
 
 
 def parse(text: str, origin: str = "scenario") -> Scenario:
