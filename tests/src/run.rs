@@ -12,7 +12,7 @@ use crate::{gate, read, read_rows, TrajectoryRow};
 
 /// Directory holding the workspace's binaries (`target/debug` or `target/release`): the test
 /// executable lives in its `deps/` subfolder.
-fn bin_dir() -> PathBuf {
+pub fn bin_dir() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable path");
     let deps = exe.parent().expect("deps dir");
     deps.parent().expect("profile dir").to_path_buf()
@@ -20,7 +20,7 @@ fn bin_dir() -> PathBuf {
 
 /// Runs `cargo build ARGS` into this target directory with this profile (release or debug),
 /// panicking with `what` when it fails.
-fn cargo_build(args: &[&OsStr], what: &str) {
+pub fn cargo_build(args: &[&OsStr], what: &str) {
     let profile = bin_dir();
     let target = profile.parent().expect("target dir");
     let mut cmd = Command::new(option_env!("CARGO").unwrap_or("cargo"));

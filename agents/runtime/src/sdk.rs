@@ -60,6 +60,17 @@ impl Robot<'_> {
         self.scenario.step
     }
 
+    /// One of the built-in laws (`paper`, `paper-no-nn`, `trail`: `scenario::LAWS`) for this
+    /// robot, with the scenario's gains and no parameters of its own: for a law of one's own
+    /// that wraps or compares with the paper's.
+    pub fn built_in(&self, law: &str) -> Result<Box<dyn Controller>, String> {
+        let spec = RobotSpec {
+            controller: Some(scenario::ControllerSpec::named(law)),
+            ..self.spec.clone()
+        };
+        scenario::try_build_controller(self.scenario, &spec)
+    }
+
     /// The parameters of its law (`controller = { law = "...", ... }`), empty if none.
     pub fn params(&self) -> toml::Table {
         self.spec

@@ -6,8 +6,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use formation_tests::{
-    orchestrator, parse_adaptation, read, scratch_dir, slot_tracker, wait_until, wrap, Run,
-    TrajectoryRow,
+    bin_dir, cargo_build, orchestrator, parse_adaptation, read, scratch_dir, slot_tracker,
+    wait_until, wrap, Run, TrajectoryRow,
 };
 
 const FRONT_OFFSET: f64 = 0.25;
@@ -186,4 +186,155 @@ fn a_follower_of_its_own_process_joins_a_running_simulation_with_add_follower_co
         "took {} s",
         settled.t - joiner[0].t
     );
+}
+
+/// The recipe "from an empty folder" of README.md (or of the docs page it moved to), between
+/// its `recipe:own-rust-law` markers: the dependency line, `src/main.rs` and the scenario lines.
+struct Recipe {
+    dependency: String,
+    main_rs: String,
+    scenario_lines: String,
+}
+
+fn recipe() -> Recipe {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut pages = vec![root.join("README.md")];
+    pages.extend(
+        std::fs::read_dir(root.join("docs"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "md")),
+    );
+    let (begin, end) = (
+        "<!-- recipe:own-rust-law:begin -->",
+        "<!-- recipe:own-rust-law:end -->",
+    );
+    let text = pages
+        .iter()
+        .map(|p| read(p))
+        .find(|t| t.contains(begin))
+        .expect("README or a docs page holds the recipe");
+    let inside = &text[text.find(begin).unwrap()..text.find(end).expect("its end marker")];
+    let block = |lang: &str| -> String {
+        let fence = format!("```{lang}\n");
+        let at = inside
+            .find(&fence)
+            .unwrap_or_else(|| panic!("a ```{lang} block"))
+            + fence.len();
+        inside[at..at + inside[at..].find("```").unwrap()].to_string()
+    };
+    let dependency = block("sh")
+        .lines()
+        .find_map(|l| l.strip_prefix("echo '")?.split_once("' >> Cargo.toml"))
+        .expect("the dependency line appended to Cargo.toml")
+        .0
+        .to_string();
+    Recipe {
+        dependency,
+        main_rs: block("rust"),
+        scenario_lines: block("toml"),
+    }
+}
+
+#[test]
+fn the_readme_recipe_builds_a_law_outside_the_checkout_that_runs_in_the_wedge() {
+    let checkout = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .canonicalize()
+        .unwrap();
+    // Outside the checkout (the scratch directories are inside its target directory).
+    let folder = std::env::temp_dir().join(format!("formation-recipe-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&folder);
+    std::fs::create_dir_all(&folder).unwrap();
+    assert!(!folder.starts_with(&checkout));
+    let recipe = recipe();
+    let cargo = option_env!("CARGO").unwrap_or("cargo");
+    let new = std::process::Command::new(cargo)
+        .args(["new", "--vcs", "none", "limited"])
+        .current_dir(&folder)
+        .output()
+        .unwrap();
+    assert!(
+        new.status.success(),
+        "{}",
+        String::from_utf8_lossy(&new.stderr)
+    );
+    let krate = folder.join("limited");
+    let manifest = krate.join("Cargo.toml");
+    let dependency = recipe
+        .dependency
+        .replace("/path/to/formation", checkout.to_str().unwrap());
+    let mut toml = read(&manifest);
+    toml.push_str(&format!("{dependency}\n"));
+    std::fs::write(&manifest, toml).unwrap();
+    std::fs::write(krate.join("src/main.rs"), &recipe.main_rs).unwrap();
+    // Built as the recipe says, but into this target directory with this checkout's lock file,
+    // so that the test reuses the workspace's compiled dependencies instead of building iceoryx2
+    // again (a user's own `target/` takes a few minutes more, once).
+    std::fs::copy(checkout.join("Cargo.lock"), krate.join("Cargo.lock")).unwrap();
+    cargo_build(
+        &[
+            std::ffi::OsStr::new("--offline"),
+            std::ffi::OsStr::new("--manifest-path"),
+            manifest.as_os_str(),
+        ],
+        "the recipe's agent",
+    );
+    let exe = bin_dir().join("limited");
+    assert!(exe.exists(), "{} was not built", exe.display());
+
+    // The paper's wedge, 3 s, with robot 2 under the recipe's law at `limit`.
+    let dir = scratch_dir("own-recipe");
+    let wedge = read(&checkout.join("scenarios/wedge-s-curve.toml"))
+        .replace("duration = 20.0", "duration = 3.0");
+    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
+    assert!(wedge.contains(robot2), "robot 2 of the paper's wedge");
+    let with_limit = |limit: f64| {
+        let lines = recipe
+            .scenario_lines
+            .replace(
+                "/path/to/limited/target/release/limited",
+                exe.to_str().unwrap(),
+            )
+            .replace("limit = 100.0", &format!("limit = {limit:?}"));
+        let path = dir.join(format!("wedge-limited-{limit}.toml"));
+        std::fs::write(&path, wedge.replace(robot2, &format!("{robot2}\n{lines}"))).unwrap();
+        path
+    };
+    let plain = dir.join("wedge.toml");
+    std::fs::write(&plain, &wedge).unwrap();
+    let paper = Run::simulate("own-recipe-paper").scenario(&plain).run();
+
+    // A limit it never reaches: the paper's run, byte for byte.
+    let loose = Run::spawn("own-recipe-loose")
+        .scenario(with_limit(1e9))
+        .tick_timeout(5.0)
+        .run();
+    assert!(
+        loose.file("trajectory.csv") == paper.file("trajectory.csv"),
+        "with a limit never reached, the recipe's law is the paper's"
+    );
+
+    // 100 V: the paper's law asks robot 2 for -171 V at tick 0 (docs/model.md §8).
+    let limited = Run::spawn("own-recipe-100")
+        .scenario(with_limit(100.0))
+        .tick_timeout(5.0)
+        .run();
+    let rows: Vec<TrajectoryRow> = limited
+        .rows()
+        .into_iter()
+        .filter(|r| r.robot == 2)
+        .collect();
+    assert_eq!(rows.len(), 3001, "every tick");
+    assert!(
+        (rows[0].u[0] - -10.6835732228).abs() < 1e-6,
+        "{:?}",
+        rows[0].u
+    );
+    assert_eq!(rows[0].u[1], -100.0);
+    assert!(
+        rows.iter().all(|r| r.u.iter().all(|u| u.abs() <= 100.0)),
+        "every voltage within the limit"
+    );
+    let _ = std::fs::remove_dir_all(&folder);
 }
