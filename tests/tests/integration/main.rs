@@ -18,6 +18,7 @@ mod links;
 mod own_controllers;
 mod paper;
 mod plots;
+mod readme;
 mod robustness;
 mod scenarios;
 mod security;
