@@ -594,8 +594,8 @@ typedef struct FormationRequest {
      * byte, UTF-8.
      */
     uint8_t command[FORMATION_REQUEST_COMMAND];
-    /* ADD_FOLLOWER: the host whose daemon runs the joiner's agent (README, "Robots on other
-     * hosts"), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
+    /* ADD_FOLLOWER: the host whose daemon runs the joiner's agent (robots on other hosts:
+     * docs/hosts.md), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
      */
     uint8_t host[FORMATION_REQUEST_HOST];
 } FormationRequest;

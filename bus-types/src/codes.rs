@@ -3,7 +3,7 @@
 //! processes (as `u8`).
 //!
 //! The numbers are the wire's and the shell's: they never change without a bump of
-//! [`crate::SCHEMA_VERSION`] (bus codes) or a note in the README (exit codes). Each enum converts
+//! [`crate::SCHEMA_VERSION`] (bus codes) or a note in docs/cli.md (exit codes). Each enum converts
 //! from its raw number with `TryFrom`, which names the concept and the value when it fails:
 //!
 //! ```

@@ -15,7 +15,7 @@ pub const MIN_SECONDS: f64 = 1e-3;
 pub const MAX_SECONDS: f64 = 86_400.0;
 
 /// The longest any sleep lasts before it looks at its stop flag again: a signal is acted on
-/// within this (and the README promises 100 ms).
+/// within this (and docs/cli.md promises 100 ms).
 pub const SLICE: Duration = Duration::from_millis(20);
 
 /// Seconds, from a flag or a file, as a [`Duration`]: a number in

@@ -31,8 +31,8 @@ pub struct Request {
     /// ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
     /// NUL byte, UTF-8.
     pub command: [u8; REQUEST_COMMAND],
-    /// ADD_FOLLOWER: the host whose daemon runs the joiner's agent (README, "Robots on other
-    /// hosts"), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
+    /// ADD_FOLLOWER: the host whose daemon runs the joiner's agent (robots on other hosts:
+    /// docs/hosts.md), UTF-8, NUL-padded; all zeros for the orchestrator's own host.
     pub host: [u8; REQUEST_HOST],
 }
 

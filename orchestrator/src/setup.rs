@@ -31,11 +31,12 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "N")]
     pub robots: Option<u32>,
     /// Replace the scenario's robots by a generated formation of --robots N robots:
-    /// wedge, column or tree (see README).
+    /// wedge, column or tree (docs/scenario.md, "Formations of any size").
     #[arg(long, value_name = "wedge|column|tree", requires = "robots")]
     pub formation: Option<Shape>,
     /// The follower law of a generated formation: paper (the paper's law (4)-(18)) or trail
-    /// (path following for long chains, README "Long chains: the trail law") [default: paper].
+    /// (path following for long chains, docs/scenario.md "Long chains: the trail law") [default:
+    /// paper].
     #[arg(long, value_name = "paper|trail", requires = "formation")]
     pub law: Option<FormationLaw>,
     /// Spacing L of a generated formation, in m [default: 2, the paper's l_d].
@@ -46,7 +47,7 @@ pub struct ScenarioFlags {
     #[arg(long, value_name = "TICKS", allow_hyphen_values = true, value_parser = clap::value_parser!(u64).range(..=i64::MAX as u64))]
     pub link_delay: Option<u64>,
     /// Probability that a leader's share is lost on its way to a follower, in [0, 1]; a
-    /// follower then uses the newest share it has (README, "Lossy links")
+    /// follower then uses the newest share it has (docs/scenario.md, "Lossy links")
     /// [default: the scenario's link.drop_probability, 0].
     #[arg(long, value_name = "PROBABILITY", value_parser = parse_probability)]
     pub link_drop: Option<f64>,

@@ -392,7 +392,7 @@ def test_a_python_follower_relays_the_reference_to_the_trail_followers_behind_it
 
 def test_a_python_agent_on_another_host_gives_the_rust_run(domain, tmp_path):
     """Robot 2's Python agent runs under a `formation-host serve` daemon, "host B", paired with
-    this orchestrator and reached over mutual TLS on loopback (README, "Robots on other hosts"):
+    this orchestrator and reached over mutual TLS on loopback (docs/hosts.md):
     the scenario's robot asks B for its declared program `paper-py` (`agent = { program =
     "paper-py" }`), the same program as a local Python agent, and the run is the all-Rust
     wedge-s-curve bit for bit, with nothing left on either side."""

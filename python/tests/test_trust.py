@@ -1,4 +1,4 @@
-"""Trust between hosts (README, "Security"): a foreign zenoh peer, written with the PyPI
+"""Trust between hosts (docs/hosts.md, "Security"): a foreign zenoh peer, written with the PyPI
 `eclipse-zenoh` package, attacks a real `formation-host serve` daemon during a real remote run
 (robot 2's agent on "host B", over loopback), once with each kind of credentials an attacker may
 have: none, a TLS client without a certificate, the certificates of another pairing, the host's

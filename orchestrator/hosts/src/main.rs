@@ -1,5 +1,5 @@
-//! `formation-host`: robots' agents on other hosts over zenoh (see the crate docs and README,
-//! "Robots on other hosts").
+//! `formation-host`: robots' agents on other hosts over zenoh (see the crate docs and
+//! docs/hosts.md).
 
 use std::process::ExitCode;
 
@@ -26,7 +26,7 @@ struct Cli {
 #[derive(Debug, clap::Subcommand)]
 enum Verb {
     /// Pairs this machine's orchestrator with a host: writes the two certificates of a new
-    /// pairing (README, "Security") and says what to copy to the host.
+    /// pairing (docs/hosts.md, "Pairing two hosts") and says what to copy to the host.
     Pair(formation_hosts::pairing::PairArgs),
     /// The daemon of a host that runs robots' agents: waits for simulations from the
     /// orchestrator it is paired with, runs their agents there (only the programs it declares),

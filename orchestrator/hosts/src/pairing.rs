@@ -1,5 +1,5 @@
 //! Pairing: the credentials that make a host's daemon obey only the orchestrator it is paired
-//! with (README, "Security").
+//! with (docs/hosts.md, "Security").
 //!
 //! `formation-host pair --host B` makes a certificate authority for this one pairing, signs two
 //! certificates with it, one for the orchestrator's bridges (common name
@@ -101,10 +101,10 @@ impl Credentials {
         };
         let how = match role {
             Role::Orchestrator => format!(
-                "pair this machine with host {host} first: `formation-host pair --host {host}` (README, \"Security\")"
+                "pair this machine with host {host} first: `formation-host pair --host {host}` (docs/hosts.md, \"Pairing two hosts\")"
             ),
             Role::Host => format!(
-                "pair the orchestrator's machine with this host first: there, `formation-host pair --host {host}`, then copy its `{host}/host` folder here as {} (README, \"Security\")",
+                "pair the orchestrator's machine with this host first: there, `formation-host pair --host {host}`, then copy its `{host}/host` folder here as {} (docs/hosts.md, \"Pairing two hosts\")",
                 d.display()
             ),
         };

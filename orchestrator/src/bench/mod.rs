@@ -5,8 +5,8 @@
 //! logging: what the transport alone costs), `uds` (the same lockstep over Unix domain sockets)
 //! and `in-process` (everything in one process, no IPC: the floor); opt-in, `zenoh-1` and
 //! `zenoh-all`: the iceoryx2 lockstep with the last robot's, or every robot's, agent on "another
-//! host" over zenoh on loopback (a `formation-host serve` daemon this bench starts; README,
-//! "Robots on other hosts"). For N = 3 the paper's
+//! host" over zenoh on loopback (a `formation-host serve` daemon this bench starts;
+//! docs/hosts.md). For N = 3 the paper's
 //! `wedge-s-curve`; for other N the generated `wedge` on the same reference.
 //!
 //! This module holds the flags and the loop over the configurations; [`Transport`] names a row

@@ -77,7 +77,7 @@ pub struct SpawnArgs {
     #[arg(long, value_name = "DIR", env = "FORMATION_BIN_DIR")]
     pub bin_dir: Option<PathBuf>,
     /// Run robot ID's agent on host HOST, whose `formation-host serve --name HOST` daemon
-    /// starts it there; the plant stays here (README, "Robots on other hosts"). Repeatable.
+    /// starts it there; the plant stays here (docs/hosts.md). Repeatable.
     #[arg(long, value_name = "ID@HOST")]
     pub remote: Vec<String>,
     /// A zenoh configuration file for the link to the other hosts (its endpoints, all tls/ or quic/,
@@ -92,7 +92,7 @@ pub struct SpawnArgs {
     pub zenoh_config: Option<PathBuf>,
     /// The zenoh endpoint of the other hosts' daemons, without --zenoh-config
     /// [default: tls/127.0.0.1:7447]; the pairing with each host comes from FORMATION_PAIRINGS
-    /// or the user's config directory (`formation-host pair`, README "Security").
+    /// or the user's config directory (`formation-host pair`, docs/hosts.md "Pairing two hosts").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,
 }

@@ -389,7 +389,7 @@ fn heading_table(
 }
 
 /// What the page says of the trail law.
-const TRAIL_INTRO: &str = "The **trail law** (issue 16, README \"Long chains: the trail law\") is \
+const TRAIL_INTRO: &str = "The **trail law** (issue 16, docs/scenario.md \"Long chains: the trail law\") is \
     measured beside the paper's with the same generated formations, gains, plant and start (0.5 m \
     behind the slot, at rest; its slot at t = 0 lies on the straight line behind the reference's \
     start). A trail follower tracks its slot on the root's reference path (S m of arc behind the \

@@ -1,5 +1,4 @@
-//! Robots whose agents run on other hosts, as the orchestrator sees them (README, "Robots on
-//! other hosts").
+//! Robots whose agents run on other hosts, as the orchestrator sees them (docs/hosts.md).
 //!
 //! The orchestrator does not speak zenoh: for each other host it starts one `formation-host
 //! bridge` (crate `formation-hosts`, built only for runs that have remote robots) and talks to it

@@ -83,8 +83,8 @@ fn kill_9_of_an_agent_or_the_plant_at_random_ticks() {
     rng.shuffle(&mut victims);
     let tick_timeout = 1.0;
     let mut ticks = Vec::new();
-    // Entries of iceoryx2's node records, to report what it could not clean (README, "What
-    // happens when something fails": a limit of iceoryx2 0.10, not asserted).
+    // Entries of iceoryx2's node records, to report what it could not clean (docs/cli.md,
+    // "What happens when something fails": a limit of iceoryx2 0.10, not asserted).
     let records = || std::fs::read_dir("/tmp/iceoryx2/nodes").map_or(0, |d| d.count());
     let mut stale = Vec::new();
     for (i, victim) in victims.into_iter().enumerate() {

@@ -81,7 +81,13 @@ fn split_code_spans(line: &str) -> (String, Vec<String>) {
         }
         match close {
             Some(j) => {
-                spans.push(chars[start..j].iter().collect::<String>().trim().to_string());
+                spans.push(
+                    chars[start..j]
+                        .iter()
+                        .collect::<String>()
+                        .trim()
+                        .to_string(),
+                );
                 text.push(' ');
                 i = j + n;
             }
@@ -156,7 +162,11 @@ fn anchors(text: &str) -> Vec<String> {
             let heading = t[hashes..].trim().trim_end_matches('#').trim();
             let base = anchor(heading);
             let n = seen.entry(base.clone()).or_insert(0);
-            out.push(if *n == 0 { base.clone() } else { format!("{base}-{n}") });
+            out.push(if *n == 0 {
+                base.clone()
+            } else {
+                format!("{base}-{n}")
+            });
             *n += 1;
         }
         for key in ["name=\"", "id=\""] {

@@ -1,5 +1,5 @@
 //! The bus belongs to the user who started the simulation: every shared-memory segment and
-//! file iceoryx2 makes for it is the user's own and closed to other users (README, "Security").
+//! file iceoryx2 makes for it is the user's own and closed to other users (docs/hosts.md, "Security").
 
 use std::collections::BTreeSet;
 use std::os::unix::fs::{MetadataExt as _, PermissionsExt as _};

@@ -1,7 +1,7 @@
 //! `orchestrator view` in a real headless browser (Debian's `chromium`; the tests fail when it
 //! is missing): a replay shows the robots where the log puts them, a live view follows a paced
 //! run and a join, a view open or killed leaves the run's log byte for byte the same, and bad
-//! input is refused with the README's exit codes.
+//! input is refused with the exit codes of docs/cli.md.
 
 use std::net::TcpListener;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
