@@ -24,7 +24,12 @@ pub fn cargo_build(args: &[&OsStr], what: &str) {
     let profile = bin_dir();
     let target = profile.parent().expect("target dir");
     let mut cmd = Command::new(option_env!("CARGO").unwrap_or("cargo"));
-    cmd.arg("build").args(args).env("CARGO_TARGET_DIR", target);
+    // The workspace's release profile (debug = 1), so that a crate outside the workspace reuses
+    // the workspace's compiled dependencies instead of building them again with its own.
+    cmd.arg("build")
+        .args(args)
+        .env("CARGO_TARGET_DIR", target)
+        .env("CARGO_PROFILE_RELEASE_DEBUG", "1");
     if profile.file_name().is_some_and(|n| n == "release") {
         cmd.arg("--release");
     }
