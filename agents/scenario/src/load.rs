@@ -40,7 +40,20 @@ impl Scenario {
             }
             Read::Limit(e) => e,
         })?;
-        Self::from_toml(&text, &origin)
+        let mut scenario = Self::from_toml(&text, &origin)?;
+        // A robot's own agent runs in the scenario file's folder (relative programs and
+        // arguments are the file's neighbours), wherever the orchestrator is started.
+        let folder = std::path::absolute(path)
+            .ok()
+            .and_then(|p| p.parent().map(Path::to_path_buf));
+        for a in scenario.robots.iter_mut().filter_map(|r| r.agent.as_mut()) {
+            a.dir = match (a.dir.take(), &folder) {
+                (Some(d), Some(f)) if d.is_relative() => Some(f.join(d)),
+                (None, f) => f.clone(),
+                (d, _) => d,
+            };
+        }
+        Ok(scenario)
     }
 
     /// Parses, validates and resolves a scenario; `origin` names it in errors.

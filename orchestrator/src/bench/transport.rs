@@ -96,6 +96,7 @@ impl Transport {
                     command: vec![python.into(), "-m".into(), "formation_agent.paper".into()],
                     program: None,
                     env: Default::default(),
+                    dir: None,
                 });
             }
         }

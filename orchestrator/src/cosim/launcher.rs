@@ -30,7 +30,8 @@ impl Launcher {
         Self {
             bin_dir: config.bin_dir.clone(),
             sim: config.sim.clone(),
-            scenario: out.scenario(),
+            // Absolute: an agent of its own runs in its scenario's folder.
+            scenario: std::path::absolute(out.scenario()).unwrap_or_else(|_| out.scenario()),
             wait,
             own: config
                 .run
@@ -83,9 +84,20 @@ impl Launcher {
     pub fn agent(&self, id: u32, join: Option<JoinSlot>, own: Option<&AgentCommand>) -> Command {
         let mut c = match own.or_else(|| self.own.get(&id)) {
             Some(a) => {
-                // A program without a `/` is looked up in PATH by `Command` itself.
-                let mut c = Command::new(&a.command[0]);
+                // A program without a `/` is looked up in PATH by `Command` itself; a relative
+                // one with a `/` is the scenario folder's (`Command` would leave it to the
+                // platform whether that is the parent's or the child's folder).
+                let program = Path::new(&a.command[0]);
+                let mut c = match &a.dir {
+                    Some(dir) if program.is_relative() && a.command[0].contains('/') => {
+                        Command::new(dir.join(program))
+                    }
+                    _ => Command::new(program),
+                };
                 c.args(&a.command[1..]).envs(&a.env);
+                if let Some(dir) = &a.dir {
+                    c.current_dir(dir);
+                }
                 c
             }
             None => Command::new(self.bin_dir.join("agent")),

@@ -338,3 +338,47 @@ fn the_readme_recipe_builds_a_law_outside_the_checkout_that_runs_in_the_wedge() 
     );
     let _ = std::fs::remove_dir_all(&folder);
 }
+
+#[test]
+fn a_relative_agent_command_is_the_scenario_folders_wherever_spawn_is_started() {
+    // A scenario in a folder of its own whose robot 2 runs `sh own-agent.sh` (a neighbour of
+    // the file, named relatively), which starts the built-in agent: spawn is started elsewhere.
+    let dir = scratch_dir("own-relative-files").canonicalize().unwrap();
+    let folder = dir.join("experiment");
+    std::fs::create_dir_all(&folder).unwrap();
+    std::fs::write(
+        folder.join("own-agent.sh"),
+        format!("exec '{}' \"$@\"\n", bin_dir().join("agent").display()),
+    )
+    .unwrap();
+    let wedge = read(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    )))
+    .replace("duration = 20.0", "duration = 1.0");
+    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
+    let own = folder.join("wedge.toml");
+    std::fs::write(
+        &own,
+        wedge.replace(
+            robot2,
+            &format!("{robot2}\nagent = {{ command = [\"sh\", \"own-agent.sh\"] }}"),
+        ),
+    )
+    .unwrap();
+    let plain = dir.join("plain.toml");
+    std::fs::write(&plain, &wedge).unwrap();
+    assert_ne!(std::env::current_dir().unwrap(), folder);
+    let spawned = Run::spawn("own-relative").scenario(&own).run();
+    let simulated = Run::simulate("own-relative-ref").scenario(&plain).run();
+    assert!(
+        spawned.file("trajectory.csv") == simulated.file("trajectory.csv"),
+        "the relative command ran the built-in agent"
+    );
+    // The resolved scenario says where it ran, so that it runs alike from anywhere.
+    let resolved = spawned.file("scenario.toml");
+    assert!(
+        resolved.contains(&format!("dir = \"{}\"", folder.display())),
+        "{resolved}"
+    );
+}

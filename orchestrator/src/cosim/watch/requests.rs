@@ -224,6 +224,7 @@ impl Watch<'_> {
             command,
             program: None,
             env: Default::default(),
+            dir: None,
         });
         let join = JoinSlot {
             leader: r.leader,
