@@ -7,6 +7,7 @@ pub mod cli;
 pub mod command;
 pub mod cosim;
 pub mod interrupt;
+pub mod palette;
 pub mod plot;
 pub mod progress;
 pub mod reference_run;

@@ -48,6 +48,7 @@ pub use lockstep::log::{
     TrajectoryRow,
 };
 pub use orchestrator::cosim::watch::GRACE as STOP_GRACE;
+pub use orchestrator::palette::{robot_colour, PALETTE as ROBOT_PALETTE};
 pub use orchestrator::plot::data::RunData;
 pub use orchestrator::plot::FIGURES;
 pub use orchestrator::reference_run::ReferenceRun;

@@ -116,6 +116,44 @@ impl Axis {
     }
 }
 
+/// The tick labels of an axis over `lo..hi` with at most `n` labels (the plotting library's own
+/// key points, so the same ticks as the mesh draws): every label with the decimals the tick step
+/// needs (`2000`, not `2000.0`; `0.5, 1.0, 1.5`), and zero as `0`, never `-0.0`.
+pub fn tick_format(lo: f64, hi: f64, n: usize) -> impl Fn(&f64) -> String {
+    use plotters::coord::ranged1d::Ranged as _;
+    use plotters::coord::types::RangedCoordf64;
+    let ticks = RangedCoordf64::from(lo..hi).key_points(n);
+    let step = ticks
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .fold(f64::INFINITY, f64::min);
+    let decimals = decimals_of(step);
+    move |v: &f64| tick_label(*v, decimals)
+}
+
+/// The decimals that write multiples of `step` exactly (`None` for no step: a lone tick).
+fn decimals_of(step: f64) -> Option<usize> {
+    if !(step.is_finite() && step > 0.0) {
+        return None;
+    }
+    (0..=15).find(|&d| {
+        let scaled = step * 10f64.powi(d as i32);
+        (scaled - scaled.round()).abs() <= 1e-6 * scaled
+    })
+}
+
+/// `v` with `decimals` decimals (shortest form without), zero without a sign.
+fn tick_label(v: f64, decimals: Option<usize>) -> String {
+    let s = match decimals {
+        Some(d) => format!("{v:.d$}"),
+        None => format!("{v}"),
+    };
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,5 +215,29 @@ mod tests {
         assert_eq!(Axis::unit_for(1e-7), 1e-7);
         assert_eq!(Axis::unit_for(9.99e6), 1e6);
         assert_eq!(Axis::unit_for(1e-320), 1.0);
+    }
+
+    #[test]
+    fn tick_labels_have_the_decimals_of_their_step_and_no_negative_zero() {
+        let labels = |lo: f64, hi: f64| {
+            use plotters::coord::ranged1d::Ranged as _;
+            let f = tick_format(lo, hi, 11);
+            plotters::coord::types::RangedCoordf64::from(lo..hi)
+                .key_points(11)
+                .iter()
+                .map(&f)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(labels(-1050.0, 2100.0)[..3], ["-1000", "-500", "0"]);
+        let volts = labels(1800.0, 2210.0);
+        assert!(volts.contains(&"2000".to_string()), "{volts:?}");
+        let small = labels(-0.105, 0.105);
+        assert!(small.contains(&"0.00".to_string()), "{small:?}");
+        assert!(small.iter().all(|l| !l.starts_with("-0.00")), "{small:?}");
+        let halves = labels(0.0, 4.2);
+        assert_eq!(halves[..3], ["0.0", "0.5", "1.0"]);
+        assert_eq!(tick_label(-1e-17, Some(1)), "0.0");
+        assert_eq!(tick_label(-0.0, None), "0");
+        assert_eq!(tick_label(2000.0, decimals_of(500.0)), "2000");
     }
 }

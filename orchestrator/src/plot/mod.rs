@@ -12,17 +12,22 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use anyhow::{anyhow, Context as _};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use axis::Axis;
 use data::{decimate, RobotSeries, RunData};
 
+use crate::palette::robot_colour;
+
 /// Most points drawn per series (min/max bucketing keeps the peaks).
 const MAX_POINTS: usize = 2000;
 /// Formation snapshots drawn on the trajectory figure.
 const SNAPSHOTS: usize = 8;
 const FONT: &str = "sans-serif";
+/// Most tick labels per axis.
+const LABELS: usize = 11;
 
 /// The figures, in the order they are written.
 pub const FIGURES: [&str; 6] = [
@@ -50,10 +55,10 @@ pub fn plot_dir(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     let mut written = Vec::new();
     for fig in FIGURES {
-        let size = if fig == "trajectory" {
-            (1000, 900)
-        } else {
-            (1100, 700)
+        let size = match fig {
+            "trajectory" => (1000, 900),
+            "leader" | "adaptation" => (1100, 1000),
+            _ => (1100, 700),
         };
         let png = out.join(format!("{fig}.png"));
         let svg = out.join(format!("{fig}.svg"));
@@ -85,119 +90,108 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
     let followers: Vec<&RobotSeries> = d.robots.iter().filter(|r| r.follower).collect();
     let leaders: Vec<&RobotSeries> = d.robots.iter().filter(|r| !r.follower).collect();
     let title = |what: &str| format!("{}: {what}", d.name);
+    // One series per robot, in the robot's colour.
+    let per_robot = |robots: &[&RobotSeries], f: &dyn Fn(&RobotSeries) -> Vec<(f64, f64)>| {
+        robots
+            .iter()
+            .map(|r| Series {
+                id: r.id,
+                label: r.label(),
+                points: f(r),
+            })
+            .collect::<Vec<_>>()
+    };
+    let all: Vec<&RobotSeries> = d.robots.iter().collect();
     match fig {
         "trajectory" => trajectory(root, d),
-        "separation" => {
-            let series = followers
-                .iter()
-                .map(|r| {
-                    (
-                        r.label(),
-                        pick(r, |row| row.formation.map(|f| f.separation)),
-                    )
-                })
-                .collect();
-            time_chart(
-                root,
-                &title("separation error l_d - l_ij"),
-                "separation error (m)",
-                series,
-                d.t_end,
-            )
-        }
-        "bearing" => {
-            let series = followers
-                .iter()
-                .map(|r| (r.label(), pick(r, |row| row.formation.map(|f| f.bearing))))
-                .collect();
-            time_chart(
-                root,
-                &title("bearing error psi_d - psi_ij"),
-                "bearing error (rad)",
-                series,
-                d.t_end,
-            )
-        }
+        "separation" => time_chart(
+            root,
+            &title("separation error l_d − l_ij"),
+            "l_d − l_ij (m)",
+            per_robot(&followers, &|r| {
+                pick(r, |row| row.formation.map(|f| f.separation))
+            }),
+            d.t_end,
+        ),
+        "bearing" => time_chart(
+            root,
+            &title("bearing error ψ_d − ψ_ij"),
+            "ψ_d − ψ_ij (rad)",
+            per_robot(&followers, &|r| {
+                pick(r, |row| row.formation.map(|f| f.bearing))
+            }),
+            d.t_end,
+        ),
         "leader" => {
-            let mut series = Vec::new();
-            for r in &leaders {
-                for (i, name) in ["e1 (m)", "e2 (m)", "e3 (rad)"].iter().enumerate() {
-                    series.push((
-                        format!("{}: {name}", r.label()),
-                        pick(r, |row| row.e.map(|e| e[i])),
-                    ));
-                }
+            // One panel per error: each robot keeps its one colour.
+            let panels = split_rows(root, 3);
+            let what = [
+                ("error e₁ (forward, in the robot's frame)", "e₁ (m)"),
+                ("error e₂ (lateral, in the robot's frame)", "e₂ (m)"),
+                ("error e₃ (heading)", "e₃ (rad)"),
+            ];
+            for (i, (area, (name, y))) in panels.iter().zip(what).enumerate() {
+                time_chart(
+                    area,
+                    &title(&format!("leader tracking {name}")),
+                    y,
+                    per_robot(&leaders, &|r| pick(r, |row| row.e.map(|e| e[i]))),
+                    d.t_end,
+                )?;
             }
-            time_chart(
-                root,
-                &title("leader tracking errors e1, e2, e3"),
-                "error (m, rad)",
-                series,
-                d.t_end,
-            )
+            Ok(())
         }
         "voltages" => {
             let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
-            let ur = d
-                .robots
-                .iter()
-                .map(|r| (r.label(), pick(r, |row| Some(row.u[0]))))
-                .collect();
-            let ul = d
-                .robots
-                .iter()
-                .map(|r| (r.label(), pick(r, |row| Some(row.u[1]))))
-                .collect();
             time_chart(
                 &top,
                 &title("right motor voltage u_r"),
                 "u_r (V)",
-                ur,
+                per_robot(&all, &|r| pick(r, |row| Some(row.u[0]))),
                 d.t_end,
             )?;
             time_chart(
                 &bottom,
                 &title("left motor voltage u_l"),
                 "u_l (V)",
-                ul,
+                per_robot(&all, &|r| pick(r, |row| Some(row.u[1]))),
                 d.t_end,
             )
         }
         "adaptation" => {
-            let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 / 2);
             // A law without adaptation leaves these cells empty: no points.
-            let nn = |r: &RobotSeries, f: fn(&lockstep::log::AdaptationRow) -> Option<f64>| {
+            let nn = |r: &RobotSeries, f: AdaptationCell| {
                 r.nn.iter()
                     .filter_map(|n| Some((n.t, f(n)?)))
                     .collect::<Vec<_>>()
             };
-            let mut w = Vec::new();
-            for r in &d.robots {
-                w.push((format!("{}: |W1|", r.label()), nn(r, |n| n.w1_norm)));
-                w.push((format!("{}: |W2|", r.label()), nn(r, |n| n.w2_norm)));
+            let panels = split_rows(root, 3);
+            let what: [(&str, &str, AdaptationCell); 3] = [
+                ("RBF weight norm |Ŵ₁|", "|Ŵ₁|", |n| n.w1_norm),
+                ("RBF weight norm |Ŵ₂|", "|Ŵ₂|", |n| n.w2_norm),
+                ("robust gain ρ_hat", "ρ_hat", |n| n.rho_hat),
+            ];
+            for (area, (name, y, f)) in panels.iter().zip(what) {
+                time_chart(
+                    area,
+                    &title(name),
+                    y,
+                    per_robot(&all, &|r| nn(r, f)),
+                    d.t_end,
+                )?;
             }
-            let rho = d
-                .robots
-                .iter()
-                .map(|r| (r.label(), nn(r, |n| n.rho_hat)))
-                .collect();
-            time_chart(
-                &top,
-                &title("RBF weight norms |W1_hat|, |W2_hat|"),
-                "norm",
-                w,
-                d.t_end,
-            )?;
-            time_chart(
-                &bottom,
-                &title("robust gain rho_hat"),
-                "rho_hat",
-                rho,
-                d.t_end,
-            )
+            Ok(())
         }
         other => Err(format!("unknown figure {other}")),
     }
+}
+
+/// `area` cut into `n` rows of equal height.
+fn split_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    n: usize,
+) -> Vec<DrawingArea<DB, Shift>> {
+    area.split_evenly((n, 1))
 }
 
 fn pick(
@@ -210,23 +204,59 @@ fn pick(
         .collect()
 }
 
-fn color(i: usize) -> RGBColor {
-    let c = Palette99::pick(i).to_rgba();
+/// One cell of `adaptation.csv`, if the row has it.
+type AdaptationCell = fn(&lockstep::log::AdaptationRow) -> Option<f64>;
+
+/// One robot's line on a time chart.
+struct Series {
+    id: u32,
+    label: String,
+    points: Vec<(f64, f64)>,
+}
+
+/// Robot `id`'s colour ([`crate::palette`]: the same in every figure and in the view).
+fn colour(id: u32) -> RGBColor {
+    let c = robot_colour(id);
     RGBColor(c.0, c.1, c.2)
+}
+
+/// The mesh of a chart: labels at plotters' own key points, written by [`axis::tick_format`]
+/// (no `-0.0`, no `.0` on integers).
+fn mesh<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    (x, x_desc): (std::ops::Range<f64>, String),
+    (y, y_desc): (std::ops::Range<f64>, String),
+) -> DrawResult {
+    let fx = axis::tick_format(x.start, x.end, LABELS);
+    let fy = axis::tick_format(y.start, y.end, LABELS);
+    chart
+        .configure_mesh()
+        .x_labels(LABELS)
+        .y_labels(LABELS)
+        .x_label_formatter(&fx)
+        .y_label_formatter(&fy)
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(err)
 }
 
 fn time_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
     y_label: &str,
-    series: Vec<(String, Vec<(f64, f64)>)>,
+    series: Vec<Series>,
     t_end: f64,
 ) -> DrawResult {
-    let series: Vec<(String, Vec<(f64, f64)>)> = series
+    let series: Vec<Series> = series
         .into_iter()
-        .map(|(l, p)| (l, decimate(&p, MAX_POINTS)))
+        .map(|s| Series {
+            points: decimate(&s.points, MAX_POINTS),
+            ..s
+        })
         .collect();
-    let points = || series.iter().flat_map(|(_, p)| p.iter());
+    let points = || series.iter().flat_map(|s| s.points.iter());
     let y = Axis::padded(points().map(|q| q.1), None);
     let t_min = points().map(|q| q.0).fold(0.0, f64::min);
     let x = Axis::time(t_min, t_end);
@@ -237,21 +267,19 @@ fn time_chart<DB: DrawingBackend>(
         .y_label_area_size(75)
         .build_cartesian_2d(x.lo..x.hi, y.lo..y.hi)
         .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(x.describe("t (s)"))
-        .y_desc(y.describe(y_label))
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(err)?;
-    for (i, (label, pts)) in series.into_iter().enumerate() {
-        let c = color(i);
-        let pts = pts.into_iter().map(|p| Axis::map(&x, &y, p));
+    mesh(
+        &mut chart,
+        (x.lo..x.hi, x.describe("t (s)")),
+        (y.lo..y.hi, y.describe(y_label)),
+    )?;
+    for s in series {
+        let c = colour(s.id);
+        let pts = s.points.into_iter().map(|p| Axis::map(&x, &y, p));
         chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(1)))
+            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
             .map_err(err)?
-            .label(label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            .label(s.label)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
     }
     chart
         .configure_series_labels()
@@ -300,43 +328,49 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
         .y_label_area_size(60)
         .build_cartesian_2d(x0..x1, y0..y1)
         .map_err(err)?;
-    chart
-        .configure_mesh()
-        .x_desc(xa.describe("x (m)"))
-        .y_desc(ya.describe("y (m)"))
-        .label_style((FONT, 14))
-        .draw()
-        .map_err(err)?;
-    if !d.reference.is_empty() {
-        let grey = RGBColor(120, 120, 120);
-        chart
-            .draw_series(DashedLineSeries::new(
-                decimate(&d.reference, MAX_POINTS).into_iter().map(at_unit),
-                6,
-                4,
-                grey.stroke_width(1),
-            ))
-            .map_err(err)?
-            .label("reference q_r")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 18, y)], grey.stroke_width(2))
-            });
-    }
-    for (i, r) in d.robots.iter().enumerate() {
-        let c = color(i);
+    mesh(
+        &mut chart,
+        (x0..x1, xa.describe("x (m)")),
+        (y0..y1, ya.describe("y (m)")),
+    )?;
+    for r in &d.robots {
+        let c = colour(r.id);
         let pts: Vec<(f64, f64)> = r
             .rows
             .iter()
             .map(|row| at_unit((row.state.x, row.state.y)))
             .collect();
-        let step = pts.len().div_ceil(MAX_POINTS).max(1);
-        let mut thin: Vec<(f64, f64)> = pts.iter().step_by(step).copied().collect();
-        thin.extend(pts.last());
         chart
-            .draw_series(LineSeries::new(thin, c.stroke_width(2)))
+            .draw_series(LineSeries::new(thin(&pts, MAX_POINTS), c.stroke_width(2)))
             .map_err(err)?
             .label(r.label())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+    }
+    // The reference on top of the leaders' paths (which follow it closely): dark dashes, with
+    // the leader's colour between them.
+    if !d.reference.is_empty() {
+        let ink = RGBColor(40, 40, 40);
+        // Every n-th point: a path in the plane, not a time series ([`decimate`]'s min/max
+        // buckets would zigzag across it).
+        let path: Vec<(f64, f64)> = thin(&d.reference, MAX_POINTS)
+            .into_iter()
+            .map(at_unit)
+            .collect();
+        // Dashes by arc length (equal scales: the same length in x and y), about 9 px on 6.
+        let px = (x1 - x0) / f64::from(w.max(1));
+        chart
+            .draw_series(
+                dashes(&path, 9.0 * px, 6.0 * px)
+                    .into_iter()
+                    .map(|dash| PathElement::new(dash, ink.stroke_width(2))),
+            )
+            .map_err(err)?
+            .label("reference q_r (dashed)")
+            .legend(move |p| {
+                EmptyElement::at(p)
+                    + PathElement::new(vec![(0, 0), (7, 0)], ink.stroke_width(2))
+                    + PathElement::new(vec![(11, 0), (18, 0)], ink.stroke_width(2))
+            });
     }
     // The formation at regular instants: each follower joined to its leader.
     let row_at = |r: &RobotSeries, t: f64| {
@@ -366,10 +400,10 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
                     .map_err(err)?;
             }
         }
-        for (i, r) in d.robots.iter().enumerate() {
+        for r in &d.robots {
             if let Some(p) = at(r, t) {
                 chart
-                    .draw_series(std::iter::once(Circle::new(p, 4, color(i).filled())))
+                    .draw_series(std::iter::once(Circle::new(p, 4, colour(r.id).filled())))
                     .map_err(err)?;
             }
         }
@@ -382,4 +416,49 @@ fn trajectory<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, d: &RunData) ->
         .position(SeriesLabelPosition::UpperLeft)
         .draw()
         .map_err(err)
+}
+
+/// At most about `max` points of the path `pts`: every n-th, and the last.
+fn thin(pts: &[(f64, f64)], max: usize) -> Vec<(f64, f64)> {
+    let step = pts.len().div_ceil(max.max(1)).max(1);
+    let mut out: Vec<(f64, f64)> = pts.iter().step_by(step).copied().collect();
+    if pts.len() > 1 && !(pts.len() - 1).is_multiple_of(step) {
+        out.extend(pts.last());
+    }
+    out
+}
+
+/// The polyline `path` cut into dashes of length `on` with gaps of `off` (along its arc length).
+fn dashes(path: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    if !(on > 0.0 && off > 0.0) || path.len() < 2 {
+        return out;
+    }
+    let mut dash: Vec<(f64, f64)> = vec![path[0]];
+    // Where along the current dash (drawing) or gap (not drawing) the pen is.
+    let (mut drawing, mut left) = (true, on);
+    for seg in path.windows(2) {
+        let (a, b) = (seg[0], seg[1]);
+        let len = (b.0 - a.0).hypot(b.1 - a.1);
+        let mut at = 0.0;
+        while len - at > left {
+            at += left;
+            let p = (a.0 + (b.0 - a.0) * at / len, a.1 + (b.1 - a.1) * at / len);
+            // The end of a dash, or the start of the next.
+            dash.push(p);
+            if drawing {
+                out.push(std::mem::take(&mut dash));
+            }
+            drawing = !drawing;
+            left = if drawing { on } else { off };
+        }
+        left -= len - at;
+        if drawing {
+            dash.push(b);
+        }
+    }
+    if drawing && dash.len() > 1 {
+        out.push(dash);
+    }
+    out
 }

@@ -87,6 +87,7 @@ pub fn start(sim: &str, out: Option<&Path>) -> anyhow::Result<Live> {
         stride: 1,
         reference: Vec::new(),
         sim: Some(sim.to_string()),
+        palette: crate::palette::palette_hex(),
     };
     let (tx, rx) = watch::channel(Arc::new("null".to_string()));
     let (ready_tx, ready_rx) = std::sync::mpsc::channel::<anyhow::Result<()>>();

@@ -120,6 +120,7 @@ impl Replay {
             stride,
             reference,
             sim: None,
+            palette: crate::palette::palette_hex(),
         };
         Ok(Self {
             meta,

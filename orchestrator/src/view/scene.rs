@@ -33,6 +33,9 @@ pub struct Meta {
     pub reference: Vec<[f64; 2]>,
     /// Live: the simulation's name.
     pub sim: Option<String>,
+    /// The robots' colours, `#RRGGBB`: robot `id` is `palette[id % len]`, as in the figures
+    /// ([`crate::palette`]).
+    pub palette: Vec<String>,
 }
 
 /// One robot at one tick.

@@ -1,6 +1,12 @@
 //! `orchestrator plot` and `orchestrator report` as a user runs them.
 
-use formation_tests::{orchestrator, read, scratch_dir, Run, BUILTIN_SCENARIOS, FIGURES};
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use formation_tests::{
+    chromium, dump_dom, http_get, orchestrator, read, robot_colour, scratch_dir, Run, ViewServer,
+    BUILTIN_SCENARIOS, FIGURES, ROBOT_PALETTE,
+};
 
 fn s(p: &std::path::Path) -> &str {
     p.to_str().unwrap()
@@ -179,4 +185,193 @@ fn plots_draw_any_finite_data_and_refuse_the_rest() {
     assert_eq!(out.code(), Some(1));
     let want = "trajectory.csv: line 3: column 14 (e2): `inf` is not a finite number";
     assert!(out.stderr.contains(want), "{}", out.stderr);
+}
+
+/// An SVG element as plotters writes it: its name, attributes, and (for `<text>`) its text.
+struct Element<'a> {
+    name: &'a str,
+    tag: &'a str,
+    text: &'a str,
+}
+
+impl Element<'_> {
+    fn attr(&self, name: &str) -> Option<&str> {
+        let key = format!(" {name}=\"");
+        let at = self.tag.find(&key)? + key.len();
+        Some(&self.tag[at..at + self.tag[at..].find('"')?])
+    }
+}
+
+/// The elements of `svg`, in document order.
+fn elements(svg: &str) -> Vec<Element<'_>> {
+    let mut out = Vec::new();
+    let mut rest = svg;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i + 1..];
+        let end = rest.find('>').expect("a closed tag");
+        let tag = &rest[..end];
+        rest = &rest[end + 1..];
+        if tag.starts_with(['/', '?', '!']) {
+            continue;
+        }
+        let name = tag.split([' ', '/']).next().unwrap();
+        let text = if name == "text" {
+            &rest[..rest.find("</text>").expect("a closed <text>")]
+        } else {
+            ""
+        };
+        out.push(Element {
+            name,
+            tag: &tag[name.len()..],
+            text,
+        });
+    }
+    out
+}
+
+/// `#RRGGBB` with r = g = b: black, white and the greys (axes, grid, text, links, reference).
+fn neutral(hex: &str) -> bool {
+    hex.len() == 7 && hex[1..3] == hex[3..5] && hex[3..5] == hex[5..7]
+}
+
+/// Each robot's colour in one SVG figure, from its legend: plotters writes a legend's labels,
+/// in order, then their markers (one polyline each) in the same order. Fails the test when a
+/// robot has two colours in the figure, or when a series or dot is drawn in a colour that is
+/// no robot's of the legend.
+fn legend_colours(fig: &str, svg: &str) -> BTreeMap<u32, String> {
+    let els = elements(svg);
+    let mut pending: std::collections::VecDeque<&str> = Default::default();
+    let mut colours = BTreeMap::new();
+    for e in &els {
+        match e.name {
+            "text" if e.text.starts_with("robot ") || e.text.starts_with("reference") => {
+                pending.push_back(e.text)
+            }
+            "polyline" if !pending.is_empty() => {
+                let label = pending.pop_front().unwrap();
+                let stroke = e.attr("stroke").expect("a stroke").to_string();
+                let Some(id) = label.strip_prefix("robot ") else {
+                    assert!(neutral(&stroke), "{fig}: `{label}` in {stroke}");
+                    continue;
+                };
+                let id: u32 = id
+                    .split(|c: char| !c.is_ascii_digit())
+                    .next()
+                    .unwrap()
+                    .parse()
+                    .unwrap_or_else(|_| panic!("{fig}: `{label}`"));
+                if let Some(before) = colours.insert(id, stroke.clone()) {
+                    assert_eq!(before, stroke, "{fig}: robot {id} in two colours");
+                }
+            }
+            _ => {}
+        }
+    }
+    assert!(
+        pending.is_empty(),
+        "{fig}: labels without a marker: {pending:?}"
+    );
+    // Every coloured stroke and fill (the series, the trajectory's dots) is a robot's.
+    let robots: Vec<&String> = colours.values().collect();
+    for e in &els {
+        for c in [e.attr("stroke"), e.attr("fill")].into_iter().flatten() {
+            if c != "none" && !neutral(c) {
+                assert!(
+                    robots.contains(&&c.to_string()),
+                    "{fig}: a {} in {c}, no robot's colour ({colours:?})",
+                    e.name
+                );
+            }
+        }
+    }
+    colours
+}
+
+/// The item "Figures and view" of the newcomer's issue: robot 1 was crimson in the error plots
+/// and crimson was robot 0 in the trajectory, and the view had colours of its own. Now each id
+/// has one colour (Okabe-Ito's, `orchestrator::palette`) in every figure of `simulate --plot`
+/// and in the view, which gets the palette from the server. Nine robots: ids 7 and 8 take the
+/// palette's first colours again.
+#[test]
+fn each_robot_has_one_colour_in_every_figure_and_in_the_view() {
+    chromium();
+    let run = Run::simulate("plot/colours")
+        .robots(9)
+        .formation("column")
+        .duration(1.0)
+        .flag("--plot")
+        .run();
+    let mut seen: BTreeMap<u32, (String, Vec<&str>)> = BTreeMap::new();
+    for fig in FIGURES {
+        let svg = read(&run.out.join(format!("plots/{fig}.svg")));
+        let colours = legend_colours(fig, &svg);
+        let want: Vec<u32> = match fig {
+            "separation" | "bearing" => (1..9).collect(),
+            "leader" => vec![0],
+            _ => (0..9).collect(),
+        };
+        assert_eq!(colours.keys().copied().collect::<Vec<_>>(), want, "{fig}");
+        for (id, c) in colours {
+            let entry = seen.entry(id).or_insert_with(|| (c.clone(), Vec::new()));
+            assert_eq!(
+                entry.0, c,
+                "robot {id}: {c} in {fig}, {} in {:?}",
+                entry.0, entry.1
+            );
+            entry.1.push(fig);
+        }
+    }
+    // The palette's colours, the ids beyond it cycling.
+    let hex = |id: u32| seen[&id].0.as_str();
+    assert_eq!(
+        [hex(0), hex(1), hex(2), hex(3)],
+        ["#0072B2", "#D55E00", "#009E73", "#CC79A7"]
+    );
+    assert_eq!((hex(7), hex(8)), (hex(0), hex(1)));
+    for (id, (c, figs)) in &seen {
+        assert_eq!(*c, robot_colour(*id).hex(), "robot {id}");
+        assert!(figs.len() >= 4, "robot {id} in {figs:?}");
+    }
+
+    // The view: the palette it serves, and the colours its page draws the robots in.
+    let dir = scratch_dir("plot/colours-view");
+    let view = ViewServer::start(&[run.out.to_str().unwrap()], &dir);
+    let meta: serde_json::Value =
+        serde_json::from_str(&http_get(&view.url, "/api/meta").expect("/api/meta")).unwrap();
+    let palette: Vec<&str> = meta["palette"]
+        .as_array()
+        .expect("a palette in /api/meta")
+        .iter()
+        .map(|c| c.as_str().unwrap())
+        .collect();
+    assert_eq!(palette.len(), ROBOT_PALETTE.len());
+    for (id, (c, _)) in &seen {
+        assert_eq!(palette[*id as usize % palette.len()], c, "robot {id}");
+    }
+    let hold = Duration::from_millis(500);
+    let page = dump_dom(
+        &format!("{}?tick=last&paused=1&hold={}", view.url, hold.as_millis()),
+        hold,
+        &dir,
+    );
+    let mut drawn = BTreeMap::new();
+    for (i, _) in page.dom.match_indices("<g class=\"robot\"") {
+        let g = elements(&page.dom[i..]);
+        let id: u32 = g[0].attr("data-id").unwrap().parse().unwrap();
+        let body = g
+            .iter()
+            .find(|e| e.name == "polygon")
+            .expect("a robot's polygon");
+        drawn.insert(id, body.attr("fill").unwrap().to_string());
+    }
+    let figures: BTreeMap<u32, String> = seen.iter().map(|(id, (c, _))| (*id, c.clone())).collect();
+    assert_eq!(drawn, figures, "the view's robots against the figures'");
+    // The trails and the error charts too.
+    for (i, _) in page.dom.match_indices("<polyline ") {
+        let e = &elements(&page.dom[i..])[0];
+        if let (Some(id), Some(stroke)) = (e.attr("data-id"), e.attr("stroke")) {
+            let id: u32 = id.parse().unwrap();
+            assert_eq!(stroke, figures[&id], "a line of robot {id} in the view");
+        }
+    }
 }

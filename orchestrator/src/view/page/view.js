@@ -8,8 +8,6 @@
 
 const NS = "http://www.w3.org/2000/svg";
 const W = 800, H = 600, PAD = 36;
-const COLORS = ["#d62728", "#1f77b4", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2",
-  "#17becf", "#bcbd22", "#7f7f7f"];
 const LIVE_TRAIL = 3000;     // points kept per robot in live mode
 const LIVE_WINDOW = 30;      // s of errors shown in live mode
 
@@ -24,7 +22,9 @@ if (params.has("hold")) {
 }
 
 const $ = (id) => document.getElementById(id);
-const color = (id) => COLORS[id % COLORS.length];
+// The robots' colours come from the server (/api/meta's palette): the figures' colours, defined
+// once in orchestrator/src/palette.rs.
+const color = (id) => state.meta.palette[id % state.meta.palette.length];
 const el = (tag, attrs, parent) => {
   const e = document.createElementNS(NS, tag);
   for (const k in attrs) e.setAttribute(k, attrs[k]);
@@ -122,8 +122,9 @@ function drawWorld(frame, upToT) {
   if (frame.reference) {
     const [x, y, th] = frame.reference;
     const g = el("g", { id: "ref-robot", transform: `translate(${px(x)},${py(y)})`, "data-x": x, "data-y": y, "data-theta": th }, ref);
-    el("polygon", { points: "11,0 -7,7 -7,-7", transform: `rotate(${-th * 180 / Math.PI})` }, g);
-    el("text", { x: 9, y: 16 }, g).textContent = "ref";
+    // Hollow, a little larger than a robot (the leader sits on it); named in the legend, not
+    // beside it, where a label would cover the robots around it.
+    el("polygon", { points: "22,0 -13,13 -13,-13", transform: `rotate(${-th * 180 / Math.PI})` }, g);
   }
   for (const r of frame.robots) {
     if (!state.seen.has(r.id)) state.seen.set(r.id, Date.now());
@@ -132,9 +133,9 @@ function drawWorld(frame, upToT) {
       "data-id": r.id, "data-x": r.x, "data-y": r.y, "data-theta": r.theta,
       "data-leader": r.leader === null ? "" : r.leader, "data-seen-ms": state.seen.get(r.id),
     }, robots);
-    el("polygon", { points: "13,0 -8,8 -5,0 -8,-8", fill: color(r.id),
+    el("polygon", { points: "19,0 -12,12 -7,0 -12,-12", fill: color(r.id),
       transform: `rotate(${(-r.theta * 180 / Math.PI).toFixed(2)})` }, g);
-    el("text", { x: 9, y: -9 }, g).textContent = String(r.id);
+    el("text", { x: 13, y: -13 }, g).textContent = String(r.id);
   }
 }
 
@@ -178,7 +179,8 @@ function drawLegend(frame) {
   const ids = frame.robots.map((r) => r);
   $("legend").innerHTML = ids.map((r) =>
     `<span><i style="background:${color(r.id)}"></i>robot ${r.id}` +
-    (r.leader === null ? " (leader)" : ` (follower of ${r.leader})`) + "</span>").join("");
+    (r.leader === null ? " (leader)" : ` (follower of ${r.leader})`) + "</span>").join("") +
+    (frame.reference ? '<span><i class="ref"></i>reference (dashed path, hollow marker)</span>' : "");
 }
 
 // ---- the status line ----
