@@ -462,3 +462,20 @@ fn dashes(path: &[(f64, f64)], on: f64, off: f64) -> Vec<Vec<(f64, f64)>> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_path_is_cut_into_dashes_along_its_length() {
+        let d = dashes(&[(0.0, 0.0), (10.0, 0.0), (30.0, 0.0)], 9.0, 6.0);
+        assert_eq!(
+            d,
+            [vec![(0.0, 0.0), (9.0, 0.0)], vec![(15.0, 0.0), (24.0, 0.0)]]
+        );
+        let t = thin(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)], 2);
+        assert_eq!(t, [(0.0, 0.0), (2.0, 0.0), (3.0, 0.0)]);
+        assert!(thin(&[], 10).is_empty());
+    }
+}

@@ -216,7 +216,7 @@ fn elements(svg: &str) -> Vec<Element<'_>> {
         }
         let name = tag.split([' ', '/']).next().unwrap();
         let text = if name == "text" {
-            &rest[..rest.find("</text>").expect("a closed <text>")]
+            rest[..rest.find("</text>").expect("a closed <text>")].trim()
         } else {
             ""
         };
