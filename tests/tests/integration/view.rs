@@ -115,7 +115,12 @@ fn a_screenshot_of_a_replay_is_written_by_the_view_itself() {
     // where those pixels are, in the drawing (left of the charts), is where the log puts the
     // robots at that tick, through one scale and offset (the y axis up): fitted to the three,
     // the pixels sit within a few of the fit.
-    let colours = [[0xd6, 0x27, 0x28], [0x1f, 0x77, 0xb4], [0x2c, 0xa0, 0x2c]];
+    // The figures' colours (`orchestrator::palette`), which the page gets from the server.
+    let colours = [0, 1, 2].map(|id| {
+        let c = formation_tests::robot_colour(id);
+        [c.0, c.1, c.2]
+    });
+    assert_eq!(colours[0], [0x00, 0x72, 0xb2]);
     let drawing_width = 860;
     let median = |mut v: Vec<f64>| {
         v.sort_by(f64::total_cmp);
