@@ -85,10 +85,11 @@ pub struct AgentCommand {
     /// Environment variables set for it (besides the orchestrator's own).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub env: BTreeMap<String, String>,
-    /// The folder it runs in, and that a relative program (`./my-agent`) and relative arguments
-    /// (`my_agent.py`) are taken from: the folder of the scenario file that names it, filled in
-    /// when the file is loaded (and written into the resolved `scenario.toml`); `None` for a
-    /// built-in scenario or a joiner's command, which run in the orchestrator's folder.
+    /// The folder that a relative program (`./my-agent`) or argument (`my_agent.py`) naming a
+    /// file there is taken from: the folder of the scenario file that names it, filled in when
+    /// the file is loaded (and written into the resolved `scenario.toml`); `None` for a built-in
+    /// scenario or a joiner's command. The agent itself runs in the orchestrator's folder, where
+    /// iceoryx2 looks for its configuration.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub dir: Option<std::path::PathBuf>,
 }

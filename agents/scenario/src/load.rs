@@ -41,8 +41,8 @@ impl Scenario {
             Read::Limit(e) => e,
         })?;
         let mut scenario = Self::from_toml(&text, &origin)?;
-        // A robot's own agent runs in the scenario file's folder (relative programs and
-        // arguments are the file's neighbours), wherever the orchestrator is started.
+        // Relative programs and arguments of a robot's own agent that name files beside the
+        // scenario file are those files, wherever the orchestrator is started.
         let folder = std::path::absolute(path)
             .ok()
             .and_then(|p| p.parent().map(Path::to_path_buf));

@@ -84,20 +84,21 @@ impl Launcher {
     pub fn agent(&self, id: u32, join: Option<JoinSlot>, own: Option<&AgentCommand>) -> Command {
         let mut c = match own.or_else(|| self.own.get(&id)) {
             Some(a) => {
-                // A program without a `/` is looked up in PATH by `Command` itself; a relative
-                // one with a `/` is the scenario folder's (`Command` would leave it to the
-                // platform whether that is the parent's or the child's folder).
-                let program = Path::new(&a.command[0]);
-                let mut c = match &a.dir {
-                    Some(dir) if program.is_relative() && a.command[0].contains('/') => {
-                        Command::new(dir.join(program))
+                // The program and every argument that names a file beside the scenario file
+                // (`./my-agent`, `my_agent.py`) are that file; anything else is as written (a
+                // program without a `/` is looked up in PATH by `Command` itself). The agent
+                // runs in the orchestrator's folder, where iceoryx2 finds its configuration
+                // (`config/iceoryx2.toml`) as the plant does.
+                let beside = |word: &String| -> std::ffi::OsString {
+                    match &a.dir {
+                        Some(dir) if Path::new(word).is_relative() && dir.join(word).is_file() => {
+                            dir.join(word).into_os_string()
+                        }
+                        _ => word.into(),
                     }
-                    _ => Command::new(program),
                 };
-                c.args(&a.command[1..]).envs(&a.env);
-                if let Some(dir) = &a.dir {
-                    c.current_dir(dir);
-                }
+                let mut c = Command::new(beside(&a.command[0]));
+                c.args(a.command[1..].iter().map(beside)).envs(&a.env);
                 c
             }
             None => Command::new(self.bin_dir.join("agent")),

@@ -340,7 +340,7 @@ fn the_readme_recipe_builds_a_law_outside_the_checkout_that_runs_in_the_wedge() 
 }
 
 #[test]
-fn a_relative_agent_command_is_the_scenario_folders_wherever_spawn_is_started() {
+fn a_relative_agent_command_names_files_beside_the_scenario_wherever_spawn_is_started() {
     // A scenario in a folder of its own whose robot 2 runs `sh own-agent.sh` (a neighbour of
     // the file, named relatively), which starts the built-in agent: spawn is started elsewhere.
     let dir = scratch_dir("own-relative-files").canonicalize().unwrap();
