@@ -244,9 +244,24 @@ fn ask(sim: &str, mut req: Request, timeout: Duration) -> anyhow::Result<Option<
         e => anyhow!("cannot publish a request: {e:?}"),
     })?;
     req.nonce = nonce();
-    tx.send_copy(req)
-        .map_err(|e| anyhow!("cannot send the request: {e:?}"))?;
     let start = Instant::now();
+    // A request no subscriber took (the simulation is creating its services) is sent again.
+    while tx
+        .send_copy(req)
+        .map_err(|e| anyhow!("cannot send the request: {e:?}"))?
+        == 0
+    {
+        if interrupts.count() > 0 {
+            return Ok(None);
+        }
+        if start.elapsed() > timeout {
+            anyhow::bail!(
+                "simulation `{sim}` did not take requests within {} s",
+                timeout.as_secs_f64()
+            );
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
     loop {
         while let Ok(Some(s)) = rx.receive() {
             if s.payload().nonce == req.nonce {

@@ -153,7 +153,17 @@ pub fn ensure_binaries(bin_dir: &Path, remote: bool) -> anyhow::Result<()> {
         anyhow::bail!(hint);
     };
     let mut cmd = Command::new(cargo);
-    cmd.args(["build", "-p", "plant-process", "-p", "agent-runtime"]);
+    // With the orchestrator in the same build, so that cargo resolves every dependency as it
+    // did for `cargo run -p orchestrator` and compiles only the two binaries.
+    cmd.args([
+        "build",
+        "-p",
+        "orchestrator",
+        "-p",
+        "plant-process",
+        "-p",
+        "agent-runtime",
+    ]);
     if remote {
         cmd.args(["-p", "formation-hosts"]);
     }
@@ -167,7 +177,15 @@ pub fn ensure_binaries(bin_dir: &Path, remote: bool) -> anyhow::Result<()> {
         }
         None => anyhow::bail!(hint),
     }
-    eprintln!("orchestrator: {hint}; building them: {}", shell_line(&cmd));
+    eprintln!(
+        "orchestrator: first run in {}: building {} (cargo {})",
+        bin_dir.display(),
+        missing.join(" and "),
+        cmd.get_args()
+            .map(|a| a.to_string_lossy())
+            .collect::<Vec<_>>()
+            .join(" ")
+    );
     let status = cmd.status().context("cannot run cargo")?;
     if !status.success() || wanted.iter().any(|b| !bin_dir.join(b).exists()) {
         anyhow::bail!(hint);

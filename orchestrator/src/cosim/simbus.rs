@@ -87,20 +87,22 @@ impl SimBus {
         let control_event = bus.control_event(Access::Create).map_err(map)?;
         let status = bus.status(Access::Create).map_err(map)?;
         let events = bus.events(Access::Create).map_err(map)?;
-        let requests = bus.requests(Access::Create).map_err(map)?;
+        // Replies first, and the requests' subscriber right after its service: a tool opens
+        // both services and then sends; `add-follower` also resends a request no subscriber took.
         let replies = bus.replies(Access::Create).map_err(map)?;
-        let event_rx = events
-            .subscriber_builder()
-            .create()
-            .map_err(|e| other("cannot create a subscriber on", names.events(), e))?;
-        let request_rx = requests
-            .subscriber_builder()
-            .create()
-            .map_err(|e| other("cannot create a subscriber on", names.requests(), e))?;
         let reply_tx = replies
             .publisher_builder()
             .create()
             .map_err(|e| other("cannot create a publisher on", names.replies(), e))?;
+        let requests = bus.requests(Access::Create).map_err(map)?;
+        let request_rx = requests
+            .subscriber_builder()
+            .create()
+            .map_err(|e| other("cannot create a subscriber on", names.requests(), e))?;
+        let event_rx = events
+            .subscriber_builder()
+            .create()
+            .map_err(|e| other("cannot create a subscriber on", names.events(), e))?;
         let control_tx = control
             .publisher_builder()
             .create()
