@@ -12,26 +12,32 @@ use formation_tests::{
 
 const FRONT_OFFSET: f64 = 0.25;
 
-/// The paper's s-curve wedge, `duration` s long, with robot 2 run by the slot tracker.
+/// The example's scenario (`agents/examples/slot-tracker/wedge.toml`: the paper's s-curve wedge
+/// with robot 2 run by `slot-tracker`, found in PATH), `duration` s long.
 fn wedge_with_slot_tracker(dir: &Path, duration: f64) -> std::path::PathBuf {
-    let text = read(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenarios/wedge-s-curve.toml"
-    )));
-    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
-    assert!(text.contains(robot2), "robot 2 of the paper's wedge");
-    let text = text
-        .replace("duration = 20.0", &format!("duration = {duration}"))
-        .replace(
-            robot2,
-            &format!(
-                "{robot2}\ncontroller = {{ law = \"slot-tracker\", k = 4.0 }}\nagent = {{ command = [\"{}\"] }}",
-                slot_tracker().display()
-            ),
-        );
+    let text = read(&example_dir().join("wedge.toml"));
+    assert!(
+        text.contains("agent = { command = [\"slot-tracker\"] }"),
+        "{text}"
+    );
+    let text = text.replace("duration = 20.0", &format!("duration = {duration}"));
     let path = dir.join("wedge-slot-tracker.toml");
     std::fs::write(&path, text).unwrap();
     path
+}
+
+fn example_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../agents/examples/slot-tracker")
+}
+
+/// PATH with the folder of the built `slot-tracker` first, as the example's README has it.
+fn path_with_slot_tracker() -> String {
+    let dir = slot_tracker().parent().unwrap().to_path_buf();
+    let rest = std::env::var_os("PATH").unwrap_or_default();
+    std::env::join_paths(std::iter::once(dir).chain(std::env::split_paths(&rest)))
+        .unwrap()
+        .into_string()
+        .unwrap()
 }
 
 /// The slot error of a follower with slot `(separation, bearing)`, in its own frame, from the
@@ -48,12 +54,13 @@ fn slot_error(leader: &TrajectoryRow, follower: &TrajectoryRow, bearing: f64) ->
 }
 
 #[test]
-fn a_law_written_outside_the_workspace_runs_in_the_wedge_and_does_what_it_should() {
-    let dir = scratch_dir("own-slot-tracker-scenario");
-    let scenario = wedge_with_slot_tracker(&dir, 6.0);
+fn the_slot_tracker_example_runs_its_wedge_and_does_what_it_should() {
+    // The example's own scenario file, as its README runs it.
     let run = Run::spawn("own-slot-tracker")
-        .scenario(&scenario)
+        .scenario(example_dir().join("wedge.toml"))
+        .duration(6.0)
         .tick_timeout(5.0)
+        .env("PATH", &path_with_slot_tracker())
         .run();
     let rows = run.rows();
     assert_eq!(rows.len(), 3 * 6001, "every robot, every tick");

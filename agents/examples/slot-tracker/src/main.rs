@@ -21,10 +21,10 @@
 
 use std::process::ExitCode;
 
-use agent_runtime::Robot;
-use agents::{ControlError, ControlOutput, Controller, Diagnostics, Observation};
-use nalgebra::Vector2;
-use plant::{angle::unit, wrap, ActuatorModel};
+use agent_runtime::agents::{ControlError, ControlOutput, Controller, Diagnostics, Observation};
+use agent_runtime::nalgebra::Vector2;
+use agent_runtime::plant::{angle::unit, wrap, ActuatorModel};
+use agent_runtime::{toml, Robot};
 use serde::Deserialize;
 
 fn main() -> ExitCode {
