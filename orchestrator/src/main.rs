@@ -25,6 +25,7 @@ fn main() -> ExitCode {
 fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
     match cli.command {
         Command::Simulate(args) => {
+            plant::parallel::use_threads(args.threads.into()).map_err(anyhow::Error::msg)?;
             let outcome = command::simulate::run(&args.config()?)?;
             print!("{}", outcome.summary.table());
             if args.plot {

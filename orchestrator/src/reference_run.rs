@@ -7,6 +7,7 @@ use agents::{ControlError, Share};
 use lockstep::log::TrajectoryRow;
 use lockstep::{Agent, RobotMeasurement, TickCore, TickRows};
 use plant::NumericalFault;
+use rayon::prelude::*;
 use scenario::{build_controller, Scenario};
 
 /// Why the run stopped before its end.
@@ -92,13 +93,28 @@ impl ReferenceRun {
         for (agent, m) in self.agents.iter().zip(&self.frame) {
             self.shares[m.robot as usize] = agent.share(k, m);
         }
-        for (agent, m) in self.agents.iter_mut().zip(&self.frame) {
+        // Each controller reads only its own state, its measurement and its leader's share of
+        // this tick: a large run steps them on every thread, with the same results, and the
+        // commands are accepted in robot-id order (plant::parallel).
+        let shares = &self.shares;
+        let step = |(agent, m): (&mut Agent, &RobotMeasurement)| {
             debug_assert_eq!(agent.robot(), m.robot);
-            let leader_share = Agent::leader(m).map(|l| self.shares[l as usize]);
-            let command = agent.step(k, t, m, leader_share)?;
+            let leader_share = Agent::leader(m).map(|l| shares[l as usize]);
+            agent.step(k, t, m, leader_share)
+        };
+        let commands: Vec<_> = if plant::parallel::is_parallel(self.agents.len()) {
+            self.agents
+                .par_iter_mut()
+                .zip(self.frame.par_iter())
+                .map(step)
+                .collect()
+        } else {
+            self.agents.iter_mut().zip(&self.frame).map(step).collect()
+        };
+        for command in commands {
             // In one process there are no hellos, so no robot has an owner to check.
             self.core
-                .accept(command, IN_PROCESS)
+                .accept(command?, IN_PROCESS)
                 .expect("an agent answers its own robot's current tick once");
         }
         Ok(())

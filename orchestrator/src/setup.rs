@@ -108,7 +108,7 @@ impl ScenarioFlags {
             ScenarioError::TooManyRobots {
                 count: s.robots.len(),
                 max: MAX_ROBOTS,
-                holder: "a co-simulation holds (the bus's limit; `simulate` runs up to 4096)",
+                holder: "a co-simulation holds (the bus's limit; `simulate` runs up to 10,000)",
             }
         } else if let Some(r) = s.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
             ScenarioError::Syntax(format!(

@@ -2,8 +2,10 @@
 //! runner of the tick core shares.
 
 use nalgebra::Vector2;
+use rayon::prelude::*;
 
 use crate::body::{Body, Pose};
+use crate::parallel;
 use crate::params::{ActuatorModel, Friction, PlantParams};
 use crate::sensors::{FormationError, LeaderSensing, OwnMeasurement};
 
@@ -147,18 +149,23 @@ impl Plant {
         Some(FormationError::new(&sensed, slot.separation, slot.bearing))
     }
 
-    /// Checks every active robot's state at tick `tick`, in id order (see [`crate::sanity`]).
+    /// Checks every active robot's state at tick `tick`; the fault of the lowest id, if any
+    /// (see [`crate::sanity`]; on every thread in a large run, [`crate::parallel`]).
     pub fn check_states(&self, tick: u64) -> Result<(), crate::sanity::NumericalFault> {
-        self.robots
-            .iter()
-            .enumerate()
-            .try_for_each(|(i, r)| match r {
-                Some(r) => self
-                    .params
-                    .sanity
-                    .check_state(i as u32, tick, &r.body.state),
-                None => Ok(()),
-            })
+        let check = |(i, r): (usize, &Option<PlantRobot>)| match r {
+            Some(r) => self
+                .params
+                .sanity
+                .check_state(i as u32, tick, &r.body.state)
+                .err(),
+            None => None,
+        };
+        let fault = if parallel::is_parallel(self.ids.len()) {
+            self.robots.par_iter().enumerate().find_map_first(check)
+        } else {
+            self.robots.iter().enumerate().find_map(check)
+        };
+        fault.map_or(Ok(()), Err)
     }
 
     /// Checks the voltages robot `id`'s controller gave for tick `tick`.
@@ -171,12 +178,19 @@ impl Plant {
         self.params.sanity.check_voltages(id, tick, u)
     }
 
-    /// Integrates every active robot over `[t_k, t_k + h]`; `u(id)` gives robot `id`'s voltages.
-    pub fn step(&mut self, t_k: f64, h: f64, mut u: impl FnMut(u32) -> Vector2<f64>) {
-        for (i, slot) in self.robots.iter_mut().enumerate() {
+    /// Integrates every active robot over `[t_k, t_k + h]`; `u(id)` gives robot `id`'s voltages
+    /// (on every thread in a large run, [`crate::parallel`]: each body's step is its own).
+    pub fn step(&mut self, t_k: f64, h: f64, u: impl Fn(u32) -> Vector2<f64> + Sync) {
+        let (params, model) = (&self.params, &self.model);
+        let step = |(i, slot): (usize, &mut Option<PlantRobot>)| {
             if let Some(r) = slot {
-                r.body.step(t_k, h, u(i as u32), &self.params, &self.model);
+                r.body.step(t_k, h, u(i as u32), params, model);
             }
+        };
+        if parallel::is_parallel(self.ids.len()) {
+            self.robots.par_iter_mut().enumerate().for_each(step);
+        } else {
+            self.robots.iter_mut().enumerate().for_each(step);
         }
     }
 }

@@ -4,15 +4,15 @@
 //! network ([`check_text_size`], then [`crate::Scenario::from_toml`], which checks it again).
 //!
 //! The largest scenario a run writes, the resolved `scenario.toml` of [`MAX_ROBOTS`] robots with
-//! every default filled in, is about 1.2 MB: it is read back by the agents and by
+//! every default filled in, is about 2.9 MB: it is read back by the agents and by
 //! `simulate --scenario`, so [`MAX_SCENARIO_BYTES`] leaves it room.
 
 use crate::error::{ScenarioError, ScenarioFileError};
 use crate::model::MAX_ROBOT_ID;
 
-/// Most bytes a scenario's text may have: 2 MiB. Parsed in about 0.3 s; more is refused
+/// Most bytes a scenario's text may have: 4 MiB. Parsed in about 0.6 s; more is refused
 /// before it is read.
-pub const MAX_SCENARIO_BYTES: u64 = 2 << 20;
+pub const MAX_SCENARIO_BYTES: u64 = 4 << 20;
 
 /// Most robots a scenario may hold: ids 0 to [`MAX_ROBOT_ID`] (a co-simulation holds fewer:
 /// the bus's `bus_types::MAX_ROBOTS`).
@@ -104,7 +104,7 @@ mod tests {
         let e = check_text_size(&format!("{at}#"), "scenario from host B").unwrap_err();
         assert_eq!(
             e.to_string(),
-            "scenario from host B: the scenario is 2097153 bytes, more than the 2097152 bytes (2 MiB) a scenario may have"
+            "scenario from host B: the scenario is 4194305 bytes, more than the 4194304 bytes (4 MiB) a scenario may have"
         );
         // `from_toml` checks it too, before it parses.
         let e = Scenario::from_toml(&format!("{at}#"), "big.toml").unwrap_err();

@@ -17,7 +17,7 @@ use agents::rbf::RbfSettings;
 use agents::reference::ReferenceSpec;
 
 /// Largest robot id a scenario may use (ids index the plant's tables).
-pub const MAX_ROBOT_ID: u32 = 4095;
+pub const MAX_ROBOT_ID: u32 = 9999;
 
 /// One simulation run, as a scenario file describes it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -26,6 +26,10 @@ pub struct SimulateArgs {
     /// Also draw the figures into DIR/plots/ (as `orchestrator plot DIR`).
     #[arg(long)]
     pub plot: bool,
+    /// Threads a run of 256 robots or more spreads its robots over (plant and controllers),
+    /// with the same logs for any number; 0: one per core.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
+    pub threads: u16,
 }
 
 impl SimulateArgs {

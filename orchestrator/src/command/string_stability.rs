@@ -21,7 +21,7 @@ pub struct StringStabilityArgs {
     /// Where to write the page.
     #[arg(long, value_name = "FILE", default_value = "docs/string-stability.md")]
     pub out: PathBuf,
-    /// Robots per formation, 2 to 4096 (a scenario's limit).
+    /// Robots per formation, 2 to 10000 (a scenario's limit).
     #[arg(long, value_name = "N", default_value_t = 16,
           value_parser = clap::value_parser!(u32).range(2..=scenario::MAX_ROBOT_ID as i64 + 1))]
     pub robots: u32,

@@ -3,6 +3,7 @@
 use std::time::Instant;
 
 use plant::{NumericalFault, Plant, PlantConfig};
+use rayon::prelude::*;
 
 use crate::command::{Command, RobotMeasurement};
 use crate::log::{AdaptationRow, LinkRow, TrajectoryRow, WarningKind, WarningRow};
@@ -162,17 +163,30 @@ impl TickCore {
                 self.warned.resize(max as usize + 1, false);
             }
         }
-        self.frame.clear();
-        for &robot in self.plant.ids() {
-            let measurement = self.plant.measure(robot).expect("an id of the plant");
-            let leader = self.plant.leader_of(robot);
-            self.frame.push(RobotMeasurement {
+        let (plant, membership) = (&self.plant, &self.membership);
+        let measure = |&robot: &u32| {
+            let measurement = plant.measure(robot).expect("an id of the plant");
+            let leader = plant.leader_of(robot);
+            RobotMeasurement {
                 robot,
                 measurement,
                 leader,
-                next_leader: leader.map(|l| self.membership.next_leader(&self.plant, l, k)),
-                owner: self.membership.owner(robot),
-            });
+                next_leader: leader.map(|l| membership.next_leader(plant, l, k)),
+                owner: membership.owner(robot),
+            }
+        };
+        // In robot-id order either way (plant::parallel).
+        if plant::parallel::is_parallel(plant.ids().len()) {
+            plant
+                .ids()
+                .par_iter()
+                .map(measure)
+                .collect_into_vec(&mut self.frame);
+        } else {
+            self.frame.clear();
+            self.frame.extend(plant.ids().iter().map(measure));
+        }
+        for &robot in self.plant.ids() {
             self.commands[robot as usize] = None;
         }
         self.missing = self.frame.len();

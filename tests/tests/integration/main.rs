@@ -21,6 +21,7 @@ mod paper;
 mod plots;
 mod readme;
 mod robustness;
+mod scale;
 mod scenarios;
 mod security;
 mod strays;

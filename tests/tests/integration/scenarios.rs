@@ -698,7 +698,7 @@ mod limits {
     }
 
     #[test]
-    fn a_file_beyond_2_mib_is_refused_unread() {
+    fn a_file_beyond_4_mib_is_refused_unread() {
         // 100,000 robots, 12 MB: once parsed for 5 s and 398 MB.
         let text = robots(100_000);
         assert!(text.len() > 10 << 20);
@@ -711,7 +711,7 @@ mod limits {
             &[
                 "the scenario is",
                 &bytes,
-                "more than the 2097152 bytes (2 MiB)",
+                "more than the 4194304 bytes (4 MiB)",
             ],
         );
         // A device that says it is empty reads only up to the limit.
@@ -720,20 +720,20 @@ mod limits {
             "simulate",
             None,
             Some("/dev/zero"),
-            &["more than the 2097152 bytes (2 MiB)"],
+            &["more than the 4194304 bytes (4 MiB)"],
         );
     }
 
     #[test]
     fn more_robots_than_a_scenario_holds_are_refused() {
-        let text = robots(5000);
-        assert!(text.len() < 2 << 20, "under the size limit");
+        let text = robots(10_001);
+        assert!(text.len() < 4 << 20, "under the size limit");
         refused(
             "robots",
             "simulate",
             Some(&text),
             None,
-            &["robots: 5000 robots, more than the 4096 (ids 0 to 4095) a scenario may hold"],
+            &["robots: 10001 robots, more than the 10000 (ids 0 to 9999) a scenario may hold"],
         );
     }
 
