@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from formation_agent import bus, main
-from formation_agent.controller import Output, as_output
+from formation_agent.controller import Output, OutputError, as_output
 from formation_agent.link import LinkSettings, mix
 from formation_agent.wait import WaitMode
 
@@ -94,9 +94,18 @@ def test_wait_modes_parse_as_the_orchestrator_prints_them():
 def test_a_step_may_return_voltages_only():
     assert as_output((1, 2.5)) == Output(1.0, 2.5)
     with pytest.raises(
-        TypeError, match="must return an Output or a \\(u_r, u_l\\) tuple, not list"
+        OutputError, match="is not an Output or a \\(u_r, u_l\\) tuple: Controller.step returned list"
     ):
         as_output([1.0, 2.0])
+    with pytest.raises(OutputError) as e:
+        as_output(Output(u_r="x", u_l=0.0))  # type: ignore[arg-type]
+    assert str(e.value) == (
+        "is not a number: u_r = 'x' (TypeError: must be real number, not str)"
+    )
+    with pytest.raises(OutputError, match=r"is not 3 numbers: e = \(1.0, 2.0\)"):
+        as_output(Output(u_r=0.0, u_l=0.0, e=(1.0, 2.0)))  # type: ignore[arg-type]
+    ok = Output(u_r=1.0, u_l=2.0, e=(0.0, 0.0, 0.0))
+    assert as_output(ok) is ok, "an output of floats passes as it is"
 
 
 def test_the_link_hash_is_splitmix64():

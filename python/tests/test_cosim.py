@@ -103,10 +103,11 @@ def test_a_python_controller_that_raises_is_reported_with_robot_and_tick(domain,
     assert agent.wait(spawn.deadline) == 1, agent.output()
     stderr = "".join(agent.stderr)
     assert (
-        "robot 2: error: tick 57: the controller (Raising) raised RuntimeError: "
-        "deliberate failure of robot 2" in stderr
+        "robot 2: error: the controller (Raising) raised at tick 57: RuntimeError: "
+        "deliberate failure of robot 2 (in step, raising.py:" in stderr
     ), stderr
     assert "Traceback" in stderr, "the traceback is shown"
+    assert "runtime.py" not in stderr, "the traceback is the controller's, not the runtime's"
     assert spawn.wait(spawn.deadline) == 1, spawn.output()
     assert "robot 2 (pid external) sent no command for tick 57" in spawn.output(), spawn.output()
     assert_nothing_left(spawn)
@@ -251,7 +252,7 @@ def test_a_python_controller_that_raises_under_the_orchestrators_watch_is_report
     assert spawn.wait(spawn.deadline) == 1, spawn.output()
     out = spawn.output()
     assert "robot 2 (pid" in out and "at tick 57" in out, out
-    assert "robot 2: error: tick 57: the controller (Raising) raised RuntimeError" in out, out
+    assert "robot 2: error: the controller (Raising) raised at tick 57: RuntimeError" in out, out
     assert_nothing_left(spawn)
 
 
@@ -322,6 +323,7 @@ def test_a_python_follower_joins_with_add_follower_command_and_converges(domain,
     "how, said",
     [
         ("raise", "exited with code 1 at tick 57"),
+        ("bad-output", "exited with code 1 at tick 57"),
         ("exit", "exited with code 3 at tick 57"),
         ("hang", "sent no command for tick 57 within 1 s"),
     ],
@@ -357,7 +359,16 @@ def test_a_python_agent_that_raises_exits_or_hangs_is_reported_like_a_rust_one(
     out = spawn.output()
     assert "robot 2 (pid " in out and said in out, out
     if how == "raise":
-        assert "robot 2: error: tick 57: the controller (Failing) raised RuntimeError" in out, out
+        assert (
+            "robot 2: error: the controller (Failing) raised at tick 57: RuntimeError: "
+            "deliberate failure of robot 2 (in step, failing.py:" in out
+        ), out
+    if how == "bad-output":
+        assert (
+            "robot 2: error: the controller's (Failing) output at tick 57 is not a number: "
+            "u_r = 'x' (TypeError: must be real number, not str)" in out
+        ), out
+        assert "on the bus" not in out, out
     assert_nothing_left(spawn)
 
 

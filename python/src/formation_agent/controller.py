@@ -4,8 +4,9 @@ The shapes are those of the Rust `agents::Controller` trait: an observation in (
 velocities, and for a follower what it knows of its leader), voltages and diagnostics out.
 """
 
+import math
 from dataclasses import dataclass
-from typing import Optional, Union
+from typing import Any, Optional, Union
 
 
 @dataclass(frozen=True)
@@ -107,15 +108,61 @@ class Controller:
         raise NotImplementedError(f"{type(self).__name__}.step")
 
 
+class OutputError(TypeError):
+    """A `step` result that cannot be sent: not an `Output` or tuple, or a field that is not a
+    number. `problem` says what is wrong (`is not a number`), `detail` which field and value
+    (`u_r = 'x' (TypeError: must be real number, not str)`)."""
+
+    def __init__(self, problem: str, detail: str) -> None:
+        super().__init__(f"{problem}: {detail}")
+        self.problem = problem
+        self.detail = detail
+
+
+def _number(name: str, value: Any) -> float:
+    try:
+        math.isfinite(value)  # a real number (int, float, numpy's), never a string
+        return float(value)
+    except (TypeError, ValueError) as e:
+        raise OutputError("is not a number", f"{name} = {value!r} ({type(e).__name__}: {e})") from None
+
+
+def _numbers(name: str, value: Any, n: int) -> Optional[tuple[float, ...]]:
+    if value is None:
+        return None
+    try:
+        items = tuple(value)
+    except TypeError:
+        items = ()
+    if len(items) != n:
+        raise OutputError(f"is not {n} numbers", f"{name} = {value!r}")
+    return tuple(_number(f"{name}[{i}]", x) for i, x in enumerate(items))
+
+
 def as_output(result: StepResult) -> Output:
-    """A `step` result as an `Output`; refuses anything else with a clear message."""
-    if isinstance(result, Output):
-        return result
+    """A `step` result as an `Output` of plain floats; refuses anything else with an
+    `OutputError` naming the field and its value."""
     if isinstance(result, tuple) and len(result) == 2:
-        return Output(float(result[0]), float(result[1]))
-    raise TypeError(
-        f"Controller.step must return an Output or a (u_r, u_l) tuple, not {type(result).__name__}"
+        return Output(_number("u_r", result[0]), _number("u_l", result[1]))
+    if not isinstance(result, Output):
+        raise OutputError(
+            "is not an Output or a (u_r, u_l) tuple",
+            f"Controller.step returned {type(result).__name__} {result!r}",
+        )
+    e = _numbers("e", result.e, 3)
+    vc = _numbers("vc", result.vc, 2)
+    optional = {}
+    for name in ("w1_norm", "w2_norm", "rho_hat"):
+        value = getattr(result, name)
+        optional[name] = None if value is None else _number(name, value)
+    out = Output(
+        _number("u_r", result.u_r),
+        _number("u_l", result.u_l),
+        e=e,  # type: ignore[arg-type]
+        vc=vc,  # type: ignore[arg-type]
+        **optional,
     )
+    return result if out == result else out
 
 
 __all__ = [
@@ -124,6 +171,7 @@ __all__ = [
     "LeaderObservation",
     "Observation",
     "Output",
+    "OutputError",
     "Own",
     "StepResult",
     "as_output",

@@ -29,7 +29,14 @@ from typing import Any, Optional
 import iceoryx2 as iox2
 
 from . import bus
-from .controller import Controller, LeaderObservation, Observation, Own, as_output
+from .controller import (
+    Controller,
+    LeaderObservation,
+    Observation,
+    OutputError,
+    Own,
+    as_output,
+)
 from .link import LinkReceiver, LinkSettings, ReferenceSample, Share
 from .wait import Waiter, WaitMode
 
@@ -372,6 +379,23 @@ class StopFlag:
         signal.signal(signal.SIGTERM, handler)
 
 
+def _raised(controller: Controller, k: int, e: Exception) -> str:
+    """Prints the traceback of an exception `controller.step` raised at tick `k` (the
+    controller's own frames, not the runtime's) and returns the one-line message naming the
+    controller, the tick and the innermost frame."""
+    tb = e.__traceback__.tb_next if e.__traceback__ is not None else None
+    sys.stderr.write("".join(traceback.format_exception(type(e), e, tb)))
+    frames = traceback.extract_tb(tb) if tb is not None else []
+    where = ""
+    if frames:
+        f = frames[-1]
+        where = f" (in {f.name}, {os.path.basename(f.filename)}:{f.lineno})"
+    return (
+        f"the controller ({type(controller).__name__}) raised at tick {k}: "
+        f"{type(e).__name__}: {e}{where}"
+    )
+
+
 def run(
     sim: str,
     robot: int,
@@ -399,6 +423,7 @@ def run(
     relay: Optional[ReferenceSample] = None
     pid = os.getpid()
     admitted = False
+    k: Optional[int] = None
     try:
         while True:
             # Waits see a signal only when they idle 20 ms; a running lockstep never does.
@@ -442,12 +467,15 @@ def run(
                 heard_tick = bus.NO_TICK if heard is None else heard
             obs = Observation(tick=k, t=slot.t, robot=robot, own=own, leader=leader_obs)
             try:
-                out = as_output(controller.step(obs))
+                result = controller.step(obs)
             except Exception as e:
-                traceback.print_exc()
+                raise AgentFailed(_raised(controller, k, e)) from None
+            try:
+                out = as_output(result)
+            except OutputError as e:
                 raise AgentFailed(
-                    f"tick {k}: the controller ({type(controller).__name__}) raised "
-                    f"{type(e).__name__}: {e}"
+                    f"the controller's ({type(controller).__name__}) output at tick {k} "
+                    f"{e.problem}: {e.detail}"
                 ) from None
             adaptive = None not in (out.w1_norm, out.w2_norm, out.rho_hat)
             ports.send_command(
@@ -472,5 +500,12 @@ def run(
             )
     except Stopped:
         return
+    except AgentFailed:
+        raise
+    except Exception as e:  # an iceoryx2 call that failed mid-run: the runtime's, not the law's
+        when = "before its first frame" if k is None else f"at tick {k}"
+        raise AgentFailed(
+            f"the agent's runtime failed {when}, on the bus: {type(e).__name__}: {e}"
+        ) from e
     finally:
         ports.close()

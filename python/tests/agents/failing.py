@@ -1,12 +1,13 @@
 """A Python agent that runs the paper's law, then fails at tick `FORMATION_FAIL_AT` (default
-57) in the way `FORMATION_FAIL` says: `raise` (an exception in `step`), `hang` (`step` never
-returns) or `exit` (the process exits with code 3): the tests check how each is reported."""
+57) in the way `FORMATION_FAIL` says: `raise` (an exception in `step`), `bad-output` (`step`
+returns `u_r = "x"`), `hang` (`step` never returns) or `exit` (the process exits with code 3):
+the tests check how each is reported."""
 
 import os
 import sys
 import time
 
-from formation_agent import AgentContext, Controller, main
+from formation_agent import AgentContext, Controller, Output, main
 from formation_agent.paper import build_controller
 
 
@@ -25,6 +26,8 @@ class Failing(Controller):
                     time.sleep(1.0)
             if self.how == "exit":
                 os._exit(3)
+            if self.how == "bad-output":
+                return Output(u_r="x", u_l=0.0)  # type: ignore[arg-type]
             raise RuntimeError(f"deliberate failure of robot {obs.robot}")
         return self.law.step(obs)
 
