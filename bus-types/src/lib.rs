@@ -31,6 +31,7 @@ pub mod outbox;
 pub mod plant_to_agent;
 pub mod plant_to_orchestrator;
 pub mod services;
+pub mod text;
 pub mod time;
 pub mod tool_to_orchestrator;
 pub mod wait;

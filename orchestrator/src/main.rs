@@ -54,8 +54,8 @@ fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
         Command::Plot(args) => {
             let files = orchestrator::plot::plot_dir(&args.dir)?;
             println!(
-                "wrote {} figures into {}",
-                files.len(),
+                "wrote {} into {}",
+                bus_types::text::count(files.len(), "figure"),
                 args.dir.join("plots").display()
             );
             Ok(OrchestratorExit::Ok)

@@ -103,6 +103,9 @@ pub struct SpawnConfig {
     pub bench: Option<BenchOutput>,
     /// Print nothing but errors while running.
     pub quiet: bool,
+    /// Say more (`spawn --verbose`): the resolved wait mode, the processes stopped on the way
+    /// out of a failed start.
+    pub verbose: bool,
     /// Start the live view (`orchestrator view --sim`) beside the run, serving on this address.
     pub view: Option<std::net::SocketAddr>,
     /// The robots whose agents run on other hosts.
@@ -123,6 +126,7 @@ impl SpawnConfig {
             bin_dir,
             bench: None,
             quiet: false,
+            verbose: false,
             view: None,
             remote: RemoteSpec::default(),
         }

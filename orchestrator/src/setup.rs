@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use scenario::formation::{generate_with_law, FormationLaw, Shape};
+use bus_types::text::count;
 use scenario::{Scenario, ScenarioError, ScenarioFileError};
 
 use anyhow::Context as _;
@@ -134,7 +135,13 @@ impl ScenarioFlags {
             problem,
         };
         match (self.formation, self.robots) {
-            (Some(_), Some(n)) if n > scenario::MAX_ROBOT_ID + 1 => {
+            (_, Some(0)) => {
+                return Err(bad(ScenarioError::Syntax(
+                    "--robots 0: a formation needs at least 1 robot (a leader); give --robots 1 or more".into(),
+                ))
+                .into());
+            }
+            (_, Some(n)) if n > scenario::MAX_ROBOT_ID + 1 => {
                 return Err(bad(ScenarioError::Syntax(format!(
                     "--robots {n}: a scenario holds at most {} robots (ids 0 to {})",
                     scenario::MAX_ROBOT_ID + 1,
@@ -144,9 +151,9 @@ impl ScenarioFlags {
             }
             (Some(shape), Some(n)) => {
                 let spacing = self.spacing.unwrap_or(DEFAULT_SPACING);
-                if n == 0 || !(spacing > 0.0 && spacing.is_finite()) {
+                if !(spacing > 0.0 && spacing.is_finite()) {
                     return Err(bad(ScenarioError::Syntax(format!(
-                        "--formation needs --robots >= 1 and --spacing > 0 (got {n} and {spacing})"
+                        "--spacing {spacing}: --formation needs a spacing > 0, in m"
                     )))
                     .into());
                 }
@@ -161,9 +168,10 @@ impl ScenarioFlags {
             }
             (None, Some(n)) if n as usize != s.robots.len() => {
                 return Err(bad(ScenarioError::Syntax(format!(
-                    "--robots {n}: scenario {} has {} robots (add --formation wedge|column|tree to generate {n})",
+                    "--robots {n}: scenario {} has {} (add --formation wedge|column|tree to generate {})",
                     self.scenario,
-                    s.robots.len()
+                    count(s.robots.len(), "robot"),
+                    count(n as usize, "robot")
                 )))
                 .into());
             }

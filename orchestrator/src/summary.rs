@@ -13,19 +13,21 @@ use serde::Serialize;
 /// Time from which the "settled" statistics are taken, in s.
 pub const SETTLED_FROM: f64 = 2.0;
 
-/// Statistics of one error signal.
+/// Statistics of one error signal. A window without a sample (a run shorter than 2 s for the
+/// `_after_2s` ones, a leader whose law reports no errors for all) is `None`: `null` in
+/// `summary.json`, `-` in the printed table.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct ErrorStats {
     /// Root mean square over the whole run.
-    pub rms: f64,
+    pub rms: Option<f64>,
     /// Largest absolute value over the whole run.
-    pub max_abs: f64,
-    /// Root mean square over `t >= 2 s` (0 if the run is shorter).
-    pub rms_after_2s: f64,
-    /// Largest absolute value over `t >= 2 s`.
-    pub max_abs_after_2s: f64,
+    pub max_abs: Option<f64>,
+    /// Root mean square over `t >= 2 s` (`None` if the run is shorter).
+    pub rms_after_2s: Option<f64>,
+    /// Largest absolute value over `t >= 2 s` (`None` if the run is shorter).
+    pub max_abs_after_2s: Option<f64>,
     /// Value at the robot's last logged tick.
-    pub final_value: f64,
+    pub final_value: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -53,13 +55,14 @@ impl Accumulator {
     }
 
     fn stats(&self) -> ErrorStats {
-        let rms = |s: f64, n: u64| if n == 0 { 0.0 } else { (s / n as f64).sqrt() };
+        let some = |n: u64, v: f64| (n > 0).then_some(v);
+        let rms = |s: f64, n: u64| some(n, (s / n as f64).sqrt());
         ErrorStats {
             rms: rms(self.sum_sq, self.n),
-            max_abs: self.max_abs,
+            max_abs: some(self.n, self.max_abs),
             rms_after_2s: rms(self.sum_sq_late, self.n_late),
-            max_abs_after_2s: self.max_abs_late,
-            final_value: self.last,
+            max_abs_after_2s: some(self.n_late, self.max_abs_late),
+            final_value: some(self.n, self.last),
         }
     }
 }
@@ -213,10 +216,16 @@ impl Summary {
                 } else {
                     (String::new(), "", String::new())
                 };
+                // A window without a sample is `-`, not a 0 it never measured.
+                let cell = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3e}"));
                 let _ = writeln!(
                     s,
-                    "{id:>5}  {role:<8}  {label:<15} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {:>11.3e} {u:>9}",
-                    e.rms, e.max_abs, e.rms_after_2s, e.max_abs_after_2s, e.final_value
+                    "{id:>5}  {role:<8}  {label:<15} {:>11} {:>11} {:>11} {:>11} {:>11} {u:>9}",
+                    cell(e.rms),
+                    cell(e.max_abs),
+                    cell(e.rms_after_2s),
+                    cell(e.max_abs_after_2s),
+                    cell(e.final_value)
                 );
             }
         }

@@ -24,6 +24,7 @@ use anyhow::{anyhow, Context as _};
 use bus_types::host_to_orchestrator::Report;
 use bus_types::orchestrator_to_host::{Control, Join, Open, MAX_CONTROL_BYTES, MAX_OPEN_BYTES};
 use bus_types::outbox::Outbox;
+use bus_types::text::count;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
 use bus_types::{
@@ -206,16 +207,16 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
         }
         if running.len() >= limits.sims {
             refuse(format!(
-                "host {host} runs {} simulations already, the most it takes at once (serve --max-sims)",
-                running.len()
+                "host {host} runs {} already, the most it takes at once (serve --max-sims)",
+                count(running.len(), "simulation")
             ));
             continue;
         }
         if open.robots.len() > limits.robots {
             refuse(format!(
-                "simulation `{}` asks host {host} to run {} robots, more than its limit of {} (serve --max-robots)",
+                "simulation `{}` asks host {host} to run {}, more than its limit of {} (serve --max-robots)",
                 open.sim,
-                open.robots.len(),
+                count(open.robots.len(), "robot"),
                 limits.robots
             ));
             continue;
@@ -836,9 +837,9 @@ impl<'a> Session<'a> {
     fn start(&mut self, id: u32, program: &Program, join: Option<&Join>) -> anyhow::Result<u32> {
         if !self.ours.contains(&id) && self.ours.len() >= self.limits.robots {
             anyhow::bail!(
-                "host {} runs {} robots of this simulation already, its limit (serve --max-robots)",
+                "host {} runs {} of this simulation already, its limit (serve --max-robots)",
                 self.host,
-                self.ours.len()
+                count(self.ours.len(), "robot")
             );
         }
         self.ours.insert(id);

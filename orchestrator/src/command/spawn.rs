@@ -12,9 +12,10 @@ use anyhow::Context as _;
 use bus_types::codes::OrchestratorExit;
 use bus_types::time::parse_seconds;
 use bus_types::wait::{Placement, WaitPolicy};
+use bus_types::text::count;
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
-use crate::cosim::children::{current_cpu, ChildProcess, Role};
+use crate::cosim::children::{current_cpu, find_program, ChildProcess, Role};
 use crate::cosim::launcher::{ensure_binaries, shell_line, Launcher};
 use crate::cosim::remote::{BridgePlan, Hosts};
 use crate::cosim::simbus::{SimBus, SimBusError};
@@ -95,6 +96,10 @@ pub struct SpawnArgs {
     /// or the user's config directory (`formation-host pair`, docs/hosts.md "Pairing two hosts").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,
+    /// Say more: the wait mode `auto` resolved to (`spin-nap:2000`) and the CPU the processes
+    /// share, and every process stopped on the way out of a failed start.
+    #[arg(long, short = 'v')]
+    pub verbose: bool,
 }
 
 impl SpawnArgs {
@@ -130,6 +135,7 @@ impl SpawnArgs {
             externals,
             view: self.view.then_some(self.view_listen),
             remote,
+            verbose: self.verbose,
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         })
     }
@@ -232,6 +238,26 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
 
     let interrupts = crate::interrupt::Interrupts::start();
 
+    let log = out.trajectory();
+    let launcher = Launcher::new(config, &out, wait, cpu);
+    let plant_cmd = launcher.plant(config, &out);
+    crate::cosim::children::set_verbose(config.verbose);
+    // Every program this host starts is found before anything starts: a typo in an agent's
+    // command is its cause alone, not the last of a run's cleanup (the scenario's bad input).
+    let here_ids = ids
+        .iter()
+        .filter(|id| remote.host_of(**id).is_none() && !externals.robots.contains(id));
+    for &id in here_ids {
+        if let Err(why) = find_program(&launcher.agent(id, None, None)) {
+            bus.cleanup_dead();
+            return Err(BadInput(scenario::ScenarioFileError {
+                origin: Role::Robot(id).process(),
+                problem: scenario::ScenarioError::Syntax(why),
+            })
+            .into());
+        }
+    }
+
     // The view opens the measurements the bus just created; it is no part of the lockstep,
     // and nothing watches it: if it dies, the run goes on.
     let mut view = match config.view {
@@ -243,10 +269,6 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         )?),
         None => None,
     };
-
-    let log = out.trajectory();
-    let launcher = Launcher::new(config, &out, wait, cpu);
-    let plant_cmd = launcher.plant(config, &out);
 
     // The other hosts first: they must run their robots' agents before the plant waits for
     // every hello, and a host that cannot is reported before anything starts here.
@@ -299,12 +321,27 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         }
     }
     if !config.quiet {
+        // The wait as README names it (`auto`); what it resolved to only with --verbose.
+        let how = match config.wait {
+            WaitPolicy::Auto => "auto".to_string(),
+            WaitPolicy::Fixed(m) => m.to_string(),
+        };
+        let detail = if config.verbose {
+            let resolved = match config.wait {
+                WaitPolicy::Auto => format!(": {wait}"),
+                WaitPolicy::Fixed(_) => String::new(),
+            };
+            format!(
+                "{resolved}{}",
+                cpu.map_or(String::new(), |c| format!(", all on CPU {c}"))
+            )
+        } else {
+            String::new()
+        };
         eprintln!(
-            "orchestrator: simulation `{}`: {} robots ({} wait{}), plant pid {}, log {}",
+            "orchestrator: simulation `{}`: {} ({how} wait{detail}), plant pid {}, log {}",
             config.sim,
-            ids.len(),
-            wait,
-            cpu.map_or(String::new(), |c| format!(", all on CPU {c}")),
+            count(ids.len(), "robot"),
             plant
                 .as_ref()
                 .map_or("external".to_string(), |p| p.pid().to_string()),

@@ -151,17 +151,13 @@ fn agent_command(line: &str) -> Result<Vec<String>, String> {
         return Err("the command line is empty".into());
     };
     if !program.contains('/') {
-        let found = std::env::var_os("PATH").and_then(|paths| {
-            std::env::split_paths(&paths)
-                .map(|d| d.join(&*program))
-                .find(|p| p.is_file())
-        });
+        let found = crate::cosim::children::find_program(&std::process::Command::new(&*program))?;
         // Absolute, but not resolved: a virtual environment's `python3` is a symlink that must
         // stay one.
-        match found.and_then(|p| std::path::absolute(p).ok()) {
-            Some(p) => *program = p.display().to_string(),
-            None => return Err(format!("`{program}` is not in PATH")),
-        }
+        *program = std::path::absolute(&found)
+            .map_err(|e| format!("`{program}`: {e}"))?
+            .display()
+            .to_string();
     } else {
         let p = std::path::Path::new(program.as_str());
         if !p.is_file() {

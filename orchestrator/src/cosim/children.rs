@@ -3,10 +3,23 @@
 //! host is one too: the same handle around a [`RemoteProcess`], whose signals and exit go
 //! through that host's bridge (`crate::cosim::remote` implements it).
 
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::Context as _;
+/// `spawn --verbose`: the last-resort cleanup of a child says what it kills.
+static VERBOSE: AtomicBool = AtomicBool::new(false);
+
+/// Makes the cleanup of children say what it does (`spawn --verbose`) or keep quiet.
+pub fn set_verbose(on: bool) {
+    VERBOSE.store(on, Ordering::Relaxed);
+}
+
+/// Whether `spawn --verbose` is on.
+pub fn verbose() -> bool {
+    VERBOSE.load(Ordering::Relaxed)
+}
 
 /// What a child process is, for messages.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -30,6 +43,57 @@ impl std::fmt::Display for Role {
             Role::Bridge => f.write_str("the bridge"),
         }
     }
+}
+
+impl Role {
+    /// The process, for messages: "robot 2's agent", "the plant".
+    pub fn process(&self) -> String {
+        match self {
+            Role::Robot(id) => format!("robot {id}'s agent"),
+            other => other.to_string(),
+        }
+    }
+}
+
+/// Where `cmd`'s program is, as `Command::spawn` will look for it (a program without a `/` in
+/// the `PATH` the child gets, else relative to its working folder), or why it cannot start:
+/// ``program `pyhton3` not found in PATH (/usr/local/bin:/usr/bin)``.
+pub fn find_program(cmd: &Command) -> Result<PathBuf, String> {
+    use std::os::unix::fs::PermissionsExt as _;
+    let program = Path::new(cmd.get_program());
+    let shown = program.display();
+    let executable = |p: &Path| {
+        std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+    };
+    if cmd.get_program().as_encoded_bytes().contains(&b'/') {
+        let full = match cmd.get_current_dir() {
+            Some(dir) => dir.join(program),
+            None => program.to_path_buf(),
+        };
+        return match std::fs::metadata(&full) {
+            Err(_) => Err(format!("program `{shown}` not found")),
+            Ok(m) if !m.is_file() => Err(format!("program `{shown}` is not a file")),
+            Ok(_) if !executable(&full) => Err(format!(
+                "program `{shown}` is not executable (chmod +x it, or name its interpreter first)"
+            )),
+            Ok(_) => Ok(full),
+        };
+    }
+    let path = cmd
+        .get_envs()
+        .find(|(k, _)| *k == "PATH")
+        .map(|(_, v)| v.map(|v| v.to_os_string()).unwrap_or_default())
+        .or_else(|| std::env::var_os("PATH"))
+        .unwrap_or_default();
+    std::env::split_paths(&path)
+        .map(|dir| dir.join(program))
+        .find(|p| executable(p))
+        .ok_or_else(|| {
+            format!(
+                "program `{shown}` not found in PATH ({})",
+                path.to_string_lossy()
+            )
+        })
 }
 
 /// A running child, reaped exactly once.
@@ -109,9 +173,14 @@ impl ChildProcess {
                 Ok(())
             });
         }
-        let child = cmd
-            .spawn()
-            .with_context(|| format!("cannot start {role} ({:?})", cmd.get_program()))?;
+        let child = cmd.spawn().map_err(|e| match find_program(&cmd) {
+            Err(why) => anyhow::anyhow!("{}: {why}", role.process()),
+            Ok(_) => anyhow::anyhow!(
+                "cannot start {} ({}): {e}",
+                role.process(),
+                Path::new(cmd.get_program()).display()
+            ),
+        })?;
         Ok(Self {
             role,
             child: Proc::Local(child),
@@ -240,10 +309,13 @@ impl ChildProcess {
 }
 
 impl Drop for ChildProcess {
-    /// The last line of defence: a child still running here is killed and reaped.
+    /// The last line of defence: a child still running here is killed and reaped (and, with
+    /// `spawn --verbose`, named: the error that got here is the message that matters).
     fn drop(&mut self) {
         if self.poll().is_none() {
-            eprintln!("orchestrator: killing {} on the way out", self.whom());
+            if verbose() {
+                eprintln!("orchestrator: killing {} on the way out", self.whom());
+            }
             self.kill();
         }
     }

@@ -9,6 +9,7 @@
 use std::collections::HashSet;
 use std::mem::Discriminant;
 
+use bus_types::text::count;
 use bus_types::{Command, PlantControl, MAX_ROBOTS};
 use lockstep::Rejection;
 
@@ -100,8 +101,8 @@ impl Rejected {
                 ""
             };
             eprintln!(
-                "plant: ignored {} commands of {more}{} other senders or reasons, not logged: the plant logs the first {LOGGED_SENDERS}",
-                self.unlogged,
+                "plant: ignored {} of {more}{} other senders or reasons, not logged: the plant logs the first {LOGGED_SENDERS}",
+                count(self.unlogged as usize, "command"),
                 self.unlogged_triples.len()
             );
         }

@@ -196,7 +196,7 @@ fn a_daemon_refuses_runs_past_its_limits_naming_them() {
     assert_eq!(second.code(), Some(1), "{}", second.stderr);
     assert!(
         second.stderr.contains(
-            "host B runs 1 simulations already, the most it takes at once (serve --max-sims)"
+            "host B runs 1 simulation already, the most it takes at once (serve --max-sims)"
         ),
         "{}",
         second.stderr

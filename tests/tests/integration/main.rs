@@ -15,6 +15,7 @@ mod formations;
 mod hostile;
 mod hosts;
 mod links;
+mod messages;
 mod one_build;
 mod own_controllers;
 mod paper;

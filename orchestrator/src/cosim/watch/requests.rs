@@ -184,12 +184,15 @@ impl Watch<'_> {
                 };
                 if let Err(e) = self.start_joiner(id, r, agents) {
                     self.release(id, false);
+                    // Said here in full too: the reply holds REPLY_TEXT bytes, a long PATH more.
+                    let why = format!("robot {id} did not join: {e:#}");
+                    eprintln!("orchestrator: {why}");
                     self.bus.reply(Reply::new(
                         r.nonce,
                         ReplyStatus::Failed,
                         id,
                         self.status.tick,
-                        &format!("cannot start robot {id}: {e:#}"),
+                        &why,
                     ));
                 }
             }
