@@ -2,8 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use scenario::formation::{generate_with_law, FormationLaw, Shape};
 use bus_types::text::count;
+use scenario::formation::{generate_with_law, FormationLaw, Shape};
 use scenario::{Scenario, ScenarioError, ScenarioFileError};
 
 use anyhow::Context as _;

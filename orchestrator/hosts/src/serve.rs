@@ -24,9 +24,9 @@ use anyhow::{anyhow, Context as _};
 use bus_types::host_to_orchestrator::Report;
 use bus_types::orchestrator_to_host::{Control, Join, Open, MAX_CONTROL_BYTES, MAX_OPEN_BYTES};
 use bus_types::outbox::Outbox;
-use bus_types::text::count;
 use bus_types::services::port_error;
 use bus_types::services::{Access, Event, PubSub};
+use bus_types::text::count;
 use bus_types::{
     Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
 };

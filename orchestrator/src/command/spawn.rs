@@ -10,9 +10,9 @@ use std::time::Duration;
 
 use anyhow::Context as _;
 use bus_types::codes::OrchestratorExit;
+use bus_types::text::count;
 use bus_types::time::parse_seconds;
 use bus_types::wait::{Placement, WaitPolicy};
-use bus_types::text::count;
 use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
 
 use crate::cosim::children::{current_cpu, find_program, ChildProcess, Role};

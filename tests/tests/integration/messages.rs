@@ -94,10 +94,7 @@ fn the_start_line_names_the_wait_mode_as_readme_does_and_counts_one_robot() {
         .lines()
         .find(|l| l.starts_with("orchestrator: simulation"))
         .unwrap_or_else(|| panic!("{}", out.stderr));
-    assert!(
-        line.contains(": 1 robot (auto wait), plant pid "),
-        "{line}"
-    );
+    assert!(line.contains(": 1 robot (auto wait), plant pid "), "{line}");
     assert!(!out.stderr.contains("spin-nap"), "{}", out.stderr);
 
     let verbose = Run::spawn("msg-wait-verbose")
