@@ -124,7 +124,9 @@ def _number(name: str, value: Any) -> float:
         math.isfinite(value)  # a real number (int, float, numpy's), never a string
         return float(value)
     except (TypeError, ValueError) as e:
-        raise OutputError("is not a number", f"{name} = {value!r} ({type(e).__name__}: {e})") from None
+        raise OutputError(
+            "is not a number", f"{name} = {value!r} ({type(e).__name__}: {e})"
+        ) from None
 
 
 def _numbers(name: str, value: Any, n: int) -> Optional[tuple[float, ...]]:
