@@ -313,11 +313,21 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
                 shell_line(&launcher.agent(id, None, None))
             );
         } else {
-            agents.push(ChildProcess::spawn(
-                Role::Robot(id),
-                launcher.agent(id, None, None),
-                cpu,
-            )?);
+            match ChildProcess::spawn(Role::Robot(id), launcher.agent(id, None, None), cpu) {
+                Ok(a) => agents.push(a),
+                // Found above, gone now: what started is stopped without a word, so that the
+                // cause is the message.
+                Err(e) => {
+                    for a in &mut agents {
+                        a.shutdown(GRACE);
+                    }
+                    if let Some(p) = plant.as_mut() {
+                        p.shutdown(GRACE);
+                    }
+                    bus.cleanup_dead();
+                    return Err(e);
+                }
+            }
         }
     }
     if !config.quiet {
