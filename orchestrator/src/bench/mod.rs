@@ -32,7 +32,9 @@ use crate::cosim::children::current_cpu;
 use crate::interrupt::Interrupts;
 use crate::setup::DEFAULT_SPACING;
 
-pub use results::{stack_overhead, table, BenchFile, BenchResult, Machine};
+pub use results::{
+    short_answer, stack_overhead, table, BenchFile, BenchResult, LoadAverage, Machine, ShortAnswer,
+};
 pub use transport::Transport;
 
 use results::summarize;
@@ -167,6 +169,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     let exe = std::env::current_exe()?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut results = Vec::new();
+    let load_before = LoadAverage::read();
     let started = Instant::now();
     let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
     let interrupts = Interrupts::start();
@@ -260,8 +263,12 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<BenchFile> {
     if let Some((mut d, _, _)) = bench.daemon {
         d.shutdown(Duration::from_secs(6));
     }
+    let load_after = LoadAverage::read();
     let file = BenchFile {
         machine: Machine::read(),
+        load_before,
+        load_after,
+        short_answer: short_answer(&results),
         results,
     };
     if let Some(path) = &args.json {

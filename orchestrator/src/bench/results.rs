@@ -51,8 +51,117 @@ pub struct BenchResult {
 pub struct BenchFile {
     /// The machine and build measured.
     pub machine: Machine,
+    /// The machine's load average just before the first run.
+    pub load_before: LoadAverage,
+    /// The machine's load average just after the last run.
+    pub load_after: LoadAverage,
+    /// The short answer printed first: one per robot count ([`short_answer`]).
+    pub short_answer: Vec<ShortAnswer>,
     /// One result per configuration.
     pub results: Vec<BenchResult>,
+}
+
+/// `/proc/loadavg`'s first three fields: runnable processes averaged over 1, 5 and 15 minutes
+/// (all `-1` where it cannot be read).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoadAverage {
+    /// Over the last minute.
+    pub one_min: f64,
+    /// Over the last 5 minutes.
+    pub five_min: f64,
+    /// Over the last 15 minutes.
+    pub fifteen_min: f64,
+}
+
+impl LoadAverage {
+    /// Reads `/proc/loadavg`.
+    pub fn read() -> Self {
+        Self::parse(&std::fs::read_to_string("/proc/loadavg").unwrap_or_default())
+    }
+
+    /// The first three numbers of a `/proc/loadavg` line.
+    pub fn parse(text: &str) -> Self {
+        let mut f = text
+            .split_whitespace()
+            .map(|w| w.parse::<f64>().ok().filter(|v| v.is_finite()));
+        let mut next = || f.next().flatten().unwrap_or(-1.0);
+        Self {
+            one_min: next(),
+            five_min: next(),
+            fifteen_min: next(),
+        }
+    }
+}
+
+impl std::fmt::Display for LoadAverage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{:.2} / {:.2} / {:.2}",
+            self.one_min, self.five_min, self.fifteen_min
+        )
+    }
+}
+
+/// Simulated seconds the short answer quotes a run of.
+pub const SHORT_ANSWER_RUN_S: f64 = 20.0;
+
+/// The short answer for one robot count: how long a 20 s simulated run of the stack takes on
+/// this machine, from the iceoryx2 row of `spawn`'s default wait (`auto`; else the first
+/// iceoryx2 row, else the first row of that N), and what it costs over the bare transport.
+#[derive(Debug, Clone, Serialize)]
+pub struct ShortAnswer {
+    /// Robots.
+    pub robots: u32,
+    /// The row quoted: transport and wait.
+    pub transport: String,
+    /// Its `--wait` policy.
+    pub wait: String,
+    /// Wall seconds a 20 s simulated run takes at the row's rate (start-up not counted).
+    pub wall_s_per_20s_run: f64,
+    /// The row's ticks per wall second.
+    pub ticks_per_s: f64,
+    /// The row's simulated seconds per wall second.
+    pub realtime_factor: f64,
+    /// The bare row of the same wait and N, if measured: its wall seconds for 20 s.
+    pub bare_wall_s_per_20s_run: Option<f64>,
+    /// Wall µs per tick of the row minus the bare row's (our maths, logging and bookkeeping).
+    pub overhead_us_per_tick: Option<f64>,
+    /// The row's p50 latency minus the bare row's, µs.
+    pub overhead_p50_us: Option<f64>,
+}
+
+/// The short answer for every robot count of `results`, in their order.
+pub fn short_answer(results: &[BenchResult]) -> Vec<ShortAnswer> {
+    let mut ns: Vec<u32> = Vec::new();
+    for r in results {
+        if !ns.contains(&r.robots) {
+            ns.push(r.robots);
+        }
+    }
+    ns.into_iter()
+        .filter_map(|n| {
+            let of_n = || results.iter().filter(move |r| r.robots == n);
+            let row = of_n()
+                .find(|r| r.transport == "iceoryx2" && r.wait == "auto")
+                .or_else(|| of_n().find(|r| r.transport == "iceoryx2"))
+                .or_else(|| of_n().next())?;
+            let bare = of_n().find(|b| b.transport == "bare" && b.wait == row.wait);
+            let wall = |r: &BenchResult| SHORT_ANSWER_RUN_S / r.realtime_factor.max(1e-12);
+            let per_tick = |r: &BenchResult| 1e6 / r.ticks_per_s.max(1e-12);
+            Some(ShortAnswer {
+                robots: n,
+                transport: row.transport.clone(),
+                wait: row.wait.clone(),
+                wall_s_per_20s_run: wall(row),
+                ticks_per_s: row.ticks_per_s,
+                realtime_factor: row.realtime_factor,
+                bare_wall_s_per_20s_run: bare.map(wall),
+                overhead_us_per_tick: bare.map(|b| per_tick(row) - per_tick(b)),
+                overhead_p50_us: bare.map(|b| row.p50_us - b.p50_us),
+            })
+        })
+        .collect()
 }
 
 /// The machine and build a benchmark ran on.
@@ -141,9 +250,40 @@ pub(super) fn summarize(
     }
 }
 
-/// The results as a Markdown table.
+/// The results: the short answer first, the load average, then the Markdown table.
 pub fn table(file: &BenchFile) -> String {
     let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Short answer: how long a {SHORT_ANSWER_RUN_S:.0} s simulated run takes on this machine (wall time of the lockstep at the measured rate, start-up not counted)\n"
+    );
+    for a in &file.short_answer {
+        let _ = write!(
+            s,
+            "- N = {}: {:.2} s ({:.0} ticks/s, {:.1}x real time; {} {})",
+            a.robots, a.wall_s_per_20s_run, a.ticks_per_s, a.realtime_factor, a.transport, a.wait
+        );
+        match (
+            a.bare_wall_s_per_20s_run,
+            a.overhead_us_per_tick,
+            a.overhead_p50_us,
+        ) {
+            (Some(bare), Some(tick), Some(p50)) => {
+                let _ = writeln!(
+                    s,
+                    "; the bare transport alone {bare:.2} s: the stack adds {tick:+.1} µs per tick ({p50:+.1} µs to the p50 latency)"
+                );
+            }
+            _ => {
+                let _ = writeln!(s, "; no bare row measured to compare");
+            }
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\nload average (1 / 5 / 15 min): {} before, {} after (on {} cores; a load near or above the cores means other work shared the CPU)\n",
+        file.load_before, file.load_after, file.machine.cores
+    );
     let m = &file.machine;
     let _ = writeln!(
         s,

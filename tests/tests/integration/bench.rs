@@ -23,7 +23,61 @@ fn a_tiny_bench_writes_every_field_positive_and_ordered() {
     assert!(out.success());
     let table = &out.stdout;
     assert!(table.contains("| transport | wait | N | p50 µs"), "{table}");
+    // The short answer comes first, a line per N, before the table; then the load average.
+    assert!(
+        table.starts_with("Short answer: how long a 20 s simulated run takes"),
+        "{table}"
+    );
+    let at = |what: &str| {
+        table
+            .find(what)
+            .unwrap_or_else(|| panic!("no `{what}` in {table}"))
+    };
+    assert!(at("- N = 1: ") < at("- N = 3: "), "{table}");
+    assert!(at("- N = 3: ") < at("| transport |"), "{table}");
+    assert!(
+        at("load average (1 / 5 / 15 min): ") < at("| transport |"),
+        "{table}"
+    );
+    for line in table.lines().filter(|l| l.starts_with("- N = ")) {
+        assert!(
+            line.contains(" s (") && line.contains("ticks/s") && line.contains("x real time"),
+            "{line}"
+        );
+        assert!(line.contains("the bare transport alone"), "{line}");
+    }
     let v: serde_json::Value = serde_json::from_str(&read(&json)).unwrap();
+    // The load average before and after, as /proc/loadavg has it: three non-negative numbers.
+    for key in ["load_before", "load_after"] {
+        for k in ["one_min", "five_min", "fifteen_min"] {
+            let l = v[key][k]
+                .as_f64()
+                .unwrap_or_else(|| panic!("{key}.{k} in {}", v[key]));
+            assert!((0.0..1e4).contains(&l), "{key}.{k} = {l}");
+        }
+    }
+    let answers = v["short_answer"].as_array().expect("a short answer");
+    assert_eq!(answers.len(), 2, "{answers:?}");
+    for (a, n) in answers.iter().zip([1, 3]) {
+        assert_eq!(a["robots"], n, "{a}");
+        assert_eq!(
+            (a["transport"].as_str(), a["wait"].as_str()),
+            (Some("iceoryx2"), Some("auto"))
+        );
+        let f = |k: &str| a[k].as_f64().unwrap_or_else(|| panic!("{k} in {a}"));
+        assert!(
+            f("ticks_per_s") > 0.0 && f("wall_s_per_20s_run") > 0.0,
+            "{a}"
+        );
+        // 20 s at 1 ms: 20000 ticks at the row's rate.
+        let want = 20000.0 / f("ticks_per_s");
+        assert!((f("wall_s_per_20s_run") - want).abs() < 1e-6 * want, "{a}");
+        assert!(f("bare_wall_s_per_20s_run") > 0.0, "{a}");
+        assert!(
+            f("overhead_us_per_tick").is_finite() && f("overhead_p50_us").is_finite(),
+            "{a}"
+        );
+    }
     let m = &v["machine"];
     for key in ["cpu_model", "kernel", "git_commit"] {
         assert!(
