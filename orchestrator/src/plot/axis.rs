@@ -70,6 +70,37 @@ impl Axis {
         Self::span(lo, hi, 0.05, unit)
     }
 
+    /// The range of the finite `values` for a zoomed panel (the steady state): padded by 10 % on
+    /// each side, and at least `least` wide (in the values' own units, not `unit`'s), so that a
+    /// window where every value is (nearly) zero is not blown up to its rounding noise.
+    pub fn zoomed(values: impl Iterator<Item = f64> + Clone, least: f64) -> Self {
+        let unit = Self::unit_for(Self::magnitude(values.clone()).max(least.abs() / 2.0));
+        let (mut lo, mut hi) = values
+            .filter(|v| v.is_finite())
+            .map(|v| v / unit)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(v), b.max(v))
+            });
+        if lo > hi {
+            (lo, hi) = (0.0, 0.0);
+        }
+        let least = if least.is_finite() {
+            least.abs() / unit
+        } else {
+            0.0
+        };
+        if hi / 2.0 - lo / 2.0 < least / 2.0 {
+            let mid = lo / 2.0 + hi / 2.0;
+            (lo, hi) = (mid - least / 2.0, mid + least / 2.0);
+        }
+        Self::span(lo, hi, 0.1, unit)
+    }
+
+    /// The width of the range in the values' own units.
+    pub fn width(&self) -> f64 {
+        (self.hi / 2.0 - self.lo / 2.0) * 2.0 * self.unit
+    }
+
     /// `[lo, hi]` (in units of `unit`) widened by `pad` of its width on each side, and to at
     /// least a width its ends can resolve.
     fn span(lo: f64, hi: f64, pad: f64, unit: f64) -> Self {
@@ -205,6 +236,23 @@ mod tests {
             let t = Axis::time(lo, hi);
             assert!(drawable(&t), "{lo}..{hi}: {t:?}");
         }
+    }
+
+    #[test]
+    fn a_zoomed_range_fits_its_window_and_has_a_least_width() {
+        let a = Axis::zoomed([0.01, -0.01].into_iter(), 0.001);
+        assert!(
+            (a.lo + 0.012).abs() < 1e-12 && (a.hi - 0.012).abs() < 1e-12,
+            "{a:?}"
+        );
+        // All zero: the least width, not rounding noise.
+        let z = Axis::zoomed([0.0, 1e-17].into_iter(), 0.02);
+        assert!((z.width() - 0.022).abs() < 1e-9, "{z:?}");
+        assert!(drawable(&Axis::zoomed([].into_iter(), 0.0)));
+        assert!(drawable(&Axis::zoomed(
+            [1e308, -1e308].into_iter(),
+            f64::INFINITY
+        )));
     }
 
     #[test]

@@ -3,7 +3,10 @@
 //! `trajectory` (the formation in the plane, with the reference path and the formation drawn at
 //! regular instants, equal axis scales), `separation` and `bearing` (the followers' errors over
 //! time: the paper's figures 6 and 5), `leader` (the leaders' `e1, e2, e3`), `voltages`
-//! (`u_r, u_l`) and `adaptation` (`|W1|, |W2|, rho_hat`).
+//! (`u_r, u_l`) and `adaptation` (`|W1|, |W2|, rho_hat`). Each error (separation, bearing,
+//! `e1, e2, e3`) is drawn twice: over the whole run, and in a steady-state panel from
+//! [`SETTLE_S`] after each robot's first row on, with the y range of that window only (the
+//! initial transient otherwise sets the scale and the steady state is a flat line).
 
 pub mod axis;
 pub mod data;
@@ -28,6 +31,14 @@ const SNAPSHOTS: usize = 8;
 const FONT: &str = "sans-serif";
 /// Most tick labels per axis.
 const LABELS: usize = 11;
+/// Where the steady-state panels start, s after a robot's first row (the paper's runs settle
+/// within 2 s); half the run for runs shorter than twice this.
+pub const SETTLE_S: f64 = 2.0;
+/// The steady-state panel's least y range, as a share of the whole run's: a steady state of
+/// (nearly) exact zeros is drawn flat, not blown up to its rounding noise.
+const LEAST_ZOOM: f64 = 1e-3;
+/// The title of a steady-state panel starts with this.
+pub const STEADY_TITLE: &str = "steady state";
 
 /// The figures, in the order they are written.
 pub const FIGURES: [&str; 6] = [
@@ -57,7 +68,8 @@ pub fn plot_dir(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     for fig in FIGURES {
         let size = match fig {
             "trajectory" => (1000, 900),
-            "leader" | "adaptation" => (1100, 1000),
+            "leader" => (1500, 1050),
+            "adaptation" | "separation" | "bearing" => (1100, 1000),
             _ => (1100, 700),
         };
         let png = out.join(format!("{fig}.png"));
@@ -104,7 +116,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
     let all: Vec<&RobotSeries> = d.robots.iter().collect();
     match fig {
         "trajectory" => trajectory(root, d),
-        "separation" => time_chart(
+        "separation" => error_chart(
             root,
             &title("separation error l_d − l_ij"),
             "l_d − l_ij (m)",
@@ -112,8 +124,9 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 pick(r, |row| row.formation.map(|f| f.separation))
             }),
             d.t_end,
+            Beside::Below,
         ),
-        "bearing" => time_chart(
+        "bearing" => error_chart(
             root,
             &title("bearing error ψ_d − ψ_ij"),
             "ψ_d − ψ_ij (rad)",
@@ -121,6 +134,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 pick(r, |row| row.formation.map(|f| f.bearing))
             }),
             d.t_end,
+            Beside::Below,
         ),
         "leader" => {
             // One panel per error: each robot keeps its one colour.
@@ -131,12 +145,13 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 ("error e₃ (heading)", "e₃ (rad)"),
             ];
             for (i, (area, (name, y))) in panels.iter().zip(what).enumerate() {
-                time_chart(
+                error_chart(
                     area,
                     &title(&format!("leader tracking {name}")),
                     y,
                     per_robot(&leaders, &|r| pick(r, |row| row.e.map(|e| e[i]))),
                     d.t_end,
+                    Beside::Right,
                 )?;
             }
             Ok(())
@@ -249,17 +264,116 @@ fn time_chart<DB: DrawingBackend>(
     series: Vec<Series>,
     t_end: f64,
 ) -> DrawResult {
-    let series: Vec<Series> = series
+    let series = decimated(series);
+    let points = || series.iter().flat_map(|s| s.points.iter());
+    let y = Axis::padded(points().map(|q| q.1), None);
+    let t_min = points().map(|q| q.0).fold(0.0, f64::min);
+    let x = Axis::time(t_min, t_end);
+    chart_on(area, title, y_label, series, x, y, true)
+}
+
+fn decimated(series: Vec<Series>) -> Vec<Series> {
+    series
         .into_iter()
         .map(|s| Series {
             points: decimate(&s.points, MAX_POINTS),
             ..s
         })
+        .collect()
+}
+
+/// Where an error chart's steady-state panel goes.
+#[derive(Clone, Copy)]
+enum Beside {
+    /// Below the whole run (a figure of its own).
+    Below,
+    /// Right of it (one row of a figure of several).
+    Right,
+}
+
+/// One error over the whole run, and beside it ([`Beside`]) the steady state: from
+/// [`SETTLE_S`] after each robot's first row (half the run in a short one) to the end, with the
+/// y range of that window only (10 % padding, at least [`LEAST_ZOOM`] of the whole run's range).
+fn error_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_label: &str,
+    series: Vec<Series>,
+    t_end: f64,
+    beside: Beside,
+) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    let (whole, steady) = match beside {
+        Beside::Below => area.split_vertically(h * 11 / 20),
+        Beside::Right => area.split_horizontally(w * 3 / 5),
+    };
+    let series = decimated(series);
+    let settle = if t_end >= 2.0 * SETTLE_S {
+        SETTLE_S
+    } else {
+        t_end / 2.0
+    };
+    // Each robot's steady state: from `settle` after its own first row (a joiner's transient
+    // is its own).
+    let late: Vec<Series> = series
+        .iter()
+        .map(|s| {
+            let from = s.points.first().map_or(0.0, |p| p.0) + settle;
+            Series {
+                id: s.id,
+                label: s.label.clone(),
+                points: s.points.iter().copied().filter(|p| p.0 >= from).collect(),
+            }
+        })
         .collect();
-    let points = || series.iter().flat_map(|s| s.points.iter());
-    let y = Axis::padded(points().map(|q| q.1), None);
-    let t_min = points().map(|q| q.0).fold(0.0, f64::min);
+    let points = |ss: &[Series]| {
+        ss.iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .collect::<Vec<_>>()
+    };
+    let all = points(&series);
+    let y = Axis::padded(all.iter().copied(), None);
+    let t_min = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| q.0))
+        .fold(0.0, f64::min);
     let x = Axis::time(t_min, t_end);
+    let zoom_y = Axis::zoomed(points(&late).into_iter(), LEAST_ZOOM * y.width());
+    let ratio = y.width() / zoom_y.width();
+    let zoom_x = Axis {
+        lo: (settle / x.unit).min(x.hi - 1e-3 * x.hi.abs().max(1.0)),
+        ..x
+    };
+    chart_on(&whole, title, y_label, series, x, y, true)?;
+    let zoom_title = format!(
+        "{STEADY_TITLE}, t ≥ {} s: y range 1/{} of the whole run's",
+        tick_number(settle),
+        tick_number(if ratio >= 10.0 {
+            ratio.round()
+        } else {
+            (ratio * 10.0).round() / 10.0
+        })
+    );
+    chart_on(&steady, &zoom_title, y_label, late, zoom_x, zoom_y, false)
+}
+
+/// `v` in its shortest form (`2`, `0.5`, `37`).
+fn tick_number(v: f64) -> String {
+    let s = format!("{v}");
+    s.strip_suffix(".0").map_or(s.clone(), str::to_string)
+}
+
+/// A time chart of `series` over the ranges `x` and `y`, with a legend of the robots when
+/// `legend`.
+fn chart_on<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_label: &str,
+    series: Vec<Series>,
+    x: Axis,
+    y: Axis,
+    legend: bool,
+) -> DrawResult {
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 22))
         .margin(12)
@@ -274,12 +388,23 @@ fn time_chart<DB: DrawingBackend>(
     )?;
     for s in series {
         let c = colour(s.id);
-        let pts = s.points.into_iter().map(|p| Axis::map(&x, &y, p));
-        chart
+        // Inside the ranges only: the steady-state panel's window cuts the transient off.
+        let pts = s
+            .points
+            .into_iter()
+            .map(|p| Axis::map(&x, &y, p))
+            .filter(|p| p.0 >= x.lo && p.0 <= x.hi);
+        let drawn = chart
             .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-            .map_err(err)?
-            .label(s.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+            .map_err(err)?;
+        if legend {
+            drawn.label(s.label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+            });
+        }
+    }
+    if !legend {
+        return Ok(());
     }
     chart
         .configure_series_labels()

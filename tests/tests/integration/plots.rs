@@ -375,3 +375,80 @@ fn each_robot_has_one_colour_in_every_figure_and_in_the_view() {
         }
     }
 }
+
+/// The steady-state ratio in a panel's title: `steady state, t ≥ 2 s: y range 1/R of the
+/// whole run's`, one per panel, in document order.
+fn steady_ratios(svg: &str) -> Vec<(String, f64)> {
+    elements(svg)
+        .into_iter()
+        .filter(|e| e.name == "text" && e.text.starts_with("steady state, t ≥ "))
+        .map(|e| {
+            let r = e
+                .text
+                .split("y range 1/")
+                .nth(1)
+                .and_then(|r| r.split(' ').next())
+                .and_then(|r| r.parse::<f64>().ok())
+                .unwrap_or_else(|| panic!("no ratio in `{}`", e.text));
+            (e.text.to_string(), r)
+        })
+        .collect()
+}
+
+/// The newcomer's issue, "steady state after the transient": the initial transient set the y
+/// scale of the error figures, and the steady state was a flat line. Each error figure has a
+/// steady-state panel from 2 s on with the y range of that window only: for the paper's wedge
+/// much narrower than the whole run's. Its y tick labels (plotters writes them right-aligned,
+/// `text-anchor="end"`) span that narrower range.
+#[test]
+fn error_figures_have_a_steady_state_panel_with_its_own_y_range() {
+    let run = Run::simulate("plot/steady").flag("--plot").run();
+    for (fig, panels) in [("separation", 1), ("bearing", 1), ("leader", 3)] {
+        let svg = read(&run.out.join(format!("plots/{fig}.svg")));
+        let ratios = steady_ratios(&svg);
+        assert_eq!(ratios.len(), panels, "{fig}: {ratios:?}");
+        for (title, r) in &ratios {
+            assert!(
+                title.starts_with("steady state, t ≥ 2 s: "),
+                "{fig}: {title}"
+            );
+            assert!(*r >= 1.0, "{fig}: {title}");
+        }
+        if fig != "leader" {
+            assert!(ratios[0].1 >= 5.0, "{fig}: {ratios:?}");
+            // The y labels of the whole run's panel, then of the steady state's.
+            let els = elements(&svg);
+            let split = els
+                .iter()
+                .position(|e| e.name == "text" && e.text.starts_with("steady state"))
+                .unwrap();
+            let span = |els: &[Element]| {
+                let ys: Vec<f64> = els
+                    .iter()
+                    .filter(|e| e.name == "text" && e.attr("text-anchor") == Some("end"))
+                    .filter_map(|e| e.text.parse::<f64>().ok())
+                    .collect();
+                assert!(ys.len() >= 3, "{fig}: y labels {ys:?}");
+                ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+                    - ys.iter().cloned().fold(f64::INFINITY, f64::min)
+            };
+            let (whole, steady) = (span(&els[..split]), span(&els[split..]));
+            assert!(
+                steady * 5.0 < whole,
+                "{fig}: the steady state's labels span {steady}, the whole run's {whole}"
+            );
+        }
+    }
+    // A short run (1 s) still has the panel, from half the run on.
+    let short = Run::simulate("plot/steady-short")
+        .duration(1.0)
+        .flag("--plot")
+        .run();
+    let svg = read(&short.out.join("plots/separation.svg"));
+    let ratios = steady_ratios(&svg);
+    assert_eq!(ratios.len(), 1, "{ratios:?}");
+    assert!(
+        ratios[0].0.starts_with("steady state, t ≥ 0.5 s"),
+        "{ratios:?}"
+    );
+}

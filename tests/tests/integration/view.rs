@@ -68,6 +68,70 @@ fn replay_of_the_s_curve_wedge_shows_the_robots_where_the_log_puts_them() {
             assert_eq!(s.leader, if r.robot == 0 { None } else { Some(0) });
         }
         assert_eq!(page.slots(), [1, 2], "the followers' slots");
+        // Paused, the status line has the replay's own speed (1x: 1000 ticks/s at 1 ms), not
+        // zeros.
+        assert!(
+            page.status_text()
+                .ends_with("· 1000 ticks/s · 1.00× real time · paused"),
+            "{}",
+            page.status_text()
+        );
+    }
+    // Paused at another speed setting: that speed.
+    let page = dump_dom(
+        &format!(
+            "{}?tick=5000&paused=1&speed=5&hold={}",
+            view.url,
+            REPLAY_HOLD.as_millis()
+        ),
+        REPLAY_HOLD,
+        &dir,
+    );
+    assert!(
+        page.status_text()
+            .ends_with("· 5000 ticks/s · 5.00× real time · paused"),
+        "{}",
+        page.status_text()
+    );
+
+    // The error charts: a few readable ticks on each axis, and the steady state (from 2 s on,
+    // the y range of that window only) on request, much narrower for the paper's wedge.
+    let url = |steady: &str| {
+        format!(
+            "{}?tick=last&paused=1{steady}&hold={}",
+            view.url,
+            REPLAY_HOLD.as_millis()
+        )
+    };
+    let full = dump_dom(&url(""), REPLAY_HOLD, &dir);
+    let steady = dump_dom(&url("&steady=1"), REPLAY_HOLD, &dir);
+    for id in ["chart-sep", "chart-bearing"] {
+        let whole = Chart::of(&full.dom, id);
+        let late = Chart::of(&steady.dom, id);
+        assert!(!whole.steady && late.steady, "{id}: {whole:?} {late:?}");
+        for c in [&whole, &late] {
+            assert!(
+                (3..=8).contains(&c.y_ticks.len()) && (3..=8).contains(&c.x_ticks.len()),
+                "{id}: {c:?}"
+            );
+            assert!(
+                c.y_ticks
+                    .iter()
+                    .all(|t| t.parse::<f64>().is_ok() || t.starts_with('−')),
+                "{id}: {c:?}"
+            );
+        }
+        assert!(whole.x_ticks.contains(&"0".to_string()), "{id}: {whole:?}");
+        assert!(
+            late.t0 >= 2.0 && whole.t0 == 0.0,
+            "{id}: {whole:?} {late:?}"
+        );
+        assert!(
+            late.y_width() * 5.0 < whole.y_width(),
+            "{id}: the steady state's y range {} against the whole run's {}",
+            late.y_width(),
+            whole.y_width()
+        );
     }
     // Played from the start at 5 times real time, the page moves on by itself.
     let page = dump_dom(
@@ -82,6 +146,54 @@ fn replay_of_the_s_curve_wedge_shows_the_robots_where_the_log_puts_them() {
         "{}",
         page.status_text()
     );
+}
+
+/// An error chart of the page, from its data attributes and tick labels.
+#[derive(Debug)]
+struct Chart {
+    y_lo: f64,
+    y_hi: f64,
+    t0: f64,
+    steady: bool,
+    y_ticks: Vec<String>,
+    x_ticks: Vec<String>,
+}
+
+impl Chart {
+    fn of(dom: &str, id: &str) -> Self {
+        let at = dom
+            .find(&format!("<svg id=\"{id}\""))
+            .unwrap_or_else(|| panic!("no chart {id}"));
+        let svg = &dom[at..at + dom[at..].find("</svg>").expect("a closed chart")];
+        let tag = &svg[..svg.find('>').unwrap()];
+        let attr = |name: &str| -> f64 {
+            let key = format!(" {name}=\"");
+            let from = tag.find(&key).unwrap_or_else(|| panic!("{name} in {tag}")) + key.len();
+            tag[from..from + tag[from..].find('"').unwrap()]
+                .parse()
+                .unwrap()
+        };
+        let ticks = |class: &str| {
+            svg.match_indices(&format!("class=\"{class}\""))
+                .map(|(i, _)| {
+                    let from = i + svg[i..].find('>').unwrap() + 1;
+                    svg[from..from + svg[from..].find('<').unwrap()].to_string()
+                })
+                .collect::<Vec<_>>()
+        };
+        Self {
+            y_lo: attr("data-y-lo"),
+            y_hi: attr("data-y-hi"),
+            t0: attr("data-t0"),
+            steady: attr("data-steady") == 1.0,
+            y_ticks: ticks("tick y"),
+            x_ticks: ticks("tick x"),
+        }
+    }
+
+    fn y_width(&self) -> f64 {
+        self.y_hi - self.y_lo
+    }
 }
 
 #[test]

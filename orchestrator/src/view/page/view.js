@@ -148,31 +148,86 @@ function upper(pts, T) {
 
 // ---- the charts ----
 
+// Round tick values (steps of 1, 2 or 5 times a power of ten) within [lo, hi]: of the steps,
+// the one giving the count of ticks nearest `n` (the fewer on a tie).
+function niceTicks(lo, hi, n) {
+  const span = hi - lo;
+  if (!(span > 0) || !isFinite(span)) return { step: 0, ticks: [lo] };
+  const p = Math.pow(10, Math.floor(Math.log10(span)));
+  let best = null;
+  for (const m of [5, 2, 1, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01]) {
+    const step = m * p, ticks = [];
+    for (let k = Math.ceil(lo / step - 1e-9); k * step <= hi + step * 1e-9; k++) ticks.push(k * step);
+    if (!best || Math.abs(ticks.length - n) < Math.abs(best.ticks.length - n)) best = { step, ticks };
+  }
+  return best;
+}
+// A tick value with the decimals its step needs (in exponent form for steps below 0.001), zero
+// without a sign.
+function tickLabel(v, step) {
+  if (Math.abs(v) < step * 1e-6) return step > 0 && step < 1e-3 ? "0" : (0).toFixed(decimals(step));
+  const s = step > 0 && step < 1e-3
+    ? v.toExponential(Math.max(0, Math.floor(Math.log10(Math.abs(v)) + 1e-9) - Math.floor(Math.log10(step) + 1e-9)))
+    : v.toFixed(decimals(step));
+  return s.replace(/^-/, "−");
+}
+const decimals = (step) => step > 0 ? Math.max(0, Math.min(12, -Math.floor(Math.log10(step) + 1e-9))) : 3;
+
+// The steady state starts this long after each robot's first error sample (the paper's runs
+// settle within 2 s; the plots' steady-state panels start there too).
+const SETTLE_S = 2;
+const steadyOn = () => $("steady").checked;
+
 function drawChart(svg, key, t0, t1, upToT) {
   svg.replaceChildren();
-  const cw = 400, ch = 180, left = 4, bottom = 14;
-  let m = 1e-3;
+  const cw = 400, ch = 180, left = 46, right = 8, top = 8, bottom = 18;
+  const steady = steadyOn();
+  // In the steady state, the window starts SETTLE_S after the run's (replay) or the robot's
+  // first sample, and the y range is that window's only.
+  if (steady && state.meta.mode === "replay") t0 = Math.min(t0 + SETTLE_S, t1);
+  let lo = Infinity, hi = -Infinity;
   const series = [];
   for (const [id, e] of state.errors) {
     const pts = e[key];
-    const from = upper(pts, t0 - 1e-9), to = upToT === undefined ? pts.length : upper(pts, upToT);
-    const vis = pts.slice(Math.max(0, from - 1), to);
-    for (const p of vis) m = Math.max(m, Math.abs(p[1]));
+    if (pts.length === 0) continue;
+    const start = steady ? Math.max(t0, pts[0][0] + SETTLE_S) : t0;
+    const from = upper(pts, start - 1e-9), to = upToT === undefined ? pts.length : upper(pts, upToT);
+    const vis = pts.slice(steady ? from : Math.max(0, from - 1), to);
+    for (const p of vis) if (isFinite(p[1])) { lo = Math.min(lo, p[1]); hi = Math.max(hi, p[1]); }
     series.push([id, vis]);
   }
+  if (!(lo <= hi)) { lo = -1e-3; hi = 1e-3; }
+  // 10 % padding, zero in range when the full run's chart is shown, at least 1e-6 wide.
+  if (!steady) { lo = Math.min(lo, 0); hi = Math.max(hi, 0); }
+  const half = Math.max((hi - lo) / 2 * 1.1, 5e-7), mid = (lo + hi) / 2;
+  lo = mid - half; hi = mid + half;
+  svg.dataset.yLo = lo; svg.dataset.yHi = hi; svg.dataset.t0 = t0; svg.dataset.t1 = t1;
+  svg.dataset.steady = steady ? "1" : "0";
   const span = Math.max(t1 - t0, 1e-6);
-  const X = (t) => left + (t - t0) / span * (cw - left - 2);
-  const Y = (v) => (ch - bottom) / 2 - v / m * ((ch - bottom) / 2 - 4);
-  el("line", { class: "axis", x1: left, x2: cw, y1: Y(0), y2: Y(0) }, svg);
+  const X = (t) => left + (t - t0) / span * (cw - left - right);
+  const Y = (v) => top + (hi - v) / (hi - lo) * (ch - top - bottom);
+  const ys = niceTicks(lo, hi, 5);
+  for (const v of ys.ticks) {
+    el("line", { class: "grid", x1: left, x2: cw - right, y1: Y(v), y2: Y(v) }, svg);
+    el("text", { class: "tick y", x: left - 4, y: Y(v) + 3.5, "text-anchor": "end" }, svg).textContent = tickLabel(v, ys.step);
+  }
+  const xs = niceTicks(t0, t1, 5);
+  for (const t of xs.ticks) {
+    el("line", { class: "grid", x1: X(t), x2: X(t), y1: top, y2: ch - bottom }, svg);
+    el("text", { class: "tick x", x: X(t), y: ch - 5, "text-anchor": "middle" }, svg).textContent = tickLabel(t, xs.step);
+  }
+  if (lo < 0 && hi > 0) el("line", { class: "axis", x1: left, x2: cw - right, y1: Y(0), y2: Y(0) }, svg);
+  el("rect", { class: "frame", x: left, y: top, width: cw - left - right, height: ch - top - bottom }, svg);
   for (const [id, vis] of series) {
     let s = "";
     for (const p of vis) s += X(p[0]).toFixed(1) + "," + Y(p[1]).toFixed(1) + " ";
     el("polyline", { points: s, stroke: color(id), "data-id": id }, svg);
   }
-  el("text", { x: left + 2, y: 10 }, svg).textContent = "+" + m.toPrecision(2);
-  el("text", { x: left + 2, y: ch - bottom - 2 }, svg).textContent = "−" + m.toPrecision(2);
-  el("text", { x: left + 2, y: ch - 2 }, svg).textContent = t0.toFixed(1) + " s";
-  el("text", { x: cw - 40, y: ch - 2 }, svg).textContent = t1.toFixed(1) + " s";
+  // The time axis's unit under the y labels, clear of the last time tick.
+  el("text", { class: "unit", x: left - 12, y: ch - 5, "text-anchor": "end" }, svg).textContent = "t (s)";
+  if (series.every(([, vis]) => vis.length === 0) && steady)
+    el("text", { class: "note", x: (left + cw) / 2, y: ch / 2, "text-anchor": "middle" }, svg).textContent =
+      `the steady state starts ${SETTLE_S} s after each robot's first sample`;
 }
 
 function drawLegend(frame) {
@@ -245,8 +300,8 @@ async function getJson(url) {
 function replayFrame() {
   const f = state.frames[state.index];
   const what = state.playing ? "playing" : "paused";
-  const tps = state.playing ? state.speed / state.meta.step : 0;
-  render(f, state.simT, tps, state.playing ? state.speed : 0, what);
+  // Paused too: the speed it plays at (the speed setting), not zeros.
+  render(f, state.simT, state.speed / state.meta.step, state.speed, what);
   $("seek").value = state.index;
 }
 
@@ -265,6 +320,10 @@ async function startReplay() {
   state.index = 0;
   state.simT = state.frames[0].t;
   state.playing = params.get("paused") !== "1";
+  if (params.has("speed") && Number(params.get("speed")) > 0) {
+    state.speed = Number(params.get("speed"));
+    $("speed").value = params.get("speed");
+  }
   const want = params.get("tick");
   if (want !== null) {
     const tick = want === "last" ? state.meta.last_tick : Number(want);
@@ -272,7 +331,7 @@ async function startReplay() {
     state.index = Math.max(0, upper(state.frames.map((f) => [f.t]), exact.t) - 1);
     state.simT = exact.t;
     state.received = 1;
-    render(exact, exact.t, 0, 0, state.playing ? "playing" : "paused");
+    render(exact, exact.t, state.speed / state.meta.step, state.speed, state.playing ? "playing" : "paused");
     seek.value = state.index;
   } else {
     replayFrame();
@@ -291,11 +350,8 @@ async function startReplay() {
     state.simT = state.frames[state.index].t;
     replayFrame();
   };
-  if (params.has("speed") && Number(params.get("speed")) > 0) {
-    state.speed = Number(params.get("speed"));
-    $("speed").value = params.get("speed");
-  }
-  $("speed").onchange = () => { state.speed = Number($("speed").value); };
+  // A change of speed shows at once, paused too.
+  $("speed").onchange = () => { state.speed = Number($("speed").value); if (!state.playing) replayFrame(); };
   let last = performance.now();
   const step = (now) => {
     const dt = Math.min(0.25, (now - last) / 1000);
@@ -380,6 +436,15 @@ async function startLive() {
 (async () => {
   try {
     state.meta = await getJson("/api/meta");
+    $("steady").checked = params.get("steady") === "1";
+    $("steady").onchange = () => {
+      if (!state.shown) return;
+      const upTo = state.meta.mode === "replay" ? state.simT : undefined;
+      const t1 = state.meta.mode === "replay" ? state.frames[state.frames.length - 1].t : Math.max(state.shown.t, LIVE_WINDOW);
+      const t0 = state.meta.mode === "replay" ? state.frames[0].t : t1 - LIVE_WINDOW;
+      drawChart($("chart-sep"), "sep", t0, t1, upTo);
+      drawChart($("chart-bearing"), "bearing", t0, t1, upTo);
+    };
     $("title").textContent = state.meta.name;
     document.title = state.meta.name + " · formation view";
     if (state.meta.mode === "replay") await startReplay(); else await startLive();
