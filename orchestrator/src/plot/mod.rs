@@ -37,6 +37,9 @@ pub const SETTLE_S: f64 = 2.0;
 /// The steady-state panel's least y range, as a share of the whole run's: a steady state of
 /// (nearly) exact zeros is drawn flat, not blown up to its rounding noise.
 const LEAST_ZOOM: f64 = 1e-3;
+/// The steady state starts no earlier than the last time an error exceeds this share of its
+/// peak over the run (when that leaves a tenth of the run to show).
+const SETTLED: f64 = 0.1;
 /// The title of a steady-state panel starts with this.
 pub const STEADY_TITLE: &str = "steady state";
 
@@ -292,8 +295,8 @@ enum Beside {
 }
 
 /// One error over the whole run, and beside it ([`Beside`]) the steady state: from
-/// [`SETTLE_S`] after each robot's first row (half the run in a short one) to the end, with the
-/// y range of that window only (10 % padding, at least [`LEAST_ZOOM`] of the whole run's range).
+/// [`SETTLE_S`] after each robot's first row (half the run in a short one), or later, once the
+/// errors last exceed [`SETTLED`] of their peak, to the end, with the y range of that window only (10 % padding, at least [`LEAST_ZOOM`] of the whole run's range).
 fn error_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     title: &str,
@@ -326,6 +329,26 @@ fn error_chart<DB: DrawingBackend>(
             }
         })
         .collect();
+    // Later maneuvers as large as the start (the right-angle turns): the steady state begins
+    // once the errors last exceed SETTLED of their peak, if that leaves a tenth of the run.
+    let peak = Axis::magnitude(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let last_big = late
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.1.abs() > SETTLED * peak)
+        .map(|p| p.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let start = match (last_big * 10.0).ceil() / 10.0 {
+        t if t > settle && t <= t_end - 0.1 * t_end.abs() => t,
+        _ => settle,
+    };
+    let late: Vec<Series> = late
+        .into_iter()
+        .map(|s| Series {
+            points: s.points.into_iter().filter(|p| p.0 >= start).collect(),
+            ..s
+        })
+        .collect();
     let points = |ss: &[Series]| {
         ss.iter()
             .flat_map(|s| s.points.iter().map(|p| p.1))
@@ -341,26 +364,20 @@ fn error_chart<DB: DrawingBackend>(
     let zoom_y = Axis::zoomed(points(&late).into_iter(), LEAST_ZOOM * y.width());
     let ratio = y.width() / zoom_y.width();
     let zoom_x = Axis {
-        lo: (settle / x.unit).min(x.hi - 1e-3 * x.hi.abs().max(1.0)),
+        lo: (start / x.unit).min(x.hi - 1e-3 * x.hi.abs().max(1.0)),
         ..x
     };
     chart_on(&whole, title, y_label, series, x, y, true)?;
     let zoom_title = format!(
-        "{STEADY_TITLE}, t ≥ {} s: y range 1/{} of the whole run's",
-        tick_number(settle),
-        tick_number(if ratio >= 10.0 {
+        "{STEADY_TITLE}, t ≥ {start} s: y range 1/{} of the whole run's",
+        // f64's Display: `2`, `0.5`, `37` (no `.0`).
+        if ratio >= 10.0 {
             ratio.round()
         } else {
             (ratio * 10.0).round() / 10.0
-        })
+        }
     );
     chart_on(&steady, &zoom_title, y_label, late, zoom_x, zoom_y, false)
-}
-
-/// `v` in its shortest form (`2`, `0.5`, `37`).
-fn tick_number(v: f64) -> String {
-    let s = format!("{v}");
-    s.strip_suffix(".0").map_or(s.clone(), str::to_string)
 }
 
 /// A time chart of `series` over the ranges `x` and `y`, with a legend of the robots when

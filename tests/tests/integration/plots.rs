@@ -397,7 +397,8 @@ fn steady_ratios(svg: &str) -> Vec<(String, f64)> {
 
 /// The newcomer's issue, "steady state after the transient": the initial transient set the y
 /// scale of the error figures, and the steady state was a flat line. Each error figure has a
-/// steady-state panel from 2 s on with the y range of that window only: for the paper's wedge
+/// steady-state panel from 2 s on (or after the last large maneuver) with the y range of that
+/// window only: for the paper's wedge
 /// much narrower than the whole run's. Its y tick labels (plotters writes them right-aligned,
 /// `text-anchor="end"`) span that narrower range.
 #[test]
@@ -447,8 +448,21 @@ fn error_figures_have_a_steady_state_panel_with_its_own_y_range() {
     let svg = read(&short.out.join("plots/separation.svg"));
     let ratios = steady_ratios(&svg);
     assert_eq!(ratios.len(), 1, "{ratios:?}");
-    assert!(
-        ratios[0].0.starts_with("steady state, t ≥ 0.5 s"),
-        "{ratios:?}"
-    );
+    let from: f64 = ratios[0].0["steady state, t ≥ ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((0.5..=0.9).contains(&from), "{ratios:?}");
+    // The right-angle wedge turns at 3 s and 6 s, as hard as it starts: its steady state is
+    // after the last turn, once the errors last exceed a tenth of their peak.
+    let turns = Run::simulate("plot/steady-turns")
+        .scenario("wedge-right-angle")
+        .flag("--plot")
+        .run();
+    let svg = read(&turns.out.join("plots/separation.svg"));
+    let ratios = steady_ratios(&svg);
+    assert!(ratios[0].0.starts_with("steady state, t ≥ 8."), "{ratios:?}");
+    assert!(ratios[0].1 >= 3.0, "{ratios:?}");
 }
