@@ -74,7 +74,11 @@ impl Axis {
     /// each side, and at least `least` wide (in the values' own units, not `unit`'s), so that a
     /// window where every value is (nearly) zero is not blown up to its rounding noise.
     pub fn zoomed(values: impl Iterator<Item = f64> + Clone, least: f64) -> Self {
-        let unit = Self::unit_for(Self::magnitude(values.clone()).max(least.abs() / 2.0));
+        let m = Self::magnitude(values.clone());
+        let unit = Self::unit_for(match least.is_finite() {
+            true => m.max(least.abs() / 2.0),
+            false => m,
+        });
         let (mut lo, mut hi) = values
             .filter(|v| v.is_finite())
             .map(|v| v / unit)
@@ -245,9 +249,9 @@ mod tests {
             (a.lo + 0.012).abs() < 1e-12 && (a.hi - 0.012).abs() < 1e-12,
             "{a:?}"
         );
-        // All zero: the least width, not rounding noise.
+        // All zero: the least width (and its 10 % pads), not rounding noise.
         let z = Axis::zoomed([0.0, 1e-17].into_iter(), 0.02);
-        assert!((z.width() - 0.022).abs() < 1e-9, "{z:?}");
+        assert!((z.width() - 0.024).abs() < 1e-9, "{z:?}");
         assert!(drawable(&Axis::zoomed([].into_iter(), 0.0)));
         assert!(drawable(&Axis::zoomed(
             [1e308, -1e308].into_iter(),

@@ -411,13 +411,20 @@ fn chart_on<DB: DrawingBackend>(
             .into_iter()
             .map(|p| Axis::map(&x, &y, p))
             .filter(|p| p.0 >= x.lo && p.0 <= x.hi);
+        let mut pieces = jumps_apart(pts, 0.2 * (y.hi - y.lo)).into_iter();
+        let first = pieces.next().unwrap_or_default();
         let drawn = chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+            .draw_series(LineSeries::new(first, c.stroke_width(2)))
             .map_err(err)?;
         if legend {
             drawn.label(s.label).legend(move |(x, y)| {
                 PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
             });
+        }
+        for piece in pieces.filter(|p| p.len() > 1) {
+            chart
+                .draw_series(LineSeries::new(piece, c.stroke_width(2)))
+                .map_err(err)?;
         }
     }
     if !legend {
@@ -431,6 +438,25 @@ fn chart_on<DB: DrawingBackend>(
         .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(err)
+}
+
+/// The polyline `pts` cut at every jump of more than `jump` in y, each jump a piece of its own:
+/// the bitmap backend joins the segments of a thick line with miters, and the near reversal at
+/// the top or bottom of a jump (a heading error wrapping by π/2) drew a miter spike far beyond the
+/// chart.
+fn jumps_apart(pts: impl Iterator<Item = (f64, f64)>, jump: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for p in pts {
+        let last = pieces.last_mut().expect("a piece");
+        match last.last().copied() {
+            Some(q) if (p.1 - q.1).abs() > jump => {
+                pieces.push(vec![q, p]);
+                pieces.push(vec![p]);
+            }
+            _ => last.push(p),
+        }
+    }
+    pieces
 }
 
 /// The formation in the plane, equal axis scales.
@@ -615,6 +641,18 @@ mod tests {
         assert_eq!(
             d,
             [vec![(0.0, 0.0), (9.0, 0.0)], vec![(15.0, 0.0), (24.0, 0.0)]]
+        );
+        let pieces = jumps_apart(
+            [(0.0, 0.0), (1.0, 0.0), (2.0, 5.0), (3.0, 5.0)].into_iter(),
+            1.0,
+        );
+        assert_eq!(
+            pieces,
+            [
+                vec![(0.0, 0.0), (1.0, 0.0)],
+                vec![(1.0, 0.0), (2.0, 5.0)],
+                vec![(2.0, 5.0), (3.0, 5.0)]
+            ]
         );
         let t = thin(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)], 2);
         assert_eq!(t, [(0.0, 0.0), (2.0, 0.0), (3.0, 0.0)]);

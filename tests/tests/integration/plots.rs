@@ -463,6 +463,9 @@ fn error_figures_have_a_steady_state_panel_with_its_own_y_range() {
         .run();
     let svg = read(&turns.out.join("plots/separation.svg"));
     let ratios = steady_ratios(&svg);
-    assert!(ratios[0].0.starts_with("steady state, t ≥ 8."), "{ratios:?}");
+    assert!(
+        ratios[0].0.starts_with("steady state, t ≥ 8."),
+        "{ratios:?}"
+    );
     assert!(ratios[0].1 >= 3.0, "{ratios:?}");
 }
