@@ -3,7 +3,10 @@
 //! `trajectory` (the formation in the plane, with the reference path and the formation drawn at
 //! regular instants, equal axis scales), `separation` and `bearing` (the followers' errors over
 //! time: the paper's figures 6 and 5), `leader` (the leaders' `e1, e2, e3`), `voltages`
-//! (`u_r, u_l`) and `adaptation` (`|W1|, |W2|, rho_hat`).
+//! (`u_r, u_l`) and `adaptation` (`|W1|, |W2|, rho_hat`). Each error (separation, bearing,
+//! `e1, e2, e3`) is drawn twice: over the whole run, and in a steady-state panel from
+//! [`SETTLE_S`] after each robot's first row on, with the y range of that window only (the
+//! initial transient otherwise sets the scale and the steady state is a flat line).
 
 pub mod axis;
 pub mod data;
@@ -28,6 +31,17 @@ const SNAPSHOTS: usize = 8;
 const FONT: &str = "sans-serif";
 /// Most tick labels per axis.
 const LABELS: usize = 11;
+/// Where the steady-state panels start, s after a robot's first row (the paper's runs settle
+/// within 2 s); half the run for runs shorter than twice this.
+pub const SETTLE_S: f64 = 2.0;
+/// The steady-state panel's least y range, as a share of the whole run's: a steady state of
+/// (nearly) exact zeros is drawn flat, not blown up to its rounding noise.
+const LEAST_ZOOM: f64 = 1e-3;
+/// The steady state starts no earlier than the last time an error exceeds this share of its
+/// peak over the run (when that leaves a tenth of the run to show).
+const SETTLED: f64 = 0.1;
+/// The title of a steady-state panel starts with this.
+pub const STEADY_TITLE: &str = "steady state";
 
 /// The figures, in the order they are written.
 pub const FIGURES: [&str; 6] = [
@@ -57,7 +71,8 @@ pub fn plot_dir(dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
     for fig in FIGURES {
         let size = match fig {
             "trajectory" => (1000, 900),
-            "leader" | "adaptation" => (1100, 1000),
+            "leader" => (1500, 1050),
+            "adaptation" | "separation" | "bearing" => (1100, 1000),
             _ => (1100, 700),
         };
         let png = out.join(format!("{fig}.png"));
@@ -104,7 +119,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
     let all: Vec<&RobotSeries> = d.robots.iter().collect();
     match fig {
         "trajectory" => trajectory(root, d),
-        "separation" => time_chart(
+        "separation" => error_chart(
             root,
             &title("separation error l_d − l_ij"),
             "l_d − l_ij (m)",
@@ -112,8 +127,9 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 pick(r, |row| row.formation.map(|f| f.separation))
             }),
             d.t_end,
+            Beside::Below,
         ),
-        "bearing" => time_chart(
+        "bearing" => error_chart(
             root,
             &title("bearing error ψ_d − ψ_ij"),
             "ψ_d − ψ_ij (rad)",
@@ -121,6 +137,7 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 pick(r, |row| row.formation.map(|f| f.bearing))
             }),
             d.t_end,
+            Beside::Below,
         ),
         "leader" => {
             // One panel per error: each robot keeps its one colour.
@@ -131,12 +148,13 @@ fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &str, d: &RunDat
                 ("error e₃ (heading)", "e₃ (rad)"),
             ];
             for (i, (area, (name, y))) in panels.iter().zip(what).enumerate() {
-                time_chart(
+                error_chart(
                     area,
                     &title(&format!("leader tracking {name}")),
                     y,
                     per_robot(&leaders, &|r| pick(r, |row| row.e.map(|e| e[i]))),
                     d.t_end,
+                    Beside::Right,
                 )?;
             }
             Ok(())
@@ -249,17 +267,130 @@ fn time_chart<DB: DrawingBackend>(
     series: Vec<Series>,
     t_end: f64,
 ) -> DrawResult {
-    let series: Vec<Series> = series
+    let series = decimated(series);
+    let points = || series.iter().flat_map(|s| s.points.iter());
+    let y = Axis::padded(points().map(|q| q.1), None);
+    let t_min = points().map(|q| q.0).fold(0.0, f64::min);
+    let x = Axis::time(t_min, t_end);
+    chart_on(area, title, y_label, series, x, y, true)
+}
+
+fn decimated(series: Vec<Series>) -> Vec<Series> {
+    series
         .into_iter()
         .map(|s| Series {
             points: decimate(&s.points, MAX_POINTS),
             ..s
         })
+        .collect()
+}
+
+/// Where an error chart's steady-state panel goes.
+#[derive(Clone, Copy)]
+enum Beside {
+    /// Below the whole run (a figure of its own).
+    Below,
+    /// Right of it (one row of a figure of several).
+    Right,
+}
+
+/// One error over the whole run, and beside it ([`Beside`]) the steady state: from
+/// [`SETTLE_S`] after each robot's first row (half the run in a short one), or later, once the
+/// errors last exceed [`SETTLED`] of their peak, to the end, with the y range of that window only (10 % padding, at least [`LEAST_ZOOM`] of the whole run's range).
+fn error_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_label: &str,
+    series: Vec<Series>,
+    t_end: f64,
+    beside: Beside,
+) -> DrawResult {
+    let (w, h) = area.dim_in_pixel();
+    let (whole, steady) = match beside {
+        Beside::Below => area.split_vertically(h * 11 / 20),
+        Beside::Right => area.split_horizontally(w * 3 / 5),
+    };
+    let series = decimated(series);
+    let settle = if t_end >= 2.0 * SETTLE_S {
+        SETTLE_S
+    } else {
+        t_end / 2.0
+    };
+    // Each robot's steady state: from `settle` after its own first row (a joiner's transient
+    // is its own).
+    let late: Vec<Series> = series
+        .iter()
+        .map(|s| {
+            let from = s.points.first().map_or(0.0, |p| p.0) + settle;
+            Series {
+                id: s.id,
+                label: s.label.clone(),
+                points: s.points.iter().copied().filter(|p| p.0 >= from).collect(),
+            }
+        })
         .collect();
-    let points = || series.iter().flat_map(|s| s.points.iter());
-    let y = Axis::padded(points().map(|q| q.1), None);
-    let t_min = points().map(|q| q.0).fold(0.0, f64::min);
+    // Later maneuvers as large as the start (the right-angle turns): the steady state begins
+    // once the errors last exceed SETTLED of their peak, if that leaves a tenth of the run.
+    let peak = Axis::magnitude(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let last_big = late
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.1.abs() > SETTLED * peak)
+        .map(|p| p.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let start = match (last_big * 10.0).ceil() / 10.0 {
+        t if t > settle && t <= t_end - 0.1 * t_end.abs() => t,
+        _ => settle,
+    };
+    let late: Vec<Series> = late
+        .into_iter()
+        .map(|s| Series {
+            points: s.points.into_iter().filter(|p| p.0 >= start).collect(),
+            ..s
+        })
+        .collect();
+    let points = |ss: &[Series]| {
+        ss.iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .collect::<Vec<_>>()
+    };
+    let all = points(&series);
+    let y = Axis::padded(all.iter().copied(), None);
+    let t_min = series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|q| q.0))
+        .fold(0.0, f64::min);
     let x = Axis::time(t_min, t_end);
+    let zoom_y = Axis::zoomed(points(&late).into_iter(), LEAST_ZOOM * y.width());
+    let ratio = y.width() / zoom_y.width();
+    let zoom_x = Axis {
+        lo: (start / x.unit).min(x.hi - 1e-3 * x.hi.abs().max(1.0)),
+        ..x
+    };
+    chart_on(&whole, title, y_label, series, x, y, true)?;
+    let zoom_title = format!(
+        "{STEADY_TITLE}, t ≥ {start} s: y range 1/{} of the whole run's",
+        // f64's Display: `2`, `0.5`, `37` (no `.0`).
+        if ratio >= 10.0 {
+            ratio.round()
+        } else {
+            (ratio * 10.0).round() / 10.0
+        }
+    );
+    chart_on(&steady, &zoom_title, y_label, late, zoom_x, zoom_y, false)
+}
+
+/// A time chart of `series` over the ranges `x` and `y`, with a legend of the robots when
+/// `legend`.
+fn chart_on<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    title: &str,
+    y_label: &str,
+    series: Vec<Series>,
+    x: Axis,
+    y: Axis,
+    legend: bool,
+) -> DrawResult {
     let mut chart = ChartBuilder::on(area)
         .caption(title, (FONT, 22))
         .margin(12)
@@ -274,12 +405,30 @@ fn time_chart<DB: DrawingBackend>(
     )?;
     for s in series {
         let c = colour(s.id);
-        let pts = s.points.into_iter().map(|p| Axis::map(&x, &y, p));
-        chart
-            .draw_series(LineSeries::new(pts, c.stroke_width(2)))
-            .map_err(err)?
-            .label(s.label)
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+        // Inside the ranges only: the steady-state panel's window cuts the transient off.
+        let pts = s
+            .points
+            .into_iter()
+            .map(|p| Axis::map(&x, &y, p))
+            .filter(|p| p.0 >= x.lo && p.0 <= x.hi);
+        let mut pieces = jumps_apart(pts, 0.2 * (y.hi - y.lo)).into_iter();
+        let first = pieces.next().unwrap_or_default();
+        let drawn = chart
+            .draw_series(LineSeries::new(first, c.stroke_width(2)))
+            .map_err(err)?;
+        if legend {
+            drawn.label(s.label).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3))
+            });
+        }
+        for piece in pieces.filter(|p| p.len() > 1) {
+            chart
+                .draw_series(LineSeries::new(piece, c.stroke_width(2)))
+                .map_err(err)?;
+        }
+    }
+    if !legend {
+        return Ok(());
     }
     chart
         .configure_series_labels()
@@ -289,6 +438,25 @@ fn time_chart<DB: DrawingBackend>(
         .position(SeriesLabelPosition::UpperRight)
         .draw()
         .map_err(err)
+}
+
+/// The polyline `pts` cut at every jump of more than `jump` in y, each jump a piece of its own:
+/// the bitmap backend joins the segments of a thick line with miters, and the near reversal at
+/// the top or bottom of a jump (a heading error wrapping by π/2) drew a miter spike far beyond the
+/// chart.
+fn jumps_apart(pts: impl Iterator<Item = (f64, f64)>, jump: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for p in pts {
+        let last = pieces.last_mut().expect("a piece");
+        match last.last().copied() {
+            Some(q) if (p.1 - q.1).abs() > jump => {
+                pieces.push(vec![q, p]);
+                pieces.push(vec![p]);
+            }
+            _ => last.push(p),
+        }
+    }
+    pieces
 }
 
 /// The formation in the plane, equal axis scales.
@@ -473,6 +641,18 @@ mod tests {
         assert_eq!(
             d,
             [vec![(0.0, 0.0), (9.0, 0.0)], vec![(15.0, 0.0), (24.0, 0.0)]]
+        );
+        let pieces = jumps_apart(
+            [(0.0, 0.0), (1.0, 0.0), (2.0, 5.0), (3.0, 5.0)].into_iter(),
+            1.0,
+        );
+        assert_eq!(
+            pieces,
+            [
+                vec![(0.0, 0.0), (1.0, 0.0)],
+                vec![(1.0, 0.0), (2.0, 5.0)],
+                vec![(2.0, 5.0), (3.0, 5.0)]
+            ]
         );
         let t = thin(&[(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (3.0, 0.0)], 2);
         assert_eq!(t, [(0.0, 0.0), (2.0, 0.0), (3.0, 0.0)]);
