@@ -34,9 +34,9 @@ pub use process::{
 };
 pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
 pub use run::{
-    bin_dir, bin_path, binary, binary_command, cargo_build, orchestrator, orchestrator_command,
-    orchestrator_with_pid, orchestrator_within, scratch_dir, sim_name, slot_tracker, Exit,
-    Finished, Run,
+    add_follower_to, bin_dir, bin_path, binary, binary_command, cargo_build, orchestrator,
+    orchestrator_command, orchestrator_with_pid, orchestrator_within, scratch_dir, sim_name,
+    slot_tracker, Exit, Finished, Run,
 };
 pub use wait::{
     deadline_after, wait_until, DEFAULT_STALL, LOAD_MARGIN, STARTUP_TIMEOUT, TICK_TIMEOUT,

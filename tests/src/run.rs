@@ -38,6 +38,21 @@ pub fn cargo_build(args: &[&OsStr], what: &str) {
     assert!(status.success(), "{what} does not build");
 }
 
+/// `orchestrator add-follower --sim SIM ARGS...`, once the simulation started in the background
+/// has made its services (until then the tool finds no simulation of that name).
+pub fn add_follower_to(sim: &str, args: &[&str]) -> Exit {
+    crate::wait_until(
+        "the simulation answers",
+        std::time::Duration::from_secs(30),
+        || {
+            let mut all = vec!["add-follower", "--sim", sim];
+            all.extend_from_slice(args);
+            let add = orchestrator(&all);
+            (!add.stderr.contains("is running (start one")).then_some(add)
+        },
+    )
+}
+
 /// The example agent `agents/examples/slot-tracker` (a crate outside the workspace, built as
 /// a user builds one), built into this target directory on first use.
 pub fn slot_tracker() -> PathBuf {

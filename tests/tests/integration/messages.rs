@@ -4,7 +4,7 @@
 
 use std::time::Duration;
 
-use formation_tests::{orchestrator, read, scratch_dir, wait_until, Run};
+use formation_tests::{add_follower_to, orchestrator, read, scratch_dir, Run};
 
 /// The paper's wedge with robot 2's agent a program of its own named `program`.
 fn wedge_with_agent(name: &str, program: &str) -> std::path::PathBuf {
@@ -57,20 +57,17 @@ fn add_follower_with_a_typo_in_its_command_names_the_program_and_the_path() {
         .wait("block")
         .start();
     let sim = bg.sim().to_string();
-    let add = wait_until("the simulation answers", Duration::from_secs(30), || {
-        let add = orchestrator(&[
-            "add-follower",
-            "--sim",
-            &sim,
+    let add = add_follower_to(
+        &sim,
+        &[
             "--leader",
             "1",
             "--bearing",
             "180",
             "--command",
             "pyhton3 x.py",
-        ]);
-        (!add.stderr.contains("is running (start one")).then_some(add)
-    });
+        ],
+    );
     // The tool looks the program up in its own PATH, the user's, before it asks.
     let path = std::env::var("PATH").unwrap();
     assert_eq!(add.code(), Some(2), "{}", add.stderr);

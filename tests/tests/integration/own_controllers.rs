@@ -6,8 +6,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use formation_tests::{
-    bin_dir, cargo_build, orchestrator, parse_adaptation, read, scratch_dir, slot_tracker,
-    wait_until, wrap, Run, TrajectoryRow,
+    add_follower_to, bin_dir, cargo_build, orchestrator, parse_adaptation, read, scratch_dir,
+    slot_tracker, wrap, Run, TrajectoryRow,
 };
 
 const FRONT_OFFSET: f64 = 0.25;
@@ -163,20 +163,17 @@ fn a_follower_of_its_own_process_joins_a_running_simulation_with_add_follower_co
         .start();
     let sim = bg.sim().to_string();
     // The simulation answers once its orchestrator has created the services.
-    let add = wait_until("the simulation answers", Duration::from_secs(30), || {
-        let add = orchestrator(&[
-            "add-follower",
-            "--sim",
-            &sim,
+    let add = add_follower_to(
+        &sim,
+        &[
             "--leader",
             "1",
             "--bearing",
             "180",
             "--command",
             tracker.to_str().unwrap(),
-        ]);
-        (!add.stderr.contains("is running (start one")).then_some(add)
-    });
+        ],
+    );
     assert!(add.success(), "{}", add.stderr);
     assert!(add.stdout.contains("robot 3 (pid"), "{}", add.stdout);
     let out = bg.wait(Duration::from_secs(60));
