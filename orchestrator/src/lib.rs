@@ -14,5 +14,6 @@ pub mod reference_run;
 pub mod repair;
 pub mod run_config;
 pub mod setup;
-pub mod summary;
+/// `summary.json` (in `lockstep`: the plant process computes it too).
+pub use lockstep::summary;
 pub mod view;

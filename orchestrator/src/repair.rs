@@ -26,11 +26,19 @@ pub fn keep_whole_ticks(dir: &Path) -> String {
 /// What the logs of `dir` hold, read only, for logs another process may still write (a plant
 /// started by hand): `log kept in out/trajectory.csv (ticks 0 to N)`.
 pub fn as_it_is(dir: &Path) -> String {
-    let log = dir.join("trajectory.csv");
+    let log = lockstep::log::log_path(dir, "trajectory");
+    let last = if log.is_dir() {
+        // The parts written so far (the one under way is hidden until whole).
+        lockstep::log::parquet::parts(&log)
+            .ok()
+            .and_then(|p| p.last().and_then(|p| lockstep::log::parquet::last_tick_of(p)))
+    } else {
+        last_tick(&log)
+    };
     format!(
         "log kept in {} ({})",
         log.display(),
-        crate::summary::logged_ticks(last_tick(&log))
+        crate::summary::logged_ticks(last)
     )
 }
 

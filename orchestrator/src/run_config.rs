@@ -20,6 +20,8 @@ pub struct RunConfig {
     pub out: PathBuf,
     /// Simulated seconds per wall second, if paced.
     pub realtime: Option<f64>,
+    /// The logs' format and which ticks they keep.
+    pub log: lockstep::log::LogOptions,
 }
 
 impl RunConfig {
@@ -29,6 +31,7 @@ impl RunConfig {
             scenario,
             out,
             realtime: None,
+            log: lockstep::log::LogOptions::default(),
         }
     }
 }

@@ -10,6 +10,29 @@ use anyhow::Context as _;
 /// Default `--spacing` of a generated formation, in m: the paper's `l_d`.
 pub const DEFAULT_SPACING: f64 = 2.0;
 
+/// The logs' flags, shared by `simulate` and `spawn`.
+#[derive(Clone, Copy, Debug, clap::Args)]
+pub struct LogFlags {
+    /// The per-tick logs' format: csv (trajectory.csv, adaptation.csv, link.csv) or parquet
+    /// (trajectory.parquet/, ... : directories of Parquet parts, the same columns).
+    #[arg(long, value_name = "csv|parquet", default_value = "csv")]
+    pub log_format: lockstep::log::LogFormat,
+    /// Log every N-th tick only (ticks 0, N, 2N, ...); summary.json is still computed from
+    /// every tick.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub log_every: u64,
+}
+
+impl LogFlags {
+    /// The options these flags give.
+    pub fn options(&self) -> lockstep::log::LogOptions {
+        lockstep::log::LogOptions {
+            format: self.log_format,
+            every: self.log_every,
+        }
+    }
+}
+
 /// Flags that change a scenario, shared by `simulate` and `spawn`.
 #[derive(Clone, Debug, Default, clap::Args)]
 pub struct ScenarioFlags {
@@ -256,6 +279,29 @@ impl OutDir {
             warnings.then(|| self.warnings()).as_deref(),
         )?
         .with_membership(lockstep::log::LogFile::create(&self.membership())?)
+    }
+
+    /// The paths of the run's logs (by their CSV names; with `link` `link.csv` and with
+    /// `warnings` `warnings.csv`).
+    pub fn log_paths(&self, link: bool, warnings: bool) -> lockstep::log::LogPaths {
+        lockstep::log::LogPaths {
+            trajectory: self.trajectory(),
+            adaptation: self.adaptation(),
+            link: link.then(|| self.link()),
+            warnings: warnings.then(|| self.warnings()),
+            membership: self.membership(),
+        }
+    }
+
+    /// Opens the run's logs as [`run_log`](Self::run_log) does, in the format and keeping the
+    /// ticks `options` say (the other format's logs in `DIR` are removed).
+    pub fn logs(
+        &self,
+        link: bool,
+        warnings: bool,
+        options: lockstep::log::LogOptions,
+    ) -> std::io::Result<lockstep::log::Logs> {
+        lockstep::log::Logs::create(&self.log_paths(link, warnings), options)
     }
 
     /// `DIR/plant.toml`: the plant process's configuration.

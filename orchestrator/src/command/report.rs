@@ -175,9 +175,8 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
             }
             let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string())?;
             changes = reference_changes(&scenario);
-            let text = std::fs::read_to_string(dir.join("trajectory.csv"))?;
             let rows =
-                lockstep::log::parse_trajectory(&text).map_err(|e| anyhow::anyhow!("{e}"))?;
+                lockstep::log::read_trajectory(&dir).map_err(|e| anyhow::anyhow!("{e}"))?;
             let ms: Vec<Metrics> = outcome
                 .summary
                 .robots

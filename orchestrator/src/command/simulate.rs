@@ -7,7 +7,7 @@ use lockstep::TickRows;
 
 use crate::reference_run::{ReferenceRun, RunError};
 use crate::run_config::RunConfig;
-use crate::setup::{OutDir, ScenarioFlags};
+use crate::setup::{LogFlags, OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
 
 /// Flags of `simulate`.
@@ -16,7 +16,11 @@ pub struct SimulateArgs {
     /// Scenario and overrides.
     #[command(flatten)]
     pub scenario: ScenarioFlags,
-    /// Output directory: trajectory.csv, adaptation.csv, summary.json and scenario.toml.
+    /// The logs' format and ticks.
+    #[command(flatten)]
+    pub log: LogFlags,
+    /// Output directory: trajectory.csv (or .parquet), adaptation.csv, summary.json and
+    /// scenario.toml.
     #[arg(long, value_name = "DIR", default_value = "out")]
     pub out: PathBuf,
     /// Pace the ticks to wall-clock time: simulated seconds per wall second (1.0 = real time),
@@ -33,6 +37,7 @@ impl SimulateArgs {
     pub fn config(&self) -> Result<RunConfig, crate::setup::BadInput> {
         let mut run = RunConfig::new(self.scenario.resolve()?, self.out.clone());
         run.realtime = self.realtime;
+        run.log = self.log.options();
         Ok(run)
     }
 }
@@ -65,7 +70,11 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
     }
     let out = OutDir::create(&config.out)?;
     out.write_scenario(scenario)?;
-    let mut log = out.run_log(!scenario.link.is_perfect(), scenario.may_warn())?;
+    let mut log = out.logs(
+        !scenario.link.is_perfect(),
+        scenario.may_warn(),
+        config.log,
+    )?;
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(scenario);
     let mut rows = TickRows::default();

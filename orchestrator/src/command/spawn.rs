@@ -21,7 +21,7 @@ use crate::cosim::simbus::{SimBus, SimBusError};
 use crate::cosim::watch::{Watch, GRACE};
 use crate::run_config::RemoteSpec;
 use crate::run_config::{own_bin_dir, Externals, RunConfig, SpawnConfig};
-use crate::setup::{BadInput, OutDir, ScenarioFlags};
+use crate::setup::{BadInput, LogFlags, OutDir, ScenarioFlags};
 use crate::summary::SummaryBuilder;
 
 /// Flags of `spawn`.
@@ -30,6 +30,9 @@ pub struct SpawnArgs {
     /// Scenario and overrides.
     #[command(flatten)]
     pub scenario: ScenarioFlags,
+    /// The logs' format and ticks.
+    #[command(flatten)]
+    pub log: LogFlags,
     /// Output directory: trajectory.csv, adaptation.csv, summary.json, scenario.toml and
     /// plant.toml.
     #[arg(long, value_name = "DIR", default_value = "out")]
@@ -123,6 +126,7 @@ impl SpawnArgs {
         };
         let mut run = RunConfig::new(scenario, self.out.clone());
         run.realtime = self.realtime;
+        run.log = self.log.options();
         Ok(SpawnConfig {
             wait: self.wait,
             tick_timeout: self.tick_timeout,
@@ -224,8 +228,20 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     out.write_scenario(scenario)?;
     // The logs exist (header only) from the start: a plant that dies before it opens them
     // still leaves logs that parse. The plant writes them anew.
-    out.run_log(!scenario.link.is_perfect(), scenario.may_warn())?
-        .finish()?;
+    out.logs(
+        !scenario.link.is_perfect(),
+        scenario.may_warn(),
+        config.run.log,
+    )?
+    .finish()?;
+    // The plant writes summary.json from every tick: none of an earlier run is left to be
+    // taken for this one's.
+    match std::fs::remove_file(out.summary()) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(anyhow::anyhow!("cannot remove {}: {e}", out.summary().display()))
+        }
+        _ => {}
+    }
     let plant_toml = out.plant_config();
     std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
         .with_context(|| format!("cannot write {}", plant_toml.display()))?;
@@ -244,7 +260,10 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         None => None,
     };
 
-    let log = out.trajectory();
+    let log = match config.run.log.format {
+        lockstep::log::LogFormat::Csv => out.trajectory(),
+        lockstep::log::LogFormat::Parquet => lockstep::log::parquet_dir(&out.trajectory()),
+    };
     let launcher = Launcher::new(config, &out, wait, cpu);
     let plant_cmd = launcher.plant(config, &out);
 
@@ -344,7 +363,10 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         _ if plant.is_none() => format!("{message}; {}", crate::repair::as_it_is(&out.dir)),
         _ => format!("{message}; {}", crate::repair::keep_whole_ticks(&out.dir)),
     };
-    let summary = summarize(&log, &scenario.name);
+    // The plant's summary, of every tick, if it wrote one (it does once its logs are written
+    // out); else, after a plant killed, of the logged ticks.
+    let summary =
+        plant_summary(&out, &scenario.name).or_else(|| summarize(&out.dir, &scenario.name));
     let mut message = message;
     if let Some(s) = &summary {
         match out.write_summary(s) {
@@ -391,10 +413,17 @@ fn toml_of(c: &plant::PlantConfig) -> anyhow::Result<String> {
     ))
 }
 
-/// The summary of a (possibly partial) log.
-fn summarize(log: &Path, name: &str) -> Option<crate::summary::Summary> {
-    let text = std::fs::read_to_string(log).ok()?;
-    let rows = lockstep::log::parse_trajectory(&text).ok()?;
+/// The summary the plant wrote into `summary.json`, named after the scenario.
+fn plant_summary(out: &OutDir, name: &str) -> Option<crate::summary::Summary> {
+    let text = std::fs::read_to_string(out.summary()).ok()?;
+    let mut s: crate::summary::Summary = serde_json::from_str(&text).ok()?;
+    s.scenario = name.to_string();
+    Some(s)
+}
+
+/// The summary of a (possibly partial) log in `dir`.
+fn summarize(dir: &Path, name: &str) -> Option<crate::summary::Summary> {
+    let rows = lockstep::log::read_trajectory(dir).ok()?;
     let mut b = SummaryBuilder::default();
     rows.iter().for_each(|r| b.push(r));
     Some(b.finish(name))

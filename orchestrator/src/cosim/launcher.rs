@@ -53,6 +53,8 @@ impl Launcher {
             .arg(out.plant_config())
             .arg("--log")
             .arg(out.trajectory())
+            .arg("--summary")
+            .arg(out.summary())
             .arg("--wait")
             .arg(self.wait.to_string())
             .arg("--tick-timeout")
@@ -62,6 +64,13 @@ impl Launcher {
         }
         if config.run.realtime.is_some() {
             c.arg("--paced");
+        }
+        let log = config.run.log;
+        if log != lockstep::log::LogOptions::default() {
+            c.arg("--log-format")
+                .arg(log.format.to_string())
+                .arg("--log-every")
+                .arg(log.every.to_string());
         }
         if !config.run.scenario.link.is_perfect() {
             c.arg("--link-log").arg(out.link());

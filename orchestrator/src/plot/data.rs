@@ -6,7 +6,7 @@ use std::path::Path;
 use agents::reference::{ReferencePose, ReferenceSpec};
 use anyhow::{anyhow, Context as _};
 use lockstep::log::{
-    parse_adaptation, parse_membership, parse_trajectory, AdaptationRow, MembershipEvent,
+    parse_membership, read_adaptation, read_trajectory, AdaptationRow, MembershipEvent,
     TrajectoryRow,
 };
 use scenario::Scenario;
@@ -67,20 +67,18 @@ pub struct RunData {
 }
 
 impl RunData {
-    /// Reads `DIR/trajectory.csv` (required), `DIR/adaptation.csv`, `DIR/scenario.toml` and
+    /// Reads `DIR/trajectory.csv` or `.parquet` (required), `DIR/adaptation.*`, `DIR/scenario.toml` and
     /// `DIR/membership.csv` (optional; the leaders of robots that joined or were reassigned).
     pub fn read(dir: &Path) -> anyhow::Result<Self> {
-        let path = dir.join("trajectory.csv");
-        let text = std::fs::read_to_string(&path)
-            .with_context(|| format!("cannot read {}", path.display()))?;
-        let rows = parse_trajectory(&text).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let path = lockstep::log::log_path(dir, "trajectory");
+        let rows = read_trajectory(dir).map_err(|e| anyhow!("{e}"))?;
         if rows.is_empty() {
             return Err(anyhow!("{}: the log has no rows to plot", path.display()));
         }
-        let nn_path = dir.join("adaptation.csv");
-        let nn = match std::fs::read_to_string(&nn_path) {
-            Ok(t) => parse_adaptation(&t).map_err(|e| anyhow!("{}: {e}", nn_path.display()))?,
-            Err(_) => Vec::new(),
+        let nn = match read_adaptation(dir) {
+            Ok(rows) => rows,
+            Err(e) if e.missing => Vec::new(),
+            Err(e) => return Err(anyhow!("{e}")),
         };
         let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string()).ok();
         let members_path = dir.join("membership.csv");

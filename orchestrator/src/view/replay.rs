@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use anyhow::anyhow;
-use lockstep::log::{parse_link, parse_membership, parse_trajectory, TrajectoryRow};
+use lockstep::log::{parse_membership, read_link, read_trajectory, TrajectoryRow};
 use scenario::Scenario;
 
 use super::scene::{robots, Meta, ReferenceTrack, Sensed, Slots, Snapshot};
@@ -30,22 +30,26 @@ pub struct Replay {
 }
 
 impl Replay {
-    /// Reads `DIR/trajectory.csv` (required; a missing or unreadable one is bad input, exit 2),
+    /// Reads `DIR/trajectory.csv` or `.parquet` (required; a missing or unreadable one is bad input, exit 2),
     /// and `DIR/scenario.toml`, `DIR/membership.csv` and `DIR/link.csv` if they are there.
     pub fn read(dir: &Path) -> anyhow::Result<Self> {
-        let path = dir.join("trajectory.csv");
+        let path = lockstep::log::log_path(dir, "trajectory");
         // Bad input in a file: the error names it.
         let bad = |p: &Path, m: String| anyhow::Error::from(BadInput::in_file(p, m));
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            bad(
-                &path,
-                format!(
-                    "cannot read the run's trajectory ({e}): is {} the directory of a run (`--out` of simulate or spawn)?",
-                    dir.display()
-                ),
-            )
+        let rows = read_trajectory(dir).map_err(|e| {
+            if e.missing {
+                bad(
+                    &path,
+                    format!(
+                        "cannot read the run's trajectory ({}): is {} the directory of a run (`--out` of simulate or spawn)?",
+                        e.problem.trim_start_matches("cannot read it: "),
+                        dir.display()
+                    ),
+                )
+            } else {
+                bad(&e.path, e.problem)
+            }
         })?;
-        let rows = parse_trajectory(&text).map_err(|e| bad(&path, e.to_string()))?;
         if rows.is_empty() {
             return Err(bad(&path, "the log has no rows to show".into()));
         }
@@ -72,13 +76,13 @@ impl Replay {
             }
             None => Vec::new(),
         };
-        let links = match optional("link.csv")? {
-            Some(t) => parse_link(&t)
-                .map_err(|e| bad(&dir.join("link.csv"), e.to_string()))?
+        let links = match read_link(dir) {
+            Ok(rows) => rows
                 .into_iter()
                 .map(|l| (l.tick, l.robot, l.leader))
                 .collect(),
-            None => Vec::new(),
+            Err(e) if e.missing => Vec::new(),
+            Err(e) => return Err(bad(&e.path, e.problem)),
         };
         let mut ticks: Vec<(u64, usize, usize)> = Vec::new();
         for (i, r) in rows.iter().enumerate() {

@@ -15,7 +15,8 @@
 //! byte. Nothing here does IO, reads a clock or touches a bus; the one notion of time is the
 //! [`Instant`](std::time::Instant) a driver passes in for the join timeout. Two modules serve
 //! the runners beside the core: [`wire`] converts to and from the bus's messages, and [`bench`]
-//! holds the bench's clocks (the one place that reads them).
+//! holds the bench's clocks (the one place that reads them); [`summary`] is `summary.json`, computed
+//! by the runner from every tick's rows.
 #![warn(missing_docs)]
 
 pub mod agent;
@@ -24,6 +25,7 @@ pub mod command;
 pub mod log;
 pub mod membership;
 pub mod rows;
+pub mod summary;
 pub mod tick;
 pub mod wire;
 

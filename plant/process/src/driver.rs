@@ -15,8 +15,10 @@ use bus_types::{
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::prelude::PortFactory as _;
 use lockstep::log::{
-    AdaptationRow, LinkRow, LogFile, MembershipEvent, MembershipRow, RunLog, TrajectoryRow,
+    AdaptationRow, LinkRow, LogOptions, LogPaths, Logs, MembershipEvent, MembershipRow,
+    TrajectoryRow,
 };
+use lockstep::summary::SummaryBuilder;
 use lockstep::membership::DropReason;
 use lockstep::{Change, Hello, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
@@ -128,26 +130,14 @@ fn read_control(ports: &Ports, controls: &mut Controls, permit: &mut u64) -> Res
     Ok(())
 }
 
-/// Where the run's logs go.
-#[derive(Debug, Clone)]
-pub struct LogPaths {
-    /// `trajectory.csv` (docs/model.md §8).
-    pub trajectory: std::path::PathBuf,
-    /// `adaptation.csv`.
-    pub adaptation: std::path::PathBuf,
-    /// `link.csv`, if kept.
-    pub link: Option<std::path::PathBuf>,
-    /// `warnings.csv`, if kept.
-    pub warnings: Option<std::path::PathBuf>,
-    /// `membership.csv`: the joins, removals and reassignments.
-    pub membership: std::path::PathBuf,
-}
 
 /// Runs the simulation; returns the exit code.
 pub fn run(
     names: &ServiceNames,
     config: &PlantConfig,
     logs: &LogPaths,
+    log_options: LogOptions,
+    summary_out: Option<&std::path::Path>,
     settings: Settings,
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
@@ -162,13 +152,7 @@ pub fn run(
     let bus = Bus::new(names.clone(), &names.plant_node())?;
     let ports = Ports::open(&bus, settings.wait)?;
     // Every error of the logs names its file.
-    let log = RunLog::create(
-        &logs.trajectory,
-        &logs.adaptation,
-        logs.link.as_deref(),
-        logs.warnings.as_deref(),
-    )?
-    .with_membership(LogFile::create(&logs.membership)?)?;
+    let log = Logs::create(logs, log_options)?;
     let core = TickCore::new(config, MAX_ROBOTS as u32);
     ports.status(0, Phase::Starting, 0, core.ids().len());
 
@@ -181,6 +165,7 @@ pub fn run(
         controls: Controls::default(),
         permit: if settings.paced { 0 } else { u64::MAX },
         log,
+        summary: SummaryBuilder::default(),
         rows: TickRows::default(),
         pending: Vec::with_capacity(MAX_ROBOTS),
         pending_done: 0,
@@ -254,6 +239,12 @@ pub fn run(
         await_agents_leaving(&ports, Duration::from_secs(2), stop);
     }
     flushed?;
+    // summary.json of every tick, whichever the logs keep (the orchestrator names it after the
+    // scenario).
+    if let Some(path) = summary_out {
+        let json = serde_json::to_string_pretty(&run.summary.finish(""))? + "\n";
+        std::fs::write(path, json).with_context(|| format!("cannot write {}", path.display()))?;
+    }
     if let Err(Halt::Failed(e)) = outcome {
         return Err(e);
     }
@@ -279,7 +270,9 @@ struct Lockstep<'a> {
     /// Control messages read mid-tick, applied at the next boundary.
     controls: Controls,
     permit: u64,
-    log: RunLog<LogFile>,
+    log: Logs,
+    /// `summary.json`, of every tick's rows.
+    summary: SummaryBuilder,
     /// The rows of the tick just finished.
     rows: TickRows,
     /// The previous tick's rows, written while the next tick's commands are awaited.
@@ -359,6 +352,9 @@ impl Lockstep<'_> {
             self.log
                 .push_warnings(&self.rows.warnings)
                 .map_err(anyhow::Error::from)?;
+            for row in &self.rows.trajectory {
+                self.summary.push(row);
+            }
             self.pending.extend(
                 self.rows
                     .iter()

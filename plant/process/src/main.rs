@@ -37,6 +37,16 @@ struct Args {
     /// Where to write the trajectory log (docs/model.md §8).
     #[arg(long, value_name = "FILE")]
     log: PathBuf,
+    /// Where to write summary.json, computed from every tick, once the logs are written out.
+    #[arg(long, value_name = "FILE")]
+    summary: Option<PathBuf>,
+    /// The per-tick logs' format: csv, or parquet (each log a directory of parts named after
+    /// its CSV file, `trajectory.parquet/` for `trajectory.csv`).
+    #[arg(long, value_name = "csv|parquet", default_value = "csv")]
+    log_format: lockstep::log::LogFormat,
+    /// Log every N-th tick only (ticks 0, N, 2N, ...).
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    log_every: u64,
     /// Where to write the adaptive estimates of every robot and tick [default: adaptation.csv
     /// beside --log].
     #[arg(long, value_name = "FILE")]
@@ -109,7 +119,7 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
     driver::run(
         &ServiceNames::new(&args.sim),
         &config,
-        &driver::LogPaths {
+        &lockstep::log::LogPaths {
             trajectory: args.log.clone(),
             adaptation: args
                 .adaptation_log
@@ -122,6 +132,11 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
                 .clone()
                 .unwrap_or_else(|| args.log.with_file_name("membership.csv")),
         },
+        lockstep::log::LogOptions {
+            format: args.log_format,
+            every: args.log_every,
+        },
+        args.summary.as_deref(),
         settings,
         bench,
         &stop,

@@ -17,6 +17,7 @@ mod hosts;
 mod links;
 mod one_build;
 mod own_controllers;
+mod parquet;
 mod paper;
 mod plots;
 mod readme;

@@ -186,6 +186,9 @@ impl Log {
 /// tick must have no fewer rows than the tick before. Event logs lose their rows after the
 /// common tick. A line cut short always goes. Must not run while a process still writes them.
 pub fn cut_to_common_tick(dir: &Path) -> io::Result<Kept> {
+    if dir.join("trajectory.parquet").is_dir() {
+        return cut_parquet(dir);
+    }
     let mut logs = Vec::new();
     for name in PER_TICK_LOGS {
         let column = if name == "trajectory.csv" { SEP_ERR } else { 0 };
@@ -200,6 +203,78 @@ pub fn cut_to_common_tick(dir: &Path) -> io::Result<Kept> {
         }
     }
     let last = common_tick(&logs[..per_tick]);
+    Ok(Kept {
+        dir: dir.to_path_buf(),
+        last,
+        files: cut_logs(dir, logs, last)?,
+    })
+}
+
+/// The per-tick logs in Parquet, by their directory names.
+const PARQUET_LOGS: [&str; 3] = [
+    "trajectory.parquet",
+    "adaptation.parquet",
+    "link.parquet",
+];
+
+/// [`cut_to_common_tick`] of a run logged in Parquet: each per-tick log is a directory of
+/// parts, each part whole and covering the same ticks in every log, so the logs keep the parts
+/// all of them have (a run cut short while closing its parts may have one more in some), and
+/// lose the hidden part that was being written. The CSV event logs are cut back to the last
+/// tick of the kept parts.
+fn cut_parquet(dir: &Path) -> io::Result<Kept> {
+    let mut logs = Vec::new();
+    for name in PARQUET_LOGS {
+        let d = dir.join(name);
+        if !d.is_dir() {
+            continue;
+        }
+        let mut removed = 0;
+        for entry in std::fs::read_dir(&d).map_err(|e| named(&d, e))? {
+            let p = entry.map_err(|e| named(&d, e))?.path();
+            if p.extension().is_some_and(|x| x == "tmp") {
+                removed += p.metadata().map(|m| m.len()).unwrap_or(0);
+                std::fs::remove_file(&p).map_err(|e| named(&p, e))?;
+            }
+        }
+        let parts = super::parquet::parts(&d).map_err(|e| named(&d, e))?;
+        logs.push((name, parts, removed));
+    }
+    let common = logs.iter().map(|(_, p, _)| p.len()).min().unwrap_or(0);
+    let mut files = Vec::new();
+    let mut last = None;
+    for (name, parts, mut removed) in logs {
+        let reached = parts.last().and_then(|p| super::parquet::last_tick_of(p));
+        for p in &parts[common..] {
+            removed += p.metadata().map(|m| m.len()).unwrap_or(0);
+            std::fs::remove_file(p).map_err(|e| named(p, e))?;
+        }
+        if name == "trajectory.parquet" && common > 0 {
+            last = super::parquet::last_tick_of(&parts[common - 1]);
+        }
+        files.push(KeptFile {
+            name,
+            removed,
+            reached,
+            ended_inside: None,
+        });
+    }
+    let mut events = Vec::new();
+    for name in EVENT_LOGS {
+        if let Some(l) = Log::open(dir, name, 0)? {
+            events.push(l);
+        }
+    }
+    files.extend(cut_logs(dir, events, last)?);
+    Ok(Kept {
+        dir: dir.to_path_buf(),
+        last,
+        files,
+    })
+}
+
+/// Cuts each CSV log of `logs` back to tick `last`.
+fn cut_logs(dir: &Path, logs: Vec<Log>, last: Option<u64>) -> io::Result<Vec<KeptFile>> {
     let mut files = Vec::new();
     for mut log in logs {
         let at = cut_offset(&mut log, last).map_err(|e| named(&dir.join(log.name), e))?;
@@ -225,11 +300,7 @@ pub fn cut_to_common_tick(dir: &Path) -> io::Result<Kept> {
             ended_inside: log.partial,
         });
     }
-    Ok(Kept {
-        dir: dir.to_path_buf(),
-        last,
-        files,
-    })
+    Ok(files)
 }
 
 /// The last tick every per-tick log in `logs` holds whole.

@@ -1,4 +1,6 @@
-//! `summary.json`: per-robot error statistics of a run, computed from its trajectory rows.
+//! `summary.json`: per-robot error statistics of a run, computed from its trajectory rows: from
+//! every tick's, whichever ticks the logs keep (`--log-every`), by the run that makes them
+//! (`simulate`, or the plant process under `spawn`).
 //!
 //! Followers: `sep_err` and `bearing_err`. Leaders: the position error `sqrt(e1^2 + e2^2)` and
 //! `|e3|`. Each over the whole run and over `t >= 2 s`, with its final value, and the largest
@@ -7,14 +9,14 @@
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
-use lockstep::log::TrajectoryRow;
-use serde::Serialize;
+use crate::log::TrajectoryRow;
+use serde::{Deserialize, Serialize};
 
 /// Time from which the "settled" statistics are taken, in s.
 pub const SETTLED_FROM: f64 = 2.0;
 
 /// Statistics of one error signal.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ErrorStats {
     /// Root mean square over the whole run.
     pub rms: f64,
@@ -65,25 +67,25 @@ impl Accumulator {
 }
 
 /// One robot's summary.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotSummary {
     /// Robot id.
     pub id: u32,
     /// `leader` or `follower`.
-    pub role: &'static str,
+    pub role: String,
     /// First logged tick (later than 0 for a robot that joined).
     pub first_tick: u64,
     /// Last logged tick.
     pub last_tick: u64,
     /// Named error statistics: `separation` (m) and `bearing` (rad) for a follower,
     /// `position` (m) and `heading` (rad) for a leader.
-    pub errors: BTreeMap<&'static str, ErrorStats>,
+    pub errors: BTreeMap<String, ErrorStats>,
     /// Largest `|u_r|` or `|u_l|`, in V.
     pub max_abs_u: f64,
 }
 
 /// The whole summary.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,
@@ -147,10 +149,13 @@ impl SummaryBuilder {
                 };
                 RobotSummary {
                     id,
-                    role,
+                    role: role.to_string(),
                     first_tick: acc.first.unwrap_or(0),
                     last_tick: acc.last,
-                    errors: BTreeMap::from([(names[0], acc.a.stats()), (names[1], acc.b.stats())]),
+                    errors: BTreeMap::from([
+                        (names[0].to_string(), acc.a.stats()),
+                        (names[1].to_string(), acc.b.stats()),
+                    ]),
                     max_abs_u: acc.max_u,
                 }
             })
@@ -198,11 +203,11 @@ impl Summary {
                 [("position", "position (m)"), ("heading", "heading (rad)")]
             };
             for (i, (key, label)) in order.iter().enumerate() {
-                let e = &r.errors[key];
+                let e = &r.errors[*key];
                 let (id, role, u) = if i == 0 {
                     (
                         r.id.to_string(),
-                        r.role,
+                        r.role.as_str(),
                         if r.max_abs_u.abs() < 1e6 {
                             format!("{:9.2}", r.max_abs_u)
                         } else {
