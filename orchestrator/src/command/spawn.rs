@@ -365,10 +365,14 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     };
     // The plant's summary, of every tick, if it wrote one (it does once its logs are written
     // out); else, after a plant killed, of the logged ticks.
-    let summary =
-        plant_summary(&out, &scenario.name).or_else(|| summarize(&out.dir, &scenario.name));
+    // The plant's file is kept as written: read back, its numbers are only for the table (a
+    // float read by serde_json may differ from the written one in its last bit).
+    let (summary, from_plant) = match plant_summary(&out, &scenario.name) {
+        Some(s) => (Some(s), true),
+        None => (summarize(&out.dir, &scenario.name), false),
+    };
     let mut message = message;
-    if let Some(s) = &summary {
+    if let Some(s) = summary.as_ref().filter(|_| !from_plant) {
         match out.write_summary(s) {
             Ok(()) => {}
             Err(e) if code == OrchestratorExit::Ok => return Err(e),
@@ -413,12 +417,11 @@ fn toml_of(c: &plant::PlantConfig) -> anyhow::Result<String> {
     ))
 }
 
-/// The summary the plant wrote into `summary.json`, named after the scenario.
+/// The summary the plant wrote into `summary.json`, if it is this scenario's.
 fn plant_summary(out: &OutDir, name: &str) -> Option<crate::summary::Summary> {
     let text = std::fs::read_to_string(out.summary()).ok()?;
-    let mut s: crate::summary::Summary = serde_json::from_str(&text).ok()?;
-    s.scenario = name.to_string();
-    Some(s)
+    let s: crate::summary::Summary = serde_json::from_str(&text).ok()?;
+    (s.scenario == name).then_some(s)
 }
 
 /// The summary of a (possibly partial) log in `dir`.

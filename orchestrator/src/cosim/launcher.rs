@@ -55,6 +55,8 @@ impl Launcher {
             .arg(out.trajectory())
             .arg("--summary")
             .arg(out.summary())
+            .arg("--scenario-name")
+            .arg(&config.run.scenario.name)
             .arg("--wait")
             .arg(self.wait.to_string())
             .arg("--tick-timeout")

@@ -4,7 +4,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use agents::reference::{ReferencePose, ReferenceSpec};
-use anyhow::{anyhow, Context as _};
+use anyhow::anyhow;
 use lockstep::log::{
     parse_membership, read_adaptation, read_trajectory, AdaptationRow, MembershipEvent,
     TrajectoryRow,

@@ -137,7 +137,7 @@ pub fn run(
     config: &PlantConfig,
     logs: &LogPaths,
     log_options: LogOptions,
-    summary_out: Option<&std::path::Path>,
+    summary_out: Option<(&std::path::Path, &str)>,
     settings: Settings,
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
@@ -239,11 +239,14 @@ pub fn run(
         await_agents_leaving(&ports, Duration::from_secs(2), stop);
     }
     flushed?;
-    // summary.json of every tick, whichever the logs keep (the orchestrator names it after the
-    // scenario).
-    if let Some(path) = summary_out {
-        let json = serde_json::to_string_pretty(&run.summary.finish(""))? + "\n";
-        std::fs::write(path, json).with_context(|| format!("cannot write {}", path.display()))?;
+    // summary.json of every tick, whichever the logs keep; one cut short by a full disk is
+    // removed (the orchestrator then computes it from the logs).
+    if let Some((path, name)) = summary_out {
+        let json = serde_json::to_string_pretty(&run.summary.finish(name))? + "\n";
+        std::fs::write(path, json).map_err(|e| {
+            let _ = std::fs::remove_file(path);
+            anyhow!("cannot write {}: {e}", path.display())
+        })?;
     }
     if let Err(Halt::Failed(e)) = outcome {
         return Err(e);

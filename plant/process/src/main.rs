@@ -40,6 +40,9 @@ struct Args {
     /// Where to write summary.json, computed from every tick, once the logs are written out.
     #[arg(long, value_name = "FILE")]
     summary: Option<PathBuf>,
+    /// The scenario's name, in --summary's file.
+    #[arg(long, value_name = "NAME", default_value = "")]
+    scenario_name: String,
     /// The per-tick logs' format: csv, or parquet (each log a directory of parts named after
     /// its CSV file, `trajectory.parquet/` for `trajectory.csv`).
     #[arg(long, value_name = "csv|parquet", default_value = "csv")]
@@ -136,7 +139,7 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
             format: args.log_format,
             every: args.log_every,
         },
-        args.summary.as_deref(),
+        args.summary.as_deref().map(|p| (p, args.scenario_name.as_str())),
         settings,
         bench,
         &stop,
