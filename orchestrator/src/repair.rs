@@ -29,9 +29,10 @@ pub fn as_it_is(dir: &Path) -> String {
     let log = lockstep::log::log_path(dir, "trajectory");
     let last = if log.is_dir() {
         // The parts written so far (the one under way is hidden until whole).
-        lockstep::log::parquet::parts(&log)
-            .ok()
-            .and_then(|p| p.last().and_then(|p| lockstep::log::parquet::last_tick_of(p)))
+        lockstep::log::parquet::parts(&log).ok().and_then(|p| {
+            p.last()
+                .and_then(|p| lockstep::log::parquet::last_tick_of(p))
+        })
     } else {
         last_tick(&log)
     };

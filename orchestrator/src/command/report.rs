@@ -175,8 +175,7 @@ pub fn run(args: &ReportArgs) -> anyhow::Result<Option<PathBuf>> {
             }
             let scenario = Scenario::load(&dir.join("scenario.toml").display().to_string())?;
             changes = reference_changes(&scenario);
-            let rows =
-                lockstep::log::read_trajectory(&dir).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let rows = lockstep::log::read_trajectory(&dir).map_err(|e| anyhow::anyhow!("{e}"))?;
             let ms: Vec<Metrics> = outcome
                 .summary
                 .robots

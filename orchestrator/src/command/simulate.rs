@@ -70,11 +70,7 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
     }
     let out = OutDir::create(&config.out)?;
     out.write_scenario(scenario)?;
-    let mut log = out.logs(
-        !scenario.link.is_perfect(),
-        scenario.may_warn(),
-        config.log,
-    )?;
+    let mut log = out.logs(!scenario.link.is_perfect(), scenario.may_warn(), config.log)?;
     let mut summary = SummaryBuilder::default();
     let mut run = ReferenceRun::new(scenario);
     let mut rows = TickRows::default();

@@ -238,7 +238,10 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     // taken for this one's.
     match std::fs::remove_file(out.summary()) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            return Err(anyhow::anyhow!("cannot remove {}: {e}", out.summary().display()))
+            return Err(anyhow::anyhow!(
+                "cannot remove {}: {e}",
+                out.summary().display()
+            ))
         }
         _ => {}
     }

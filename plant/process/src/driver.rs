@@ -18,8 +18,8 @@ use lockstep::log::{
     AdaptationRow, LinkRow, LogOptions, LogPaths, Logs, MembershipEvent, MembershipRow,
     TrajectoryRow,
 };
-use lockstep::summary::SummaryBuilder;
 use lockstep::membership::DropReason;
+use lockstep::summary::SummaryBuilder;
 use lockstep::{Change, Hello, JoinRequest, TickCore, TickRows};
 use plant::{Friction, PlantConfig, Pose, Slot};
 
@@ -130,8 +130,8 @@ fn read_control(ports: &Ports, controls: &mut Controls, permit: &mut u64) -> Res
     Ok(())
 }
 
-
 /// Runs the simulation; returns the exit code.
+#[allow(clippy::too_many_arguments)] // the logs, summary and settings of one run, as main.rs parses them
 pub fn run(
     names: &ServiceNames,
     config: &PlantConfig,

@@ -139,7 +139,9 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
             format: args.log_format,
             every: args.log_every,
         },
-        args.summary.as_deref().map(|p| (p, args.scenario_name.as_str())),
+        args.summary
+            .as_deref()
+            .map(|p| (p, args.scenario_name.as_str())),
         settings,
         bench,
         &stop,

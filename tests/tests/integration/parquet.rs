@@ -6,8 +6,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use formation_tests::{
-    bus_leftovers, deadline_after, orchestrator, parse_membership, read, Finished, Run,
-    STOP_GRACE,
+    bus_leftovers, deadline_after, orchestrator, parse_membership, read, Finished, Run, STOP_GRACE,
 };
 use lockstep::log::{read_adaptation, read_link, read_trajectory};
 
@@ -47,7 +46,9 @@ fn parquet_and_csv_logs_of_one_run_agree_in_every_value() {
     let sp = wedge("spawn", "parquet/agree-spawn", &["--log-format", "parquet"]);
     for dir in [&pq.out, &sp.out] {
         for name in ["trajectory", "adaptation", "link"] {
-            assert!(dir.join(format!("{name}.parquet/part-00000.parquet")).is_file());
+            assert!(dir
+                .join(format!("{name}.parquet/part-00000.parquet"))
+                .is_file());
             assert!(!dir.join(format!("{name}.csv")).exists(), "{name}.csv");
         }
     }
@@ -56,7 +57,10 @@ fn parquet_and_csv_logs_of_one_run_agree_in_every_value() {
     assert_eq!(values(&pq.out), want, "simulate: parquet = csv");
     assert_eq!(values(&sp.out), want, "spawn: parquet = simulate's csv");
     for o in [&pq, &sp] {
-        assert_eq!(read(&o.path("summary.json")), read(&csv.path("summary.json")));
+        assert_eq!(
+            read(&o.path("summary.json")),
+            read(&csv.path("summary.json"))
+        );
         assert_eq!(
             read(&o.path("membership.csv")),
             read(&csv.path("membership.csv"))

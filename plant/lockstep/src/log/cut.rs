@@ -211,11 +211,7 @@ pub fn cut_to_common_tick(dir: &Path) -> io::Result<Kept> {
 }
 
 /// The per-tick logs in Parquet, by their directory names.
-const PARQUET_LOGS: [&str; 3] = [
-    "trajectory.parquet",
-    "adaptation.parquet",
-    "link.parquet",
-];
+const PARQUET_LOGS: [&str; 3] = ["trajectory.parquet", "adaptation.parquet", "link.parquet"];
 
 /// [`cut_to_common_tick`] of a run logged in Parquet: each per-tick log is a directory of
 /// parts, each part whole and covering the same ticks in every log, so the logs keep the parts

@@ -140,6 +140,7 @@ impl ParquetRunLog {
     }
 }
 
+#[allow(clippy::large_enum_variant)] // one per run
 enum Kind {
     Csv(RunLog<LogFile>),
     Parquet(Box<ParquetRunLog>),

@@ -162,8 +162,9 @@ impl ParquetParts {
         let tmp = hidden(&path);
         let written = (|| {
             let file = LogFile::create(&tmp)?;
-            let mut w = ArrowWriter::try_new(file, self.schema.clone(), Some(properties(self.rows)))
-                .map_err(|e| named("cannot write", &tmp, e))?;
+            let mut w =
+                ArrowWriter::try_new(file, self.schema.clone(), Some(properties(self.rows)))
+                    .map_err(|e| named("cannot write", &tmp, e))?;
             for b in &self.batches {
                 w.write(b).map_err(|e| unwrap_io(&tmp, e))?;
             }
@@ -242,9 +243,13 @@ fn column<'a, T: ArrowPrimitiveType>(
     let c = batch
         .column_by_name(name)
         .ok_or_else(|| format!("no column `{name}`"))?;
-    let a = c
-        .as_primitive_opt::<T>()
-        .ok_or_else(|| format!("column `{name}` is {}, expected {}", c.data_type(), T::DATA_TYPE))?;
+    let a = c.as_primitive_opt::<T>().ok_or_else(|| {
+        format!(
+            "column `{name}` is {}, expected {}",
+            c.data_type(),
+            T::DATA_TYPE
+        )
+    })?;
     Ok(a)
 }
 
@@ -312,10 +317,9 @@ impl ParquetRow for TrajectoryRow {
         c.tick.push(self.tick);
         c.t.push(self.t);
         c.robot.push(self.robot);
-        for (col, v) in c
-            .f
-            .iter_mut()
-            .zip([s.x, s.y, s.theta, s.v, s.w, self.u[0], self.u[1]])
+        for (col, v) in
+            c.f.iter_mut()
+                .zip([s.x, s.y, s.theta, s.v, s.w, self.u[0], self.u[1]])
         {
             col.push(v);
         }
@@ -424,7 +428,10 @@ impl ParquetRow for AdaptationRow {
         c.tick.push(self.tick);
         c.t.push(self.t);
         c.robot.push(self.robot);
-        for (col, v) in c.o.iter_mut().zip([self.w1_norm, self.w2_norm, self.rho_hat]) {
+        for (col, v) in
+            c.o.iter_mut()
+                .zip([self.w1_norm, self.w2_norm, self.rho_hat])
+        {
             col.push(v);
         }
     }
@@ -636,7 +643,9 @@ pub fn last_tick_of(path: &Path) -> Option<u64> {
     let mut last = None;
     for batch in reader {
         let batch = batch.ok()?;
-        let tick = batch.column_by_name("tick")?.as_primitive_opt::<UInt64Type>()?;
+        let tick = batch
+            .column_by_name("tick")?
+            .as_primitive_opt::<UInt64Type>()?;
         if !tick.is_empty() {
             last = Some(tick.value(tick.len() - 1));
         }
