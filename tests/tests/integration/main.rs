@@ -19,6 +19,7 @@ mod messages;
 mod one_build;
 mod own_controllers;
 mod paper;
+mod parquet;
 mod plots;
 mod readme;
 mod robustness;
