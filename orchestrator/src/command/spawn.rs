@@ -240,17 +240,9 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         config.run.log,
     )?
     .finish()?;
-    // The plant writes summary.json from every tick: none of an earlier run is left to be
-    // taken for this one's.
-    match std::fs::remove_file(out.summary()) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            return Err(anyhow::anyhow!(
-                "cannot remove {}: {e}",
-                out.summary().display()
-            ))
-        }
-        _ => {}
-    }
+    // The plant writes summary.json from every tick; one older than this run (an earlier
+    // run's, left when this plant is killed before it writes its own) is not taken for it.
+    let started = std::time::SystemTime::now();
     let plant_toml = out.plant_config();
     std::fs::write(&plant_toml, toml_of(&scenario.plant_config())?)
         .with_context(|| format!("cannot write {}", plant_toml.display()))?;
@@ -417,7 +409,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     // out); else, after a plant killed, of the logged ticks.
     // The plant's file is kept as written: read back, its numbers are only for the table (a
     // float read by serde_json may differ from the written one in its last bit).
-    let (summary, from_plant) = match plant_summary(&out, &scenario.name) {
+    let (summary, from_plant) = match plant_summary(&out, &scenario.name, started) {
         Some(s) => (Some(s), true),
         None => (summarize(&out.dir, &scenario.name), false),
     };
@@ -467,8 +459,17 @@ fn toml_of(c: &plant::PlantConfig) -> anyhow::Result<String> {
     ))
 }
 
-/// The summary the plant wrote into `summary.json`, if it is this scenario's.
-fn plant_summary(out: &OutDir, name: &str) -> Option<crate::summary::Summary> {
+/// The summary the plant wrote into `summary.json`, if it is this scenario's and was written
+/// since `started` (the file's modification time).
+fn plant_summary(
+    out: &OutDir,
+    name: &str,
+    started: std::time::SystemTime,
+) -> Option<crate::summary::Summary> {
+    let written = std::fs::metadata(out.summary()).ok()?.modified().ok()?;
+    if written < started {
+        return None;
+    }
     let text = std::fs::read_to_string(out.summary()).ok()?;
     let s: crate::summary::Summary = serde_json::from_str(&text).ok()?;
     (s.scenario == name).then_some(s)
