@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 use formation_tests::{
     agent_of, assert_same_output, assert_whole_ticks, binary_command, bus_leftovers, children_of,
     deadline_after, exclusive, orchestrator, process_alive, scratch_dir, wait_until, Background,
-    Run, LOAD_MARGIN,
+    Run, DEFAULT_STALL, LOAD_MARGIN,
 };
 
 /// The name of the other host in every test.
@@ -332,16 +332,13 @@ enum Victim {
 
 /// Starts a long run with robot 2 on the other host and waits until it logs; returns it.
 fn long_remote_run(name: &str, daemon: &Daemon, tick_timeout: f64) -> Background {
-    let bg = remote_run(name, daemon, &[2])
+    let mut bg = remote_run(name, daemon, &[2])
         .duration(600.0)
         .tick_timeout(tick_timeout)
         .unchecked()
         .start();
-    let log = bg.out().join("trajectory.csv");
-    let lines = || std::fs::read(&log).map_or(0, |b| b.iter().filter(|c| **c == b'\n').count());
-    wait_until("rows in the log", Duration::from_secs(30), || {
-        (lines() > 10).then_some(())
-    });
+    // Within the run's startup timeout (the other host's agent too), then a tick's.
+    bg.wait_for_tick(3, DEFAULT_STALL);
     bg
 }
 
