@@ -33,6 +33,8 @@ pub struct ReferenceRun {
     shares: Vec<Share>,
     /// The current tick's measurements (a buffer reused every tick).
     frame: Vec<RobotMeasurement>,
+    /// A large run's commands of the current tick, in robot-id order (see `control`).
+    commands: Vec<Result<lockstep::Command, ControlError>>,
     rows: TickRows,
 }
 
@@ -51,6 +53,7 @@ impl ReferenceRun {
             agents,
             shares: vec![Share::default(); slots],
             frame: Vec::with_capacity(slots),
+            commands: Vec::new(),
             rows: TickRows::default(),
         }
     }
@@ -102,20 +105,24 @@ impl ReferenceRun {
             let leader_share = Agent::leader(m).map(|l| shares[l as usize]);
             agent.step(k, t, m, leader_share)
         };
-        let commands: Vec<_> = if plant::parallel::is_parallel(self.agents.len()) {
-            self.agents
-                .par_iter_mut()
-                .zip(self.frame.par_iter())
-                .map(step)
-                .collect()
+        // In one process there are no hellos, so no robot has an owner to check.
+        let accept = "an agent answers its own robot's current tick once";
+        if plant::parallel::is_parallel(self.agents.len()) {
+            // Into a buffer kept across ticks: no allocation per tick.
+            self.commands.clear();
+            self.commands.par_extend(
+                self.agents
+                    .par_iter_mut()
+                    .zip(self.frame.par_iter())
+                    .map(step),
+            );
+            for command in self.commands.drain(..) {
+                self.core.accept(command?, IN_PROCESS).expect(accept);
+            }
         } else {
-            self.agents.iter_mut().zip(&self.frame).map(step).collect()
-        };
-        for command in commands {
-            // In one process there are no hellos, so no robot has an owner to check.
-            self.core
-                .accept(command?, IN_PROCESS)
-                .expect("an agent answers its own robot's current tick once");
+            for pair in self.agents.iter_mut().zip(&self.frame) {
+                self.core.accept(step(pair)?, IN_PROCESS).expect(accept);
+            }
         }
         Ok(())
     }
