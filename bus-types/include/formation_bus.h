@@ -1,5 +1,5 @@
 /* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
- * bus schema v5, for agents and tools written in C. docs/protocol.md says how they are used.
+ * bus schema v6, for agents and tools written in C. docs/protocol.md says how they are used.
  *
  * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
  *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
@@ -12,23 +12,22 @@
 /* ---- Constants ---- */
 
 /* Version of the message layouts; bump it with any change to a bus payload. */
-#define FORMATION_SCHEMA_VERSION UINT32_C(5)
+#define FORMATION_SCHEMA_VERSION UINT32_C(6)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
-/* Most robots one simulation can hold: the measurement frame has one entry per robot id, so ids run
- * from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
+/* Most robots any simulation can hold: robot ids run from 0 to `MAX_ROBOTS - 1`. How many one
+ * simulation holds is set when it starts (`Capacity`), and sizes its measurement frame and its
+ * services.
  */
-#define FORMATION_MAX_ROBOTS 64
-/* Processes that may open one service: every agent, the plant, the orchestrator, a few short-lived
- * tools (`add-follower`, `remove`, monitors), and up to `MAX_VIEWERS` viewers on top. The services
- * of the tools, `requests` and `replies`, are opened by the orchestrator and at most `MAX_TOOLS`
- * tools.
+#define FORMATION_MAX_ROBOTS 10000
+/* Robots a simulation holds unless it says otherwise (`spawn --max-robots`), at the least: room for
+ * a run of a few robots to take joiners.
  */
-#define FORMATION_MAX_NODES 76
-/* Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
- * `max_nodes`).
+#define FORMATION_DEFAULT_ROBOTS UINT32_C(64)
+/* Nodes of a simulation beside its agents, tools and viewers: the plant, the orchestrator, a bridge
+ * or host daemon, and monitors.
  */
-#define FORMATION_EVENT_PORTS 76
+#define FORMATION_SYSTEM_NODES 8
 /* Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of `requests`
  * and the subscribers of `replies`. A tool holds its two ports from its request to its reply (a few
  * ms, or until the change it asked for is made at a tick boundary); one more finds the services
@@ -37,15 +36,15 @@
 #define FORMATION_MAX_TOOLS 32
 /* Viewers (`orchestrator view --sim`) the measurement service has room for beyond every process a
  * run needs: a viewer opens only that service, with one subscriber, so up to this many never take a
- * robot's or a tool's place (its `max_nodes` and `max_subscribers` count them on top of
- * `MAX_ROBOTS` agents, the plant, the orchestrator and monitors).
+ * robot's or a tool's place (its `max_nodes` and `max_subscribers` count them on top of the run's
+ * agents, the plant, the orchestrator and monitors).
  */
 #define FORMATION_MAX_VIEWERS 4
 /* "No robot" in a robot-id field. */
 #define FORMATION_NO_ROBOT UINT32_C(4294967295)
 /* "No tick" in a tick field. */
 #define FORMATION_NO_TICK UINT64_C(18446744073709551615)
-/* Flag of `MeasurementFrame::flags`: the run is over; agents exit. */
+/* Flag of `FrameHeader::flags`: the run is over; agents exit. */
 #define FORMATION_FRAME_STOP UINT32_C(1)
 /* Flag of `Command::diagnostics`: `e` holds the law's errors. */
 #define FORMATION_HAS_E UINT32_C(1)
@@ -74,12 +73,14 @@
 /* The flag with a joining robot's desired bearing `psi_d`, in degrees. */
 #define FORMATION_BEARING_DEG_FLAG "--bearing-deg"
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
-#define FORMATION_SCHEMA_VALUE "5"
+#define FORMATION_SCHEMA_VALUE "6"
 
 /* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
  * (or a pid) ---- */
 
-/* Plant to agents: `MeasurementFrame` (pub-sub) and its wake-up (event). */
+/* Plant to agents: the measurement frame (`FrameHeader` and a slice of `RobotMeasurement`, pub-sub)
+ * and its wake-up (event).
+ */
 #define FORMATION_SERVICE_MEASUREMENTS "formation/%s/measurements"
 /* Agents to plant: `Command` (pub-sub) and its wake-up (event). */
 #define FORMATION_SERVICE_COMMANDS "formation/%s/commands"
@@ -312,11 +313,13 @@ _Static_assert(sizeof(((FormationRobotMeasurement *)0)->separation_m) == 8, "For
 _Static_assert(offsetof(FormationRobotMeasurement, bearing_rad) == 72, "FormationRobotMeasurement.bearing_rad: offset");
 _Static_assert(sizeof(((FormationRobotMeasurement *)0)->bearing_rad) == 8, "FormationRobotMeasurement.bearing_rad: size");
 
-/* One tick's measurements of every robot, published by the plant; entry `i` is robot id `i`.
- * iceoryx2 type name "formation::MeasurementFrame", 5144 bytes, alignment 8.
+/* The header of one tick's measurement frame, published by the plant as the sample's user header;
+ * the payload is a slice of `RobotMeasurement`s in which entry `i` is robot id `i`, as long as the
+ * run's `Capacity::robots` (ids 0 to that less one). iceoryx2 type name "formation::FrameHeader",
+ * 24 bytes, alignment 8.
  */
-#define FORMATION_MEASUREMENT_FRAME_TYPE_NAME "formation::MeasurementFrame"
-typedef struct FormationMeasurementFrame {
+#define FORMATION_FRAME_HEADER_TYPE_NAME "formation::FrameHeader"
+typedef struct FormationFrameHeader {
     /* Tick `k`. */
     uint64_t tick;
     /* `t_k = k h`, in s. */
@@ -325,21 +328,17 @@ typedef struct FormationMeasurementFrame {
     uint32_t flags;
     /* Number of active robots. */
     uint32_t active_robots;
-    /* One slot per robot id. */
-    FormationRobotMeasurement robots[FORMATION_MAX_ROBOTS];
-} FormationMeasurementFrame;
-_Static_assert(sizeof(FormationMeasurementFrame) == 5144, "FormationMeasurementFrame: size");
-_Static_assert(_Alignof(FormationMeasurementFrame) == 8, "FormationMeasurementFrame: alignment");
-_Static_assert(offsetof(FormationMeasurementFrame, tick) == 0, "FormationMeasurementFrame.tick: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->tick) == 8, "FormationMeasurementFrame.tick: size");
-_Static_assert(offsetof(FormationMeasurementFrame, t_s) == 8, "FormationMeasurementFrame.t_s: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->t_s) == 8, "FormationMeasurementFrame.t_s: size");
-_Static_assert(offsetof(FormationMeasurementFrame, flags) == 16, "FormationMeasurementFrame.flags: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->flags) == 4, "FormationMeasurementFrame.flags: size");
-_Static_assert(offsetof(FormationMeasurementFrame, active_robots) == 20, "FormationMeasurementFrame.active_robots: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->active_robots) == 4, "FormationMeasurementFrame.active_robots: size");
-_Static_assert(offsetof(FormationMeasurementFrame, robots) == 24, "FormationMeasurementFrame.robots: offset");
-_Static_assert(sizeof(((FormationMeasurementFrame *)0)->robots) == 5120, "FormationMeasurementFrame.robots: size");
+} FormationFrameHeader;
+_Static_assert(sizeof(FormationFrameHeader) == 24, "FormationFrameHeader: size");
+_Static_assert(_Alignof(FormationFrameHeader) == 8, "FormationFrameHeader: alignment");
+_Static_assert(offsetof(FormationFrameHeader, tick) == 0, "FormationFrameHeader.tick: offset");
+_Static_assert(sizeof(((FormationFrameHeader *)0)->tick) == 8, "FormationFrameHeader.tick: size");
+_Static_assert(offsetof(FormationFrameHeader, t_s) == 8, "FormationFrameHeader.t_s: offset");
+_Static_assert(sizeof(((FormationFrameHeader *)0)->t_s) == 8, "FormationFrameHeader.t_s: size");
+_Static_assert(offsetof(FormationFrameHeader, flags) == 16, "FormationFrameHeader.flags: offset");
+_Static_assert(sizeof(((FormationFrameHeader *)0)->flags) == 4, "FormationFrameHeader.flags: size");
+_Static_assert(offsetof(FormationFrameHeader, active_robots) == 20, "FormationFrameHeader.active_robots: offset");
+_Static_assert(sizeof(((FormationFrameHeader *)0)->active_robots) == 4, "FormationFrameHeader.active_robots: size");
 
 /* What a robot shares with its followers at tick `k` over the wireless link (Assumptions 2-3): its
  * own measured `v, w, theta`, and the newest sample of the formation root's reference it has (the
@@ -409,8 +408,8 @@ _Static_assert(sizeof(((FormationShare *)0)->v_r_mps) == 8, "FormationShare.v_r_
 _Static_assert(offsetof(FormationShare, w_r_radps) == 88, "FormationShare.w_r_radps: offset");
 _Static_assert(sizeof(((FormationShare *)0)->w_r_radps) == 8, "FormationShare.w_r_radps: size");
 
-/* An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2 type
- * name "formation::Command", 120 bytes, alignment 8.
+/* One robot's answer to a tick, an entry of its agent's commands sample: the voltages `u_k` and the
+ * controller's diagnostics. iceoryx2 type name "formation::Command", 120 bytes, alignment 8.
  */
 #define FORMATION_COMMAND_TYPE_NAME "formation::Command"
 typedef struct FormationCommand {

@@ -1,8 +1,10 @@
-//! Agent to plant: a robot's answer to a tick, its motor voltages and diagnostics.
+//! Agent to plant: a robot's answer to a tick, its motor voltages and diagnostics. An agent
+//! process sends one sample per tick on the commands service: a slice of its robots' commands
+//! (or hellos), one entry per robot it runs.
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics.
+/// One robot's answer to a tick, an entry of its agent's commands sample: the voltages `u_k` and the controller's diagnostics.
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
 #[type_name("formation::Command")]

@@ -21,11 +21,11 @@ use crate::names::ServiceNames;
 use crate::orchestrator_to_agent::{
     BEARING_DEG_FLAG, LEADER_FLAG, ROBOT_FLAG, SCENARIO_FLAG, SEPARATION_FLAG, SIM_FLAG, WAIT_FLAG,
 };
-use crate::services::{Qos, EVENT_PORTS, MAX_NODES, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY};
+use crate::services::{Qos, DEFAULT_ROBOTS, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY, SYSTEM_NODES};
 use crate::{
-    Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request,
-    RobotMeasurement, Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
-    REPLY_TEXT, REQUEST_COMMAND, REQUEST_HOST,
+    Command, FrameHeader, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
+    Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK, REPLY_TEXT,
+    REQUEST_COMMAND, REQUEST_HOST,
 };
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
@@ -190,12 +190,11 @@ wire_struct!(RobotMeasurement {
     separation_m,
     bearing_rad,
 });
-wire_struct!(MeasurementFrame {
+wire_struct!(FrameHeader {
     tick,
     t_s,
     flags,
     active_robots,
-    robots[MAX_ROBOTS],
 });
 wire_struct!(Share {
     tick,
@@ -318,7 +317,7 @@ impl Payload {
 pub fn payloads() -> Vec<Payload> {
     vec![
         Payload::of::<RobotMeasurement>(),
-        Payload::of::<MeasurementFrame>(),
+        Payload::of::<FrameHeader>(),
         Payload::of::<Share>(),
         Payload::of::<Command>(),
         Payload::of::<PlantControl>(),
@@ -358,8 +357,8 @@ pub fn constants() -> Vec<Constant> {
         c("SCHEMA_VERSION", Value::U32(SCHEMA_VERSION)),
         c("SCHEMA_KEY", Value::Str(SCHEMA_KEY)),
         c("MAX_ROBOTS", Value::Count(MAX_ROBOTS)),
-        c("MAX_NODES", Value::Count(MAX_NODES)),
-        c("EVENT_PORTS", Value::Count(EVENT_PORTS)),
+        c("DEFAULT_ROBOTS", Value::U32(DEFAULT_ROBOTS)),
+        c("SYSTEM_NODES", Value::Count(SYSTEM_NODES)),
         c("MAX_TOOLS", Value::Count(MAX_TOOLS)),
         c("MAX_VIEWERS", Value::Count(MAX_VIEWERS)),
         c("NO_ROBOT", Value::U32(NO_ROBOT)),
@@ -472,12 +471,18 @@ pub struct Service {
     pub name: String,
     /// The [`ServiceNames`] method that builds it (its doc says who talks to whom).
     pub method: &'static str,
-    /// The pub-sub service's payload.
+    /// The pub-sub service's payload (the element type, if a slice).
     pub payload: Payload,
+    /// Whether the payload is a slice of `payload`s (its length set by the publisher) rather
+    /// than one.
+    pub slice: bool,
+    /// The user header beside the payload, if any.
+    pub header: Option<Payload>,
     /// The pub-sub service's limits.
     pub qos: Qos,
-    /// Whether an event service of the same name exists (with [`EVENT_PORTS`] notifiers and
-    /// listeners), to wake the subscribers in block mode.
+    /// Whether an event service of the same name exists (with
+    /// [`EVENT_PORTS`](crate::services::EVENT_PORTS) notifiers and listeners), to wake the
+    /// subscribers in block mode.
     pub event: bool,
 }
 
@@ -488,24 +493,33 @@ pub fn services() -> Vec<Service> {
         name,
         method,
         payload,
+        slice: false,
+        header: None,
         qos,
         event,
     };
     vec![
-        s(
-            n.measurements(),
-            "measurements",
-            Payload::of::<MeasurementFrame>(),
-            Qos::MEASUREMENTS,
-            true,
-        ),
-        s(
-            n.commands(),
-            "commands",
-            Payload::of::<Command>(),
-            Qos::COMMANDS,
-            true,
-        ),
+        Service {
+            slice: true,
+            header: Some(Payload::of::<FrameHeader>()),
+            ..s(
+                n.measurements(),
+                "measurements",
+                Payload::of::<RobotMeasurement>(),
+                Qos::MEASUREMENTS,
+                true,
+            )
+        },
+        Service {
+            slice: true,
+            ..s(
+                n.commands(),
+                "commands",
+                Payload::of::<Command>(),
+                Qos::COMMANDS,
+                true,
+            )
+        },
         s(
             n.share_of("{id}"),
             "share",
@@ -580,12 +594,7 @@ mod tests {
             got,
             [
                 ("RobotMeasurement", "formation::RobotMeasurement", 80, 8),
-                (
-                    "MeasurementFrame",
-                    "formation::MeasurementFrame",
-                    24 + 80 * MAX_ROBOTS,
-                    8
-                ),
+                ("FrameHeader", "formation::FrameHeader", 24, 8),
                 ("Share", "formation::Share", 96, 8),
                 ("Command", "formation::Command", 120, 8),
                 ("PlantControl", "formation::PlantControl", 104, 8),
@@ -604,18 +613,17 @@ mod tests {
 
     #[test]
     fn fields_carry_their_c_types_and_array_lengths() {
-        let frame = Payload::of::<MeasurementFrame>();
-        let robots = frame.fields.last().unwrap();
+        let request = Payload::of::<Request>();
+        let host = request.fields.last().unwrap();
         assert_eq!(
-            (robots.name, robots.c, robots.len_name, robots.offset),
+            (host.name, host.c, host.len_name),
             (
-                "robots",
+                "host",
                 CType {
-                    element: Element::Struct("RobotMeasurement"),
-                    len: Some(MAX_ROBOTS)
+                    element: Element::U8,
+                    len: Some(REQUEST_HOST)
                 },
-                Some("MAX_ROBOTS"),
-                24
+                Some("REQUEST_HOST"),
             )
         );
         let command = Payload::of::<Command>();

@@ -11,7 +11,8 @@
 //! removal requests), [`orchestrator_to_host`] and [`host_to_orchestrator`] (robots on other
 //! hosts).
 //!
-//! All bus payloads are `#[repr(C)]`, fixed size, plain `f64`/`u64`/`u32`, with the tick in each
+//! All bus payloads are `#[repr(C)]` (the measurement frame and the commands are slices of
+//! them, sized per run), plain `f64`/`u64`/`u32`, with the tick in each
 //! and explicit padding; their sizes and alignments are pinned at compile time. Every service
 //! carries the attribute `formation.schema = SCHEMA_VERSION`, which openers require, so a binary
 //! built from another layout fails loudly at start instead of misreading bytes.
@@ -48,13 +49,14 @@ pub use orchestrator_to_plant::*;
 pub use orchestrator_to_tool::*;
 pub use plant_to_agent::*;
 pub use plant_to_orchestrator::*;
-pub use services::{Bus, BusError};
+pub use services::{Bus, BusError, Capacity};
 pub use tool_to_orchestrator::*;
 pub use wait::WaitMode;
 
 /// Version of the message layouts; bump it with any change to a bus payload.
-pub const SCHEMA_VERSION: u32 = 5;
+pub const SCHEMA_VERSION: u32 = 6;
 
-/// Most robots one simulation can hold: the measurement frame has one entry per robot id, so ids
-/// run from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
-pub const MAX_ROBOTS: usize = 64;
+/// Most robots any simulation can hold: robot ids run from 0 to `MAX_ROBOTS - 1`. How many one
+/// simulation holds is set when it starts ([`Capacity`]), and sizes its measurement frame and
+/// its services.
+pub const MAX_ROBOTS: usize = 10_000;

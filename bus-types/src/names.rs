@@ -44,7 +44,8 @@ impl ServiceNames {
         format!("{PREFIX}/{}/{what}", self.sim)
     }
 
-    /// Plant to agents: [`crate::MeasurementFrame`] (pub-sub) and its wake-up (event).
+    /// Plant to agents: the measurement frame ([`crate::FrameHeader`] and a slice of
+    /// [`crate::RobotMeasurement`], pub-sub) and its wake-up (event).
     pub fn measurements(&self) -> String {
         self.name("measurements")
     }

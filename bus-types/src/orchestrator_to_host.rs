@@ -100,6 +100,10 @@ pub struct Open {
     pub scenario: String,
     /// The robots whose agents the daemon starts.
     pub robots: Vec<u32>,
+    /// Robot ids the simulation's bus holds (`spawn --max-robots`): every frame has this many
+    /// entries, and the daemon's bus for the simulation is sized for them (at most
+    /// [`crate::MAX_ROBOTS`]).
+    pub max_robots: u32,
     /// The run's tags.
     pub secrets: RunSecrets,
 }

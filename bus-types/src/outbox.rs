@@ -70,3 +70,68 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
         Ok(())
     }
 }
+
+/// Sends samples that are a slice of `E` with a user header `H` (the measurement frame, an
+/// agent's commands), waking the receivers in [`WaitMode::Block`].
+pub struct SliceOutbox<E: Debug + ZeroCopySend + 'static, H: Debug + ZeroCopySend + 'static = ()> {
+    publisher: Publisher<ipc::Service, [E], H>,
+    wake: Notifier<ipc::Service>,
+    mode: WaitMode,
+    /// The service, for messages.
+    service: String,
+}
+
+impl<
+        E: Debug + ZeroCopySend + Copy + 'static,
+        H: Debug + ZeroCopySend + Copy + Default + 'static,
+    > SliceOutbox<E, H>
+{
+    /// The outbox of `publisher` (made with `initial_max_slice_len` of the longest slice it
+    /// sends), whose wake-ups go through `event`, for processes waiting in `mode`.
+    pub fn new(
+        publisher: Publisher<ipc::Service, [E], H>,
+        event: &Event,
+        mode: WaitMode,
+        service: &str,
+    ) -> Result<Self, BusError> {
+        let wake = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| BusError::Other {
+                what: "cannot create the notifier of",
+                service: service.to_string(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Self {
+            publisher,
+            wake,
+            mode,
+            service: service.to_string(),
+        })
+    }
+
+    /// Sends `header` and a copy of `entries` as one sample, then, in block mode, wakes the
+    /// receivers: sample first, notify second.
+    pub fn send(&self, header: H, entries: &[E]) -> Result<(), BusError> {
+        let fail = |what, e: &dyn Debug| BusError::Other {
+            what,
+            service: self.service.clone(),
+            reason: format!("{e:?}"),
+        };
+        let mut sample = self
+            .publisher
+            .loan_slice_uninit(entries.len())
+            .map_err(|e| fail("cannot loan a sample of", &e))?;
+        *sample.user_header_mut() = header;
+        sample
+            .write_from_slice(entries)
+            .send()
+            .map_err(|e| fail("cannot send on", &e))?;
+        if self.mode == WaitMode::Block {
+            self.wake
+                .notify()
+                .map_err(|e| fail("cannot notify on", &e))?;
+        }
+        Ok(())
+    }
+}

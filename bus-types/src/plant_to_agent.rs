@@ -3,8 +3,6 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::MAX_ROBOTS;
-
 /// What the plant measures of one robot at tick `k` (docs/model.md §1, Sensors).
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
@@ -45,14 +43,16 @@ pub struct RobotMeasurement {
 /// "No robot" in a robot-id field.
 pub const NO_ROBOT: u32 = u32::MAX;
 
-/// Flag of [`MeasurementFrame::flags`]: the run is over; agents exit.
+/// Flag of [`FrameHeader::flags`]: the run is over; agents exit.
 pub const FRAME_STOP: u32 = 1;
 
-/// One tick's measurements of every robot, published by the plant; entry `i` is robot id `i`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+/// The header of one tick's measurement frame, published by the plant as the sample's user
+/// header; the payload is a slice of [`RobotMeasurement`]s in which entry `i` is robot id `i`,
+/// as long as the run's [`Capacity::robots`](crate::Capacity) (ids 0 to that less one).
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
 #[repr(C)]
-#[type_name("formation::MeasurementFrame")]
-pub struct MeasurementFrame {
+#[type_name("formation::FrameHeader")]
+pub struct FrameHeader {
     /// Tick `k`.
     pub tick: u64,
     /// `t_k = k h`, in s.
@@ -61,25 +61,11 @@ pub struct MeasurementFrame {
     pub flags: u32,
     /// Number of active robots.
     pub active_robots: u32,
-    /// One slot per robot id.
-    pub robots: [RobotMeasurement; MAX_ROBOTS],
-}
-
-impl Default for MeasurementFrame {
-    fn default() -> Self {
-        Self {
-            tick: 0,
-            t_s: 0.0,
-            flags: 0,
-            active_robots: 0,
-            robots: [RobotMeasurement::default(); MAX_ROBOTS],
-        }
-    }
 }
 
 // Layouts are pinned: a change here must bump SCHEMA_VERSION.
 const _: () = {
     use core::mem::{align_of, size_of};
     assert!(size_of::<RobotMeasurement>() == 80 && align_of::<RobotMeasurement>() == 8);
-    assert!(size_of::<MeasurementFrame>() == 24 + 80 * MAX_ROBOTS);
+    assert!(size_of::<FrameHeader>() == 24 && align_of::<FrameHeader>() == 8);
 };

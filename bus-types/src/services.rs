@@ -1,8 +1,8 @@
 //! The one place that sizes, creates and opens every iceoryx2 service of a simulation.
 //!
-//! The orchestrator creates every service up front, sized for [`MAX_ROBOTS`] (the creator fixes
-//! the QoS, iceoryx2 0.10); the plant and the agents only open them. Each service is created with
-//! the attribute `formation.schema`, which every opener requires.
+//! The orchestrator creates every service up front, sized for the run's [`Capacity`] (the
+//! creator fixes the QoS, iceoryx2 0.10); the plant and the agents only open them. Each service
+//! is created with the attribute `formation.schema`, which every opener requires.
 
 use std::fmt::Debug;
 
@@ -16,25 +16,87 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::names::ServiceNames;
 use crate::{
-    Command, MeasurementFrame, PlantControl, PlantEvent, PlantStatus, Reply, Request, Share,
+    Command, FrameHeader, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
+    Share,
 };
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 
-/// A pub-sub service of payload `T`.
-pub type PubSub<T> = publish_subscribe::PortFactory<ipc::Service, T, ()>;
+/// A pub-sub service of payload `T` (a slice `[E]` for the frame and the commands) and user
+/// header `H`.
+pub type PubSub<T, H = ()> = publish_subscribe::PortFactory<ipc::Service, T, H>;
+/// The measurement service: a [`FrameHeader`] and a slice of [`RobotMeasurement`]s.
+pub type FrameService = PubSub<[RobotMeasurement], FrameHeader>;
+/// The commands service: a slice of [`Command`]s per sample, one per robot of its agent.
+pub type CommandService = PubSub<[Command]>;
 /// An event service.
 pub type Event = event::PortFactory<ipc::Service>;
 
-/// Processes that may open one service: every agent, the plant, the orchestrator, a few
-/// short-lived tools (`add-follower`, `remove`, monitors), and up to [`MAX_VIEWERS`] viewers
-/// on top. The services of the tools, `requests` and `replies`, are opened by the orchestrator
-/// and at most [`MAX_TOOLS`] tools.
-pub const MAX_NODES: usize = MAX_ROBOTS + 8 + MAX_VIEWERS;
+/// How much one simulation holds, fixed when the orchestrator creates its services: robot ids
+/// `0..robots` (the measurement frame's entries) and up to `agents` agent processes at once
+/// (the ports and nodes of its services).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Capacity {
+    /// Robot ids run from 0 to `robots - 1`; the frame has this many entries.
+    pub robots: u32,
+    /// Most agent processes at once.
+    pub agents: u32,
+}
+
+impl Capacity {
+    /// The capacity of a run that does not say: [`DEFAULT_ROBOTS`] robots, one process each.
+    pub const DEFAULT: Capacity = Capacity::one_process_per_robot(DEFAULT_ROBOTS);
+
+    /// `robots` robots, each its own agent process.
+    pub const fn one_process_per_robot(robots: u32) -> Self {
+        Self {
+            robots,
+            agents: robots,
+        }
+    }
+
+    /// Processes that may open one service: every agent, the plant, the orchestrator and
+    /// monitors ([`SYSTEM_NODES`]), up to [`MAX_TOOLS`] tools (`add-follower`, `remove`) and
+    /// up to [`MAX_VIEWERS`] viewers.
+    pub const fn nodes(self) -> usize {
+        self.agents as usize + SYSTEM_NODES + MAX_TOOLS + MAX_VIEWERS
+    }
+
+    /// Whether `robot` is a robot id of this run.
+    pub const fn holds(self, robot: u32) -> bool {
+        robot < self.robots
+    }
+
+    /// Checks that the capacity is one a run may have: 1 to [`MAX_ROBOTS`] robots and 1 agent
+    /// process or more, no more than robots.
+    pub fn check(self) -> Result<Self, String> {
+        if self.robots == 0 || self.robots as usize > MAX_ROBOTS {
+            return Err(format!(
+                "a simulation holds 1 to {MAX_ROBOTS} robots, not {}",
+                self.robots
+            ));
+        }
+        if self.agents == 0 || self.agents > self.robots {
+            return Err(format!(
+                "a simulation of {} robots has 1 to {} agent processes, not {}",
+                self.robots, self.robots, self.agents
+            ));
+        }
+        Ok(self)
+    }
+}
+
+/// Robots a simulation holds unless it says otherwise (`spawn --max-robots`), at the least:
+/// room for a run of a few robots to take joiners.
+pub const DEFAULT_ROBOTS: u32 = 64;
+
+/// Nodes of a simulation beside its agents, tools and viewers: the plant, the orchestrator,
+/// a bridge or host daemon, and monitors.
+pub const SYSTEM_NODES: usize = 8;
 
 /// Viewers (`orchestrator view --sim`) the measurement service has room for beyond every
 /// process a run needs: a viewer opens only that service, with one subscriber, so up to this
 /// many never take a robot's or a tool's place (its `max_nodes` and `max_subscribers` count
-/// them on top of [`MAX_ROBOTS`] agents, the plant, the orchestrator and monitors).
+/// them on top of the run's agents, the plant, the orchestrator and monitors).
 pub const MAX_VIEWERS: usize = 4;
 
 /// Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of
@@ -42,9 +104,6 @@ pub const MAX_VIEWERS: usize = 4;
 /// its reply (a few ms, or until the change it asked for is made at a tick boundary); one more
 /// finds the services full and says so.
 pub const MAX_TOOLS: usize = 32;
-
-// The orchestrator and every tool fit on the tools' services.
-const _: () = assert!(MAX_TOOLS < MAX_NODES);
 
 /// Attribute key holding [`SCHEMA_VERSION`].
 pub const SCHEMA_KEY: &str = "formation.schema";
@@ -66,14 +125,10 @@ pub enum BusError {
     /// The service does not exist (no orchestrator with this `--sim` name is running).
     #[error("service `{0}` does not exist: is an orchestrator running this simulation (`--sim`)?")]
     DoesNotExist(String),
-    /// As many processes as the service admits (`max_nodes`) have it open.
-    #[error("service `{service}` is open by as many processes as it admits ({max})")]
-    Full {
-        /// Service name.
-        service: String,
-        /// Its `max_nodes`.
-        max: usize,
-    },
+    /// As many processes as the service admits (`max_nodes`, sized by the run's
+    /// [`Capacity`]) have it open.
+    #[error("service `{0}` is open by as many processes as it admits (the run's capacity; `spawn --max-robots`)")]
+    Full(String),
     /// The service was made by a binary with another message layout.
     #[error("service `{service}` speaks another bus schema than this binary (v{ours}): rebuild every binary of the workspace together")]
     SchemaMismatch {
@@ -107,8 +162,8 @@ pub fn port_error(e: impl std::fmt::Debug) -> BusError {
 /// Creating or opening a service.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Access {
-    /// Create it (the orchestrator); fails if it exists.
-    Create,
+    /// Create it (the orchestrator), sized for a run of this capacity; fails if it exists.
+    Create(Capacity),
     /// Open it (everyone else); fails if it does not exist.
     Open,
 }
@@ -121,70 +176,89 @@ pub struct Bus {
     pub names: ServiceNames,
 }
 
+/// A port limit of a service: a fixed number, or the run's [`Capacity::nodes`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Limit {
+    /// This many.
+    Fixed(usize),
+    /// As many as the run has nodes.
+    Nodes,
+}
+
+impl Limit {
+    /// The number, for a run of capacity `capacity`.
+    pub const fn of(self, capacity: Capacity) -> usize {
+        match self {
+            Limit::Fixed(n) => n,
+            Limit::Nodes => capacity.nodes(),
+        }
+    }
+}
+
 /// Limits of a pub-sub service, as its creator (the orchestrator) fixes them. Every pub-sub
-/// service also has `max_nodes` = [`MAX_NODES`], [`MAX_BORROWED_SAMPLES`], [`HISTORY_SIZE`] and
-/// [`SAFE_OVERFLOW`].
+/// service also has `max_nodes` = [`Capacity::nodes`], [`MAX_BORROWED_SAMPLES`],
+/// [`HISTORY_SIZE`] and [`SAFE_OVERFLOW`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Qos {
     /// Most publisher ports at once (`max_publishers`).
-    pub publishers: usize,
+    pub publishers: Limit,
     /// Most subscriber ports at once (`max_subscribers`).
-    pub subscribers: usize,
+    pub subscribers: Limit,
     /// Samples a subscriber's queue holds per publisher (`subscriber_max_buffer_size`).
     pub buffer: usize,
 }
 
 impl Qos {
-    /// [`MeasurementFrame`]s, plant to agents. One publisher: the run's plant. A second plant
+    /// Measurement frames, plant to agents. One publisher: the run's plant. A second plant
     /// started on a running simulation cannot publish (iceoryx2 refuses its publisher with
     /// `ExceedsMaxSupportedPublishers`), so it cannot stop or mislead the run's agents.
     pub const MEASUREMENTS: Qos = Qos {
-        publishers: 1,
-        subscribers: MAX_NODES,
+        publishers: Limit::Fixed(1),
+        subscribers: Limit::Nodes,
         buffer: 2,
     };
-    /// [`Command`]s, agents to plant.
+    /// [`Command`]s, agents to plant: a sample per agent process and tick.
     pub const COMMANDS: Qos = Qos {
-        publishers: MAX_NODES,
-        subscribers: 2,
+        publishers: Limit::Nodes,
+        subscribers: Limit::Fixed(2),
         buffer: 4,
     };
     /// [`Share`]s of one robot to its followers.
     pub const SHARE: Qos = Qos {
-        publishers: 2,
-        subscribers: MAX_NODES,
+        publishers: Limit::Fixed(2),
+        subscribers: Limit::Nodes,
         buffer: 2,
     };
     /// [`PlantControl`], orchestrator to plant.
     pub const CONTROL: Qos = Qos {
-        publishers: 4,
-        subscribers: 2,
+        publishers: Limit::Fixed(4),
+        subscribers: Limit::Fixed(2),
         buffer: 16,
     };
     /// [`PlantEvent`]s, plant to orchestrator.
     pub const EVENTS: Qos = Qos {
-        publishers: 2,
-        subscribers: 4,
+        publishers: Limit::Fixed(2),
+        subscribers: Limit::Fixed(4),
         buffer: 64,
     };
     /// [`Request`]s, tools to orchestrator: one publisher per tool.
     pub const REQUESTS: Qos = Qos {
-        publishers: MAX_TOOLS,
-        subscribers: 2,
+        publishers: Limit::Fixed(MAX_TOOLS),
+        subscribers: Limit::Fixed(2),
         buffer: 8,
     };
     /// [`Reply`]s, orchestrator to tools: one subscriber per tool. Every tool sees every reply,
     /// and the orchestrator may answer every tool in one go, so a tool's queue holds a reply per
     /// tool: with fewer, a burst of replies pushes the oldest, maybe its own, out of its queue.
     pub const REPLIES: Qos = Qos {
-        publishers: 2,
-        subscribers: MAX_TOOLS,
+        publishers: Limit::Fixed(2),
+        subscribers: Limit::Fixed(MAX_TOOLS),
         buffer: MAX_TOOLS,
     };
     /// [`PlantStatus`], plant to orchestrator.
     pub const STATUS: Qos = Qos {
-        publishers: 2,
-        subscribers: 8,
+        publishers: Limit::Fixed(2),
+        subscribers: Limit::Fixed(8),
         buffer: 4,
     };
 }
@@ -202,13 +276,71 @@ pub const HISTORY_SIZE: usize = 0;
 pub const SAFE_OVERFLOW: bool = true;
 
 /// Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also
-/// its `max_nodes`).
-pub const EVENT_PORTS: usize = MAX_NODES;
+/// its `max_nodes`): the run's [`Capacity::nodes`].
+pub const EVENT_PORTS: Limit = Limit::Nodes;
 
 /// The value of the attribute [`SCHEMA_KEY`] on every pub-sub service: [`SCHEMA_VERSION`] in
 /// decimal.
 pub fn schema_value() -> String {
     SCHEMA_VERSION.to_string()
+}
+
+/// Creates (with the run's limits and the schema attribute) or opens (requiring it) the pub-sub
+/// service that `$builder` builds: the same for a fixed payload and a slice, whose builders are
+/// distinct types in iceoryx2.
+macro_rules! create_or_open {
+    ($builder:expr, $name:expr, $qos:expr, $access:expr) => {{
+        let other = |what, e: &dyn Debug| BusError::Other {
+            what,
+            service: $name.to_string(),
+            reason: format!("{e:?}"),
+        };
+        match $access {
+            Access::Create(capacity) => {
+                let attrs = AttributeSpecifier::new()
+                    .define(&Bus::schema_key(), &Bus::schema_value())
+                    .map_err(|e| other("cannot define attributes of", &e))?;
+                $builder
+                    .max_publishers($qos.publishers.of(capacity))
+                    .max_subscribers($qos.subscribers.of(capacity))
+                    .max_nodes(capacity.nodes())
+                    .subscriber_max_buffer_size($qos.buffer)
+                    .subscriber_max_borrowed_samples(MAX_BORROWED_SAMPLES)
+                    .history_size(HISTORY_SIZE)
+                    .enable_safe_overflow(SAFE_OVERFLOW)
+                    .create_with_attributes(&attrs)
+                    .map_err(|e| match e {
+                        PublishSubscribeCreateError::AlreadyExists => {
+                            BusError::AlreadyExists($name.to_string())
+                        }
+                        e => other("cannot create service", &e),
+                    })
+            }
+            Access::Open => {
+                let verifier = AttributeVerifier::new()
+                    .require(&Bus::schema_key(), &Bus::schema_value())
+                    .map_err(|e| other("cannot require attributes of", &e))?;
+                $builder
+                    .open_with_attributes(&verifier)
+                    .map_err(|e| match e {
+                        PublishSubscribeOpenError::DoesNotExist => {
+                            BusError::DoesNotExist($name.to_string())
+                        }
+                        PublishSubscribeOpenError::ExceedsMaxNumberOfNodes => {
+                            BusError::Full($name.to_string())
+                        }
+                        PublishSubscribeOpenError::IncompatibleAttributes
+                        | PublishSubscribeOpenError::IncompatibleTypes => {
+                            BusError::SchemaMismatch {
+                                service: $name.to_string(),
+                                ours: SCHEMA_VERSION,
+                            }
+                        }
+                        e => other("cannot open service", &e),
+                    })
+            }
+        }
+    }};
 }
 
 impl Bus {
@@ -260,57 +392,22 @@ impl Bus {
     ) -> Result<PubSub<T>, BusError> {
         let sn = Self::service_name(name)?;
         let builder = self.node.service_builder(&sn).publish_subscribe::<T>();
-        let other = |what, e: &dyn Debug| BusError::Other {
-            what,
-            service: name.to_string(),
-            reason: format!("{e:?}"),
-        };
-        match access {
-            Access::Create => {
-                let attrs = AttributeSpecifier::new()
-                    .define(&Self::schema_key(), &Self::schema_value())
-                    .map_err(|e| other("cannot define attributes of", &e))?;
-                builder
-                    .max_publishers(qos.publishers)
-                    .max_subscribers(qos.subscribers)
-                    .max_nodes(MAX_NODES)
-                    .subscriber_max_buffer_size(qos.buffer)
-                    .subscriber_max_borrowed_samples(MAX_BORROWED_SAMPLES)
-                    .history_size(HISTORY_SIZE)
-                    .enable_safe_overflow(SAFE_OVERFLOW)
-                    .create_with_attributes(&attrs)
-                    .map_err(|e| match e {
-                        PublishSubscribeCreateError::AlreadyExists => {
-                            BusError::AlreadyExists(name.to_string())
-                        }
-                        e => other("cannot create service", &e),
-                    })
-            }
-            Access::Open => {
-                let verifier = AttributeVerifier::new()
-                    .require(&Self::schema_key(), &Self::schema_value())
-                    .map_err(|e| other("cannot require attributes of", &e))?;
-                builder
-                    .open_with_attributes(&verifier)
-                    .map_err(|e| match e {
-                        PublishSubscribeOpenError::DoesNotExist => {
-                            BusError::DoesNotExist(name.to_string())
-                        }
-                        PublishSubscribeOpenError::ExceedsMaxNumberOfNodes => BusError::Full {
-                            service: name.to_string(),
-                            max: MAX_NODES,
-                        },
-                        PublishSubscribeOpenError::IncompatibleAttributes
-                        | PublishSubscribeOpenError::IncompatibleTypes => {
-                            BusError::SchemaMismatch {
-                                service: name.to_string(),
-                                ours: SCHEMA_VERSION,
-                            }
-                        }
-                        e => other("cannot open service", &e),
-                    })
-            }
-        }
+        create_or_open!(builder, name, qos, access)
+    }
+
+    fn pubsub_slice<E: Debug + ZeroCopySend + 'static, H: Debug + ZeroCopySend + 'static>(
+        &self,
+        name: &str,
+        qos: Qos,
+        access: Access,
+    ) -> Result<PubSub<[E], H>, BusError> {
+        let sn = Self::service_name(name)?;
+        let builder = self
+            .node
+            .service_builder(&sn)
+            .publish_subscribe::<[E]>()
+            .user_header::<H>();
+        create_or_open!(builder, name, qos, access)
     }
 
     fn event(&self, name: &str, access: Access) -> Result<Event, BusError> {
@@ -322,10 +419,10 @@ impl Bus {
             reason: format!("{e:?}"),
         };
         match access {
-            Access::Create => builder
-                .max_notifiers(EVENT_PORTS)
-                .max_listeners(EVENT_PORTS)
-                .max_nodes(EVENT_PORTS)
+            Access::Create(capacity) => builder
+                .max_notifiers(EVENT_PORTS.of(capacity))
+                .max_listeners(EVENT_PORTS.of(capacity))
+                .max_nodes(EVENT_PORTS.of(capacity))
                 .create()
                 .map_err(|e| match e {
                     EventCreateError::AlreadyExists => BusError::AlreadyExists(name.to_string()),
@@ -338,9 +435,9 @@ impl Bus {
         }
     }
 
-    /// [`MeasurementFrame`]s, plant to agents.
-    pub fn measurements(&self, access: Access) -> Result<PubSub<MeasurementFrame>, BusError> {
-        self.pubsub(&self.names.measurements(), Qos::MEASUREMENTS, access)
+    /// Measurement frames, plant to agents.
+    pub fn measurements(&self, access: Access) -> Result<FrameService, BusError> {
+        self.pubsub_slice(&self.names.measurements(), Qos::MEASUREMENTS, access)
     }
 
     /// Wake-up of the agents after a frame.
@@ -349,8 +446,8 @@ impl Bus {
     }
 
     /// [`Command`]s, agents to plant.
-    pub fn commands(&self, access: Access) -> Result<PubSub<Command>, BusError> {
-        self.pubsub(&self.names.commands(), Qos::COMMANDS, access)
+    pub fn commands(&self, access: Access) -> Result<CommandService, BusError> {
+        self.pubsub_slice(&self.names.commands(), Qos::COMMANDS, access)
     }
 
     /// Wake-up of the plant after a command.
@@ -415,8 +512,8 @@ mod tests {
             .node
             .service_builder(&ServiceName::new(&names.commands()).unwrap())
             .publish_subscribe::<Command>()
-            .max_publishers(MAX_NODES)
-            .max_nodes(MAX_NODES)
+            .max_publishers(8)
+            .max_nodes(8)
             .create_with_attributes(&attrs)
             .unwrap();
         match bus.commands(Access::Open) {
@@ -428,10 +525,11 @@ mod tests {
             Ok(_) => panic!("a service of schema v0 was opened"),
         }
         // And the services of this schema open.
-        let _ok = bus.control(Access::Create).unwrap();
+        let create = Access::Create(Capacity::DEFAULT);
+        let _ok = bus.control(create).unwrap();
         assert!(bus.control(Access::Open).is_ok());
         assert!(matches!(
-            bus.control(Access::Create),
+            bus.control(create),
             Err(BusError::AlreadyExists(_))
         ));
         assert!(matches!(
@@ -450,14 +548,21 @@ mod tests {
         let names = ServiceNames::new(&sim);
         let bus = Bus::new(names.clone(), "formation/layout-test").unwrap();
         let robot = 3;
+        let capacity = Capacity {
+            robots: 100,
+            agents: 10,
+        };
         let key = Bus::schema_key();
         for s in layout::services() {
             let name = s
                 .name
                 .replace("{sim}", &sim)
                 .replace("{id}", &robot.to_string());
-            fn parts<T: Debug + ZeroCopySend>(
-                f: PubSub<T>,
+            fn parts<
+                T: Debug + iceoryx2::prelude::IceoryxSend + ?Sized,
+                H: Debug + ZeroCopySend,
+            >(
+                f: PubSub<T, H>,
                 event: Option<Event>,
             ) -> (
                 iceoryx2::service::static_config::publish_subscribe::StaticConfig,
@@ -466,7 +571,7 @@ mod tests {
             ) {
                 (*f.static_config(), f.attributes().clone(), event)
             }
-            let create = Access::Create;
+            let create = Access::Create(capacity);
             let (config, attributes, event) = match s.method {
                 "measurements" => parts(
                     bus.measurements(create).unwrap(),
@@ -500,13 +605,13 @@ mod tests {
                 config.max_nodes(),
             );
             let want = (
-                s.qos.publishers,
-                s.qos.subscribers,
+                s.qos.publishers.of(capacity),
+                s.qos.subscribers.of(capacity),
                 s.qos.buffer,
                 MAX_BORROWED_SAMPLES,
                 HISTORY_SIZE,
                 SAFE_OVERFLOW,
-                MAX_NODES,
+                capacity.nodes(),
             );
             assert_eq!(limits, want, "limits of {name}");
             let types = config.message_type_details();
@@ -522,14 +627,24 @@ mod tests {
                 "payload of {name}"
             );
             let header = &types.user_header;
+            let want_header = match &s.header {
+                Some(h) => (h.type_name.to_string(), h.size, h.align),
+                None => ("()".to_string(), 0, 1),
+            };
             assert_eq!(
                 (
                     header.type_name().to_string(),
                     header.size(),
                     header.alignment()
                 ),
-                ("()".to_string(), 0, 1),
+                want_header,
                 "user header of {name}"
+            );
+            assert_eq!(
+                types.payload.variant()
+                    == iceoryx2::service::static_config::message_type_details::TypeVariant::Dynamic,
+                s.slice,
+                "slice payload of {name}"
             );
             assert_eq!(attributes.number_of_attributes(), 1, "attributes of {name}");
             assert_eq!(
@@ -542,11 +657,8 @@ mod tests {
             if let Some(e) = event {
                 let c = e.static_config();
                 let limits = (c.max_notifiers(), c.max_listeners(), c.max_nodes());
-                assert_eq!(
-                    limits,
-                    (EVENT_PORTS, EVENT_PORTS, EVENT_PORTS),
-                    "event {name}"
-                );
+                let ports = EVENT_PORTS.of(capacity);
+                assert_eq!(limits, (ports, ports, ports), "event {name}");
                 assert_eq!(e.attributes().number_of_attributes(), 0, "event {name}");
                 assert_eq!(e.name().as_str(), name, "event {name}");
             }

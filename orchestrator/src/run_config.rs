@@ -113,6 +113,21 @@ pub struct SpawnConfig {
     pub view: Option<std::net::SocketAddr>,
     /// The robots whose agents run on other hosts.
     pub remote: RemoteSpec,
+    /// What the bus holds: robot ids and agent processes (`spawn --max-robots`).
+    pub capacity: bus_types::Capacity,
+}
+
+/// The bus of a run that does not say (`spawn` without `--max-robots`): robot ids up to the
+/// scenario's highest plus room for joins (an eighth more, at least 8), at least
+/// [`DEFAULT_ROBOTS`](bus_types::services::DEFAULT_ROBOTS) and at most
+/// [`MAX_ROBOTS`](bus_types::MAX_ROBOTS); one agent process per robot.
+pub fn default_capacity(scenario: &scenario::Scenario) -> bus_types::Capacity {
+    let held = scenario.robots.iter().map(|r| r.id + 1).max().unwrap_or(0);
+    let room = (held / 8).max(8);
+    let robots = (held + room)
+        .max(bus_types::services::DEFAULT_ROBOTS)
+        .min(bus_types::MAX_ROBOTS as u32);
+    bus_types::Capacity::one_process_per_robot(robots)
 }
 
 impl SpawnConfig {
@@ -120,7 +135,6 @@ impl SpawnConfig {
     /// `bin_dir`.
     pub fn new(run: RunConfig, sim: String, bin_dir: PathBuf) -> Self {
         Self {
-            run,
             sim,
             wait: WaitPolicy::Auto,
             tick_timeout: Duration::from_secs(2),
@@ -132,6 +146,8 @@ impl SpawnConfig {
             verbose: false,
             view: None,
             remote: RemoteSpec::default(),
+            capacity: default_capacity(&run.scenario),
+            run,
         }
     }
 

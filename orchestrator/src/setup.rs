@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use bus_types::text::count;
+use bus_types::Capacity;
 use scenario::formation::{generate_with_law, FormationLaw, Shape};
 use scenario::{Scenario, ScenarioError, ScenarioFileError};
 
@@ -123,22 +124,23 @@ impl ScenarioFlags {
         }
     }
 
-    /// Refuses a scenario beyond the bus of a co-simulation: more than
-    /// [`bus_types::MAX_ROBOTS`] robots, or a robot id from it on; the error names the file (or
-    /// the flags) the robots come from.
-    pub fn check_bus_limit(&self, s: &Scenario) -> Result<(), BadInput> {
-        use bus_types::MAX_ROBOTS;
-        let problem = if s.robots.len() > MAX_ROBOTS {
+    /// Refuses a scenario beyond the bus of a co-simulation of `capacity`: more robots than it
+    /// holds, or a robot id from its size on; the error names the file (or the flags) the
+    /// robots come from, and `--max-robots`.
+    pub fn check_bus_limit(&self, s: &Scenario, capacity: Capacity) -> Result<(), BadInput> {
+        let max = capacity.robots;
+        let problem = if s.robots.len() > max as usize {
             ScenarioError::TooManyRobots {
                 count: s.robots.len(),
-                max: MAX_ROBOTS,
-                holder: "a co-simulation holds (the bus's limit; `simulate` runs up to 10,000)",
+                max: max as usize,
+                holder: "this co-simulation holds (spawn --max-robots, up to 10,000)",
             }
-        } else if let Some(r) = s.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+        } else if let Some(r) = s.robots.iter().find(|r| !capacity.holds(r.id)) {
             ScenarioError::Syntax(format!(
-                "robot {}: id is above the bus limit: a co-simulation holds robot ids 0 to {} ({MAX_ROBOTS} robots)",
+                "robot {}: id is above the bus limit: this co-simulation holds robot ids 0 to {} (spawn --max-robots {max}; up to {})",
                 r.id,
-                MAX_ROBOTS - 1
+                max - 1,
+                bus_types::MAX_ROBOTS
             ))
         } else {
             return Ok(());

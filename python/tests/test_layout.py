@@ -111,7 +111,7 @@ def test_service_names_are_the_documented_patterns():
     n = bus.ServiceNames("s1")
     assert n.share(3) == "formation/s1/robot/3/share"
     assert n.agent_node(2) == "formation/s1/robot/2"
-    for method, pattern, type_name, _event in bus.SERVICES:
+    for method, pattern, type_name, _slice, _header, _event in bus.SERVICES:
         args = (7,) if "{id}" in pattern else ()
         assert getattr(n, method)(*args) == pattern.format(sim="s1", id=7)
         assert any(getattr(bus, p).type_name() == type_name for p in bus.LAYOUT)

@@ -152,6 +152,7 @@ def attack(a: Attacker, scenario: str, marker: Path) -> None:
                     "fingerprint": a.layout,
                     "scenario": with_agent(scenario, agent),
                     "robots": [0],
+                    "max_robots": 64,
                     "secrets": secrets,
                 }
             ),
@@ -173,9 +174,9 @@ def attack(a: Attacker, scenario: str, marker: Path) -> None:
     session.put(f"{data}/commands", bytes(hello))
     session.put(control, json.dumps({"signal": {"robot": 2, "pid": 1, "signal": 9}}))
     session.put(control, json.dumps("end"))
-    frame = bus.MeasurementFrame(tick=5, flags=1)
-    session.put(f"{data}/frames", bytes(frame))
-    session.put(f"{data}/frames", bytes(bus.MeasurementFrame(tick=5)))
+    entries = bytes(bus.RobotMeasurement()) * 64
+    session.put(f"{data}/frames", bytes(bus.FrameHeader(tick=5, flags=1)) + entries)
+    session.put(f"{data}/frames", bytes(bus.FrameHeader(tick=5)) + entries)
     token = session.liveliness().declare_token(f"formation/host/{HOST}/sim/{sim}/bridge/{'3' * 32}")
     token.undeclare()
 

@@ -59,6 +59,22 @@ pub fn wait_for_a_frame(sim: &str, deadline: std::time::Duration) -> u64 {
         .create()
         .expect("a subscriber of the measurements");
     crate::wait_until(&what, deadline, || {
-        rx.receive().ok().flatten().map(|f| f.payload().tick)
+        rx.receive().ok().flatten().map(|f| f.user_header().tick)
     })
+}
+
+/// Sends `c` alone as one commands sample (a slice of one), as an agent of one robot does.
+pub fn send_command(
+    tx: &iceoryx2::port::publisher::Publisher<
+        iceoryx2::prelude::ipc::Service,
+        [bus_types::Command],
+        (),
+    >,
+    c: bus_types::Command,
+) {
+    tx.loan_slice_uninit(1)
+        .expect("a commands sample")
+        .write_from_slice(&[c])
+        .send()
+        .expect("a command sent");
 }

@@ -95,8 +95,9 @@ pub fn assert_same_output(reference: &Finished, other: &Finished) {
         theirs.difference(&files).collect::<Vec<_>>()
     );
     assert!(
-        files.contains(Path::new("trajectory.csv")),
-        "{} has no trajectory.csv: {files:?}",
+        files.contains(Path::new("trajectory.csv"))
+            || files.contains(Path::new("trajectory.parquet/part-00000.parquet")),
+        "{} has no trajectory log: {files:?}",
         a.display()
     );
     for file in &files {

@@ -22,7 +22,7 @@ pub use background::Background;
 pub use browser::{
     chromium, dump_dom, http_get, port_of, url_in, DomDump, Page, PageRobot, ViewServer,
 };
-pub use bus::{bus_leftovers, sweep_dead_nodes, wait_for_a_frame};
+pub use bus::{bus_leftovers, send_command, sweep_dead_nodes, wait_for_a_frame};
 pub use conformance::{
     assert_same_output, Agreement, Conformance, LONGEST_SPAWN, RUNNER_OWN, WAIT_MODES,
 };

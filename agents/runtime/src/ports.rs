@@ -12,13 +12,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::CommandKind;
-use bus_types::outbox::Outbox;
+use bus_types::outbox::{Outbox, SliceOutbox};
 use bus_types::services::port_error;
-use bus_types::services::{Access, Event, PubSub};
+use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
-    Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, WaitMode, MAX_ROBOTS,
-    SCHEMA_VERSION,
+    Bus, Command, FrameHeader, RobotMeasurement, ServiceNames, Share, WaitMode, SCHEMA_VERSION,
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::identifiers::UniquePublisherId;
@@ -110,11 +109,11 @@ pub fn listener(
 pub struct Ports {
     /// This agent's robot.
     robot: u32,
-    measurements: PubSub<MeasurementFrame>,
-    _services: (PubSub<Command>, PubSub<Share>, Vec<Event>),
-    frame_rx: Subscriber<ipc::Service, MeasurementFrame, ()>,
+    measurements: FrameService,
+    _services: (CommandService, PubSub<Share>, Vec<Event>),
+    frame_rx: Subscriber<ipc::Service, [RobotMeasurement], FrameHeader>,
     frame_wait: Waiter,
-    commands_out: Outbox<Command>,
+    commands_out: SliceOutbox<Command>,
     shares_out: Outbox<Share>,
     /// The leader's share this robot reads now.
     leader_rx: Option<LeaderPort>,
@@ -167,7 +166,7 @@ impl PlantPort {
 
     /// Whether the plant is gone: its publisher left the service (or, before the first frame,
     /// the service had a publisher and has none now).
-    fn is_gone(&self, service: &PubSub<MeasurementFrame>) -> bool {
+    fn is_gone(&self, service: &FrameService) -> bool {
         let (mut any, mut ours) = (false, false);
         service.dynamic_config().list_publishers(|p| {
             any = true;
@@ -206,10 +205,12 @@ impl Ports {
         let frame_wait = Waiter::new(wait, listener(&measurements_event)?);
         let command_tx = commands
             .publisher_builder()
+            .initial_max_slice_len(1)
             .create()
             .map_err(port_error)
             .context("cannot create the command publisher")?;
-        let commands_out = Outbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
+        let commands_out =
+            SliceOutbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
         let share_tx = share
             .publisher_builder()
             .create()
@@ -255,7 +256,7 @@ impl Ports {
 
     /// Publishes command `c` (and, in block mode, wakes the plant).
     pub fn send_command(&self, c: Command) -> anyhow::Result<()> {
-        Ok(self.commands_out.send(c)?)
+        Ok(self.commands_out.send((), &[c])?)
     }
 
     /// Publishes this robot's share `s` (and, in block mode, wakes its followers).
@@ -291,8 +292,18 @@ impl Ports {
                 }
                 while let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     if self.plant.is_plant(robot, s.origin()) {
-                        let f = s.payload();
-                        return Ok(Some((f.tick, f.t_s, f.flags, f.robots[robot as usize])));
+                        let f = s.user_header();
+                        if f.flags & FRAME_STOP != 0 {
+                            return Ok(Some((f.tick, f.t_s, f.flags, RobotMeasurement::default())));
+                        }
+                        let entries = s.payload();
+                        let Some(entry) = entries.get(robot as usize) else {
+                            return Err(End::Failed(anyhow!(
+                                "robot id {robot} is above this simulation's limit: it holds robot ids 0 to {} (spawn --max-robots)",
+                                entries.len().saturating_sub(1)
+                            )));
+                        };
+                        return Ok(Some((f.tick, f.t_s, f.flags, *entry)));
                     }
                 }
                 Ok(None)
@@ -349,7 +360,7 @@ impl Ports {
                 }
                 // While the leader is silent the plant may have stopped the run.
                 if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
-                    let stop = s.payload().flags & FRAME_STOP != 0;
+                    let stop = s.user_header().flags & FRAME_STOP != 0;
                     if stop && self.plant.is_plant(self.robot, s.origin()) {
                         return Err(End::Stopped);
                     }
@@ -374,9 +385,6 @@ pub fn run_on_bus(
     stop: &AtomicBool,
 ) -> anyhow::Result<()> {
     let robot = agent.robot();
-    if robot as usize >= MAX_ROBOTS {
-        anyhow::bail!("robot id {robot} is above the bus limit of {MAX_ROBOTS} robots");
-    }
     let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
     let mut ports = Ports::open(&bus, robot, leader, wait)?;
     let pid = std::process::id();
@@ -446,7 +454,8 @@ mod tests {
         let service = bus
             .node
             .service_builder(&ServiceName::new(&names.measurements()).unwrap())
-            .publish_subscribe::<MeasurementFrame>()
+            .publish_subscribe::<[RobotMeasurement]>()
+            .user_header::<FrameHeader>()
             .max_publishers(2)
             .create()
             .unwrap();

@@ -104,7 +104,7 @@ fn py_value(v: Value) -> String {
     }
 }
 
-/// The ctypes type of a field: `ctypes.c_double * 3`, `RobotMeasurement * MAX_ROBOTS`.
+/// The ctypes type of a field: `ctypes.c_double * 3`, `ctypes.c_uint8 * REQUEST_HOST`.
 fn py_type(c: &CType, len_name: Option<&str>) -> String {
     let e = match c.element {
         Element::U8 => "ctypes.c_uint8".to_string(),
@@ -210,16 +210,22 @@ pub fn python_module(docs: &Docs) -> String {
     comment(
         out,
         "    ",
-        "(ServiceNames method, name pattern, payload type name, has an event service of the same name)",
+        "(ServiceNames method, name pattern, payload type name, a slice of it, user header type name or None, has an event service of the same name)",
     );
+    let py_bool = |b: bool| if b { "True" } else { "False" };
     for s in layout::services() {
+        let header = match &s.header {
+            Some(h) => format!("\"{}\"", h.type_name),
+            None => "None".to_string(),
+        };
         writeln!(
             out,
-            "    (\"{}\", \"{}\", \"{}\", {}),",
+            "    (\"{}\", \"{}\", \"{}\", {}, {header}, {}),",
             s.method,
             s.name,
             s.payload.type_name,
-            if s.event { "True" } else { "False" }
+            py_bool(s.slice),
+            py_bool(s.event)
         )
         .unwrap();
     }
@@ -228,7 +234,8 @@ pub fn python_module(docs: &Docs) -> String {
         out,
         "",
         "Every service of a simulation, as the orchestrator creates them: pub-sub services with the \
-         attribute `SCHEMA_KEY` = `SCHEMA_VALUE`, no user header.",
+         attribute `SCHEMA_KEY` = `SCHEMA_VALUE`; the frame and the commands are slices \
+         (`iceoryx2.Slice[...]`), the frame with the user header `FrameHeader`.",
     );
 
     writeln!(out, "\n# ---- Payloads ----").unwrap();

@@ -5,8 +5,7 @@ use std::fmt::Write as _;
 
 use bus_types::layout::{self, CType, Codes, Payload, Value};
 use bus_types::services::{
-    schema_value, EVENT_PORTS, HISTORY_SIZE, MAX_BORROWED_SAMPLES, MAX_NODES, SAFE_OVERFLOW,
-    SCHEMA_KEY,
+    schema_value, HISTORY_SIZE, MAX_BORROWED_SAMPLES, SAFE_OVERFLOW, SCHEMA_KEY,
 };
 
 use crate::docs::Docs;
@@ -93,13 +92,31 @@ fn paragraph(out: &mut String, text: &str) {
     writeln!(out, "{line}\n").unwrap();
 }
 
-/// The services that carry payload `p`.
+/// The services that carry payload `p`: as their payload, a slice of it, or its user header.
 fn carriers(p: &Payload) -> Vec<String> {
     layout::services()
         .into_iter()
-        .filter(|s| s.payload.name == p.name)
-        .map(|s| format!("`{}`", s.name))
+        .filter_map(|s| {
+            if s.header.as_ref().is_some_and(|h| h.name == p.name) {
+                Some(format!("`{}` (user header)", s.name))
+            } else if s.payload.name == p.name {
+                Some(match s.slice {
+                    true => format!("`{}` (a slice)", s.name),
+                    false => format!("`{}`", s.name),
+                })
+            } else {
+                None
+            }
+        })
         .collect()
+}
+
+/// A limit as the table shows it: a number, or `nodes` (the run's node count).
+fn limit(l: bus_types::services::Limit) -> String {
+    match l {
+        bus_types::services::Limit::Fixed(n) => n.to_string(),
+        bus_types::services::Limit::Nodes => "nodes".to_string(),
+    }
 }
 
 /// The generated part of docs/protocol.md, without the markers.
@@ -131,12 +148,18 @@ pub fn markdown(docs: &Docs) -> String {
     let text = format!(
         "`{{sim}}` is the simulation name, `{{id}}` a robot id. Each name is a publish-subscribe \
          service, created by the orchestrator with the attribute `{SCHEMA_KEY}` = `\"{}\"` \
-         (every opener requires it), no user header (`()`: 0 bytes, alignment 1), `max_nodes` \
-         {MAX_NODES}, `subscriber_max_borrowed_samples` {MAX_BORROWED_SAMPLES}, `history_size` \
-         {HISTORY_SIZE} and safe overflow {}. Where *event* says yes, an event service of the \
-         same name ({EVENT_PORTS} notifiers, listeners and nodes; no attributes) carries the \
-         wake-ups of block mode. *publishers* and *subscribers* are the most ports at once, \
-         *buffer* the samples a subscriber queues per publisher.",
+         (every opener requires it), no user header (`()`: 0 bytes, alignment 1) unless the \
+         table names one, `max_nodes` *nodes*, `subscriber_max_borrowed_samples` \
+         {MAX_BORROWED_SAMPLES}, `history_size` {HISTORY_SIZE} and safe overflow {}. *nodes* is \
+         the run's node count, fixed when the orchestrator creates the services: its agent \
+         processes + `SYSTEM_NODES` + `MAX_TOOLS` + `MAX_VIEWERS` (a run holds robot ids 0 to \
+         `robots - 1`, `spawn --max-robots`; by default the scenario's robots and room for joins, \
+         at least `DEFAULT_ROBOTS`). A *slice* payload is an array of the payload type whose \
+         length the publisher sets per sample (iceoryx2 `[T]`; the type details name the \
+         element). Where *event* says yes, an event service of the same name (*nodes* \
+         notifiers, listeners and nodes; no attributes) carries the wake-ups of block mode. \
+         *publishers* and *subscribers* are the most ports at once, *buffer* the samples a \
+         subscriber queues per publisher.",
         schema_value(),
         if SAFE_OVERFLOW {
             "on (a full subscriber queue drops its oldest sample)"
@@ -147,21 +170,26 @@ pub fn markdown(docs: &Docs) -> String {
     paragraph(w, &text);
     writeln!(
         w,
-        "| service | payload type name | size | align | event | publishers | subscribers | buffer | what |"
+        "| service | payload type name | size | align | slice | user header | event | publishers | subscribers | buffer | what |"
     )
     .unwrap();
-    writeln!(w, "|---|---|---:|---:|---|---:|---:|---:|---|").unwrap();
+    writeln!(w, "|---|---|---:|---:|---|---|---|---:|---:|---:|---|").unwrap();
     for s in layout::services() {
+        let header = match &s.header {
+            Some(h) => format!("`{}` ({} bytes)", h.type_name, h.size),
+            None => "-".to_string(),
+        };
         writeln!(
             w,
-            "| `{}` | `{}` | {} | {} | {} | {} | {} | {} | {} |",
+            "| `{}` | `{}` | {} | {} | {} | {header} | {} | {} | {} | {} | {} |",
             s.name,
             s.payload.type_name,
             s.payload.size,
             s.payload.align,
+            yes(s.slice),
             yes(s.event),
-            s.qos.publishers,
-            s.qos.subscribers,
+            limit(s.qos.publishers),
+            limit(s.qos.subscribers),
             s.qos.buffer,
             cell(docs.of_name(s.method))
         )

@@ -19,12 +19,13 @@ use anyhow::Context as _;
 use bus_types::codes::BridgeExit;
 use bus_types::host_to_orchestrator::Report;
 use bus_types::orchestrator_to_host::{Control, Open};
-use bus_types::outbox::Outbox;
+use bus_types::outbox::{Outbox, SliceOutbox};
 use bus_types::services::port_error;
-use bus_types::services::{Access, Event, PubSub};
+use bus_types::services::{Access, CommandService, Event, PubSub};
 use bus_types::time::parse_seconds;
 use bus_types::{
-    Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
+    Bus, Command, FrameHeader, RobotMeasurement, ServiceNames, Share, WaitMode, MAX_ROBOTS,
+    SCHEMA_VERSION,
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::Subscriber;
@@ -64,6 +65,11 @@ pub struct BridgeArgs {
     /// Seconds to wait for the host's daemon to answer.
     #[arg(long, value_name = "SECS", default_value = "30", value_parser = parse_seconds)]
     pub startup_timeout: Duration,
+    /// Robot ids the simulation's bus holds (the orchestrator's `--max-robots`): the entries of
+    /// every frame, which the host's bus must hold too.
+    #[arg(long, value_name = "N", default_value_t = bus_types::services::DEFAULT_ROBOTS,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
+    pub max_robots: u32,
     /// zenoh configuration.
     #[command(flatten)]
     pub zenoh: ZenohFlags,
@@ -126,10 +132,10 @@ struct Up {
 
 struct Bridge {
     bus: Bus,
-    commands: (PubSub<Command>, Event),
+    commands: (CommandService, Event),
     /// One command publisher per robot of the host, as each local agent has its own: the
     /// plant's queue of a publisher holds a few commands, not every robot's.
-    commands_out: BTreeMap<u32, Outbox<Command>>,
+    commands_out: BTreeMap<u32, SliceOutbox<Command>>,
     wait: WaitMode,
     /// The robots on the host.
     ours: BTreeSet<u32>,
@@ -302,6 +308,7 @@ impl Bridge {
             fingerprint: wire::fingerprint(),
             scenario: text,
             robots: args.robots.clone(),
+            max_robots: args.max_robots,
             secrets,
         };
         let open_text = serde_json::to_string(&open)?;
@@ -355,11 +362,12 @@ impl Bridge {
             let mut busy = false;
             while let Some(s) = frame_rx.receive().map_err(port_error)? {
                 busy = true;
-                let frame: MeasurementFrame = *s.payload();
+                let frame: FrameHeader = *s.user_header();
+                me.on_frame(s.payload())?;
+                let bytes = wire::frame_bytes(&frame, s.payload());
                 drop(s);
-                me.on_frame(&frame)?;
                 frames_down
-                    .put(wire::bytes_of(&frame).to_vec())
+                    .put(bytes)
                     .attachment(tag_bytes.clone())
                     .wait()
                     .map_err(zerr)?;
@@ -392,7 +400,7 @@ impl Bridge {
                     // Only the host's robots speak through it; the plant checks the rest.
                     Some(c) if me.ours.contains(&c.robot) => {
                         if let Some(out) = me.commands_out.get(&c.robot) {
-                            out.send(c)?;
+                            out.send((), &[c])?;
                         }
                     }
                     _ => {
@@ -525,10 +533,11 @@ impl Bridge {
             .commands
             .0
             .publisher_builder()
+            .initial_max_slice_len(1)
             .create()
             .map_err(port_error)
             .with_context(|| format!("cannot create robot {id}'s command publisher"))?;
-        let out = Outbox::new(tx, &self.commands.1, self.wait, &self.bus.names.commands())?;
+        let out = SliceOutbox::new(tx, &self.commands.1, self.wait, &self.bus.names.commands())?;
         self.commands_out.insert(id, out);
         Ok(())
     }
@@ -579,10 +588,11 @@ impl Bridge {
         Ok(())
     }
 
-    /// Before frame `f` goes down: which robots here the host's robots follow, subscribed.
-    fn on_frame(&mut self, f: &MeasurementFrame) -> anyhow::Result<()> {
+    /// Before a frame of `entries` goes down: which robots here the host's robots follow,
+    /// subscribed.
+    fn on_frame(&mut self, entries: &[RobotMeasurement]) -> anyhow::Result<()> {
         self.needed_down.clear();
-        for (i, slot) in f.robots.iter().enumerate() {
+        for (i, slot) in entries.iter().enumerate() {
             if slot.active == 0 || !self.ours.contains(&(i as u32)) {
                 continue;
             }

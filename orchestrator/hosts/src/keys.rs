@@ -70,7 +70,7 @@ impl Keys {
         )
     }
 
-    /// A to B: every `MeasurementFrame` of the plant.
+    /// A to B: every measurement frame of the plant (its `FrameHeader`, then its entries).
     pub fn frames(&self) -> String {
         self.data("frames")
     }

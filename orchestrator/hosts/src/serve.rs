@@ -23,12 +23,13 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Context as _};
 use bus_types::host_to_orchestrator::Report;
 use bus_types::orchestrator_to_host::{Control, Join, Open, MAX_CONTROL_BYTES, MAX_OPEN_BYTES};
-use bus_types::outbox::Outbox;
+use bus_types::outbox::{Outbox, SliceOutbox};
 use bus_types::services::port_error;
-use bus_types::services::{Access, Event, PubSub};
+use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
 use bus_types::text::count;
 use bus_types::{
-    Bus, Command, MeasurementFrame, ServiceNames, Share, WaitMode, MAX_ROBOTS, SCHEMA_VERSION,
+    Bus, Capacity, Command, FrameHeader, RobotMeasurement, ServiceNames, Share, WaitMode,
+    MAX_ROBOTS, SCHEMA_VERSION,
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::Subscriber;
@@ -72,8 +73,8 @@ pub struct ServeArgs {
     /// Most simulations this host runs at once.
     #[arg(long, value_name = "N", default_value_t = 4, value_parser = clap::value_parser!(u32).range(1..=64))]
     pub max_sims: u32,
-    /// Most robots one simulation may run here (its scenario robots and joiners).
-    #[arg(long, value_name = "N", default_value_t = MAX_ROBOTS as u32, value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
+    /// Most robots one simulation may run here (its scenario robots and joiners), 1 to 10,000.
+    #[arg(long, value_name = "N", default_value_t = bus_types::services::DEFAULT_ROBOTS, value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
     pub max_robots: u32,
     /// Where the pairing's credentials are.
     #[command(flatten)]
@@ -209,6 +210,13 @@ pub fn run(args: &ServeArgs) -> anyhow::Result<()> {
             refuse(format!(
                 "host {host} runs {} already, the most it takes at once (serve --max-sims)",
                 count(running.len(), "simulation")
+            ));
+            continue;
+        }
+        if open.max_robots == 0 || open.max_robots as usize > MAX_ROBOTS {
+            refuse(format!(
+                "simulation `{}` asks host {host} for a bus of {} robot ids; a bus holds 1 to {MAX_ROBOTS}",
+                open.sim, open.max_robots
             ));
             continue;
         }
@@ -390,27 +398,32 @@ impl Request {
 /// the commands, to which it subscribes. Its ports drop before the services.
 struct LocalSide {
     /// The frames from the plant's host, to this host's agents.
-    frames_out: Outbox<MeasurementFrame>,
+    frames_out: SliceOutbox<RobotMeasurement, FrameHeader>,
     /// The commands of this host's agents.
-    command_rx: Subscriber<ipc::Service, Command, ()>,
+    command_rx: Subscriber<ipc::Service, [Command], ()>,
     /// The measurement and command services with their events.
-    _services: (PubSub<MeasurementFrame>, Event, PubSub<Command>, Event),
+    _services: (FrameService, Event, CommandService, Event),
+    /// What the services hold: the run's robot ids, this host's agents.
+    capacity: Capacity,
 }
 
 impl LocalSide {
-    /// Creates the measurement and command services on `bus` with the daemon's ports on them.
-    fn create(bus: &Bus) -> anyhow::Result<Self> {
+    /// Creates the measurement and command services on `bus`, sized for `capacity`, with the
+    /// daemon's ports on them.
+    fn create(bus: &Bus, capacity: Capacity) -> anyhow::Result<Self> {
         let local = &bus.names;
-        let measurements = bus.measurements(Access::Create)?;
-        let measurements_event = bus.measurements_event(Access::Create)?;
-        let commands = bus.commands(Access::Create)?;
-        let commands_event = bus.commands_event(Access::Create)?;
+        let create = Access::Create(capacity);
+        let measurements = bus.measurements(create)?;
+        let measurements_event = bus.measurements_event(create)?;
+        let commands = bus.commands(create)?;
+        let commands_event = bus.commands_event(create)?;
         let frame_tx = measurements
             .publisher_builder()
+            .initial_max_slice_len(capacity.robots as usize)
             .create()
             .map_err(port_error)
             .context("cannot create the measurement publisher")?;
-        let frames_out = Outbox::new(
+        let frames_out = SliceOutbox::new(
             frame_tx,
             &measurements_event,
             WaitMode::Block,
@@ -425,6 +438,7 @@ impl LocalSide {
             frames_out,
             command_rx,
             _services: (measurements, measurements_event, commands, commands_event),
+            capacity,
         })
     }
 }
@@ -555,7 +569,12 @@ impl<'a> Session<'a> {
             wanted,
         } = request;
         let bus = Bus::new(local.clone(), &local.host_node())?;
-        let local_side = LocalSide::create(&bus)?;
+        // Every robot id of the run's bus; as many agents as this host runs for one simulation.
+        let capacity = Capacity {
+            robots: open.max_robots,
+            agents: (limits.robots as u32).clamp(1, open.max_robots),
+        };
+        let local_side = LocalSide::create(&bus, capacity)?;
         let scratch = Scratch::create(local.sim())?;
         let scenario_file = scratch.0.join("scenario.toml");
         std::fs::write(&scenario_file, &open.scenario)
@@ -647,16 +666,17 @@ impl<'a> Session<'a> {
                 relay.ignored.count(&relay.who, "frame");
                 continue;
             }
-            let Some(frame) =
-                wire::read::<MeasurementFrame>(&s.payload().to_bytes()).filter(valid_frame)
+            let held = self.local.capacity.robots;
+            let Some((frame, entries)) = wire::read_frame(&s.payload().to_bytes(), held as usize)
+                .filter(|(f, e)| valid_frame(f, e, held))
             else {
                 if !std::mem::replace(&mut relay.warned_frame, true) {
                     eprintln!("formation-host: simulation `{}`: dropped a frame that is not one (wrong length or values)", relay.sim);
                 }
                 continue;
             };
-            self.on_frame(&frame)?;
-            self.local.frames_out.send(frame)?;
+            self.on_frame(&entries)?;
+            self.local.frames_out.send(frame, &entries)?;
             if frame.flags & FRAME_STOP != 0 && relay.stopping.is_none() {
                 relay.stopping = Some(Instant::now());
             }
@@ -729,13 +749,13 @@ impl<'a> Session<'a> {
     /// any.
     fn commands_up(&self, links: &Links) -> anyhow::Result<bool> {
         let mut busy = false;
-        while let Some(c) = self.local.command_rx.receive().map_err(port_error)? {
+        while let Some(s) = self.local.command_rx.receive().map_err(port_error)? {
             busy = true;
             // Only this host's robots speak through this host; pid and schema go unchanged.
-            if self.ours.contains(&c.robot) {
+            for c in s.payload().iter().filter(|c| self.ours.contains(&c.robot)) {
                 links
                     .commands_up
-                    .put(wire::bytes_of::<Command>(&c).to_vec())
+                    .put(wire::bytes_of::<Command>(c).to_vec())
                     .attachment(links.tag_bytes.clone())
                     .wait()
                     .map_err(zerr)?;
@@ -918,8 +938,9 @@ impl<'a> Session<'a> {
         if self.shares.contains_key(&id) {
             return Ok(());
         }
-        let service = self.bus.share(id, Access::Create)?;
-        let event = self.bus.share_event(id, Access::Create)?;
+        let create = Access::Create(self.local.capacity);
+        let service = self.bus.share(id, create)?;
+        let event = self.bus.share_event(id, create)?;
         let port = if self.ours.contains(&id) {
             let rx = service
                 .subscriber_builder()
@@ -951,11 +972,12 @@ impl<'a> Session<'a> {
         Ok(())
     }
 
-    /// Before frame `f` goes to this host's agents: every robot in it has its share service
-    /// here, and the shares of this host's robots that robots elsewhere follow are known.
-    fn on_frame(&mut self, f: &MeasurementFrame) -> anyhow::Result<()> {
+    /// Before a frame of `entries` goes to this host's agents: every robot in it has its share
+    /// service here, and the shares of this host's robots that robots elsewhere follow are
+    /// known.
+    fn on_frame(&mut self, entries: &[RobotMeasurement]) -> anyhow::Result<()> {
         self.needed_up.clear();
-        for (i, slot) in f.robots.iter().enumerate() {
+        for (i, slot) in entries.iter().enumerate() {
             if slot.active == 0 {
                 continue;
             }
@@ -992,13 +1014,14 @@ impl<'a> Session<'a> {
     }
 }
 
-/// Whether a frame from the plant's host is one: known flags, at most [`MAX_ROBOTS`] robots, each
-/// slot active or not and naming robots the bus has.
-fn valid_frame(f: &MeasurementFrame) -> bool {
-    let robot = |id: u32| id == NO_ROBOT || (id as usize) < MAX_ROBOTS;
+/// Whether a frame from the plant's host is one: known flags, at most `held` robots (the run's
+/// bus), each entry active or not and naming robots the bus has.
+fn valid_frame(f: &FrameHeader, entries: &[RobotMeasurement], held: u32) -> bool {
+    let robot = |id: u32| id == NO_ROBOT || id < held;
     f.flags & !FRAME_STOP == 0
-        && f.active_robots as usize <= MAX_ROBOTS
-        && f.robots.iter().all(|s| {
+        && f.active_robots <= held
+        && entries.len() <= held as usize
+        && entries.iter().all(|s| {
             s.active <= 1
                 && s.has_leader <= 1
                 && (s.active == 0 || (robot(s.leader) && robot(s.next_leader)))
@@ -1011,19 +1034,25 @@ mod tests {
 
     #[test]
     fn frames_with_unknown_flags_or_robots_past_the_bus_are_refused() {
-        let mut f = MeasurementFrame::default();
-        assert!(valid_frame(&f));
-        f.robots[3].active = 1;
-        f.robots[3].leader = NO_ROBOT;
-        f.robots[3].next_leader = 2;
-        assert!(valid_frame(&f));
-        f.robots[3].next_leader = MAX_ROBOTS as u32;
-        assert!(!valid_frame(&f));
-        f.robots[3].next_leader = 2;
+        let held = 8;
+        let mut f = FrameHeader::default();
+        let mut e = vec![RobotMeasurement::default(); held as usize];
+        assert!(valid_frame(&f, &e, held));
+        e[3].active = 1;
+        e[3].leader = NO_ROBOT;
+        e[3].next_leader = 2;
+        assert!(valid_frame(&f, &e, held));
+        e[3].next_leader = held;
+        assert!(!valid_frame(&f, &e, held));
+        e[3].next_leader = 2;
         f.flags = 2;
-        assert!(!valid_frame(&f));
+        assert!(!valid_frame(&f, &e, held));
         f.flags = FRAME_STOP;
-        f.robots[5].active = 7;
-        assert!(!valid_frame(&f));
+        e[5].active = 7;
+        assert!(!valid_frame(&f, &e, held));
+        e[5].active = 0;
+        assert!(valid_frame(&f, &e, held));
+        f.active_robots = held + 1;
+        assert!(!valid_frame(&f, &e, held));
     }
 }

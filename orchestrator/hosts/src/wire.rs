@@ -7,7 +7,7 @@
 //! length is a value. Incoming bytes are never trusted beyond that: [`read`] takes exactly
 //! `size_of::<T>()` bytes or nothing, and the receivers check what the values say.
 
-use bus_types::{Command, MeasurementFrame, Share, SCHEMA_VERSION};
+use bus_types::{Command, FrameHeader, RobotMeasurement, Share, SCHEMA_VERSION};
 
 /// A bus message that may cross hosts as raw bytes.
 ///
@@ -19,7 +19,9 @@ pub unsafe trait Plain: Copy + 'static {}
 
 // SAFETY: pinned by bus-types (sizes asserted at compile time, explicit `_pad` fields) and by
 // `the_wire_types_have_no_hidden_padding` below.
-unsafe impl Plain for MeasurementFrame {}
+unsafe impl Plain for FrameHeader {}
+// SAFETY: as above.
+unsafe impl Plain for RobotMeasurement {}
 // SAFETY: as above.
 unsafe impl Plain for Command {}
 // SAFETY: as above.
@@ -39,6 +41,36 @@ pub fn read<T: Plain>(bytes: &[u8]) -> Option<T> {
     // SAFETY: the length is checked; `Plain` says any bytes of that length are a `T`;
     // `read_unaligned` copes with zenoh's buffer alignment.
     Some(unsafe { std::ptr::read_unaligned(bytes.as_ptr().cast::<T>()) })
+}
+
+/// The bytes of a measurement frame on zenoh: its header, then its entries.
+pub fn frame_bytes(header: &FrameHeader, entries: &[RobotMeasurement]) -> Vec<u8> {
+    let mut b = Vec::with_capacity(size_of::<FrameHeader>() + size_of_val(entries));
+    b.extend_from_slice(bytes_of(header));
+    for e in entries {
+        b.extend_from_slice(bytes_of(e));
+    }
+    b
+}
+
+/// The frame whose bytes are `bytes` (a header and whole entries), if it has at most
+/// `max_entries` entries: a frame longer than this host's bus holds is refused before anything
+/// is allocated for it.
+pub fn read_frame(
+    bytes: &[u8],
+    max_entries: usize,
+) -> Option<(FrameHeader, Vec<RobotMeasurement>)> {
+    let (head, rest) = bytes.split_at_checked(size_of::<FrameHeader>())?;
+    let entry = size_of::<RobotMeasurement>();
+    if rest.len() % entry != 0 || rest.len() / entry > max_entries {
+        return None;
+    }
+    let header = read::<FrameHeader>(head)?;
+    let entries = rest
+        .chunks_exact(entry)
+        .map(read)
+        .collect::<Option<Vec<_>>>()?;
+    Some((header, entries))
 }
 
 /// A 64-bit FNV-1a digest of every payload layout (names, sizes, alignments, field offsets) and
@@ -61,7 +93,7 @@ mod tests {
 
     #[test]
     fn the_wire_types_have_no_hidden_padding() {
-        for name in ["MeasurementFrame", "Command", "Share", "RobotMeasurement"] {
+        for name in ["FrameHeader", "Command", "Share", "RobotMeasurement"] {
             let p = bus_types::layout::payloads()
                 .into_iter()
                 .find(|p| p.name == name)
@@ -92,6 +124,31 @@ mod tests {
         longer.push(0);
         assert_eq!(read::<Command>(&longer), None);
         assert_eq!(read::<Share>(&b), None);
+    }
+
+    #[test]
+    fn a_frame_survives_its_bytes_and_a_longer_or_ragged_one_is_refused() {
+        let header = FrameHeader {
+            tick: 9,
+            t_s: 0.009,
+            flags: 0,
+            active_robots: 2,
+        };
+        let entries = vec![
+            RobotMeasurement {
+                active: 1,
+                x_m: 1.5,
+                ..RobotMeasurement::default()
+            };
+            3
+        ];
+        let b = frame_bytes(&header, &entries);
+        assert_eq!(b.len(), 24 + 3 * 80);
+        assert_eq!(read_frame(&b, 3), Some((header, entries)));
+        assert_eq!(read_frame(&b, 2), None, "more entries than the bus holds");
+        assert_eq!(read_frame(&b[..b.len() - 1], 3), None, "a cut entry");
+        assert_eq!(read_frame(&b[..10], 3), None, "a cut header");
+        assert_eq!(read_frame(&b[..24], 3).map(|f| f.1.len()), Some(0));
     }
 
     #[test]

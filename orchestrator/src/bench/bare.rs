@@ -1,7 +1,7 @@
 //! The bare transport row: the iceoryx2 lockstep with nothing else in it.
 //!
 //! The same processes (a plant side and one agent process per robot), the same messages
-//! ([`MeasurementFrame`] from the plant side, each agent's [`Share`] published before it
+//! (the measurement frame from the plant side, each agent's [`Share`] published before it
 //! reads its leader's, then its [`Command`]), the same services (opened through [`Bus`], with the
 //! same names and QoS, on a simulation of its own, `bench-bare-PID`), the same waits
 //! ([`Waiter`] in the resolved [`WaitMode`], the same [`Placement`](bus_types::wait::Placement)) and the same lockstep
@@ -29,14 +29,13 @@ use std::time::{Duration, Instant};
 use agent_runtime::ports::{listener, End, Ports};
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::CommandKind;
-use bus_types::outbox::Outbox;
+use bus_types::outbox::SliceOutbox;
 use bus_types::services::port_error;
-use bus_types::services::{Access, Event, PubSub};
+use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
 use bus_types::wait::{WaitMode, Waiter};
 use bus_types::BenchReport;
 use bus_types::{
-    Bus, Command, MeasurementFrame, RobotMeasurement, ServiceNames, Share, MAX_ROBOTS,
-    SCHEMA_VERSION,
+    Bus, Capacity, Command, FrameHeader, RobotMeasurement, ServiceNames, Share, SCHEMA_VERSION,
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::Subscriber;
@@ -69,35 +68,38 @@ pub fn sim_name() -> String {
 /// the services.
 struct PlantSide {
     bus: Bus,
-    _services: (PubSub<MeasurementFrame>, PubSub<Command>, Vec<Event>),
+    _services: (FrameService, CommandService, Vec<Event>),
     _shares: Vec<(PubSub<Share>, Event)>,
-    frames: Outbox<MeasurementFrame>,
-    command_rx: Subscriber<ipc::Service, Command, ()>,
+    frames: SliceOutbox<RobotMeasurement, FrameHeader>,
+    command_rx: Subscriber<ipc::Service, [Command], ()>,
     command_wait: Waiter,
+    capacity: Capacity,
 }
 
 impl PlantSide {
-    fn create(names: &ServiceNames, ids: &[u32], mode: WaitMode) -> anyhow::Result<Self> {
+    fn create(
+        names: &ServiceNames,
+        ids: &[u32],
+        mode: WaitMode,
+        capacity: Capacity,
+    ) -> anyhow::Result<Self> {
         let bus = Bus::new(names.clone(), &names.plant_node())?;
-        let measurements = bus.measurements(Access::Create)?;
-        let measurements_event = bus.measurements_event(Access::Create)?;
-        let commands = bus.commands(Access::Create)?;
-        let commands_event = bus.commands_event(Access::Create)?;
+        let create = Access::Create(capacity);
+        let measurements = bus.measurements(create)?;
+        let measurements_event = bus.measurements_event(create)?;
+        let commands = bus.commands(create)?;
+        let commands_event = bus.commands_event(create)?;
         let shares = ids
             .iter()
-            .map(|&id| {
-                Ok((
-                    bus.share(id, Access::Create)?,
-                    bus.share_event(id, Access::Create)?,
-                ))
-            })
+            .map(|&id| Ok((bus.share(id, create)?, bus.share_event(id, create)?)))
             .collect::<anyhow::Result<Vec<_>>>()?;
         let frames = measurements
             .publisher_builder()
+            .initial_max_slice_len(capacity.robots as usize)
             .create()
             .map_err(port_error)
             .context("cannot create the measurement publisher")?;
-        let frames = Outbox::new(frames, &measurements_event, mode, &names.measurements())?;
+        let frames = SliceOutbox::new(frames, &measurements_event, mode, &names.measurements())?;
         let command_rx = commands
             .subscriber_builder()
             .create()
@@ -115,41 +117,49 @@ impl PlantSide {
             frames,
             command_rx,
             command_wait,
+            capacity,
         })
     }
 
     /// Publishes a frame and, in block mode, wakes the agents (as the plant's `Ports::publish`).
-    fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
-        Ok(self.frames.send(*frame)?)
+    fn publish(&self, header: FrameHeader, entries: &[RobotMeasurement]) -> anyhow::Result<()> {
+        Ok(self.frames.send(header, entries)?)
     }
 
-    /// Waits until every robot in `want` (a bit per robot id) sent a command of `kind` (and,
+    /// Waits until every robot in `want` (a flag per robot id) sent a command of `kind` (and,
     /// for voltages, of tick `k`). `idle` runs at every idle check of the wait.
     fn collect(
         &self,
         kind: u32,
         k: u64,
-        want: u64,
+        want: &[bool],
         timeout: Duration,
         mut idle: impl FnMut() -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
-        let got = std::cell::Cell::new(0u64);
+        let wanted = want.iter().filter(|w| **w).count();
+        let got = std::cell::RefCell::new((vec![false; want.len()], 0usize));
         let started = Instant::now();
         self.command_wait.wait(
             || -> anyhow::Result<Option<()>> {
+                let (flags, n) = &mut *got.borrow_mut();
                 while let Some(s) = self.command_rx.receive().map_err(port_error)? {
-                    let c = s.payload();
-                    if c.kind == kind && (kind != CommandKind::Voltages.as_u32() || c.tick == k) {
-                        got.set(got.get() | (1u64.checked_shl(c.robot).unwrap_or(0) & want));
+                    for c in s.payload() {
+                        let fits = kind != CommandKind::Voltages.as_u32() || c.tick == k;
+                        let i = c.robot as usize;
+                        if c.kind == kind && fits && want.get(i) == Some(&true) && !flags[i] {
+                            flags[i] = true;
+                            *n += 1;
+                        }
                     }
                 }
-                Ok((got.get() == want).then_some(()))
+                Ok((*n == wanted).then_some(()))
             },
             || {
                 idle()?;
                 if started.elapsed() > timeout {
-                    let missing: Vec<String> = (0..MAX_ROBOTS as u32)
-                        .filter(|i| ((want & !got.get()) >> i) & 1 == 1)
+                    let flags = &got.borrow().0;
+                    let missing: Vec<String> = (0..want.len())
+                        .filter(|&i| want[i] && !flags[i])
                         .map(|i| i.to_string())
                         .collect();
                     let what = if kind == CommandKind::Hello.as_u32() {
@@ -197,10 +207,12 @@ pub fn run(
     exe: &Path,
     interrupts: &Interrupts,
 ) -> anyhow::Result<BenchReport> {
-    if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+    let capacity = crate::run_config::default_capacity(scenario);
+    if let Some(r) = scenario.robots.iter().find(|r| !capacity.holds(r.id)) {
         return Err(anyhow!(
-            "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
-            r.id
+            "robot id {} is above the bus limit of {} robots",
+            r.id,
+            capacity.robots
         ));
     }
     let last = scenario
@@ -209,7 +221,7 @@ pub fn run(
     let sim = sim_name();
     let names = ServiceNames::new(&sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
-    let side = PlantSide::create(&names, &ids, mode)
+    let side = PlantSide::create(&names, &ids, mode, capacity)
         .with_context(|| format!("cannot set up the bare lockstep on simulation `{sim}`"))?;
     // Declared after `side`, so dropped first: agents still running on an error are killed
     // before the services go.
@@ -231,11 +243,14 @@ pub fn run(
     let result = lockstep(&side, &mut agents, scenario, warmup, last, interrupts);
 
     // The stop frame ends the agents, also after a failure; then every one is reaped.
-    let stop = MeasurementFrame {
+    let stop = FrameHeader {
         flags: FRAME_STOP,
-        ..MeasurementFrame::default()
+        ..FrameHeader::default()
     };
-    let _ = side.publish(&stop);
+    let _ = side.publish(
+        stop,
+        &vec![RobotMeasurement::default(); capacity.robots as usize],
+    );
     let mut failed = Vec::new();
     for a in &mut agents {
         let status = match a.wait_for(GRACE) {
@@ -267,7 +282,10 @@ fn lockstep(
     last: u64,
     interrupts: &Interrupts,
 ) -> anyhow::Result<BenchReport> {
-    let want = scenario.robots.iter().fold(0u64, |m, r| m | 1u64 << r.id);
+    let mut want = vec![false; side.capacity.robots as usize];
+    for r in &scenario.robots {
+        want[r.id as usize] = true;
+    }
     // A wait (for the hellos, for a tick's commands) looks at the interrupts as it looks at
     // the agents: an agent that hangs must not hold a Ctrl-C for the whole timeout.
     let interrupted = || match interrupts.count() {
@@ -277,7 +295,7 @@ fn lockstep(
     side.collect(
         CommandKind::Hello.as_u32(),
         0,
-        want,
+        &want,
         STARTUP_TIMEOUT,
         || check_alive(agents).and_then(|()| interrupted()),
     )?;
@@ -289,13 +307,14 @@ fn lockstep(
             .sum()
     };
     // The frame: constants in every robot's slot, the topology of the scenario.
-    let mut frame = MeasurementFrame {
+    let mut frame = FrameHeader {
         active_robots: scenario.robots.len() as u32,
-        ..MeasurementFrame::default()
+        ..FrameHeader::default()
     };
+    let mut entries = vec![RobotMeasurement::default(); side.capacity.robots as usize];
     for r in &scenario.robots {
         let leader = r.leader.unwrap_or(NO_ROBOT);
-        frame.robots[r.id as usize] = RobotMeasurement {
+        entries[r.id as usize] = RobotMeasurement {
             active: 1,
             has_leader: u32::from(r.leader.is_some()),
             leader,
@@ -323,11 +342,11 @@ fn lockstep(
         frame.tick = k;
         frame.t_s = k as f64 * scenario.step;
         let published = Instant::now();
-        side.publish(&frame)?;
+        side.publish(frame, &entries)?;
         side.collect(
             CommandKind::Voltages.as_u32(),
             k,
-            want,
+            &want,
             TICK_TIMEOUT,
             || check_alive(agents).and_then(|()| interrupted()),
         )?;
@@ -374,9 +393,6 @@ pub struct BareAgentArgs {
 /// follow.
 pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
     let robot = args.robot;
-    if robot as usize >= MAX_ROBOTS {
-        anyhow::bail!("robot id {robot} is above the bus limit of {MAX_ROBOTS} robots");
-    }
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();

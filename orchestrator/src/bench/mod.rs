@@ -43,7 +43,7 @@ use runs::{bench_daemon, iceoryx2, iceoryx2_viewed, in_process, with_affinity};
 /// Flags of `bench`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Robot counts to measure, 1 to 64 each (a co-simulation's limit).
+    /// Robot counts to measure, 1 to 10,000 each (a co-simulation's limit).
     #[arg(long, value_name = "N,N", value_delimiter = ',', default_values_t = [1, 3, 8, 16, 32],
           value_parser = clap::value_parser!(u32).range(1..=bus_types::MAX_ROBOTS as i64))]
     pub robots: Vec<u32>,

@@ -149,15 +149,15 @@ impl Backoff {
 
     fn pause(&mut self, fds: &[std::os::fd::RawFd]) {
         if self.mode == WaitMode::Block && self.start.elapsed() >= BLOCK_SPIN {
-            let mut polls = [libc::pollfd {
-                fd: -1,
-                events: libc::POLLIN,
-                revents: 0,
-            }; bus_types::MAX_ROBOTS];
-            let n = fds.len().min(polls.len());
-            for (p, fd) in polls.iter_mut().zip(fds) {
-                p.fd = *fd;
-            }
+            let mut polls: Vec<libc::pollfd> = fds
+                .iter()
+                .map(|&fd| libc::pollfd {
+                    fd,
+                    events: libc::POLLIN,
+                    revents: 0,
+                })
+                .collect();
+            let n = polls.len();
             // SAFETY: `polls[..n]` is a valid array of pollfd for the duration of the call.
             unsafe {
                 libc::poll(polls.as_mut_ptr(), n as libc::nfds_t, 20);
@@ -246,7 +246,10 @@ pub fn run(
     }
     links.sort_by_key(|(id, _)| *id);
 
-    let mut core = TickCore::new(&scenario.plant_config(), bus_types::MAX_ROBOTS as u32);
+    let mut core = TickCore::new(
+        &scenario.plant_config(),
+        crate::run_config::default_capacity(scenario).robots,
+    );
     if scenario.last_tick().is_none() {
         return Err(anyhow!("a benchmark needs a finite duration"));
     }

@@ -13,7 +13,7 @@ use bus_types::codes::OrchestratorExit;
 use bus_types::text::count;
 use bus_types::time::parse_seconds;
 use bus_types::wait::{Placement, WaitPolicy};
-use bus_types::{ServiceNames, WaitMode, MAX_ROBOTS};
+use bus_types::{Capacity, ServiceNames, WaitMode, MAX_ROBOTS};
 
 use crate::cosim::children::{current_cpu, find_program, ChildProcess, Role};
 use crate::cosim::launcher::{ensure_binaries, shell_line, Launcher};
@@ -99,6 +99,12 @@ pub struct SpawnArgs {
     /// or the user's config directory (`formation-host pair`, docs/hosts.md "Pairing two hosts").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,
+    /// Robots the simulation holds, joins included: robot ids 0 to N-1, from 1 to 10,000; it
+    /// sizes the bus (each measurement frame has N entries) [default: the scenario's highest id
+    /// plus an eighth more for joins (at least 8), at least 64].
+    #[arg(long, value_name = "N",
+          value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
+    pub max_robots: Option<u32>,
     /// Say more: the wait mode `auto` resolved to (`spin-nap:2000`) and the CPU the processes
     /// share, and every process stopped on the way out of a failed start.
     #[arg(long, short = 'v')]
@@ -109,7 +115,11 @@ impl SpawnArgs {
     /// The co-simulation these flags describe, validated.
     pub fn config(&self) -> anyhow::Result<SpawnConfig> {
         let scenario = self.scenario.resolve()?;
-        self.scenario.check_bus_limit(&scenario)?;
+        let capacity = match self.max_robots {
+            Some(n) => Capacity::one_process_per_robot(n),
+            None => crate::run_config::default_capacity(&scenario),
+        };
+        self.scenario.check_bus_limit(&scenario, capacity)?;
         let externals = Externals::parse(&self.external, &scenario)?;
         let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
         let mut remote = RemoteSpec::parse(&self.remote, &ids)?;
@@ -140,6 +150,7 @@ impl SpawnArgs {
             view: self.view.then_some(self.view_listen),
             remote,
             verbose: self.verbose,
+            capacity,
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         })
     }
@@ -187,11 +198,13 @@ pub struct SpawnOutcome {
 pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let scenario = &config.run.scenario;
     // Checked with the file's name by `SpawnArgs::config`; again for a config built otherwise.
-    if let Some(r) = scenario.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+    let capacity = config.capacity.check().map_err(BadInput::flag)?;
+    if let Some(r) = scenario.robots.iter().find(|r| !capacity.holds(r.id)) {
         return Err(BadInput::flag(format!(
-            "robot id {} is above the bus limit: a co-simulation holds robot ids 0 to {} ({MAX_ROBOTS} robots)",
+            "robot id {} is above the bus limit: this co-simulation holds robot ids 0 to {} (--max-robots {})",
             r.id,
-            MAX_ROBOTS - 1
+            capacity.robots - 1,
+            capacity.robots
         ))
         .into());
     }
@@ -218,7 +231,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
 
     let names = ServiceNames::new(&config.sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
-    let mut bus = match SimBus::create(&names, &ids) {
+    let mut bus = match SimBus::create(&names, capacity, &ids) {
         Ok(b) => b,
         Err(e @ SimBusError::InUse { .. }) => {
             return Ok(SpawnOutcome {
@@ -296,6 +309,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
             wait,
             startup_timeout: config.startup_timeout.unwrap_or(Duration::from_secs(30)),
             quiet: config.quiet,
+            max_robots: capacity.robots,
         };
         match Hosts::start(remote, &plan, &mut agents) {
             Ok(h) => hosts = h,

@@ -60,7 +60,9 @@ impl Launcher {
             .arg("--wait")
             .arg(self.wait.to_string())
             .arg("--tick-timeout")
-            .arg(config.tick_timeout.as_secs_f64().to_string());
+            .arg(config.tick_timeout.as_secs_f64().to_string())
+            .arg("--max-robots")
+            .arg(config.capacity.robots.to_string());
         if let Some(s) = config.plant_startup_timeout() {
             c.arg("--startup-timeout").arg(s.as_secs_f64().to_string());
         }

@@ -245,6 +245,8 @@ pub struct BridgePlan<'a> {
     pub startup_timeout: Duration,
     /// Print nothing but errors.
     pub quiet: bool,
+    /// Robot ids the run's bus holds (its frame's entries).
+    pub max_robots: u32,
 }
 
 impl Hosts {
@@ -271,7 +273,9 @@ impl Hosts {
                 .arg("--wait")
                 .arg(plan.wait.to_string())
                 .arg("--startup-timeout")
-                .arg(plan.startup_timeout.as_secs_f64().to_string());
+                .arg(plan.startup_timeout.as_secs_f64().to_string())
+                .arg("--max-robots")
+                .arg(plan.max_robots.to_string());
             if let Some(f) = &spec.zenoh_config {
                 cmd.arg("--zenoh-config").arg(f);
             } else if let Some(e) = &spec.zenoh_connect {

@@ -5,14 +5,13 @@
 //! **Ids.** A join takes the lowest id that no robot of the run has had in the log: never used,
 //! or used by a join that never got in (refused, dropped, failed). Only when all of those are
 //! taken does it take the id of the robot that left longest ago, so that an unbounded run with
-//! churn never runs out, and a log has two robots of one id only past [`MAX_ROBOTS`] of them.
+//! churn never runs out, and a log has two robots of one id only past the run's capacity of
+//! them (`spawn --max-robots`).
 //! An id is free again only once the process that had it is gone ([`State::Gone`] until then):
 //! two agents of one id never run at once.
 
 use std::collections::{BTreeMap, VecDeque};
 use std::time::Instant;
-
-use bus_types::MAX_ROBOTS;
 
 /// Where a robot is in its life.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,6 +52,8 @@ pub struct Member {
 /// The robots of a running simulation.
 #[derive(Debug, Clone)]
 pub struct Roster {
+    /// Robot ids run from 0 to `capacity - 1` (the bus's frame entries).
+    capacity: u32,
     members: BTreeMap<u32, Member>,
     /// Ids of robots that left (their rows are in the log), free again, the oldest first.
     retired: VecDeque<u32>,
@@ -63,8 +64,8 @@ pub struct Roster {
 pub struct Refused(pub String);
 
 impl Roster {
-    /// The robots of a scenario, all active.
-    pub fn new(robots: impl IntoIterator<Item = (u32, Option<u32>)>) -> Self {
+    /// The robots of a scenario, all active, on a bus of `capacity` robot ids.
+    pub fn new(capacity: u32, robots: impl IntoIterator<Item = (u32, Option<u32>)>) -> Self {
         let members: BTreeMap<u32, Member> = robots
             .into_iter()
             .map(|(id, leader)| {
@@ -78,6 +79,7 @@ impl Roster {
             })
             .collect();
         Self {
+            capacity,
             members,
             retired: VecDeque::new(),
         }
@@ -137,7 +139,7 @@ impl Roster {
 
     /// The id a join takes (see the module's rules), if one is free.
     fn free_id(&self) -> Option<u32> {
-        let unlogged = (0..MAX_ROBOTS as u32)
+        let unlogged = (0..self.capacity)
             .find(|id| !self.members.contains_key(id) && !self.retired.contains(id));
         unlogged.or_else(|| self.retired.front().copied())
     }
@@ -161,8 +163,10 @@ impl Roster {
         }
         let Some(id) = self.free_id() else {
             return Err(Refused(format!(
-                "no robot id left: all {MAX_ROBOTS} ids (0 to {}) are in the run or on their way out (the bus frame has {MAX_ROBOTS} slots)",
-                MAX_ROBOTS - 1
+                "no robot id left: all {} ids (0 to {}) are in the run or on their way out (the simulation holds {} robots; start it with a larger --max-robots)",
+                self.capacity,
+                self.capacity - 1,
+                self.capacity
             )));
         };
         self.retired.retain(|r| *r != id);
@@ -234,8 +238,11 @@ fn list(ids: &[u32]) -> String {
 mod tests {
     use super::*;
 
+    /// The capacity of the runs of these tests: `spawn`'s least default.
+    const CAPACITY: u32 = bus_types::services::DEFAULT_ROBOTS;
+
     fn wedge() -> Roster {
-        Roster::new([(0, None), (1, Some(0)), (2, Some(0))])
+        Roster::new(CAPACITY, [(0, None), (1, Some(0)), (2, Some(0))])
     }
 
     #[test]
@@ -290,7 +297,7 @@ mod tests {
         while let Ok(id) = m.add(0, 0) {
             taken.push(id);
         }
-        let want: Vec<u32> = (3..MAX_ROBOTS as u32).chain([2, 1]).collect();
+        let want: Vec<u32> = (3..CAPACITY).chain([2, 1]).collect();
         assert_eq!(
             taken, want,
             "the never-logged ids, then 2 (left first), then 1"
@@ -302,7 +309,7 @@ mod tests {
     #[test]
     fn churn_never_runs_out_of_ids() {
         let mut m = wedge();
-        for round in 0..10 * MAX_ROBOTS as u64 {
+        for round in 0..10 * u64::from(CAPACITY) {
             let id = m
                 .add(0, round)
                 .unwrap_or_else(|e| panic!("round {round}: {}", e.0));
@@ -342,7 +349,7 @@ mod tests {
             .unwrap_err()
             .0
             .contains("robot 7 is not in this simulation"));
-        let alone = Roster::new([(0, None)]);
+        let alone = Roster::new(CAPACITY, [(0, None)]);
         assert!(alone
             .check_remove(0, false)
             .unwrap_err()

@@ -2,10 +2,8 @@
 //! for the run, and owns them until every child is gone.
 
 use bus_types::codes::{ControlKind, Phase};
-use bus_types::services::{Access, Event, PubSub};
-use bus_types::{
-    Bus, BusError, Command, MeasurementFrame, PlantControl, PlantStatus, ServiceNames, Share,
-};
+use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
+use bus_types::{Bus, BusError, Capacity, PlantControl, PlantStatus, ServiceNames, Share};
 use bus_types::{PlantEvent, Reply, Request};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::notifier::Notifier;
@@ -31,8 +29,8 @@ pub enum SimBusError {
 
 /// The static services, kept open for the whole run.
 type StaticServices = (
-    PubSub<MeasurementFrame>,
-    PubSub<Command>,
+    FrameService,
+    CommandService,
     PubSub<PlantControl>,
     PubSub<PlantStatus>,
     (PubSub<PlantEvent>, PubSub<Request>, PubSub<Reply>),
@@ -43,6 +41,8 @@ type StaticServices = (
 pub struct SimBus {
     /// The orchestrator's node.
     pub bus: Bus,
+    /// What the services hold.
+    pub capacity: Capacity,
     _services: StaticServices,
     shares: Vec<(u32, PubSub<Share>, Event)>,
     control_tx: Publisher<ipc::Service, PlantControl, ()>,
@@ -62,11 +62,17 @@ fn other(what: &'static str, service: String, e: impl std::fmt::Debug) -> BusErr
 }
 
 impl SimBus {
-    /// Creates the services of simulation `names` with a share service for each of `robots`.
+    /// Creates the services of simulation `names`, sized for `capacity`, with a share service
+    /// for each of `robots`.
     ///
     /// Creating the node first removes what dead processes of an earlier run left behind
     /// (iceoryx2 cleans up dead nodes when a node is created).
-    pub fn create(names: &ServiceNames, robots: &[u32]) -> Result<Self, SimBusError> {
+    pub fn create(
+        names: &ServiceNames,
+        capacity: Capacity,
+        robots: &[u32],
+    ) -> Result<Self, SimBusError> {
+        let create = Access::Create(capacity);
         let bus = Bus::new(names.clone(), &names.orchestrator_node())?;
         let in_use = |pid| SimBusError::InUse {
             sim: names.sim().to_string(),
@@ -79,22 +85,22 @@ impl SimBus {
             BusError::AlreadyExists(_) => in_use(None),
             e => SimBusError::Bus(e),
         };
-        let measurements = bus.measurements(Access::Create).map_err(map)?;
-        let measurements_event = bus.measurements_event(Access::Create).map_err(map)?;
-        let commands = bus.commands(Access::Create).map_err(map)?;
-        let commands_event = bus.commands_event(Access::Create).map_err(map)?;
-        let control = bus.control(Access::Create).map_err(map)?;
-        let control_event = bus.control_event(Access::Create).map_err(map)?;
-        let status = bus.status(Access::Create).map_err(map)?;
-        let events = bus.events(Access::Create).map_err(map)?;
+        let measurements = bus.measurements(create).map_err(map)?;
+        let measurements_event = bus.measurements_event(create).map_err(map)?;
+        let commands = bus.commands(create).map_err(map)?;
+        let commands_event = bus.commands_event(create).map_err(map)?;
+        let control = bus.control(create).map_err(map)?;
+        let control_event = bus.control_event(create).map_err(map)?;
+        let status = bus.status(create).map_err(map)?;
+        let events = bus.events(create).map_err(map)?;
         // Replies first, and the requests' subscriber right after its service: a tool opens
         // both services and then sends; `add-follower` also resends a request no subscriber took.
-        let replies = bus.replies(Access::Create).map_err(map)?;
+        let replies = bus.replies(create).map_err(map)?;
         let reply_tx = replies
             .publisher_builder()
             .create()
             .map_err(|e| other("cannot create a publisher on", names.replies(), e))?;
-        let requests = bus.requests(Access::Create).map_err(map)?;
+        let requests = bus.requests(create).map_err(map)?;
         let request_rx = requests
             .subscriber_builder()
             .create()
@@ -117,6 +123,7 @@ impl SimBus {
             .map_err(|e| other("cannot create a subscriber on", names.status(), e))?;
         let mut me = Self {
             bus,
+            capacity,
             _services: (
                 measurements,
                 commands,
@@ -146,11 +153,9 @@ impl SimBus {
     /// of the robot until it has moved to its new leader. They are then opened instead: they
     /// are the same services (name, payload, limits, schema).
     pub fn add_share(&mut self, id: u32) -> Result<(), BusError> {
+        let access = Access::Create(self.capacity);
         let create = |bus: &Bus| -> Result<(PubSub<Share>, Event), BusError> {
-            Ok((
-                bus.share(id, Access::Create)?,
-                bus.share_event(id, Access::Create)?,
-            ))
+            Ok((bus.share(id, access)?, bus.share_event(id, access)?))
         };
         let (s, e) = match create(&self.bus) {
             Err(BusError::AlreadyExists(_)) => {

@@ -29,7 +29,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::anyhow;
 use bus_types::services::{Access, MAX_VIEWERS};
-use bus_types::{Bus, BusError, MeasurementFrame, ServiceNames};
+use bus_types::{Bus, BusError, FrameHeader, RobotMeasurement, ServiceNames};
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::port::subscriber::SubscriberCreateError;
 use iceoryx2::prelude::PortFactory as _;
@@ -121,10 +121,10 @@ pub fn start(sim: &str, out: Option<&Path>) -> anyhow::Result<Live> {
 struct Port {
     sub: iceoryx2::port::subscriber::Subscriber<
         iceoryx2::prelude::ipc::Service,
-        MeasurementFrame,
-        (),
+        [RobotMeasurement],
+        FrameHeader,
     >,
-    service: bus_types::services::PubSub<MeasurementFrame>,
+    service: bus_types::services::FrameService,
     _bus: Bus,
 }
 
@@ -135,7 +135,7 @@ fn open(names: &ServiceNames, sim: &str) -> anyhow::Result<Port> {
         BusError::DoesNotExist(_) => anyhow!(
             "no simulation named `{sim}` is running (start one with `orchestrator spawn --sim {sim}`)"
         ),
-        BusError::Full { .. } => full(sim),
+        BusError::Full(_) => full(sim),
         e => e.into(),
     })?;
     let sub = service.subscriber_builder().create().map_err(|e| match e {
@@ -184,7 +184,9 @@ fn observe(
     let mut sent_at = Instant::now() - Duration::from_secs(1);
     let mut sent_tick = None;
     let mut ended = false;
-    let mut newest: Option<MeasurementFrame> = None;
+    // The newest frame's header, and its entries (the buffer is kept from frame to frame).
+    let mut newest: Option<FrameHeader> = None;
+    let mut entries: Vec<RobotMeasurement> = Vec::new();
     let h = scenario.as_ref().map_or(0.001, |s| s.step);
     loop {
         if port.is_none() && reopen_at.elapsed() >= REOPEN {
@@ -201,11 +203,12 @@ fn observe(
         if let Some(p) = &port {
             // Copy every waiting frame out at once, keep the newest: at most the queue's 2.
             while let Ok(Some(s)) = p.sub.receive() {
-                let f = *s.payload();
-                drop(s);
+                let f = *s.user_header();
                 if f.flags & FRAME_STOP != 0 {
                     ended = true;
                 } else {
+                    entries.clear();
+                    entries.extend_from_slice(s.payload());
                     let now = Instant::now();
                     rate.push_back((now, f.tick));
                     while rate.len() > 2 && now - rate[0].0 > Duration::from_secs(1) {
@@ -250,7 +253,7 @@ fn observe(
                     }
                     _ => None,
                 };
-                let frame = frame_of(f, &slots, track.as_mut(), tps, h, ended);
+                let frame = frame_of(f, &entries, &slots, track.as_mut(), tps, h, ended);
                 if let Ok(json) = serde_json::to_string(&frame) {
                     tx.send_replace(Arc::new(json));
                 }
@@ -267,15 +270,15 @@ fn observe(
 
 /// The page's frame of one measurement frame.
 fn frame_of(
-    f: &MeasurementFrame,
+    f: &FrameHeader,
+    entries: &[RobotMeasurement],
     slots: &Slots,
     track: Option<&mut ReferenceTrack>,
     tps: Option<f64>,
     h: f64,
     ended: bool,
 ) -> Snapshot {
-    let sensed: Vec<Sensed> = f
-        .robots
+    let sensed: Vec<Sensed> = entries
         .iter()
         .enumerate()
         .filter(|(_, m)| m.active == 1)

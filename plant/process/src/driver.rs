@@ -9,8 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::{CommandKind, ControlKind, EventKind, Phase, PlantExit};
 use bus_types::{
-    Bus, MeasurementFrame, PlantControl, RobotMeasurement, ServiceNames, WaitMode, MAX_ROBOTS,
-    SCHEMA_VERSION,
+    Bus, FrameHeader, PlantControl, RobotMeasurement, ServiceNames, WaitMode, SCHEMA_VERSION,
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::prelude::PortFactory as _;
@@ -38,6 +37,8 @@ pub struct Settings {
     pub startup_timeout: Duration,
     /// Start with a tick budget of zero (the orchestrator paces the run).
     pub paced: bool,
+    /// Robots the bus holds: ids 0 to `max_robots - 1`, the entries of every frame.
+    pub max_robots: u32,
 }
 
 /// What `--bench-out` asks for.
@@ -142,18 +143,19 @@ pub fn run(
     bench: Option<BenchSettings>,
     stop: &AtomicBool,
 ) -> anyhow::Result<PlantExit> {
-    if let Some(r) = config.robots.iter().find(|r| r.id as usize >= MAX_ROBOTS) {
+    let max = settings.max_robots;
+    if let Some(r) = config.robots.iter().find(|r| r.id >= max) {
         anyhow::bail!(
-            "robot id {} is above the bus limit of {} robots",
+            "robot id {} is above this simulation's limit: it holds robot ids 0 to {} (--max-robots {max})",
             r.id,
-            MAX_ROBOTS
+            max - 1
         );
     }
     let bus = Bus::new(names.clone(), &names.plant_node())?;
-    let ports = Ports::open(&bus, settings.wait)?;
+    let ports = Ports::open(&bus, settings.wait, max)?;
     // Every error of the logs names its file.
     let log = Logs::create(logs, log_options)?;
-    let core = TickCore::new(config, MAX_ROBOTS as u32);
+    let core = TickCore::new(config, max);
     ports.status(0, Phase::Starting, 0, core.ids().len());
 
     let mut run = Lockstep {
@@ -167,7 +169,7 @@ pub fn run(
         log,
         summary: SummaryBuilder::default(),
         rows: TickRows::default(),
-        pending: Vec::with_capacity(MAX_ROBOTS),
+        pending: Vec::with_capacity(max as usize),
         pending_done: 0,
         rejected: Rejected::default(),
         bench: bench.map(|settings| Bench {
@@ -193,13 +195,13 @@ pub fn run(
     }
 
     // Tell the agents, keep the log, report.
-    let frame = MeasurementFrame {
+    let header = FrameHeader {
         tick,
         t_s: run.core.t(),
         flags: FRAME_STOP,
-        ..MeasurementFrame::default()
+        active_robots: 0,
     };
-    let stop_sent = ports.publish(&frame);
+    let stop_sent = ports.publish(header, &vec![RobotMeasurement::default(); max as usize]);
     // Rows of completed ticks still waiting to be formatted go out before the files close.
     let pending_written = run.flush_pending();
     let flushed = pending_written
@@ -316,20 +318,24 @@ impl Lockstep<'_> {
     }
 
     fn run_ticks(&mut self) -> Result<(), Halt> {
-        let mut frame = MeasurementFrame::default();
+        let mut entries = vec![RobotMeasurement::default(); self.settings.max_robots as usize];
         loop {
             // At the tick boundary: control, membership, signals, pacing.
             self.boundary()?;
             let k = self.core.tick();
 
             // 1. Every robot's measurements at t_k, of states that are sane.
-            frame.tick = k;
-            frame.t_s = self.core.t();
-            frame.robots = [RobotMeasurement::default(); MAX_ROBOTS];
+            entries.fill(RobotMeasurement::default());
+            let t = self.core.t();
             let measured = self.core.measure()?;
-            frame.active_robots = measured.len() as u32;
+            let header = FrameHeader {
+                tick: k,
+                t_s: t,
+                flags: 0,
+                active_robots: measured.len() as u32,
+            };
             for m in measured {
-                frame.robots[m.robot as usize] = m.into();
+                entries[m.robot as usize] = m.into();
             }
             if let Some(b) = &mut self.bench {
                 if k == b.settings.warmup {
@@ -337,7 +343,7 @@ impl Lockstep<'_> {
                 }
             }
             let published = Instant::now();
-            self.ports.publish(&frame)?;
+            self.ports.publish(header, &entries)?;
 
             // 2.-3. happen in the agents; wait for every robot's command of tick k.
             self.await_commands(Awaited::Commands, self.settings.tick_timeout)?;
@@ -490,6 +496,7 @@ impl Lockstep<'_> {
         let (core, controls, rejected) = (&mut self.core, &mut self.controls, &mut self.rejected);
         let permit = &mut self.permit;
         let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
+        let max_robots = self.settings.max_robots as usize;
         let started = Instant::now();
         let waited = ports.command_wait.wait(
             || -> Result<Option<()>, Halt> {
@@ -503,44 +510,47 @@ impl Lockstep<'_> {
                     let Some(s) = ports.command_rx.receive().map_err(port_error)? else {
                         break;
                     };
-                    let c = *s.payload();
-                    if c.schema != SCHEMA_VERSION {
-                        rejected.note(&c, Reason::Schema, || {
-                            format!(
-                                "it speaks bus schema v{}, the plant v{SCHEMA_VERSION} (rebuild every binary together)",
-                                c.schema
-                            )
-                        });
-                        continue;
-                    }
-                    match CommandKind::try_from(c.kind) {
-                        Ok(CommandKind::Voltages) => {
-                            if let Err(why) = core.accept(lockstep::Command::from(&c), c.pid) {
-                                rejected.note(&c, Reason::from(&why), || why.to_string());
-                            }
-                        }
-                        Ok(CommandKind::Hello) if c.robot as usize >= MAX_ROBOTS => {
-                            rejected.note(&c, Reason::IdTooLarge, || {
+                    // An agent's sample holds one command per robot it runs; a slice longer
+                    // than the run has robots is cut there (no process runs more).
+                    for &c in s.payload().iter().take(max_robots) {
+                        if c.schema != SCHEMA_VERSION {
+                            rejected.note(&c, Reason::Schema, || {
                                 format!(
-                                    "robot id {} is above the bus limit of {MAX_ROBOTS} robots",
-                                    c.robot
+                                    "it speaks bus schema v{}, the plant v{SCHEMA_VERSION} (rebuild every binary together)",
+                                    c.schema
                                 )
                             });
+                            continue;
                         }
-                        // The stray is told by the frame (its slot names the owner's pid).
-                        Ok(CommandKind::Hello) => match core.hello(c.robot, c.pid) {
-                            Hello::Refused { owner } => {
-                                rejected.note(&c, Reason::HelloRefused, || {
+                        match CommandKind::try_from(c.kind) {
+                            Ok(CommandKind::Voltages) => {
+                                if let Err(why) = core.accept(lockstep::Command::from(&c), c.pid) {
+                                    rejected.note(&c, Reason::from(&why), || why.to_string());
+                                }
+                            }
+                            Ok(CommandKind::Hello) if c.robot as usize >= max_robots => {
+                                rejected.note(&c, Reason::IdTooLarge, || {
                                     format!(
-                                        "a hello for robot {}, which pid {owner} answers for: refused, a second agent for one robot is a stray",
+                                        "robot id {} is above this simulation's limit of {max_robots} robots (--max-robots)",
                                         c.robot
                                     )
-                                })
+                                });
                             }
-                            Hello::News | Hello::Repeat | Hello::OutOfRange => {}
-                        },
-                        Err(unknown) => {
-                            rejected.note(&c, Reason::UnknownKind, || unknown.to_string())
+                            // The stray is told by the frame (its slot names the owner's pid).
+                            Ok(CommandKind::Hello) => match core.hello(c.robot, c.pid) {
+                                Hello::Refused { owner } => {
+                                    rejected.note(&c, Reason::HelloRefused, || {
+                                        format!(
+                                            "a hello for robot {}, which pid {owner} answers for: refused, a second agent for one robot is a stray",
+                                            c.robot
+                                        )
+                                    })
+                                }
+                                Hello::News | Hello::Repeat | Hello::OutOfRange => {}
+                            },
+                            Err(unknown) => {
+                                rejected.note(&c, Reason::UnknownKind, || unknown.to_string())
+                            }
                         }
                     }
                 }

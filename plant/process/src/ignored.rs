@@ -14,9 +14,9 @@ use bus_types::{Command, PlantControl, MAX_ROBOTS};
 use lockstep::Rejection;
 
 /// Most distinct (robot, pid, reason) triples the plant logs; the commands of any other triple
-/// are only counted. Two per robot id leaves room for every agent's own mistakes and a few
-/// strays; a flood of claimed pids is said in one line at the end.
-pub const LOGGED_SENDERS: usize = 2 * MAX_ROBOTS;
+/// are only counted. Room for the mistakes of a few agents and strays; a flood of claimed pids
+/// is said in one line at the end.
+pub const LOGGED_SENDERS: usize = 128;
 
 /// Most control messages held for the next tick boundary. The orchestrator sends at most one
 /// join or removal per robot between two boundaries (and `RunUntil` is applied at once, not
@@ -24,7 +24,7 @@ pub const LOGGED_SENDERS: usize = 2 * MAX_ROBOTS;
 pub const DEFERRED_MAX: usize = 2 * MAX_ROBOTS;
 
 /// Most control messages the plant names on its stderr as not applied; the rest are counted.
-pub const LOGGED_CONTROLS: usize = 2 * MAX_ROBOTS;
+pub const LOGGED_CONTROLS: usize = 128;
 
 /// Why a command was not acted on, as a key: one log line per sender and key.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -33,7 +33,7 @@ pub enum Reason {
     Schema,
     /// An unknown `kind`.
     UnknownKind,
-    /// A hello for an id at or above [`MAX_ROBOTS`].
+    /// A hello for an id the run's bus does not hold (`--max-robots`).
     IdTooLarge,
     /// A hello for a robot another process answers for.
     HelloRefused,

@@ -70,6 +70,11 @@ struct Args {
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
     wait: WaitMode,
+    /// Robots the simulation holds (ids 0 to N-1): the entries of every measurement frame, as
+    /// the orchestrator sized the bus.
+    #[arg(long, value_name = "N", default_value_t = bus_types::services::DEFAULT_ROBOTS,
+          value_parser = clap::value_parser!(u32).range(1..=bus_types::MAX_ROBOTS as i64))]
+    max_robots: u32,
     /// Seconds a robot may take to answer one tick before the run is stopped (0.001 to 86400).
     #[arg(long, value_name = "SECS", default_value = "2", value_parser = parse_seconds)]
     tick_timeout: Duration,
@@ -114,6 +119,7 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
         tick_timeout: args.tick_timeout,
         startup_timeout: args.startup_timeout,
         paced: args.paced,
+        max_robots: args.max_robots,
     };
     let bench = args.bench_out.as_ref().map(|path| driver::BenchSettings {
         out: path.clone(),

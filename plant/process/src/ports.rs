@@ -2,19 +2,19 @@
 
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::{EventKind, Phase};
-use bus_types::outbox::Outbox;
+use bus_types::outbox::SliceOutbox;
 use bus_types::services::port_error;
-use bus_types::services::{Access, Event, PubSub};
+use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::PlantEvent;
-use bus_types::{Bus, Command, MeasurementFrame, PlantControl, PlantStatus, WaitMode};
+use bus_types::{Bus, Command, FrameHeader, PlantControl, PlantStatus, RobotMeasurement, WaitMode};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::{ipc, CallbackProgression, Node, NodeState, PortFactory as _};
 
 /// The pid of the process whose publisher `service` has, if it can be found.
-fn publisher_pid(bus: &Bus, service: &PubSub<MeasurementFrame>) -> Option<u32> {
+fn publisher_pid(bus: &Bus, service: &FrameService) -> Option<u32> {
     let mut node = None;
     service.dynamic_config().list_publishers(|p| {
         node = Some(p.node_id);
@@ -39,10 +39,10 @@ fn publisher_pid(bus: &Bus, service: &PubSub<MeasurementFrame>) -> Option<u32> {
 
 /// Every port the plant uses, opened on services the orchestrator created.
 pub struct Ports {
-    pub commands: PubSub<Command>,
-    _services: (PubSub<MeasurementFrame>, PubSub<PlantEvent>, Vec<Event>),
-    frames: Outbox<MeasurementFrame>,
-    pub command_rx: Subscriber<ipc::Service, Command, ()>,
+    pub commands: CommandService,
+    _services: (FrameService, PubSub<PlantEvent>, Vec<Event>),
+    frames: SliceOutbox<RobotMeasurement, FrameHeader>,
+    pub command_rx: Subscriber<ipc::Service, [Command], ()>,
     pub command_wait: Waiter,
     pub control_rx: Subscriber<ipc::Service, PlantControl, ()>,
     pub control_wait: Waiter,
@@ -51,7 +51,8 @@ pub struct Ports {
 }
 
 impl Ports {
-    pub fn open(bus: &Bus, wait: WaitMode) -> anyhow::Result<Self> {
+    /// The plant's ports on `bus`, for frames of `max_robots` entries.
+    pub fn open(bus: &Bus, wait: WaitMode, max_robots: u32) -> anyhow::Result<Self> {
         let measurements = bus.measurements(Access::Open)?;
         let measurements_event = bus.measurements_event(Access::Open)?;
         let commands = bus.commands(Access::Open)?;
@@ -64,6 +65,7 @@ impl Ports {
         // running simulation stops here, having touched nothing of the run.
         let frames = measurements
             .publisher_builder()
+            .initial_max_slice_len(max_robots as usize)
             .create()
             .map_err(|e| match e {
                 PublisherCreateError::ExceedsMaxSupportedPublishers => {
@@ -76,7 +78,8 @@ impl Ports {
                 }
                 e => anyhow::Error::from(port_error(e)).context("cannot create the measurement publisher"),
             })?;
-        let frames = Outbox::new(frames, &measurements_event, wait, &bus.names.measurements())?;
+        let frames =
+            SliceOutbox::new(frames, &measurements_event, wait, &bus.names.measurements())?;
         let command_rx = commands
             .subscriber_builder()
             .create()
@@ -165,8 +168,9 @@ impl Ports {
         });
     }
 
-    /// Publishes a frame and, in block mode, wakes the agents.
-    pub fn publish(&self, frame: &MeasurementFrame) -> anyhow::Result<()> {
-        Ok(self.frames.send(*frame)?)
+    /// Publishes a frame, `header` and one entry per robot id, and, in block mode, wakes the
+    /// agents.
+    pub fn publish(&self, header: FrameHeader, entries: &[RobotMeasurement]) -> anyhow::Result<()> {
+        Ok(self.frames.send(header, entries)?)
     }
 }

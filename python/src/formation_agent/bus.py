@@ -1,4 +1,4 @@
-"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v5, as
+"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v6, as
 ctypes structures for agents written in Python. docs/protocol.md says how they are used.
 
 Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
@@ -15,22 +15,22 @@ import enum
 
 # ---- Constants ----
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 """Version of the message layouts; bump it with any change to a bus payload."""
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
-MAX_ROBOTS = 64
-"""Most robots one simulation can hold: the measurement frame has one entry per robot id, so ids run
-from 0 to `MAX_ROBOTS - 1`. Also sizes every service's port and node limits.
+MAX_ROBOTS = 10000
+"""Most robots any simulation can hold: robot ids run from 0 to `MAX_ROBOTS - 1`. How many one
+simulation holds is set when it starts (`Capacity`), and sizes its measurement frame and its
+services.
 """
-MAX_NODES = 76
-"""Processes that may open one service: every agent, the plant, the orchestrator, a few short-lived
-tools (`add-follower`, `remove`, monitors), and up to `MAX_VIEWERS` viewers on top. The services of
-the tools, `requests` and `replies`, are opened by the orchestrator and at most `MAX_TOOLS` tools.
+DEFAULT_ROBOTS = 64
+"""Robots a simulation holds unless it says otherwise (`spawn --max-robots`), at the least: room for
+a run of a few robots to take joiners.
 """
-EVENT_PORTS = 76
-"""Most notifier and listener ports of an event service (`max_notifiers`, `max_listeners`; also its
-`max_nodes`).
+SYSTEM_NODES = 8
+"""Nodes of a simulation beside its agents, tools and viewers: the plant, the orchestrator, a bridge
+or host daemon, and monitors.
 """
 MAX_TOOLS = 32
 """Most tools (`add-follower`, `remove`) one simulation serves at once: the publishers of `requests`
@@ -41,7 +41,7 @@ and says so.
 MAX_VIEWERS = 4
 """Viewers (`orchestrator view --sim`) the measurement service has room for beyond every process a
 run needs: a viewer opens only that service, with one subscriber, so up to this many never take a
-robot's or a tool's place (its `max_nodes` and `max_subscribers` count them on top of `MAX_ROBOTS`
+robot's or a tool's place (its `max_nodes` and `max_subscribers` count them on top of the run's
 agents, the plant, the orchestrator and monitors).
 """
 NO_ROBOT = 4294967295
@@ -49,7 +49,7 @@ NO_ROBOT = 4294967295
 NO_TICK = 18446744073709551615
 """"No tick" in a tick field."""
 FRAME_STOP = 1
-"""Flag of `MeasurementFrame::flags`: the run is over; agents exit."""
+"""Flag of `FrameHeader::flags`: the run is over; agents exit."""
 HAS_E = 1
 """Flag of `Command::diagnostics`: `e` holds the law's errors."""
 HAS_VC = 2
@@ -76,7 +76,7 @@ SEPARATION_FLAG = "--separation"
 """The flag with a joining robot's desired separation `l_d`, in m."""
 BEARING_DEG_FLAG = "--bearing-deg"
 """The flag with a joining robot's desired bearing `psi_d`, in degrees."""
-SCHEMA_VALUE = "5"
+SCHEMA_VALUE = "6"
 """The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal."""
 
 # ---- Codes ----
@@ -284,7 +284,9 @@ class ServiceNames:
         self.sim = sim
 
     def measurements(self) -> str:
-        """Plant to agents: `MeasurementFrame` (pub-sub) and its wake-up (event)."""
+        """Plant to agents: the measurement frame (`FrameHeader` and a slice of `RobotMeasurement`,
+        pub-sub) and its wake-up (event).
+        """
         return "formation/{sim}/measurements".format(sim=self.sim)
 
     def commands(self) -> str:
@@ -350,18 +352,20 @@ class ServiceNames:
 
 
 SERVICES = (
-    # (ServiceNames method, name pattern, payload type name, has an event service of the same name)
-    ("measurements", "formation/{sim}/measurements", "formation::MeasurementFrame", True),
-    ("commands", "formation/{sim}/commands", "formation::Command", True),
-    ("share", "formation/{sim}/robot/{id}/share", "formation::Share", True),
-    ("control", "formation/{sim}/control", "formation::PlantControl", True),
-    ("status", "formation/{sim}/status", "formation::PlantStatus", False),
-    ("events", "formation/{sim}/events", "formation::PlantEvent", False),
-    ("requests", "formation/{sim}/requests", "formation::Request", False),
-    ("replies", "formation/{sim}/replies", "formation::Reply", False),
+    # (ServiceNames method, name pattern, payload type name, a slice of it, user header type name or
+    # None, has an event service of the same name)
+    ("measurements", "formation/{sim}/measurements", "formation::RobotMeasurement", True, "formation::FrameHeader", True),
+    ("commands", "formation/{sim}/commands", "formation::Command", True, None, True),
+    ("share", "formation/{sim}/robot/{id}/share", "formation::Share", False, None, True),
+    ("control", "formation/{sim}/control", "formation::PlantControl", False, None, True),
+    ("status", "formation/{sim}/status", "formation::PlantStatus", False, None, False),
+    ("events", "formation/{sim}/events", "formation::PlantEvent", False, None, False),
+    ("requests", "formation/{sim}/requests", "formation::Request", False, None, False),
+    ("replies", "formation/{sim}/replies", "formation::Reply", False, None, False),
 )
 """Every service of a simulation, as the orchestrator creates them: pub-sub services with the
-attribute `SCHEMA_KEY` = `SCHEMA_VALUE`, no user header.
+attribute `SCHEMA_KEY` = `SCHEMA_VALUE`; the frame and the commands are slices
+(`iceoryx2.Slice[...]`), the frame with the user header `FrameHeader`.
 """
 
 # ---- Payloads ----
@@ -411,9 +415,11 @@ class RobotMeasurement(ctypes.Structure):
         return "formation::RobotMeasurement"
 
 
-class MeasurementFrame(ctypes.Structure):
-    """One tick's measurements of every robot, published by the plant; entry `i` is robot id `i`.
-    iceoryx2 type name `formation::MeasurementFrame`, 5144 bytes, alignment 8.
+class FrameHeader(ctypes.Structure):
+    """The header of one tick's measurement frame, published by the plant as the sample's user
+    header; the payload is a slice of `RobotMeasurement`s in which entry `i` is robot id `i`, as
+    long as the run's `Capacity::robots` (ids 0 to that less one). iceoryx2 type name
+    `formation::FrameHeader`, 24 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -425,14 +431,12 @@ class MeasurementFrame(ctypes.Structure):
         ("flags", ctypes.c_uint32),
         # Number of active robots.
         ("active_robots", ctypes.c_uint32),
-        # One slot per robot id.
-        ("robots", RobotMeasurement * MAX_ROBOTS),
     ]
 
     @staticmethod
     def type_name() -> str:
         """The iceoryx2 type name, as Rust's `#[type_name]`."""
-        return "formation::MeasurementFrame"
+        return "formation::FrameHeader"
 
 
 class Share(ctypes.Structure):
@@ -481,8 +485,8 @@ class Share(ctypes.Structure):
 
 
 class Command(ctypes.Structure):
-    """An agent's answer to a tick: the voltages `u_k` and the controller's diagnostics. iceoryx2
-    type name `formation::Command`, 120 bytes, alignment 8.
+    """One robot's answer to a tick, an entry of its agent's commands sample: the voltages `u_k` and
+    the controller's diagnostics. iceoryx2 type name `formation::Command`, 120 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -702,12 +706,11 @@ LAYOUT = {
         ("separation_m", 64, 8),
         ("bearing_rad", 72, 8),
     )),
-    "MeasurementFrame": ("formation::MeasurementFrame", 5144, 8, (
+    "FrameHeader": ("formation::FrameHeader", 24, 8, (
         ("tick", 0, 8),
         ("t_s", 8, 8),
         ("flags", 16, 4),
         ("active_robots", 20, 4),
-        ("robots", 24, 5120),
     )),
     "Share": ("formation::Share", 96, 8, (
         ("tick", 0, 8),

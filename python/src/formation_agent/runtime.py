@@ -70,17 +70,17 @@ class Slot:
     bearing: float
 
 
-def _open_pubsub(node: Any, name: str, payload: type) -> Any:
-    """Opens pub-sub service `name` of `payload`, requiring the schema attribute."""
+def _open_pubsub(node: Any, name: str, payload: Any, header: Optional[type] = None) -> Any:
+    """Opens pub-sub service `name` of `payload` (a type, or `iox2.Slice[type]`) with user
+    header `header`, if any, requiring the schema attribute."""
     verifier = iox2.AttributeVerifier.new().require(
         iox2.AttributeKey.new(bus.SCHEMA_KEY), iox2.AttributeValue.new(bus.SCHEMA_VALUE)
     )
     try:
-        return (
-            node.service_builder(iox2.ServiceName.new(name))
-            .publish_subscribe(payload)
-            .open_with_attributes(verifier)
-        )
+        builder = node.service_builder(iox2.ServiceName.new(name)).publish_subscribe(payload)
+        if header is not None:
+            builder = builder.user_header(header)
+        return builder.open_with_attributes(verifier)
     except iox2.PublishSubscribeOpenError as e:
         reason = e.args[0] if e.args else repr(e)
         if "DoesNotExist" in str(reason):
@@ -152,9 +152,11 @@ class Ports:
                 f"cannot create the iceoryx2 node `{names.agent_node(robot)}`: {e!r}"
             ) from None
         node = self.node
-        self.measurements = _open_pubsub(node, names.measurements(), bus.MeasurementFrame)
+        self.measurements = _open_pubsub(
+            node, names.measurements(), iox2.Slice[bus.RobotMeasurement], bus.FrameHeader
+        )
         self.measurements_event = _open_event(node, names.measurements())
-        self.commands = _open_pubsub(node, names.commands(), bus.Command)
+        self.commands = _open_pubsub(node, names.commands(), iox2.Slice[bus.Command])
         self.commands_event = _open_event(node, names.commands())
         self.share = _open_pubsub(node, names.share(robot), bus.Share)
         self.share_event = _open_event(node, names.share(robot))
@@ -164,7 +166,7 @@ class Ports:
             self.measurements_event.listener_builder().create() if notifies else None
         )
         self.frame_wait = Waiter(wait, self.frame_listener)
-        self.command_tx = self.commands.publisher_builder().create()
+        self.command_tx = self.commands.publisher_builder().initial_max_slice_len(1).create()
         self.command_wake = self.commands_event.notifier_builder().create()
         self.share_tx = self.share.publisher_builder().create()
         self.share_wake = self.share_event.notifier_builder().create()
@@ -224,7 +226,10 @@ class Ports:
             )
 
     def send_command(self, c: bus.Command) -> None:
-        self.command_tx.send_copy(c)
+        """Sends `c` as this agent's commands sample of the tick (a slice of one)."""
+        sample = self.command_tx.loan_slice_uninit(1)
+        ctypes.memmove(sample.payload().as_ptr(), ctypes.byref(c), ctypes.sizeof(c))
+        sample.assume_init().send()
         if self.wait.notifies():
             self.command_wake.notify()
 
@@ -272,8 +277,17 @@ class Ports:
             if sample is None:
                 return None
             try:
-                f = sample.payload().contents
-                r = f.robots[robot]
+                f = sample.user_header().contents
+                entries = sample.payload()
+                if f.flags & bus.FRAME_STOP:
+                    r = bus.RobotMeasurement()
+                elif robot < entries.len():
+                    r = entries[robot]
+                else:
+                    raise AgentFailed(
+                        f"robot id {robot} is above this simulation's limit: it holds robot ids "
+                        f"0 to {entries.len() - 1} (spawn --max-robots)"
+                    )
                 return Slot(
                     tick=f.tick,
                     t=f.t_s,
@@ -333,7 +347,7 @@ class Ports:
             sample = self.frame_rx.receive()
             if sample is not None:
                 try:
-                    if sample.payload().contents.flags & bus.FRAME_STOP:
+                    if sample.user_header().contents.flags & bus.FRAME_STOP:
                         raise Stopped()
                 finally:
                     sample.delete()

@@ -115,13 +115,14 @@ fn more_robots_than_the_bus_holds_is_refused_before_anything_starts() {
     let out = Run::spawn("too-many")
         .robots(65)
         .formation("column")
+        .arg("--max-robots", "64")
         .unchecked()
         .run();
     assert_eq!(out.code(), Some(2));
     let err = &out.stderr;
     assert!(
         err.contains(
-            "error: --robots 65 --formation column: robots: 65 robots, more than the 64 (ids 0 to 63) a co-simulation holds"
+            "error: --robots 65 --formation column: robots: 65 robots, more than the 64 (ids 0 to 63) this co-simulation holds (spawn --max-robots, up to 10,000)"
         ),
         "{err}"
     );

@@ -491,7 +491,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
             std::thread::sleep(Duration::from_millis(1));
             continue;
         };
-        let k = f.payload().tick;
+        let k = f.user_header().tick;
         let voltages = |robot, schema, tick| Command {
             tick,
             robot,
@@ -528,7 +528,7 @@ fn bad_bus_messages_are_logged_and_not_acted_on() {
                 ..Command::default()
             },
         ];
-        tx.send_copy(all[sent % all.len()]).unwrap();
+        formation_tests::send_command(&tx, all[sent % all.len()]);
         sent += 1;
     }
     drop((tx, rx, commands, frames, bus));

@@ -1,7 +1,11 @@
-//! Large formations in one process: `simulate` spreads a run of 256 robots or more over threads
-//! (plant::parallel), and its logs are the same, byte for byte, for any number of them.
+//! Large formations: `simulate` spreads a run of 256 robots or more over threads
+//! (plant::parallel), and its logs are the same, byte for byte, for any number of them; `spawn`
+//! sizes its bus by the run (`--max-robots`: the frame's entries, every service's ports), so a
+//! formation of more than 64 robots runs one process per robot with `simulate`'s bytes.
 
-use formation_tests::{assert_same_output, Run};
+use std::time::Duration;
+
+use formation_tests::{add_follower_to, assert_same_output, Conformance, Run};
 
 fn tree(name: &str, robots: u32, threads: u32) -> formation_tests::Finished {
     Run::simulate(name)
@@ -38,4 +42,55 @@ fn simulate_holds_ten_thousand_robots_and_refuses_one_more() {
         .run();
     assert_eq!(refused.code(), Some(2));
     assert!(refused.stderr.contains("10000"), "{}", refused.stderr);
+}
+
+#[test]
+fn spawn_runs_a_100_robot_trail_tree_one_process_each_with_the_bytes_of_simulate() {
+    let (startup, tick) = (90.0, 10.0);
+    // 501 ticks at well under 100 ms each on a loaded 2-core machine (measured: 12 ms), after
+    // the startup of 101 processes.
+    let limit = Duration::from_secs_f64(startup + tick + 501.0 * 0.1 + 60.0);
+    for format in ["csv", "parquet"] {
+        let runs = Conformance::new(&format!("scale-spawn-100-{format}"))
+            .waits(&["auto"])
+            .within(limit)
+            .spawn_with(move |run| run.startup_timeout(startup).tick_timeout(tick))
+            .check(|run| {
+                run.robots(100)
+                    .formation("tree")
+                    .arg("--law", "trail")
+                    .arg("--log-format", format)
+                    .duration(0.5)
+            });
+        if format == "csv" {
+            assert_eq!(
+                runs.reference.rows().len(),
+                100 * 501,
+                "every robot, every tick"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_join_past_the_bus_of_max_robots_is_refused_naming_the_flag() {
+    let mut bg = Run::spawn("scale-full-bus")
+        .robots(3)
+        .arg("--max-robots", "3")
+        .duration(6.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    let sim = bg.sim().to_string();
+    let add = add_follower_to(&sim, &["--leader", "1", "--bearing", "180"]);
+    assert_eq!(add.code(), Some(2), "{}", add.stderr);
+    assert!(
+        add.stderr.contains(
+            "no robot id left: all 3 ids (0 to 2) are in the run or on their way out (the simulation holds 3 robots; start it with a larger --max-robots)"
+        ),
+        "{}",
+        add.stderr
+    );
+    let out = bg.wait(Duration::from_secs(60));
+    assert!(out.success(), "the run goes on: {}", out.stderr);
 }

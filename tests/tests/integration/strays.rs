@@ -17,6 +17,11 @@ use formation_tests::{
 };
 use iceoryx2::prelude::PortFactory as _;
 
+/// The plant's bounds on what it logs of ignored commands and control messages
+/// (plant/process/src/ignored.rs, `LOGGED_SENDERS` and `LOGGED_CONTROLS`).
+const LOGGED_SENDERS: usize = 128;
+const LOGGED_CONTROLS: usize = 128;
+
 /// The margin every deadline gets on top of what the run is configured to take.
 const MARGIN: Duration = Duration::from_secs(30);
 
@@ -74,7 +79,7 @@ fn a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
     let mut tick = 0;
     let latest_tick = |tick: &mut u64| {
         while let Some(f) = rx.receive().unwrap() {
-            *tick = f.payload().tick;
+            *tick = f.user_header().tick;
         }
     };
     let bogus = |i: u64, tick: u64| {
@@ -123,7 +128,7 @@ fn a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
         (tick > 0).then_some(())
     });
     for tx in &txs {
-        tx.send_copy(bogus(0, tick)).unwrap();
+        formation_tests::send_command(tx, bogus(0, tick));
     }
     wake.notify().unwrap();
     let warm = tick + 200;
@@ -141,7 +146,7 @@ fn a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
         for tx in &txs {
             for _ in 0..4 {
                 sent += 1;
-                tx.send_copy(bogus(sent, tick)).unwrap();
+                formation_tests::send_command(tx, bogus(sent, tick));
             }
         }
         wake.notify().unwrap();
@@ -184,7 +189,7 @@ fn a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
     let unlogged = count_in(err, "plant: ignored ", "not logged").unwrap_or(0);
     eprintln!("the plant logged {logged} bogus commands and counted the rest");
     assert!(
-        logged <= 2 * bus_types::MAX_ROBOTS,
+        logged <= LOGGED_SENDERS,
         "{logged} lines of ignored commands"
     );
     assert!(
@@ -193,7 +198,7 @@ fn a_flood_of_bogus_messages_from_many_claimed_pids_leaves_the_plant_bounded() {
     );
     assert!(unlogged > 0, "{err}");
     assert!(
-        err.matches("plant: ignoring a control message").count() <= 2 * bus_types::MAX_ROBOTS,
+        err.matches("plant: ignoring a control message").count() <= LOGGED_CONTROLS,
         "{err}"
     );
     // Bounded: what the plant holds did not grow with the flood (a margin for the allocator).
@@ -271,8 +276,8 @@ fn a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched() {
             continue;
         };
         for robot in 0..3 {
-            tx.send_copy(Command {
-                tick: f.payload().tick,
+            let c = Command {
+                tick: f.user_header().tick,
                 robot,
                 kind: CommandKind::Voltages.as_u32(),
                 pid: me,
@@ -280,8 +285,8 @@ fn a_second_agent_for_a_live_robot_is_refused_and_the_run_is_untouched() {
                 u_r_v: 1e3,
                 u_l_v: -1e3,
                 ..Command::default()
-            })
-            .unwrap();
+            };
+            formation_tests::send_command(&tx, c);
         }
         wake.notify().unwrap();
         answered += 1;

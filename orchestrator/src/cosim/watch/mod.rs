@@ -75,7 +75,10 @@ impl<'a> Watch<'a> {
             log,
             tick_timeout: config.tick_timeout,
             realtime: config.run.realtime,
-            roster: Roster::new(scenario.robots.iter().map(|r| (r.id, r.leader))),
+            roster: Roster::new(
+                config.capacity.robots,
+                scenario.robots.iter().map(|r| (r.id, r.leader)),
+            ),
             status: PlantStatus::default(),
             plant_up: false,
             queued: Vec::new(),

@@ -288,7 +288,7 @@ impl Watch<'_> {
                 why,
             ));
         }
-        for id in 0..bus_types::MAX_ROBOTS as u32 {
+        for id in 0..self.bus.capacity.robots {
             let nonce = match self.roster.get(id).map(|m| m.state) {
                 Some(State::Joining { nonce, .. }) | Some(State::Leaving { nonce }) => nonce,
                 _ => continue,
