@@ -9,7 +9,7 @@
 //! let args = AgentArgs {
 //!     sim: "formation".into(),
 //!     scenario: "out/scenario.toml".into(),
-//!     robot: 3,
+//!     robots: vec![3],
 //!     wait: WaitMode::Block,
 //!     join: Some(JoinSlot { leader: 1, separation_m: 2.0, bearing_deg: -30.0 }),
 //! };
@@ -26,7 +26,8 @@ use crate::WaitMode;
 pub const SIM_FLAG: &str = "--sim";
 /// The flag naming the resolved scenario file (the run's `OUT/scenario.toml`) or a built-in.
 pub const SCENARIO_FLAG: &str = "--scenario";
-/// The flag with the agent's robot id.
+/// The flag with the agent's robot id; repeated, once per robot, for a process that runs a
+/// group of robots (`spawn --robots-per-agent`).
 pub const ROBOT_FLAG: &str = "--robot";
 /// The flag with the run's wait mode ([`WaitMode`]'s text).
 pub const WAIT_FLAG: &str = "--wait";
@@ -68,8 +69,8 @@ pub struct AgentArgs {
     /// The resolved scenario file, or a built-in scenario's name (text: an agent reads it as
     /// either).
     pub scenario: String,
-    /// The robot the agent answers for.
-    pub robot: u32,
+    /// The robots the agent answers for: one, or a group (never empty; a joiner is alone).
+    pub robots: Vec<u32>,
     /// How every process of the run waits for samples.
     pub wait: WaitMode,
     /// For a robot that joins a running simulation: its slot.
@@ -77,20 +78,21 @@ pub struct AgentArgs {
 }
 
 impl AgentArgs {
-    /// The command line, without the program: `--sim S --scenario F --robot ID --wait MODE`,
-    /// and for a joiner `--leader ID --separation M --bearing-deg DEG`. Numbers are written as
-    /// Rust's `Display` writes them (the shortest text that reads back to the same `f64`).
+    /// The command line, without the program: `--sim S --scenario F --robot ID --wait MODE`
+    /// (`--robot ID` once per robot of a group), and for a joiner `--leader ID --separation M
+    /// --bearing-deg DEG`. Numbers are written as Rust's `Display` writes them (the shortest
+    /// text that reads back to the same `f64`).
     pub fn command_line(&self) -> Vec<String> {
         let mut line = vec![
             SIM_FLAG.into(),
             self.sim.clone(),
             SCENARIO_FLAG.into(),
             self.scenario.clone(),
-            ROBOT_FLAG.into(),
-            self.robot.to_string(),
-            WAIT_FLAG.into(),
-            self.wait.to_string(),
         ];
+        for id in &self.robots {
+            line.extend([ROBOT_FLAG.into(), id.to_string()]);
+        }
+        line.extend([WAIT_FLAG.into(), self.wait.to_string()]);
         if let Some(j) = self.join {
             line.extend([
                 LEADER_FLAG.into(),

@@ -113,8 +113,11 @@ pub struct SpawnConfig {
     pub view: Option<std::net::SocketAddr>,
     /// The robots whose agents run on other hosts.
     pub remote: RemoteSpec,
-    /// What the bus holds: robot ids and agent processes (`spawn --max-robots`).
+    /// What the bus holds: robot ids and agent processes (`spawn --max-robots`, and
+    /// `--robots-per-agent` for the processes).
     pub capacity: bus_types::Capacity,
+    /// Robots one built-in agent process runs (`spawn --robots-per-agent`).
+    pub robots_per_agent: u32,
 }
 
 /// The bus of a run that does not say (`spawn` without `--max-robots`): robot ids up to the
@@ -147,8 +150,45 @@ impl SpawnConfig {
             view: None,
             remote: RemoteSpec::default(),
             capacity: default_capacity(&run.scenario),
+            robots_per_agent: 1,
             run,
         }
+    }
+
+    /// The same run on a bus of `robots` robot ids, with room for the agent processes of its
+    /// groups ([`SpawnConfig::groups`]) and a process for each join the ids leave room for.
+    pub fn with_max_robots(mut self, robots: u32) -> Self {
+        let processes = self.groups().len() as u32;
+        let joins = robots.saturating_sub(self.run.scenario.robots.len() as u32);
+        self.capacity = bus_types::Capacity {
+            robots,
+            agents: (processes + joins).clamp(1, robots.max(1)),
+        };
+        self
+    }
+
+    /// The scenario's robots, each list one agent process: robots that run the built-in agent
+    /// here (not on another host, not started by hand, no agent program of their own) in id
+    /// order, [`robots_per_agent`](Self::robots_per_agent) to a process; every other robot
+    /// alone.
+    pub fn groups(&self) -> Vec<Vec<u32>> {
+        let mut ids: Vec<u32> = self.run.scenario.robots.iter().map(|r| r.id).collect();
+        ids.sort_unstable();
+        let alone = |id: &u32| {
+            self.remote.host_of(*id).is_some()
+                || self.externals.robots.contains(id)
+                || self
+                    .run
+                    .scenario
+                    .robot(*id)
+                    .is_some_and(|r| r.agent.is_some())
+        };
+        let (single, built_in): (Vec<u32>, Vec<u32>) = ids.into_iter().partition(alone);
+        let k = self.robots_per_agent.max(1) as usize;
+        let mut groups: Vec<Vec<u32>> = built_in.chunks(k).map(<[u32]>::to_vec).collect();
+        groups.extend(single.into_iter().map(|id| vec![id]));
+        groups.sort_by_key(|g| g[0]);
+        groups
     }
 
     /// The startup timeout the plant is given, if not its default.

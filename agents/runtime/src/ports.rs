@@ -104,24 +104,45 @@ pub fn listener(
     })
 }
 
-/// An agent's ports on the services the orchestrator created: the measurements it reads (and
-/// waits on), its commands and its share it publishes, its leader's share it reads.
+/// An agent process's ports on the services the orchestrator created: the measurements it
+/// reads (and waits on) and its commands it publishes, for all of its robots, and for each robot
+/// its share and its leader's ([`RobotPorts`]).
 pub struct Ports {
-    /// This agent's robot.
-    robot: u32,
+    /// This process's robots, in the order of [`Ports::robots`].
+    robots: Vec<RobotPorts>,
     measurements: FrameService,
-    _services: (CommandService, PubSub<Share>, Vec<Event>),
+    _services: (CommandService, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, [RobotMeasurement], FrameHeader>,
     frame_wait: Waiter,
     commands_out: SliceOutbox<Command>,
+    /// The run's plant: the publisher of the first frame this agent took.
+    plant: PlantPort,
+    wait: WaitMode,
+}
+
+/// One robot's ports: its share it publishes, its leader's it reads.
+pub struct RobotPorts {
+    /// The robot.
+    id: u32,
+    _service: (PubSub<Share>, Event),
     shares_out: Outbox<Share>,
     /// The leader's share this robot reads now.
     leader_rx: Option<LeaderPort>,
     /// The share of the leader it follows from the next tick on (a reassignment).
     next_leader_rx: Option<LeaderPort>,
-    /// The run's plant: the publisher of the first frame this agent took.
-    plant: PlantPort,
-    wait: WaitMode,
+}
+
+/// One tick's frame as an agent process sees it: the header and its robots' entries, in the
+/// order of its robots.
+pub struct Frame {
+    /// Tick `k`.
+    pub tick: u64,
+    /// `t_k`, in s.
+    pub t_s: f64,
+    /// The frame's flags ([`FRAME_STOP`]).
+    pub flags: u32,
+    /// Entry of each of the process's robots (all zeros in a stop frame).
+    pub entries: Vec<RobotMeasurement>,
 }
 
 /// Which publisher of the measurement service is this run's plant.
@@ -182,128 +203,134 @@ impl PlantPort {
 }
 
 impl Ports {
-    /// Opens the services of robot `robot` on `bus` and its ports, in wait mode `wait`, and
-    /// subscribes to the share of `leader` (its leader at its start, if any).
-    pub fn open(
-        bus: &Bus,
-        robot: u32,
-        leader: Option<u32>,
-        wait: WaitMode,
-    ) -> anyhow::Result<Self> {
-        let listener = |e: &Event| listener(e, wait);
+    /// Opens the services of robots `robots` (each with its leader at its start, if any) on
+    /// `bus` and their ports, in wait mode `wait`, subscribing to each leader's share.
+    pub fn open(bus: &Bus, robots: &[(u32, Option<u32>)], wait: WaitMode) -> anyhow::Result<Self> {
         let measurements = bus.measurements(Access::Open)?;
         let measurements_event = bus.measurements_event(Access::Open)?;
         let commands = bus.commands(Access::Open)?;
         let commands_event = bus.commands_event(Access::Open)?;
-        let share = bus.share(robot, Access::Open)?;
-        let share_event = bus.share_event(robot, Access::Open)?;
         let frame_rx = measurements
             .subscriber_builder()
             .create()
             .map_err(port_error)
             .context("cannot create the measurement subscriber")?;
-        let frame_wait = Waiter::new(wait, listener(&measurements_event)?);
+        let frame_wait = Waiter::new(wait, listener(&measurements_event, wait)?);
         let command_tx = commands
             .publisher_builder()
-            .initial_max_slice_len(1)
+            .initial_max_slice_len(robots.len().max(1))
             .create()
             .map_err(port_error)
             .context("cannot create the command publisher")?;
         let commands_out =
             SliceOutbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
-        let share_tx = share
-            .publisher_builder()
-            .create()
-            .map_err(port_error)
-            .context("cannot create the share publisher")?;
-        let shares_out = Outbox::new(share_tx, &share_event, wait, &bus.names.share(robot))?;
-        let events = vec![measurements_event, commands_event, share_event];
-        let leader_rx = leader.map(|l| LeaderPort::open(bus, l, wait)).transpose()?;
+        let robots = robots
+            .iter()
+            .map(|&(id, leader)| RobotPorts::open(bus, id, leader, wait))
+            .collect::<anyhow::Result<Vec<_>>>()?;
         Ok(Self {
-            robot,
+            robots,
             measurements,
-            _services: (commands, share, events),
+            _services: (commands, vec![measurements_event, commands_event]),
             frame_rx,
             frame_wait,
             commands_out,
-            shares_out,
-            leader_rx,
-            next_leader_rx: None,
             plant: PlantPort::default(),
             wait,
         })
     }
 
-    /// Follows the plant's view of this robot's leader: subscribes one tick ahead to a leader
-    /// it will have from the next tick on, and switches when that tick comes.
-    pub fn track_leader(&mut self, bus: &Bus, slot: &RobotMeasurement) -> anyhow::Result<()> {
-        let now = (slot.leader != NO_ROBOT).then_some(slot.leader);
-        let next = (slot.next_leader != NO_ROBOT).then_some(slot.next_leader);
-        if now != self.leader_rx.as_ref().map(|l| l.id) {
-            self.leader_rx = match (now, self.next_leader_rx.take()) {
+    /// Follows the plant's view of robot `i`'s leader (`i` in the order of the robots): subscribes
+    /// one tick ahead to a leader it will have from the next tick on, and switches when that
+    /// tick comes.
+    pub fn track_leader(
+        &mut self,
+        bus: &Bus,
+        i: usize,
+        entry: &RobotMeasurement,
+    ) -> anyhow::Result<()> {
+        let wait = self.wait;
+        let r = &mut self.robots[i];
+        let now = (entry.leader != NO_ROBOT).then_some(entry.leader);
+        let next = (entry.next_leader != NO_ROBOT).then_some(entry.next_leader);
+        if now != r.leader_rx.as_ref().map(|l| l.id) {
+            r.leader_rx = match (now, r.next_leader_rx.take()) {
                 (Some(id), Some(p)) if p.id == id => Some(p),
-                (Some(id), _) => Some(LeaderPort::open(bus, id, self.wait)?),
+                (Some(id), _) => Some(LeaderPort::open(bus, id, wait)?),
                 (None, _) => None,
             };
         }
-        if next != now && next != self.next_leader_rx.as_ref().map(|l| l.id) {
-            self.next_leader_rx = next
-                .map(|id| LeaderPort::open(bus, id, self.wait))
-                .transpose()?;
+        if next != now && next != r.next_leader_rx.as_ref().map(|l| l.id) {
+            r.next_leader_rx = next.map(|id| LeaderPort::open(bus, id, wait)).transpose()?;
         }
         Ok(())
     }
 
-    /// Publishes command `c` (and, in block mode, wakes the plant).
-    pub fn send_command(&self, c: Command) -> anyhow::Result<()> {
-        Ok(self.commands_out.send((), &[c])?)
+    /// Publishes the commands of this tick, one per robot that answers it, as one sample
+    /// (and, in block mode, wakes the plant).
+    pub fn send_commands(&self, commands: &[Command]) -> anyhow::Result<()> {
+        Ok(self.commands_out.send((), commands)?)
     }
 
-    /// Publishes this robot's share `s` (and, in block mode, wakes its followers).
-    pub fn send_share(&self, s: Share) -> anyhow::Result<()> {
-        Ok(self.shares_out.send(s)?)
+    /// Publishes robot `i`'s share `s` (and, in block mode, wakes its followers).
+    pub fn send_share(&self, i: usize, s: Share) -> anyhow::Result<()> {
+        Ok(self.robots[i].shares_out.send(s)?)
     }
 
-    /// The next frame of the run's plant: `(tick, t, flags, this robot's entry)`. Until
-    /// `admitted` it repeats its hello every [`HELLO_EVERY`]. A signal (`stop`) ends the wait,
-    /// and so does the plant's going away.
-    pub fn next_frame(
-        &self,
-        robot: u32,
-        admitted: bool,
-        stop: &AtomicBool,
-    ) -> Result<(u64, f64, u32, RobotMeasurement), End> {
+    /// The next frame of the run's plant, with the entries of this process's robots. Until
+    /// each robot is admitted (`admitted[i]`) it repeats that robot's hello every
+    /// [`HELLO_EVERY`]. A signal (`stop`) ends the wait, and so does the plant's going away.
+    pub fn next_frame(&self, admitted: &[bool], stop: &AtomicBool) -> Result<Frame, End> {
         // Built only while not admitted: `process::id` is a system call, too dear per tick.
-        let hello = (!admitted).then(|| Command {
-            robot,
-            kind: CommandKind::Hello.as_u32(),
-            pid: std::process::id(),
-            schema: SCHEMA_VERSION,
-            ..Command::default()
-        });
+        let hellos: Vec<Command> = match admitted.iter().all(|a| *a) {
+            true => Vec::new(),
+            false => {
+                let pid = std::process::id();
+                self.robots
+                    .iter()
+                    .zip(admitted)
+                    .filter(|(_, a)| !**a)
+                    .map(|(r, _)| Command {
+                        robot: r.id,
+                        kind: CommandKind::Hello.as_u32(),
+                        pid,
+                        schema: SCHEMA_VERSION,
+                        ..Command::default()
+                    })
+                    .collect()
+            }
+        };
+        let first = self.robots.first().map_or(0, |r| r.id);
         let mut last_hello: Option<Instant> = None;
         self.frame_wait.wait(
             || -> Result<Option<_>, End> {
-                if let Some(hello) =
-                    hello.filter(|_| last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY))
-                {
-                    self.send_command(hello)?;
+                if !hellos.is_empty() && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
+                    self.send_commands(&hellos)?;
                     last_hello = Some(Instant::now());
                 }
                 while let Some(s) = self.frame_rx.receive().map_err(port_error)? {
-                    if self.plant.is_plant(robot, s.origin()) {
+                    if self.plant.is_plant(first, s.origin()) {
                         let f = s.user_header();
+                        let mut frame = Frame {
+                            tick: f.tick,
+                            t_s: f.t_s,
+                            flags: f.flags,
+                            entries: vec![RobotMeasurement::default(); self.robots.len()],
+                        };
                         if f.flags & FRAME_STOP != 0 {
-                            return Ok(Some((f.tick, f.t_s, f.flags, RobotMeasurement::default())));
+                            return Ok(Some(frame));
                         }
                         let entries = s.payload();
-                        let Some(entry) = entries.get(robot as usize) else {
-                            return Err(End::Failed(anyhow!(
-                                "robot id {robot} is above this simulation's limit: it holds robot ids 0 to {} (spawn --max-robots)",
-                                entries.len().saturating_sub(1)
-                            )));
-                        };
-                        return Ok(Some((f.tick, f.t_s, f.flags, *entry)));
+                        for (e, r) in frame.entries.iter_mut().zip(&self.robots) {
+                            *e = *entries.get(r.id as usize).ok_or_else(|| {
+                                End::Failed(anyhow!(
+                                    "robot id {} is above this simulation's limit: it holds robot ids 0 to {} (spawn --max-robots)",
+                                    r.id,
+                                    entries.len().saturating_sub(1)
+                                ))
+                            })?;
+                        }
+                        return Ok(Some(frame));
                     }
                 }
                 Ok(None)
@@ -322,19 +349,20 @@ impl Ports {
         )
     }
 
-    /// The leader's share of tick `k`. A signal (`stop`) or the plant's stop frame ends the
-    /// wait.
-    pub fn leader_share(&self, k: u64, stop: &AtomicBool) -> Result<Share, End> {
+    /// Robot `i`'s leader's share of tick `k`. A signal (`stop`) or the plant's stop frame ends
+    /// the wait.
+    pub fn leader_share(&self, i: usize, k: u64, stop: &AtomicBool) -> Result<Share, End> {
+        let robot = self.robots[i].id;
         let LeaderPort {
             id,
             rx,
             waiter,
             warned,
             ..
-        } = self
+        } = self.robots[i]
             .leader_rx
             .as_ref()
-            .ok_or_else(|| anyhow!("tick {k}: no leader to follow"))?;
+            .ok_or_else(|| anyhow!("robot {robot}: tick {k}: no leader to follow"))?;
         waiter.wait(
             || -> Result<Option<_>, End> {
                 while let Some(s) = rx.receive().map_err(port_error)? {
@@ -342,8 +370,8 @@ impl Ports {
                     if p.robot != *id {
                         if !warned.replace(true) {
                             eprintln!(
-                                "robot {}: ignored a share on robot {id}'s link that says it is robot {}'s",
-                                self.robot, p.robot
+                                "robot {robot}: ignored a share on robot {id}'s link that says it is robot {}'s",
+                                p.robot
                             );
                         }
                         continue;
@@ -361,7 +389,7 @@ impl Ports {
                 // While the leader is silent the plant may have stopped the run.
                 if let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     let stop = s.user_header().flags & FRAME_STOP != 0;
-                    if stop && self.plant.is_plant(self.robot, s.origin()) {
+                    if stop && self.plant.is_plant(robot, s.origin()) {
                         return Err(End::Stopped);
                     }
                 }
@@ -372,64 +400,140 @@ impl Ports {
     }
 }
 
-/// Runs `agent`'s robot until the plant stops the run. `leader` is the robot's leader at its
-/// start: its share is subscribed to before the hello, so that the share of the robot's first
-/// tick cannot be missed.
+impl RobotPorts {
+    /// Opens robot `robot`'s share services, its publisher, and the subscription to the share
+    /// of `leader` (its leader at its start, if any).
+    fn open(bus: &Bus, robot: u32, leader: Option<u32>, wait: WaitMode) -> anyhow::Result<Self> {
+        let share = bus.share(robot, Access::Open)?;
+        let share_event = bus.share_event(robot, Access::Open)?;
+        let share_tx = share
+            .publisher_builder()
+            .create()
+            .map_err(port_error)
+            .with_context(|| format!("cannot create robot {robot}'s share publisher"))?;
+        let shares_out = Outbox::new(share_tx, &share_event, wait, &bus.names.share(robot))?;
+        let leader_rx = leader.map(|l| LeaderPort::open(bus, l, wait)).transpose()?;
+        Ok(Self {
+            id: robot,
+            _service: (share, share_event),
+            shares_out,
+            leader_rx,
+            next_leader_rx: None,
+        })
+    }
+}
+
+/// "robot 3", or "robots 3, 4, 5": who a process of `robots` answers for, in messages.
+pub fn robots_text(robots: &[u32]) -> String {
+    match robots {
+        [one] => format!("robot {one}"),
+        many => format!(
+            "robots {}",
+            many.iter()
+                .map(u32::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+/// Runs the robots of `agents` (each with its leader at its start, if any) in this process
+/// until the plant stops the run or every one of them has left it: one robot per process, as
+/// the paper's design has it, or a group. Each robot keeps its own controller, state, link and
+/// share; the process takes one frame a tick, publishes every robot's share before it reads any
+/// leader's (a leader in the same process included, read over the bus like any other, so that
+/// every robot's inputs are those of a process of its own), and answers with one sample holding
+/// every robot's command. A leader's share is subscribed to before the hello, so that the share
+/// of the robot's first tick cannot be missed.
 ///
-/// Fails with [`Refused`] when another process answers for the robot.
+/// Fails with [`Refused`] when another process answers for one of the robots.
 pub fn run_on_bus(
     names: &ServiceNames,
-    mut agent: Agent,
-    leader: Option<u32>,
+    agents: Vec<(Agent, Option<u32>)>,
     wait: WaitMode,
     stop: &AtomicBool,
 ) -> anyhow::Result<()> {
-    let robot = agent.robot();
-    let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
-    let mut ports = Ports::open(&bus, robot, leader, wait)?;
+    let robots: Vec<(u32, Option<u32>)> = agents.iter().map(|(a, l)| (a.robot(), *l)).collect();
+    let ids: Vec<u32> = robots.iter().map(|r| r.0).collect();
+    let first = *ids
+        .first()
+        .ok_or_else(|| anyhow!("an agent process without a robot"))?;
+    let mut agents: Vec<Agent> = agents.into_iter().map(|(a, _)| a).collect();
+    let bus = Bus::new(names.clone(), &names.agent_node(first))?;
+    let mut ports = Ports::open(&bus, &robots, wait)?;
     let pid = std::process::id();
-    let mut admitted = false;
+    let n = agents.len();
+    let mut admitted = vec![false; n];
+    // Whether robot `i` is in the tick: admitted and not left.
+    let mut active = vec![false; n];
+    let mut measured: Vec<Option<lockstep::RobotMeasurement>> = vec![None; n];
+    let mut commands: Vec<Command> = Vec::with_capacity(n);
     let result = (|| -> Result<(), End> {
         loop {
-            let (k, t, flags, entry) = ports.next_frame(robot, admitted, stop)?;
-            if flags & FRAME_STOP != 0 {
+            let frame = ports.next_frame(&admitted, stop)?;
+            if frame.flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);
             }
-            if entry.active == 0 {
-                if admitted {
-                    eprintln!("robot {robot}: left the simulation before tick {k}");
-                    return Err(End::Stopped);
-                }
-                continue;
-            }
-            // A frame names who answers for each robot; an agent that is not the one is a stray
-            // (a second `agent --robot ID` by hand) and must not act on its robot's behalf.
-            if entry.owner_pid != 0 && entry.owner_pid != pid {
-                return Err(End::Failed(
-                    Refused {
-                        sim: names.sim().to_string(),
-                        robot,
-                        owner: entry.owner_pid,
+            let k = frame.tick;
+            // 1. Every robot's entry; the share of every robot in the tick, first: followers,
+            // here and elsewhere, need it for this same tick.
+            for i in 0..n {
+                let entry = &frame.entries[i];
+                let robot = ids[i];
+                measured[i] = None;
+                if entry.active == 0 {
+                    if active[i] {
+                        eprintln!("robot {robot}: left the simulation before tick {k}");
+                        active[i] = false;
                     }
-                    .into(),
-                ));
+                    continue;
+                }
+                // A frame names who answers for each robot; an agent that is not the one is a
+                // stray (a second `agent --robot ID` by hand) and must not act on its behalf.
+                if entry.owner_pid != 0 && entry.owner_pid != pid {
+                    return Err(End::Failed(
+                        Refused {
+                            sim: names.sim().to_string(),
+                            robot,
+                            owner: entry.owner_pid,
+                        }
+                        .into(),
+                    ));
+                }
+                admitted[i] = true;
+                active[i] = true;
+                ports.track_leader(&bus, i, entry)?;
+                let m = lockstep::RobotMeasurement::from_wire(robot, entry);
+                let share = agents[i].share(k, &m);
+                ports.send_share(i, lockstep::wire::share_to_wire(k, robot, &share))?;
+                measured[i] = Some(m);
             }
-            admitted = true;
-            ports.track_leader(&bus, &entry)?;
-            let m = lockstep::RobotMeasurement::from_wire(robot, &entry);
-            // Share own v, w, theta (and the reference sample relayed) first: the followers
-            // need it for this same tick.
-            ports.send_share(lockstep::wire::share_to_wire(k, robot, &agent.share(k, &m)))?;
-            let leader_share = match Agent::leader(&m) {
-                Some(_) => Some(lockstep::wire::share_from_wire(
-                    &ports.leader_share(k, stop)?,
-                )),
-                None => None,
-            };
-            let command = agent
-                .step(k, t, &m, leader_share)
-                .map_err(|e| anyhow!("tick {k}: {e}"))?;
-            ports.send_command(command.to_wire(pid))?;
+            // Every robot that was in the run has left it: this process is done.
+            if admitted.iter().all(|a| *a) && !active.iter().any(|a| *a) {
+                return Err(End::Stopped);
+            }
+            // 2. Each robot's leader's share, and its command.
+            commands.clear();
+            for i in 0..n {
+                let Some(m) = &measured[i] else { continue };
+                let leader_share = match Agent::leader(m) {
+                    Some(_) => Some(lockstep::wire::share_from_wire(
+                        &ports.leader_share(i, k, stop)?,
+                    )),
+                    None => None,
+                };
+                let command =
+                    agents[i]
+                        .step(k, frame.t_s, m, leader_share)
+                        .map_err(|e| match n {
+                            1 => anyhow!("tick {k}: {e}"),
+                            _ => anyhow!("robot {}: tick {k}: {e}", ids[i]),
+                        })?;
+                commands.push(command.to_wire(pid));
+            }
+            if !commands.is_empty() {
+                ports.send_commands(&commands)?;
+            }
         }
     })();
     match result {

@@ -16,10 +16,11 @@
 //! ```
 //!
 //! The process takes the arguments `spawn` gives every agent (`--sim NAME --scenario FILE
-//! --robot ID --wait MODE`, and for a robot that joins a running simulation `--leader ID
-//! --separation M --bearing-deg DEG`), loads the resolved scenario, builds the controller, and
-//! runs the lockstep (hello, frames, shares, commands) until the plant ends the run, Ctrl-C or
-//! SIGTERM; then it exits with an [`AgentExit`] code.
+//! --robot ID --wait MODE`, `--robot ID` once per robot for a group of robots, and for a robot
+//! that joins a running simulation `--leader ID --separation M --bearing-deg DEG`), loads the
+//! resolved scenario, builds a controller per robot, and runs the lockstep (hello, frames,
+//! shares, commands) until the plant ends the run, Ctrl-C or SIGTERM; then it exits with an
+//! [`AgentExit`] code.
 
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -81,57 +82,68 @@ impl Robot<'_> {
     }
 }
 
-/// Runs a complete agent process for the controller `make` builds; returns the exit code for
-/// `main`.
-pub fn run<C: Controller + 'static>(make: impl FnOnce(&Robot) -> C) -> ExitCode {
+/// Runs a complete agent process for the controllers `make` builds, one per robot the process
+/// runs (one, or a group); returns the exit code for `main`.
+pub fn run<C: Controller + 'static>(mut make: impl FnMut(&Robot) -> C) -> ExitCode {
     try_run(|robot| Ok(Box::new(make(robot))))
 }
 
-/// [`run`] for a controller that may refuse the robot (bad parameters, a role it cannot play):
+/// [`run`] for a controller that may refuse a robot (bad parameters, a role it cannot play):
 /// the message is printed naming the robot and the process exits with
 /// [`AgentExit::BadInput`].
-pub fn try_run(make: impl FnOnce(&Robot) -> Result<Box<dyn Controller>, String>) -> ExitCode {
-    let args = Args::parse().into_agent_args();
+pub fn try_run(mut make: impl FnMut(&Robot) -> Result<Box<dyn Controller>, String>) -> ExitCode {
+    let args = match Args::parse().into_agent_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return AgentExit::BadInput.into();
+        }
+    };
+    let who = crate::ports::robots_text(&args.robots);
     let scenario = match Scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("robot {}: error: {e}", args.robot);
+            eprintln!("{who}: error: {e}");
             return AgentExit::BadInput.into();
         }
     };
-    let spec = match robot_spec(&args, &scenario) {
-        Ok(spec) => spec,
-        Err(e) => {
-            eprintln!("robot {}: error: {e}", args.robot);
-            return AgentExit::BadInput.into();
-        }
-    };
-    let controller = match make(&Robot {
-        spec: &spec,
-        scenario: &scenario,
-    }) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("robot {}: error: {e}", args.robot);
-            return AgentExit::BadInput.into();
-        }
-    };
-    match serve(&args, &scenario, &spec, controller) {
+    let mut robots = Vec::with_capacity(args.robots.len());
+    for &id in &args.robots {
+        let spec = match robot_spec(&args, id, &scenario) {
+            Ok(spec) => spec,
+            Err(e) => {
+                eprintln!("robot {id}: error: {e}");
+                return AgentExit::BadInput.into();
+            }
+        };
+        let controller = match make(&Robot {
+            spec: &spec,
+            scenario: &scenario,
+        }) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("robot {id}: error: {e}");
+                return AgentExit::BadInput.into();
+            }
+        };
+        robots.push((spec, controller));
+    }
+    match serve(&args, &scenario, robots) {
         Ok(()) => AgentExit::Ok.into(),
         Err(e) if e.downcast_ref::<crate::Refused>().is_some() => {
-            eprintln!("robot {}: error: {e:#}", args.robot);
+            eprintln!("{who}: error: {e:#}");
             AgentExit::Refused.into()
         }
         Err(e) => {
-            eprintln!("robot {}: error: {e:#}", args.robot);
+            eprintln!("{who}: error: {e:#}");
             AgentExit::Failed.into()
         }
     }
 }
 
-/// One robot's agent in the formation co-simulation: each tick it reads its measurements,
-/// shares its own v, w, theta with its followers, reads its leader's, and answers the plant with
-/// its motor voltages.
+/// One robot's agent (or a group's) in the formation co-simulation: each tick it reads its
+/// measurements, shares its own v, w, theta with its followers, reads its leader's, and answers
+/// the plant with its motor voltages.
 ///
 /// Exit codes: 0 the run ended normally, 1 failed, 2 bad scenario, robot id or law, 3 refused:
 /// another process answers for this robot in the running simulation.
@@ -144,9 +156,9 @@ struct Args {
     /// The resolved scenario (OUT/scenario.toml of the orchestrator) or a built-in name.
     #[arg(long, value_name = "NAME|FILE")]
     scenario: String,
-    /// This agent's robot id in the scenario.
-    #[arg(long, value_name = "ID")]
-    robot: u32,
+    /// This agent's robot id in the scenario; repeated for a group of robots run by one process.
+    #[arg(long, value_name = "ID", required = true)]
+    robot: Vec<u32>,
     /// How to wait for samples: block (events) or spin (poll and yield); every process of a
     /// simulation must use the same.
     #[arg(long, default_value = "block")]
@@ -169,8 +181,8 @@ struct Args {
 
 impl Args {
     /// The protocol's form of the arguments (clap has checked that the join flags come
-    /// together).
-    fn into_agent_args(self) -> AgentArgs {
+    /// together); a joiner is one robot, and a robot is named once.
+    fn into_agent_args(self) -> Result<AgentArgs, String> {
         let join = match (self.leader, self.separation, self.bearing_deg) {
             (Some(leader), Some(separation_m), Some(bearing_deg)) => Some(JoinSlot {
                 leader,
@@ -179,26 +191,32 @@ impl Args {
             }),
             _ => None,
         };
-        AgentArgs {
+        if join.is_some() && self.robot.len() > 1 {
+            return Err("--leader is for one robot that joins, not a group of robots".into());
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(twice) = self.robot.iter().find(|id| !seen.insert(**id)) {
+            return Err(format!("--robot {twice} is given twice"));
+        }
+        Ok(AgentArgs {
             sim: self.sim,
             scenario: self.scenario,
-            robot: self.robot,
+            robots: self.robot,
             wait: self.wait,
             join,
-        }
+        })
     }
 }
 
 /// Milliseconds a joining agent waits before it opens its ports (tests only).
 const JOIN_DELAY_ENV: &str = "FORMATION_JOIN_DELAY_MS";
 
-/// The robot this process runs: one of the scenario's, or a joiner described by `--leader`,
+/// Robot `id` of this process: one of the scenario's, or a joiner described by `--leader`,
 /// `--separation`, `--bearing-deg`.
-fn robot_spec(args: &AgentArgs, scenario: &Scenario) -> Result<RobotSpec, String> {
-    match (scenario.robot(args.robot), args.join) {
+fn robot_spec(args: &AgentArgs, id: u32, scenario: &Scenario) -> Result<RobotSpec, String> {
+    match (scenario.robot(id), args.join) {
         (Some(_), Some(_)) => Err(format!(
-            "robot {} is in the scenario; --leader is only for a robot that joins",
-            args.robot
+            "robot {id} is in the scenario; --leader is only for a robot that joins"
         )),
         (Some(r), None) => Ok(r.clone()),
         (None, Some(join)) => {
@@ -206,7 +224,7 @@ fn robot_spec(args: &AgentArgs, scenario: &Scenario) -> Result<RobotSpec, String
             let slot = Some((join.separation_m, join.bearing_deg));
             scenario::check_start(&scenario.plant.sanity, None, slot).map_err(|e| e.to_string())?;
             Ok(RobotSpec {
-                id: args.robot,
+                id,
                 leader: Some(join.leader),
                 separation: Some(join.separation_m),
                 bearing_deg: Some(join.bearing_deg),
@@ -224,9 +242,8 @@ fn robot_spec(args: &AgentArgs, scenario: &Scenario) -> Result<RobotSpec, String
         (None, None) => {
             let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.to_string()).collect();
             Err(format!(
-                "{} has no robot {} (robots: {}); a joining robot needs --leader, --separation and --bearing-deg",
+                "{} has no robot {id} (robots: {}); a joining robot needs --leader, --separation and --bearing-deg",
                 args.scenario,
-                args.robot,
                 ids.join(", ")
             ))
         }
@@ -236,8 +253,7 @@ fn robot_spec(args: &AgentArgs, scenario: &Scenario) -> Result<RobotSpec, String
 fn serve(
     args: &AgentArgs,
     scenario: &Scenario,
-    spec: &RobotSpec,
-    controller: Box<dyn Controller>,
+    robots: Vec<(RobotSpec, Box<dyn Controller>)>,
 ) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -261,18 +277,54 @@ fn serve(
             }
         }
     }
-    crate::ports::run_on_bus(
-        &ServiceNames::new(&args.sim),
-        Agent::new(spec.id, controller, scenario.link),
-        spec.leader,
-        args.wait,
-        &stop,
-    )
+    let agents = robots
+        .into_iter()
+        .map(|(spec, controller)| (Agent::new(spec.id, controller, scenario.link), spec.leader))
+        .collect();
+    crate::ports::run_on_bus(&ServiceNames::new(&args.sim), agents, args.wait, &stop)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A group's command line reads back to its robots, in order; a joiner in a group and a
+    /// robot named twice are refused.
+    #[test]
+    fn the_sdk_reads_a_groups_command_line_and_refuses_what_a_group_cannot_be() {
+        let group = AgentArgs {
+            sim: "formation".into(),
+            scenario: "out/scenario.toml".into(),
+            robots: vec![4, 2, 9],
+            wait: WaitMode::Block,
+            join: None,
+        };
+        let parse = |line: Vec<String>| {
+            Args::try_parse_from(std::iter::once("agent".to_string()).chain(line))
+                .unwrap()
+                .into_agent_args()
+        };
+        assert_eq!(parse(group.command_line()), Ok(group.clone()));
+        let joiner_group = AgentArgs {
+            join: Some(JoinSlot {
+                leader: 1,
+                separation_m: 1.0,
+                bearing_deg: 0.0,
+            }),
+            ..group.clone()
+        };
+        assert!(parse(joiner_group.command_line())
+            .unwrap_err()
+            .contains("not a group"));
+        let twice = AgentArgs {
+            robots: vec![4, 4],
+            ..group
+        };
+        assert_eq!(
+            parse(twice.command_line()),
+            Err("--robot 4 is given twice".to_string())
+        );
+    }
 
     /// What the orchestrator and the hosts' daemon write ([`AgentArgs::command_line`]) is what
     /// this parser reads back, for a scenario robot and a joiner, in every wait mode.
@@ -290,13 +342,13 @@ mod tests {
                 let written = AgentArgs {
                     sim: "wedge.b-1".into(),
                     scenario: "/tmp/out dir/scenario.toml".into(),
-                    robot: 7,
+                    robots: vec![7],
                     wait: wait.parse().unwrap(),
                     join,
                 };
                 let line = std::iter::once("agent".to_string()).chain(written.command_line());
                 let read = Args::try_parse_from(line).unwrap().into_agent_args();
-                assert_eq!(read, written);
+                assert_eq!(read, Ok(written));
             }
         }
     }

@@ -29,7 +29,7 @@ pub fn agent_command(
     let args = AgentArgs {
         sim: sim.to_string(),
         scenario: scenario_file.to_string_lossy().into_owned(),
-        robot: id,
+        robots: vec![id],
         wait: WaitMode::Block,
         join: join.map(Join::slot),
     };

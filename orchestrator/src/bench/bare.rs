@@ -401,7 +401,7 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
     }
     let names = ServiceNames::new(&args.sim);
     let bus = Bus::new(names.clone(), &names.agent_node(robot))?;
-    let ports = Ports::open(&bus, robot, args.leader, args.wait)?;
+    let ports = Ports::open(&bus, &[(robot, args.leader)], args.wait)?;
     let mut command = Command {
         robot,
         kind: CommandKind::Voltages.as_u32(),
@@ -413,31 +413,35 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
         ..Command::default()
     };
     // Hellos until the first frame, as the agent does until it is admitted.
-    let mut admitted = false;
+    let mut admitted = [false];
     let result = (|| -> Result<(), End> {
         loop {
-            let (k, _, flags, slot) = ports.next_frame(robot, admitted, &stop)?;
-            admitted = true;
-            if flags & FRAME_STOP != 0 {
+            let frame = ports.next_frame(&admitted, &stop)?;
+            admitted = [true];
+            if frame.flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);
             }
+            let (k, slot) = (frame.tick, frame.entries[0]);
             // Share first: the followers need it for this same tick.
-            ports.send_share(Share {
-                tick: k,
-                robot,
-                _pad: 0,
-                v_mps: slot.v_mps,
-                w_radps: slot.w_radps,
-                theta_rad: slot.theta_rad,
-                ..Share::default()
-            })?;
+            ports.send_share(
+                0,
+                Share {
+                    tick: k,
+                    robot,
+                    _pad: 0,
+                    v_mps: slot.v_mps,
+                    w_radps: slot.w_radps,
+                    theta_rad: slot.theta_rad,
+                    ..Share::default()
+                },
+            )?;
             let heard = match args.leader {
-                Some(_) => Some(ports.leader_share(k, &stop)?),
+                Some(_) => Some(ports.leader_share(0, k, &stop)?),
                 None => None,
             };
             command.tick = k;
             command.heard_tick = heard.map_or(bus_types::NO_TICK, |s| s.tick);
-            ports.send_command(command)?;
+            ports.send_commands(&[command])?;
         }
     })();
     match result {

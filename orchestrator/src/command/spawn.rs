@@ -99,6 +99,13 @@ pub struct SpawnArgs {
     /// or the user's config directory (`formation-host pair`, docs/hosts.md "Pairing two hosts").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,
+    /// Robots whose controllers one agent process runs: the scenario's robots that run the
+    /// built-in agent, in id order, K to a process (1 to 10,000; robots of their own agent
+    /// program, on other hosts or started by hand run alone, and so does a joiner). Each robot
+    /// keeps its own controller, state, link and share; the lockstep counts robots.
+    #[arg(long, value_name = "K", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
+    pub robots_per_agent: u32,
     /// Robots the simulation holds, joins included: robot ids 0 to N-1, from 1 to 10,000; it
     /// sizes the bus (each measurement frame has N entries) [default: the scenario's highest id
     /// plus an eighth more for joins (at least 8), at least 64].
@@ -115,11 +122,12 @@ impl SpawnArgs {
     /// The co-simulation these flags describe, validated.
     pub fn config(&self) -> anyhow::Result<SpawnConfig> {
         let scenario = self.scenario.resolve()?;
-        let capacity = match self.max_robots {
-            Some(n) => Capacity::one_process_per_robot(n),
-            None => crate::run_config::default_capacity(&scenario),
+        let robots = match self.max_robots {
+            Some(n) => n,
+            None => crate::run_config::default_capacity(&scenario).robots,
         };
-        self.scenario.check_bus_limit(&scenario, capacity)?;
+        self.scenario
+            .check_bus_limit(&scenario, Capacity::one_process_per_robot(robots))?;
         let externals = Externals::parse(&self.external, &scenario)?;
         let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
         let mut remote = RemoteSpec::parse(&self.remote, &ids)?;
@@ -150,9 +158,10 @@ impl SpawnArgs {
             view: self.view.then_some(self.view_listen),
             remote,
             verbose: self.verbose,
-            capacity,
+            robots_per_agent: self.robots_per_agent,
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
-        })
+        }
+        .with_max_robots(robots))
     }
 }
 
@@ -211,10 +220,10 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     let externals = &config.externals;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let remote = &config.remote;
-    let here = scenario
-        .robots
+    let groups = config.groups();
+    let here = groups
         .iter()
-        .filter(|r| remote.host_of(r.id).is_none())
+        .filter(|g| remote.host_of(g[0]).is_none())
         .count();
     // Each bridge is one more process here.
     let processes = here + 1 + remote.hosts.len();
@@ -331,7 +340,8 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     } else {
         plant = Some(ChildProcess::spawn(Role::Plant, plant_cmd, cpu)?);
     }
-    for &id in &ids {
+    for group in &groups {
+        let id = group[0];
         if remote.host_of(id).is_some() {
             continue;
         }
@@ -341,7 +351,11 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
                 shell_line(&launcher.agent(id, None, None))
             );
         } else {
-            match ChildProcess::spawn(Role::Robot(id), launcher.agent(id, None, None), cpu) {
+            let cmd = match group.len() {
+                1 => launcher.agent(id, None, None),
+                _ => launcher.group(group),
+            };
+            match ChildProcess::spawn_group(group, cmd, cpu) {
                 Ok(a) => agents.push(a),
                 // Found above, gone now: what started is stopped without a word, so that the
                 // cause is the message.
@@ -379,7 +393,14 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         eprintln!(
             "orchestrator: simulation `{}`: {} ({how} wait{detail}), plant pid {}, log {}",
             config.sim,
-            count(ids.len(), "robot"),
+            match groups.len() == ids.len() {
+                true => count(ids.len(), "robot"),
+                false => format!(
+                    "{} in {}",
+                    count(ids.len(), "robot"),
+                    count(groups.len(), "agent process")
+                ),
+            },
             plant
                 .as_ref()
                 .map_or("external".to_string(), |p| p.pid().to_string()),

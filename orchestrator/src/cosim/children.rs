@@ -28,6 +28,9 @@ pub enum Role {
     Plant,
     /// The agent of robot `id`.
     Robot(u32),
+    /// An agent process that runs a group of robots (`spawn --robots-per-agent`), the first of
+    /// them `id`; [`ChildProcess::robots`] has them all.
+    Group(u32),
     /// The live view's server (`spawn --view`): no part of the lockstep.
     View,
     /// The bridge to another host (`formation-host bridge`).
@@ -39,6 +42,7 @@ impl std::fmt::Display for Role {
         match self {
             Role::Plant => f.write_str("the plant"),
             Role::Robot(id) => write!(f, "robot {id}"),
+            Role::Group(id) => write!(f, "the group of robot {id}"),
             Role::View => f.write_str("the view"),
             Role::Bridge => f.write_str("the bridge"),
         }
@@ -50,6 +54,7 @@ impl Role {
     pub fn process(&self) -> String {
         match self {
             Role::Robot(id) => format!("robot {id}'s agent"),
+            Role::Group(id) => format!("the agent of robot {id}'s group"),
             other => other.to_string(),
         }
     }
@@ -100,6 +105,9 @@ pub fn find_program(cmd: &Command) -> Result<PathBuf, String> {
 pub struct ChildProcess {
     /// What it is.
     pub role: Role,
+    /// The robots it runs: one for [`Role::Robot`], the group for [`Role::Group`], none for the
+    /// others.
+    robots: Vec<u32>,
     child: Proc,
     status: Option<ExitStatus>,
 }
@@ -183,15 +191,41 @@ impl ChildProcess {
         })?;
         Ok(Self {
             role,
+            robots: match role {
+                Role::Robot(id) => vec![id],
+                _ => Vec::new(),
+            },
             child: Proc::Local(child),
             status: None,
         })
+    }
+
+    /// Starts the agent process of the group `robots` (at least one) with `cmd`.
+    pub fn spawn_group(robots: &[u32], cmd: Command, cpu: Option<usize>) -> anyhow::Result<Self> {
+        let role = match robots {
+            [one] => Role::Robot(*one),
+            many => Role::Group(many[0]),
+        };
+        let mut me = Self::spawn(role, cmd, cpu)?;
+        me.robots = robots.to_vec();
+        Ok(me)
+    }
+
+    /// The robots it runs.
+    pub fn robots(&self) -> &[u32] {
+        &self.robots
+    }
+
+    /// Whether it runs robot `id`.
+    pub fn runs(&self, id: u32) -> bool {
+        self.robots.contains(&id)
     }
 
     /// The handle of robot `id`'s agent that runs on another host.
     pub fn remote(id: u32, agent: impl RemoteProcess + 'static) -> Self {
         Self {
             role: Role::Robot(id),
+            robots: vec![id],
             child: Proc::Remote(Box::new(agent)),
             status: None,
         }
@@ -215,9 +249,20 @@ impl ChildProcess {
 
     /// "robot 2 (pid 4121)", or "robot 2 (pid 4121 on host B)": what messages call it.
     pub fn whom(&self) -> String {
+        let what = match self.role {
+            Role::Group(_) => format!(
+                "the agent of robots {}",
+                self.robots
+                    .iter()
+                    .map(u32::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            role => role.to_string(),
+        };
         match self.host() {
-            None => format!("{} (pid {})", self.role, self.pid()),
-            Some(h) => format!("{} (pid {} on host {h})", self.role, self.pid()),
+            None => format!("{what} (pid {})", self.pid()),
+            Some(h) => format!("{what} (pid {} on host {h})", self.pid()),
         }
     }
 

@@ -120,13 +120,36 @@ impl Launcher {
             AgentArgs {
                 sim: self.sim.clone(),
                 scenario: self.scenario.to_string_lossy().into_owned(),
-                robot: id,
+                robots: vec![id],
                 wait: self.wait,
                 join,
             }
             .command_line(),
         );
         c
+    }
+
+    /// The built-in agent process of a group of the scenario's robots (`spawn
+    /// --robots-per-agent`): one process running every robot of `robots`.
+    pub fn group(&self, robots: &[u32]) -> Command {
+        let mut c = Command::new(self.bin_dir.join("agent"));
+        c.args(
+            AgentArgs {
+                sim: self.sim.clone(),
+                scenario: self.scenario.to_string_lossy().into_owned(),
+                robots: robots.to_vec(),
+                wait: self.wait,
+                join: None,
+            }
+            .command_line(),
+        );
+        c
+    }
+
+    /// Whether robot `id` runs an agent of its own (`agent.command` in the scenario), which
+    /// runs alone: only the built-in agent runs groups.
+    pub fn has_own_agent(&self, id: u32) -> bool {
+        self.own.contains_key(&id)
     }
 }
 

@@ -8,7 +8,7 @@ use bus_types::codes::{OrchestratorExit, PlantExit};
 use bus_types::PlantStatus;
 
 use super::{fault_of, phase_of, Watch, FINAL_STATUS_WAIT, GRACE, STOP_BY_SIGNAL};
-use crate::cosim::children::{describe, ChildProcess, Role};
+use crate::cosim::children::{describe, ChildProcess};
 use bus_types::codes::Phase;
 
 /// What ended the watch.
@@ -123,7 +123,7 @@ impl Watch<'_> {
         let robot = self.status.robot;
         let whom = agents
             .iter()
-            .find(|a| a.role == Role::Robot(robot))
+            .find(|a| a.runs(robot))
             .map_or(format!("robot {robot} (pid external)"), ChildProcess::whom);
         (
             OrchestratorExit::RunFailed,

@@ -16,7 +16,7 @@ use bus_types::PlantStatus;
 use bus_types::Request;
 use scenario::Scenario;
 
-use crate::cosim::children::{describe, ChildProcess, Role};
+use crate::cosim::children::{describe, ChildProcess};
 use crate::cosim::launcher::Launcher;
 use crate::cosim::roster::Roster;
 use crate::cosim::simbus::SimBus;
@@ -159,56 +159,76 @@ impl<'a> Watch<'a> {
         result
     }
 
-    /// Reaps agents that exited and kills those overdue, as [`reaping`] decides: a joiner that
-    /// died in its handshake is dropped and the run goes on; an agent out of the simulation frees
-    /// its id; an agent of a robot in the lockstep that died ends the run.
+    /// Reaps agents that exited and kills those overdue, as [`reaping`] decides for each of
+    /// the robots an agent runs: a joiner that died in its handshake is dropped and the run goes
+    /// on; an agent whose robots are all out of the simulation frees their ids; an agent of a
+    /// robot in the lockstep that died ends the run, naming the process and every robot it ran.
     fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<Ending> {
         let mut i = 0;
         while i < agents.len() {
-            let (role, whom) = (agents[i].role, agents[i].whom());
-            let Role::Robot(id) = role else {
+            let robots = agents[i].robots().to_vec();
+            if robots.is_empty() {
                 i += 1;
                 continue;
-            };
-            let state = self.roster.get(id).map(|m| m.state);
+            }
+            let whom = agents[i].whom();
+            let states: Vec<_> = robots
+                .iter()
+                .map(|id| self.roster.get(*id).map(|m| m.state))
+                .collect();
             let Some(st) = agents[i].poll() else {
-                match reaping::running(state, Instant::now()) {
+                let now = Instant::now();
+                let verdicts: Vec<Running> =
+                    states.iter().map(|s| reaping::running(*s, now)).collect();
+                match reaping::running_process(&verdicts) {
                     Running::Keep => i += 1,
                     Running::KillJoiner { nonce } => {
                         eprintln!(
                             "orchestrator: {whom} was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"
                         );
                         agents.remove(i).kill();
-                        self.cancel_join(id, nonce, "it was not admitted in time");
+                        self.cancel_join(robots[0], nonce, "it was not admitted in time");
                     }
-                    Running::KillLeaver { logged } => {
+                    Running::KillLeaver { .. } => {
                         eprintln!(
                             "orchestrator: {whom} did not exit within {GRACE:?} of leaving the simulation; killed it"
                         );
                         agents.remove(i).kill();
-                        self.release(id, logged);
+                        for (id, v) in robots.iter().zip(&verdicts) {
+                            if let Running::KillLeaver { logged } = v {
+                                self.release(*id, *logged);
+                            }
+                        }
                     }
                 }
                 continue;
             };
-            match reaping::exited(state, st.success()) {
-                Exited::DropJoiner { nonce } => {
-                    eprintln!(
-                        "orchestrator: {whom} {} during its handshake; dropped, the run goes on",
-                        describe(st)
-                    );
-                    agents.remove(i);
-                    self.cancel_join(id, nonce, &format!("its agent {}", describe(st)));
+            let verdicts: Vec<Exited> = states
+                .iter()
+                .map(|s| reaping::exited(*s, st.success()))
+                .collect();
+            if verdicts.contains(&Exited::EndRun) {
+                return Some(Ending::ChildDied(whom, st));
+            }
+            if verdicts.contains(&Exited::Expected) {
+                i += 1;
+                continue;
+            }
+            agents.remove(i);
+            for (&id, v) in robots.iter().zip(&verdicts) {
+                match *v {
+                    Exited::DropJoiner { nonce } => {
+                        eprintln!(
+                            "orchestrator: {whom} {} during its handshake; dropped, the run goes on",
+                            describe(st)
+                        );
+                        self.cancel_join(id, nonce, &format!("its agent {}", describe(st)));
+                    }
+                    Exited::Release { logged } => {
+                        self.release(id, logged);
+                    }
+                    Exited::Forget | Exited::EndRun | Exited::Expected => {}
                 }
-                Exited::Release { logged } => {
-                    agents.remove(i);
-                    self.release(id, logged);
-                }
-                Exited::Forget => {
-                    agents.remove(i);
-                }
-                Exited::EndRun => return Some(Ending::ChildDied(whom, st)),
-                Exited::Expected => i += 1,
             }
         }
         None

@@ -70,11 +70,46 @@ pub(super) fn exited(state: Option<State>, success: bool) -> Exited {
     }
 }
 
+/// What to do with a running agent process, from the verdicts of [`running`] for each robot
+/// it runs: a joiner overdue is dropped; a process is killed only once every one of its robots
+/// is out of the simulation and overdue (a group's process runs on for its other robots).
+pub(super) fn running_process(verdicts: &[Running]) -> Running {
+    if let Some(joiner) = verdicts
+        .iter()
+        .find(|v| matches!(v, Running::KillJoiner { .. }))
+    {
+        return *joiner;
+    }
+    match verdicts.first() {
+        Some(first @ Running::KillLeaver { .. })
+            if verdicts
+                .iter()
+                .all(|v| matches!(v, Running::KillLeaver { .. })) =>
+        {
+            *first
+        }
+        _ => Running::Keep,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use std::time::Duration;
 
     use super::*;
+
+    #[test]
+    fn a_groups_process_is_killed_only_once_each_of_its_robots_is_out_and_overdue() {
+        let leaver = Running::KillLeaver { logged: true };
+        assert_eq!(running_process(&[leaver]), leaver);
+        assert_eq!(running_process(&[leaver, leaver]), leaver);
+        assert_eq!(running_process(&[leaver, Running::Keep]), Running::Keep);
+        assert_eq!(running_process(&[Running::Keep, leaver]), Running::Keep);
+        assert_eq!(running_process(&[Running::Keep]), Running::Keep);
+        assert_eq!(running_process(&[]), Running::Keep);
+        let joiner = Running::KillJoiner { nonce: 3 };
+        assert_eq!(running_process(&[joiner]), joiner);
+    }
 
     #[test]
     fn a_joiner_is_given_the_join_limit_and_then_dropped() {

@@ -32,9 +32,10 @@ impl Watch<'_> {
     }
 
     /// Robot `id` is out of the simulation (`logged`: the log has its rows). An agent still
-    /// running for it is told to stop (`terminate`, else it stops by itself) and its id waits
-    /// for it to exit ([`State::Gone`], see `reap`); without one, the id is free at once.
-    /// Returns what it was.
+    /// running for it is told to stop (`terminate`, else it stops by itself; a group's process
+    /// runs on for its other robots, its frame entry for `id` inactive) and its id waits for it
+    /// to exit ([`State::Gone`], see `reap`); without one, the id is free at once. Returns what
+    /// it was.
     pub(super) fn retire(
         &mut self,
         id: u32,
@@ -42,9 +43,9 @@ impl Watch<'_> {
         terminate: bool,
         agents: &[ChildProcess],
     ) -> Option<Member> {
-        match agents.iter().find(|a| a.role == Role::Robot(id)) {
+        match agents.iter().find(|a| a.runs(id)) {
             Some(a) => {
-                if terminate {
+                if terminate && a.robots().len() == 1 {
                     a.signal(libc::SIGTERM);
                     a.signal(libc::SIGCONT);
                 }
@@ -66,7 +67,7 @@ impl Watch<'_> {
         let pid_of = |id: u32| {
             agents
                 .iter()
-                .find(|a| a.role == Role::Robot(id))
+                .find(|a| a.runs(id))
                 .map_or("external".to_string(), |a| match a.host() {
                     Some(h) => format!("{} on host {h}", a.pid()),
                     None => a.pid().to_string(),
