@@ -255,7 +255,7 @@ fn attr<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
 }
 
 impl Page {
-    /// The opening tags that start with `start` (`<g class="robot"`).
+    /// The opening tags that start with `start` (`<li class="robot"`).
     fn tags<'a>(&'a self, start: &'a str) -> impl Iterator<Item = &'a str> + 'a {
         self.dom.match_indices(start).map(|(i, _)| {
             let end = self.dom[i..].find('>').map_or(self.dom.len(), |e| i + e);
@@ -263,9 +263,10 @@ impl Page {
         })
     }
 
-    /// Every robot on the page, in its order.
+    /// Every robot on the page, in its order: the page's list of the robots it draws (on its
+    /// canvas), which it keeps for up to 64 robots.
     pub fn robots(&self) -> Vec<PageRobot> {
-        self.tags("<g class=\"robot\"")
+        self.tags("<li class=\"robot\"")
             .map(|t| {
                 let num = |n: &str| -> f64 {
                     attr(t, n)
@@ -282,11 +283,29 @@ impl Page {
             .collect()
     }
 
-    /// The robots whose desired slot the page draws.
+    /// The robots whose desired slot the page draws (of its list of robots).
     pub fn slots(&self) -> Vec<u32> {
-        self.tags("<circle class=\"slot\"")
+        self.tags("<li class=\"robot\"")
+            .filter(|t| attr(t, "data-slot-x").is_some())
             .filter_map(|t| attr(t, "data-id")?.parse().ok())
             .collect()
+    }
+
+    /// Attribute `name` of the element of id `id` (`world`, the canvas; `body` for the body).
+    pub fn attr_of(&self, id: &str, name: &str) -> Option<String> {
+        let start = if id == "body" {
+            "<body".to_string()
+        } else {
+            format!(" id=\"{id}\"")
+        };
+        let at = self.dom.find(&start)?;
+        let from = if id == "body" {
+            at
+        } else {
+            self.dom[..at].rfind('<')?
+        };
+        let tag = &self.dom[from..at + self.dom[at..].find('>')?];
+        attr(tag, name).map(str::to_string)
     }
 
     /// The status line's attribute `name` (`data-tick`, `data-first-tick`, `data-robots`).

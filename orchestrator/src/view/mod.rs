@@ -12,8 +12,8 @@
 //!   one way and a browser reconnects by itself.
 //! - [`browser`] drives a headless Chromium for `--screenshot`.
 //!
-//! The page (`page/`: HTML, plain JS drawing SVG, CSS) is embedded in the binary with
-//! `include_str!`: it needs no network.
+//! The page (`page/`: HTML, plain JS drawing the formation on a canvas and the error charts in
+//! SVG, CSS) is embedded in the binary with `include_str!`: it needs no network.
 
 pub mod browser;
 pub mod live;

@@ -13,6 +13,11 @@ use crate::setup::BadInput;
 /// Most frames the page is sent for playback; `stride` is chosen to keep to it.
 const MAX_FRAMES: u64 = 5000;
 
+/// Most robots summed over the frames the page is sent for playback (a swarm's playback has
+/// fewer frames: at most 500 of 1000 robots, 50 of 10,000), so that a swarm's replay opens in
+/// a second or two; `/api/frame?tick=N` still shows any tick exactly.
+const MAX_ROBOT_SAMPLES: u64 = 500_000;
+
 /// Most points of the reference path sent.
 const REFERENCE_POINTS: u64 = 4000;
 
@@ -101,7 +106,8 @@ impl Replay {
             }
         }
         let (first, last) = (ticks[0].0, ticks[ticks.len() - 1].0);
-        let stride = stride_for(last - first + 1);
+        let most = ticks.iter().map(|t| t.2 - t.1).max().unwrap_or(1) as u64;
+        let stride = stride_for(&ticks, (MAX_ROBOT_SAMPLES / most).clamp(2, MAX_FRAMES));
         let reference = scenario
             .as_ref()
             .map(|s| reference_path(s, last))
@@ -176,12 +182,14 @@ impl Replay {
     fn frame(&self, i: usize, track: Option<&mut ReferenceTrack>) -> Snapshot {
         let (tick, from, to) = self.ticks[i];
         let rows = &self.rows[from..to];
+        let links = self.links_at(tick);
+        let sorted = links.is_sorted_by_key(|l| l.1);
         let sensed: Vec<Sensed> = rows
             .iter()
             .map(|r| Sensed {
                 id: r.robot,
                 pose: [r.state.x, r.state.y, r.state.theta],
-                leader: self.leader_from_link(tick, r.robot),
+                leader: leader_in(links, sorted, r.robot),
                 errors: r.formation.map(|f| (f.separation, f.bearing)),
                 sensing: None,
             })
@@ -197,26 +205,40 @@ impl Replay {
         }
     }
 
-    fn leader_from_link(&self, tick: u64, robot: u32) -> Option<u32> {
-        if self.links.is_empty() {
-            return None;
-        }
-        let at = self.links.partition_point(|l| l.0 < tick);
-        self.links[at..]
-            .iter()
-            .take_while(|l| l.0 == tick)
-            .find(|l| l.1 == robot)
-            .map(|l| l.2)
+    /// The `link.csv` rows of `tick` (none when the run kept no `link.csv`).
+    fn links_at(&self, tick: u64) -> &[(u64, u32, u32)] {
+        let from = self.links.partition_point(|l| l.0 < tick);
+        let to = from + self.links[from..].partition_point(|l| l.0 == tick);
+        &self.links[from..to]
     }
 }
 
-/// The smallest of 1, 2, 5, 10, 20, 50, ... ticks that keeps `ticks` to [`MAX_FRAMES`] frames.
-fn stride_for(ticks: u64) -> u64 {
+/// `robot`'s leader in the `link.csv` rows of one tick: found by bisection when they are
+/// `sorted` by robot (as the plant writes them), else by a search.
+fn leader_in(links: &[(u64, u32, u32)], sorted: bool, robot: u32) -> Option<u32> {
+    if sorted {
+        let i = links.binary_search_by_key(&robot, |l| l.1).ok()?;
+        Some(links[i].2)
+    } else {
+        links.iter().find(|l| l.1 == robot).map(|l| l.2)
+    }
+}
+
+/// The smallest of 1, 2, 5, 10, 20, 50, ... ticks that keeps the logged `ticks` (`(tick, _,
+/// _)`, in order) to `frames` frames: those a whole number of strides after the first, and
+/// the last.
+fn stride_for(ticks: &[(u64, usize, usize)], frames: u64) -> u64 {
+    let first = ticks.first().map_or(0, |t| t.0);
+    let on = |t: u64, s: u64| (t - first).is_multiple_of(s);
+    let count = |s: u64| {
+        let last = ticks.last().is_some_and(|t| !on(t.0, s));
+        ticks.iter().filter(|t| on(t.0, s)).count() as u64 + u64::from(last)
+    };
     let mut base = 1u64;
     loop {
         for m in [1, 2, 5] {
             let s = base.saturating_mul(m);
-            if ticks.div_ceil(s) <= MAX_FRAMES || s == u64::MAX {
+            if count(s) <= frames || s == u64::MAX {
                 return s;
             }
         }
@@ -254,12 +276,30 @@ fn reference_path(s: &Scenario, last: u64) -> Vec<[f64; 2]> {
 mod tests {
     use super::*;
 
+    fn logged(ticks: impl Iterator<Item = u64>) -> Vec<(u64, usize, usize)> {
+        ticks.map(|t| (t, 0, 1)).collect()
+    }
+
     #[test]
     fn the_stride_keeps_the_frames_few() {
-        assert_eq!(stride_for(1), 1);
-        assert_eq!(stride_for(5000), 1);
-        assert_eq!(stride_for(20001), 5);
-        assert_eq!(stride_for(60001), 20);
-        assert!(stride_for(u64::MAX) >= u64::MAX / MAX_FRAMES);
+        let every = |n: u64| logged(0..n);
+        assert_eq!(stride_for(&every(1), MAX_FRAMES), 1);
+        assert_eq!(stride_for(&every(5000), MAX_FRAMES), 1);
+        assert_eq!(stride_for(&every(20001), MAX_FRAMES), 5);
+        assert_eq!(stride_for(&every(60001), MAX_FRAMES), 20);
+        assert!(stride_for(&logged([0, u64::MAX].into_iter()), 1) > 1 << 60);
+    }
+
+    #[test]
+    fn a_swarm_or_a_sparse_log_gets_the_frames_it_can_afford() {
+        // 1000 robots for 5 s at 1 ms: 251 frames, every 20 ticks.
+        let frames = MAX_ROBOT_SAMPLES / 1000;
+        assert_eq!(stride_for(&logged(0..=5000), frames), 20);
+        assert_eq!(stride_for(&logged(0..=4990), frames), 10);
+        // Every 10th tick logged: the stride counts logged ticks, not the span; 10,000 robots
+        // get 26 frames of 51.
+        let sparse = logged((0..=500).step_by(10));
+        assert_eq!(stride_for(&sparse, MAX_ROBOT_SAMPLES / 10_000), 20);
+        assert_eq!(stride_for(&sparse, 100), 1);
     }
 }

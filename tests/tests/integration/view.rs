@@ -1,5 +1,6 @@
 //! `orchestrator view` in a real headless browser (Debian's `chromium`; the tests fail when it
-//! is missing): a replay shows the robots where the log puts them, a live view follows a paced
+//! is missing): a replay shows the robots where the log puts them, a swarm on the canvas with
+//! its followers' errors as a spread, a live view follows a paced
 //! run and a join, a view open or killed leaves the run's log byte for byte the same, and bad
 //! input is refused with the exit codes of docs/cli.md.
 
@@ -122,6 +123,9 @@ fn replay_of_the_s_curve_wedge_shows_the_robots_where_the_log_puts_them() {
             );
         }
         assert!(whole.x_ticks.contains(&"0".to_string()), "{id}: {whole:?}");
+        // A few followers: a line each, in its colour, not a spread.
+        assert_eq!(whole.series, "robots", "{id}: {whole:?}");
+        assert_eq!(whole.ids, [1, 2], "{id}: {whole:?}");
         assert!(
             late.t0 >= 2.0 && whole.t0 == 0.0,
             "{id}: {whole:?} {late:?}"
@@ -157,6 +161,12 @@ struct Chart {
     steady: bool,
     y_ticks: Vec<String>,
     x_ticks: Vec<String>,
+    /// `robots` (a line per follower) or `spread` (median, worst, 5-95 %).
+    series: String,
+    /// Its lines' (`polyline`s') classes, `""` for a follower's line.
+    lines: Vec<String>,
+    /// Its followers' lines' ids.
+    ids: Vec<u32>,
 }
 
 impl Chart {
@@ -181,7 +191,30 @@ impl Chart {
                 })
                 .collect::<Vec<_>>()
         };
+        let text_attr = |name: &str| -> String {
+            let key = format!(" {name}=\"");
+            let from = tag.find(&key).unwrap_or_else(|| panic!("{name} in {tag}")) + key.len();
+            tag[from..from + tag[from..].find('"').unwrap()].to_string()
+        };
+        let polylines: Vec<&str> = svg
+            .match_indices("<polyline")
+            .map(|(i, _)| &svg[i..i + svg[i..].find('>').unwrap()])
+            .collect();
+        let value_of = |t: &str, name: &str| -> Option<String> {
+            let key = format!(" {name}=\"");
+            let from = t.find(&key)? + key.len();
+            Some(t[from..from + t[from..].find('"')?].to_string())
+        };
         Self {
+            series: text_attr("data-series"),
+            lines: polylines
+                .iter()
+                .map(|t| value_of(t, "class").unwrap_or_default())
+                .collect(),
+            ids: polylines
+                .iter()
+                .filter_map(|t| value_of(t, "data-id")?.parse().ok())
+                .collect(),
             y_lo: attr("data-y-lo"),
             y_hi: attr("data-y-hi"),
             t0: attr("data-t0"),
@@ -194,6 +227,161 @@ impl Chart {
     fn y_width(&self) -> f64 {
         self.y_hi - self.y_lo
     }
+}
+
+#[test]
+fn a_swarm_is_drawn_on_the_canvas_with_its_followers_errors_as_a_spread() {
+    chromium();
+    // 400 robots for half a second: a swarm (more than 16 followers, more than 64 robots) that
+    // runs and shows in a few seconds.
+    let n = 400;
+    let run = Run::simulate("view/swarm")
+        .robots(n)
+        .formation("tree")
+        .arg("--law", "trail")
+        .duration(0.5)
+        .run();
+    let dir = scratch_dir("view/swarm-browser");
+    let view = ViewServer::start(&[run.path("").to_str().unwrap()], &dir);
+
+    // A snapshot is small: by columns, rounded to 1 mm and 1e-4 rad, the followers' errors as
+    // their spread only.
+    let json = http_get(&view.url, "/api/frame?tick=500").expect("the last tick's snapshot");
+    let frame: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(frame["exact"], false, "{json:.300}");
+    assert_eq!(frame["id"].as_array().map(Vec::len), Some(n as usize));
+    assert!(frame.get("errors").is_none(), "{json:.300}");
+    assert_eq!(frame["spread"]["followers"], n - 1);
+    assert!(
+        json.len() < n as usize * 60,
+        "{} bytes for {n} robots",
+        json.len()
+    );
+    let worst = frame["spread"]["sep"]["worst"].as_f64().unwrap();
+    let logged: Vec<_> = run.rows().into_iter().filter(|r| r.tick == 500).collect();
+    let largest = logged
+        .iter()
+        .filter_map(|r| r.formation.map(|f| f.separation))
+        .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+        .unwrap();
+    // (serde_json's float parsing may be a unit in the last place off.)
+    assert!(
+        (worst.abs() - largest.abs()).abs() <= 1e-15 * largest.abs(),
+        "the worst follower's separation error {worst}, the log's largest {largest}"
+    );
+
+    let page = dump_dom(
+        &format!(
+            "{}?tick=last&paused=1&timing=1&hold={}",
+            view.url,
+            REPLAY_HOLD.as_millis()
+        ),
+        REPLAY_HOLD,
+        &dir,
+    );
+    assert_eq!(
+        page.status("data-robots"),
+        Some(u64::from(n)),
+        "{}",
+        page.status_text()
+    );
+    // On the canvas, in its pixels: no element per robot, none listed.
+    assert_eq!(
+        page.attr_of("world", "data-robots-drawn"),
+        Some(n.to_string())
+    );
+    assert_eq!(
+        page.attr_of("world", "data-drawing").as_deref(),
+        Some("pixels")
+    );
+    assert!(page.dom.contains("<canvas id=\"world\""));
+    assert_eq!(page.robots(), []);
+    assert_eq!(
+        page.attr_of("robot-list", "data-omitted"),
+        Some(n.to_string())
+    );
+    assert_eq!(
+        page.dom.matches("data-id=").count(),
+        0,
+        "an element per robot"
+    );
+    let draw_ms: f64 = page
+        .attr_of("body", "data-draw-ms")
+        .and_then(|v| v.parse().ok())
+        .expect("the page's drawing time");
+    eprintln!("{n} robots drawn in {draw_ms} ms");
+    // The charts: the median, the worst follower and the 5-95 % band, and a legend saying so.
+    for id in ["chart-sep", "chart-bearing"] {
+        let chart = Chart::of(&page.dom, id);
+        assert_eq!(chart.series, "spread", "{id}: {chart:?}");
+        assert_eq!(chart.lines, ["median", "worst"], "{id}: {chart:?}");
+        assert!(chart.ids.is_empty(), "{id}: {chart:?}");
+        assert!((3..=8).contains(&chart.y_ticks.len()), "{id}: {chart:?}");
+        assert!(
+            chart.y_lo <= worst.min(0.0) && worst.max(0.0) <= chart.y_hi || id != "chart-sep",
+            "{id}: the worst follower's {worst} outside {chart:?}"
+        );
+    }
+    assert_eq!(page.dom.matches("<polygon class=\"band\"").count(), 2);
+    let legend = &page.dom[page.dom.find("<div id=\"legend\"").unwrap()..];
+    let legend = &legend[..legend.find("</div>").unwrap()];
+    for says in [
+        "median of the followers",
+        "worst follower (largest |error|) at each tick",
+        "5–95 % of the followers",
+        &format!("{n} robots"),
+    ] {
+        assert!(legend.contains(says), "{says:?} not in {legend}");
+    }
+
+    // The pixels: each of the palette's colours is on the canvas, in the bodies of the robots
+    // of its ids, where the log has robots.
+    let png = run.path("swarm.png");
+    let out = orchestrator_within(
+        &[
+            "view",
+            run.path("").to_str().unwrap(),
+            "--screenshot",
+            png.to_str().unwrap(),
+            "--at",
+            "500",
+        ],
+        Duration::from_secs(60) + LOAD_MARGIN,
+    );
+    assert!(out.success(), "{}", out.stderr);
+    let decoder = png::Decoder::new(std::fs::File::open(&png).unwrap());
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    let channels = info.line_size / info.width as usize;
+    let drawing_width = 860;
+    let mut found = [0usize; formation_tests::ROBOT_PALETTE.len()];
+    let colours: Vec<[u8; 3]> = (0..found.len() as u32)
+        .map(|id| {
+            let c = formation_tests::robot_colour(id);
+            [c.0, c.1, c.2]
+        })
+        .collect();
+    let mut drawn = (usize::MAX, 0usize);
+    for y in 0..info.height as usize {
+        for x in 0..drawing_width {
+            let at = y * info.line_size + x * channels;
+            if let Some(c) = colours.iter().position(|c| pixels[at..at + 3] == c[..]) {
+                found[c] += 1;
+                drawn = (drawn.0.min(y), drawn.1.max(y));
+            }
+        }
+    }
+    assert!(
+        found.iter().all(|&k| k >= 20),
+        "pixels of each robot colour: {found:?} in {}",
+        png.display()
+    );
+    // The swarm spans the drawing's height as the log's y range (fitted with the trails').
+    assert!(
+        drawn.1 - drawn.0 > 100,
+        "robots drawn in rows {drawn:?} only"
+    );
 }
 
 #[test]
