@@ -1,20 +1,21 @@
 // The formation view: draws what the server sends (see orchestrator/src/view/scene.rs): the
-// formation on a <canvas> (a swarm of thousands of robots is a few paths, one per colour, not
-// an element per robot), the error charts as SVG.
+// formation on a <canvas> (a few robots as canvas paths; a swarm of thousands written into the
+// canvas's pixels, not an element per robot), the error charts as SVG.
 // Replay: /api/meta, /api/frames (every `stride` ticks), /api/frame?tick=N (one tick exactly),
 // played, paused, sought and sped up here. Live: /api/stream (server-sent events, newest frame).
 // A snapshot is by columns (id, x, y, theta, leader, slot: one entry per robot); with more
-// than 16 followers it has their errors' spread (median, 5 and 95 %, worst) instead of each
+// than 16 followers it has only their errors' spread (median, 5 and 95 %, worst), not each
 // follower's errors, and the charts draw that.
 // URL parameters: tick=N|last (show that tick), paused=1, speed=X (replay), steady=1 (the charts'
 // steady state), hold=MS (for a headless browser's --dump-dom or --screenshot: the page loads
 // its data synchronously, so that its load event comes after its first drawing, and holds the
-// load event back MS ms more).
+// load event back MS ms more), timing=1 and redraw=N (below).
 // For tests and timing, the page exposes on <body>: data-draw-ms (the last drawing, world and
-// charts), data-draw-ms-mean, data-draw-ms-max, data-draws, data-open-ms (the first drawing's
-// end, ms since the page's navigation); on the canvas: data-robots-drawn, data-trail-points;
-// and, for at most LIST_MAX robots, each robot as an <li class="robot"> of the hidden
-// #robot-list (its pose, leader, slot and when it was first drawn).
+// charts), data-draw-ms-mean, -min, -max, data-draws, data-world-ms, data-charts-ms,
+// data-open-ms (the first drawing's end, ms since the page's navigation); on the canvas:
+// data-robots-drawn, data-trail-points, data-drawing (paths or pixels); and, for at most
+// LIST_MAX robots, each robot as an <li class="robot"> of the hidden #robot-list (its pose,
+// leader, slot and when it was first drawn).
 "use strict";
 
 const NS = "http://www.w3.org/2000/svg";
@@ -24,6 +25,7 @@ const LIVE_POINTS = 300000;  // ... and over all robots (a swarm's trails are sh
 const LIVE_WINDOW = 30;      // s of errors shown in live mode
 const TRAIL_POINTS = 40000;  // most trail points drawn in one frame, over all robots
 const FEW = 16;              // up to this many robots, each is drawn at full size with its id
+const PATHS_MAX = 200;       // up to this many, as canvas paths; beyond, into the pixels
 const LIST_MAX = 64;         // most robots listed in #robot-list
 
 const params = new URLSearchParams(location.search);
@@ -167,7 +169,7 @@ function drawWorld(f, upToT) {
   const n = f.id.length;
   for (const id of f.id) if (!state.seen.has(id)) state.seen.set(id, Date.now());
   const trails = trailsShown(f, upToT);
-  const drawn = n <= FEW ? drawFew(f, trails) : drawSwarm(f, trails, device);
+  const drawn = n <= PATHS_MAX ? drawFew(f, trails, device) : drawSwarm(f, trails, device);
   if (f.reference) {
     // Hollow, a little larger than a robot (the leader sits on it); named in the legend, not
     // beside it, where a label would cover the robots around it.
@@ -185,7 +187,7 @@ function drawWorld(f, upToT) {
   if (TIMING) ctx.getImageData(0, 0, 1, 1);
   canvas.dataset.robotsDrawn = n;
   canvas.dataset.trailPoints = drawn.trailPoints;
-  canvas.dataset.drawing = n <= FEW ? "paths" : "pixels";
+  canvas.dataset.drawing = n <= PATHS_MAX ? "paths" : "pixels";
   listRobots(f);
 }
 
@@ -208,10 +210,16 @@ function strokeEach(paths, width, alpha, dash) {
   ctx.globalAlpha = 1; ctx.setLineDash([]);
 }
 
-// A few robots, as canvas paths: each with its trail, its link to its leader, its slot (a dashed
-// circle where its front point belongs, and a line to it), its body and its id.
-function drawFew(f, trails) {
+// The body's size of a swarm: about its size in the plane (2.5 d long), between an eighth of
+// and the full size of a few robots' bodies.
+const swarmScale = () => Math.min(1, Math.max(0.12, 2.5 * state.meta.front_offset * state.bounds.k / 31));
+
+// Up to PATHS_MAX robots, as canvas paths: each with its trail, its link to its leader, its
+// slot (a dashed circle where its front point belongs, and a line to it) and its body; up to FEW
+// robots at full size with their ids, more at swarmScale's with hairlines.
+function drawFew(f, trails, device) {
   const n = f.id.length, P = state.meta.palette.length, at = indexOf(f), d = state.meta.front_offset;
+  const few = n <= FEW, scale = few ? 1 : swarmScale(), hair = 0.9 / device.k, ring = 6 * Math.max(scale, 0.4);
   const paths = byColour();
   let trailPoints = 0;
   for (const [id, tr, k] of trails.shown) {
@@ -221,7 +229,7 @@ function drawFew(f, trails) {
     p.lineTo(px(tr.x[k - 1]), py(tr.y[k - 1]));
     trailPoints += Math.ceil((k - 1) / trails.every) + 1;
   }
-  strokeEach(paths, 1.6, 0.55, []);
+  strokeEach(paths, few ? 1.6 : hair, 0.55, []);
   drawReferencePath();
   const links = new Path2D(), slotLines = byColour(), slotRings = byColour();
   for (let i = 0; i < n; i++) {
@@ -233,28 +241,30 @@ function drawFew(f, trails) {
       const sx = px(s[0]), sy = py(s[1]);
       slotLines[id % P].moveTo(px(f.x[i] + d * Math.cos(f.theta[i])), py(f.y[i] + d * Math.sin(f.theta[i])));
       slotLines[id % P].lineTo(sx, sy);
-      slotRings[id % P].moveTo(sx + 6, sy);
-      slotRings[id % P].arc(sx, sy, 6, 0, 2 * Math.PI);
+      slotRings[id % P].moveTo(sx + ring, sy);
+      slotRings[id % P].arc(sx, sy, ring, 0, 2 * Math.PI);
     }
   }
-  ctx.strokeStyle = "#444"; ctx.lineWidth = 1; ctx.globalAlpha = 0.7; ctx.setLineDash([3, 3]);
+  ctx.strokeStyle = "#444"; ctx.lineWidth = few ? 1 : hair; ctx.globalAlpha = 0.7; ctx.setLineDash([3, 3]);
   ctx.stroke(links);
   ctx.globalAlpha = 1; ctx.setLineDash([]);
-  strokeEach(slotLines, 1, 0.6, []);
-  strokeEach(slotRings, 1.5, 1, [2, 2]);
+  strokeEach(slotLines, few ? 1 : hair, 0.6, []);
+  strokeEach(slotRings, few ? 1.5 : hair, 1, [2, 2]);
   // Each body the outline (19, 0), (-12, 12), (-7, 0), (-12, -12) ahead along its heading (the
   // y axis up), in its colour, and its id beside it.
   const bodies = byColour();
   for (let i = 0; i < n; i++) {
-    const p = bodies[f.id[i] % P], x = px(f.x[i]), y = py(f.y[i]), c = Math.cos(f.theta[i]), sn = Math.sin(f.theta[i]);
+    const p = bodies[f.id[i] % P], x = px(f.x[i]), y = py(f.y[i]);
+    const c = Math.cos(f.theta[i]) * scale, sn = Math.sin(f.theta[i]) * scale;
     p.moveTo(x + 19 * c, y - 19 * sn);
     p.lineTo(x - 12 * c + 12 * sn, y + 12 * sn + 12 * c);
     p.lineTo(x - 7 * c, y + 7 * sn);
     p.lineTo(x - 12 * c - 12 * sn, y + 12 * sn - 12 * c);
     p.closePath();
   }
-  ctx.lineWidth = 1; ctx.strokeStyle = "#1d2330";
+  ctx.lineWidth = few ? 1 : hair; ctx.strokeStyle = "#1d2330";
   bodies.forEach((p, c) => { ctx.fillStyle = state.meta.palette[c]; ctx.fill(p); ctx.stroke(p); });
+  if (!few) return { scale, trailPoints };
   ctx.font = "600 14px system-ui, 'DejaVu Sans', sans-serif";
   ctx.lineWidth = 3; ctx.strokeStyle = "#fff"; ctx.fillStyle = "#1d2330"; ctx.lineJoin = "round";
   for (let i = 0; i < n; i++) {
@@ -268,9 +278,8 @@ function drawFew(f, trails) {
 
 // A swarm, written into the canvas's pixels (a path call costs a microsecond or two, and a
 // swarm is tens of thousands: these loops are many times faster): the same trails, links,
-// slots and bodies as drawFew's, one pixel wide and without anti-aliasing, the bodies at about
-// their size in the plane (2.5 d long) between an eighth of and the full size of a few robots',
-// and no ids.
+// slots and bodies as drawFew's, one pixel wide and without anti-aliasing, the bodies at
+// swarmScale's size.
 function drawSwarm(f, trails, device) {
   const n = f.id.length, P = state.meta.palette.length, at = indexOf(f), d = state.meta.front_offset;
   drawReferencePath();
@@ -282,7 +291,7 @@ function drawSwarm(f, trails, device) {
   const X0 = (W / 2 - state.bounds.cx * state.bounds.k) * device.k + device.x0;
   const Y0 = (H / 2 + state.bounds.cy * state.bounds.k) * device.k + device.y0;
   const put = (x, y, r, g, b, a) => {
-    if (x < 0 || y < 0 || x >= cw || y >= ch) return;
+    if (!(x >= 0 && y >= 0 && x < cw && y < ch)) return;
     const i = y * cw + x, c = buf[i];
     const cr = c & 255, cg = (c >>> 8) & 255, cb = (c >>> 16) & 255;
     buf[i] = 0xff000000 | (((cb + (b - cb) * a) | 0) << 16) | (((cg + (g - cg) * a) | 0) << 8) | ((cr + (r - cr) * a) | 0);
@@ -311,22 +320,23 @@ function drawSwarm(f, trails, device) {
     }
   }
   const grey = [0x44, 0x44, 0x44];
-  const scale = Math.min(1, Math.max(0.12, 2.5 * d * state.bounds.k / 31)), ring = 6 * Math.max(scale, 0.4) * device.k;
+  const scale = swarmScale(), ring = 6 * Math.max(scale, 0.4) * device.k;
   for (let i = 0; i < n; i++) {
     const x = X0 + f.x[i] * K, y = Y0 - f.y[i] * K, l = f.leader[i] === null ? undefined : at(f.leader[i]);
     if (l !== undefined) line(X0 + f.x[l] * K, Y0 - f.y[l] * K, x, y, grey, 0.7, 3);
+  }
+  // A slot's dashed circle: every other pair of its points, the same for every slot.
+  const circle = [];
+  const m = Math.max(8, Math.ceil(2 * Math.PI * ring));
+  for (let j = 0; j < m; j++) {
+    if (j % 4 < 2) circle.push(ring * Math.cos(2 * Math.PI * j / m), ring * Math.sin(2 * Math.PI * j / m));
   }
   for (let i = 0; i < n; i++) {
     const s = f.slot[i];
     if (!s) continue;
     const c = rgb[f.id[i] % P], sx = X0 + s[0] * K, sy = Y0 - s[1] * K;
     line(X0 + (f.x[i] + d * Math.cos(f.theta[i])) * K, Y0 - (f.y[i] + d * Math.sin(f.theta[i])) * K, sx, sy, c, 0.6, 0);
-    const m = Math.max(8, Math.ceil(2 * Math.PI * ring));
-    for (let j = 0; j < m; j += 1) {
-      if (j % 4 >= 2) continue;
-      const a = 2 * Math.PI * j / m;
-      put(Math.floor(sx + ring * Math.cos(a)), Math.floor(sy + ring * Math.sin(a)), c[0], c[1], c[2], 1);
-    }
+    for (let j = 0; j < circle.length; j += 2) put(Math.floor(sx + circle[j]), Math.floor(sy + circle[j + 1]), c[0], c[1], c[2], 1);
   }
   // Each body: the triangle (19, 0), (-12, 12), (-12, -12) filled in its colour (the pixels
   // whose centres are inside), outlined when it is 12 pixels long or more.
