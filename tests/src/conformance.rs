@@ -95,8 +95,9 @@ pub fn assert_same_output(reference: &Finished, other: &Finished) {
         theirs.difference(&files).collect::<Vec<_>>()
     );
     assert!(
-        files.contains(Path::new("trajectory.csv")),
-        "{} has no trajectory.csv: {files:?}",
+        files.contains(Path::new("trajectory.csv"))
+            || files.iter().any(|p| p.starts_with("trajectory.parquet")),
+        "{} has no trajectory log (neither trajectory.csv nor trajectory.parquet/): {files:?}",
         a.display()
     );
     for file in &files {

@@ -103,12 +103,10 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
             }
             Err(e) => return Err(e.into()),
         };
-        let pushed = rows
-            .iter()
-            .try_for_each(|(row, n, link)| {
-                summary.push(row);
-                log.push(row, n, link)
-            })
+        rows.trajectory.iter().for_each(|row| summary.push(row));
+        // A large tick's rows are formatted on the plant's threads (plant::parallel).
+        let pushed = log
+            .push_rows(rows.as_slice())
             .and_then(|()| log.push_warnings(&rows.warnings));
         if let Err(e) = pushed {
             failed = Some(e);

@@ -32,5 +32,5 @@ pub mod wire;
 pub use agent::Agent;
 pub use command::{Command, RobotMeasurement};
 pub use membership::{Change, Hello, JoinRequest, Leave, Refusal};
-pub use rows::TickRows;
+pub use rows::{RowsSlice, TickRows};
 pub use tick::{Rejection, TickCore};

@@ -14,10 +14,7 @@ use bus_types::{
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::prelude::PortFactory as _;
-use lockstep::log::{
-    AdaptationRow, LinkRow, LogOptions, LogPaths, Logs, MembershipEvent, MembershipRow,
-    TrajectoryRow,
-};
+use lockstep::log::{LogOptions, LogPaths, Logs, MembershipEvent, MembershipRow};
 use lockstep::membership::DropReason;
 use lockstep::summary::SummaryBuilder;
 use lockstep::{Change, Hello, JoinRequest, TickCore, TickRows};
@@ -167,8 +164,9 @@ pub fn run(
         log,
         summary: SummaryBuilder::default(),
         rows: TickRows::default(),
-        pending: Vec::with_capacity(MAX_ROBOTS),
+        pending: TickRows::default(),
         pending_done: 0,
+        pending_links_done: 0,
         rejected: Rejected::default(),
         bench: bench.map(|settings| Bench {
             settings,
@@ -279,9 +277,11 @@ struct Lockstep<'a> {
     /// The rows of the tick just finished.
     rows: TickRows,
     /// The previous tick's rows, written while the next tick's commands are awaited.
-    pending: Vec<(TrajectoryRow, AdaptationRow, Option<LinkRow>)>,
-    /// How many of `pending` are written.
+    pending: TickRows,
+    /// How many of `pending`'s trajectory rows (and their adaptation rows) are written.
     pending_done: usize,
+    /// How many of `pending`'s link rows are written.
+    pending_links_done: usize,
     /// Commands not acted on.
     rejected: Rejected,
     bench: Option<Bench>,
@@ -358,11 +358,8 @@ impl Lockstep<'_> {
             for row in &self.rows.trajectory {
                 self.summary.push(row);
             }
-            self.pending.extend(
-                self.rows
-                    .iter()
-                    .map(|(row, nn, link)| (*row, *nn, link.copied())),
-            );
+            // `pending` is empty (written above): it takes the rows, and `rows` its buffers.
+            std::mem::swap(&mut self.pending, &mut self.rows);
             self.rows.clear();
             if !more || self.last_tick == Some(k) {
                 self.flush_pending()?;
@@ -469,15 +466,14 @@ impl Lockstep<'_> {
         }
     }
 
-    /// Writes every pending row.
+    /// Writes every pending row (a large tick's on rayon's pool, plant::parallel).
     fn flush_pending(&mut self) -> Result<(), Halt> {
-        for (row, nn, link) in &self.pending[self.pending_done..] {
-            self.log
-                .push(row, nn, link.as_ref())
-                .map_err(anyhow::Error::from)?;
-        }
+        self.log
+            .push_rows(self.pending.slice_from(self.pending_done))
+            .map_err(anyhow::Error::from)?;
         self.pending.clear();
         self.pending_done = 0;
+        self.pending_links_done = 0;
         Ok(())
     }
 
@@ -489,7 +485,8 @@ impl Lockstep<'_> {
         let stop = self.stop;
         let (core, controls, rejected) = (&mut self.core, &mut self.controls, &mut self.rejected);
         let permit = &mut self.permit;
-        let (pending, done, log) = (&self.pending, &mut self.pending_done, &mut self.log);
+        let (pending, log) = (&self.pending, &mut self.log);
+        let (done, links_done) = (&mut self.pending_done, &mut self.pending_links_done);
         let started = Instant::now();
         let waited = ports.command_wait.wait(
             || -> Result<Option<()>, Halt> {
@@ -547,10 +544,17 @@ impl Lockstep<'_> {
                 let done_waiting = is_done(core);
                 if !done_waiting {
                     // Use the wait: format one row of the previous tick.
-                    if let Some((row, nn, link)) = pending.get(*done) {
-                        log.push(row, nn, link.as_ref())
-                            .map_err(anyhow::Error::from)?;
+                    if let (Some(row), Some(nn)) =
+                        (pending.trajectory.get(*done), pending.adaptation.get(*done))
+                    {
+                        // Its link row, if it has one: the next, as TickRows::iter matches.
+                        let link = pending
+                            .link
+                            .get(*links_done)
+                            .filter(|l| l.tick == row.tick && l.robot == row.robot);
+                        log.push(row, nn, link).map_err(anyhow::Error::from)?;
                         *done += 1;
+                        *links_done += usize::from(link.is_some());
                     }
                 }
                 Ok(done_waiting.then_some(()))

@@ -20,6 +20,7 @@ use super::schema::{
     WARNINGS_HEADER,
 };
 use super::write::{CsvLog, RunLog};
+use crate::rows::RowsSlice;
 
 /// The format of the per-tick logs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -217,6 +218,33 @@ impl Logs {
                 }
                 Ok(())
             }
+        }
+    }
+
+    /// Adds the rows of `rows`, tick by tick, those of the ticks that are logged: the same logs
+    /// as [`push`](Self::push) row by row (the same bytes, written out at the same ticks), but
+    /// a large tick's CSV rows are formatted on rayon's pool (as the plant's robots are stepped,
+    /// plant::parallel), and a Parquet part of many rows is encoded a column to a task.
+    pub fn push_rows(&mut self, rows: RowsSlice<'_>) -> io::Result<()> {
+        let every = self.every;
+        let mut logged = rows
+            .ticks()
+            .filter(|tick| tick.trajectory[0].tick.is_multiple_of(every));
+        match &mut self.kind {
+            Kind::Csv(log) => logged.try_for_each(|tick| log.push_rows(tick)),
+            Kind::Parquet(log) => logged.try_for_each(|tick| {
+                let k = tick.trajectory[0].tick;
+                if log.tick != Some(k) && log.trajectory.rows() >= PART_ROWS {
+                    log.close_parts()?;
+                }
+                log.tick = Some(k);
+                tick.trajectory.iter().for_each(|r| log.trajectory.push(r));
+                tick.adaptation.iter().for_each(|r| log.adaptation.push(r));
+                if let Some(l) = &mut log.link {
+                    tick.link.iter().for_each(|r| l.push(r));
+                }
+                Ok(())
+            }),
         }
     }
 

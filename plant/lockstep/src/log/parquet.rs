@@ -30,9 +30,11 @@ use arrow_array::{
 };
 use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::arrow_writer::{compute_leaves, ArrowColumnChunk, ArrowColumnWriter};
 use parquet::arrow::ArrowWriter;
 use parquet::basic::Compression;
 use parquet::file::properties::WriterProperties;
+use rayon::prelude::*;
 
 use super::file::LogFile;
 use super::schema::{AdaptationRow, LinkRow, TrajectoryRow};
@@ -162,13 +164,11 @@ impl ParquetParts {
         let tmp = hidden(&path);
         let written = (|| {
             let file = LogFile::create(&tmp)?;
-            let mut w =
-                ArrowWriter::try_new(file, self.schema.clone(), Some(properties(self.rows)))
-                    .map_err(|e| named("cannot write", &tmp, e))?;
-            for b in &self.batches {
-                w.write(b).map_err(|e| unwrap_io(&tmp, e))?;
-            }
-            w.into_inner().map_err(|e| unwrap_io(&tmp, e))?.flush()?;
+            let w = ArrowWriter::try_new(file, self.schema.clone(), Some(properties(self.rows)))
+                .map_err(|e| named("cannot write", &tmp, e))?;
+            write_row_group(w, &self.schema, &self.batches)
+                .map_err(|e| unwrap_io(&tmp, e))?
+                .flush()?;
             fs::rename(&tmp, &path).map_err(|e| named("cannot rename to", &path, e))
         })();
         if let Err(e) = &written {
@@ -186,6 +186,63 @@ impl ParquetParts {
     pub fn finish(mut self) -> io::Result<()> {
         self.close_part()
     }
+}
+
+/// Writes `batches` into `w` as one row group, and its footer; returns the file. The same
+/// bytes as [`ArrowWriter::write`] of each batch and [`ArrowWriter::into_inner`]: that writer
+/// encodes each column into its own chunk in memory, batch after batch, and appends the chunks
+/// in column order; here the columns of a part of at least
+/// [`plant::parallel::PARALLEL_FROM`] rows are encoded a column to a task on rayon's pool
+/// (each column's chunk is the same whichever thread encodes it), and appended in column order
+/// by the calling thread. Fewer rows, or a pool of one thread (`--threads 1`), are encoded on
+/// the calling thread.
+fn write_row_group<W: io::Write + Send>(
+    w: ArrowWriter<W>,
+    schema: &SchemaRef,
+    batches: &[RecordBatch],
+) -> parquet::errors::Result<W> {
+    let rows: usize = batches.iter().map(RecordBatch::num_rows).sum();
+    let (mut file, columns) = w.into_serialized_writer()?;
+    let writers = columns.create_column_writers(0)?;
+    let fields = schema.fields();
+    // One leaf per column: the logs' tables are flat.
+    if writers.len() != fields.len() {
+        return Err(parquet::errors::ParquetError::General(format!(
+            "{} columns of {} fields: a nested schema",
+            writers.len(),
+            fields.len()
+        )));
+    }
+    let encode = |(i, mut writer): (usize, ArrowColumnWriter)| {
+        // As ArrowWriter::write, which skips an empty batch.
+        for b in batches.iter().filter(|b| b.num_rows() > 0) {
+            for leaf in compute_leaves(&fields[i], b.column(i))? {
+                writer.write(&leaf)?;
+            }
+        }
+        writer.close()
+    };
+    let chunks: Vec<ArrowColumnChunk> = if rows > 0 && plant::parallel::is_parallel(rows) {
+        writers
+            .into_par_iter()
+            .enumerate()
+            .map(encode)
+            .collect::<Result<_, _>>()?
+    } else {
+        writers
+            .into_iter()
+            .enumerate()
+            .map(encode)
+            .collect::<Result<_, _>>()?
+    };
+    if rows > 0 {
+        let mut group = file.next_row_group()?;
+        for c in chunks {
+            c.append_to_row_group(&mut group)?;
+        }
+        group.close()?;
+    }
+    file.into_inner()
 }
 
 /// A parquet error as an `io::Error`, keeping the kind (a full disk) of one from the file.
@@ -705,6 +762,49 @@ mod tests {
         ParquetLog::<TrajectoryRow>::create(&dir).unwrap();
         assert!(std::fs::read_dir(&dir).unwrap().next().is_none());
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_part_encoded_a_column_to_a_task_is_the_bytes_arrow_writer_writes() {
+        // Two batches of BATCH_ROWS and a short one; then a part below the threshold.
+        for n in [2 * BATCH_ROWS + 1000, 100] {
+            let rows: Vec<TrajectoryRow> = (0..n as u64)
+                .map(|i| {
+                    let mut r = row(i / 300, (i % 300) as u32);
+                    r.state.x = (i as f64).sqrt();
+                    r
+                })
+                .collect();
+            let mut want = Vec::new();
+            let mut w = ArrowWriter::try_new(
+                &mut want,
+                TrajectoryRow::schema(),
+                Some(properties(rows.len())),
+            )
+            .unwrap();
+            let mut c = TrajectoryColumns::default();
+            for batch in rows.chunks(BATCH_ROWS) {
+                batch.iter().for_each(|r| r.append(&mut c));
+                w.write(&TrajectoryRow::batch(&mut c)).unwrap();
+            }
+            w.close().unwrap();
+            for threads in [1, 2, 3] {
+                let dir = std::env::temp_dir()
+                    .join(format!("pq-threads-{}-{n}-{threads}", std::process::id()));
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut log = ParquetLog::<TrajectoryRow>::create(&dir).unwrap();
+                    rows.iter().for_each(|r| log.push(r));
+                    log.close_part().unwrap();
+                });
+                let got = std::fs::read(dir.join(part_name(0))).unwrap();
+                assert!(got == want, "{n} rows on {threads} threads");
+                let _ = std::fs::remove_dir_all(&dir);
+            }
+        }
     }
 
     #[test]

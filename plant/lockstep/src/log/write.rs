@@ -2,8 +2,15 @@
 //! whole ticks, and stops at its first failed write; [`RunLog`] holds the logs of a run and
 //! writes them out together at one tick boundary. The rows are [`super::schema`]'s; the files
 //! are [`super::LogFile`]s.
+//!
+//! A large tick's rows are formatted on rayon's pool ([`format_rows`]), in chunks whose bytes
+//! are joined in row order: the file is the same, byte for byte, on any number of threads.
 
 use std::io::{self, Write};
+
+use rayon::prelude::*;
+
+use crate::rows::RowsSlice;
 
 use super::schema::{
     AdaptationRow, CsvRow, LinkRow, MembershipRow, TrajectoryRow, WarningRow, ADAPTATION_HEADER,
@@ -20,6 +27,8 @@ use super::schema::{
 pub struct CsvLog<W: Write> {
     out: W,
     buf: Vec<u8>,
+    /// The buffers of a large tick's chunks ([`format_rows`]), kept from tick to tick.
+    chunks: Vec<Vec<u8>>,
     /// The tick of the last buffered row.
     tick: Option<u64>,
     /// The first failed write, returned again by every later one.
@@ -29,6 +38,53 @@ pub struct CsvLog<W: Write> {
 /// Buffered bytes after which [`CsvLog::push`] writes them out.
 const FLUSH_AT: usize = 1 << 16;
 
+/// Rows formatted by one task when a tick's rows are spread over threads ([`format_rows`]):
+/// about 35 kB of `trajectory.csv`, so that a tick of 1000 robots makes 8 tasks, enough to
+/// even out the threads, and a task is worth handing to another thread.
+const CHUNK_ROWS: usize = 128;
+
+/// Appends `rows` to `out`, formatted ([`CsvRow::write_csv`]): the bytes of formatting one row
+/// after another, on any number of threads. At least [`plant::parallel::PARALLEL_FROM`] rows
+/// (a large tick, as the plant counts robots) are spread over rayon's pool: each chunk of
+/// [`CHUNK_ROWS`] into its own buffer of `chunks` (kept for the next call), the buffers then
+/// appended in row order, so the rows stay in tick and robot-id order (docs/model.md §8). Fewer
+/// rows, or a pool of one thread (`--threads 1`), are formatted on the calling thread.
+pub(super) fn format_rows<R: CsvRow + Sync>(
+    rows: &[R],
+    out: &mut Vec<u8>,
+    chunks: &mut Vec<Vec<u8>>,
+) {
+    if plant::parallel::is_parallel(rows.len()) {
+        format_in_chunks(rows, CHUNK_ROWS, out, chunks);
+    } else {
+        rows.iter().for_each(|r| r.write_csv(out));
+    }
+}
+
+/// [`format_rows`] on rayon's pool, `chunk` rows to a task, whatever the number of rows.
+fn format_in_chunks<R: CsvRow + Sync>(
+    rows: &[R],
+    chunk: usize,
+    out: &mut Vec<u8>,
+    chunks: &mut Vec<Vec<u8>>,
+) {
+    let n = rows.len().div_ceil(chunk);
+    if chunks.len() < n {
+        chunks.resize_with(n, Vec::new);
+    }
+    chunks[..n]
+        .par_iter_mut()
+        .zip(rows.par_chunks(chunk))
+        .for_each(|(buf, rows)| {
+            buf.clear();
+            rows.iter().for_each(|r| r.write_csv(buf));
+        });
+    out.reserve(chunks[..n].iter().map(Vec::len).sum());
+    for buf in &chunks[..n] {
+        out.extend_from_slice(buf);
+    }
+}
+
 impl<W: Write> CsvLog<W> {
     /// Starts a log on `out` by writing `header`.
     pub fn new(mut out: W, header: &str) -> io::Result<Self> {
@@ -37,6 +93,7 @@ impl<W: Write> CsvLog<W> {
         Ok(Self {
             out,
             buf: Vec::with_capacity(2 * FLUSH_AT),
+            chunks: Vec::new(),
             tick: None,
             failed: None,
         })
@@ -57,6 +114,15 @@ impl<W: Write> CsvLog<W> {
     fn buffer(&mut self, row: &impl CsvRow) {
         self.tick = Some(row.tick());
         row.write_csv(&mut self.buf);
+    }
+
+    /// Adds rows (in tick order) to the buffer only, as [`buffer`](Self::buffer) one after
+    /// another would, those of a large tick formatted on rayon's pool ([`format_rows`]).
+    fn buffer_rows<R: CsvRow + Sync>(&mut self, rows: &[R]) {
+        if let Some(last) = rows.last() {
+            self.tick = Some(last.tick());
+            format_rows(rows, &mut self.buf, &mut self.chunks);
+        }
     }
 
     /// Writes every buffered row out and flushes the underlying writer.
@@ -175,6 +241,25 @@ impl<W: Write> RunLog<W> {
         self.adaptation.buffer(nn);
         if let (Some(log), Some(l)) = (&mut self.link, link) {
             log.buffer(l);
+        }
+        Ok(())
+    }
+
+    /// Adds the rows of `rows`, tick by tick: the same bytes, and the same writes out at the
+    /// same tick boundaries, as [`push`](Self::push) row by row, but a large tick's rows are
+    /// formatted on rayon's pool ([`format_rows`]).
+    pub fn push_rows(&mut self, rows: RowsSlice<'_>) -> io::Result<()> {
+        for tick in rows.ticks() {
+            let k = tick.trajectory[0].tick;
+            if self.tick != Some(k) && self.trajectory.buf.len() >= FLUSH_AT {
+                self.flush_ticks()?;
+            }
+            self.tick = Some(k);
+            self.trajectory.buffer_rows(tick.trajectory);
+            self.adaptation.buffer_rows(tick.adaptation);
+            if let Some(log) = &mut self.link {
+                log.buffer_rows(tick.link);
+            }
         }
         Ok(())
     }
@@ -366,5 +451,209 @@ mod whole_ticks {
             written,
             "no byte after the failed write"
         );
+    }
+}
+
+#[cfg(test)]
+mod on_threads {
+    use super::*;
+    use crate::log::parse_trajectory;
+    use crate::rows::TickRows;
+    use plant::{BodyState, FormationError};
+
+    /// Runs `f` on a pool of `threads` threads, as `--threads` makes the global one.
+    fn on<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(f)
+    }
+
+    /// The rows of `ticks` ticks of `robots` robots, with numbers of every length, a leader
+    /// (robot 0) without formation errors, and a link row for every odd robot.
+    fn tick_rows(ticks: u64, robots: u32) -> TickRows {
+        let mut rows = TickRows::default();
+        for tick in 0..ticks {
+            let t = tick as f64 * 1e-3;
+            for robot in 0..robots {
+                let r = f64::from(robot);
+                rows.trajectory.push(TrajectoryRow {
+                    tick,
+                    t,
+                    robot,
+                    state: BodyState {
+                        x: -0.7 * r + t / 3.0,
+                        y: 1e-7 * r,
+                        theta: (r + t).sin(),
+                        v: if robot % 5 == 0 { 0.0 } else { 1.0 / r },
+                        w: 123456.789 * t,
+                    },
+                    u: [r.sqrt(), -t],
+                    formation: (robot > 0).then_some(FormationError {
+                        separation: 0.1 + 0.2 * r,
+                        bearing: -std::f64::consts::PI / r,
+                    }),
+                    e: (robot % 3 != 1).then_some([t, r, 1.0 / 3.0]),
+                });
+                rows.adaptation.push(AdaptationRow {
+                    tick,
+                    t,
+                    robot,
+                    w1_norm: Some(r / 7.0),
+                    w2_norm: (robot % 2 == 0).then_some(t * r),
+                    rho_hat: Some(1e-300 * r),
+                });
+                if robot % 2 == 1 {
+                    rows.link.push(LinkRow {
+                        tick,
+                        t,
+                        robot,
+                        leader: robot - 1,
+                        sent: tick.checked_sub(u64::from(robot % 4)),
+                    });
+                }
+            }
+        }
+        rows
+    }
+
+    fn one_by_one<R: CsvRow>(rows: &[R]) -> Vec<u8> {
+        let mut out = b"header\n".to_vec();
+        rows.iter().for_each(|r| r.write_csv(&mut out));
+        out
+    }
+
+    #[test]
+    fn rows_formatted_in_chunks_are_the_bytes_of_one_row_after_another() {
+        let rows = tick_rows(1, 1001);
+        let all = &rows.trajectory;
+        // Empty, one row, one short of a chunk, a chunk, one over, not a multiple of the chunk,
+        // the whole.
+        for n in [0, 1, 127, 128, 129, 300, 1001] {
+            let want = one_by_one(&all[..n]);
+            for chunk in [1, 7, CHUNK_ROWS, 2000] {
+                for threads in [1, 2, 3] {
+                    let (mut out, mut chunks) = (b"header\n".to_vec(), Vec::new());
+                    on(threads, || {
+                        format_in_chunks(&all[..n], chunk, &mut out, &mut chunks)
+                    });
+                    assert!(
+                        out == want,
+                        "{n} rows in chunks of {chunk} on {threads} threads"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn kept_chunk_buffers_add_nothing_of_an_earlier_tick() {
+        let rows = tick_rows(1, 1000);
+        let (mut out, mut chunks) = (b"header\n".to_vec(), Vec::new());
+        on(3, || {
+            format_rows(&rows.trajectory, &mut out, &mut chunks);
+            // A smaller tick after a larger one: 3 of the 8 buffers, the rest still full.
+            out.truncate(7);
+            format_rows(&rows.trajectory[..300], &mut out, &mut chunks);
+            // And one below the threshold, then one row.
+            format_rows(&rows.trajectory[..5], &mut out, &mut chunks);
+            format_rows(&rows.trajectory[..1], &mut out, &mut chunks);
+        });
+        let mut want = one_by_one(&rows.trajectory[..300]);
+        rows.trajectory[..5]
+            .iter()
+            .for_each(|r| r.write_csv(&mut want));
+        rows.trajectory[0].write_csv(&mut want);
+        assert!(out == want);
+        let text = std::str::from_utf8(&out[7..]).unwrap();
+        let back = parse_trajectory(&format!("{TRAJECTORY_HEADER}\n{text}")).unwrap();
+        assert_eq!(back.len(), 306);
+    }
+
+    /// A writer that remembers the length of the file after every flush.
+    #[derive(Clone, Default)]
+    struct Flushes {
+        bytes: std::sync::Arc<std::sync::Mutex<(Vec<u8>, Vec<usize>)>>,
+    }
+
+    impl Write for Flushes {
+        fn write(&mut self, b: &[u8]) -> io::Result<usize> {
+            self.bytes.lock().unwrap().0.extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> io::Result<()> {
+            let mut f = self.bytes.lock().unwrap();
+            let n = f.0.len();
+            f.1.push(n);
+            Ok(())
+        }
+    }
+
+    /// The bytes and flush points of the three logs of `rows` pushed by `push`.
+    fn logged(
+        rows: &TickRows,
+        push: impl Fn(&mut RunLog<Flushes>, &TickRows),
+    ) -> [(Vec<u8>, Vec<usize>); 3] {
+        let files = [(); 3].map(|()| Flushes::default());
+        let mut log = RunLog::new(files[0].clone(), files[1].clone())
+            .unwrap()
+            .with_link(files[2].clone())
+            .unwrap();
+        push(&mut log, rows);
+        log.finish().unwrap();
+        files.map(|f| f.bytes.lock().unwrap().clone())
+    }
+
+    #[test]
+    fn a_large_run_logs_the_same_bytes_and_flushes_on_one_thread_and_on_three() {
+        // 300 robots (above plant::parallel::PARALLEL_FROM), 40 ticks: several writes out.
+        let rows = tick_rows(40, 300);
+        let by_row = logged(&rows, |log, rows| {
+            for (row, nn, link) in rows.iter() {
+                log.push(row, nn, link).unwrap();
+            }
+        });
+        assert!(by_row[0].1.len() > 3, "several flushes: {:?}", by_row[0].1);
+        assert_eq!(
+            by_row[2].0.iter().filter(|&&b| b == b'\n').count(),
+            1 + 40 * 150
+        );
+        for threads in [1, 2, 3] {
+            // Tick by tick, as `simulate` pushes them.
+            let by_tick = on(threads, || {
+                logged(&rows, |log, rows| {
+                    for tick in rows.as_slice().ticks() {
+                        log.push_rows(tick).unwrap();
+                    }
+                })
+            });
+            assert!(by_tick == by_row, "tick by tick on {threads} threads");
+            // Every tick at once; and the first rows of each tick one by one, the rest
+            // together, as the plant process writes them.
+            let at_once = on(threads, || {
+                logged(&rows, |log, rows| log.push_rows(rows.as_slice()).unwrap())
+            });
+            assert!(at_once == by_row, "at once on {threads} threads");
+            let mixed = on(threads, || {
+                logged(&rows, |log, rows| {
+                    for k in 0..40 {
+                        let mut tick = TickRows::default();
+                        let range = k * 300..(k + 1) * 300;
+                        tick.trajectory
+                            .extend_from_slice(&rows.trajectory[range.clone()]);
+                        tick.adaptation.extend_from_slice(&rows.adaptation[range]);
+                        tick.link
+                            .extend(rows.link.iter().filter(|l| l.tick == k as u64));
+                        let first = k % 7;
+                        for (row, nn, link) in tick.iter().take(first) {
+                            log.push(row, nn, link).unwrap();
+                        }
+                        log.push_rows(tick.slice_from(first)).unwrap();
+                    }
+                })
+            });
+            assert!(mixed == by_row, "mixed on {threads} threads");
+        }
     }
 }
