@@ -188,14 +188,16 @@ impl ParquetParts {
     }
 }
 
-/// Writes `batches` into `w` as one row group, and its footer; returns the file. The same
-/// bytes as [`ArrowWriter::write`] of each batch and [`ArrowWriter::into_inner`]: that writer
-/// encodes each column into its own chunk in memory, batch after batch, and appends the chunks
-/// in column order; here the columns of a part of at least
+/// Writes `batches` into `w` as one row group, and its footer; returns the file: a part of
+/// docs/model.md §8 ("The Parquet form"). The same bytes as [`ArrowWriter::write`] of each
+/// batch and [`ArrowWriter::into_inner`]: that writer encodes each column into its own chunk
+/// in memory, every column batch after batch, and appends the chunks in column order. Here a
+/// column is encoded whole, through all the batches, before the next (one column's dictionary
+/// in memory at a time, not every column's); the columns of a part of at least
 /// [`plant::parallel::PARALLEL_FROM`] rows are encoded a column to a task on rayon's pool
-/// (each column's chunk is the same whichever thread encodes it), and appended in column order
-/// by the calling thread. Fewer rows, or a pool of one thread (`--threads 1`), are encoded on
-/// the calling thread.
+/// (a column's chunk is the same whichever thread encodes it), and the chunks appended in
+/// column order by the calling thread. Fewer rows, or a pool of one thread (`--threads 1`),
+/// are encoded on the calling thread.
 fn write_row_group<W: io::Write + Send>(
     w: ArrowWriter<W>,
     schema: &SchemaRef,
@@ -222,7 +224,7 @@ fn write_row_group<W: io::Write + Send>(
         }
         writer.close()
     };
-    let chunks: Vec<ArrowColumnChunk> = if rows > 0 && plant::parallel::is_parallel(rows) {
+    let chunks: Vec<ArrowColumnChunk> = if plant::parallel::is_parallel(rows) {
         writers
             .into_par_iter()
             .enumerate()
