@@ -96,8 +96,8 @@ pub fn assert_same_output(reference: &Finished, other: &Finished) {
     );
     assert!(
         files.contains(Path::new("trajectory.csv"))
-            || files.contains(Path::new("trajectory.parquet/part-00000.parquet")),
-        "{} has no trajectory log: {files:?}",
+            || files.iter().any(|p| p.starts_with("trajectory.parquet")),
+        "{} has no trajectory log (neither trajectory.csv nor trajectory.parquet/): {files:?}",
         a.display()
     );
     for file in &files {
