@@ -118,6 +118,8 @@ pub struct SpawnConfig {
     pub capacity: bus_types::Capacity,
     /// Robots one built-in agent process runs (`spawn --robots-per-agent`).
     pub robots_per_agent: u32,
+    /// The plant's threads (`spawn --threads`; 0: one per core).
+    pub plant_threads: u16,
 }
 
 /// The bus of a run that does not say (`spawn` without `--max-robots`): robot ids up to the
@@ -151,6 +153,7 @@ impl SpawnConfig {
             remote: RemoteSpec::default(),
             capacity: default_capacity(&run.scenario),
             robots_per_agent: 1,
+            plant_threads: 0,
             run,
         }
     }

@@ -89,8 +89,9 @@ impl Background {
         }
     }
 
-    /// Waits until the orchestrator has its plant and its agents running (as many as the run's
-    /// `--robots`, else the built-in wedge's 3), at most 20 s; returns `(pid, command name)` of
+    /// Waits until the orchestrator has its plant and its agent processes running (as many as
+    /// the run's `--robots`, else the built-in wedge's 3, `--robots-per-agent` to a process), at
+    /// most 20 s; returns `(pid, command name)` of
     /// each.
     pub fn wait_for_children(&self) -> Vec<(u32, String)> {
         let (pid, agents) = (self.pid(), self.agents as usize);

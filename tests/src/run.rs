@@ -293,6 +293,8 @@ pub struct Run {
     args: Vec<OsString>,
     env: Vec<(String, String)>,
     robots: Option<u32>,
+    /// `--robots-per-agent`: robots one agent process runs.
+    per_agent: u32,
     checked: bool,
 }
 
@@ -316,6 +318,7 @@ impl Run {
             args: Vec::new(),
             env: Vec::new(),
             robots: None,
+            per_agent: 1,
             checked: true,
         }
     }
@@ -324,6 +327,12 @@ impl Run {
     pub fn robots(mut self, n: u32) -> Self {
         self.robots = Some(n);
         self.arg("--robots", n.to_string())
+    }
+
+    /// `--robots-per-agent K` (`spawn`): the robots run K to an agent process.
+    pub fn robots_per_agent(mut self, k: u32) -> Self {
+        self.per_agent = k;
+        self.arg("--robots-per-agent", k.to_string())
     }
 
     /// `--scenario`: a built-in scenario's name or a file.
@@ -457,7 +466,8 @@ impl Run {
             self.describe(),
             self.out(),
             self.sim,
-            self.robots.unwrap_or(3),
+            // The agent processes: the robots, `per_agent` to a process.
+            self.robots.unwrap_or(3).div_ceil(self.per_agent.max(1)),
             self.checked,
         )
     }

@@ -99,6 +99,11 @@ pub struct SpawnArgs {
     /// or the user's config directory (`formation-host pair`, docs/hosts.md "Pairing two hosts").
     #[arg(long, value_name = "ENDPOINT", requires = "remote")]
     pub zenoh_connect: Option<String>,
+    /// Threads the plant spreads a run of 256 robots or more over (checking, measuring and
+    /// integrating the robots, formatting the logs), with the same logs for any number; 0: one
+    /// per core.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
+    pub threads: u16,
     /// Robots whose controllers one agent process runs: the scenario's robots that run the
     /// built-in agent, in id order, K to a process (1 to 10,000; robots of their own agent
     /// program, on other hosts or started by hand run alone, and so does a joiner). Each robot
@@ -159,6 +164,7 @@ impl SpawnArgs {
             remote,
             verbose: self.verbose,
             robots_per_agent: self.robots_per_agent,
+            plant_threads: self.threads,
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         }
         .with_max_robots(robots))

@@ -63,6 +63,9 @@ impl Launcher {
             .arg(config.tick_timeout.as_secs_f64().to_string())
             .arg("--max-robots")
             .arg(config.capacity.robots.to_string());
+        if config.plant_threads != 0 {
+            c.arg("--threads").arg(config.plant_threads.to_string());
+        }
         if let Some(s) = config.plant_startup_timeout() {
             c.arg("--startup-timeout").arg(s.as_secs_f64().to_string());
         }

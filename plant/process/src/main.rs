@@ -75,6 +75,10 @@ struct Args {
     #[arg(long, value_name = "N", default_value_t = bus_types::services::DEFAULT_ROBOTS,
           value_parser = clap::value_parser!(u32).range(1..=bus_types::MAX_ROBOTS as i64))]
     max_robots: u32,
+    /// Threads a run of 256 robots or more spreads its robots and log rows over, with the same
+    /// logs for any number; 0: one per core.
+    #[arg(long, value_name = "N", default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=1024))]
+    threads: u16,
     /// Seconds a robot may take to answer one tick before the run is stopped (0.001 to 86400).
     #[arg(long, value_name = "SECS", default_value = "2", value_parser = parse_seconds)]
     tick_timeout: Duration,
@@ -108,6 +112,7 @@ fn run(args: &Args) -> anyhow::Result<bus_types::codes::PlantExit> {
         .with_context(|| format!("cannot read {}", args.config.display()))?;
     let config: PlantConfig = toml::from_str(&text)
         .with_context(|| format!("{}: invalid plant configuration", args.config.display()))?;
+    plant::parallel::use_threads(args.threads.into()).map_err(anyhow::Error::msg)?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();

@@ -1,0 +1,145 @@
+//! Agent processes that host groups of robots (`spawn --robots-per-agent K`): each robot keeps
+//! its own controller, state, link and share, so a run in groups writes the bytes `simulate`
+//! writes, whatever the groups and the plant's threads; a robot removed from a group leaves the
+//! group's process running for the others; a group's process killed names itself and every robot
+//! it ran, and the run ends as it does for one robot's agent.
+
+use std::time::Duration;
+
+use formation_tests::{
+    agent_of, assert_same_output, bus_leftovers, orchestrator, process_alive, Run, DEFAULT_STALL,
+};
+
+/// A trail tree of `robots` robots, the formation of the large-run tests.
+fn tree(run: Run, robots: u32, duration: f64) -> Run {
+    run.robots(robots)
+        .formation("tree")
+        .arg("--law", "trail")
+        .duration(duration)
+}
+
+#[test]
+fn a_1000_robot_trail_tree_in_groups_writes_the_bytes_of_simulate() {
+    // 0.3 s (301 ticks) rather than the 2 s: the start-up of the 1000 robots' share
+    // services is most of a run here (about 17 s on this 2-core machine), and a run of 143
+    // processes takes minutes; the ticks after the first are the same code.
+    let duration = 0.3;
+    let (startup, tick) = (240.0, 30.0);
+    let limit = Duration::from_secs_f64(startup + tick + 301.0 * 0.2 + 120.0);
+    for format in ["csv", "parquet"] {
+        let reference = tree(
+            Run::simulate(&format!("groups-1000-{format}/simulate")),
+            1000,
+            duration,
+        )
+        .arg("--log-format", format)
+        .run();
+        for (k, threads) in [(100, 1), (7, 2)] {
+            if format == "parquet" && k == 7 {
+                continue;
+            }
+            let spawn = tree(
+                Run::spawn(&format!("groups-1000-{format}/k{k}-t{threads}")),
+                1000,
+                duration,
+            )
+            .arg("--log-format", format)
+            .robots_per_agent(k)
+            .arg("--threads", threads.to_string())
+            .startup_timeout(startup)
+            .tick_timeout(tick)
+            .start()
+            .wait(limit);
+            assert!(
+                spawn.stderr.contains(&format!(
+                    "1000 robots in {} agent processes",
+                    1000_u32.div_ceil(k)
+                )),
+                "{}",
+                spawn.stderr
+            );
+            assert_same_output(&reference, &spawn);
+        }
+    }
+}
+
+#[test]
+fn a_robot_removed_from_a_group_leaves_its_process_running_the_others() {
+    let mut bg = Run::spawn("groups-remove")
+        .robots(5)
+        .formation("column")
+        .robots_per_agent(5)
+        .duration(8.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    let kids = bg.wait_for_children();
+    let group = agent_of(&kids, 4);
+    assert_eq!(agent_of(&kids, 0), group, "one process for the five robots");
+    bg.wait_for_tick(200, DEFAULT_STALL);
+    let sim = bg.sim().to_string();
+    let removed = orchestrator(&["remove", "--sim", &sim, "--robot", "4"]);
+    assert!(removed.success(), "{}", removed.stderr);
+    bg.wait_for_tick(600, DEFAULT_STALL);
+    assert!(
+        process_alive(group),
+        "the group's process runs robots 0 to 3 on"
+    );
+    let out = bg.wait(Duration::from_secs(120));
+    assert!(out.success(), "{}", out.stderr);
+    let membership = out.file("membership.csv");
+    assert!(
+        membership.lines().any(|l| l.contains(",4,left,")),
+        "{membership}"
+    );
+    let rows = out.rows();
+    let last = rows.iter().map(|r| r.tick).max().unwrap();
+    let at_end: Vec<u32> = rows
+        .iter()
+        .filter(|r| r.tick == last)
+        .map(|r| r.robot)
+        .collect();
+    assert_eq!(
+        at_end,
+        [0, 1, 2, 3],
+        "robot 4 is out, the others ran to the end"
+    );
+    assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}
+
+#[test]
+fn kill_9_of_a_group_names_the_process_and_every_robot_it_ran() {
+    let mut bg = Run::spawn("groups-kill9")
+        .robots(6)
+        .formation("tree")
+        .robots_per_agent(3)
+        .duration(600.0)
+        .tick_timeout(2.0)
+        .unchecked()
+        .start();
+    let kids = bg.wait_for_children();
+    let group = agent_of(&kids, 4);
+    assert_eq!(agent_of(&kids, 3), group);
+    bg.wait_for_tick(100, DEFAULT_STALL);
+    // SAFETY: a signal to a child of this test's run.
+    unsafe {
+        libc::kill(group as i32, libc::SIGKILL);
+    }
+    let out = bg.wait(Duration::from_secs(60));
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    assert!(
+        out.stderr.contains(&format!(
+            "the agent of robots 3, 4, 5 (pid {group}) was killed by signal 9 (SIGKILL)"
+        )),
+        "{}",
+        out.stderr
+    );
+    // Whole ticks: every logged tick has all six robots.
+    let rows = out.rows();
+    assert!(!rows.is_empty());
+    assert_eq!(rows.len() % 6, 0, "{} rows: a tick cut short", rows.len());
+    for (pid, what) in &kids {
+        assert!(!process_alive(*pid), "{what} (pid {pid}) outlived the run");
+    }
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
+}
