@@ -108,8 +108,10 @@ pub fn listener(
 /// reads (and waits on) and its commands it publishes, for all of its robots, and for each robot
 /// its share and its leader's ([`RobotPorts`]).
 pub struct Ports {
-    /// This process's robots, in the order of [`Ports::robots`].
+    /// This process's robots, in the order they were opened.
     robots: Vec<RobotPorts>,
+    /// Each of those robots' index, by id: a leader among them is read in this process.
+    own: std::collections::HashMap<u32, usize>,
     measurements: FrameService,
     _services: (CommandService, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, [RobotMeasurement], FrameHeader>,
@@ -224,12 +226,18 @@ impl Ports {
             .context("cannot create the command publisher")?;
         let commands_out =
             SliceOutbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
+        let own: std::collections::HashMap<u32, usize> =
+            robots.iter().enumerate().map(|(i, r)| (r.0, i)).collect();
         let robots = robots
             .iter()
-            .map(|&(id, leader)| RobotPorts::open(bus, id, leader, wait))
+            .map(|&(id, leader)| {
+                let leader = leader.filter(|l| !own.contains_key(l));
+                RobotPorts::open(bus, id, leader, wait)
+            })
             .collect::<anyhow::Result<Vec<_>>>()?;
         Ok(Self {
             robots,
+            own,
             measurements,
             _services: (commands, vec![measurements_event, commands_event]),
             frame_rx,
@@ -240,9 +248,15 @@ impl Ports {
         })
     }
 
+    /// The index of robot `id` among this process's robots, if it is one of them.
+    pub fn own(&self, id: u32) -> Option<usize> {
+        self.own.get(&id).copied()
+    }
+
     /// Follows the plant's view of robot `i`'s leader (`i` in the order of the robots): subscribes
     /// one tick ahead to a leader it will have from the next tick on, and switches when that
-    /// tick comes.
+    /// tick comes. A leader run by this process needs no subscription: its share is handed over
+    /// here.
     pub fn track_leader(
         &mut self,
         bus: &Bus,
@@ -250,9 +264,11 @@ impl Ports {
         entry: &RobotMeasurement,
     ) -> anyhow::Result<()> {
         let wait = self.wait;
+        let own = &self.own;
         let r = &mut self.robots[i];
-        let now = (entry.leader != NO_ROBOT).then_some(entry.leader);
-        let next = (entry.next_leader != NO_ROBOT).then_some(entry.next_leader);
+        let elsewhere = |id: u32| (id != NO_ROBOT && !own.contains_key(&id)).then_some(id);
+        let now = elsewhere(entry.leader);
+        let next = elsewhere(entry.next_leader);
         if now != r.leader_rx.as_ref().map(|l| l.id) {
             r.leader_rx = match (now, r.next_leader_rx.take()) {
                 (Some(id), Some(p)) if p.id == id => Some(p),
@@ -440,11 +456,11 @@ pub fn robots_text(robots: &[u32]) -> String {
 /// Runs the robots of `agents` (each with its leader at its start, if any) in this process
 /// until the plant stops the run or every one of them has left it: one robot per process, as
 /// the paper's design has it, or a group. Each robot keeps its own controller, state, link and
-/// share; the process takes one frame a tick, publishes every robot's share before it reads any
-/// leader's (a leader in the same process included, read over the bus like any other, so that
-/// every robot's inputs are those of a process of its own), and answers with one sample holding
-/// every robot's command. A leader's share is subscribed to before the hello, so that the share
-/// of the robot's first tick cannot be missed.
+/// share. The process takes one frame a tick and publishes every robot's share before it reads
+/// any leader's; a follower elsewhere reads the share over the bus, a follower in this process
+/// is handed the very bytes that were published. It answers with one sample holding every
+/// robot's command. A leader's share is subscribed to before the hello, so that the share of
+/// the robot's first tick cannot be missed.
 ///
 /// Fails with [`Refused`] when another process answers for one of the robots.
 pub fn run_on_bus(
@@ -467,6 +483,9 @@ pub fn run_on_bus(
     // Whether robot `i` is in the tick: admitted and not left.
     let mut active = vec![false; n];
     let mut measured: Vec<Option<lockstep::RobotMeasurement>> = vec![None; n];
+    // Each robot's share of the tick, as it went on the bus: a follower here reads its leader's
+    // from it, the same bytes a follower elsewhere receives.
+    let mut shares: Vec<Option<Share>> = vec![None; n];
     let mut commands: Vec<Command> = Vec::with_capacity(n);
     let result = (|| -> Result<(), End> {
         loop {
@@ -481,6 +500,7 @@ pub fn run_on_bus(
                 let entry = &frame.entries[i];
                 let robot = ids[i];
                 measured[i] = None;
+                shares[i] = None;
                 if entry.active == 0 {
                     if active[i] {
                         eprintln!("robot {robot}: left the simulation before tick {k}");
@@ -504,8 +524,9 @@ pub fn run_on_bus(
                 active[i] = true;
                 ports.track_leader(&bus, i, entry)?;
                 let m = lockstep::RobotMeasurement::from_wire(robot, entry);
-                let share = agents[i].share(k, &m);
-                ports.send_share(i, lockstep::wire::share_to_wire(k, robot, &share))?;
+                let share = lockstep::wire::share_to_wire(k, robot, &agents[i].share(k, &m));
+                ports.send_share(i, share)?;
+                shares[i] = Some(share);
                 measured[i] = Some(m);
             }
             // Every robot that was in the run has left it: this process is done.
@@ -517,9 +538,18 @@ pub fn run_on_bus(
             for i in 0..n {
                 let Some(m) = &measured[i] else { continue };
                 let leader_share = match Agent::leader(m) {
-                    Some(_) => Some(lockstep::wire::share_from_wire(
-                        &ports.leader_share(i, k, stop)?,
-                    )),
+                    Some(leader) => {
+                        let wire = match ports.own(leader) {
+                            Some(j) => shares[j].ok_or_else(|| {
+                                anyhow!(
+                                    "robot {}: tick {k}: its leader {leader} is not in the tick",
+                                    ids[i]
+                                )
+                            })?,
+                            None => ports.leader_share(i, k, stop)?,
+                        };
+                        Some(lockstep::wire::share_from_wire(&wire))
+                    }
                     None => None,
                 };
                 let command =

@@ -43,6 +43,11 @@ use runs::{bench_daemon, iceoryx2, iceoryx2_viewed, in_process, with_affinity};
 /// Flags of `bench`.
 #[derive(Clone, Debug, clap::Args)]
 pub struct BenchArgs {
+    /// The iceoryx2 rows' robots run K to an agent process (`spawn --robots-per-agent`; the
+    /// other transports run one process per robot).
+    #[arg(long, value_name = "K", default_value_t = 1,
+          value_parser = clap::value_parser!(u32).range(1..=bus_types::MAX_ROBOTS as i64))]
+    pub robots_per_agent: u32,
     /// Robot counts to measure, 1 to 10,000 each (a co-simulation's limit).
     #[arg(long, value_name = "N,N", value_delimiter = ',', default_values_t = [1, 3, 8, 16, 32],
           value_parser = clap::value_parser!(u32).range(1..=bus_types::MAX_ROBOTS as i64))]
@@ -327,13 +332,20 @@ impl Bench<'_> {
                         let _ = std::fs::remove_dir_all(&dir);
                     }
                 }
-                iceoryx2(scenario, wait, warmup, &dir, Default::default())?
+                iceoryx2(
+                    scenario,
+                    wait,
+                    warmup,
+                    &dir,
+                    Default::default(),
+                    args.robots_per_agent,
+                )?
             }
             (Transport::Zenoh1 | Transport::ZenohAll, Some((wait, _))) => {
                 let mut spec = transport.remote_robots(scenario, &self.host);
                 spec.zenoh_connect = self.daemon.as_ref().map(|(_, e, _)| e.clone());
                 spec.pairings = self.daemon.as_ref().map(|(_, _, p)| p.clone());
-                iceoryx2(scenario, wait, warmup, &dir, spec)?
+                iceoryx2(scenario, wait, warmup, &dir, spec, 1)?
             }
             (Transport::Python1 | Transport::PythonAll, Some((wait, _))) => iceoryx2(
                 &transport.with_python_agents(scenario, &args.python),
@@ -341,6 +353,7 @@ impl Bench<'_> {
                 warmup,
                 &dir,
                 Default::default(),
+                1,
             )?,
             (Transport::Uds | Transport::Bare, Some((_, m))) => {
                 // The placement spawn gives the iceoryx2 row.

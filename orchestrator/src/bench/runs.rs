@@ -77,7 +77,15 @@ pub(super) fn iceoryx2_viewed(
         let stop = stop.clone();
         std::thread::spawn(move || read_stream(addr, &stop))
     };
-    let report = iceoryx2_with(scenario, wait, warmup, dir, Some(addr), Default::default());
+    let report = iceoryx2_with(
+        scenario,
+        wait,
+        warmup,
+        dir,
+        Some(addr),
+        Default::default(),
+        1,
+    );
     stop.store(true, std::sync::atomic::Ordering::Relaxed);
     let events = reader.join().unwrap_or(0);
     if report.is_ok() && events == 0 {
@@ -125,15 +133,17 @@ fn read_stream(addr: std::net::SocketAddr, stop: &std::sync::atomic::AtomicBool)
     events
 }
 
-/// The iceoryx2 lockstep through the real `spawn` path, timed by the plant.
+/// The iceoryx2 lockstep through the real `spawn` path, timed by the plant, with the robots
+/// `robots_per_agent` to an agent process (`spawn --robots-per-agent`).
 pub(super) fn iceoryx2(
     scenario: &Scenario,
     wait: WaitPolicy,
     warmup: u64,
     dir: &Path,
     remote: crate::run_config::RemoteSpec,
+    robots_per_agent: u32,
 ) -> anyhow::Result<BenchReport> {
-    iceoryx2_with(scenario, wait, warmup, dir, None, remote)
+    iceoryx2_with(scenario, wait, warmup, dir, None, remote, robots_per_agent)
 }
 
 /// [`iceoryx2`], with the live view on `view` if given.
@@ -144,6 +154,7 @@ fn iceoryx2_with(
     dir: &Path,
     view: Option<std::net::SocketAddr>,
     remote: crate::run_config::RemoteSpec,
+    robots_per_agent: u32,
 ) -> anyhow::Result<BenchReport> {
     let report_file = dir.join("bench.json");
     let run = RunConfig::new(scenario.clone(), dir.to_path_buf());
@@ -157,8 +168,10 @@ fn iceoryx2_with(
         quiet: true,
         view,
         remote,
+        robots_per_agent,
         ..SpawnConfig::new(run, format!("bench-{}", std::process::id()), own_bin_dir()?)
-    };
+    }
+    .with_max_robots(crate::run_config::default_capacity(scenario).robots);
     let outcome = spawn::run(&config)?;
     if outcome.code != bus_types::codes::OrchestratorExit::Ok {
         return Err(anyhow!("the benchmarked run failed: {}", outcome.message));
