@@ -7,6 +7,8 @@
 //! bare`), whose agents run them without a controller, so that the two rows differ by the
 //! stack only.
 
+use std::collections::HashMap;
+use std::rc::{Rc, Weak};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -61,7 +63,8 @@ impl From<bus_types::BusError> for End {
     }
 }
 
-/// The subscription to a leader's share.
+/// The subscription to a leader's share, one per process and leader: the robots of a group
+/// that follow the same leader read it through one port.
 pub struct LeaderPort {
     id: u32,
     _service: (PubSub<Share>, Event),
@@ -69,6 +72,26 @@ pub struct LeaderPort {
     waiter: Waiter,
     /// Whether a bad share was logged already.
     warned: std::cell::Cell<bool>,
+    /// The newest share taken, for the other followers of this process in the same tick.
+    last: std::cell::Cell<Option<Share>>,
+}
+
+/// The leader ports of a process, by leader id: a port is shared while a robot holds it.
+type LeaderPorts = HashMap<u32, Weak<LeaderPort>>;
+
+/// The port to leader `id`'s share: the one of this process if a robot holds it, else a new one.
+fn leader_port(
+    ports: &mut LeaderPorts,
+    bus: &Bus,
+    id: u32,
+    wait: WaitMode,
+) -> anyhow::Result<Rc<LeaderPort>> {
+    if let Some(p) = ports.get(&id).and_then(Weak::upgrade) {
+        return Ok(p);
+    }
+    let p = Rc::new(LeaderPort::open(bus, id, wait)?);
+    ports.insert(id, Rc::downgrade(&p));
+    Ok(p)
 }
 
 impl LeaderPort {
@@ -88,6 +111,7 @@ impl LeaderPort {
             rx,
             waiter,
             warned: std::cell::Cell::new(false),
+            last: std::cell::Cell::new(None),
         })
     }
 }
@@ -111,7 +135,9 @@ pub struct Ports {
     /// This process's robots, in the order they were opened.
     robots: Vec<RobotPorts>,
     /// Each of those robots' index, by id: a leader among them is read in this process.
-    own: std::collections::HashMap<u32, usize>,
+    own: HashMap<u32, usize>,
+    /// The subscriptions to the leaders elsewhere, shared by the robots that follow them.
+    leaders: LeaderPorts,
     measurements: FrameService,
     _services: (CommandService, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, [RobotMeasurement], FrameHeader>,
@@ -129,9 +155,9 @@ pub struct RobotPorts {
     _service: (PubSub<Share>, Event),
     shares_out: Outbox<Share>,
     /// The leader's share this robot reads now.
-    leader_rx: Option<LeaderPort>,
+    leader_rx: Option<Rc<LeaderPort>>,
     /// The share of the leader it follows from the next tick on (a reassignment).
-    next_leader_rx: Option<LeaderPort>,
+    next_leader_rx: Option<Rc<LeaderPort>>,
 }
 
 /// One tick's frame as an agent process sees it: the header and its robots' entries, in the
@@ -226,18 +252,19 @@ impl Ports {
             .context("cannot create the command publisher")?;
         let commands_out =
             SliceOutbox::new(command_tx, &commands_event, wait, &bus.names.commands())?;
-        let own: std::collections::HashMap<u32, usize> =
-            robots.iter().enumerate().map(|(i, r)| (r.0, i)).collect();
+        let own: HashMap<u32, usize> = robots.iter().enumerate().map(|(i, r)| (r.0, i)).collect();
+        let mut leaders = LeaderPorts::new();
         let robots = robots
             .iter()
             .map(|&(id, leader)| {
                 let leader = leader.filter(|l| !own.contains_key(l));
-                RobotPorts::open(bus, id, leader, wait)
+                RobotPorts::open(bus, id, leader, wait, &mut leaders)
             })
             .collect::<anyhow::Result<Vec<_>>>()?;
         Ok(Self {
             robots,
             own,
+            leaders,
             measurements,
             _services: (commands, vec![measurements_event, commands_event]),
             frame_rx,
@@ -264,7 +291,7 @@ impl Ports {
         entry: &RobotMeasurement,
     ) -> anyhow::Result<()> {
         let wait = self.wait;
-        let own = &self.own;
+        let (own, leaders) = (&self.own, &mut self.leaders);
         let r = &mut self.robots[i];
         let elsewhere = |id: u32| (id != NO_ROBOT && !own.contains_key(&id)).then_some(id);
         let now = elsewhere(entry.leader);
@@ -272,12 +299,14 @@ impl Ports {
         if now != r.leader_rx.as_ref().map(|l| l.id) {
             r.leader_rx = match (now, r.next_leader_rx.take()) {
                 (Some(id), Some(p)) if p.id == id => Some(p),
-                (Some(id), _) => Some(LeaderPort::open(bus, id, wait)?),
+                (Some(id), _) => Some(leader_port(leaders, bus, id, wait)?),
                 (None, _) => None,
             };
         }
         if next != now && next != r.next_leader_rx.as_ref().map(|l| l.id) {
-            r.next_leader_rx = next.map(|id| LeaderPort::open(bus, id, wait)).transpose()?;
+            r.next_leader_rx = next
+                .map(|id| leader_port(leaders, bus, id, wait))
+                .transpose()?;
         }
         Ok(())
     }
@@ -374,11 +403,16 @@ impl Ports {
             rx,
             waiter,
             warned,
+            last,
             ..
-        } = self.robots[i]
+        } = &**self.robots[i]
             .leader_rx
             .as_ref()
             .ok_or_else(|| anyhow!("robot {robot}: tick {k}: no leader to follow"))?;
+        // Another follower of this process took it already.
+        if let Some(s) = last.get().filter(|s| s.tick == k) {
+            return Ok(s);
+        }
         waiter.wait(
             || -> Result<Option<_>, End> {
                 while let Some(s) = rx.receive().map_err(port_error)? {
@@ -393,6 +427,7 @@ impl Ports {
                         continue;
                     }
                     if p.tick == k {
+                        last.set(Some(*p));
                         return Ok(Some(*p));
                     }
                 }
@@ -419,7 +454,13 @@ impl Ports {
 impl RobotPorts {
     /// Opens robot `robot`'s share services, its publisher, and the subscription to the share
     /// of `leader` (its leader at its start, if any).
-    fn open(bus: &Bus, robot: u32, leader: Option<u32>, wait: WaitMode) -> anyhow::Result<Self> {
+    fn open(
+        bus: &Bus,
+        robot: u32,
+        leader: Option<u32>,
+        wait: WaitMode,
+        leaders: &mut LeaderPorts,
+    ) -> anyhow::Result<Self> {
         let share = bus.share(robot, Access::Open)?;
         let share_event = bus.share_event(robot, Access::Open)?;
         let share_tx = share
@@ -428,7 +469,9 @@ impl RobotPorts {
             .map_err(port_error)
             .with_context(|| format!("cannot create robot {robot}'s share publisher"))?;
         let shares_out = Outbox::new(share_tx, &share_event, wait, &bus.names.share(robot))?;
-        let leader_rx = leader.map(|l| LeaderPort::open(bus, l, wait)).transpose()?;
+        let leader_rx = leader
+            .map(|l| leader_port(leaders, bus, l, wait))
+            .transpose()?;
         Ok(Self {
             id: robot,
             _service: (share, share_event),

@@ -299,7 +299,13 @@ impl Bench<'_> {
             let here = n as usize - spec.hosts[&self.host].len();
             policy.resolve(here + 2, self.cores)
         } else {
-            policy.resolve(n as usize + 1, self.cores)
+            // The agent processes: robots `--robots-per-agent` to a process on the iceoryx2
+            // rows, as `spawn` counts them.
+            let agents = match transport {
+                Transport::Iceoryx2 => n.div_ceil(self.args.robots_per_agent.max(1)),
+                _ => n,
+            };
+            policy.resolve(agents as usize + 1, self.cores)
         }
     }
 

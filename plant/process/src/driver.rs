@@ -310,7 +310,10 @@ impl Lockstep<'_> {
             other => {
                 if let Some(b) = &mut self.bench {
                     let core = &self.core;
+                    // One pid per process: a group's robots share theirs.
                     b.pids = core.ids().iter().filter_map(|id| core.owner(*id)).collect();
+                    b.pids.sort_unstable();
+                    b.pids.dedup();
                 }
                 other
             }
