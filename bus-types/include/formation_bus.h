@@ -62,7 +62,9 @@
 #define FORMATION_SIM_FLAG "--sim"
 /* The flag naming the resolved scenario file (the run's `OUT/scenario.toml`) or a built-in. */
 #define FORMATION_SCENARIO_FLAG "--scenario"
-/* The flag with the agent's robot id. */
+/* The flag with the agent's robot id; repeated, once per robot, for a process that runs a group of
+ * robots (`spawn --robots-per-agent`).
+ */
 #define FORMATION_ROBOT_FLAG "--robot"
 /* The flag with the run's wait mode (`WaitMode`'s text). */
 #define FORMATION_WAIT_FLAG "--wait"

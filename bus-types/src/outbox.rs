@@ -12,13 +12,56 @@ use iceoryx2::prelude::{ipc, ZeroCopySend};
 use crate::services::{BusError, Event};
 use crate::WaitMode;
 
-/// Sends `T` samples, waking the receivers in [`WaitMode::Block`].
-pub struct Outbox<T: Debug + ZeroCopySend + 'static> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    wake: Notifier<ipc::Service>,
+/// The wake-up half of an outbox: the notifier of the event service beside a pub-sub service,
+/// used in [`WaitMode::Block`] only.
+struct Wake {
+    notifier: Notifier<ipc::Service>,
     mode: WaitMode,
     /// The service, for messages.
     service: String,
+}
+
+impl Wake {
+    fn new(event: &Event, mode: WaitMode, service: &str) -> Result<Self, BusError> {
+        let notifier = event
+            .notifier_builder()
+            .create()
+            .map_err(|e| BusError::Other {
+                what: "cannot create the notifier of",
+                service: service.to_string(),
+                reason: format!("{e:?}"),
+            })?;
+        Ok(Self {
+            notifier,
+            mode,
+            service: service.to_string(),
+        })
+    }
+
+    /// A failure of `what` on the service.
+    fn fail(&self, what: &'static str, e: &dyn Debug) -> BusError {
+        BusError::Other {
+            what,
+            service: self.service.clone(),
+            reason: format!("{e:?}"),
+        }
+    }
+
+    /// After a sample went out: wakes the receivers in block mode.
+    fn after_send(&self) -> Result<(), BusError> {
+        if self.mode == WaitMode::Block {
+            self.notifier
+                .notify()
+                .map_err(|e| self.fail("cannot notify on", &e))?;
+        }
+        Ok(())
+    }
+}
+
+/// Sends `T` samples, waking the receivers in [`WaitMode::Block`].
+pub struct Outbox<T: Debug + ZeroCopySend + 'static> {
+    publisher: Publisher<ipc::Service, T, ()>,
+    wake: Wake,
 }
 
 impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
@@ -30,44 +73,24 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
         mode: WaitMode,
         service: &str,
     ) -> Result<Self, BusError> {
-        let wake = event
-            .notifier_builder()
-            .create()
-            .map_err(|e| BusError::Other {
-                what: "cannot create the notifier of",
-                service: service.to_string(),
-                reason: format!("{e:?}"),
-            })?;
         Ok(Self {
             publisher,
-            wake,
-            mode,
-            service: service.to_string(),
+            wake: Wake::new(event, mode, service)?,
         })
     }
 
     /// Sends `value` as one sample written in place (no copy of a large frame on the stack),
     /// then, in block mode, wakes the receivers: sample first, notify second.
     pub fn send(&self, value: T) -> Result<(), BusError> {
-        let fail = |what, e: &dyn Debug| BusError::Other {
-            what,
-            service: self.service.clone(),
-            reason: format!("{e:?}"),
-        };
         let sample = self
             .publisher
             .loan_uninit()
-            .map_err(|e| fail("cannot loan a sample of", &e))?;
+            .map_err(|e| self.wake.fail("cannot loan a sample of", &e))?;
         sample
             .write_payload(value)
             .send()
-            .map_err(|e| fail("cannot send on", &e))?;
-        if self.mode == WaitMode::Block {
-            self.wake
-                .notify()
-                .map_err(|e| fail("cannot notify on", &e))?;
-        }
-        Ok(())
+            .map_err(|e| self.wake.fail("cannot send on", &e))?;
+        self.wake.after_send()
     }
 }
 
@@ -75,10 +98,7 @@ impl<T: Debug + ZeroCopySend + Copy + 'static> Outbox<T> {
 /// agent's commands), waking the receivers in [`WaitMode::Block`].
 pub struct SliceOutbox<E: Debug + ZeroCopySend + 'static, H: Debug + ZeroCopySend + 'static = ()> {
     publisher: Publisher<ipc::Service, [E], H>,
-    wake: Notifier<ipc::Service>,
-    mode: WaitMode,
-    /// The service, for messages.
-    service: String,
+    wake: Wake,
 }
 
 impl<
@@ -94,44 +114,24 @@ impl<
         mode: WaitMode,
         service: &str,
     ) -> Result<Self, BusError> {
-        let wake = event
-            .notifier_builder()
-            .create()
-            .map_err(|e| BusError::Other {
-                what: "cannot create the notifier of",
-                service: service.to_string(),
-                reason: format!("{e:?}"),
-            })?;
         Ok(Self {
             publisher,
-            wake,
-            mode,
-            service: service.to_string(),
+            wake: Wake::new(event, mode, service)?,
         })
     }
 
     /// Sends `header` and a copy of `entries` as one sample, then, in block mode, wakes the
     /// receivers: sample first, notify second.
     pub fn send(&self, header: H, entries: &[E]) -> Result<(), BusError> {
-        let fail = |what, e: &dyn Debug| BusError::Other {
-            what,
-            service: self.service.clone(),
-            reason: format!("{e:?}"),
-        };
         let mut sample = self
             .publisher
             .loan_slice_uninit(entries.len())
-            .map_err(|e| fail("cannot loan a sample of", &e))?;
+            .map_err(|e| self.wake.fail("cannot loan a sample of", &e))?;
         *sample.user_header_mut() = header;
         sample
             .write_from_slice(entries)
             .send()
-            .map_err(|e| fail("cannot send on", &e))?;
-        if self.mode == WaitMode::Block {
-            self.wake
-                .notify()
-                .map_err(|e| fail("cannot notify on", &e))?;
-        }
-        Ok(())
+            .map_err(|e| self.wake.fail("cannot send on", &e))?;
+        self.wake.after_send()
     }
 }

@@ -67,7 +67,9 @@ SIM_FLAG = "--sim"
 SCENARIO_FLAG = "--scenario"
 """The flag naming the resolved scenario file (the run's `OUT/scenario.toml`) or a built-in."""
 ROBOT_FLAG = "--robot"
-"""The flag with the agent's robot id."""
+"""The flag with the agent's robot id; repeated, once per robot, for a process that runs a group of
+robots (`spawn --robots-per-agent`).
+"""
 WAIT_FLAG = "--wait"
 """The flag with the run's wait mode (`WaitMode`'s text)."""
 LEADER_FLAG = "--leader"
