@@ -169,7 +169,12 @@ fn a_failed_write_names_its_file() {
 fn other_commands_refuse_numbers_out_of_range_by_name() {
     for (args, flag) in [
         (&["bench", "--robots", "0"][..], "--robots"),
-        (&["bench", "--robots", "3,65"], "--robots"),
+        (&["bench", "--robots", "3,10001"], "--robots"),
+        (&["bench", "--robots-per-agent", "0"], "--robots-per-agent"),
+        (&["spawn", "--max-robots", "0"], "--max-robots"),
+        (&["spawn", "--max-robots", "10001"], "--max-robots"),
+        (&["spawn", "--robots-per-agent", "0"], "--robots-per-agent"),
+        (&["spawn", "--threads", "1025"], "--threads"),
         (&["bench", "--ticks", "0"], "--ticks"),
         (&["bench", "--ticks", "18446744073709551615"], "--ticks"),
         (&["bench", "--warmup", "1000000001"], "--warmup"),
