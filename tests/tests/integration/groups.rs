@@ -7,7 +7,8 @@
 use std::time::Duration;
 
 use formation_tests::{
-    agent_of, assert_same_output, bus_leftovers, orchestrator, process_alive, Run, DEFAULT_STALL,
+    agent_of, assert_same_output, bus_leftovers, exclusive, orchestrator, process_alive, Run,
+    DEFAULT_STALL,
 };
 
 /// A trail tree of `robots` robots, the formation of the large-run tests.
@@ -20,6 +21,9 @@ fn tree(run: Run, robots: u32, duration: f64) -> Run {
 
 #[test]
 fn a_1000_robot_trail_tree_in_groups_writes_the_bytes_of_simulate() {
+    // Ten processes or more that spin for a 1000-robot tick: alone, so that no other test's
+    // deadline pays for them.
+    let _alone = exclusive();
     // 0.3 s (301 ticks) rather than the 2 s: the start-up of the 1000 robots' share
     // services is most of a run here (about 17 s on this 2-core machine), and a run of 143
     // processes takes minutes; the ticks after the first are the same code.

@@ -354,15 +354,15 @@ fn each_robot_has_one_colour_in_every_figure_and_in_the_view() {
         hold,
         &dir,
     );
+    // The canvas's robots, as the page lists them (#robot-list: each body's fill).
     let mut drawn = BTreeMap::new();
-    for (i, _) in page.dom.match_indices("<g class=\"robot\"") {
-        let g = elements(&page.dom[i..]);
-        let id: u32 = g[0].attr("data-id").unwrap().parse().unwrap();
-        let body = g
-            .iter()
-            .find(|e| e.name == "polygon")
-            .expect("a robot's polygon");
-        drawn.insert(id, body.attr("fill").unwrap().to_string());
+    for (i, _) in page.dom.match_indices("<li class=\"robot\"") {
+        let li = &elements(&page.dom[i..])[0];
+        let id: u32 = li.attr("data-id").unwrap().parse().unwrap();
+        drawn.insert(
+            id,
+            li.attr("data-fill").expect("a robot's fill").to_string(),
+        );
     }
     let figures: BTreeMap<u32, String> = seen.iter().map(|(id, (c, _))| (*id, c.clone())).collect();
     assert_eq!(drawn, figures, "the view's robots against the figures'");

@@ -6,7 +6,7 @@
 
 use std::time::Duration;
 
-use formation_tests::{add_follower_to, assert_same_output, Conformance, Run};
+use formation_tests::{add_follower_to, assert_same_output, exclusive, Conformance, Run};
 
 fn tree(name: &str, robots: u32, threads: u32, format: &str) -> formation_tests::Finished {
     Run::simulate(name)
@@ -21,6 +21,8 @@ fn tree(name: &str, robots: u32, threads: u32, format: &str) -> formation_tests:
 
 #[test]
 fn a_large_tree_logs_the_same_bytes_on_one_thread_and_on_three() {
+    // Every core, or a hundred processes: alone, so that no other test's deadline pays.
+    let _alone = exclusive();
     let one = tree("scale-threads-1", 600, 1, "csv");
     let three = tree("scale-threads-3", 600, 3, "csv");
     assert_eq!(one.rows().len(), 600 * 301, "every robot, every tick");
@@ -29,6 +31,8 @@ fn a_large_tree_logs_the_same_bytes_on_one_thread_and_on_three() {
 
 #[test]
 fn a_large_tree_logs_the_same_parquet_bytes_on_one_thread_and_on_two_and_three() {
+    // Every core, or a hundred processes: alone, so that no other test's deadline pays.
+    let _alone = exclusive();
     let one = tree("scale-parquet-threads-1", 600, 1, "parquet");
     // 180,600 rows: parts of 65,536 rows and more close at tick boundaries, the last at the end.
     let parts = std::fs::read_dir(one.out.join("trajectory.parquet"))
@@ -48,6 +52,8 @@ fn a_large_tree_logs_the_same_parquet_bytes_on_one_thread_and_on_two_and_three()
 
 #[test]
 fn simulate_holds_ten_thousand_robots_and_refuses_one_more() {
+    // Every core, or a hundred processes: alone, so that no other test's deadline pays.
+    let _alone = exclusive();
     let run = Run::simulate("scale-10k")
         .robots(10_000)
         .formation("tree")
@@ -67,6 +73,8 @@ fn simulate_holds_ten_thousand_robots_and_refuses_one_more() {
 
 #[test]
 fn spawn_runs_a_100_robot_trail_tree_one_process_each_with_the_bytes_of_simulate() {
+    // Every core, or a hundred processes: alone, so that no other test's deadline pays.
+    let _alone = exclusive();
     let (startup, tick) = (90.0, 10.0);
     // 501 ticks at well under 100 ms each on a loaded 2-core machine (measured: 12 ms), after
     // the startup of 101 processes.

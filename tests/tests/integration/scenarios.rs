@@ -675,7 +675,9 @@ mod limits {
         let sim = sim_name(&format!("limits-{test}"));
         let mut args = vec![verb, "--scenario", &path, "--out", &out];
         if verb == "spawn" {
-            args.extend(["--sim", &sim]);
+            // The bus of 64 robot ids (the default of a small scenario), whatever the scenario:
+            // a larger one would be sized for it, and run.
+            args.extend(["--sim", &sim, "--max-robots", "64"]);
         }
         let started = Instant::now();
         let o = orchestrator(&args);
@@ -745,7 +747,7 @@ mod limits {
             "spawn",
             Some(&robots(4096)),
             None,
-            &["robots: 4096 robots, more than the 64 (ids 0 to 63) a co-simulation holds"],
+            &["robots: 4096 robots, more than the 64 (ids 0 to 63) this co-simulation holds (spawn --max-robots, up to 10,000)"],
         );
         let text = format!("{HEAD}{LEADER}{}", follower(100, 0));
         refused(

@@ -232,6 +232,9 @@ impl Chart {
 #[test]
 fn a_swarm_is_drawn_on_the_canvas_with_its_followers_errors_as_a_spread() {
     chromium();
+    // A 400-robot run on every core and a browser drawing it: alone, so that no other test's
+    // deadline pays.
+    let _alone = formation_tests::exclusive();
     // 400 robots for half a second: a swarm (more than 16 followers, more than 64 robots) that
     // runs and shows in a few seconds.
     let n = 400;

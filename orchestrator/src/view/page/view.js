@@ -15,7 +15,7 @@
 // data-open-ms (the first drawing's end, ms since the page's navigation); on the canvas:
 // data-robots-drawn, data-trail-points, data-drawing (paths or pixels); and, for at most
 // LIST_MAX robots, each robot as an <li class="robot"> of the hidden #robot-list (its pose,
-// leader, slot and when it was first drawn).
+// leader, slot, the colour its body is filled with, and when it was first drawn).
 "use strict";
 
 const NS = "http://www.w3.org/2000/svg";
@@ -379,6 +379,7 @@ function listRobots(f) {
     const s = f.slot[i];
     html += `<li class="robot" data-id="${f.id[i]}" data-x="${f.x[i]}" data-y="${f.y[i]}" data-theta="${f.theta[i]}"` +
       ` data-leader="${f.leader[i] === null ? "" : f.leader[i]}" data-seen-ms="${state.seen.get(f.id[i])}"` +
+      ` data-fill="${color(f.id[i])}"` +
       (s ? ` data-slot-x="${s[0]}" data-slot-y="${s[1]}"` : "") + "></li>";
   }
   list.innerHTML = html;
