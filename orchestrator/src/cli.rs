@@ -46,6 +46,13 @@ pub enum Command {
     /// Measure how errors grow from link to link in generated formations; writes
     /// docs/string-stability.md.
     StringStability(StringStabilityArgs),
+    /// Parameter sweeps and Monte Carlo runs: every run of an experiment file (axes over any
+    /// scenario field, seeds, a generated formation), on every core, into one results table
+    /// (results.csv, results.parquet) and figures; started again, it skips finished runs.
+    Sweep(crate::sweep::SweepArgs),
+    /// One run of a sweep's plan, recorded in DIR/run.json (what a Ray task calls).
+    #[command(hide = true)]
+    SweepRun(crate::sweep::SweepRunArgs),
     /// Latency and throughput of the lockstep (plant -> N controller processes -> plant) over
     /// iceoryx2, against the bare iceoryx2 lockstep (no maths, no logging), Unix sockets and an
     /// in-process baseline measured in the same run.

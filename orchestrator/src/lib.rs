@@ -14,6 +14,7 @@ pub mod reference_run;
 pub mod repair;
 pub mod run_config;
 pub mod setup;
+pub mod sweep;
 /// `summary.json` (in `lockstep`: the plant process computes it too).
 pub use lockstep::summary;
 pub mod view;

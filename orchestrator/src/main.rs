@@ -61,6 +61,8 @@ fn run(cli: Cli) -> anyhow::Result<OrchestratorExit> {
             );
             Ok(OrchestratorExit::Ok)
         }
+        Command::Sweep(args) => orchestrator::sweep::run(&args),
+        Command::SweepRun(args) => orchestrator::sweep::run_one(&args),
         Command::View(args) => orchestrator::view::run(&args),
         Command::Report(args) => match command::report::run(&args)? {
             Some(path) => {

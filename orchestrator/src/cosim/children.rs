@@ -399,7 +399,7 @@ pub fn current_cpu() -> usize {
 ///
 /// # Safety
 /// Only async-signal-safe calls (prctl, getppid, _exit): fit for `pre_exec`.
-unsafe fn die_with_parent(parent: libc::pid_t) -> std::io::Result<()> {
+pub(crate) unsafe fn die_with_parent(parent: libc::pid_t) -> std::io::Result<()> {
     if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
         return Err(std::io::Error::last_os_error());
     }

@@ -28,7 +28,7 @@ use crate::palette::robot_colour;
 const MAX_POINTS: usize = 2000;
 /// Formation snapshots drawn on the trajectory figure.
 const SNAPSHOTS: usize = 8;
-const FONT: &str = "sans-serif";
+pub(crate) const FONT: &str = "sans-serif";
 /// Most tick labels per axis.
 const LABELS: usize = 11;
 /// Where the steady-state panels start, s after a robot's first row (the paper's runs settle
@@ -53,7 +53,7 @@ pub const FIGURES: [&str; 6] = [
     "adaptation",
 ];
 
-fn fonts() {
+pub(crate) fn fonts() {
     static ONCE: Once = Once::new();
     ONCE.call_once(|| {
         let _ = plotters::style::register_font(FONT, FontStyle::Normal, dejavu::sans::regular());
@@ -233,14 +233,14 @@ struct Series {
 }
 
 /// Robot `id`'s colour ([`crate::palette`]: the same in every figure and in the view).
-fn colour(id: u32) -> RGBColor {
+pub(crate) fn colour(id: u32) -> RGBColor {
     let c = robot_colour(id);
     RGBColor(c.0, c.1, c.2)
 }
 
 /// The mesh of a chart: labels at plotters' own key points, written by [`axis::tick_format`]
 /// (no `-0.0`, no `.0` on integers).
-fn mesh<DB: DrawingBackend>(
+pub(crate) fn mesh<DB: DrawingBackend>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
     (x, x_desc): (std::ops::Range<f64>, String),
     (y, y_desc): (std::ops::Range<f64>, String),
