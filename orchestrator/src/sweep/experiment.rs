@@ -803,10 +803,12 @@ fn axis(path: &str, spec: toml::Value, random: bool) -> Result<Axis, String> {
                 return Err(format!("unknown key `{k}` in the axis"));
             }
         }
-        other => return Err(format!(
+        other => {
+            return Err(format!(
             "an axis is a list of values or a table, not {} (a value for every run goes in [set])",
             other.type_str()
-        )),
+        ))
+        }
     }
     if axis.values.is_empty() && axis.range.is_none() {
         return Err("the axis has no values".into());

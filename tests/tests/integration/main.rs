@@ -28,6 +28,7 @@ mod scale;
 mod scenarios;
 mod security;
 mod strays;
+mod sweep;
 mod trail;
 mod view;
 mod whole_ticks;
