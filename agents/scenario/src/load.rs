@@ -41,19 +41,39 @@ impl Scenario {
             Read::Limit(e) => e,
         })?;
         let mut scenario = Self::from_toml(&text, &origin)?;
-        // Relative programs and arguments of a robot's own agent that name files beside the
-        // scenario file are those files, wherever the orchestrator is started.
-        let folder = std::path::absolute(path)
+        scenario.anchor_agents_at(path);
+        Ok(scenario)
+    }
+
+    /// The text of a scenario by built-in name or file path, as written (neither validated nor
+    /// resolved): for a tool that changes fields before [`Scenario::from_toml`] (a sweep).
+    pub fn text_of(name_or_path: &str) -> Result<String, ScenarioFileError> {
+        if let Some((_, text)) = BUILTIN.iter().find(|(n, _)| *n == name_or_path) {
+            return Ok(text.to_string());
+        }
+        let path = Path::new(name_or_path);
+        read_bounded(path, &path.display().to_string()).map_err(|e| match e {
+            Read::Io(e) => ScenarioFileError {
+                origin: name_or_path.to_string(),
+                problem: ScenarioError::Syntax(format!("cannot read the file ({e})")),
+            },
+            Read::Limit(e) => e,
+        })
+    }
+
+    /// Relative programs and arguments of a robot's own agent that name files beside the
+    /// scenario file `file` are those files, wherever the orchestrator is started.
+    pub fn anchor_agents_at(&mut self, file: &Path) {
+        let folder = std::path::absolute(file)
             .ok()
             .and_then(|p| p.parent().map(Path::to_path_buf));
-        for a in scenario.robots.iter_mut().filter_map(|r| r.agent.as_mut()) {
+        for a in self.robots.iter_mut().filter_map(|r| r.agent.as_mut()) {
             a.dir = match (a.dir.take(), &folder) {
                 (Some(d), Some(f)) if d.is_relative() => Some(f.join(d)),
                 (None, f) => f.clone(),
                 (d, _) => d,
             };
         }
-        Ok(scenario)
     }
 
     /// Parses, validates and resolves a scenario; `origin` names it in errors.

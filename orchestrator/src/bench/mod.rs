@@ -14,7 +14,7 @@
 //! them.
 
 pub mod bare;
-mod results;
+pub mod results;
 mod runs;
 mod transport;
 pub mod uds;

@@ -35,6 +35,10 @@ use serde::{Deserialize, Serialize};
 use super::path::FieldPath;
 use crate::setup::BadInput;
 
+/// The built-in scenarios' names (a base that is not a file).
+static BUILTIN_NAMES: std::sync::LazyLock<Vec<&'static str>> =
+    std::sync::LazyLock::new(|| scenario::BUILTIN.iter().map(|(n, _)| *n).collect());
+
 /// Largest number of runs one experiment may plan.
 pub const MAX_RUNS: usize = 1_000_000;
 
@@ -375,6 +379,9 @@ pub struct Experiment {
     pub file: PathBuf,
     /// The base scenario, resolved.
     pub base: Scenario,
+    /// The base scenario's file as written: the fields it leaves out take their defaults only
+    /// after the axes are set (a `friction_seed` axis draws the frictions the file omits).
+    base_table: toml::Table,
     /// Its name or path, as `[base] scenario` gives it.
     pub base_name: String,
     /// The generated formation, if any.
@@ -428,6 +435,10 @@ impl Experiment {
             _ => raw.base.scenario.clone(),
         };
         let base = Scenario::load(&base_name).map_err(BadInput::from)?;
+        let base_table: toml::Table = Scenario::text_of(&base_name)
+            .map_err(BadInput::from)?
+            .parse()
+            .map_err(|e: toml::de::Error| bad(file, format!("{base_name}: {}", e.message())))?;
         let mut set = Vec::new();
         for (path, value) in flatten(&raw.set, "", &order.set, false) {
             let p = FieldPath::parse(&path).map_err(|e| bad(file, format!("[set] {e}")))?;
@@ -497,6 +508,7 @@ impl Experiment {
             name,
             file: file.to_path_buf(),
             base,
+            base_table,
             base_name,
             formation: raw.base.formation,
             set,
@@ -633,7 +645,7 @@ impl Experiment {
 
     /// The scenario of one combination of axis values (`None`: the axis keeps the base's).
     fn scenario(&self, values: &[Option<&toml::Value>]) -> Result<Scenario, String> {
-        let mut s = self.base.clone();
+        let mut table = self.base_table.clone();
         if let Some(f) = &self.formation {
             let mut f = f.clone();
             for (axis, v) in self.axes.iter().zip(values) {
@@ -653,13 +665,18 @@ impl Experiment {
             if !(f.spacing > 0.0 && f.spacing.is_finite()) {
                 return Err(format!("formation.spacing = {}: > 0, in m", f.spacing));
             }
-            s = generate_with_law(&s, shape, f.robots, f.spacing, law);
+            // From the base as written (unresolved: frictions it omits stay to be drawn).
+            let written: Scenario = toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| e.message().to_string())?;
+            let s = generate_with_law(&written, shape, f.robots, f.spacing, law);
+            let toml::Value::Table(t) =
+                toml::Value::try_from(&s).map_err(|e| format!("cannot write the scenario: {e}"))?
+            else {
+                unreachable!("a scenario is a table")
+            };
+            table = t;
         }
-        let toml::Value::Table(mut table) =
-            toml::Value::try_from(&s).map_err(|e| format!("cannot write the scenario: {e}"))?
-        else {
-            unreachable!("a scenario is a table")
-        };
         for (path, v) in &self.set {
             path.set(&mut table, v.clone())
                 .map_err(|e| format!("[set] `{path}`: {e}"))?;
@@ -672,13 +689,17 @@ impl Experiment {
         let text =
             toml::to_string(&table).map_err(|e| format!("cannot write the scenario: {e}"))?;
         // The line and column of the problem are in this generated text, not the user's file.
-        Scenario::from_toml(&text, "the scenario").map_err(|e| {
+        let mut s = Scenario::from_toml(&text, "the scenario").map_err(|e| {
             let m = e.problem.to_string();
             match m.rfind(" (at line ") {
                 Some(i) if m.ends_with(')') => m[..i].to_string(),
                 _ => m,
             }
-        })
+        })?;
+        if !BUILTIN_NAMES.contains(&self.base_name.as_str()) {
+            s.anchor_agents_at(Path::new(&self.base_name));
+        }
+        Ok(s)
     }
 }
 
@@ -999,6 +1020,37 @@ mod tests {
         );
         let grid = experiment("[base]\n[axes]\nx = { range = [1.0, 2.0], steps = 3 }\n");
         assert!(grid.is_ok() || grid.unwrap_err().contains("x"));
+    }
+
+    #[test]
+    fn a_friction_seed_axis_draws_the_frictions_the_base_leaves_out() {
+        let base = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/experiments/wedge-unknown-friction.toml"
+        );
+        for formation in ["", "formation = { shape = \"column\", robots = 3 }\n"] {
+            let e = experiment(&format!(
+                "[base]\nscenario = \"{base}\"\n{formation}[axes]\nfriction_seed = {{ seeds = 2 }}\n"
+            ))
+            .unwrap();
+            let runs = e.plan().unwrap();
+            let friction = |r: &PlannedRun| {
+                let s = Scenario::from_toml(&r.scenario_toml, "run").unwrap();
+                s.robots[1].friction.unwrap()
+            };
+            assert_ne!(friction(&runs[0]), friction(&runs[1]), "{formation}");
+            assert_eq!(
+                friction(&runs[1]),
+                scenario::generated_friction(1, 1),
+                "{formation}"
+            );
+        }
+        // The paper's wedge writes its frictions: a seed changes none.
+        let e = experiment("[base]\n[axes]\nfriction_seed = { seeds = 2 }\n").unwrap();
+        let runs = e.plan().unwrap();
+        let f =
+            |r: &PlannedRun| Scenario::from_toml(&r.scenario_toml, "r").unwrap().robots[1].friction;
+        assert_eq!(f(&runs[0]), f(&runs[1]));
     }
 
     #[test]

@@ -69,6 +69,14 @@ pub struct SweepArgs {
     /// Draw no figures.
     #[arg(long)]
     pub no_figures: bool,
+    /// A benchmark instead of a sweep: the whole sweep from scratch with each of these --jobs
+    /// (e.g. 1,2), --rounds times, interleaved, into DIR/bench/; prints the wall times (median,
+    /// min, max), runs per second and the speed-up over the first.
+    #[arg(long, value_name = "N,N,...", value_delimiter = ',', value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub bench_jobs: Vec<u16>,
+    /// Rounds of --bench-jobs.
+    #[arg(long, value_name = "R", default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..=100))]
+    pub rounds: u16,
 }
 
 /// Flags of the hidden `sweep-run`: one run of a plan, on the node that makes it.
@@ -117,8 +125,7 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<OrchestratorExit> {
         .out
         .clone()
         .unwrap_or_else(|| Path::new("sweeps").join(&e.name));
-    std::fs::create_dir_all(out.join("runs"))
-        .with_context(|| format!("cannot create {}", out.display()))?;
+    std::fs::create_dir_all(&out).with_context(|| format!("cannot create {}", out.display()))?;
     std::fs::copy(&args.experiment, out.join("experiment.toml"))
         .with_context(|| format!("cannot copy the experiment into {}", out.display()))?;
     if let Some(r) = runs
@@ -130,6 +137,9 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<OrchestratorExit> {
             format!("run {}: a robot has its own agent program, which `simulate` cannot call: set [run] runner = \"spawn\" (or leave it to \"auto\")", r.index),
         )
         .into());
+    }
+    if !args.bench_jobs.is_empty() {
+        return bench(&e, &runs, &out, &args.bench_jobs, args.rounds);
     }
     // Every run's directory and scenario; finished runs are kept as they are.
     let dirs: Vec<PathBuf> = runs
@@ -157,6 +167,8 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<OrchestratorExit> {
             before,
             args.experiment.display()
         );
+        // The last line, for a program that runs the plan (formation_agent.sweep).
+        println!("plan: {}", out.join("plan.json").display());
         return Ok(OrchestratorExit::Ok);
     }
     let jobs = args.jobs.map_or_else(
@@ -164,78 +176,17 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<OrchestratorExit> {
         usize::from,
     );
     let start = Instant::now();
-    let todo: Vec<usize> = (0..runs.len()).filter(|&i| records[i].is_none()).collect();
-    if !todo.is_empty() {
-        eprintln!(
-            "sweep {}: {} to make ({} finished before), {} at a time, into {}",
-            e.name,
-            count(todo.len(), "run"),
-            before,
-            jobs,
-            out.display()
-        );
-    }
     let interrupts = crate::interrupt::Interrupts::start();
-    let records = Mutex::new(records);
-    let bar = progress(runs.len(), before);
-    let next = AtomicUsize::new(0);
-    let failed = AtomicUsize::new(0);
-    let exe = std::env::current_exe().context("cannot find the orchestrator binary")?;
-    let flags = e.run.flags();
-    let worker_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
-    std::thread::scope(|s| {
-        for _ in 0..jobs.min(todo.len()) {
-            s.spawn(|| loop {
-                let stop = || interrupts.count() > 0 || worker_error.lock().unwrap().is_some();
-                if stop() {
-                    return;
-                }
-                let Some(&i) = todo.get(next.fetch_add(1, Ordering::SeqCst)) else {
-                    return;
-                };
-                let sim = format!("sweep-{}-{i}", std::process::id());
-                let made = execute::run(&exe, &dirs[i], e.runner_of(&runs[i]), &flags, &sim, &stop)
-                    .and_then(|ended| match ended {
-                        Ended::Interrupted => Ok(None),
-                        Ended::Recorded(record) => {
-                            if record.ok() && args.keep == Keep::Summaries {
-                                execute::keep_summary_only(&dirs[i]).with_context(|| {
-                                    format!("cannot clear {}", dirs[i].display())
-                                })?;
-                            }
-                            execute::write_record(&dirs[i], &record)?;
-                            Ok(Some(record))
-                        }
-                    });
-                match made {
-                    Ok(Some(record)) => {
-                        if !record.ok() {
-                            failed.fetch_add(1, Ordering::SeqCst);
-                        }
-                        records.lock().unwrap()[i] = Some(record);
-                        bar.inc(1);
-                        bar.set_message(match failed.load(Ordering::SeqCst) {
-                            0 => String::new(),
-                            n => format!("{n} failed"),
-                        });
-                        if bar.is_hidden() {
-                            report_line(&bar, runs.len(), start);
-                        }
-                    }
-                    Ok(None) => return,
-                    Err(err) => {
-                        *worker_error.lock().unwrap() = Some(err);
-                        return;
-                    }
-                }
-            });
-        }
-    });
-    bar.finish_and_clear();
-    if let Some(err) = worker_error.into_inner().unwrap() {
-        return Err(err);
-    }
-    let records = records.into_inner().unwrap();
+    let records = make(
+        &e,
+        &runs,
+        &dirs,
+        records,
+        jobs,
+        args.keep,
+        &interrupts,
+        true,
+    )?;
     write_plan(&out, &e, &runs, &records)?;
     let summaries: Vec<Option<crate::summary::Summary>> = records
         .iter()
@@ -300,6 +251,189 @@ pub fn run(args: &SweepArgs) -> anyhow::Result<OrchestratorExit> {
         );
         return Ok(OrchestratorExit::RunFailed);
     }
+    Ok(OrchestratorExit::Ok)
+}
+
+/// Makes the runs without a record (`records[i]` is `None`), `jobs` at a time, into `dirs`;
+/// returns every run's record (still `None` for those an interruption left unmade). `shown`:
+/// the progress bar or lines on stderr.
+#[allow(clippy::too_many_arguments)]
+fn make(
+    e: &Experiment,
+    runs: &[PlannedRun],
+    dirs: &[PathBuf],
+    records: Vec<Option<RunRecord>>,
+    jobs: usize,
+    keep: Keep,
+    interrupts: &crate::interrupt::Interrupts,
+    shown: bool,
+) -> anyhow::Result<Vec<Option<RunRecord>>> {
+    let start = Instant::now();
+    let before = records.iter().flatten().count();
+    let todo: Vec<usize> = (0..runs.len()).filter(|&i| records[i].is_none()).collect();
+    if !todo.is_empty() && shown {
+        eprintln!(
+            "sweep {}: {} to make ({} finished before), {} at a time, into {}",
+            e.name,
+            count(todo.len(), "run"),
+            before,
+            jobs,
+            dirs.first()
+                .and_then(|d| d.parent())
+                .and_then(|d| d.parent())
+                .map_or(String::new(), |d| d.display().to_string())
+        );
+    }
+    let records = Mutex::new(records);
+    let bar = progress(runs.len(), before, shown);
+    let next = AtomicUsize::new(0);
+    let failed = AtomicUsize::new(0);
+    let exe = std::env::current_exe().context("cannot find the orchestrator binary")?;
+    let flags = e.run.flags();
+    let worker_error: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..jobs.min(todo.len()) {
+            s.spawn(|| loop {
+                let stop = || interrupts.count() > 0 || worker_error.lock().unwrap().is_some();
+                if stop() {
+                    return;
+                }
+                let Some(&i) = todo.get(next.fetch_add(1, Ordering::SeqCst)) else {
+                    return;
+                };
+                let sim = format!("sweep-{}-{i}", std::process::id());
+                let made = execute::run(&exe, &dirs[i], e.runner_of(&runs[i]), &flags, &sim, &stop)
+                    .and_then(|ended| match ended {
+                        Ended::Interrupted => Ok(None),
+                        Ended::Recorded(record) => {
+                            if record.ok() && keep == Keep::Summaries {
+                                execute::keep_summary_only(&dirs[i]).with_context(|| {
+                                    format!("cannot clear {}", dirs[i].display())
+                                })?;
+                            }
+                            execute::write_record(&dirs[i], &record)?;
+                            Ok(Some(record))
+                        }
+                    });
+                match made {
+                    Ok(Some(record)) => {
+                        if !record.ok() {
+                            failed.fetch_add(1, Ordering::SeqCst);
+                        }
+                        records.lock().unwrap()[i] = Some(record);
+                        bar.inc(1);
+                        bar.set_message(match failed.load(Ordering::SeqCst) {
+                            0 => String::new(),
+                            n => format!("{n} failed"),
+                        });
+                        if bar.is_hidden() && shown {
+                            report_line(&bar, runs.len(), start);
+                        }
+                    }
+                    Ok(None) => return,
+                    Err(err) => {
+                        *worker_error.lock().unwrap() = Some(err);
+                        return;
+                    }
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    if let Some(err) = worker_error.into_inner().unwrap() {
+        return Err(err);
+    }
+    Ok(records.into_inner().unwrap())
+}
+
+/// `sweep --bench-jobs`: the whole sweep from scratch with each number of jobs, `rounds` times,
+/// interleaved, into `out/bench/`; prints the wall times and the speed-up over the first.
+fn bench(
+    e: &Experiment,
+    runs: &[PlannedRun],
+    out: &Path,
+    jobs: &[u16],
+    rounds: u16,
+) -> anyhow::Result<OrchestratorExit> {
+    use crate::bench::results::LoadAverage;
+    let interrupts = crate::interrupt::Interrupts::start();
+    let load_before = LoadAverage::read();
+    let mut walls: Vec<Vec<f64>> = vec![Vec::new(); jobs.len()];
+    for round in 0..rounds {
+        for (j, &n) in jobs.iter().enumerate() {
+            let root = out.join("bench").join(format!("jobs-{n}"));
+            let _ = std::fs::remove_dir_all(&root);
+            let dirs: Vec<PathBuf> = runs
+                .iter()
+                .map(|r| root.join(run_dir(r.index, runs.len())))
+                .collect();
+            for (r, dir) in runs.iter().zip(&dirs) {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create {}", dir.display()))?;
+                std::fs::write(dir.join("scenario.toml"), &r.scenario_toml)
+                    .with_context(|| format!("cannot write {}", dir.display()))?;
+            }
+            let start = Instant::now();
+            let records = make(
+                e,
+                runs,
+                &dirs,
+                vec![None; runs.len()],
+                n.into(),
+                Keep::Summaries,
+                &interrupts,
+                false,
+            )?;
+            let wall = start.elapsed().as_secs_f64();
+            if interrupts.count() > 0 {
+                eprintln!("interrupted");
+                return Ok(OrchestratorExit::Interrupted);
+            }
+            let failed = records.iter().flatten().filter(|r| !r.ok()).count();
+            eprintln!(
+                "round {}/{rounds}, --jobs {n}: {} in {wall:.2} s{}",
+                round + 1,
+                count(runs.len(), "run"),
+                if failed > 0 {
+                    format!(" ({failed} failed)")
+                } else {
+                    String::new()
+                }
+            );
+            walls[j].push(wall);
+        }
+    }
+    let load_after = LoadAverage::read();
+    let medians: Vec<f64> = walls.iter().map(|w| experiment::median(w)).collect();
+    println!(
+        "sweep {}: {} of {} each, {rounds} rounds interleaved (wall time of the runs, from the first start to the last end)\n",
+        e.name,
+        count(runs.len(), "run"),
+        match runs.first().map(|r| e.runner_of(r)) {
+            Some(r) => r.to_string(),
+            None => "-".into(),
+        }
+    );
+    println!(
+        "| --jobs | median s | min s | max s | runs/s | speed-up over --jobs {} |",
+        jobs[0]
+    );
+    println!("|---|---|---|---|---|---|");
+    for (j, &n) in jobs.iter().enumerate() {
+        let w = &walls[j];
+        println!(
+            "| {n} | {:.2} | {:.2} | {:.2} | {:.1} | {:.2}x |",
+            medians[j],
+            w.iter().copied().fold(f64::INFINITY, f64::min),
+            w.iter().copied().fold(0.0, f64::max),
+            runs.len() as f64 / medians[j],
+            medians[0] / medians[j]
+        );
+    }
+    println!(
+        "\nload average (1 / 5 / 15 min): {load_before} before, {load_after} after (on {} cores)",
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
     Ok(OrchestratorExit::Ok)
 }
 
@@ -371,8 +505,8 @@ fn write_plan(
     Ok(())
 }
 
-/// The progress bar (on a terminal), at `done` of `n` runs.
-fn progress(n: usize, done: usize) -> ProgressBar {
+/// The progress bar (on a terminal, when `shown`), at `done` of `n` runs.
+fn progress(n: usize, done: usize, shown: bool) -> ProgressBar {
     let bar = ProgressBar::new(n as u64).with_style(
         ProgressStyle::with_template(
             "{bar:30} {pos}/{len} runs  {elapsed} elapsed, {eta} left  {msg}",
@@ -381,7 +515,7 @@ fn progress(n: usize, done: usize) -> ProgressBar {
     );
     bar.set_position(done as u64);
     bar.reset_eta();
-    if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+    if shown && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
         bar.set_draw_target(ProgressDrawTarget::stderr_with_hz(4));
     } else {
         bar.set_draw_target(ProgressDrawTarget::hidden());
