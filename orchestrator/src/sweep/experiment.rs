@@ -4,7 +4,7 @@
 //!
 //! ```toml
 //! name = "delay-and-gains"
-//! [base]
+//! [base]                               # optional: default the paper's wedge-s-curve
 //! scenario = "wedge-s-curve"          # a built-in name, or a file (relative to this one)
 //! formation = { shape = "wedge", robots = 5, law = "paper", spacing = 2.0 }   # optional
 //! [set]                                # the same in every run
@@ -322,6 +322,7 @@ impl Metric {
 #[serde(deny_unknown_fields)]
 struct RawExperiment {
     name: Option<String>,
+    #[serde(default)]
     base: RawBase,
     #[serde(default)]
     set: toml::Table,
@@ -345,6 +346,15 @@ struct RawBase {
 
 fn default_scenario() -> String {
     "wedge-s-curve".into()
+}
+
+impl Default for RawBase {
+    fn default() -> Self {
+        Self {
+            scenario: default_scenario(),
+            formation: None,
+        }
+    }
 }
 
 #[derive(Debug, Default, Deserialize)]

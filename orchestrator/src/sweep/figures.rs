@@ -268,10 +268,10 @@ fn draw_on<DB: DrawingBackend>(
             let mut chart = ChartBuilder::on(root)
                 .caption(
                     format!(
-                        "{}: {name} against {} (median, 5-95 %{over})",
+                        "{}: {name} vs {} (median, 5-95 %{over})",
                         e.name, e.axes[*axis].path
                     ),
-                    (FONT, 20),
+                    (FONT, 17),
                 )
                 .margin(14)
                 .x_label_area_size(45)

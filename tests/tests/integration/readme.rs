@@ -283,6 +283,7 @@ fn readme_links_the_pages_it_moved_out() {
         "docs/protocol.md",
         "docs/glossary.md",
         "docs/string-stability.md",
+        "docs/experiments.md",
         "BENCHMARKS.md",
     ] {
         assert!(
