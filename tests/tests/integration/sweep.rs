@@ -408,3 +408,85 @@ fn a_bad_experiment_is_refused_before_anything_runs_naming_the_axis() {
         exit.stderr
     );
 }
+
+#[test]
+fn a_spawn_sweep_gives_the_simulate_sweeps_metrics() {
+    let dir = scratch_dir("sweep/spawn");
+    let text = |runner: &str| {
+        format!(
+            "[base]\n[set]\nduration = 0.5\n[axes]\n\"link.delay_ticks\" = [0, 4]\n\
+             \"link.seed\" = {{ seeds = 2 }}\n[set.link]\ndrop_probability = 0.2\n\
+             [run]\nrunner = \"{runner}\"\n[metrics]\nper_robot = true\n"
+        )
+    };
+    let mut tables = Vec::new();
+    for runner in ["simulate", "spawn"] {
+        let experiment = write(&dir, &format!("{runner}.toml"), &text(runner));
+        let out = dir.join(runner);
+        assert!(sweep(&experiment, &out, &["--jobs", "2", "--no-figures"]).success());
+        // A spawn run writes what simulate writes, byte for byte.
+        tables.push((
+            Table::read(&out.join("results.csv")).without_wall_time(),
+            std::fs::read(out.join("runs/0003/trajectory.csv")).unwrap(),
+        ));
+    }
+    assert_eq!(tables[0].0, tables[1].0);
+    assert_eq!(tables[0].1, tables[1].1);
+}
+
+#[test]
+fn a_sweep_stopped_by_sigterm_exits_130_keeps_what_finished_and_goes_on_when_started_again() {
+    let dir = scratch_dir("sweep/sigterm");
+    let experiment = write(&dir, "resume.toml", LONG);
+    let out = dir.join("out");
+    let mut child = orchestrator_command(&[
+        "sweep",
+        experiment.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--no-figures",
+    ])
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped())
+    .spawn()
+    .unwrap();
+    let pid = child.id();
+    let recorded = |out: &Path| {
+        (0..24)
+            .filter(|i| out.join(format!("runs/{i:04}/run.json")).is_file())
+            .count()
+    };
+    wait_until("3 runs recorded", Duration::from_secs(120), || {
+        (recorded(&out) >= 3).then_some(())
+    });
+    let running = children_of(pid);
+    // SAFETY: kill(2) of the child this test started.
+    unsafe { libc::kill(pid as i32, libc::SIGTERM) };
+    // The runs it stops end within their own Ctrl-C handling; the sweep then writes its table.
+    let status = wait_until("the sweep to exit", LOAD_MARGIN * 10, || {
+        child.try_wait().unwrap()
+    });
+    let mut stderr = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+    assert_eq!(status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("goes on from there"), "{stderr}");
+    for (kid, _) in &running {
+        assert!(!process_alive(*kid), "run process {kid} outlived the sweep");
+    }
+    let t = Table::read(&out.join("results.csv"));
+    let made = recorded(&out);
+    assert!(made < 24, "{made}");
+    let exit_codes = (0..24)
+        .filter(|&r| !t.get(r, "exit_code").is_empty())
+        .count();
+    assert_eq!(exit_codes, made, "the table holds every finished run");
+    let exit = sweep(&experiment, &out, &["--no-figures"]);
+    assert!(exit.success());
+    assert!(
+        exit.stderr.contains(&format!("({made} finished before)")),
+        "{}",
+        exit.stderr
+    );
+}
