@@ -162,6 +162,7 @@ pub struct RobotPorts {
 
 /// One tick's frame as an agent process sees it: the header and its robots' entries, in the
 /// order of its robots.
+#[derive(Debug, Default, Clone)]
 pub struct Frame {
     /// Tick `k`.
     pub tick: u64,
@@ -325,7 +326,14 @@ impl Ports {
     /// The next frame of the run's plant, with the entries of this process's robots. Until
     /// each robot is admitted (`admitted[i]`) it repeats that robot's hello every
     /// [`HELLO_EVERY`]. A signal (`stop`) ends the wait, and so does the plant's going away.
-    pub fn next_frame(&self, admitted: &[bool], stop: &AtomicBool) -> Result<Frame, End> {
+    /// The frame is written into `frame`, whose entries are reused tick after tick (no
+    /// allocation per tick).
+    pub fn next_frame(
+        &self,
+        admitted: &[bool],
+        stop: &AtomicBool,
+        frame: &mut Frame,
+    ) -> Result<(), End> {
         // Built only while not admitted: `process::id` is a system call, too dear per tick.
         let hellos: Vec<Command> = match admitted.iter().all(|a| *a) {
             true => Vec::new(),
@@ -356,14 +364,15 @@ impl Ports {
                 while let Some(s) = self.frame_rx.receive().map_err(port_error)? {
                     if self.plant.is_plant(first, s.origin()) {
                         let f = s.user_header();
-                        let mut frame = Frame {
-                            tick: f.tick,
-                            t_s: f.t_s,
-                            flags: f.flags,
-                            entries: vec![RobotMeasurement::default(); self.robots.len()],
-                        };
+                        frame.tick = f.tick;
+                        frame.t_s = f.t_s;
+                        frame.flags = f.flags;
+                        frame
+                            .entries
+                            .resize(self.robots.len(), RobotMeasurement::default());
                         if f.flags & FRAME_STOP != 0 {
-                            return Ok(Some(frame));
+                            frame.entries.fill(RobotMeasurement::default());
+                            return Ok(Some(()));
                         }
                         let entries = s.payload();
                         for (e, r) in frame.entries.iter_mut().zip(&self.robots) {
@@ -375,7 +384,7 @@ impl Ports {
                                 ))
                             })?;
                         }
-                        return Ok(Some(frame));
+                        return Ok(Some(()));
                     }
                 }
                 Ok(None)
@@ -530,9 +539,10 @@ pub fn run_on_bus(
     // from it, the same bytes a follower elsewhere receives.
     let mut shares: Vec<Option<Share>> = vec![None; n];
     let mut commands: Vec<Command> = Vec::with_capacity(n);
+    let mut frame = Frame::default();
     let result = (|| -> Result<(), End> {
         loop {
-            let frame = ports.next_frame(&admitted, stop)?;
+            ports.next_frame(&admitted, stop, &mut frame)?;
             if frame.flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);
             }

@@ -26,7 +26,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use agent_runtime::ports::{listener, End, Ports};
+use agent_runtime::ports::{listener, End, Frame, Ports};
 use anyhow::{anyhow, Context as _};
 use bus_types::codes::CommandKind;
 use bus_types::outbox::SliceOutbox;
@@ -74,6 +74,8 @@ struct PlantSide {
     command_rx: Subscriber<ipc::Service, [Command], ()>,
     command_wait: Waiter,
     capacity: Capacity,
+    /// Which robots `collect` has heard from, reused tick after tick (no allocation per tick).
+    heard: std::cell::RefCell<Vec<bool>>,
 }
 
 impl PlantSide {
@@ -118,6 +120,7 @@ impl PlantSide {
             command_rx,
             command_wait,
             capacity,
+            heard: std::cell::RefCell::new(Vec::new()),
         })
     }
 
@@ -137,27 +140,32 @@ impl PlantSide {
         mut idle: impl FnMut() -> anyhow::Result<()>,
     ) -> anyhow::Result<()> {
         let wanted = want.iter().filter(|w| **w).count();
-        let got = std::cell::RefCell::new((vec![false; want.len()], 0usize));
+        {
+            let mut heard = self.heard.borrow_mut();
+            heard.clear();
+            heard.resize(want.len(), false);
+        }
+        let n = std::cell::Cell::new(0usize);
         let started = Instant::now();
         self.command_wait.wait(
             || -> anyhow::Result<Option<()>> {
-                let (flags, n) = &mut *got.borrow_mut();
+                let flags = &mut *self.heard.borrow_mut();
                 while let Some(s) = self.command_rx.receive().map_err(port_error)? {
                     for c in s.payload() {
                         let fits = kind != CommandKind::Voltages.as_u32() || c.tick == k;
                         let i = c.robot as usize;
                         if c.kind == kind && fits && want.get(i) == Some(&true) && !flags[i] {
                             flags[i] = true;
-                            *n += 1;
+                            n.set(n.get() + 1);
                         }
                     }
                 }
-                Ok((*n == wanted).then_some(()))
+                Ok((n.get() == wanted).then_some(()))
             },
             || {
                 idle()?;
                 if started.elapsed() > timeout {
-                    let flags = &got.borrow().0;
+                    let flags = &*self.heard.borrow();
                     let missing: Vec<String> = (0..want.len())
                         .filter(|&i| want[i] && !flags[i])
                         .map(|i| i.to_string())
@@ -414,9 +422,10 @@ pub fn agent(args: &BareAgentArgs) -> anyhow::Result<()> {
     };
     // Hellos until the first frame, as the agent does until it is admitted.
     let mut admitted = [false];
+    let mut frame = Frame::default();
     let result = (|| -> Result<(), End> {
         loop {
-            let frame = ports.next_frame(&admitted, &stop)?;
+            ports.next_frame(&admitted, &stop, &mut frame)?;
             admitted = [true];
             if frame.flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);
