@@ -170,25 +170,37 @@ impl SpawnConfig {
         self
     }
 
-    /// The scenario's robots, each list one agent process: robots that run the built-in agent
-    /// here (not on another host, not started by hand, no agent program of their own) in id
-    /// order, [`robots_per_agent`](Self::robots_per_agent) to a process; every other robot
-    /// alone.
+    /// The scenario's robots, each list one agent process: each of the scenario's named groups
+    /// (`[[groups]]`, its robots in id order); then the robots that run the built-in agent here
+    /// (not on another host, not started by hand, no agent program of their own) in id order,
+    /// [`robots_per_agent`](Self::robots_per_agent) to a process; every other robot alone. In
+    /// the order of their first robots.
     pub fn groups(&self) -> Vec<Vec<u32>> {
-        let mut ids: Vec<u32> = self.run.scenario.robots.iter().map(|r| r.id).collect();
+        let scenario = &self.run.scenario;
+        let mut groups: Vec<Vec<u32>> = scenario
+            .groups
+            .iter()
+            .map(|g| {
+                let mut ids = g.robots.clone();
+                ids.sort_unstable();
+                ids
+            })
+            .collect();
+        let mut ids: Vec<u32> = scenario
+            .robots
+            .iter()
+            .map(|r| r.id)
+            .filter(|id| scenario.group_of(*id).is_none())
+            .collect();
         ids.sort_unstable();
         let alone = |id: &u32| {
             self.remote.host_of(*id).is_some()
                 || self.externals.robots.contains(id)
-                || self
-                    .run
-                    .scenario
-                    .robot(*id)
-                    .is_some_and(|r| r.agent.is_some())
+                || scenario.robot(*id).is_some_and(|r| r.agent.is_some())
         };
         let (single, built_in): (Vec<u32>, Vec<u32>) = ids.into_iter().partition(alone);
         let k = self.robots_per_agent.max(1) as usize;
-        let mut groups: Vec<Vec<u32>> = built_in.chunks(k).map(<[u32]>::to_vec).collect();
+        groups.extend(built_in.chunks(k).map(<[u32]>::to_vec));
         groups.extend(single.into_iter().map(|id| vec![id]));
         groups.sort_by_key(|g| g[0]);
         groups
@@ -201,6 +213,36 @@ impl SpawnConfig {
             (None, true) => Some(Duration::from_secs_f64(bus_types::time::MAX_SECONDS)),
             (None, false) => None,
         }
+    }
+}
+
+/// A robot of a named group of the scenario that a flag would take out of it (`--remote`,
+/// `--external`): a group's robots run in one process here, so the flag is refused, naming
+/// the robot and its group.
+pub fn check_groups_stay_whole(
+    scenario: &Scenario,
+    externals: &Externals,
+    remote: &RemoteSpec,
+) -> Result<(), BadInput> {
+    let taken = scenario.robots.iter().find_map(|r| {
+        let (index, g) = scenario.group_of(r.id)?;
+        let flag = match remote.host_of(r.id) {
+            Some(host) => format!("--remote {}@{host}", r.id),
+            None if externals.robots.contains(&r.id) => format!("--external {}", r.id),
+            None => return None,
+        };
+        Some((flag, r.id, index, g))
+    });
+    match taken {
+        None => Ok(()),
+        Some((flag, id, index, g)) => Err(BadInput::flag(format!(
+            "{flag}: robot {id} is in groups[{index}] of the scenario (robots {}), whose robots run in one process here; take it out of the group to run it alone",
+            g.robots
+                .iter()
+                .map(u32::to_string)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
     }
 }
 

@@ -72,6 +72,16 @@ pub enum ScenarioError {
         /// What is wrong, naming the law and the key.
         problem: String,
     },
+    /// A named group (`[[groups]]`, `index` from 0 in file order) that cannot run.
+    #[error("groups[{index}] (robots {robots}): {problem}")]
+    Group {
+        /// Its place among the `[[groups]]` of the file, from 0.
+        index: usize,
+        /// Its robots, as written.
+        robots: IdList,
+        /// What is wrong, naming the robot.
+        problem: String,
+    },
     /// A number that is NaN or infinite.
     #[error("{field}: must be a finite number (got {})", shown(*.value))]
     NonFinite {

@@ -196,6 +196,8 @@ pub fn generate_with_law(
     Scenario {
         name: format!("{}-{shape}-{n}{suffix}", base.name),
         robots,
+        // The base's groups name the base's robots, which the formation replaces.
+        groups: Vec::new(),
         ..base.clone()
     }
 }

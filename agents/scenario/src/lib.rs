@@ -21,7 +21,7 @@ pub use control::{AgentCommand, ControllerSpec};
 pub use error::{shown, Cycle, IdList, ScenarioError, ScenarioFileError, StartError};
 pub use laws::{build_controller, try_build_controller, LAWS};
 pub use load::BUILTIN;
-pub use model::{ControlSettings, PoseSpec, RobotSpec, Scenario, MAX_ROBOT_ID};
+pub use model::{ControlSettings, GroupSpec, PoseSpec, RobotSpec, Scenario, MAX_ROBOT_ID};
 pub use resolve::generated_friction;
 pub use start::check_start;
 pub use validate::{MAX_RBF_UNITS, MAX_TICKS};

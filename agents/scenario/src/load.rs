@@ -46,7 +46,13 @@ impl Scenario {
         let folder = std::path::absolute(path)
             .ok()
             .and_then(|p| p.parent().map(Path::to_path_buf));
-        for a in scenario.robots.iter_mut().filter_map(|r| r.agent.as_mut()) {
+        let groups = scenario.groups.iter_mut().filter_map(|g| g.agent.as_mut());
+        for a in scenario
+            .robots
+            .iter_mut()
+            .filter_map(|r| r.agent.as_mut())
+            .chain(groups)
+        {
             a.dir = match (a.dir.take(), &folder) {
                 (Some(d), Some(f)) if d.is_relative() => Some(f.join(d)),
                 (None, f) => f.clone(),

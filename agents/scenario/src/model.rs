@@ -55,6 +55,25 @@ pub struct Scenario {
     pub reference: ReferenceSpec,
     /// The robots, in any order.
     pub robots: Vec<RobotSpec>,
+    /// Groups of robots whose controllers run in one agent process each (`spawn`); every other
+    /// robot runs in a process of its own (or `spawn --robots-per-agent` to one).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub groups: Vec<GroupSpec>,
+}
+
+/// A group of the scenario's robots whose controllers one agent process runs (`[[groups]]`):
+/// the built-in `agent`, or the group's own program, started with `--robot ID` once per robot.
+/// A robot is in at most one group; a group runs on the plant's host.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GroupSpec {
+    /// The ids of its robots, each a robot of the scenario.
+    pub robots: Vec<u32>,
+    /// The process that runs the group instead of the built-in `agent`: a command line (see
+    /// [`AgentCommand`]); each of its robots gets it as its `agent` once resolved. Only `spawn`
+    /// can run it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub agent: Option<AgentCommand>,
 }
 
 fn default_step() -> f64 {
@@ -191,6 +210,14 @@ impl Scenario {
             Ok(i) if self.robots[i].id == id => Some(&self.robots[i]),
             _ => self.robots.iter().find(|r| r.id == id),
         }
+    }
+
+    /// The named group robot `id` is in (`[[groups]]`), with its index in the file.
+    pub fn group_of(&self, id: u32) -> Option<(usize, &GroupSpec)> {
+        self.groups
+            .iter()
+            .enumerate()
+            .find(|(_, g)| g.robots.contains(&id))
     }
 
     /// Ids of the robots that follow `id`.

@@ -7,9 +7,16 @@ use crate::control::ControllerSpec;
 use crate::model::Scenario;
 
 impl Scenario {
-    /// Fills in what defaults to generated values: friction and controller names.
+    /// Fills in what defaults to generated values: friction and controller names; and gives
+    /// each member of a group with a program of its own that program as its `agent`.
     pub fn resolved(mut self) -> Self {
         let seed = self.friction_seed;
+        for g in &self.groups {
+            let Some(a) = &g.agent else { continue };
+            for r in self.robots.iter_mut().filter(|r| g.robots.contains(&r.id)) {
+                r.agent.get_or_insert_with(|| a.clone());
+            }
+        }
         for r in &mut self.robots {
             r.friction
                 .get_or_insert_with(|| generated_friction(seed, r.id));

@@ -175,7 +175,7 @@ impl Scenario {
     /// The bounds of [`crate::limits`]: robots, then strings; first, so that nothing costly
     /// runs on a scenario beyond them.
     fn check_sizes(&self) -> Result<(), ScenarioError> {
-        use crate::limits::{check_string, check_value_strings, MAX_NAME_BYTES, MAX_STRING_BYTES};
+        use crate::limits::{check_string, check_value_strings, MAX_NAME_BYTES};
         crate::limits::check_robot_count(self.robots.len())?;
         check_string(|| "name".into(), &self.name, MAX_NAME_BYTES)?;
         for r in &self.robots {
@@ -196,25 +196,12 @@ impl Scenario {
                 }
             }
             if let Some(a) = &r.agent {
-                for (i, word) in a.command.iter().enumerate() {
-                    check_string(
-                        || format!("robot {}: agent.command[{i}]", r.id),
-                        word,
-                        MAX_STRING_BYTES,
-                    )?;
-                }
-                for (k, v) in &a.env {
-                    check_string(
-                        || format!("robot {}: agent.env: a key", r.id),
-                        k,
-                        MAX_STRING_BYTES,
-                    )?;
-                    check_string(
-                        || format!("robot {}: agent.env.{k}", r.id),
-                        v,
-                        MAX_STRING_BYTES,
-                    )?;
-                }
+                check_agent_strings(&format!("robot {}: agent", r.id), a)?;
+            }
+        }
+        for (i, g) in self.groups.iter().enumerate() {
+            if let Some(a) = &g.agent {
+                check_agent_strings(&format!("groups[{i}].agent"), a)?;
             }
         }
         Ok(())
@@ -237,27 +224,19 @@ impl Scenario {
             }
         }
         let known = IdList(leaders.keys().copied().collect());
+        self.check_groups(&known)?;
         for r in &self.robots {
-            match &r.agent {
-                Some(a) if a.command.is_empty() && a.program.is_none() => {
-                    return Err(ScenarioError::Controller {
+            let own = match &r.agent {
+                Some(a) => Some(a),
+                // A member of a group with a program of its own runs it.
+                None => self.group_of(r.id).and_then(|(_, g)| g.agent.as_ref()),
+            };
+            match own {
+                Some(a) if r.agent.is_some() => {
+                    check_agent(a).map_err(|problem| ScenarioError::Controller {
                         robot: r.id,
-                        problem: "`agent` needs `command = [...]` (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"]) or, on another host, `program = \"NAME\"`".into(),
-                    });
-                }
-                Some(a) if a.command.first().is_some_and(|p| p.is_empty()) => {
-                    return Err(ScenarioError::Controller {
-                        robot: r.id,
-                        problem: "`agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])".into(),
-                    });
-                }
-                Some(AgentCommand {
-                    program: Some(p), ..
-                }) if check_program_name(p).is_err() => {
-                    return Err(ScenarioError::Controller {
-                        robot: r.id,
-                        problem: format!("`agent.program = {p:?}` is not a program name: use 1 to 32 letters, digits, `-` or `_`"),
-                    });
+                        problem,
+                    })?
                 }
                 // Its own process builds and checks its law.
                 Some(_) => {}
@@ -340,6 +319,95 @@ impl Scenario {
         }
         Ok(())
     }
+}
+
+impl Scenario {
+    /// The rules of `[[groups]]`: each names robots of the scenario (`known`), none twice, none
+    /// in two groups; a member names no `agent` other than its group's; a group's own program is
+    /// a command line (a group runs on the plant's host).
+    fn check_groups(&self, known: &IdList) -> Result<(), ScenarioError> {
+        let mut placed: BTreeMap<u32, usize> = BTreeMap::new();
+        for (index, g) in self.groups.iter().enumerate() {
+            let bad = |problem: String| ScenarioError::Group {
+                index,
+                robots: IdList(g.robots.clone()),
+                problem,
+            };
+            if g.robots.is_empty() {
+                return Err(bad(
+                    "a group needs `robots = [ID, ...]`, at least one".into()
+                ));
+            }
+            if let Some(a) = &g.agent {
+                check_agent(a).map_err(&bad)?;
+                if a.command.is_empty() {
+                    return Err(bad(format!(
+                        "`agent` names only `program = {:?}`, a program of another host; a group runs on the plant's host: give it `command = [...]` (a robot on another host runs alone)",
+                        a.program.as_deref().unwrap_or_default()
+                    )));
+                }
+            }
+            for &id in &g.robots {
+                let Some(r) = self.robot(id) else {
+                    return Err(bad(format!(
+                        "robot {id} is not a robot of the scenario (robots: {known})"
+                    )));
+                };
+                if let Some(first) = placed.insert(id, index) {
+                    return Err(bad(match first == index {
+                        true => format!("robot {id} is named twice"),
+                        false => format!(
+                            "robot {id} is in groups[{first}] already (a robot runs in one process)"
+                        ),
+                    }));
+                }
+                if let Some(own) = &r.agent {
+                    if g.agent.as_ref() != Some(own) {
+                        return Err(bad(format!(
+                            "robot {id} names an `agent` of its own, another than the group's ({}): the group's process runs it; leave its `agent` out, or take it out of the group",
+                            match &g.agent {
+                                Some(a) => format!("`{}`", a.command.join(" ")),
+                                None => "the built-in agent".into(),
+                            }
+                        )));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The bounds of an agent command's strings; `at` names it (`robot 2: agent`).
+fn check_agent_strings(at: &str, a: &AgentCommand) -> Result<(), ScenarioError> {
+    use crate::limits::{check_string, MAX_STRING_BYTES};
+    for (i, word) in a.command.iter().enumerate() {
+        check_string(|| format!("{at}.command[{i}]"), word, MAX_STRING_BYTES)?;
+    }
+    for (k, v) in &a.env {
+        check_string(|| format!("{at}.env: a key"), k, MAX_STRING_BYTES)?;
+        check_string(|| format!("{at}.env.{k}"), v, MAX_STRING_BYTES)?;
+    }
+    Ok(())
+}
+
+/// The shape of an agent command: a command line with a program, or a program name for
+/// another host; the problem as the message says it.
+fn check_agent(a: &AgentCommand) -> Result<(), String> {
+    if a.command.is_empty() && a.program.is_none() {
+        return Err("`agent` needs `command = [...]` (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"]) or, on another host, `program = \"NAME\"`".into());
+    }
+    if a.command.first().is_some_and(|p| p.is_empty()) {
+        return Err("`agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])".into());
+    }
+    if let Some(p) = a
+        .program
+        .as_ref()
+        .filter(|p| check_program_name(p).is_err())
+    {
+        return Err(format!("`agent.program = {p:?}` is not a program name: use 1 to 32 letters, digits, `-` or `_`"));
+    }
+    Ok(())
 }
 
 /// Every float of the scenario must be finite, except an unbounded `duration`.

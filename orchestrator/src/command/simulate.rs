@@ -66,8 +66,12 @@ pub fn run(config: &RunConfig) -> anyhow::Result<SimulateOutcome> {
             .agent
             .as_ref()
             .map_or(String::new(), |a| a.command.join(" "));
+        let whose = match scenario.group_of(r.id) {
+            Some((i, g)) if g.agent.is_some() => format!("its group's (groups[{i}]) own process"),
+            _ => "its own process".to_string(),
+        };
         return Err(crate::setup::BadInput::flag(format!(
-            "robot {} is controlled by its own process (`{command}`); `simulate` runs the built-in laws only: run this scenario with `spawn`",
+            "robot {} is controlled by {whose} (`{command}`); `simulate` runs the built-in laws only: run this scenario with `spawn`",
             r.id
         ))
         .into());

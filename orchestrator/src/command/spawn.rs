@@ -147,6 +147,7 @@ impl SpawnArgs {
                 BadInput::flag(format!("robot {id} is both --external and --remote")).into(),
             );
         }
+        crate::run_config::check_groups_stay_whole(&scenario, &externals, &remote)?;
         check_agents_where_they_run(&scenario, &remote)?;
         let bin_dir = match &self.bin_dir {
             Some(d) => d.clone(),
@@ -224,6 +225,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         .into());
     }
     let externals = &config.externals;
+    crate::run_config::check_groups_stay_whole(scenario, externals, &config.remote)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let remote = &config.remote;
     let groups = config.groups();

@@ -98,7 +98,43 @@ impl Launcher {
     /// the built-in `agent`; a robot not in the scenario joins with `join`. Every agent gets the
     /// same arguments.
     pub fn agent(&self, id: u32, join: Option<JoinSlot>, own: Option<&AgentCommand>) -> Command {
-        let mut c = match own.or_else(|| self.own.get(&id)) {
+        let mut c = self.program(own.or_else(|| self.own.get(&id)));
+        c.args(
+            AgentArgs {
+                sim: self.sim.clone(),
+                scenario: self.scenario.to_string_lossy().into_owned(),
+                robots: vec![id],
+                wait: self.wait,
+                join,
+            }
+            .command_line(),
+        );
+        c
+    }
+
+    /// The agent process of a group of the scenario's robots (`[[groups]]`, `spawn
+    /// --robots-per-agent`): one process running every robot of `robots`, the program of the
+    /// group (its robots' own, which validation made one) or the built-in `agent`, with
+    /// `--robot ID` once per robot.
+    pub fn group(&self, robots: &[u32]) -> Command {
+        let mut c = self.program(robots.first().and_then(|id| self.own.get(id)));
+        c.args(
+            AgentArgs {
+                sim: self.sim.clone(),
+                scenario: self.scenario.to_string_lossy().into_owned(),
+                robots: robots.to_vec(),
+                wait: self.wait,
+                join: None,
+            }
+            .command_line(),
+        );
+        c
+    }
+
+    /// The program `own` names, with its first arguments and environment, or the built-in
+    /// `agent`.
+    fn program(&self, own: Option<&AgentCommand>) -> Command {
+        match own {
             Some(a) => {
                 // The program and every argument that names a file beside the scenario file
                 // (`./my-agent`, `my_agent.py`) are that file; anything else is as written (a
@@ -118,39 +154,11 @@ impl Launcher {
                 c
             }
             None => Command::new(self.bin_dir.join("agent")),
-        };
-        c.args(
-            AgentArgs {
-                sim: self.sim.clone(),
-                scenario: self.scenario.to_string_lossy().into_owned(),
-                robots: vec![id],
-                wait: self.wait,
-                join,
-            }
-            .command_line(),
-        );
-        c
+        }
     }
 
-    /// The built-in agent process of a group of the scenario's robots (`spawn
-    /// --robots-per-agent`): one process running every robot of `robots`.
-    pub fn group(&self, robots: &[u32]) -> Command {
-        let mut c = Command::new(self.bin_dir.join("agent"));
-        c.args(
-            AgentArgs {
-                sim: self.sim.clone(),
-                scenario: self.scenario.to_string_lossy().into_owned(),
-                robots: robots.to_vec(),
-                wait: self.wait,
-                join: None,
-            }
-            .command_line(),
-        );
-        c
-    }
-
-    /// Whether robot `id` runs an agent of its own (`agent.command` in the scenario), which
-    /// runs alone: only the built-in agent runs groups.
+    /// Whether robot `id` runs an agent of its own (`agent.command` in the scenario, its own or
+    /// its group's).
     pub fn has_own_agent(&self, id: u32) -> bool {
         self.own.contains_key(&id)
     }

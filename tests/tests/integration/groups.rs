@@ -2,13 +2,14 @@
 //! its own controller, state, link and share, so a run in groups writes the bytes `simulate`
 //! writes, whatever the groups and the plant's threads; a robot removed from a group leaves the
 //! group's process running for the others; a group's process killed names itself and every robot
-//! it ran, and the run ends as it does for one robot's agent.
+//! it ran, and the run ends as it does for one robot's agent. The same for the groups a scenario
+//! names (`[[groups]]`).
 
 use std::time::Duration;
 
 use formation_tests::{
-    agent_of, assert_same_output, bus_leftovers, exclusive, orchestrator, process_alive, Run,
-    DEFAULT_STALL,
+    agent_of, assert_same_output, bus_leftovers, exclusive, orchestrator, process_alive,
+    scratch_dir, Conformance, Run, DEFAULT_STALL,
 };
 
 /// A trail tree of `robots` robots, the formation of the large-run tests.
@@ -142,6 +143,112 @@ fn kill_9_of_a_group_names_the_process_and_every_robot_it_ran() {
     let rows = out.rows();
     assert!(!rows.is_empty());
     assert_eq!(rows.len() % 6, 0, "{} rows: a tick cut short", rows.len());
+    for (pid, what) in &kids {
+        assert!(!process_alive(*pid), "{what} (pid {pid}) outlived the run");
+    }
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
+}
+
+/// A 5-robot tree (robot 0 leads 1 and 2, robot 1 leads 3 and 4) with `groups` appended, written
+/// as `name-input/tree.toml` (beside the runs named `name`, whose scratch directories start
+/// empty).
+fn tree_with_groups(name: &str, groups: &str) -> std::path::PathBuf {
+    let generated = Run::simulate(&format!("{name}-input/generated"))
+        .robots(5)
+        .formation("tree")
+        .duration(0.01)
+        .run();
+    let text = generated.file("scenario.toml");
+    let dir = scratch_dir(&format!("{name}-input/scenario"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("tree.toml");
+    std::fs::write(&path, format!("{text}\n{groups}")).unwrap();
+    path
+}
+
+#[test]
+fn a_scenarios_named_groups_write_the_bytes_of_simulate() {
+    // A leader in a group with a follower of its own (0 and 3: robot 3 follows 1, elsewhere);
+    // a leader and its follower in one (1 and 4); robot 2 alone, with --robots-per-agent.
+    let path = tree_with_groups(
+        "groups-named",
+        "[[groups]]\nrobots = [3, 0]\n\n[[groups]]\nrobots = [1, 4]\n",
+    );
+    let runs = Conformance::new("groups-named")
+        .waits(&["block", "spin"])
+        .spawn_with(|run| run.robots_per_agent(3))
+        .check(|run| run.scenario(&path).duration(1.0));
+    for (mode, spawn) in &runs.spawns {
+        assert!(
+            spawn.stderr.contains("5 robots in 3 agent processes"),
+            "{mode}: {}",
+            spawn.stderr
+        );
+    }
+    let resolved = runs.reference.file("scenario.toml");
+    assert!(resolved.contains("[[groups]]"), "{resolved}");
+}
+
+#[test]
+fn a_robot_of_a_named_group_stays_in_it() {
+    let path = tree_with_groups("groups-whole", "[[groups]]\nrobots = [1, 4]\n");
+    let scenario = path.to_str().unwrap();
+    let out = orchestrator(&["spawn", "--scenario", scenario, "--external", "4"]);
+    assert_eq!(out.code(), Some(2), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("--external 4: robot 4 is in groups[0] of the scenario (robots 1, 4), whose robots run in one process here; take it out of the group to run it alone"),
+        "{}",
+        out.stderr
+    );
+    let out = orchestrator(&["spawn", "--scenario", scenario, "--remote", "1@B"]);
+    assert_eq!(out.code(), Some(2), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains("--remote 1@B: robot 1 is in groups[0] of the scenario (robots 1, 4)"),
+        "{}",
+        out.stderr
+    );
+    // A group of a program of its own is `spawn`'s to run.
+    let own = tree_with_groups(
+        "groups-own",
+        "[[groups]]\nrobots = [1, 4]\nagent = { command = [\"my-group-agent\"] }\n",
+    );
+    let out = orchestrator(&["simulate", "--scenario", own.to_str().unwrap()]);
+    assert_eq!(out.code(), Some(2), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("robot 1 is controlled by its group's (groups[0]) own process (`my-group-agent`); `simulate` runs the built-in laws only: run this scenario with `spawn`"),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn kill_9_of_a_named_group_names_the_process_and_its_robots() {
+    let path = tree_with_groups("groups-named-kill9", "[[groups]]\nrobots = [4, 1, 2]\n");
+    let mut bg = Run::spawn("groups-named-kill9")
+        .scenario(&path)
+        .duration(600.0)
+        .tick_timeout(2.0)
+        .unchecked()
+        .start();
+    let kids = bg.wait_for_children();
+    let group = agent_of(&kids, 4);
+    assert_eq!(agent_of(&kids, 1), group);
+    assert_ne!(agent_of(&kids, 3), group, "robot 3 alone");
+    bg.wait_for_tick(100, DEFAULT_STALL);
+    // SAFETY: a signal to a child of this test's run.
+    unsafe {
+        libc::kill(group as i32, libc::SIGKILL);
+    }
+    let out = bg.wait(Duration::from_secs(60));
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    assert!(
+        out.stderr.contains(&format!(
+            "the agent of robots 1, 2, 4 (pid {group}) was killed by signal 9 (SIGKILL)"
+        )),
+        "{}",
+        out.stderr
+    );
     for (pid, what) in &kids {
         assert!(!process_alive(*pid), "{what} (pid {pid}) outlived the run");
     }

@@ -817,3 +817,92 @@ mod limits {
         assert!(o.stderr.contains(&want), "{}", o.stderr);
     }
 }
+
+/// `[[groups]]`: robots 0 (the leader), 1 and 2 (its followers), and the groups in `groups`.
+fn grouped(groups: &str) -> String {
+    format!("{HEAD}{LEADER}{}{}{groups}", follower(1, 0), follower(2, 0))
+}
+
+/// Each rule of `[[groups]]` beside the message it must produce.
+#[test_case(
+    "[[groups]]\nrobots = [1, 7]\n",
+    "bad.toml: groups[0] (robots 1, 7): robot 7 is not a robot of the scenario (robots: 0, 1, 2)"
+    ; "an unknown robot"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [1]\n[[groups]]\nrobots = [0, 1]\n",
+    "bad.toml: groups[1] (robots 0, 1): robot 1 is in groups[0] already (a robot runs in one process)"
+    ; "a robot in two groups"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [1, 1]\n",
+    "bad.toml: groups[0] (robots 1, 1): robot 1 is named twice"
+    ; "a robot named twice in a group"
+)]
+#[test_case(
+    "[[groups]]\nrobots = []\n",
+    "bad.toml: groups[0] (robots ): a group needs `robots = [ID, ...]`, at least one"
+    ; "an empty group"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [1, 2]\nagent = { program = \"paper\" }\n",
+    "bad.toml: groups[0] (robots 1, 2): `agent` names only `program = \"paper\"`, a program of another host; a group runs on the plant's host: give it `command = [...]` (a robot on another host runs alone)"
+    ; "a group of another host's program"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [1, 2]\nagent = { command = [\"\"] }\n",
+    "bad.toml: groups[0] (robots 1, 2): `agent.command` needs a program (e.g. [\"python3\", \"-m\", \"formation_agent.paper\"])"
+    ; "a group's command without a program"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [1, 2]\nagent = { command = [\"python3\", \"-m\", \"formation_agent.paper_group\"] }\n",
+    "bad.toml: groups[0] (robots 1, 2): robot 2 names an `agent` of its own, another than the group's (`python3 -m formation_agent.paper_group`): the group's process runs it; leave its `agent` out, or take it out of the group"
+    ; "a member with another agent than its group's"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [0, 2]\n",
+    "bad.toml: groups[0] (robots 0, 2): robot 2 names an `agent` of its own, another than the group's (the built-in agent): the group's process runs it; leave its `agent` out, or take it out of the group"
+    ; "a member with an agent in a group of the built-in agent"
+)]
+#[test_case(
+    "[[groups]]\nrobots = [1]\nseparation = 2.0\n",
+    "bad.toml: groups[0].separation: unknown field `separation`, expected `robots` or `agent` (at line 27, column 1)"
+    ; "an unknown key of a group"
+)]
+fn every_group_rule_has_its_message(groups: &str, want: &str) {
+    // Robot 2 runs a program of its own (the cases that need it say so).
+    let text = grouped(groups).replace(
+        "[[robots]]\nid = 2\n",
+        "[[robots]]\nid = 2\nagent = { command = [\"my-agent\"] }\n",
+    );
+    assert_eq!(error_of(&text), want);
+}
+
+#[test]
+fn a_groups_program_becomes_its_robots_agent_and_reads_back() {
+    let text = grouped(
+        "[[groups]]\nrobots = [2, 1]\nagent = { command = [\"python3\", \"-m\", \"formation_agent.paper_group\"] }\n[[groups]]\nrobots = [0]\n",
+    );
+    let s = Scenario::from_toml(&text, "good.toml").unwrap();
+    let command = |id: u32| {
+        s.robot(id)
+            .and_then(|r| r.agent.as_ref())
+            .map(|a| a.command.join(" "))
+    };
+    assert_eq!(
+        command(1).as_deref(),
+        Some("python3 -m formation_agent.paper_group")
+    );
+    assert_eq!(command(2), command(1));
+    assert_eq!(command(0), None, "the built-in agent");
+    assert_eq!(s.group_of(1).map(|(i, _)| i), Some(0));
+    assert_eq!(s.group_of(0).map(|(i, _)| i), Some(1));
+    // The resolved text (each member's agent the group's) reads back to the same scenario.
+    assert_eq!(Scenario::from_toml(&s.to_toml(), "again").unwrap(), s);
+    // A member whose law only its own program knows is the program's to check.
+    let own_law = text.replace(
+        "[[robots]]\nid = 1\n",
+        "[[robots]]\nid = 1\ncontroller = { law = \"mine\", k = 1.0 }\n",
+    );
+    assert!(Scenario::from_toml(&own_law, "good.toml").is_ok());
+}
