@@ -160,7 +160,11 @@ def test_the_agent_reads_the_command_line_the_orchestrator_writes():
         bus.BEARING_DEG_FLAG, "-120.5",
     ]  # fmt: skip
     args = parser("agent", "test").parse_args(written)
-    assert (args.sim, args.scenario, args.robot) == ("wedge.b-1", "/tmp/out dir/scenario.toml", 7)
+    assert (args.sim, args.scenario, args.robots) == (
+        "wedge.b-1",
+        "/tmp/out dir/scenario.toml",
+        [7],
+    )
     assert str(args.wait) == "spin-nap:2000"
     assert (args.leader, args.separation, args.bearing_deg) == (2, 1.0 / 3.0, -120.5)
     flags = {a for action in parser("agent", "test")._actions for a in action.option_strings}

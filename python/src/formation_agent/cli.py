@@ -1,22 +1,24 @@
 """The command line every Python agent takes, the same as the Rust `agent`'s:
 
-    --sim NAME --scenario OUT/scenario.toml --robot ID --wait block|spin|spin-nap:US
+    --sim NAME --scenario OUT/scenario.toml --robot ID [--robot ID ...] --wait block|spin|spin-nap:US
     [--leader ID --separation M --bearing-deg DEG]   (a robot that joins a running simulation)
 
-and `main`, which parses it, loads the scenario, builds the user's controller and runs it on the
-bus, exiting with the agent's exit codes (`bus.AgentExit`): 0 the run ended normally, 1 failed
-(bus error, plant gone, controller error), 2 bad input.
+(`--robot` once per robot of a group: a scenario's `[[groups]]`), and `main`, which parses it,
+loads the scenario, builds the user's controller for each robot and runs them on the bus;
+`main_group` builds one vectorised controller (`group.GroupController`) for all of them. Both exit
+with the agent's exit codes (`bus.AgentExit`): 0 the run ended normally, 1 failed (bus error,
+plant gone, controller error), 2 bad input.
 """
 
 import argparse
 import math
 import sys
 from dataclasses import dataclass
-from typing import Callable, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 from . import bus
 from .controller import Controller
-from .runtime import AgentFailed, run
+from .runtime import AgentFailed, run_group
 from .scenario import RobotSpec, Scenario, ScenarioError, load
 from .wait import WaitMode
 
@@ -33,6 +35,20 @@ class AgentContext:
 
 ControllerFactory = Callable[[AgentContext], Controller]
 """Builds a robot's controller at its first tick."""
+
+
+@dataclass(frozen=True)
+class GroupContext:
+    """What a group controller factory gets: the group's robots (in the order of the `--robot`
+    flags), the scenario, and the parsed flags."""
+
+    robots: tuple[RobotSpec, ...]
+    scenario: Scenario
+    args: argparse.Namespace
+
+
+GroupControllerFactory = Callable[[GroupContext], Any]
+"""Builds the `group.GroupController` of a group's robots."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -84,7 +100,15 @@ def parser(prog: str, description: str) -> argparse.ArgumentParser:
         metavar="FILE",
         help="the resolved scenario (OUT/scenario.toml of the orchestrator)",
     )
-    p.add_argument(bus.ROBOT_FLAG, required=True, type=int, metavar="ID", help="this agent's robot id")
+    p.add_argument(
+        bus.ROBOT_FLAG,
+        required=True,
+        type=int,
+        action="append",
+        dest="robots",
+        metavar="ID",
+        help="a robot this agent runs (once per robot of a group)",
+    )
     p.add_argument(
         bus.WAIT_FLAG,
         default=WaitMode("block"),
@@ -110,32 +134,78 @@ def parser(prog: str, description: str) -> argparse.ArgumentParser:
     return p
 
 
-def _robot_spec(args: argparse.Namespace, scenario: Scenario) -> RobotSpec:
-    """The robot to run, or a bad-input message (`ValueError`)."""
-    spec = scenario.robot(args.robot)
+def _robot_spec(args: argparse.Namespace, robot: int, scenario: Scenario) -> RobotSpec:
+    """Robot `robot` to run, or a bad-input message (`ValueError`)."""
+    spec = scenario.robot(robot)
     joining = args.leader is not None
+    if joining and len(args.robots) > 1:
+        raise ValueError("--leader is for one robot that joins, not a group")
     if joining and (args.separation is None or args.bearing_deg is None):
         raise ValueError("--leader needs --separation and --bearing-deg")
     if not joining and (args.separation is not None or args.bearing_deg is not None):
         raise ValueError("--separation and --bearing-deg need --leader")
     if spec is not None and joining:
-        raise ValueError(
-            f"robot {args.robot} is in the scenario; --leader is only for a robot that joins"
-        )
+        raise ValueError(f"robot {robot} is in the scenario; --leader is only for a robot that joins")
     if spec is not None:
         return spec
     if joining:
         return RobotSpec(
-            id=args.robot,
+            id=robot,
             leader=args.leader,
             separation=args.separation,
             bearing_deg=args.bearing_deg,
         )
     ids = ", ".join(str(r.id) for r in scenario.robots)
     raise ValueError(
-        f"{args.scenario} has no robot {args.robot} (robots: {ids}); a joining robot needs "
+        f"{args.scenario} has no robot {robot} (robots: {ids}); a joining robot needs "
         "--leader, --separation and --bearing-deg"
     )
+
+
+def _who(robots: Sequence[int]) -> str:
+    """"robot 3", or "robots 3, 4, 5": who the process answers for, in messages."""
+    if len(robots) == 1:
+        return f"robot {robots[0]}"
+    return "robots " + ", ".join(str(r) for r in robots)
+
+
+def _start(
+    argv: Optional[Sequence[str]], prog: str, description: str
+) -> tuple[argparse.Namespace, Optional[Scenario], list[RobotSpec], int]:
+    """Parses the flags and loads the robots: `(args, scenario, specs, 0)`, or an exit code."""
+    args = parser(prog, description).parse_args(argv)
+    args.robot = args.robots[0]  # the robot of a one-robot agent, as before groups
+    who = _who(args.robots)
+    if len(set(args.robots)) != len(args.robots):
+        print(f"{who}: error: a robot is named twice", file=sys.stderr)
+        return args, None, [], int(bus.AgentExit.BAD_INPUT)
+    try:
+        scenario = load(args.scenario)
+        specs = []
+        for r in args.robots:
+            try:
+                specs.append(_robot_spec(args, r, scenario))
+            except ValueError as e:
+                raise ValueError(f"robot {r}: {e}" if len(args.robots) > 1 else str(e)) from None
+    except (ScenarioError, ValueError) as e:
+        print(f"{who}: error: {e}", file=sys.stderr)
+        return args, None, [], int(bus.AgentExit.BAD_INPUT)
+    return args, scenario, specs, 0
+
+
+def _run(args: argparse.Namespace, scenario: Scenario, specs: list[RobotSpec], controllers: Any) -> int:
+    who = _who(args.robots)
+    try:
+        run_group(
+            args.sim, [(s.id, s.leader) for s in specs], controllers, args.wait, scenario.link
+        )
+    except AgentFailed as e:
+        print(f"{who}: error: {e}", file=sys.stderr)
+        return int(bus.AgentExit.FAILED)
+    except Exception as e:  # an iceoryx2 call that failed mid-run
+        print(f"{who}: error: on the bus: {type(e).__name__}: {e}", file=sys.stderr)
+        return int(bus.AgentExit.FAILED)
+    return int(bus.AgentExit.OK)
 
 
 def main(
@@ -145,27 +215,37 @@ def main(
     description: str = "One robot's controller in the formation co-simulation, in Python.",
 ) -> int:
     """Runs one agent: parses `argv` (default: `sys.argv[1:]`), loads the scenario, builds the
-    controller with `factory` and runs it until the run ends for this robot. Returns the exit
-    code (`bus.AgentExit`); use as `sys.exit(main(factory))`."""
-    args = parser(prog, description).parse_args(argv)
-    who = f"robot {args.robot}"
+    controller of each of its robots with `factory` (one, or a group's: `--robot` repeated) and
+    runs them until the run ends for them. Returns the exit code (`bus.AgentExit`); use as
+    `sys.exit(main(factory))`."""
+    args, scenario, specs, code = _start(argv, prog, description)
+    if scenario is None:
+        return code
+    controllers = []
+    for spec in specs:
+        try:
+            controllers.append(factory(AgentContext(robot=spec, scenario=scenario, args=args)))
+        except (ScenarioError, ValueError) as e:
+            print(f"robot {spec.id}: error: {e}", file=sys.stderr)
+            return int(bus.AgentExit.BAD_INPUT)
+    return _run(args, scenario, specs, controllers)
+
+
+def main_group(
+    factory: GroupControllerFactory,
+    argv: Optional[Sequence[str]] = None,
+    prog: str = "formation-group-agent",
+    description: str = "The controller of a group of robots in the formation co-simulation, "
+    "in Python.",
+) -> int:
+    """`main` for a vectorised controller: builds one `group.GroupController` for every robot
+    of the process with `factory` and runs it. Returns the exit code (`bus.AgentExit`)."""
+    args, scenario, specs, code = _start(argv, prog, description)
+    if scenario is None:
+        return code
     try:
-        scenario = load(args.scenario)
-        spec = _robot_spec(args, scenario)
+        controller = factory(GroupContext(robots=tuple(specs), scenario=scenario, args=args))
     except (ScenarioError, ValueError) as e:
-        print(f"{who}: error: {e}", file=sys.stderr)
+        print(f"{_who(args.robots)}: error: {e}", file=sys.stderr)
         return int(bus.AgentExit.BAD_INPUT)
-    try:
-        controller = factory(AgentContext(robot=spec, scenario=scenario, args=args))
-    except (ScenarioError, ValueError) as e:
-        print(f"{who}: error: {e}", file=sys.stderr)
-        return int(bus.AgentExit.BAD_INPUT)
-    try:
-        run(args.sim, spec.id, controller, spec.leader, args.wait, scenario.link)
-    except AgentFailed as e:
-        print(f"{who}: error: {e}", file=sys.stderr)
-        return int(bus.AgentExit.FAILED)
-    except Exception as e:  # an iceoryx2 call that failed mid-run
-        print(f"{who}: error: on the bus: {type(e).__name__}: {e}", file=sys.stderr)
-        return int(bus.AgentExit.FAILED)
-    return int(bus.AgentExit.OK)
+    return _run(args, scenario, specs, controller)

@@ -24,7 +24,7 @@ import sys
 import time
 import traceback
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Optional, Sequence
 
 import iceoryx2 as iox2
 
@@ -121,6 +121,8 @@ class LeaderPort:
         self.listener = self.event.listener_builder().create() if wait.notifies() else None
         self.waiter = Waiter(wait, self.listener)
         self.warned = False
+        self.last: Optional[tuple[int, Share]] = None
+        """The newest share taken (tick, share), for the other followers of this process."""
 
     def close(self) -> None:
         for port in (self.rx, self.listener):
@@ -131,26 +133,33 @@ class LeaderPort:
 
 
 class Ports:
-    """Every port of one agent."""
+    """Every port of one agent process: the frames and commands of all of its robots (one
+    command sample a tick for the group), and each robot's share and its leader's. Robots of the
+    process that follow the same leader elsewhere read its share through one port."""
 
     def __init__(
-        self, names: bus.ServiceNames, robot: int, leader: Optional[int], wait: WaitMode
+        self,
+        names: bus.ServiceNames,
+        robots: Sequence[tuple[int, Optional[int]]],
+        wait: WaitMode,
     ) -> None:
         iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         self.names = names
-        self.robot = robot
+        self.ids = [r for r, _ in robots]
+        self.index = {r: i for i, r in enumerate(self.ids)}
+        """Each robot's place in the group, by id: a leader among them is read in the process."""
+        self.robot = self.ids[0]
         self.wait = wait
+        node_name = names.agent_node(self.robot)
         try:
             self.node = (
                 iox2.NodeBuilder.new()
-                .name(iox2.NodeName.new(names.agent_node(robot)))
+                .name(iox2.NodeName.new(node_name))
                 .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
                 .create(iox2.ServiceType.Ipc)
             )
         except Exception as e:  # iceoryx2 raises its own exception types
-            raise AgentFailed(
-                f"cannot create the iceoryx2 node `{names.agent_node(robot)}`: {e!r}"
-            ) from None
+            raise AgentFailed(f"cannot create the iceoryx2 node `{node_name}`: {e!r}") from None
         node = self.node
         self.measurements = _open_pubsub(
             node, names.measurements(), iox2.Slice[bus.RobotMeasurement], bus.FrameHeader
@@ -158,85 +167,115 @@ class Ports:
         self.measurements_event = _open_event(node, names.measurements())
         self.commands = _open_pubsub(node, names.commands(), iox2.Slice[bus.Command])
         self.commands_event = _open_event(node, names.commands())
-        self.share = _open_pubsub(node, names.share(robot), bus.Share)
-        self.share_event = _open_event(node, names.share(robot))
         notifies = wait.notifies()
         self.frame_rx = self.measurements.subscriber_builder().create()
         self.frame_listener = (
             self.measurements_event.listener_builder().create() if notifies else None
         )
         self.frame_wait = Waiter(wait, self.frame_listener)
-        self.command_tx = self.commands.publisher_builder().initial_max_slice_len(1).create()
-        self.command_wake = self.commands_event.notifier_builder().create()
-        self.share_tx = self.share.publisher_builder().create()
-        self.share_wake = self.share_event.notifier_builder().create()
-        self.leader_rx: Optional[LeaderPort] = (
-            LeaderPort(node, names, leader, wait) if leader is not None else None
+        self.command_tx = (
+            self.commands.publisher_builder().initial_max_slice_len(len(self.ids)).create()
         )
-        self.next_leader_rx: Optional[LeaderPort] = None
+        self.command_wake = self.commands_event.notifier_builder().create()
+        self.shares: list[Any] = []
+        self.share_tx: list[Any] = []
+        self.share_wake: list[Any] = []
+        for r in self.ids:
+            service = _open_pubsub(node, names.share(r), bus.Share)
+            event = _open_event(node, names.share(r))
+            self.shares.append((service, event))
+            self.share_tx.append(service.publisher_builder().create())
+            self.share_wake.append(event.notifier_builder().create())
+        self._leader_ports: dict[int, LeaderPort] = {}
+        self.leader_rx: list[Optional[LeaderPort]] = [
+            self._port(leader) if leader is not None and leader not in self.index else None
+            for _, leader in robots
+        ]
+        self.next_leader_rx: list[Optional[LeaderPort]] = [None] * len(self.ids)
         self._last_sweep = time.monotonic()
+
+    def _port(self, leader: int) -> LeaderPort:
+        """The port to `leader`'s share: the process's, if a robot holds it, else a new one."""
+        port = self._leader_ports.get(leader)
+        if port is None:
+            port = LeaderPort(self.node, self.names, leader, self.wait)
+            self._leader_ports[leader] = port
+        return port
+
+    def _release(self, port: LeaderPort) -> None:
+        """Closes `port` once no robot of the process reads it any more."""
+        if any(p is port for p in (*self.leader_rx, *self.next_leader_rx)):
+            return
+        port.close()
+        self._leader_ports.pop(port.id, None)
 
     def close(self) -> None:
         """Deletes every port, so that the plant sees this agent's publishers go at once."""
-        for lp in (self.leader_rx, self.next_leader_rx):
-            if lp is not None:
-                lp.close()
-        self.leader_rx = self.next_leader_rx = None
+        for lp in self._leader_ports.values():
+            lp.close()
+        self._leader_ports.clear()
+        self.leader_rx = [None] * len(self.ids)
+        self.next_leader_rx = [None] * len(self.ids)
         for port in (
             self.frame_rx,
             self.frame_listener,
             self.command_tx,
             self.command_wake,
-            self.share_tx,
-            self.share_wake,
+            *self.share_tx,
+            *self.share_wake,
         ):
             if port is not None:
                 port.delete()
         self.frame_rx = self.frame_listener = self.command_tx = None
-        self.command_wake = self.share_tx = self.share_wake = None
+        self.command_wake = None
+        self.share_tx, self.share_wake, self.shares = [], [], []
         self.measurements = self.measurements_event = self.commands = None
-        self.commands_event = self.share = self.share_event = None
+        self.commands_event = None
         self.node = None
 
-    def track_leader(self, slot: Slot) -> None:
-        """Follows the plant's view of this robot's leader: subscribes one tick ahead to a leader
-        it will have from the next tick on, and switches when that tick comes."""
-        now = slot.leader if slot.leader != bus.NO_ROBOT else None
-        nxt = slot.next_leader if slot.next_leader != bus.NO_ROBOT else None
-        current = self.leader_rx.id if self.leader_rx is not None else None
-        if now != current:
-            old, pending = self.leader_rx, self.next_leader_rx
-            self.next_leader_rx = None
-            if now is not None and pending is not None and pending.id == now:
-                self.leader_rx = pending
-            else:
-                if pending is not None:
-                    pending.close()
-                self.leader_rx = (
-                    LeaderPort(self.node, self.names, now, self.wait) if now is not None else None
-                )
-            if old is not None:
-                old.close()
-        pending_id = self.next_leader_rx.id if self.next_leader_rx is not None else None
-        if nxt != now and nxt != pending_id:
-            if self.next_leader_rx is not None:
-                self.next_leader_rx.close()
-            self.next_leader_rx = (
-                LeaderPort(self.node, self.names, nxt, self.wait) if nxt is not None else None
-            )
+    def track_leader(self, i: int, slot: Slot) -> None:
+        """Follows the plant's view of robot `i`'s leader: subscribes one tick ahead to a leader
+        it will have from the next tick on, and switches when that tick comes. A leader run by
+        this process needs no subscription: its share is handed over here."""
 
-    def send_command(self, c: bus.Command) -> None:
-        """Sends `c` as this agent's commands sample of the tick (a slice of one)."""
-        sample = self.command_tx.loan_slice_uninit(1)
-        ctypes.memmove(sample.payload().as_ptr(), ctypes.byref(c), ctypes.sizeof(c))
+        def elsewhere(id: int) -> Optional[int]:
+            return id if id != bus.NO_ROBOT and id not in self.index else None
+
+        now, nxt = elsewhere(slot.leader), elsewhere(slot.next_leader)
+        current = self.leader_rx[i]
+        if now != (current.id if current is not None else None):
+            pending = self.next_leader_rx[i]
+            self.next_leader_rx[i] = None
+            if now is not None and pending is not None and pending.id == now:
+                self.leader_rx[i] = pending
+            else:
+                self.leader_rx[i] = self._port(now) if now is not None else None
+                if pending is not None:
+                    self._release(pending)
+            if current is not None:
+                self._release(current)
+        pending = self.next_leader_rx[i]
+        if nxt != now and nxt != (pending.id if pending is not None else None):
+            self.next_leader_rx[i] = self._port(nxt) if nxt is not None else None
+            if pending is not None:
+                self._release(pending)
+
+    def send_commands(self, commands: Sequence[bus.Command]) -> None:
+        """Sends `commands` as this process's commands sample of the tick (a slice, one per
+        robot that answers it)."""
+        n = len(commands)
+        sample = self.command_tx.loan_slice_uninit(n)
+        packed = (bus.Command * n)(*commands)
+        ctypes.memmove(sample.payload().as_ptr(), packed, ctypes.sizeof(packed))
         sample.assume_init().send()
         if self.wait.notifies():
             self.command_wake.notify()
 
-    def send_share(self, s: bus.Share) -> None:
-        self.share_tx.send_copy(s)
+    def send_share(self, i: int, s: bus.Share) -> None:
+        """Publishes robot `i`'s share `s` (and, in block mode, wakes its followers)."""
+        self.share_tx[i].send_copy(s)
         if self.wait.notifies():
-            self.share_wake.notify()
+            self.share_wake[i].notify()
 
     def plant_gone(self, seen: list[bool]) -> bool:
         """Whether the measurement service had a publisher and has none left; `seen` holds
@@ -257,21 +296,26 @@ class Ports:
             publishers = self.measurements.dynamic_config.number_of_publishers
         return seen[0] and publishers == 0
 
-    def next_frame(self, admitted: bool, stop: "StopFlag") -> Slot:
-        """The next frame's tick, time, flags and this robot's slot; says hello every
-        `HELLO_EVERY` until admitted."""
-        robot = self.robot
-        hello = bus.Command(
-            robot=robot, kind=bus.CommandKind.HELLO, pid=os.getpid(), schema=bus.SCHEMA_VERSION
-        )
+    def next_frame(self, admitted: list[bool], stop: "StopFlag") -> "Frame":
+        """The next frame: its tick, time, flags and each robot's slot, with the sample kept
+        (for a view of its memory) until `Frame.release`. Says hello every `HELLO_EVERY` for
+        each robot not yet admitted."""
+        pid = os.getpid()
+        hellos = [
+            bus.Command(
+                robot=r, kind=bus.CommandKind.HELLO, pid=pid, schema=bus.SCHEMA_VERSION
+            )
+            for r, a in zip(self.ids, admitted)
+            if not a
+        ]
         last_hello = [None]
         plant_seen = [False]
 
-        def poll() -> Optional[Slot]:
-            if not admitted and (
+        def poll() -> Optional[Frame]:
+            if hellos and (
                 last_hello[0] is None or time.monotonic() - last_hello[0] >= HELLO_EVERY
             ):
-                self.send_command(hello)
+                self.send_commands(hellos)
                 last_hello[0] = time.monotonic()
             sample = self.frame_rx.receive()
             if sample is None:
@@ -280,28 +324,35 @@ class Ports:
                 f = sample.user_header().contents
                 entries = sample.payload()
                 if f.flags & bus.FRAME_STOP:
-                    r = bus.RobotMeasurement()
-                elif robot < entries.len():
+                    return Frame(f.tick, f.t_s, f.flags, [], None, None)
+                slots = []
+                for robot in self.ids:
+                    if robot >= entries.len():
+                        raise AgentFailed(
+                            f"robot id {robot} is above this simulation's limit: it holds robot "
+                            f"ids 0 to {entries.len() - 1} (spawn --max-robots)"
+                        )
                     r = entries[robot]
-                else:
-                    raise AgentFailed(
-                        f"robot id {robot} is above this simulation's limit: it holds robot ids "
-                        f"0 to {entries.len() - 1} (spawn --max-robots)"
+                    slots.append(
+                        Slot(
+                            tick=f.tick,
+                            t=f.t_s,
+                            flags=f.flags,
+                            active=r.active != 0,
+                            has_leader=r.has_leader != 0,
+                            leader=r.leader,
+                            next_leader=r.next_leader,
+                            own=Own(r.x_m, r.y_m, r.theta_rad, r.v_mps, r.w_radps),
+                            separation=r.separation_m,
+                            bearing=r.bearing_rad,
+                        )
                     )
-                return Slot(
-                    tick=f.tick,
-                    t=f.t_s,
-                    flags=f.flags,
-                    active=r.active != 0,
-                    has_leader=r.has_leader != 0,
-                    leader=r.leader,
-                    next_leader=r.next_leader,
-                    own=Own(r.x_m, r.y_m, r.theta_rad, r.v_mps, r.w_radps),
-                    separation=r.separation_m,
-                    bearing=r.bearing_rad,
-                )
+                frame = Frame(f.tick, f.t_s, f.flags, slots, sample, entries)
+                sample = None  # the frame holds it now
+                return frame
             finally:
-                sample.delete()
+                if sample is not None:
+                    sample.delete()
 
         def idle() -> None:
             if stop.set:
@@ -312,11 +363,15 @@ class Ports:
 
         return self.frame_wait.wait(poll, idle)
 
-    def leader_share(self, k: int, stop: "StopFlag") -> Share:
-        """The leader's share of tick `k`: older ones are dropped, others' ignored."""
-        lp = self.leader_rx
+    def leader_share(self, i: int, k: int, stop: "StopFlag") -> Share:
+        """Robot `i`'s leader's share of tick `k`: older ones are dropped, others' ignored; one
+        another follower of this process took already is handed over."""
+        lp = self.leader_rx[i]
         if lp is None:
             raise AgentFailed(f"tick {k}: no leader to follow")
+        if lp.last is not None and lp.last[0] == k:
+            return lp.last[1]
+        robot = self.ids[i]
         plant_seen = [True]
 
         def poll() -> Optional[Share]:
@@ -330,13 +385,15 @@ class Ports:
                         if not lp.warned:
                             lp.warned = True
                             print(
-                                f"robot {self.robot}: ignored a share on robot {lp.id}'s link "
+                                f"robot {robot}: ignored a share on robot {lp.id}'s link "
                                 f"that says it is robot {p.robot}'s",
                                 file=sys.stderr,
                             )
                         continue
                     if p.tick == k:
-                        return Share(p.v_mps, p.w_radps, p.theta_rad, _reference_of(p))
+                        share = Share(p.v_mps, p.w_radps, p.theta_rad, _reference_of(p))
+                        lp.last = (k, share)
+                        return share
                 finally:
                     sample.delete()
 
@@ -355,6 +412,27 @@ class Ports:
                 raise AgentFailed("the plant is gone")
 
         return lp.waiter.wait(poll, idle)
+
+
+@dataclass
+class Frame:
+    """One tick's frame as an agent process takes it: the header, each of its robots' slots
+    (empty in a stop frame) and the sample, held until `release` (a group controller views its
+    memory)."""
+
+    tick: int
+    t: float
+    flags: int
+    slots: list[Slot]
+    sample: Any
+    entries: Any
+    """The sample's `iceoryx2.Slice` of every robot's entry."""
+
+    def release(self) -> None:
+        """Gives the sample back to iceoryx2 (no view of it may be used after)."""
+        if self.sample is not None:
+            self.sample.delete()
+            self.sample = self.entries = None
 
 
 def _reference_of(p: Any) -> Optional[ReferenceSample]:
@@ -425,93 +503,195 @@ def run(
     so that the share of the robot's first tick cannot be missed. Returns normally on the stop
     frame, the robot's removal or a signal; raises `AgentFailed` otherwise.
     """
-    if not 0 <= robot < bus.MAX_ROBOTS:
-        raise AgentFailed(f"robot id {robot} is above the bus limit of {bus.MAX_ROBOTS} robots")
+    run_group(sim, [(robot, leader)], [controller], wait, link, stop)
+
+
+def _command(
+    k: int,
+    robot: int,
+    pid: int,
+    u: tuple[float, float],
+    e: Optional[Sequence[float]],
+    vc: Optional[Sequence[float]],
+    adaptation: Optional[tuple[float, float, float]],
+    heard_tick: int,
+) -> bus.Command:
+    """The wire `Command` of robot `robot` at tick `k`."""
+    w1, w2, rho = adaptation if adaptation is not None else (0.0, 0.0, 0.0)
+    return bus.Command(
+        tick=k,
+        robot=robot,
+        kind=bus.CommandKind.VOLTAGES,
+        pid=pid,
+        schema=bus.SCHEMA_VERSION,
+        u_r_v=u[0],
+        u_l_v=u[1],
+        e=(ctypes.c_double * 3)(*(e if e is not None else (0.0, 0.0, 0.0))),
+        vc=(ctypes.c_double * 2)(*(vc if vc is not None else (0.0, 0.0))),
+        w1_norm=w1,
+        w2_norm=w2,
+        rho_hat=rho,
+        heard_tick=heard_tick,
+        diagnostics=(bus.HAS_E if e is not None else 0)
+        | (bus.HAS_VC if vc is not None else 0)
+        | (bus.HAS_ADAPTATION if adaptation is not None else 0),
+    )
+
+
+def run_group(
+    sim: str,
+    robots: Sequence[tuple[int, Optional[int]]],
+    controllers: Any,
+    wait: WaitMode,
+    link: Optional[LinkSettings] = None,
+    stop: Optional[StopFlag] = None,
+) -> None:
+    """Runs the robots `robots` (each `(id, leader at its start)`) of simulation `sim` in this
+    process until the plant stops the run or every one of them has left it, as the Rust
+    runtime runs a group (agents/runtime/src/ports.rs, `run_on_bus`).
+
+    `controllers` is one `Controller` per robot (a list, in the order of `robots`) or one
+    `group.GroupController` for them all. The process takes one frame a tick, publishes every
+    robot's share before it reads any leader's (a follower in this process is handed the very
+    share that was published), steps the controllers and answers with one sample holding every
+    robot's command. Returns normally on the stop frame, the robots' removal or a signal; raises
+    `AgentFailed` otherwise, naming the robot when the process runs several.
+    """
+    ids = [r for r, _ in robots]
+    if not ids:
+        raise AgentFailed("an agent process without a robot")
+    for r in ids:
+        if not 0 <= r < bus.MAX_ROBOTS:
+            raise AgentFailed(f"robot id {r} is above the bus limit of {bus.MAX_ROBOTS} robots")
+    n = len(ids)
+    per_robot = isinstance(controllers, list)
+    if per_robot and len(controllers) != n:
+        raise AgentFailed(f"{len(controllers)} controllers for {n} robots")
+    who = (lambda i: "") if n == 1 else (lambda i: f"robot {ids[i]}: ")
     if stop is None:
         stop = StopFlag()
         stop.install()
     names = bus.ServiceNames(sim)
-    ports = Ports(names, robot, leader, wait)
-    receiver = LinkReceiver(link or LinkSettings(), robot)
-    # The newest sample of the root's reference heard, which the robot relays (issue 16).
-    relay: Optional[ReferenceSample] = None
+    ports = Ports(names, robots, wait)
+    receivers = [LinkReceiver(link or LinkSettings(), r) for r in ids]
+    # The newest sample of the root's reference each robot heard, which it relays (issue 16).
+    relay: list[Optional[ReferenceSample]] = [None] * n
     pid = os.getpid()
-    admitted = False
+    admitted = [False] * n
+    active = [False] * n
     k: Optional[int] = None
+    vectorised = None if per_robot else _Vectorised(controllers, ids)
     try:
         while True:
             # Waits see a signal only when they idle 20 ms; a running lockstep never does.
             if stop.set:
                 return
-            slot = ports.next_frame(admitted, stop)
-            k = slot.tick
-            if slot.flags & bus.FRAME_STOP:
-                return
-            if not slot.active:
-                if admitted:
-                    print(f"robot {robot}: left the simulation before tick {k}", file=sys.stderr)
+            frame = ports.next_frame(admitted, stop)
+            try:
+                k = frame.tick
+                if frame.flags & bus.FRAME_STOP:
                     return
-                continue
-            admitted = True
-            ports.track_leader(slot)
-            own = slot.own
-            # Share own v, w, theta and the reference sample first: the followers need it for
-            # this same tick. A law that owns the reference shares its own sample, any other
-            # relays the newest it heard by the previous tick (one hop per tick).
-            own_sample = getattr(controller, "reference_sample", None)
-            ref = own_sample(k) if callable(own_sample) else relay
-            ports.send_share(_share_message(k, robot, own.v, own.w, own.theta, ref))
-            leader_obs = None
-            heard_tick = bus.NO_TICK
-            if slot.has_leader and slot.leader != bus.NO_ROBOT:
-                sent = ports.leader_share(k, stop)
-                share, heard = receiver.receive(k, slot.leader, sent, own.theta)
-                if share.reference is not None and (
-                    relay is None or relay.tick < share.reference.tick
-                ):
-                    relay = share.reference
-                leader_obs = LeaderObservation(
-                    separation=slot.separation,
-                    bearing=slot.bearing,
-                    v=share.v,
-                    w=share.w,
-                    theta=share.theta,
-                    leader=slot.leader,
-                )
-                heard_tick = bus.NO_TICK if heard is None else heard
-            obs = Observation(tick=k, t=slot.t, robot=robot, own=own, leader=leader_obs)
-            try:
-                result = controller.step(obs)
-            except Exception as e:
-                raise AgentFailed(_raised(controller, k, e)) from None
-            try:
-                out = as_output(result)
-            except OutputError as e:
-                raise AgentFailed(
-                    f"the controller's ({type(controller).__name__}) output at tick {k} "
-                    f"{e.problem}: {e.detail}"
-                ) from None
-            adaptive = None not in (out.w1_norm, out.w2_norm, out.rho_hat)
-            ports.send_command(
-                bus.Command(
-                    tick=k,
-                    robot=robot,
-                    kind=bus.CommandKind.VOLTAGES,
-                    pid=pid,
-                    schema=bus.SCHEMA_VERSION,
-                    u_r_v=out.u_r,
-                    u_l_v=out.u_l,
-                    e=(ctypes.c_double * 3)(*(out.e or (0.0, 0.0, 0.0))),
-                    vc=(ctypes.c_double * 2)(*(out.vc or (0.0, 0.0))),
-                    w1_norm=out.w1_norm if adaptive else 0.0,
-                    w2_norm=out.w2_norm if adaptive else 0.0,
-                    rho_hat=out.rho_hat if adaptive else 0.0,
-                    heard_tick=heard_tick,
-                    diagnostics=(bus.HAS_E if out.e is not None else 0)
-                    | (bus.HAS_VC if out.vc is not None else 0)
-                    | (bus.HAS_ADAPTATION if adaptive else 0),
-                )
-            )
+                for i, slot in enumerate(frame.slots):
+                    if not slot.active:
+                        if active[i]:
+                            print(
+                                f"robot {ids[i]}: left the simulation before tick {k}",
+                                file=sys.stderr,
+                            )
+                            active[i] = False
+                        continue
+                    admitted[i] = active[i] = True
+                    ports.track_leader(i, slot)
+                # Every robot that was in the run has left it: this process is done.
+                if all(admitted) and not any(active):
+                    return
+                if not any(active):
+                    continue
+                # 1. Every robot's share first: the followers, here and elsewhere, need it for
+                # this same tick. A law that owns the reference shares its own sample, any other
+                # relays the newest it heard by the previous tick (one hop per tick).
+                if per_robot:
+                    own_samples = []
+                    for i, c in enumerate(controllers):
+                        sample_of = getattr(c, "reference_sample", None)
+                        own_samples.append(sample_of(k) if active[i] and callable(sample_of) else None)
+                else:
+                    own_samples = list(controllers.reference_samples(k) or [None] * n)
+                shares: list[Optional[bus.Share]] = [None] * n
+                for i, slot in enumerate(frame.slots):
+                    if not active[i]:
+                        continue
+                    own = slot.own
+                    ref = own_samples[i] if own_samples[i] is not None else relay[i]
+                    shares[i] = _share_message(k, ids[i], own.v, own.w, own.theta, ref)
+                    ports.send_share(i, shares[i])
+                # 2. Each follower's leader's share, through the simulated link.
+                leaders: list[Optional[LeaderObservation]] = [None] * n
+                heard_ticks = [bus.NO_TICK] * n
+                for i, slot in enumerate(frame.slots):
+                    if not (active[i] and slot.has_leader and slot.leader != bus.NO_ROBOT):
+                        continue
+                    j = ports.index.get(slot.leader)
+                    if j is None:
+                        try:
+                            sent = ports.leader_share(i, k, stop)
+                        except AgentFailed as e:
+                            raise AgentFailed(f"{who(i)}{e}") from None
+                    elif shares[j] is None:
+                        raise AgentFailed(
+                            f"robot {ids[i]}: tick {k}: its leader {slot.leader} is not in the tick"
+                        )
+                    else:
+                        wire = shares[j]
+                        sent = Share(wire.v_mps, wire.w_radps, wire.theta_rad, _reference_of(wire))
+                    share, heard = receivers[i].receive(k, slot.leader, sent, slot.own.theta)
+                    if share.reference is not None and (
+                        relay[i] is None or relay[i].tick < share.reference.tick
+                    ):
+                        relay[i] = share.reference
+                    leaders[i] = LeaderObservation(
+                        separation=slot.separation,
+                        bearing=slot.bearing,
+                        v=share.v,
+                        w=share.w,
+                        theta=share.theta,
+                        leader=slot.leader,
+                    )
+                    heard_ticks[i] = bus.NO_TICK if heard is None else heard
+                # 3. The commands, one sample.
+                if per_robot:
+                    commands = []
+                    for i, slot in enumerate(frame.slots):
+                        if not active[i]:
+                            continue
+                        c = controllers[i]
+                        obs = Observation(
+                            tick=k, t=slot.t, robot=ids[i], own=slot.own, leader=leaders[i]
+                        )
+                        try:
+                            result = c.step(obs)
+                        except Exception as e:
+                            raise AgentFailed(who(i) + _raised(c, k, e)) from None
+                        try:
+                            out = as_output(result)
+                        except OutputError as e:
+                            raise AgentFailed(
+                                f"{who(i)}the controller's ({type(c).__name__}) output at tick "
+                                f"{k} {e.problem}: {e.detail}"
+                            ) from None
+                        adaptive = None not in (out.w1_norm, out.w2_norm, out.rho_hat)
+                        adaptation = (out.w1_norm, out.w2_norm, out.rho_hat) if adaptive else None
+                        commands.append(
+                            _command(
+                                k, ids[i], pid, (out.u_r, out.u_l), out.e, out.vc, adaptation,
+                                heard_ticks[i],
+                            )
+                        )
+                else:
+                    commands = vectorised.step(frame, active, leaders, heard_ticks, pid)
+                ports.send_commands(commands)
+            finally:
+                frame.release()
     except Stopped:
         return
     except AgentFailed:
@@ -523,3 +703,74 @@ def run(
         ) from e
     finally:
         ports.close()
+
+
+class _Vectorised:
+    """The runtime's side of a `group.GroupController`: the `GroupFrame` of each tick (numpy
+    views of the frame sample), and the commands from its `GroupOutput`."""
+
+    def __init__(self, controller: Any, ids: list[int]) -> None:
+        from . import group  # numpy, only for a vectorised controller
+
+        self.group = group
+        self.np = group.np
+        self.controller = controller
+        self.ids = self.np.asarray(ids, dtype=self.np.int64)
+
+    def step(
+        self,
+        frame: Frame,
+        active: list[bool],
+        leaders: list[Optional[LeaderObservation]],
+        heard_ticks: list[int],
+        pid: int,
+    ) -> list[bus.Command]:
+        np, group, k = self.np, self.group, frame.tick
+        whole = group.slice_view(frame.entries)
+        nan = float("nan")
+        gf = group.GroupFrame(
+            tick=k,
+            t=frame.t,
+            robots=self.ids,
+            active=np.asarray(active, dtype=bool),
+            frame=whole,
+            own=group.rows(whole, self.ids),
+            has_leader=np.asarray([lo is not None for lo in leaders], dtype=bool),
+            leader=np.asarray(
+                [lo.leader if lo is not None else bus.NO_ROBOT for lo in leaders], dtype=np.int64
+            ),
+            leader_v=np.asarray([lo.v if lo is not None else nan for lo in leaders]),
+            leader_w=np.asarray([lo.w if lo is not None else nan for lo in leaders]),
+            leader_theta=np.asarray([lo.theta if lo is not None else nan for lo in leaders]),
+        )
+        c = self.controller
+        try:
+            result = c.step(gf)
+        except Exception as e:
+            raise AgentFailed(_raised(c, k, e)) from None
+        try:
+            out = group.as_group_output(result, len(self.ids))
+        except ValueError as e:
+            raise AgentFailed(
+                f"the group controller's ({type(c).__name__}) output at tick {k}: {e}"
+            ) from None
+        adaptive = out.w1_norm is not None and out.w2_norm is not None and out.rho_hat is not None
+        commands = []
+        for i, robot in enumerate(self.ids.tolist()):
+            if not active[i]:
+                continue
+            commands.append(
+                _command(
+                    k,
+                    robot,
+                    pid,
+                    (float(out.u[i, 0]), float(out.u[i, 1])),
+                    None if out.e is None else out.e[i].tolist(),
+                    None if out.vc is None else out.vc[i].tolist(),
+                    (float(out.w1_norm[i]), float(out.w2_norm[i]), float(out.rho_hat[i]))
+                    if adaptive
+                    else None,
+                    heard_ticks[i],
+                )
+            )
+        return commands
