@@ -145,7 +145,9 @@ def _robot_spec(args: argparse.Namespace, robot: int, scenario: Scenario) -> Rob
     if not joining and (args.separation is not None or args.bearing_deg is not None):
         raise ValueError("--separation and --bearing-deg need --leader")
     if spec is not None and joining:
-        raise ValueError(f"robot {robot} is in the scenario; --leader is only for a robot that joins")
+        raise ValueError(
+            f"robot {robot} is in the scenario; --leader is only for a robot that joins"
+        )
     if spec is not None:
         return spec
     if joining:
@@ -163,7 +165,7 @@ def _robot_spec(args: argparse.Namespace, robot: int, scenario: Scenario) -> Rob
 
 
 def _who(robots: Sequence[int]) -> str:
-    """"robot 3", or "robots 3, 4, 5": who the process answers for, in messages."""
+    """ "robot 3", or "robots 3, 4, 5": who the process answers for, in messages."""
     if len(robots) == 1:
         return f"robot {robots[0]}"
     return "robots " + ", ".join(str(r) for r in robots)
@@ -193,7 +195,9 @@ def _start(
     return args, scenario, specs, 0
 
 
-def _run(args: argparse.Namespace, scenario: Scenario, specs: list[RobotSpec], controllers: Any) -> int:
+def _run(
+    args: argparse.Namespace, scenario: Scenario, specs: list[RobotSpec], controllers: Any
+) -> int:
     who = _who(args.robots)
     try:
         run_group(

@@ -302,9 +302,7 @@ class Ports:
         each robot not yet admitted."""
         pid = os.getpid()
         hellos = [
-            bus.Command(
-                robot=r, kind=bus.CommandKind.HELLO, pid=pid, schema=bus.SCHEMA_VERSION
-            )
+            bus.Command(robot=r, kind=bus.CommandKind.HELLO, pid=pid, schema=bus.SCHEMA_VERSION)
             for r, a in zip(self.ids, admitted)
             if not a
         ]
@@ -439,9 +437,7 @@ def _reference_of(p: Any) -> Optional[ReferenceSample]:
     """The reference sample a wire `Share` carries, if any."""
     if not p.has_reference:
         return None
-    return ReferenceSample(
-        p.ref_tick, p.x_r_m, p.y_r_m, p.theta_r_rad, p.v_r_mps, p.w_r_radps
-    )
+    return ReferenceSample(p.ref_tick, p.x_r_m, p.y_r_m, p.theta_r_rad, p.v_r_mps, p.w_r_radps)
 
 
 def _share_message(
@@ -614,7 +610,9 @@ def run_group(
                     own_samples = []
                     for i, c in enumerate(controllers):
                         sample_of = getattr(c, "reference_sample", None)
-                        own_samples.append(sample_of(k) if active[i] and callable(sample_of) else None)
+                        own_samples.append(
+                            sample_of(k) if active[i] and callable(sample_of) else None
+                        )
                 else:
                     own_samples = list(controllers.reference_samples(k) or [None] * n)
                 shares: list[Optional[bus.Share]] = [None] * n
@@ -683,7 +681,13 @@ def run_group(
                         adaptation = (out.w1_norm, out.w2_norm, out.rho_hat) if adaptive else None
                         commands.append(
                             _command(
-                                k, ids[i], pid, (out.u_r, out.u_l), out.e, out.vc, adaptation,
+                                k,
+                                ids[i],
+                                pid,
+                                (out.u_r, out.u_l),
+                                out.e,
+                                out.vc,
+                                adaptation,
                                 heard_ticks[i],
                             )
                         )
