@@ -10,11 +10,14 @@ run in lockstep with the Rust plant and agents over iceoryx2.
     if __name__ == "__main__":
         raise SystemExit(main(lambda ctx: Stop()))
 
-`python -m formation_agent.paper` runs the paper's laws, ported to Python. `bus` holds the
-messages (generated from the Rust crate bus-types), `runtime` the protocol of docs/protocol.md.
+`python -m formation_agent.paper` runs the paper's laws, ported to Python;
+`python -m formation_agent.paper_group` runs them for a group of robots in one process, the
+followers' vectorised with numpy (`group` has the numpy views and `GroupController`). `bus` holds
+the messages (generated from the Rust crate bus-types), `runtime` the protocol of
+docs/protocol.md.
 """
 
-from .cli import AgentContext, ControllerFactory, main
+from .cli import AgentContext, ControllerFactory, GroupContext, main, main_group
 from .controller import Controller, ControllerError, LeaderObservation, Observation, Output, Own
 from .scenario import RobotSpec, Scenario, ScenarioError
 
@@ -23,6 +26,7 @@ __all__ = [
     "Controller",
     "ControllerError",
     "ControllerFactory",
+    "GroupContext",
     "LeaderObservation",
     "Observation",
     "Output",
@@ -31,4 +35,5 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "main",
+    "main_group",
 ]
