@@ -27,6 +27,7 @@ from formation_agent.scenario import load
 
 from cosim import Spawn
 from support import (
+    REPO,
     SCENARIOS,
     assert_same_output,
     compare_logs,
@@ -243,3 +244,35 @@ def test_a_tree_with_a_vectorised_python_group_of_leaders_and_followers_gives_th
         path = _grouped(run, flags, _group(robots, "formation_agent.paper_group"))
         spawn = _spawned(domain, run, path)
         _assert_within(spawn.out, reference, f"tree, group {robots}")
+
+
+@pytest.mark.parametrize("how, said", [("raise", "exited with code 1 at tick 57"), ("hang", "")])
+def test_a_python_group_that_raises_or_hangs_is_reported_naming_its_robots(
+    domain, tmp_path, how, said
+):
+    """A group's process under spawn's watch: the run exits 1 naming the process, every robot
+    it ran, its pid and the tick; the agent's own message names the robot whose law raised."""
+    flags = ("--scenario", "wedge-s-curve", *DURATION)
+    script = REPO / "python/tests/agents/failing.py"
+    groups = (
+        f'[[groups]]\nrobots = [1, 2]\nagent = {{ command = ["{sys.executable}", "{script}"], '
+        f'env = {{ FORMATION_FAIL = "{how}" }} }}\n'
+    )
+    path = _grouped(tmp_path, flags, groups)
+    spawn = Spawn(
+        domain, tmp_path / "spawn", "--scenario", str(path), *DURATION, "--wait", "block",
+        tick_timeout=1.0,
+    )  # fmt: skip
+    assert spawn.wait(spawn.deadline) == 1, spawn.output()
+    out = spawn.output()
+    assert "the agent of robots 1, 2 (pid " in out, out
+    if how == "raise":
+        assert said in out, out
+        assert (
+            "robots 1, 2: error: robot 1: the controller (Failing) raised at tick 57: "
+            "RuntimeError: deliberate failure of robot 1 (in step, failing.py:" in out
+        ), out
+    else:
+        assert "sent no command for tick 57 within 1 s" in out, out
+    assert processes_mentioning(spawn.sim) == [], "processes of the run still running"
+    assert spawn.domain.shm_leftovers() == [], "iceoryx2 files left in /dev/shm"
