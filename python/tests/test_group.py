@@ -42,14 +42,18 @@ DURATION = ("--duration", "2")
 # ---- The numpy view of the frame ----
 
 
-def test_the_measurement_dtype_is_the_ctypes_layout_of_bus_py():
-    _, size, _, fields = bus.LAYOUT["RobotMeasurement"]
-    dt = group.MEASUREMENT_DTYPE
-    assert dt.itemsize == size == ctypes.sizeof(bus.RobotMeasurement)
+@pytest.mark.parametrize(
+    "name, dt",
+    [("RobotMeasurement", group.MEASUREMENT_DTYPE), ("Command", group.COMMAND_DTYPE)],
+)
+def test_the_numpy_dtypes_are_the_ctypes_layout_of_bus_py(name, dt):
+    _, size, _, fields = bus.LAYOUT[name]
+    cls = getattr(bus, name)
+    assert dt.itemsize == size == ctypes.sizeof(cls)
     ours = [(f, dt.fields[f][1], dt.fields[f][0].itemsize) for f in dt.names]
     assert ours == [tuple(f) for f in fields], "names, offsets and sizes of bus.LAYOUT (Rust's)"
     for f, offset, _ in ours:
-        assert getattr(bus.RobotMeasurement, f).offset == offset, f
+        assert getattr(cls, f).offset == offset, f
 
 
 def test_a_frame_view_shares_the_samples_memory_without_copying():

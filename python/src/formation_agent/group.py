@@ -24,6 +24,10 @@ MEASUREMENT_DTYPE = np.dtype(bus.RobotMeasurement)
 dtype: fields `active`, `has_leader`, `leader`, `next_leader`, `owner_pid`, `x_m`, `y_m`,
 `theta_rad`, `v_mps`, `w_radps`, `separation_m`, `bearing_rad` (docs/protocol.md)."""
 
+COMMAND_DTYPE = np.dtype(bus.Command)
+"""One robot's `bus.Command` as a numpy structured dtype, for a group's commands written
+straight into the loaned sample."""
+
 
 def view(address: int, count: int, dtype: np.dtype = MEASUREMENT_DTYPE, writeable: bool = False):
     """The `count` elements of `dtype` at `address` as a numpy array over that memory, without
@@ -157,6 +161,7 @@ def as_group_output(result: GroupResult, n: int) -> GroupOutput:
 
 
 __all__ = [
+    "COMMAND_DTYPE",
     "MEASUREMENT_DTYPE",
     "GroupController",
     "GroupFrame",

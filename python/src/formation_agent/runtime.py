@@ -271,6 +271,17 @@ class Ports:
         if self.wait.notifies():
             self.command_wake.notify()
 
+    def loan_commands(self, n: int) -> Any:
+        """A commands sample of `n` entries to write in place; `send_loaned` sends it."""
+        return self.command_tx.loan_slice_uninit(n)
+
+    def send_loaned(self, sample: Any) -> None:
+        """Sends a sample of `loan_commands`, once written (and, in block mode, wakes the
+        plant)."""
+        sample.assume_init().send()
+        if self.wait.notifies():
+            self.command_wake.notify()
+
     def send_share(self, i: int, s: bus.Share) -> None:
         """Publishes robot `i`'s share `s` (and, in block mode, wakes its followers)."""
         self.share_tx[i].send_copy(s)
@@ -691,9 +702,9 @@ def run_group(
                                 heard_ticks[i],
                             )
                         )
+                    ports.send_commands(commands)
                 else:
-                    commands = vectorised.step(frame, active, leaders, heard_ticks, pid)
-                ports.send_commands(commands)
+                    vectorised.step(frame, active, leaders, heard_ticks, pid, ports)
             finally:
                 frame.release()
     except Stopped:
@@ -728,7 +739,10 @@ class _Vectorised:
         leaders: list[Optional[LeaderObservation]],
         heard_ticks: list[int],
         pid: int,
-    ) -> list[bus.Command]:
+        ports: Ports,
+    ) -> None:
+        """Steps the group controller on the tick's `GroupFrame` and sends the commands of the
+        active robots, written in place into the loaned sample through a numpy view."""
         np, group, k = self.np, self.group, frame.tick
         whole = group.slice_view(frame.entries)
         nan = float("nan")
@@ -759,22 +773,29 @@ class _Vectorised:
                 f"the group controller's ({type(c).__name__}) output at tick {k}: {e}"
             ) from None
         adaptive = out.w1_norm is not None and out.w2_norm is not None and out.rho_hat is not None
-        commands = []
-        for i, robot in enumerate(self.ids.tolist()):
-            if not active[i]:
-                continue
-            commands.append(
-                _command(
-                    k,
-                    robot,
-                    pid,
-                    (float(out.u[i, 0]), float(out.u[i, 1])),
-                    None if out.e is None else out.e[i].tolist(),
-                    None if out.vc is None else out.vc[i].tolist(),
-                    (float(out.w1_norm[i]), float(out.w2_norm[i]), float(out.rho_hat[i]))
-                    if adaptive
-                    else None,
-                    heard_ticks[i],
-                )
-            )
-        return commands
+        on = np.flatnonzero(np.asarray(active, dtype=bool))
+        sample = ports.loan_commands(len(on))
+        rows = group.view(sample.payload().as_ptr(), len(on), group.COMMAND_DTYPE, writeable=True)
+        rows.view(np.uint8)[:] = 0  # padding and absent diagnostics included
+        rows["tick"] = k
+        rows["robot"] = self.ids[on]
+        rows["kind"] = int(bus.CommandKind.VOLTAGES)
+        rows["pid"] = pid
+        rows["schema"] = bus.SCHEMA_VERSION
+        rows["u_r_v"] = out.u[on, 0]
+        rows["u_l_v"] = out.u[on, 1]
+        diagnostics = 0
+        if out.e is not None:
+            rows["e"] = out.e[on]
+            diagnostics |= bus.HAS_E
+        if out.vc is not None:
+            rows["vc"] = out.vc[on]
+            diagnostics |= bus.HAS_VC
+        if adaptive:
+            rows["w1_norm"] = out.w1_norm[on]
+            rows["w2_norm"] = out.w2_norm[on]
+            rows["rho_hat"] = out.rho_hat[on]
+            diagnostics |= bus.HAS_ADAPTATION
+        rows["heard_tick"] = np.asarray(heard_ticks, dtype=np.uint64)[on]
+        rows["diagnostics"] = diagnostics
+        ports.send_loaned(sample)
