@@ -25,13 +25,15 @@ from formation_agent.follower import FollowerLaw
 from formation_agent.rbf import RbfLayer
 from formation_agent.scenario import load
 
-from cosim import Spawn
+from cosim import Process, Spawn
 from support import (
+    ORCHESTRATOR,
     REPO,
     SCENARIOS,
     assert_same_output,
     compare_logs,
     processes_mentioning,
+    read_csv,
     simulate,
     struct_bits,
 )
@@ -280,3 +282,34 @@ def test_a_python_group_that_raises_or_hangs_is_reported_naming_its_robots(
         assert "sent no command for tick 57 within 1 s" in out, out
     assert processes_mentioning(spawn.sim) == [], "processes of the run still running"
     assert spawn.domain.shm_leftovers() == [], "iceoryx2 files left in /dev/shm"
+
+
+def test_a_robot_removed_from_a_vectorised_python_group_leaves_the_others_as_they_were(
+    domain, tmp_path
+):
+    """Robot 4 (a leaf of a 5-robot tree) removed from its vectorised group mid-run: the group's
+    process runs robots 1 to 3 on, their rows (and robot 0's) as in the reference run, robot 4's
+    row of the law masked out from its removal on."""
+    flags = ("--scenario", "wedge-s-curve", "--robots", "5", "--formation", "tree")
+    long = ("--duration", "4")
+    path = _grouped(tmp_path, (*flags, *long), _group([1, 2, 3, 4], "formation_agent.paper_group"))
+    spawn = Spawn(
+        domain, tmp_path / "spawn", "--scenario", str(path), *long, "--realtime", "2",
+        "--wait", "block",
+    )  # fmt: skip
+    spawn.wait_for_tick(300)
+    remove = Process([str(ORCHESTRATOR), "remove", "--sim", spawn.sim, "--robot", "4"], domain.cwd)
+    assert remove.wait(spawn.deadline) == 0, remove.output() + spawn.output()
+    assert spawn.wait(spawn.deadline) == 0, spawn.output()
+    assert "robot 4: left the simulation before tick" in spawn.output(), spawn.output()
+    rows = read_csv(spawn.out / "trajectory.csv")
+    reference = {
+        (r["tick"], r["robot"]): r
+        for r in read_csv(simulate(tmp_path / "ref", *flags, *long) / "trajectory.csv")
+    }
+    last = max(int(r["tick"]) for r in rows)
+    assert sorted(int(r["robot"]) for r in rows if int(r["tick"]) == last) == [0, 1, 2, 3]
+    for r in rows:
+        want = reference[(r["tick"], r["robot"])]
+        assert r == want, f"tick {r['tick']}, robot {r['robot']}: {r} vs {want}"
+    assert processes_mentioning(spawn.sim) == [], "processes of the run still running"
