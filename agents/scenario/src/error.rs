@@ -73,12 +73,12 @@ pub enum ScenarioError {
         problem: String,
     },
     /// A named group (`[[groups]]`, `index` from 0 in file order) that cannot run.
-    #[error("groups[{index}] (robots {robots}): {problem}")]
+    #[error("groups[{index}] ({robots}): {problem}")]
     Group {
         /// Its place among the `[[groups]]` of the file, from 0.
         index: usize,
-        /// Its robots, as written.
-        robots: IdList,
+        /// Its robots, as written: `robots 1, 2`, the first 8 of a longer list and its length.
+        robots: String,
         /// What is wrong, naming the robot.
         problem: String,
     },
@@ -168,6 +168,22 @@ impl fmt::Display for IdList {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let ids: Vec<String> = self.0.iter().map(u32::to_string).collect();
         f.write_str(&ids.join(", "))
+    }
+}
+
+impl IdList {
+    /// `robots 1, 2, 3` for a message, at most `most` ids of it and then `... (N in all)`;
+    /// `no robots` when empty.
+    pub fn shown_at_most(&self, most: usize) -> String {
+        match self.0.len() > most {
+            false if self.0.is_empty() => "no robots".into(),
+            false => format!("robots {self}"),
+            true => format!(
+                "robots {}, ... ({} in all)",
+                IdList(self.0[..most].to_vec()),
+                self.0.len()
+            ),
+        }
     }
 }
 

@@ -330,7 +330,7 @@ impl Scenario {
         for (index, g) in self.groups.iter().enumerate() {
             let bad = |problem: String| ScenarioError::Group {
                 index,
-                robots: IdList(g.robots.clone()),
+                robots: IdList(g.robots.clone()).shown_at_most(8),
                 problem,
             };
             if g.robots.is_empty() {

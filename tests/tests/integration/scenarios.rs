@@ -840,8 +840,13 @@ fn grouped(groups: &str) -> String {
     ; "a robot named twice in a group"
 )]
 #[test_case(
+    "[[groups]]\nrobots = [0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0]\n",
+    "bad.toml: groups[0] (robots 0, 1, 0, 1, 0, 1, 0, 1, ... (11 in all)): robot 0 is named twice"
+    ; "a long group shown by its first eight robots"
+)]
+#[test_case(
     "[[groups]]\nrobots = []\n",
-    "bad.toml: groups[0] (robots ): a group needs `robots = [ID, ...]`, at least one"
+    "bad.toml: groups[0] (no robots): a group needs `robots = [ID, ...]`, at least one"
     ; "an empty group"
 )]
 #[test_case(
