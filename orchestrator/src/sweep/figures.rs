@@ -20,6 +20,9 @@ use super::results::{Results, Values};
 use crate::plot::axis::Axis;
 use crate::plot::{colour, fonts, mesh, FONT};
 
+/// One value of an axis on a line: `(x, p5, median, p95)`.
+type Band = (f64, f64, f64, f64);
+
 /// Most lines on one figure before the other axes are pooled.
 pub const MAX_LINES: usize = 7;
 
@@ -213,8 +216,8 @@ fn draw_on<DB: DrawingBackend>(
             };
             let mut lines: BTreeMap<String, BTreeMap<u64, (f64, Vec<f64>)>> = BTreeMap::new();
             let mut order: Vec<String> = Vec::new();
-            for i in 0..table.rows {
-                let (Some(x), Some(y)) = (xv.x[i], metric[i]) else {
+            for (i, (&x, &y)) in xv.x.iter().zip(metric).enumerate() {
+                let (Some(x), Some(y)) = (x, y) else {
                     continue;
                 };
                 let k = key(i);
@@ -244,10 +247,10 @@ fn draw_on<DB: DrawingBackend>(
                 lines.insert(order[0].clone(), all);
             }
             // (x, p5, median, p95) per line, in x order.
-            let stats: Vec<(String, Vec<(f64, f64, f64, f64)>)> = order
+            let stats: Vec<(String, Vec<Band>)> = order
                 .iter()
                 .map(|k| {
-                    let mut pts: Vec<(f64, f64, f64, f64)> = lines[k]
+                    let mut pts: Vec<Band> = lines[k]
                         .values()
                         .map(|(x, ys)| {
                             let mut s = ys.clone();
@@ -371,8 +374,8 @@ fn draw_on<DB: DrawingBackend>(
             let (lx, ly) = (labels(*ax), labels(*ay));
             let (cx, cy) = (column(table, e, *ax), column(table, e, *ay));
             let mut cells: Vec<Vec<Vec<f64>>> = vec![vec![Vec::new(); ly.len()]; lx.len()];
-            for i in 0..table.rows {
-                let Some(m) = metric[i] else { continue };
+            for (i, &m) in metric.iter().enumerate() {
+                let Some(m) = m else { continue };
                 let px = lx.iter().position(|l| *l == cell(cx, i)).expect("listed");
                 let py = ly.iter().position(|l| *l == cell(cy, i)).expect("listed");
                 cells[px][py].push(m);

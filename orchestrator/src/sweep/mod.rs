@@ -527,7 +527,7 @@ fn progress(n: usize, done: usize, shown: bool) -> ProgressBar {
 fn report_line(bar: &ProgressBar, n: usize, start: Instant) {
     let pos = bar.position() as usize;
     let step = n.div_ceil(10).max(1);
-    if pos % step == 0 || pos == n {
+    if pos.is_multiple_of(step) || pos == n {
         let eta = bar.eta();
         eprintln!(
             "sweep: {pos}/{n} runs{}, {:.1} s, about {:.0} s left",
