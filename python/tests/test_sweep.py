@@ -106,6 +106,29 @@ def without(header: list[str], rows: list[list[str]], column: str) -> list[list[
     return [r[:i] + r[i + 1 :] for r in rows]
 
 
+def ray_sweep(experiment: Path, address: str, out: Path, env: dict, *extra: str):
+    """`python -m formation_agent.sweep EXPERIMENT --ray ADDRESS --out OUT`, to its end."""
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "formation_agent.sweep",
+            str(experiment),
+            "--ray",
+            address,
+            "--out",
+            str(out),
+            "--orchestrator",
+            str(ORCHESTRATOR),
+            *extra,
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+
+
 def test_a_sweep_on_a_local_ray_cluster_gives_the_local_sweeps_table(tmp_path, ray_cluster):
     address, env = ray_cluster
     experiment = tmp_path / "grid.toml"
@@ -119,24 +142,7 @@ def test_a_sweep_on_a_local_ray_cluster_gives_the_local_sweeps_table(tmp_path, r
     )
     assert done.returncode == 0, done.stderr
     on_ray = tmp_path / "ray-out"
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "formation_agent.sweep",
-            str(experiment),
-            "--ray",
-            address,
-            "--out",
-            str(on_ray),
-            "--orchestrator",
-            str(ORCHESTRATOR),
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    done = ray_sweep(experiment, address, on_ray, env)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "12 runs to make on Ray" in done.stderr, done.stderr
 
@@ -166,25 +172,7 @@ def test_a_sweep_on_a_local_ray_cluster_gives_the_local_sweeps_table(tmp_path, r
                 assert str(got) == want, (name, r, got, want)
 
     # Started again: nothing to make, the same table.
-    again = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "formation_agent.sweep",
-            str(experiment),
-            "--ray",
-            address,
-            "--out",
-            str(on_ray),
-            "--orchestrator",
-            str(ORCHESTRATOR),
-            "--no-figures",
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    again = ray_sweep(experiment, address, on_ray, env, "--no-figures")
     assert again.returncode == 0, again.stderr
     assert "to make on Ray" not in again.stderr
     assert without(*read_table(on_ray / "results.csv"), "wall_time_s") == without(

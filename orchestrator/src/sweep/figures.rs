@@ -18,7 +18,7 @@ use plotters::prelude::*;
 use super::experiment::{median, Experiment};
 use super::results::{Results, Values};
 use crate::plot::axis::Axis;
-use crate::plot::{colour, fonts, mesh, FONT};
+use crate::plot::{colour, draw_legend, err, fonts, mesh, FONT};
 
 /// One value of an axis on a line: `(x, p5, median, p95)`.
 type Band = (f64, f64, f64, f64);
@@ -170,10 +170,6 @@ fn render(
             .map_err(|m| anyhow!("{}: {m}", svg.display()))?;
     }
     Ok(vec![png, svg])
-}
-
-fn err<E: std::fmt::Display>(e: E) -> String {
-    e.to_string()
 }
 
 fn column<'a>(table: &'a Results, e: &Experiment, a: usize) -> &'a Values {
@@ -344,14 +340,7 @@ fn draw_on<DB: DrawingBackend>(
                     .draw_series(line.into_iter().map(|p| Circle::new(p, 3, c.filled())))
                     .map_err(err)?;
             }
-            chart
-                .configure_series_labels()
-                .label_font((FONT, 13))
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .position(SeriesLabelPosition::UpperLeft)
-                .draw()
-                .map_err(err)
+            draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)
         }
         Figure::Heat { x: ax, y: ay } => {
             let labels = |a: usize| -> Vec<String> {

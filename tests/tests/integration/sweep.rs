@@ -78,6 +78,23 @@ fn sweep(experiment: &Path, out: &Path, extra: &[&str]) -> formation_tests::Exit
     orchestrator(&args)
 }
 
+/// `sweep EXPERIMENT --out OUT --jobs 2 --no-figures`, started in the background.
+fn start_sweep(experiment: &Path, out: &Path, stderr: Stdio) -> std::process::Child {
+    orchestrator_command(&[
+        "sweep",
+        experiment.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+        "--no-figures",
+    ])
+    .stdout(Stdio::null())
+    .stderr(stderr)
+    .spawn()
+    .unwrap()
+}
+
 const GRID: &str = r#"
 name = "grid"
 [base]
@@ -260,18 +277,7 @@ fn a_sweep_killed_half_way_and_started_again_redoes_nothing_and_gives_the_same_t
         v.sort();
         v
     };
-    let mut child = orchestrator_command(&[
-        "sweep",
-        experiment.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--jobs",
-        "2",
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::null())
-    .spawn()
-    .unwrap();
+    let mut child = start_sweep(&experiment, &out, Stdio::null());
     let pid = child.id();
     // Half way: 12 of the 24 runs recorded (a run is about 0.2 s; a loaded machine may take a
     // few seconds each).
@@ -439,19 +445,7 @@ fn a_sweep_stopped_by_sigterm_exits_130_keeps_what_finished_and_goes_on_when_sta
     let dir = scratch_dir("sweep/sigterm");
     let experiment = write(&dir, "resume.toml", LONG);
     let out = dir.join("out");
-    let mut child = orchestrator_command(&[
-        "sweep",
-        experiment.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--jobs",
-        "2",
-        "--no-figures",
-    ])
-    .stdout(Stdio::null())
-    .stderr(Stdio::piped())
-    .spawn()
-    .unwrap();
+    let mut child = start_sweep(&experiment, &out, Stdio::piped());
     let pid = child.id();
     let recorded = |out: &Path| {
         (0..24)
