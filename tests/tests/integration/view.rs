@@ -352,10 +352,7 @@ fn a_swarm_is_drawn_on_the_canvas_with_its_followers_errors_as_a_spread() {
         Duration::from_secs(60) + LOAD_MARGIN,
     );
     assert!(out.success(), "{}", out.stderr);
-    let decoder = png::Decoder::new(std::fs::File::open(&png).unwrap());
-    let mut reader = decoder.read_info().unwrap();
-    let mut pixels = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut pixels).unwrap();
+    let (info, pixels) = read_png(&png);
     let channels = info.line_size / info.width as usize;
     let drawing_width = 860;
     let mut found = [0usize; formation_tests::ROBOT_PALETTE.len()];
@@ -407,10 +404,7 @@ fn a_screenshot_of_a_replay_is_written_by_the_view_itself() {
         Duration::from_secs(60) + LOAD_MARGIN,
     );
     assert!(out.success(), "{}", out.stderr);
-    let decoder = png::Decoder::new(std::fs::File::open(&png).unwrap());
-    let mut reader = decoder.read_info().unwrap();
-    let mut pixels = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut pixels).unwrap();
+    let (info, pixels) = read_png(&png);
     assert_eq!((info.width, info.height), (1280, 800));
     let channels = info.line_size / info.width as usize;
 
@@ -781,4 +775,15 @@ fn a_view_left_open_lets_go_of_the_bus_when_its_run_ends_and_shows_the_next() {
     next.wait(Duration::from_secs(4) + STOP_GRACE * 4 + LOAD_MARGIN * 2);
     drop(view);
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
+}
+
+/// A PNG's frame info and pixels.
+fn read_png(path: &std::path::Path) -> (png::OutputInfo, Vec<u8>) {
+    let decoder = png::Decoder::new(
+        std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+    );
+    let mut reader = decoder.read_info().unwrap();
+    let mut pixels = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut pixels).unwrap();
+    (info, pixels)
 }
