@@ -1,5 +1,5 @@
 /* formation_bus.h: every message of the formation co-simulation's bus (iceoryx2 0.10.0),
- * bus schema v6, for agents and tools written in C. docs/protocol.md says how they are used.
+ * bus schema v7, for agents and tools written in C. docs/protocol.md says how they are used.
  *
  * Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
  *   UPDATE_PROTOCOL=1 cargo test -p bus-types --test protocol_files
@@ -12,7 +12,7 @@
 /* ---- Constants ---- */
 
 /* Version of the message layouts; bump it with any change to a bus payload. */
-#define FORMATION_SCHEMA_VERSION UINT32_C(6)
+#define FORMATION_SCHEMA_VERSION UINT32_C(7)
 /* Attribute key holding `SCHEMA_VERSION`. */
 #define FORMATION_SCHEMA_KEY "formation.schema"
 /* Most robots any simulation can hold: robot ids run from 0 to `MAX_ROBOTS - 1`. How many one
@@ -75,7 +75,7 @@
 /* The flag with a joining robot's desired bearing `psi_d`, in degrees. */
 #define FORMATION_BEARING_DEG_FLAG "--bearing-deg"
 /* The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal. */
-#define FORMATION_SCHEMA_VALUE "6"
+#define FORMATION_SCHEMA_VALUE "7"
 
 /* ---- Service and node names: printf formats, %s the simulation name, %u a robot id
  * (or a pid) ---- */
@@ -98,6 +98,10 @@
 #define FORMATION_SERVICE_REQUESTS "formation/%s/requests"
 /* Orchestrator to tools: `Reply` (pub-sub). */
 #define FORMATION_SERVICE_REPLIES "formation/%s/replies"
+/* Orchestrator to the agent processes of groups: `GroupJoin` (pub-sub), a joiner to host
+ * (`add-follower --into-group`).
+ */
+#define FORMATION_SERVICE_GROUP_JOINS "formation/%s/group-joins"
 /* Node name of the orchestrator. */
 #define FORMATION_NODE_ORCHESTRATOR "formation/%s/orchestrator"
 /* Node name of the plant. */
@@ -567,7 +571,7 @@ _Static_assert(offsetof(FormationPlantEvent, _pad) == 20, "FormationPlantEvent._
 _Static_assert(sizeof(((FormationPlantEvent *)0)->_pad) == 4, "FormationPlantEvent._pad: size");
 
 /* A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator. iceoryx2
- * type name "formation::Request", 1128 bytes, alignment 8.
+ * type name "formation::Request", 1136 bytes, alignment 8.
  */
 #define FORMATION_REQUEST_TYPE_NAME "formation::Request"
 typedef struct FormationRequest {
@@ -591,6 +595,12 @@ typedef struct FormationRequest {
     uint32_t reassign;
     /* ADD_FOLLOWER: length of `command`, 0 for the built-in agent. */
     uint32_t command_len;
+    /* ADD_FOLLOWER: a robot of the running group whose process is to host the joiner
+     * (`--into-group`), `NO_ROBOT` for a process of its own.
+     */
+    uint32_t into_group;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
     /* ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a NUL
      * byte, UTF-8.
      */
@@ -600,7 +610,7 @@ typedef struct FormationRequest {
      */
     uint8_t host[FORMATION_REQUEST_HOST];
 } FormationRequest;
-_Static_assert(sizeof(FormationRequest) == 1128, "FormationRequest: size");
+_Static_assert(sizeof(FormationRequest) == 1136, "FormationRequest: size");
 _Static_assert(_Alignof(FormationRequest) == 8, "FormationRequest: alignment");
 _Static_assert(offsetof(FormationRequest, nonce) == 0, "FormationRequest.nonce: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->nonce) == 8, "FormationRequest.nonce: size");
@@ -622,9 +632,13 @@ _Static_assert(offsetof(FormationRequest, reassign) == 64, "FormationRequest.rea
 _Static_assert(sizeof(((FormationRequest *)0)->reassign) == 4, "FormationRequest.reassign: size");
 _Static_assert(offsetof(FormationRequest, command_len) == 68, "FormationRequest.command_len: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->command_len) == 4, "FormationRequest.command_len: size");
-_Static_assert(offsetof(FormationRequest, command) == 72, "FormationRequest.command: offset");
+_Static_assert(offsetof(FormationRequest, into_group) == 72, "FormationRequest.into_group: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->into_group) == 4, "FormationRequest.into_group: size");
+_Static_assert(offsetof(FormationRequest, _pad) == 76, "FormationRequest._pad: offset");
+_Static_assert(sizeof(((FormationRequest *)0)->_pad) == 4, "FormationRequest._pad: size");
+_Static_assert(offsetof(FormationRequest, command) == 80, "FormationRequest.command: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->command) == 1024, "FormationRequest.command: size");
-_Static_assert(offsetof(FormationRequest, host) == 1096, "FormationRequest.host: offset");
+_Static_assert(offsetof(FormationRequest, host) == 1104, "FormationRequest.host: offset");
 _Static_assert(sizeof(((FormationRequest *)0)->host) == 32, "FormationRequest.host: size");
 
 /* The orchestrator's answer to a `Request`. iceoryx2 type name "formation::Reply", 272 bytes,
@@ -702,3 +716,40 @@ _Static_assert(offsetof(FormationPlantStatus, fault_value) == 24, "FormationPlan
 _Static_assert(sizeof(((FormationPlantStatus *)0)->fault_value) == 8, "FormationPlantStatus.fault_value: size");
 _Static_assert(offsetof(FormationPlantStatus, fault_bound) == 32, "FormationPlantStatus.fault_bound: offset");
 _Static_assert(sizeof(((FormationPlantStatus *)0)->fault_bound) == 8, "FormationPlantStatus.fault_bound: size");
+
+/* Orchestrator to a group's agent process (`add-follower --into-group`): host robot `robot`, a
+ * joiner, in this process beside the robots it runs. The process builds its controller from the
+ * scenario and this slot (as a joiner's own process does from `--leader --separation
+ * --bearing-deg`), opens its share and its leader's at the next tick boundary of its own and says
+ * hello for it; the plant admits it as it admits any joiner, on a hello of process `pid`. iceoryx2
+ * type name "formation::GroupJoin", 32 bytes, alignment 8.
+ */
+#define FORMATION_GROUP_JOIN_TYPE_NAME "formation::GroupJoin"
+typedef struct FormationGroupJoin {
+    /* The group's process id: every other process ignores the message. */
+    uint32_t pid;
+    /* The joiner's robot id. */
+    uint32_t robot;
+    /* The joiner's leader. */
+    uint32_t leader;
+    /* Explicit padding, 0. */
+    uint32_t _pad;
+    /* Desired separation `l_d`, in m. */
+    double separation_m;
+    /* Desired bearing `psi_d`, in **degrees** (as `--bearing-deg`). */
+    double bearing_deg;
+} FormationGroupJoin;
+_Static_assert(sizeof(FormationGroupJoin) == 32, "FormationGroupJoin: size");
+_Static_assert(_Alignof(FormationGroupJoin) == 8, "FormationGroupJoin: alignment");
+_Static_assert(offsetof(FormationGroupJoin, pid) == 0, "FormationGroupJoin.pid: offset");
+_Static_assert(sizeof(((FormationGroupJoin *)0)->pid) == 4, "FormationGroupJoin.pid: size");
+_Static_assert(offsetof(FormationGroupJoin, robot) == 4, "FormationGroupJoin.robot: offset");
+_Static_assert(sizeof(((FormationGroupJoin *)0)->robot) == 4, "FormationGroupJoin.robot: size");
+_Static_assert(offsetof(FormationGroupJoin, leader) == 8, "FormationGroupJoin.leader: offset");
+_Static_assert(sizeof(((FormationGroupJoin *)0)->leader) == 4, "FormationGroupJoin.leader: size");
+_Static_assert(offsetof(FormationGroupJoin, _pad) == 12, "FormationGroupJoin._pad: offset");
+_Static_assert(sizeof(((FormationGroupJoin *)0)->_pad) == 4, "FormationGroupJoin._pad: size");
+_Static_assert(offsetof(FormationGroupJoin, separation_m) == 16, "FormationGroupJoin.separation_m: offset");
+_Static_assert(sizeof(((FormationGroupJoin *)0)->separation_m) == 8, "FormationGroupJoin.separation_m: size");
+_Static_assert(offsetof(FormationGroupJoin, bearing_deg) == 24, "FormationGroupJoin.bearing_deg: offset");
+_Static_assert(sizeof(((FormationGroupJoin *)0)->bearing_deg) == 8, "FormationGroupJoin.bearing_deg: size");

@@ -23,7 +23,7 @@ use crate::orchestrator_to_agent::{
 };
 use crate::services::{Qos, DEFAULT_ROBOTS, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY, SYSTEM_NODES};
 use crate::{
-    Command, FrameHeader, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
+    Command, FrameHeader, GroupJoin, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
     Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK, REPLY_TEXT,
     REQUEST_COMMAND, REQUEST_HOST,
 };
@@ -260,6 +260,8 @@ wire_struct!(Request {
     pose,
     reassign,
     command_len,
+    into_group,
+    _pad,
     command[REQUEST_COMMAND],
     host[REQUEST_HOST],
 });
@@ -271,6 +273,14 @@ wire_struct!(Reply {
     text_len,
     _pad,
     text[REPLY_TEXT],
+});
+wire_struct!(GroupJoin {
+    pid,
+    robot,
+    leader,
+    _pad,
+    separation_m,
+    bearing_deg,
 });
 wire_struct!(PlantStatus {
     tick,
@@ -325,6 +335,7 @@ pub fn payloads() -> Vec<Payload> {
         Payload::of::<Request>(),
         Payload::of::<Reply>(),
         Payload::of::<PlantStatus>(),
+        Payload::of::<GroupJoin>(),
     ]
 }
 
@@ -562,6 +573,13 @@ pub fn services() -> Vec<Service> {
             Qos::REPLIES,
             false,
         ),
+        s(
+            n.group_joins(),
+            "group_joins",
+            Payload::of::<GroupJoin>(),
+            Qos::GROUP_JOINS,
+            false,
+        ),
     ]
 }
 
@@ -602,11 +620,12 @@ mod tests {
                 (
                     "Request",
                     "formation::Request",
-                    72 + REQUEST_COMMAND + REQUEST_HOST,
+                    80 + REQUEST_COMMAND + REQUEST_HOST,
                     8
                 ),
                 ("Reply", "formation::Reply", 32 + REPLY_TEXT, 8),
                 ("PlantStatus", "formation::PlantStatus", 40, 8),
+                ("GroupJoin", "formation::GroupJoin", 32, 8),
             ]
         );
     }
@@ -655,7 +674,7 @@ mod tests {
     fn patterns_name_every_service_and_node() {
         let names: Vec<String> = services().into_iter().map(|s| s.name).collect();
         assert!(names.contains(&"formation/{sim}/robot/{id}/share".to_string()));
-        assert_eq!(names.len(), 8);
+        assert_eq!(names.len(), 9);
         assert_eq!(nodes()[2].0, "formation/{sim}/robot/{id}");
     }
 }

@@ -7,7 +7,7 @@
 //! The messages are grouped by who sends them to whom: [`plant_to_agent`] (the measurement
 //! frame), [`agent_to_agent`] (shares), [`agent_to_plant`] (commands), [`orchestrator_to_plant`]
 //! and [`plant_to_orchestrator`] (membership, status, bench figures), [`orchestrator_to_agent`]
-//! (an agent's command line), [`tool_to_orchestrator`] and [`orchestrator_to_tool`] (join and
+//! (an agent's command line, and a joiner handed to a group), [`tool_to_orchestrator`] and [`orchestrator_to_tool`] (join and
 //! removal requests), [`orchestrator_to_host`] and [`host_to_orchestrator`] (robots on other
 //! hosts).
 //!
@@ -44,7 +44,7 @@ pub use codes::{
     ReplyStatus, RequestKind, UnknownCode,
 };
 pub use names::ServiceNames;
-pub use orchestrator_to_agent::{AgentArgs, JoinSlot};
+pub use orchestrator_to_agent::{AgentArgs, GroupJoin, JoinSlot};
 pub use orchestrator_to_plant::*;
 pub use orchestrator_to_tool::*;
 pub use plant_to_agent::*;
@@ -54,7 +54,7 @@ pub use tool_to_orchestrator::*;
 pub use wait::WaitMode;
 
 /// Version of the message layouts; bump it with any change to a bus payload.
-pub const SCHEMA_VERSION: u32 = 6;
+pub const SCHEMA_VERSION: u32 = 7;
 
 /// Most robots any simulation can hold: robot ids run from 0 to `MAX_ROBOTS - 1`. How many one
 /// simulation holds is set when it starts ([`Capacity`]), and sizes its measurement frame and

@@ -90,6 +90,12 @@ impl ServiceNames {
         self.name("replies")
     }
 
+    /// Orchestrator to the agent processes of groups: [`crate::GroupJoin`] (pub-sub), a joiner
+    /// to host (`add-follower --into-group`).
+    pub fn group_joins(&self) -> String {
+        self.name("group-joins")
+    }
+
     /// Node name of a tool process (`add-follower`, `remove`).
     pub fn tool_node(&self, pid: u32) -> String {
         self.tool_node_of(pid)

@@ -2,7 +2,8 @@
 //! `spawn` starts it, a host's daemon starts it for a remote robot, or a user starts it by hand.
 //! The orchestrator and the daemon write it with [`AgentArgs::command_line`]; the Rust SDK
 //! (`agent_runtime`) and the Python package (`formation_agent.cli`) parse it, and their tests
-//! parse what this writes.
+//! parse what this writes. And [`GroupJoin`]: the one bus message to an agent process, a
+//! joiner handed to a running group (`add-follower --into-group`).
 //!
 //! ```
 //! use bus_types::{AgentArgs, JoinSlot, WaitMode};
@@ -19,6 +20,8 @@
 //!      --leader 1 --separation 2 --bearing-deg -30"
 //! );
 //! ```
+
+use iceoryx2::prelude::ZeroCopySend;
 
 use crate::WaitMode;
 
@@ -106,3 +109,41 @@ impl AgentArgs {
         line
     }
 }
+
+/// Orchestrator to a group's agent process (`add-follower --into-group`): host robot `robot`,
+/// a joiner, in this process beside the robots it runs. The process builds its controller from
+/// the scenario and this slot (as a joiner's own process does from `--leader --separation
+/// --bearing-deg`), opens its share and its leader's at the next tick boundary of its own and
+/// says hello for it; the plant admits it as it admits any joiner, on a hello of process `pid`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[repr(C)]
+#[type_name("formation::GroupJoin")]
+pub struct GroupJoin {
+    /// The group's process id: every other process ignores the message.
+    pub pid: u32,
+    /// The joiner's robot id.
+    pub robot: u32,
+    /// The joiner's leader.
+    pub leader: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
+    /// Desired separation `l_d`, in m.
+    pub separation_m: f64,
+    /// Desired bearing `psi_d`, in **degrees** (as `--bearing-deg`).
+    pub bearing_deg: f64,
+}
+
+impl GroupJoin {
+    /// The joiner's slot.
+    pub fn slot(&self) -> JoinSlot {
+        JoinSlot {
+            leader: self.leader,
+            separation_m: self.separation_m,
+            bearing_deg: self.bearing_deg,
+        }
+    }
+}
+
+// Layouts are pinned: a change here must bump SCHEMA_VERSION.
+const _: () = assert!(core::mem::size_of::<GroupJoin>() == 32);
+const _: () = assert!(core::mem::align_of::<GroupJoin>() == 8);

@@ -16,7 +16,7 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::names::ServiceNames;
 use crate::{
-    Command, FrameHeader, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
+    Command, FrameHeader, GroupJoin, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
     Share,
 };
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
@@ -255,6 +255,14 @@ impl Qos {
         subscribers: Limit::Fixed(MAX_TOOLS),
         buffer: MAX_TOOLS,
     };
+    /// [`GroupJoin`]s, orchestrator to the processes of groups: every group's process
+    /// subscribes and takes the messages of its pid. Joins into groups are rare and each waits
+    /// for its admission, so a few in a queue are plenty.
+    pub const GROUP_JOINS: Qos = Qos {
+        publishers: Limit::Fixed(2),
+        subscribers: Limit::Nodes,
+        buffer: 8,
+    };
     /// [`PlantStatus`], plant to orchestrator.
     pub const STATUS: Qos = Qos {
         publishers: Limit::Fixed(2),
@@ -490,6 +498,11 @@ impl Bus {
         self.pubsub(&self.names.replies(), Qos::REPLIES, access)
     }
 
+    /// [`GroupJoin`]s, orchestrator to the processes of groups.
+    pub fn group_joins(&self, access: Access) -> Result<PubSub<GroupJoin>, BusError> {
+        self.pubsub(&self.names.group_joins(), Qos::GROUP_JOINS, access)
+    }
+
     /// [`PlantStatus`], plant to orchestrator.
     pub fn status(&self, access: Access) -> Result<PubSub<PlantStatus>, BusError> {
         self.pubsub(&self.names.status(), Qos::STATUS, access)
@@ -593,6 +606,7 @@ mod tests {
                 "events" => parts(bus.events(create).unwrap(), None),
                 "requests" => parts(bus.requests(create).unwrap(), None),
                 "replies" => parts(bus.replies(create).unwrap(), None),
+                "group_joins" => parts(bus.group_joins(create).unwrap(), None),
                 other => panic!("layout names a service `{other}` that this test cannot create"),
             };
             let limits = (
@@ -675,6 +689,7 @@ mod tests {
             "events" => names.events(),
             "requests" => names.requests(),
             "replies" => names.replies(),
+            "group_joins" => names.group_joins(),
             other => panic!("no service method `{other}`"),
         }
     }

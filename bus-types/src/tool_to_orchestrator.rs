@@ -28,6 +28,11 @@ pub struct Request {
     pub reassign: u32,
     /// ADD_FOLLOWER: length of `command`, 0 for the built-in agent.
     pub command_len: u32,
+    /// ADD_FOLLOWER: a robot of the running group whose process is to host the joiner
+    /// (`--into-group`), [`NO_ROBOT`](crate::NO_ROBOT) for a process of its own.
+    pub into_group: u32,
+    /// Explicit padding, 0.
+    pub _pad: u32,
     /// ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
     /// NUL byte, UTF-8.
     pub command: [u8; REQUEST_COMMAND],
@@ -49,6 +54,8 @@ impl Default for Request {
             pose: [0.0; 3],
             reassign: 0,
             command_len: 0,
+            into_group: crate::NO_ROBOT,
+            _pad: 0,
             command: [0; REQUEST_COMMAND],
             host: [0; REQUEST_HOST],
         }
@@ -90,6 +97,11 @@ impl Request {
         Some(self)
     }
 
+    /// The group whose process is to host the joiner (`--into-group`): one of its robots.
+    pub fn into_group(&self) -> Option<u32> {
+        (self.into_group != crate::NO_ROBOT).then_some(self.into_group)
+    }
+
     /// The host that runs the joiner's agent, if another than the orchestrator's (and readable).
     pub fn host(&self) -> Option<String> {
         let n = self
@@ -118,4 +130,4 @@ impl Request {
 }
 
 // Layouts are pinned: a change here must bump SCHEMA_VERSION.
-const _: () = assert!(core::mem::size_of::<Request>() == 72 + REQUEST_COMMAND + REQUEST_HOST);
+const _: () = assert!(core::mem::size_of::<Request>() == 80 + REQUEST_COMMAND + REQUEST_HOST);

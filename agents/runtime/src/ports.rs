@@ -19,12 +19,13 @@ use bus_types::services::port_error;
 use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
 use bus_types::wait::Waiter;
 use bus_types::{
-    Bus, Command, FrameHeader, RobotMeasurement, ServiceNames, Share, WaitMode, SCHEMA_VERSION,
+    Bus, Command, FrameHeader, GroupJoin, JoinSlot, RobotMeasurement, ServiceNames, Share,
+    WaitMode, SCHEMA_VERSION,
 };
 use bus_types::{FRAME_STOP, NO_ROBOT};
 use iceoryx2::identifiers::UniquePublisherId;
 use iceoryx2::port::subscriber::Subscriber;
-use iceoryx2::prelude::{ipc, CallbackProgression, PortFactory as _};
+use iceoryx2::prelude::{ipc, AllocationStrategy, CallbackProgression, PortFactory as _};
 use lockstep::Agent;
 
 /// How often an agent not yet in a frame repeats its hello.
@@ -245,9 +246,16 @@ impl Ports {
             .map_err(port_error)
             .context("cannot create the measurement subscriber")?;
         let frame_wait = Waiter::new(wait, listener(&measurements_event, wait)?);
+        // A group's sample grows by a command when it takes a joiner (`add-follower
+        // --into-group`): its publisher may reallocate; one robot's never does.
+        let strategy = match robots.len() {
+            0 | 1 => AllocationStrategy::Static,
+            _ => AllocationStrategy::PowerOfTwo,
+        };
         let command_tx = commands
             .publisher_builder()
             .initial_max_slice_len(robots.len().max(1))
+            .allocation_strategy(strategy)
             .create()
             .map_err(port_error)
             .context("cannot create the command publisher")?;
@@ -274,6 +282,16 @@ impl Ports {
             plant: PlantPort::default(),
             wait,
         })
+    }
+
+    /// Opens the ports of robot `id` (with leader `leader`), a joiner this process runs from
+    /// now on, after its other robots; returns its index.
+    pub fn add_robot(&mut self, bus: &Bus, id: u32, leader: u32) -> anyhow::Result<usize> {
+        let leader = Some(leader).filter(|l| !self.own.contains_key(l));
+        let r = RobotPorts::open(bus, id, leader, self.wait, &mut self.leaders)?;
+        self.robots.push(r);
+        self.own.insert(id, self.robots.len() - 1);
+        Ok(self.robots.len() - 1)
     }
 
     /// The index of robot `id` among this process's robots, if it is one of them.
@@ -521,8 +539,68 @@ pub fn run_on_bus(
     wait: WaitMode,
     stop: &AtomicBool,
 ) -> anyhow::Result<()> {
+    run_group_on_bus(names, agents, wait, stop, None)
+}
+
+/// Builds the agent of a joiner handed to a running group (`add-follower --into-group`): robot
+/// `id` in slot `slot`, as a joiner's own process builds it from its command line. An error
+/// names the rule the joiner broke.
+pub type MakeJoiner<'a> = &'a mut dyn FnMut(u32, JoinSlot) -> Result<Agent, String>;
+
+/// The joiners handed to this group's process ([`GroupJoin`]s of its pid).
+struct GroupJoins {
+    _service: bus_types::services::PubSub<GroupJoin>,
+    rx: Subscriber<ipc::Service, GroupJoin, ()>,
+    pid: u32,
+}
+
+impl GroupJoins {
+    /// Subscribes to the orchestrator's joiners for groups; `None` where the run has no such
+    /// service (a host of other robots: only the orchestrator's host hands joiners to groups).
+    fn open(bus: &Bus, pid: u32) -> anyhow::Result<Option<Self>> {
+        let service = match bus.group_joins(Access::Open) {
+            Ok(s) => s,
+            Err(bus_types::BusError::DoesNotExist(_)) => return Ok(None),
+            Err(e) => return Err(e.into()),
+        };
+        let rx = service
+            .subscriber_builder()
+            .create()
+            .map_err(port_error)
+            .context("cannot subscribe to the joiners for groups")?;
+        Ok(Some(Self {
+            _service: service,
+            rx,
+            pid,
+        }))
+    }
+
+    /// The joiners handed to this process since the last call.
+    fn take(&self) -> anyhow::Result<Vec<GroupJoin>> {
+        let mut out = Vec::new();
+        while let Some(s) = self.rx.receive().map_err(port_error)? {
+            if s.payload().pid == self.pid {
+                out.push(*s.payload());
+            }
+        }
+        Ok(out)
+    }
+}
+
+/// [`run_on_bus`] for a group that can take joiners while it runs: with `make`, a process of
+/// several robots takes the joiners the orchestrator hands it (`add-follower --into-group`),
+/// each at a tick boundary of its own: it builds the joiner's agent, opens its share and its
+/// leader's (before the hello, as a joiner's own process does) and says hello for it until the
+/// plant admits it.
+pub fn run_group_on_bus(
+    names: &ServiceNames,
+    agents: Vec<(Agent, Option<u32>)>,
+    wait: WaitMode,
+    stop: &AtomicBool,
+    mut make: Option<MakeJoiner<'_>>,
+) -> anyhow::Result<()> {
     let robots: Vec<(u32, Option<u32>)> = agents.iter().map(|(a, l)| (a.robot(), *l)).collect();
-    let ids: Vec<u32> = robots.iter().map(|r| r.0).collect();
+    let mut ids: Vec<u32> = robots.iter().map(|r| r.0).collect();
     let first = *ids
         .first()
         .ok_or_else(|| anyhow!("an agent process without a robot"))?;
@@ -530,6 +608,10 @@ pub fn run_on_bus(
     let bus = Bus::new(names.clone(), &names.agent_node(first))?;
     let mut ports = Ports::open(&bus, &robots, wait)?;
     let pid = std::process::id();
+    let joins = match (&make, ids.len()) {
+        (Some(_), 2..) => GroupJoins::open(&bus, pid)?,
+        _ => None,
+    };
     let n = agents.len();
     let mut admitted = vec![false; n];
     // Whether robot `i` is in the tick: admitted and not left.
@@ -542,6 +624,31 @@ pub fn run_on_bus(
     let mut frame = Frame::default();
     let result = (|| -> Result<(), End> {
         loop {
+            // Joiners handed to this group, between two ticks: in from the frame after their
+            // hello.
+            if let (Some(joins), Some(make)) = (&joins, make.as_mut()) {
+                for j in joins.take()? {
+                    if ports.own(j.robot).is_some() {
+                        continue;
+                    }
+                    let agent = match make(j.robot, j.slot()) {
+                        Ok(a) => a,
+                        Err(e) => {
+                            // The orchestrator drops the join when no hello comes.
+                            eprintln!("robot {}: error: {e}", j.robot);
+                            continue;
+                        }
+                    };
+                    ports.add_robot(&bus, j.robot, j.leader)?;
+                    agents.push(agent);
+                    ids.push(j.robot);
+                    admitted.push(false);
+                    active.push(false);
+                    measured.push(None);
+                    shares.push(None);
+                }
+            }
+            let n = agents.len();
             ports.next_frame(&admitted, stop, &mut frame)?;
             if frame.flags & FRAME_STOP != 0 {
                 return Err(End::Stopped);

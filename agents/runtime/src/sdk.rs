@@ -128,7 +128,7 @@ pub fn try_run(mut make: impl FnMut(&Robot) -> Result<Box<dyn Controller>, Strin
         };
         robots.push((spec, controller));
     }
-    match serve(&args, &scenario, robots) {
+    match serve(&args, &scenario, robots, &mut make) {
         Ok(()) => AgentExit::Ok.into(),
         Err(e) if e.downcast_ref::<crate::Refused>().is_some() => {
             eprintln!("{who}: error: {e:#}");
@@ -250,10 +250,14 @@ fn robot_spec(args: &AgentArgs, id: u32, scenario: &Scenario) -> Result<RobotSpe
     }
 }
 
+/// Runs the robots of this process; a group also takes the joiners the orchestrator hands it
+/// (`add-follower --into-group`), whose controllers `make` builds as it builds a joiner's in a
+/// process of its own: from the scenario and the join slot.
 fn serve(
     args: &AgentArgs,
     scenario: &Scenario,
     robots: Vec<(RobotSpec, Box<dyn Controller>)>,
+    make: &mut dyn FnMut(&Robot) -> Result<Box<dyn Controller>, String>,
 ) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -281,7 +285,26 @@ fn serve(
         .into_iter()
         .map(|(spec, controller)| (Agent::new(spec.id, controller, scenario.link), spec.leader))
         .collect();
-    crate::ports::run_on_bus(&ServiceNames::new(&args.sim), agents, args.wait, &stop)
+    let mut joiner = |id: u32, slot: JoinSlot| -> Result<Agent, String> {
+        let joiner_args = AgentArgs {
+            robots: vec![id],
+            join: Some(slot),
+            ..args.clone()
+        };
+        let spec = robot_spec(&joiner_args, id, scenario)?;
+        let controller = make(&Robot {
+            spec: &spec,
+            scenario,
+        })?;
+        Ok(Agent::new(spec.id, controller, scenario.link))
+    };
+    crate::ports::run_group_on_bus(
+        &ServiceNames::new(&args.sim),
+        agents,
+        args.wait,
+        &stop,
+        Some(&mut joiner),
+    )
 }
 
 #[cfg(test)]

@@ -51,6 +51,11 @@ pub struct AddFollowerArgs {
     /// serve --agent NAME=PROGRAM`); no command line is ever sent to another host.
     #[arg(long, value_name = "NAME", requires = "host", value_parser = bus_types::orchestrator_to_host::check_program_name)]
     pub program: Option<String>,
+    /// Run the joiner's controller in the running process of a group of the built-in agent
+    /// (`spawn --robots-per-agent`, a scenario's `[[groups]]`) instead of a process of its own:
+    /// the group of robot ROBOT, any of its robots.
+    #[arg(long, value_name = "ROBOT", conflicts_with_all = ["command", "host"])]
+    pub into_group: Option<u32>,
     /// Seconds to wait for the robot to be in.
     #[arg(long, value_name = "SECS", default_value = "20", value_parser = bus_types::time::parse_seconds)]
     pub timeout: Duration,
@@ -115,6 +120,7 @@ pub fn add_follower(args: &AddFollowerArgs) -> anyhow::Result<(OrchestratorExit,
         bearing_deg: args.bearing,
         has_pose: args.pose.is_some() as u32,
         pose: args.pose.unwrap_or_default(),
+        into_group: args.into_group.unwrap_or(bus_types::NO_ROBOT),
         ..Request::default()
     };
     let req = match &command {

@@ -221,6 +221,23 @@ impl ChildProcess {
         self.robots.contains(&id)
     }
 
+    /// Whether it is the process of a group (several robots), on this host.
+    pub fn is_local_group(&self) -> bool {
+        matches!(self.role, Role::Group(_)) && self.host().is_none()
+    }
+
+    /// It runs robot `id` too, a joiner handed to its group (`add-follower --into-group`).
+    pub fn host_robot(&mut self, id: u32) {
+        if !self.runs(id) {
+            self.robots.push(id);
+        }
+    }
+
+    /// It no longer answers for robot `id` (a joiner of its group that was never admitted).
+    pub fn forget_robot(&mut self, id: u32) {
+        self.robots.retain(|r| *r != id);
+    }
+
     /// The handle of robot `id`'s agent that runs on another host.
     pub fn remote(id: u32, agent: impl RemoteProcess + 'static) -> Self {
         Self {

@@ -4,7 +4,7 @@
 use bus_types::codes::{ControlKind, Phase};
 use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
 use bus_types::{Bus, BusError, Capacity, PlantControl, PlantStatus, ServiceNames, Share};
-use bus_types::{PlantEvent, Reply, Request};
+use bus_types::{GroupJoin, PlantEvent, Reply, Request};
 use iceoryx2::node::NodeView as _;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -34,6 +34,7 @@ type StaticServices = (
     PubSub<PlantControl>,
     PubSub<PlantStatus>,
     (PubSub<PlantEvent>, PubSub<Request>, PubSub<Reply>),
+    PubSub<GroupJoin>,
     Vec<Event>,
 );
 
@@ -51,6 +52,7 @@ pub struct SimBus {
     event_rx: Subscriber<ipc::Service, PlantEvent, ()>,
     request_rx: Subscriber<ipc::Service, Request, ()>,
     reply_tx: Publisher<ipc::Service, Reply, ()>,
+    group_join_tx: Publisher<ipc::Service, GroupJoin, ()>,
 }
 
 fn other(what: &'static str, service: String, e: impl std::fmt::Debug) -> BusError {
@@ -117,6 +119,12 @@ impl SimBus {
             .notifier_builder()
             .create()
             .map_err(|e| other("cannot create a notifier on", names.control(), e))?;
+        // Before any agent starts: a group's process subscribes when it opens its ports.
+        let group_joins = bus.group_joins(create).map_err(map)?;
+        let group_join_tx = group_joins
+            .publisher_builder()
+            .create()
+            .map_err(|e| other("cannot create a publisher on", names.group_joins(), e))?;
         let status_rx = status
             .subscriber_builder()
             .create()
@@ -130,6 +138,7 @@ impl SimBus {
                 control,
                 status,
                 (events, requests, replies),
+                group_joins,
                 vec![measurements_event, commands_event, control_event],
             ),
             shares: Vec::new(),
@@ -138,6 +147,7 @@ impl SimBus {
             status_rx,
             event_rx,
             request_rx,
+            group_join_tx,
             reply_tx,
         };
         for &id in robots {
@@ -258,6 +268,14 @@ impl SimBus {
     pub fn reply(&self, reply: Reply) {
         // A tool that gave up waiting is no reason to stop the run.
         let _ = self.reply_tx.send_copy(reply);
+    }
+
+    /// Hands joiner `join.robot` to the group's process `join.pid` (`add-follower --into-group`).
+    pub fn send_group_join(&self, join: GroupJoin) -> Result<(), BusError> {
+        self.group_join_tx
+            .send_copy(join)
+            .map(|_| ())
+            .map_err(|e| other("cannot send on", self.bus.names.group_joins(), e))
     }
 
     /// Removes what dead processes (a killed child) left on the bus.

@@ -1,4 +1,4 @@
-"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v6, as
+"""Every message of the formation co-simulation's bus (iceoryx2 0.10.0), bus schema v7, as
 ctypes structures for agents written in Python. docs/protocol.md says how they are used.
 
 Generated from the Rust crate bus-types (src/layout.rs and the doc comments of src/) by
@@ -15,7 +15,7 @@ import enum
 
 # ---- Constants ----
 
-SCHEMA_VERSION = 6
+SCHEMA_VERSION = 7
 """Version of the message layouts; bump it with any change to a bus payload."""
 SCHEMA_KEY = "formation.schema"
 """Attribute key holding `SCHEMA_VERSION`."""
@@ -78,7 +78,7 @@ SEPARATION_FLAG = "--separation"
 """The flag with a joining robot's desired separation `l_d`, in m."""
 BEARING_DEG_FLAG = "--bearing-deg"
 """The flag with a joining robot's desired bearing `psi_d`, in degrees."""
-SCHEMA_VALUE = "6"
+SCHEMA_VALUE = "7"
 """The value of the attribute `SCHEMA_KEY` on every pub-sub service: `SCHEMA_VERSION` in decimal."""
 
 # ---- Codes ----
@@ -319,6 +319,12 @@ class ServiceNames:
         """Orchestrator to tools: `Reply` (pub-sub)."""
         return "formation/{sim}/replies".format(sim=self.sim)
 
+    def group_joins(self) -> str:
+        """Orchestrator to the agent processes of groups: `GroupJoin` (pub-sub), a joiner to host
+        (`add-follower --into-group`).
+        """
+        return "formation/{sim}/group-joins".format(sim=self.sim)
+
     def orchestrator_node(self) -> str:
         """Node name of the orchestrator."""
         return "formation/{sim}/orchestrator".format(sim=self.sim)
@@ -364,6 +370,7 @@ SERVICES = (
     ("events", "formation/{sim}/events", "formation::PlantEvent", False, None, False),
     ("requests", "formation/{sim}/requests", "formation::Request", False, None, False),
     ("replies", "formation/{sim}/replies", "formation::Reply", False, None, False),
+    ("group_joins", "formation/{sim}/group-joins", "formation::GroupJoin", False, None, False),
 )
 """Every service of a simulation, as the orchestrator creates them: pub-sub services with the
 attribute `SCHEMA_KEY` = `SCHEMA_VALUE`; the frame and the commands are slices
@@ -595,7 +602,7 @@ class PlantEvent(ctypes.Structure):
 
 class Request(ctypes.Structure):
     """A tool (`orchestrator add-follower`, `orchestrator remove`) to the running orchestrator.
-    iceoryx2 type name `formation::Request`, 1128 bytes, alignment 8.
+    iceoryx2 type name `formation::Request`, 1136 bytes, alignment 8.
     """
 
     _fields_ = [
@@ -619,6 +626,11 @@ class Request(ctypes.Structure):
         ("reassign", ctypes.c_uint32),
         # ADD_FOLLOWER: length of `command`, 0 for the built-in agent.
         ("command_len", ctypes.c_uint32),
+        # ADD_FOLLOWER: a robot of the running group whose process is to host the joiner
+        # (`--into-group`), `NO_ROBOT` for a process of its own.
+        ("into_group", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
         # ADD_FOLLOWER: the joiner's own agent process, its program and arguments each ended by a
         # NUL byte, UTF-8.
         ("command", ctypes.c_uint8 * REQUEST_COMMAND),
@@ -688,6 +700,36 @@ class PlantStatus(ctypes.Structure):
     def type_name() -> str:
         """The iceoryx2 type name, as Rust's `#[type_name]`."""
         return "formation::PlantStatus"
+
+
+class GroupJoin(ctypes.Structure):
+    """Orchestrator to a group's agent process (`add-follower --into-group`): host robot `robot`, a
+    joiner, in this process beside the robots it runs. The process builds its controller from the
+    scenario and this slot (as a joiner's own process does from `--leader --separation
+    --bearing-deg`), opens its share and its leader's at the next tick boundary of its own and says
+    hello for it; the plant admits it as it admits any joiner, on a hello of process `pid`. iceoryx2
+    type name `formation::GroupJoin`, 32 bytes, alignment 8.
+    """
+
+    _fields_ = [
+        # The group's process id: every other process ignores the message.
+        ("pid", ctypes.c_uint32),
+        # The joiner's robot id.
+        ("robot", ctypes.c_uint32),
+        # The joiner's leader.
+        ("leader", ctypes.c_uint32),
+        # Explicit padding, 0.
+        ("_pad", ctypes.c_uint32),
+        # Desired separation `l_d`, in m.
+        ("separation_m", ctypes.c_double),
+        # Desired bearing `psi_d`, in **degrees** (as `--bearing-deg`).
+        ("bearing_deg", ctypes.c_double),
+    ]
+
+    @staticmethod
+    def type_name() -> str:
+        """The iceoryx2 type name, as Rust's `#[type_name]`."""
+        return "formation::GroupJoin"
 
 
 # ---- The layout as Rust computes it ----
@@ -767,7 +809,7 @@ LAYOUT = {
         ("leader", 16, 4),
         ("_pad", 20, 4),
     )),
-    "Request": ("formation::Request", 1128, 8, (
+    "Request": ("formation::Request", 1136, 8, (
         ("nonce", 0, 8),
         ("kind", 8, 4),
         ("robot", 12, 4),
@@ -778,8 +820,10 @@ LAYOUT = {
         ("pose", 40, 24),
         ("reassign", 64, 4),
         ("command_len", 68, 4),
-        ("command", 72, 1024),
-        ("host", 1096, 32),
+        ("into_group", 72, 4),
+        ("_pad", 76, 4),
+        ("command", 80, 1024),
+        ("host", 1104, 32),
     )),
     "Reply": ("formation::Reply", 272, 8, (
         ("nonce", 0, 8),
@@ -798,6 +842,14 @@ LAYOUT = {
         ("fault_quantity", 20, 4),
         ("fault_value", 24, 8),
         ("fault_bound", 32, 8),
+    )),
+    "GroupJoin": ("formation::GroupJoin", 32, 8, (
+        ("pid", 0, 4),
+        ("robot", 4, 4),
+        ("leader", 8, 4),
+        ("_pad", 12, 4),
+        ("separation_m", 16, 8),
+        ("bearing_deg", 24, 8),
     )),
 }
 """Per payload: `(type name, size_of, align_of, ((field, offset_of!, size), ...))`, in bytes, from

@@ -4,7 +4,7 @@
 //! that it did not).
 
 use bus_types::codes::{ControlKind, EventKind, ReplyStatus, RequestKind};
-use bus_types::{JoinSlot, PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
+use bus_types::{GroupJoin, JoinSlot, PlantControl, PlantEvent, Reply, Request, NO_ROBOT};
 use scenario::generated_friction;
 
 use super::Watch;
@@ -175,6 +175,13 @@ impl Watch<'_> {
                         ),
                     );
                 }
+                let group = match r.into_group() {
+                    Some(g) => match self.host_of(g, r, agents) {
+                        Ok(i) => Some(i),
+                        Err(why) => return refuse(self.bus, why),
+                    },
+                    None => None,
+                };
                 let sanity = &self.scenario.plant.sanity;
                 if let Err(e) = scenario::check_start(sanity, pose.as_ref(), slot) {
                     return refuse(self.bus, format!("the new follower's {e}"));
@@ -183,7 +190,11 @@ impl Watch<'_> {
                     Ok(id) => id,
                     Err(e) => return refuse(self.bus, e.0),
                 };
-                if let Err(e) = self.start_joiner(id, r, agents) {
+                let started = match group {
+                    Some(i) => self.hand_to_group(id, r, &mut agents[i]),
+                    None => self.start_joiner(id, r, agents),
+                };
+                if let Err(e) = started {
                     self.release(id, false);
                     // Said here in full too: the reply holds REPLY_TEXT bytes, a long PATH more.
                     let why = format!("robot {id} did not join: {e:#}");
@@ -254,8 +265,93 @@ impl Watch<'_> {
             r.separation_m,
             r.bearing_deg
         );
+        if let Err(e) = self.add_robot(id, r, child.pid()) {
+            let mut child = child;
+            child.kill();
+            return Err(e.into());
+        }
+        agents.push(child);
+        Ok(())
+    }
+
+    /// The index among `agents` of the process that is to host the joiner of `r`
+    /// (`--into-group g`): a running group of the built-in agent on this host that runs robot
+    /// `g`, which is in the run. Else why not, for the tool.
+    fn host_of(&self, g: u32, r: &Request, agents: &[ChildProcess]) -> Result<usize, String> {
+        let refused = |why: String| format!("--into-group {g}: {why}");
+        if r.command().is_some() || r.host().is_some() {
+            return Err(refused(
+                "a joiner in a group runs the group's built-in agent: no --command, --host or --program".into(),
+            ));
+        }
+        let active = self.roster.active();
+        if !active.contains(&g) {
+            return Err(refused(format!(
+                "robot {g} is not running in this simulation (active: {})",
+                list(&active)
+            )));
+        }
+        let Some(i) = agents.iter().position(|a| a.runs(g)) else {
+            return Err(refused(format!(
+                "robot {g} runs in an external process (spawn --external), which this orchestrator cannot hand a robot"
+            )));
+        };
+        let a = &agents[i];
+        if let Some(h) = a.host() {
+            return Err(refused(format!(
+                "robot {g} runs on host {h}; only a group of this host's processes can take a joiner"
+            )));
+        }
+        if !a.is_local_group() {
+            return Err(refused(format!(
+                "robot {g} runs alone in its process, not in a group (spawn --robots-per-agent, a scenario's [[groups]])"
+            )));
+        }
+        if a.robots().iter().any(|id| self.launcher.has_own_agent(*id)) {
+            return Err(refused(format!(
+                "robot {g}'s group runs its own agent program, not the built-in agent; only a group of the built-in agent can take a joiner"
+            )));
+        }
+        Ok(i)
+    }
+
+    /// Creates the new robot's share service, hands it to the group's process `group` and
+    /// tells the plant, which admits it on that process's hello.
+    fn hand_to_group(
+        &mut self,
+        id: u32,
+        r: &Request,
+        group: &mut ChildProcess,
+    ) -> anyhow::Result<()> {
+        self.bus.add_share(id)?;
+        let pid = group.pid();
+        self.bus.send_group_join(GroupJoin {
+            pid,
+            robot: id,
+            leader: r.leader,
+            _pad: 0,
+            separation_m: r.separation_m,
+            bearing_deg: r.bearing_deg,
+        })?;
+        eprintln!(
+            "orchestrator: handing robot {id} to {} to follow robot {} at {} m, {} deg",
+            group.whom(),
+            r.leader,
+            r.separation_m,
+            r.bearing_deg
+        );
+        group.host_robot(id);
+        if let Err(e) = self.add_robot(id, r, pid) {
+            group.forget_robot(id);
+            return Err(e.into());
+        }
+        Ok(())
+    }
+
+    /// Asks the plant to admit robot `id`, the joiner of `r`, on a hello of process `pid`.
+    fn add_robot(&self, id: u32, r: &Request, pid: u32) -> Result<(), bus_types::BusError> {
         let f = generated_friction(self.scenario.friction_seed, id);
-        let sent = self.bus.send(PlantControl {
+        self.bus.send(PlantControl {
             kind: ControlKind::AddRobot.as_u32(),
             robot: id,
             leader: r.leader,
@@ -266,16 +362,9 @@ impl Watch<'_> {
             friction: f.to_array(),
             // Only this process's hello admits the robot: not a stray's, nor that of an
             // earlier agent of this id on its way out.
-            pid: child.pid(),
+            pid,
             ..PlantControl::default()
-        });
-        if let Err(e) = sent {
-            let mut child = child;
-            child.kill();
-            return Err(e.into());
-        }
-        agents.push(child);
-        Ok(())
+        })
     }
 
     /// Answers every request still waiting.
@@ -303,4 +392,9 @@ impl Watch<'_> {
             ));
         }
     }
+}
+
+fn list(ids: &[u32]) -> String {
+    let v: Vec<String> = ids.iter().map(u32::to_string).collect();
+    v.join(", ")
 }
