@@ -12,6 +12,7 @@ mod cli_simulate;
 mod cosim;
 mod faults;
 mod formations;
+mod group_joins;
 mod groups;
 mod hostile;
 mod hosts;
