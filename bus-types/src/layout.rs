@@ -23,9 +23,9 @@ use crate::orchestrator_to_agent::{
 };
 use crate::services::{Qos, DEFAULT_ROBOTS, MAX_TOOLS, MAX_VIEWERS, SCHEMA_KEY, SYSTEM_NODES};
 use crate::{
-    Command, FrameHeader, GroupJoin, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
-    Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK, REPLY_TEXT,
-    REQUEST_COMMAND, REQUEST_HOST,
+    Command, FrameHeader, GroupJoin, PlantControl, PlantEvent, PlantStatus, Reply, Request,
+    RobotMeasurement, Share, FRAME_STOP, HAS_ADAPTATION, HAS_E, HAS_VC, NO_ROBOT, NO_TICK,
+    REPLY_TEXT, REQUEST_COMMAND, REQUEST_HOST,
 };
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 

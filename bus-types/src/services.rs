@@ -16,8 +16,8 @@ use iceoryx2::service::port_factory::{event, publish_subscribe};
 
 use crate::names::ServiceNames;
 use crate::{
-    Command, FrameHeader, GroupJoin, PlantControl, PlantEvent, PlantStatus, Reply, Request, RobotMeasurement,
-    Share,
+    Command, FrameHeader, GroupJoin, PlantControl, PlantEvent, PlantStatus, Reply, Request,
+    RobotMeasurement, Share,
 };
 use crate::{MAX_ROBOTS, SCHEMA_VERSION};
 

@@ -250,6 +250,9 @@ fn robot_spec(args: &AgentArgs, id: u32, scenario: &Scenario) -> Result<RobotSpe
     }
 }
 
+/// What builds a robot's controller: the closure of [`try_run`].
+type MakeController<'a> = dyn FnMut(&Robot) -> Result<Box<dyn Controller>, String> + 'a;
+
 /// Runs the robots of this process; a group also takes the joiners the orchestrator hands it
 /// (`add-follower --into-group`), whose controllers `make` builds as it builds a joiner's in a
 /// process of its own: from the scenario and the join slot.
@@ -257,7 +260,7 @@ fn serve(
     args: &AgentArgs,
     scenario: &Scenario,
     robots: Vec<(RobotSpec, Box<dyn Controller>)>,
-    make: &mut dyn FnMut(&Robot) -> Result<Box<dyn Controller>, String>,
+    make: &mut MakeController<'_>,
 ) -> anyhow::Result<()> {
     let stop = Arc::new(AtomicBool::new(false));
     {

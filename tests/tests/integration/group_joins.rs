@@ -59,9 +59,16 @@ fn a_join_into_a_group_and_a_removal_from_a_group_during_a_paced_run() {
     let add = add_follower_to(&sim, &["--leader", "6", "--into-group", "3"]);
     assert!(add.success(), "{}\n{}", add.stdout, add.stderr);
     let said = format!("{}{}", add.stdout, add.stderr);
-    assert!(said.contains(&format!("robot 7 (pid {group}) joined at tick ")), "{said}");
+    assert!(
+        said.contains(&format!("robot 7 (pid {group}) joined at tick ")),
+        "{said}"
+    );
     let joined = joined_at(&said, 7);
-    assert_eq!(agent_processes(&bg), [group], "the joiner runs in the group's process");
+    assert_eq!(
+        agent_processes(&bg),
+        [group],
+        "the joiner runs in the group's process"
+    );
     // About 1 s of simulated time behind robot 6 brings it into its slot.
     bg.wait_for_tick(joined + 2000, DEFAULT_STALL);
     let removed = orchestrator(&["remove", "--sim", &sim, "--robot", "7"]);
@@ -96,7 +103,10 @@ fn a_join_into_a_group_and_a_removal_from_a_group_during_a_paced_run() {
     for r in &rows {
         by_tick.entry(r.tick).or_default().push(r.robot);
     }
-    assert!(by_tick.len() as u64 > left5, "the log runs past the removals");
+    assert!(
+        by_tick.len() as u64 > left5,
+        "the log runs past the removals"
+    );
     for (tick, robots) in &by_tick {
         let want: Vec<u32> = (0..8)
             .filter(|&id| match id {
@@ -110,8 +120,7 @@ fn a_join_into_a_group_and_a_removal_from_a_group_during_a_paced_run() {
     // The joiner reached its slot 2 m behind robot 6.
     let last = rows
         .iter()
-        .filter(|r| r.robot == 7)
-        .next_back()
+        .rfind(|r| r.robot == 7)
         .expect("rows of robot 7");
     let f = last.formation.expect("a follower's formation error");
     assert!(
@@ -185,7 +194,11 @@ fn a_join_into_what_is_not_a_running_group_of_the_built_in_agent_is_refused_by_n
         "my-agent",
     ]);
     assert_eq!(both.code(), Some(2), "{}", both.stderr);
-    assert!(both.stderr.contains("cannot be used with"), "{}", both.stderr);
+    assert!(
+        both.stderr.contains("cannot be used with"),
+        "{}",
+        both.stderr
+    );
 
     // A 5-robot tree (0 leads 1 and 2, 1 leads 3 and 4): robots 0 and 2 in a group of the
     // built-in agent, 1 and 4 in a group of an own program (the built-in agent's binary, named
