@@ -2,10 +2,13 @@
 //!
 //! It drives the same [`TickCore`] and [`Agent`]s as the plant and agent processes, in the same
 //! order, with no IPC in between, so the co-simulation's logs equal this run's byte for byte.
+//! Joins and leaves, which `simulate` never has, can be replayed at the boundaries a
+//! co-simulation's `membership.csv` names ([`ReferenceRun::join`], [`ReferenceRun::leave`],
+//! [`ReferenceRun::boundary`]): the tests' reference of a run with joiners.
 
 use agents::{ControlError, Share};
 use lockstep::log::TrajectoryRow;
-use lockstep::{Agent, RobotMeasurement, TickCore, TickRows};
+use lockstep::{Agent, Change, JoinRequest, Leave, Refusal, RobotMeasurement, TickCore, TickRows};
 use plant::NumericalFault;
 use rayon::prelude::*;
 use scenario::{build_controller, Scenario};
@@ -36,6 +39,8 @@ pub struct ReferenceRun {
     /// A large run's commands of the current tick, in robot-id order (see `control`).
     commands: Vec<Result<lockstep::Command, ControlError>>,
     rows: TickRows,
+    /// The agents of joins asked for and not yet admitted.
+    joining: Vec<Agent>,
 }
 
 impl ReferenceRun {
@@ -55,7 +60,47 @@ impl ReferenceRun {
             frame: Vec::with_capacity(slots),
             commands: Vec::new(),
             rows: TickRows::default(),
+            joining: Vec::new(),
         }
+    }
+
+    /// Asks for follower `request.robot`, run by `agent`, to join at the next
+    /// [`boundary`](Self::boundary) (it says its hello at once).
+    pub fn join(&mut self, request: JoinRequest, agent: Agent) -> Result<(), Refusal> {
+        let robot = request.robot;
+        self.core.request_join(request, std::time::Instant::now())?;
+        self.core.hello(robot, IN_PROCESS);
+        self.joining.push(agent);
+        Ok(())
+    }
+
+    /// Asks for `robot` to leave after the current tick (at the boundary after it).
+    pub fn leave(&mut self, robot: u32) -> Result<Leave, Refusal> {
+        self.core.request_leave(robot, false)
+    }
+
+    /// The boundary before the current tick: applies the joins and leaves that are due, as the
+    /// plant does, and returns them.
+    pub fn boundary(&mut self) -> Vec<Change> {
+        let changes = self.core.boundary(std::time::Instant::now());
+        for c in &changes {
+            match *c {
+                Change::Joined { robot, .. } => {
+                    if let Some(i) = self.joining.iter().position(|a| a.robot() == robot) {
+                        let agent = self.joining.remove(i);
+                        let at = self.agents.partition_point(|a| a.robot() < robot);
+                        self.agents.insert(at, agent);
+                        if self.shares.len() <= robot as usize {
+                            self.shares.resize(robot as usize + 1, Share::default());
+                        }
+                    }
+                }
+                Change::Left { robot } => self.agents.retain(|a| a.robot() != robot),
+                Change::JoinDropped { robot, .. } => self.joining.retain(|a| a.robot() != robot),
+                Change::Relinked { .. } => {}
+            }
+        }
+        changes
     }
 
     /// The next tick to run.

@@ -32,7 +32,9 @@ pub use logs::{assert_whole_ticks, lines_of, read, read_rows};
 pub use process::{
     agent_of, children_of, connections_to, fault_rng, in_timed_sleep, memory_kib, process_alive,
 };
-pub use reference::{reference_rows, reference_rows_of, resolve_flags, scaled_diff};
+pub use reference::{
+    reference_rows, reference_rows_of, reference_rows_with_membership, resolve_flags, scaled_diff,
+};
 pub use run::{
     add_follower_to, bin_dir, bin_path, binary, binary_command, cargo_build, orchestrator,
     orchestrator_command, orchestrator_with_pid, orchestrator_within, scratch_dir, sim_name,

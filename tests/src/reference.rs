@@ -48,3 +48,63 @@ pub fn resolve_flags(verb: &str, flags: &[&str]) -> Result<Result<Scenario, Stri
 pub fn scaled_diff(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs().max(1.0)
 }
+
+/// Every row, to tick `last`, of the resolved scenario `scenario` run in this process with the
+/// joins and leaves of a co-simulation's `membership.csv` (`membership`) replayed at the
+/// boundaries it names: a joiner starts where the plant starts one given no `--pose` (1 m
+/// behind its slot), with its generated friction, and runs the built-in law of its slot, as a
+/// joiner's agent builds it (`agent --leader --separation --bearing-deg`). The reference of a
+/// run with joiners, which `simulate` cannot have.
+pub fn reference_rows_with_membership(
+    scenario: &Scenario,
+    membership: &[lockstep::log::MembershipRow],
+    last: u64,
+) -> Vec<TrajectoryRow> {
+    use lockstep::log::MembershipEvent;
+    let mut run = ReferenceRun::new(scenario);
+    let mut rows = Vec::new();
+    loop {
+        let k = run.tick();
+        for m in membership {
+            match m.event {
+                MembershipEvent::Left if m.tick == k + 1 => {
+                    run.leave(m.robot).expect("a robot of the run leaves");
+                }
+                MembershipEvent::Joined if m.tick == k => {
+                    let slot = m.slot.expect("a join has a slot");
+                    let spec = scenario::RobotSpec {
+                        id: m.robot,
+                        leader: Some(slot.leader),
+                        separation: Some(slot.separation),
+                        bearing_deg: Some(slot.bearing.to_degrees()),
+                        pose: scenario::PoseSpec {
+                            x: 0.0,
+                            y: 0.0,
+                            theta_deg: 0.0,
+                        },
+                        friction: None,
+                        controller: None,
+                        agent: None,
+                    };
+                    let controller =
+                        scenario::try_build_controller(scenario, &spec).expect("the built-in law");
+                    let agent = lockstep::Agent::new(m.robot, controller, scenario.link);
+                    let request = lockstep::JoinRequest {
+                        robot: m.robot,
+                        slot,
+                        friction: scenario::generated_friction(scenario.friction_seed, m.robot),
+                        pose: None,
+                        agent: None,
+                    };
+                    run.join(request, agent).expect("the join is accepted");
+                }
+                _ => {}
+            }
+        }
+        run.boundary();
+        let more = run.step(&mut rows).expect("controllers step");
+        if !more || k >= last {
+            return rows;
+        }
+    }
+}

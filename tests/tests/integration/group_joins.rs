@@ -1,6 +1,7 @@
 //! `add-follower --into-group ROBOT` (issue 22): a joiner's controller runs in the running
 //! process of a group of the built-in agent. The joiner is admitted at a boundary as a joiner in
-//! a process of its own is, its rows and membership are the run's, the group's process stays
+//! a process of its own is, the run's log is byte for byte the in-process run with the same
+//! joins and leaves at the same boundaries (`reference_rows_with_membership`), the group's process stays
 //! one, and the orchestrator counts the joiner among the group's robots (a removal of it leaves
 //! the group running; a kill -9 of the group names it). Refusals name the rule: a robot not in
 //! the run, a robot alone in its process, a group of its own program.
@@ -10,7 +11,8 @@ use std::time::Duration;
 
 use formation_tests::{
     add_follower_to, bin_dir, bus_leftovers, children_of, orchestrator, parse_membership,
-    process_alive, scratch_dir, Background, MembershipEvent, Run, DEFAULT_STALL,
+    process_alive, reference_rows_with_membership, scratch_dir, Background, MembershipEvent, Run,
+    DEFAULT_STALL,
 };
 
 /// The tick at which the tool says robot `id` joined: "robot 7 (pid 4242) joined at tick 5310,
@@ -116,6 +118,23 @@ fn a_join_into_a_group_and_a_removal_from_a_group_during_a_paced_run() {
             })
             .collect();
         assert_eq!(robots, &want, "tick {tick}");
+    }
+    // Byte for byte the run in one process with the same joins and leaves at the same
+    // boundaries: the joiner's controller in the group is a joiner's controller.
+    let scenario = formation_tests::Scenario::load(out.path("scenario.toml").to_str().unwrap())
+        .expect("the run's resolved scenario");
+    let last_tick = *by_tick.keys().next_back().unwrap();
+    let reference = reference_rows_with_membership(&scenario, &membership, last_tick);
+    assert_eq!(
+        reference.len(),
+        rows.len(),
+        "rows of the reference and the run"
+    );
+    if let Some(i) = (0..rows.len()).find(|&i| reference[i] != rows[i]) {
+        panic!(
+            "first difference at row {i}:\n  run:       {:?}\n  reference: {:?}",
+            rows[i], reference[i]
+        );
     }
     // The joiner reached its slot 2 m behind robot 6.
     let last = rows
