@@ -273,11 +273,19 @@ fn a_join_into_what_is_not_a_running_group_of_the_built_in_agent_is_refused_by_n
         "2",
         "--into-group 2: robot 2 is not running in this simulation (active: 0, 1, 3, 4)",
     );
-    // The group of robot 0 takes a joiner, and the run goes on whole.
-    let add = add_follower_to(&sim, &["--leader", "0", "--into-group", "0"]);
+    // The group of robot 0 takes a joiner behind robot 3, whose share it reads from robot 3's
+    // own process, and the run goes on with it.
+    let add = add_follower_to(&sim, &["--leader", "3", "--into-group", "0"]);
     assert!(add.success(), "{}\n{}", add.stdout, add.stderr);
+    let joined = joined_at(&format!("{}{}", add.stdout, add.stderr), 5);
+    bg.wait_for_tick(joined + 500, DEFAULT_STALL);
     bg.signal(libc::SIGINT);
     let out = bg.wait(Duration::from_secs(60));
     assert_eq!(out.code(), Some(130), "{}", out.stderr);
+    let rows = out.rows();
+    assert!(
+        rows.iter().any(|r| r.robot == 5 && r.tick >= joined + 500),
+        "robot 5 ran on behind robot 3"
+    );
     assert_eq!(bus_leftovers(&sim), Vec::<String>::new());
 }
