@@ -233,11 +233,6 @@ impl ChildProcess {
         }
     }
 
-    /// It no longer answers for robot `id` (a joiner of its group that was never admitted).
-    pub fn forget_robot(&mut self, id: u32) {
-        self.robots.retain(|r| *r != id);
-    }
-
     /// The handle of robot `id`'s agent that runs on another host.
     pub fn remote(id: u32, agent: impl RemoteProcess + 'static) -> Self {
         Self {

@@ -180,22 +180,18 @@ impl<'a> Watch<'a> {
                 let now = Instant::now();
                 let verdicts: Vec<Running> =
                     states.iter().map(|s| reaping::running(*s, now)).collect();
+                // A joiner handed to a group: the group runs on without it.
+                if let Some((at, nonce)) = reaping::overdue_joiner_of_group(&verdicts) {
+                    let id = robots[at];
+                    eprintln!(
+                        "orchestrator: robot {id} was not admitted within {JOIN_LIMIT:?}; dropped, {whom} runs on"
+                    );
+                    self.cancel_group_join(id, nonce, "it was not admitted in time");
+                    i += 1;
+                    continue;
+                }
                 match reaping::running_process(&verdicts) {
                     Running::Keep => i += 1,
-                    // A joiner handed to a group: the group runs on without it.
-                    Running::KillJoiner { nonce } if robots.len() > 1 => {
-                        let at = verdicts
-                            .iter()
-                            .position(|v| *v == Running::KillJoiner { nonce })
-                            .expect("the verdict is one of them");
-                        let id = robots[at];
-                        eprintln!(
-                            "orchestrator: robot {id} was not admitted within {JOIN_LIMIT:?}; dropped, {whom} runs on"
-                        );
-                        agents[i].forget_robot(id);
-                        self.cancel_join(id, nonce, "it was not admitted in time");
-                        i += 1;
-                    }
                     Running::KillJoiner { nonce } => {
                         eprintln!(
                             "orchestrator: {whom} was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"

@@ -92,6 +92,19 @@ pub(super) fn running_process(verdicts: &[Running]) -> Running {
     }
 }
 
+/// A joiner overdue in the process of a group (`add-follower --into-group`), from the verdicts
+/// of [`running`] for each robot the process runs: its index among them and its tool's request.
+/// Only its join is dropped; the process runs on for the others.
+pub(super) fn overdue_joiner_of_group(verdicts: &[Running]) -> Option<(usize, u64)> {
+    if verdicts.len() < 2 {
+        return None;
+    }
+    verdicts.iter().enumerate().find_map(|(i, v)| match v {
+        Running::KillJoiner { nonce } => Some((i, *nonce)),
+        _ => None,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use std::time::Duration;
@@ -109,6 +122,24 @@ mod tests {
         assert_eq!(running_process(&[]), Running::Keep);
         let joiner = Running::KillJoiner { nonce: 3 };
         assert_eq!(running_process(&[joiner]), joiner);
+    }
+
+    #[test]
+    fn a_joiner_overdue_in_a_group_is_dropped_alone() {
+        let joiner = Running::KillJoiner { nonce: 5 };
+        assert_eq!(
+            overdue_joiner_of_group(&[Running::Keep, Running::Keep, joiner]),
+            Some((2, 5))
+        );
+        assert_eq!(
+            overdue_joiner_of_group(&[joiner]),
+            None,
+            "a process of its own"
+        );
+        assert_eq!(
+            overdue_joiner_of_group(&[Running::Keep, Running::KillLeaver { logged: true }]),
+            None
+        );
     }
 
     #[test]

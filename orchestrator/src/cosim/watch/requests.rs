@@ -16,12 +16,25 @@ impl Watch<'_> {
     /// Cancels the join of robot `id`, whose agent is gone (killed or dead), and answers its
     /// tool.
     pub(super) fn cancel_join(&mut self, id: u32, nonce: u64, why: &str) {
+        self.release(id, false);
+        self.refuse_join(id, nonce, why);
+    }
+
+    /// Cancels the join of robot `id` handed to a group's process that runs on: its id stays
+    /// taken until that process is gone ([`State::Gone`]), so that no other agent is started
+    /// for an id the group may still say hello for.
+    pub(super) fn cancel_group_join(&mut self, id: u32, nonce: u64, why: &str) {
+        self.roster.gone(id, false);
+        self.refuse_join(id, nonce, why);
+    }
+
+    /// Tells the plant to drop robot `id`'s join and its tool that it did not join.
+    fn refuse_join(&mut self, id: u32, nonce: u64, why: &str) {
         let _ = self.bus.send(PlantControl {
             kind: ControlKind::RemoveRobot.as_u32(),
             robot: id,
             ..PlantControl::default()
         });
-        self.release(id, false);
         self.bus.reply(Reply::new(
             nonce,
             ReplyStatus::Failed,
@@ -315,8 +328,10 @@ impl Watch<'_> {
         Ok(i)
     }
 
-    /// Creates the new robot's share service, hands it to the group's process `group` and
-    /// tells the plant, which admits it on that process's hello.
+    /// Creates the new robot's share service, tells the plant, which admits it on the hello of
+    /// the group's process `group`, and hands it to that process. The plant first: should the
+    /// hand-over fail, the plant's join is cancelled and the group never heard of the robot, so
+    /// its id is free at once.
     fn hand_to_group(
         &mut self,
         id: u32,
@@ -325,14 +340,23 @@ impl Watch<'_> {
     ) -> anyhow::Result<()> {
         self.bus.add_share(id)?;
         let pid = group.pid();
-        self.bus.send_group_join(GroupJoin {
+        self.add_robot(id, r, pid)?;
+        let handed = self.bus.send_group_join(GroupJoin {
             pid,
             robot: id,
             leader: r.leader,
             _pad: 0,
             separation_m: r.separation_m,
             bearing_deg: r.bearing_deg,
-        })?;
+        });
+        if let Err(e) = handed {
+            let _ = self.bus.send(PlantControl {
+                kind: ControlKind::RemoveRobot.as_u32(),
+                robot: id,
+                ..PlantControl::default()
+            });
+            return Err(e.into());
+        }
         eprintln!(
             "orchestrator: handing robot {id} to {} to follow robot {} at {} m, {} deg",
             group.whom(),
@@ -341,10 +365,6 @@ impl Watch<'_> {
             r.bearing_deg
         );
         group.host_robot(id);
-        if let Err(e) = self.add_robot(id, r, pid) {
-            group.forget_robot(id);
-            return Err(e.into());
-        }
         Ok(())
     }
 
