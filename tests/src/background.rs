@@ -103,6 +103,21 @@ impl Background {
         })
     }
 
+    /// Kills the agent process `group` (a group of robots) with SIGKILL and waits for the run to
+    /// end: it must exit 1 naming the process and every robot it hosted (`robots`: "0, 1, 2").
+    pub fn kill_group_expecting(&mut self, group: u32, robots: &str) -> Finished {
+        // SAFETY: a signal to a child of this test's run.
+        unsafe {
+            libc::kill(group as i32, libc::SIGKILL);
+        }
+        let out = self.wait(Duration::from_secs(60));
+        assert_eq!(out.code(), Some(1), "{}", out.stderr);
+        let named =
+            format!("the agent of robots {robots} (pid {group}) was killed by signal 9 (SIGKILL)");
+        assert!(out.stderr.contains(&named), "{}", out.stderr);
+        out
+    }
+
     /// Waits for the orchestrator to exit, at most `limit` (then the test fails, and dropping
     /// `self` kills it); returns how the run ended. Fails the test when it did not exit 0,
     /// unless the run was [`unchecked`](crate::Run::unchecked).

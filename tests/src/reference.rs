@@ -72,20 +72,12 @@ pub fn reference_rows_with_membership(
                 }
                 MembershipEvent::Joined if m.tick == k => {
                     let slot = m.slot.expect("a join has a slot");
-                    let spec = scenario::RobotSpec {
-                        id: m.robot,
-                        leader: Some(slot.leader),
-                        separation: Some(slot.separation),
-                        bearing_deg: Some(slot.bearing.to_degrees()),
-                        pose: scenario::PoseSpec {
-                            x: 0.0,
-                            y: 0.0,
-                            theta_deg: 0.0,
-                        },
-                        friction: None,
-                        controller: None,
-                        agent: None,
-                    };
+                    let spec = scenario::RobotSpec::joiner(
+                        m.robot,
+                        slot.leader,
+                        slot.separation,
+                        slot.bearing.to_degrees(),
+                    );
                     let controller =
                         scenario::try_build_controller(scenario, &spec).expect("the built-in law");
                     let agent = lockstep::Agent::new(m.robot, controller, scenario.link);

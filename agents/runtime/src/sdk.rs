@@ -223,21 +223,12 @@ fn robot_spec(args: &AgentArgs, id: u32, scenario: &Scenario) -> Result<RobotSpe
             // A joiner's slot, checked as a scenario robot's is (its pose is the plant's).
             let slot = Some((join.separation_m, join.bearing_deg));
             scenario::check_start(&scenario.plant.sanity, None, slot).map_err(|e| e.to_string())?;
-            Ok(RobotSpec {
+            Ok(RobotSpec::joiner(
                 id,
-                leader: Some(join.leader),
-                separation: Some(join.separation_m),
-                bearing_deg: Some(join.bearing_deg),
-                // The controller does not use the pose; the plant holds the body.
-                pose: scenario::PoseSpec {
-                    x: 0.0,
-                    y: 0.0,
-                    theta_deg: 0.0,
-                },
-                friction: None,
-                controller: None,
-                agent: None,
-            })
+                join.leader,
+                join.separation_m,
+                join.bearing_deg,
+            ))
         }
         (None, None) => {
             let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.to_string()).collect();

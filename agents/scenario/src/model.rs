@@ -156,6 +156,25 @@ pub struct RobotSpec {
 }
 
 impl RobotSpec {
+    /// A robot that joins a running simulation as a follower of `leader` at `separation` m and
+    /// `bearing_deg` degrees: no pose of its own (the plant holds the body), the default law.
+    pub fn joiner(id: u32, leader: u32, separation: f64, bearing_deg: f64) -> Self {
+        Self {
+            id,
+            leader: Some(leader),
+            separation: Some(separation),
+            bearing_deg: Some(bearing_deg),
+            pose: PoseSpec {
+                x: 0.0,
+                y: 0.0,
+                theta_deg: 0.0,
+            },
+            friction: None,
+            controller: None,
+            agent: None,
+        }
+    }
+
     /// The slot of a follower (its leader, separation and bearing), bearing in radians.
     pub fn slot(&self) -> Option<Slot> {
         Some(Slot {

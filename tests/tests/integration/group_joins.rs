@@ -181,19 +181,7 @@ fn kill_9_of_a_group_names_the_joiner_it_took() {
     assert!(add.success(), "{}\n{}", add.stdout, add.stderr);
     let joined = joined_at(&format!("{}{}", add.stdout, add.stderr), 3);
     bg.wait_for_tick(joined + 100, DEFAULT_STALL);
-    // SAFETY: a signal to a child of this test's run.
-    unsafe {
-        libc::kill(group as i32, libc::SIGKILL);
-    }
-    let out = bg.wait(Duration::from_secs(60));
-    assert_eq!(out.code(), Some(1), "{}", out.stderr);
-    assert!(
-        out.stderr.contains(&format!(
-            "the agent of robots 0, 1, 2, 3 (pid {group}) was killed by signal 9 (SIGKILL)"
-        )),
-        "{}",
-        out.stderr
-    );
+    let out = bg.kill_group_expecting(group, "0, 1, 2, 3");
     for (pid, what) in &kids {
         assert!(!process_alive(*pid), "{what} (pid {pid}) outlived the run");
     }

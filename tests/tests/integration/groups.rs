@@ -126,19 +126,7 @@ fn kill_9_of_a_group_names_the_process_and_every_robot_it_ran() {
     let group = agent_of(&kids, 4);
     assert_eq!(agent_of(&kids, 3), group);
     bg.wait_for_tick(100, DEFAULT_STALL);
-    // SAFETY: a signal to a child of this test's run.
-    unsafe {
-        libc::kill(group as i32, libc::SIGKILL);
-    }
-    let out = bg.wait(Duration::from_secs(60));
-    assert_eq!(out.code(), Some(1), "{}", out.stderr);
-    assert!(
-        out.stderr.contains(&format!(
-            "the agent of robots 3, 4, 5 (pid {group}) was killed by signal 9 (SIGKILL)"
-        )),
-        "{}",
-        out.stderr
-    );
+    let out = bg.kill_group_expecting(group, "3, 4, 5");
     // Whole ticks: every logged tick has all six robots.
     let rows = out.rows();
     assert!(!rows.is_empty());
@@ -236,19 +224,7 @@ fn kill_9_of_a_named_group_names_the_process_and_its_robots() {
     assert_eq!(agent_of(&kids, 1), group);
     assert_ne!(agent_of(&kids, 3), group, "robot 3 alone");
     bg.wait_for_tick(100, DEFAULT_STALL);
-    // SAFETY: a signal to a child of this test's run.
-    unsafe {
-        libc::kill(group as i32, libc::SIGKILL);
-    }
-    let out = bg.wait(Duration::from_secs(60));
-    assert_eq!(out.code(), Some(1), "{}", out.stderr);
-    assert!(
-        out.stderr.contains(&format!(
-            "the agent of robots 1, 2, 4 (pid {group}) was killed by signal 9 (SIGKILL)"
-        )),
-        "{}",
-        out.stderr
-    );
+    let out = bg.kill_group_expecting(group, "1, 2, 4");
     for (pid, what) in &kids {
         assert!(!process_alive(*pid), "{what} (pid {pid}) outlived the run");
     }
