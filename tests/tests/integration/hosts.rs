@@ -446,18 +446,21 @@ fn kill_mid_run(victim: Victim) {
     if code == Some(1) {
         assert!(out.stderr.contains("log kept in"), "{}", out.stderr);
     }
-    assert_whole_ticks(&out.path("trajectory.csv"), &[0, 1, 2]);
-    assert_whole_ticks(&out.path("adaptation.csv"), &[0, 1, 2]);
-    // Nothing left running on either side, nothing left on either bus.
+    // Nothing left running on either side. The daemon notices a killed bridge (at once, or
+    // within zenoh's lease of 2 s), then stops its agents. A killed orchestrator does not wait
+    // for its plant, which flushes its log on its way out (SIGTERM at its parent's death): the
+    // logs are read once their writer has ended (read before, under CI's load, one ended inside
+    // a line the plant's buffer had just written out).
     let what = "every process of the run, here and there, to end";
-    // The daemon notices a killed bridge (at once, or within zenoh's lease of 2 s), then stops
-    // its agents.
     wait_until(what, deadline_after(Duration::from_secs(5)), || {
         here.iter()
             .chain(&there)
             .all(|(p, _)| !process_alive(*p))
             .then_some(())
     });
+    assert_whole_ticks(&out.path("trajectory.csv"), &[0, 1, 2]);
+    assert_whole_ticks(&out.path("adaptation.csv"), &[0, 1, 2]);
+    // Nothing left on either bus.
     match victim {
         // What a killed orchestrator made here is swept by the next run of its name (see
         // faults.rs); the other host's part its daemon removes.
