@@ -7,6 +7,7 @@
 //! along its heading (the formation's straight line before the start); after the newest it is
 //! the newest sample's arc continued (what a follower does while relayed samples are in flight).
 
+use std::cell::Cell;
 use std::collections::VecDeque;
 
 use crate::controller::ReferenceSample;
@@ -61,10 +62,25 @@ struct Kept {
 }
 
 /// The root's reference path as heard: the samples a slot still needs, oldest first.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct PathHistory {
     h: f64,
     kept: VecDeque<Kept>,
+    /// The two latest lookups of [`point`](Self::point): arc length and the index found. A
+    /// robot looks up the same few arc lengths tick after tick (its slot, its leader's), each
+    /// a sample or so further on, so a search that starts from the nearer one takes a few steps
+    /// where a binary search over the whole history took its length's logarithm in cache
+    /// misses (a quarter of a 10,000-robot tick). Either search finds the one index where the
+    /// arc lengths pass `sigma`, so the results are the same bits.
+    recent: Cell<[(f64, usize); 2]>,
+}
+
+/// Histories are equal when they hold the same samples; where their searches start is not
+/// part of what they are.
+impl PartialEq for PathHistory {
+    fn eq(&self, other: &Self) -> bool {
+        self.h == other.h && self.kept == other.kept
+    }
 }
 
 /// Newton steps at most per link of [`PathHistory::slot_along_lanes`] (it converges in 2-3).
@@ -79,6 +95,7 @@ impl PathHistory {
         Self {
             h,
             kept: VecDeque::new(),
+            recent: Cell::new([(0.0, 0); 2]),
         }
     }
 
@@ -126,7 +143,7 @@ impl PathHistory {
     pub fn point(&self, sigma: f64) -> (ReferencePose, f64) {
         let first = self.kept.front().expect("a sample heard");
         // The last sample at or before sigma, or the straight line behind the oldest.
-        let i = self.kept.partition_point(|k| k.s <= sigma);
+        let i = self.partition(sigma);
         let (base, kappa) = match i {
             0 => (first, 0.0),
             _ => {
@@ -145,6 +162,53 @@ impl PathHistory {
             theta: base.sample.theta,
         };
         (along_arc(q, kappa, sigma - base.s), kappa)
+    }
+
+    /// The index of the first kept sample beyond arc length `sigma` (the kept arc lengths never
+    /// decrease): what `self.kept.partition_point(|k| k.s <= sigma)` returns, found by galloping
+    /// from the nearer of the two latest lookups and then bisecting.
+    fn partition(&self, sigma: f64) -> usize {
+        let n = self.kept.len();
+        let at_or_before = |j: usize| self.kept[j].s <= sigma;
+        let mut recent = self.recent.get();
+        let nearer = usize::from((recent[1].0 - sigma).abs() < (recent[0].0 - sigma).abs());
+        let from = recent[nearer].1.min(n);
+        // The index lies in lo..=hi.
+        let (mut lo, mut hi);
+        if from < n && at_or_before(from) {
+            (lo, hi) = (from + 1, n);
+            let mut step = 1;
+            while from + step < n {
+                if !at_or_before(from + step) {
+                    hi = from + step;
+                    break;
+                }
+                lo = from + step + 1;
+                step *= 2;
+            }
+        } else {
+            (lo, hi) = (0, from);
+            let mut step = 1;
+            while step <= from {
+                if at_or_before(from - step) {
+                    lo = from - step + 1;
+                    break;
+                }
+                hi = from - step;
+                step *= 2;
+            }
+        }
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            if at_or_before(mid) {
+                lo = mid + 1;
+            } else {
+                hi = mid;
+            }
+        }
+        recent[nearer] = (sigma, lo);
+        self.recent.set(recent);
+        lo
     }
 
     /// The slot `offset` behind the root at tick `tick`: the path's point at arc length
@@ -217,8 +281,14 @@ impl PathHistory {
     /// Forgets the samples no slot at arc length `sigma` or later needs (keeping the one at or
     /// before it).
     pub fn forget_before(&mut self, sigma: f64) {
+        let mut forgotten = 0;
         while self.kept.len() >= 2 && self.kept[1].s <= sigma {
             self.kept.pop_front();
+            forgotten += 1;
+        }
+        let recent = self.recent.get_mut();
+        for (_, i) in recent.iter_mut() {
+            *i = i.saturating_sub(forgotten);
         }
     }
 
@@ -251,6 +321,7 @@ impl PathHistory {
                 s: c[6],
             })
             .collect();
+        self.recent.set([(0.0, 0); 2]);
         Some(used)
     }
 }
@@ -417,6 +488,43 @@ mod tests {
         let root = history.arc_at(2_999).unwrap();
         assert!((root - lane.arc - 1.25).abs() < 1e-9, "{}", root - lane.arc);
         assert!((lane.v - 4.0).abs() < 1e-9, "{}", lane.v);
+    }
+
+    /// The search from the latest lookups finds `partition_point`'s index for any arc length,
+    /// in any order, before and after samples are forgotten (arc lengths repeat where the
+    /// reference stands still).
+    #[test]
+    fn a_lookup_finds_the_index_of_a_binary_search_from_anywhere() {
+        let h = 0.001;
+        let mut all = samples(&s_curve(), 400, h);
+        for s in &mut all[100..140] {
+            s.v = 0.0;
+        }
+        let mut p = PathHistory::new(h);
+        for s in &all {
+            p.push(*s);
+        }
+        let end = p.arc_at(400).unwrap();
+        // SplitMix64: arc lengths from before the oldest to past the newest.
+        let mut state = 7_u64;
+        let mut next = || {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            (z ^ (z >> 31)) as f64 / u64::MAX as f64
+        };
+        for round in 0..3 {
+            let kept: Vec<f64> = p.kept.iter().map(|k| k.s).collect();
+            let mut sigmas: Vec<f64> = (0..500).map(|_| -0.1 + next() * (end + 0.2)).collect();
+            sigmas.extend(kept.iter().copied());
+            sigmas.extend((0..200).map(|i| kept[0] + i as f64 * h * 0.3));
+            for sigma in sigmas {
+                let want = p.kept.partition_point(|k| k.s <= sigma);
+                assert_eq!(p.partition(sigma), want, "round {round}, sigma {sigma}");
+            }
+            p.forget_before(kept[kept.len() / 3]);
+        }
     }
 
     #[test]
