@@ -156,7 +156,31 @@ pub enum BusError {
 /// A failure of an iceoryx2 port builder or sample, as a [`BusError::Port`]; for
 /// `.map_err(port_error)` wherever a process makes its ports.
 pub fn port_error(e: impl std::fmt::Debug) -> BusError {
-    BusError::Port(format!("{e:?}"))
+    BusError::Port(reason(&e))
+}
+
+/// iceoryx2's reason for a failure, as it states it; and when this process has (almost) as
+/// many files open as it may, which iceoryx2 reports only as `InternalFailure`, that too.
+pub fn reason(e: &dyn Debug) -> String {
+    let mut r = format!("{e:?}");
+    if let Some((open, limit)) = open_files() {
+        // What a failed attempt opened it closed again: close to the limit is at it.
+        if open + 16 >= limit {
+            r.push_str(&format!(
+                " (this process has {open} files open and may have {limit}: too many open files; `ulimit -n`)"
+            ));
+        }
+    }
+    r
+}
+
+/// How many files this process has open, and its limit (`ulimit -n`), from `/proc` (Linux).
+fn open_files() -> Option<(usize, usize)> {
+    let open = std::fs::read_dir("/proc/self/fd").ok()?.count();
+    let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
+    let line = limits.lines().find(|l| l.starts_with("Max open files"))?;
+    let limit = line.split_whitespace().nth(3)?.parse().ok()?;
+    Some((open, limit))
 }
 
 /// Creating or opening a service.
@@ -301,7 +325,7 @@ macro_rules! create_or_open {
         let other = |what, e: &dyn Debug| BusError::Other {
             what,
             service: $name.to_string(),
-            reason: format!("{e:?}"),
+            reason: reason(e),
         };
         match $access {
             Access::Create(capacity) => {
@@ -364,12 +388,12 @@ impl Bus {
             node: node_name.to_string(),
             reason,
         };
-        let name = NodeName::new(node_name).map_err(|e| err(format!("{e:?}")))?;
+        let name = NodeName::new(node_name).map_err(|e| err(reason(&e)))?;
         let node = NodeBuilder::new()
             .name(&name)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|e| err(format!("{e:?}")))?;
+            .map_err(|e| err(reason(&e)))?;
         Ok(Self { node, names })
     }
 
@@ -377,7 +401,7 @@ impl Bus {
         ServiceName::new(name).map_err(|e| BusError::Other {
             what: "invalid service name",
             service: name.to_string(),
-            reason: format!("{e:?}"),
+            reason: reason(&e),
         })
     }
 
@@ -424,7 +448,7 @@ impl Bus {
         let other = |what, e: &dyn Debug| BusError::Other {
             what,
             service: name.to_string(),
-            reason: format!("{e:?}"),
+            reason: reason(e),
         };
         match access {
             Access::Create(capacity) => builder
@@ -512,6 +536,15 @@ impl Bus {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The files a process has open and its limit are read from /proc; a reason far from the
+    /// limit is iceoryx2's alone.
+    #[test]
+    fn open_files_are_counted_against_the_limit() {
+        let (open, limit) = open_files().expect("/proc of Linux");
+        assert!(open >= 3 && open < limit, "{open} of {limit}");
+        assert_eq!(reason(&"InternalFailure"), "\"InternalFailure\"");
+    }
 
     /// A binary of another schema version opens nothing: the attribute check fails loudly.
     #[test]

@@ -295,6 +295,8 @@ pub struct Run {
     robots: Option<u32>,
     /// `--robots-per-agent`: robots one agent process runs.
     per_agent: u32,
+    /// The soft and hard limits of open files the orchestrator starts with (`ulimit -n`).
+    open_files: Option<(u64, u64)>,
     checked: bool,
 }
 
@@ -319,8 +321,16 @@ impl Run {
             env: Vec::new(),
             robots: None,
             per_agent: 1,
+            open_files: None,
             checked: true,
         }
+    }
+
+    /// Starts the orchestrator with `soft` and `hard` limits of open files, as `ulimit -Sn
+    /// SOFT; ulimit -Hn HARD` would.
+    pub fn open_files(mut self, soft: u64, hard: u64) -> Self {
+        self.open_files = Some((soft, hard));
+        self
     }
 
     /// `--robots N`.
@@ -446,6 +456,20 @@ impl Run {
             .arg(self.out())
             .args(&self.args)
             .envs(self.env.iter().map(|(k, v)| (k, v)));
+        if let Some((soft, hard)) = self.open_files {
+            use std::os::unix::process::CommandExt as _;
+            let l = libc::rlimit {
+                rlim_cur: soft,
+                rlim_max: hard,
+            };
+            // SAFETY: setrlimit is async-signal-safe and touches only the forked child.
+            unsafe {
+                cmd.pre_exec(move || match libc::setrlimit(libc::RLIMIT_NOFILE, &l) {
+                    0 => Ok(()),
+                    _ => Err(std::io::Error::last_os_error()),
+                });
+            }
+        }
         cmd
     }
 

@@ -248,6 +248,13 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
 
     let names = ServiceNames::new(&config.sim);
     let ids: Vec<u32> = scenario.robots.iter().map(|r| r.id).collect();
+    let largest_group = groups
+        .iter()
+        .filter(|g| remote.host_of(g[0]).is_none())
+        .map(Vec::len)
+        .max()
+        .unwrap_or(0);
+    crate::cosim::open_files::make_room(ids.len(), largest_group).map_err(BadInput::flag)?;
     let mut bus = match SimBus::create(&names, capacity, &ids) {
         Ok(b) => b,
         Err(e @ SimBusError::InUse { .. }) => {

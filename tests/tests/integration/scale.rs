@@ -6,7 +6,10 @@
 
 use std::time::Duration;
 
-use formation_tests::{add_follower_to, assert_same_output, exclusive, Conformance, Run};
+use formation_tests::{
+    add_follower_to, assert_same_output, assert_whole_ticks, bus_leftovers, exclusive, Conformance,
+    Run,
+};
 
 fn tree(name: &str, robots: u32, threads: u32, format: &str) -> formation_tests::Finished {
     Run::simulate(name)
@@ -99,6 +102,54 @@ fn spawn_runs_a_100_robot_trail_tree_one_process_each_with_the_bytes_of_simulate
             );
         }
     }
+}
+
+/// iceoryx2 holds files open for every service and port, so a large run needs more open files
+/// than some systems let a process have at first (`ulimit -n`): `spawn` raises its soft limit
+/// up to the hard one, and refuses a run past the hard limit before it starts anything, saying
+/// which process would run out and what fits (without this, iceoryx2 failed midway with
+/// `InternalFailure`).
+#[test]
+fn a_run_past_the_limit_of_open_files_is_refused_and_one_within_it_raises_it() {
+    let _alone = exclusive();
+    let fleet = |name: &str, per_agent: u32, soft: u64, hard: u64| {
+        Run::spawn(name)
+            .robots(200)
+            .formation("tree")
+            .robots_per_agent(per_agent)
+            .duration(0.05)
+            .open_files(soft, hard)
+    };
+    let refused = fleet("scale-files-orchestrator", 1, 300, 600)
+        .unchecked()
+        .run();
+    assert_eq!(refused.code(), Some(2), "{}", refused.stderr);
+    let want = "a run of 200 robots needs about 1056 open files in the orchestrator (4 a robot: each robot's share services), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 600). Here a run holds at most 86 robots, 18 to an agent process (--robots-per-agent)";
+    assert!(refused.stderr.contains(want), "{}", refused.stderr);
+    let group = fleet("scale-files-group", 200, 300, 3000).unchecked().run();
+    assert_eq!(group.code(), Some(2), "{}", group.stderr);
+    assert!(
+        group
+            .stderr
+            .contains("needs about 4056 open files in its agent process of 200 robots"),
+        "{}",
+        group.stderr
+    );
+    // Nothing was started: no bus, no log.
+    for run in [&refused, &group] {
+        assert_eq!(bus_leftovers(run.sim()), Vec::<String>::new());
+        assert!(!run.path("trajectory.csv").exists());
+    }
+    // A soft limit of 300 is too few for the orchestrator's 800 share files; the hard one of
+    // 4096 is room enough, and the run goes through.
+    let raised = fleet("scale-files-raised", 100, 300, 4096).run();
+    assert_eq!(
+        assert_whole_ticks(
+            &raised.path("trajectory.csv"),
+            &(0..200).collect::<Vec<_>>()
+        ),
+        51
+    );
 }
 
 #[test]
