@@ -104,7 +104,7 @@ impl Background {
     }
 
     /// Kills the agent process `group` (a group of robots) with SIGKILL and waits for the run to
-    /// end: it must exit 1 naming the process and every robot it hosted (`robots`: "0, 1, 2").
+    /// end: it must exit 1 naming the process and every robot it hosted (`robots`: "0-3, 7", as `bus_types::text::ids` writes them).
     pub fn kill_group_expecting(&mut self, group: u32, robots: &str) -> Finished {
         // SAFETY: a signal to a child of this test's run.
         unsafe {

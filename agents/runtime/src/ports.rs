@@ -509,17 +509,11 @@ impl RobotPorts {
     }
 }
 
-/// "robot 3", or "robots 3, 4, 5": who a process of `robots` answers for, in messages.
+/// "robot 3", or "robots 3-5": who a process of `robots` answers for, in messages.
 pub fn robots_text(robots: &[u32]) -> String {
     match robots {
         [one] => format!("robot {one}"),
-        many => format!(
-            "robots {}",
-            many.iter()
-                .map(u32::to_string)
-                .collect::<Vec<_>>()
-                .join(", ")
-        ),
+        many => format!("robots {}", bus_types::text::ids(many)),
     }
 }
 

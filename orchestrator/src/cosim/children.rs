@@ -262,14 +262,7 @@ impl ChildProcess {
     /// "robot 2 (pid 4121)", or "robot 2 (pid 4121 on host B)": what messages call it.
     pub fn whom(&self) -> String {
         let what = match self.role {
-            Role::Group(_) => format!(
-                "the agent of robots {}",
-                self.robots
-                    .iter()
-                    .map(u32::to_string)
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ),
+            Role::Group(_) => format!("the agent of robots {}", bus_types::text::ids(&self.robots)),
             role => role.to_string(),
         };
         match self.host() {

@@ -14,14 +14,15 @@
 /// each a static config file and a dynamic segment (16,045 measured at 4,000 robots).
 pub const ORCHESTRATOR_PER_ROBOT: u64 = 4;
 
-/// Files the plant holds per robot (8,082 measured at 4,000 robots: iceoryx2's static config
-/// files of the robots' services).
-pub const PLANT_PER_ROBOT: u64 = 2;
+/// Files every process of a run holds per robot of the run, the plant and each agent process
+/// too, whether it opens the robot's services or not (8,081 in the plant at 4,000 robots:
+/// static config files of the robots' share services, which iceoryx2 keeps open).
+pub const PER_ROBOT_OF_THE_RUN: u64 = 2;
 
-/// Files an agent process holds per robot it runs: the robot's share services, its publisher
-/// and notifier, its leader's subscription and iceoryx2's port tags (18,539 measured for a
-/// group of 1,000 robots; one robot's process holds about 60).
-pub const AGENT_PER_ROBOT: u64 = 19;
+/// Files an agent process holds on top per robot it runs: the robot's share services, its
+/// publisher and notifier, its leader's subscription and iceoryx2's port tags (measured at
+/// 4,000 robots: 11,700 in a group of 500, 18,539 in a group of 1,000).
+pub const AGENT_PER_ROBOT: u64 = 11;
 
 /// Files any of them holds beside its robots': the run's other services, logs, the standard
 /// streams, with room for joins and tools.
@@ -40,13 +41,13 @@ fn need(robots: usize, largest_group: usize) -> (u64, String) {
             ),
         ),
         (
-            PLANT_PER_ROBOT * robots + BESIDE,
-            format!("the plant ({PLANT_PER_ROBOT} a robot)"),
+            PER_ROBOT_OF_THE_RUN * robots + BESIDE,
+            format!("the plant ({PER_ROBOT_OF_THE_RUN} a robot)"),
         ),
         (
-            AGENT_PER_ROBOT * group + BESIDE,
+            PER_ROBOT_OF_THE_RUN * robots + AGENT_PER_ROBOT * group + BESIDE,
             format!(
-                "its agent process of {group} robots ({AGENT_PER_ROBOT} a robot it runs: their share services and ports)"
+                "its agent process of {group} robots ({PER_ROBOT_OF_THE_RUN} a robot of the run and {AGENT_PER_ROBOT} a robot it runs: their share services and ports)"
             ),
         ),
     ]
@@ -91,10 +92,15 @@ pub fn make_room(robots: usize, largest_group: usize) -> Result<(), String> {
             return Ok(());
         }
     }
-    let fit_robots = hard.saturating_sub(BESIDE) / ORCHESTRATOR_PER_ROBOT.max(PLANT_PER_ROBOT);
-    let fit_group = hard.saturating_sub(BESIDE) / AGENT_PER_ROBOT;
+    let fit_robots = hard.saturating_sub(BESIDE) / ORCHESTRATOR_PER_ROBOT;
+    let fit_group =
+        hard.saturating_sub(BESIDE + PER_ROBOT_OF_THE_RUN * robots as u64) / AGENT_PER_ROBOT;
+    let groups = match fit_group {
+        0 => String::new(),
+        k => format!(", a run of {robots} at most {k} to an agent process (--robots-per-agent)"),
+    };
     Err(format!(
-        "a run of {robots} robots needs about {needed} open files in {who}, more than this system lets a process open (ulimit -n: soft limit {soft}, hard limit {hard}). Here a run holds at most {fit_robots} robots, {fit_group} to an agent process (--robots-per-agent); or raise the hard limit (`ulimit -Hn` as root, `LimitNOFILE=` of a systemd unit, /etc/security/limits.conf)"
+        "a run of {robots} robots needs about {needed} open files in {who}, more than this system lets a process open (ulimit -n: soft limit {soft}, hard limit {hard}). Here a run holds at most {fit_robots} robots{groups}; or raise the hard limit (`ulimit -Hn` as root, `LimitNOFILE=` of a systemd unit, /etc/security/limits.conf)"
     ))
 }
 
@@ -106,7 +112,7 @@ mod tests {
     fn the_busiest_process_is_named() {
         assert_eq!(need(4000, 1).0, 4 * 4000 + BESIDE);
         assert!(need(4000, 1).1.starts_with("the orchestrator"));
-        assert_eq!(need(1000, 1000).0, 19 * 1000 + BESIDE);
+        assert_eq!(need(1000, 1000).0, (2 + 11) * 1000 + BESIDE);
         assert!(need(1000, 1000)
             .1
             .starts_with("its agent process of 1000 robots"));

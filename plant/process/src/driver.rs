@@ -295,15 +295,9 @@ impl Lockstep<'_> {
     fn await_hellos(&mut self) -> Result<(), Halt> {
         match self.await_commands(Awaited::Hellos, self.settings.startup_timeout) {
             Err(Halt::TimedOut { .. }) => {
-                let absent: Vec<String> = self
-                    .core
-                    .awaiting_hello()
-                    .iter()
-                    .map(u32::to_string)
-                    .collect();
+                let absent = bus_types::text::ids(&self.core.awaiting_hello());
                 Err(Halt::Failed(anyhow!(
-                    "no hello from robot(s) {} within {:?}",
-                    absent.join(", "),
+                    "no hello from robot(s) {absent} within {:?}",
                     self.settings.startup_timeout
                 )))
             }

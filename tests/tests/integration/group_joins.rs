@@ -181,7 +181,7 @@ fn kill_9_of_a_group_names_the_joiner_it_took() {
     assert!(add.success(), "{}\n{}", add.stdout, add.stderr);
     let joined = joined_at(&format!("{}{}", add.stdout, add.stderr), 3);
     bg.wait_for_tick(joined + 100, DEFAULT_STALL);
-    let out = bg.kill_group_expecting(group, "0, 1, 2, 3");
+    let out = bg.kill_group_expecting(group, "0-3");
     for (pid, what) in &kids {
         assert!(!process_alive(*pid), "{what} (pid {pid}) outlived the run");
     }

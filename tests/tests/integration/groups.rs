@@ -126,7 +126,7 @@ fn kill_9_of_a_group_names_the_process_and_every_robot_it_ran() {
     let group = agent_of(&kids, 4);
     assert_eq!(agent_of(&kids, 3), group);
     bg.wait_for_tick(100, DEFAULT_STALL);
-    let out = bg.kill_group_expecting(group, "3, 4, 5");
+    let out = bg.kill_group_expecting(group, "3-5");
     // Whole ticks: every logged tick has all six robots.
     let rows = out.rows();
     assert!(!rows.is_empty());
