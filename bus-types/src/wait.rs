@@ -153,6 +153,8 @@ impl std::fmt::Display for WaitMode {
 pub struct Waiter {
     mode: WaitMode,
     listener: Option<iceoryx2::port::listener::Listener<iceoryx2::prelude::ipc::Service>>,
+    /// The sleep between polls once the wait naps.
+    nap: Duration,
 }
 
 /// How often a wait runs its idle check (stop requests, deadlines, liveness).
@@ -171,7 +173,23 @@ impl Waiter {
             mode != WaitMode::Block || listener.is_some(),
             "block mode needs a listener"
         );
-        Self { mode, listener }
+        Self {
+            mode,
+            listener,
+            nap: NAP,
+        }
+    }
+
+    /// A waiter for what may take long and need not be seen at once (an agent's first frame,
+    /// which comes once every robot of the run has said hello): it naps `nap` between polls
+    /// from the start. A thousand processes that each spun through that wait took the cores
+    /// from the orchestrator that was still starting them.
+    pub fn patient(nap: Duration) -> Self {
+        Self {
+            mode: WaitMode::SpinNap { budget_us: 0 },
+            listener: None,
+            nap,
+        }
     }
 
     /// The mode.
@@ -207,7 +225,7 @@ impl Waiter {
                     Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
                     Err(e) => return Err(listener_failed(format!("{e:?}"))),
                 },
-                _ if napping => std::thread::sleep(NAP),
+                _ if napping => std::thread::sleep(self.nap),
                 _ => {
                     std::thread::yield_now();
                     spins = spins.wrapping_add(1);

@@ -206,15 +206,26 @@ impl SpawnConfig {
         groups
     }
 
-    /// The startup timeout the plant is given, if not its default.
+    /// The startup timeout the plant is given, if not its default (30 s): a day with
+    /// `--external`, and [`STARTUP_PER_PROCESS`] for each agent process of a run of more than
+    /// 60.
     pub fn plant_startup_timeout(&self) -> Option<Duration> {
         match (self.startup_timeout, self.externals.any()) {
             (Some(s), _) => Some(s),
             (None, true) => Some(Duration::from_secs_f64(bus_types::time::MAX_SECONDS)),
-            (None, false) => None,
+            (None, false) => {
+                let processes = self.groups().len() as u32;
+                let scaled = STARTUP_PER_PROCESS * processes;
+                (scaled > Duration::from_secs(30)).then_some(scaled)
+            }
         }
     }
 }
+
+/// The start-up time allowed per agent process in a large run: each one parses the run's
+/// scenario and opens its services, and the more run, the longer each start takes (1000 robots
+/// one process each on this 2-core machine: 180 agents up after 30 s, 530 after 500 s).
+pub const STARTUP_PER_PROCESS: Duration = Duration::from_millis(500);
 
 /// A robot of a named group of the scenario that a flag would take out of it (`--remote`,
 /// `--external`): a group's robots run in one process here, so the flag is refused, naming

@@ -31,6 +31,9 @@ use lockstep::Agent;
 /// How often an agent not yet in a frame repeats its hello.
 pub const HELLO_EVERY: Duration = Duration::from_millis(50);
 
+/// How long an agent not yet in a frame sleeps between looks for it.
+const HELLO_NAP: Duration = Duration::from_millis(1);
+
 /// The plant refused this agent: another process answers for its robot (its hello came
 /// first), so this one is a stray. It sent no share and no command.
 #[derive(Debug, thiserror::Error)]
@@ -143,6 +146,8 @@ pub struct Ports {
     _services: (CommandService, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, [RobotMeasurement], FrameHeader>,
     frame_wait: Waiter,
+    /// The wait for the first frame, while a robot's hello is unanswered.
+    hello_wait: Waiter,
     commands_out: SliceOutbox<Command>,
     /// The run's plant: the publisher of the first frame this agent took.
     plant: PlantPort,
@@ -278,6 +283,7 @@ impl Ports {
             _services: (commands, vec![measurements_event, commands_event]),
             frame_rx,
             frame_wait,
+            hello_wait: Waiter::patient(HELLO_NAP),
             commands_out,
             plant: PlantPort::default(),
             wait,
@@ -373,7 +379,13 @@ impl Ports {
         };
         let first = self.robots.first().map_or(0, |r| r.id);
         let mut last_hello: Option<Instant> = None;
-        self.frame_wait.wait(
+        // Until every robot is admitted the first frame may be a long way off (the plant waits
+        // for every robot's hello): nap, do not spin, through it.
+        let waiter = match hellos.is_empty() {
+            true => &self.frame_wait,
+            false => &self.hello_wait,
+        };
+        waiter.wait(
             || -> Result<Option<_>, End> {
                 if !hellos.is_empty() && last_hello.is_none_or(|t| t.elapsed() >= HELLO_EVERY) {
                     self.send_commands(&hellos)?;

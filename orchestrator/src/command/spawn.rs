@@ -50,8 +50,8 @@ pub struct SpawnArgs {
     #[arg(long, value_name = "SECS", default_value = "2", value_parser = parse_seconds)]
     pub tick_timeout: Duration,
     /// Seconds every robot's agent may take to come up (its hello) before tick 0; a hang before
-    /// the first tick is named after this (0.001 to 86400) [default: 30, or a day with
-    /// --external].
+    /// the first tick is named after this (0.001 to 86400) [default: 30, or 0.5 per agent
+    /// process in a run of more than 60, or a day with --external].
     #[arg(long, value_name = "SECS", value_parser = parse_seconds)]
     pub startup_timeout: Option<Duration>,
     /// Do not start this process (`plant` or a robot id): print its command line and wait for
@@ -359,6 +359,12 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         let id = group[0];
         if remote.host_of(id).is_some() {
             continue;
+        }
+        // A plant that gave up (no hello within its start-up timeout, while a thousand agents
+        // were still being started) ends the start: the run loop below reports it and stops
+        // the agents started so far.
+        if plant.as_mut().is_some_and(|p| p.poll().is_some()) {
+            break;
         }
         if externals.robots.contains(&id) {
             println!(

@@ -25,12 +25,10 @@ fn a_1000_robot_trail_tree_in_groups_writes_the_bytes_of_simulate() {
     // Ten processes or more that spin for a 1000-robot tick: alone, so that no other test's
     // deadline pays for them.
     let _alone = exclusive();
-    // 0.3 s (301 ticks) rather than the 2 s: the start-up of the 1000 robots' share
-    // services is most of a run here (about 17 s on this 2-core machine), and a run of 143
-    // processes takes minutes; the ticks after the first are the same code.
-    let duration = 0.3;
+    // The 2 s (2001 ticks).
+    let duration = 2.0;
     let (startup, tick) = (240.0, 30.0);
-    let limit = Duration::from_secs_f64(startup + tick + 301.0 * 0.2 + 120.0);
+    let limit = Duration::from_secs_f64(startup + tick + 2001.0 * 0.2 + 120.0);
     for format in ["csv", "parquet"] {
         let reference = tree(
             Run::simulate(&format!("groups-1000-{format}/simulate")),
