@@ -295,7 +295,7 @@ impl Lockstep<'_> {
     fn await_hellos(&mut self) -> Result<(), Halt> {
         match self.await_commands(Awaited::Hellos, self.settings.startup_timeout) {
             Err(Halt::TimedOut { .. }) => {
-                let absent = bus_types::text::ids(&self.core.awaiting_hello());
+                let absent = bus_types::text::ids(self.core.awaiting_hello());
                 Err(Halt::Failed(anyhow!(
                     "no hello from robot(s) {absent} within {:?}",
                     self.settings.startup_timeout
