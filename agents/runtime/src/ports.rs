@@ -146,7 +146,7 @@ pub struct Ports {
     _services: (CommandService, Vec<Event>),
     frame_rx: Subscriber<ipc::Service, [RobotMeasurement], FrameHeader>,
     frame_wait: Waiter,
-    /// The wait for the first frame, while a robot's hello is unanswered.
+    /// The wait for the process's first frame, while none of its robots is admitted.
     hello_wait: Waiter,
     commands_out: SliceOutbox<Command>,
     /// The run's plant: the publisher of the first frame this agent took.
@@ -379,9 +379,10 @@ impl Ports {
         };
         let first = self.robots.first().map_or(0, |r| r.id);
         let mut last_hello: Option<Instant> = None;
-        // Until every robot is admitted the first frame may be a long way off (the plant waits
-        // for every robot's hello): nap, do not spin, through it.
-        let waiter = match hellos.is_empty() {
+        // Until the first of its robots is admitted, the process's first frame may be a long way
+        // off (the plant waits for every robot's hello): nap, do not spin, through it. A group
+        // waiting for a joiner's admission is in the lockstep already and keeps its wait.
+        let waiter = match admitted.iter().any(|a| *a) {
             true => &self.frame_wait,
             false => &self.hello_wait,
         };
