@@ -24,6 +24,7 @@ from support import (
     read_csv,
     simulate,
 )
+from formation_agent import bus
 
 SCENARIO = ("--scenario", "wedge-s-curve", "--duration", "2")
 
@@ -133,6 +134,28 @@ def test_sigterm_ends_a_python_agent_with_0(domain, tmp_path):
     assert agent.wait(spawn.deadline) == 0, agent.output()
     assert spawn.wait(spawn.deadline) == 1, spawn.output()
     assert "robot 2 (pid external) sent no command" in spawn.output(), spawn.output()
+    assert_nothing_left(spawn)
+
+
+def test_a_second_python_agent_of_a_robot_is_refused_and_the_run_goes_on(domain, tmp_path):
+    """A frame names who answers for each robot (`owner_pid`): a second Python agent of robot 2,
+    started by hand into the running simulation, is a stray; it exits 3 naming the pid that
+    answers, as the Rust agent does (tests/tests/integration/strays.rs), and the run's bytes are
+    the Rust run's."""
+    flags = ("--scenario", "wedge-s-curve", "--duration", "4", "--realtime", "1")
+    spawn = Spawn(domain, tmp_path / "spawn", *flags, externals=("2",), tick_timeout=1.0)
+    agent = spawn.start_python("2")
+    spawn.wait_for_tick(500)
+    stray = spawn.start_python("2")
+    assert stray.wait(spawn.deadline) == int(bus.AgentExit.REFUSED), stray.output()
+    said = (
+        f"robot 2: error: simulation `{spawn.sim}` already has an agent for robot 2: pid "
+        f"{agent.pid} answers for it (its hello came first); this one sent nothing and exits"
+    )
+    assert said in stray.output(), stray.output()
+    assert agent.wait(spawn.deadline) == 0, agent.output()
+    assert spawn.wait(spawn.deadline) == 0, spawn.output()
+    assert_same_run(spawn.out, simulate(tmp_path / "ref", *flags[:4]))
     assert_nothing_left(spawn)
 
 

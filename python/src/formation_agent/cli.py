@@ -7,7 +7,7 @@
 loads the scenario, builds the user's controller for each robot and runs them on the bus;
 `main_group` builds one vectorised controller (`group.GroupController`) for all of them. Both exit
 with the agent's exit codes (`bus.AgentExit`): 0 the run ended normally, 1 failed (bus error,
-plant gone, controller error), 2 bad input.
+plant gone, controller error), 2 bad input, 3 refused (another process answers for the robot).
 """
 
 import argparse
@@ -18,7 +18,7 @@ from typing import Any, Callable, Optional, Sequence
 
 from . import bus
 from .controller import Controller
-from .runtime import AgentFailed, run_group
+from .runtime import AgentFailed, Refused, run_group
 from .scenario import RobotSpec, Scenario, ScenarioError, load
 from .wait import WaitMode
 
@@ -203,6 +203,9 @@ def _run(
         run_group(
             args.sim, [(s.id, s.leader) for s in specs], controllers, args.wait, scenario.link
         )
+    except Refused as e:
+        print(f"{who}: error: {e}", file=sys.stderr)
+        return int(bus.AgentExit.REFUSED)
     except AgentFailed as e:
         print(f"{who}: error: {e}", file=sys.stderr)
         return int(bus.AgentExit.FAILED)

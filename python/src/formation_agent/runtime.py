@@ -50,6 +50,12 @@ class Stopped(Exception):
     """The run ended normally for this agent: the stop frame, its removal, a signal."""
 
 
+class Refused(Exception):
+    """Another process answers for one of this process's robots (its hello came first; the
+    frame's `owner_pid` names it): this one is a stray, sent no share and no command, and exits
+    with `bus.AgentExit.REFUSED`, as the Rust agent does."""
+
+
 class AgentFailed(Exception):
     """The agent cannot go on (exit 1); the message says why, naming the tick if there is one."""
 
@@ -62,6 +68,7 @@ class Slot:
     t: float
     flags: int
     active: bool
+    owner_pid: int
     has_leader: bool
     leader: int
     next_leader: int
@@ -348,6 +355,7 @@ class Ports:
                             t=f.t_s,
                             flags=f.flags,
                             active=r.active != 0,
+                            owner_pid=r.owner_pid,
                             has_leader=r.has_leader != 0,
                             leader=r.leader,
                             next_leader=r.next_leader,
@@ -607,6 +615,15 @@ def run_group(
                             )
                             active[i] = False
                         continue
+                    # A frame names who answers for each robot; a process that is not the one
+                    # is a stray (a second agent of the robot started by hand) and must not act
+                    # on its behalf.
+                    if slot.owner_pid not in (0, pid):
+                        raise Refused(
+                            f"simulation `{names.sim}` already has an agent for robot {ids[i]}: "
+                            f"pid {slot.owner_pid} answers for it (its hello came first); this one "
+                            "sent nothing and exits"
+                        )
                     admitted[i] = active[i] = True
                     ports.track_leader(i, slot)
                 # Every robot that was in the run has left it: this process is done.
@@ -709,7 +726,7 @@ def run_group(
                 frame.release()
     except Stopped:
         return
-    except AgentFailed:
+    except (AgentFailed, Refused):
         raise
     except Exception as e:  # an iceoryx2 call that failed mid-run: the runtime's, not the law's
         when = "before its first frame" if k is None else f"at tick {k}"
