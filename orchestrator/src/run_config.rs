@@ -159,10 +159,17 @@ impl SpawnConfig {
     }
 
     /// The same run on a bus of `robots` robot ids, with room for the agent processes of its
-    /// groups ([`SpawnConfig::groups`]) and a process for each join the ids leave room for.
-    pub fn with_max_robots(mut self, robots: u32) -> Self {
+    /// groups ([`SpawnConfig::groups`]) and for `join_processes` joiners in processes of their
+    /// own at once (no more than the ids leave room for).
+    ///
+    /// Each process the bus admits costs every robot's share publisher and notifier a slot of
+    /// about 1.2 KB (iceoryx2's connection tables): a room for one process per free id made a
+    /// 700-robot group of a 4,900-robot run hold 1.15 GB of heap (BENCHMARKS.md).
+    pub fn with_max_robots(mut self, robots: u32, join_processes: u32) -> Self {
         let processes = self.groups().len() as u32;
-        let joins = robots.saturating_sub(self.run.scenario.robots.len() as u32);
+        let joins = robots
+            .saturating_sub(self.run.scenario.robots.len() as u32)
+            .min(join_processes);
         self.capacity = bus_types::Capacity {
             robots,
             agents: (processes + joins).clamp(1, robots.max(1)),
@@ -221,6 +228,10 @@ impl SpawnConfig {
         }
     }
 }
+
+/// Joiners in processes of their own a simulation has room for at once unless it says
+/// otherwise (`spawn --join-processes`).
+pub const JOIN_PROCESSES: u32 = 64;
 
 /// The start-up time allowed per agent process in a large run: each one parses the run's
 /// scenario and opens its services, and the more run, the longer each start takes (1000 robots

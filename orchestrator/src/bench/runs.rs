@@ -171,7 +171,10 @@ fn iceoryx2_with(
         robots_per_agent,
         ..SpawnConfig::new(run, format!("bench-{}", std::process::id()), own_bin_dir()?)
     }
-    .with_max_robots(crate::run_config::default_capacity(scenario).robots);
+    .with_max_robots(
+        crate::run_config::default_capacity(scenario).robots,
+        crate::run_config::JOIN_PROCESSES,
+    );
     let outcome = spawn::run(&config)?;
     if outcome.code != bus_types::codes::OrchestratorExit::Ok {
         return Err(anyhow!("the benchmarked run failed: {}", outcome.message));

@@ -117,6 +117,13 @@ pub struct SpawnArgs {
     #[arg(long, value_name = "N",
           value_parser = clap::value_parser!(u32).range(1..=MAX_ROBOTS as i64))]
     pub max_robots: Option<u32>,
+    /// Joiners in processes of their own (`add-follower` without `--into-group`) the
+    /// simulation has room for at once, beside its agent processes at the start (0 to 10,000);
+    /// a join past it is refused. Each costs every robot's share ports about 2.4 KB [default:
+    /// 64, at most the ids --max-robots leaves for joins].
+    #[arg(long, value_name = "N", default_value_t = crate::run_config::JOIN_PROCESSES,
+          value_parser = clap::value_parser!(u32).range(0..=MAX_ROBOTS as i64))]
+    pub join_processes: u32,
     /// Say more: the wait mode `auto` resolved to (`spin-nap:2000`) and the CPU the processes
     /// share, and every process stopped on the way out of a failed start.
     #[arg(long, short = 'v')]
@@ -168,7 +175,7 @@ impl SpawnArgs {
             plant_threads: self.threads,
             ..SpawnConfig::new(run, self.sim.clone(), bin_dir)
         }
-        .with_max_robots(robots))
+        .with_max_robots(robots, self.join_processes))
     }
 }
 

@@ -147,6 +147,41 @@ fn a_run_past_the_limit_of_open_files_is_refused_and_one_within_it_raises_it() {
     );
 }
 
+/// The bus has room for the run's processes and `--join-processes` joiners of their own
+/// process (each costs every robot's share ports a slot): one more is refused naming the flag,
+/// while a join into a running group's process needs no room and goes on.
+#[test]
+fn a_join_past_the_room_for_processes_is_refused_and_a_join_into_a_group_is_not() {
+    let mut bg = Run::spawn("scale-join-processes")
+        .robots(4)
+        .formation("wedge")
+        .robots_per_agent(2)
+        .arg("--join-processes", "1")
+        .duration(6.0)
+        .realtime(2.0)
+        .wait("block")
+        .start();
+    let sim = bg.sim().to_string();
+    let first = add_follower_to(&sim, &["--leader", "1", "--bearing", "180"]);
+    assert!(first.success(), "{}", first.stderr);
+    let second = add_follower_to(&sim, &["--leader", "2", "--bearing", "180"]);
+    assert_eq!(second.code(), Some(2), "{}", second.stderr);
+    assert!(
+        second.stderr.contains(
+            "no room for another agent process: the simulation admits 3 at once, 3 running (spawn --join-processes)"
+        ),
+        "{}",
+        second.stderr
+    );
+    let into = add_follower_to(
+        &sim,
+        &["--leader", "2", "--bearing", "180", "--into-group", "0"],
+    );
+    assert!(into.success(), "{}", into.stderr);
+    let out = bg.wait(Duration::from_secs(60));
+    assert!(out.success(), "the run goes on: {}", out.stderr);
+}
+
 #[test]
 fn a_join_past_the_bus_of_max_robots_is_refused_naming_the_flag() {
     let mut bg = Run::spawn("scale-full-bus")

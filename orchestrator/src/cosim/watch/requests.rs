@@ -203,6 +203,22 @@ impl Watch<'_> {
                     Ok(id) => id,
                     Err(e) => return refuse(self.bus, e.0),
                 };
+                // A joiner of its own process needs a place among the processes the bus admits.
+                let here = agents
+                    .iter_mut()
+                    .filter(|a| a.host().is_none())
+                    .filter_map(|a| a.poll().is_none().then_some(()))
+                    .count() as u32;
+                if group.is_none() && r.host().is_none() && here >= self.bus.capacity.agents {
+                    self.release(id, false);
+                    return refuse(
+                        self.bus,
+                        format!(
+                            "no room for another agent process: the simulation admits {} at once, {here} running (spawn --join-processes); join into a running group's process with --into-group, or start the run with a larger --join-processes",
+                            self.bus.capacity.agents
+                        ),
+                    );
+                }
                 let started = match group {
                     Some(i) => self.hand_to_group(id, r, &mut agents[i]),
                     None => self.start_joiner(id, r, agents),
