@@ -362,6 +362,15 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
     } else {
         plant = Some(ChildProcess::spawn(Role::Plant, plant_cmd, cpu)?);
     }
+    // The plant's first status before this host's agents start: it cannot finish (or fail) a
+    // tick before they are up, so its status port is read while it runs and its last word
+    // reaches the watch below however late that begins.
+    let first_status = plant.as_mut().and_then(|p| {
+        let limit = config
+            .plant_startup_timeout()
+            .unwrap_or(Duration::from_secs(30));
+        bus.first_status(limit, || p.poll().is_none())
+    });
     for group in &groups {
         let id = group[0];
         if remote.host_of(id).is_some() {
@@ -436,7 +445,8 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         );
     }
 
-    let mut watch = Watch::new(&mut bus, config, &launcher, &interrupts, &log, &mut hosts);
+    let mut watch = Watch::new(&mut bus, config, &launcher, &interrupts, &log, &mut hosts)
+        .with_first_status(first_status);
     let (code, message) = watch.run(plant.as_mut(), &mut agents);
     drop(watch);
 

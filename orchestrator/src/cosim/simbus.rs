@@ -225,6 +225,31 @@ impl SimBus {
         latest
     }
 
+    /// The plant's first status, once it has published one: waits while `running` says the
+    /// plant runs, for at most `limit`. Reading it connects this process to the plant's status
+    /// and event ports; a port created and gone between two reads is never read, so a plant that ends
+    /// before the orchestrator first looks (a numerical fault at tick 0 on a loaded machine)
+    /// would take its last word with it.
+    pub fn first_status(
+        &self,
+        limit: std::time::Duration,
+        mut running: impl FnMut() -> bool,
+    ) -> Option<PlantStatus> {
+        let until = std::time::Instant::now() + limit;
+        loop {
+            if let Some(s) = self.latest_status() {
+                // The plant's event port exists by now too: looking connects it, and takes
+                // nothing.
+                let _ = self.event_rx.has_samples();
+                return Some(s);
+            }
+            if !running() || std::time::Instant::now() >= until {
+                return None;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+    }
+
     /// The plant's last word after it exited: receives until a status of a final phase
     /// arrives, for at most `limit`. A receive can fail while the exited plant's ports are
     /// torn down; it is retried instead of taken as "nothing more".

@@ -392,3 +392,64 @@ fn a_numerical_fault_stops_both_runs_naming_robot_tick_and_quantity(
     );
     assert_eq!(bus_leftovers(cosim.sim()), Vec::<String>::new());
 }
+
+/// The plant's last word is read however late the orchestrator first looks: the orchestrator is
+/// stopped (SIGSTOP) as soon as its agents are up, the plant faults at tick 0 and exits
+/// meanwhile, and the orchestrator, continued, still names robot, tick and quantity. A status
+/// port is only read by a process that looked while the port existed; the orchestrator reads
+/// the plant's first status before it starts any agent.
+#[test]
+fn a_fault_reaches_an_orchestrator_that_was_stopped_until_the_plant_ended() {
+    let _alone = exclusive();
+    let base = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    ))
+    .unwrap();
+    let dir = "faults-numerical/stopped-orchestrator";
+    let file = scratch_dir(dir).join("huge-gains.toml");
+    std::fs::write(&file, format!("{base}\n[follower_gains]\nk1 = 5e9\n")).unwrap();
+    let mut run = Run::spawn(&format!("{dir}/spawn"))
+        .robots(3)
+        .scenario(&file)
+        .unchecked()
+        .start();
+    let pid = run.pid();
+    // The plant cannot tick before the last agent is up; the orchestrator is stopped then.
+    let kids = wait_until(
+        "the orchestrator's 3 agents",
+        Duration::from_secs(30),
+        || {
+            let kids = formation_tests::children_of(pid);
+            let agents = kids.iter().filter(|(_, c)| c == "agent").count();
+            (agents == ROBOTS.len() || !process_alive(pid)).then_some(kids)
+        },
+    );
+    run.signal(libc::SIGSTOP);
+    // SIGCONT whatever happens below, so that a failing test leaves no stopped orchestrator.
+    struct Continue(u32);
+    impl Drop for Continue {
+        fn drop(&mut self) {
+            unsafe {
+                libc::kill(self.0 as i32, libc::SIGCONT);
+            }
+        }
+    }
+    let resume = Continue(pid);
+    if let Some((plant, _)) = kids.iter().find(|(_, c)| c == "plant") {
+        // The plant waits at most 2 s for the agents to leave after its stop frame.
+        wait_until("the plant's end", Duration::from_secs(30), || {
+            (!process_alive(*plant)).then_some(())
+        });
+    }
+    drop(resume);
+    let out = run.wait(Duration::from_secs(60));
+    assert_eq!(out.code(), Some(1), "{}", out.stderr);
+    let last = out.stderr.lines().last().unwrap_or("");
+    assert!(
+        last.starts_with("error: numerical fault: robot 1 at tick 0: u_r = "),
+        "{}",
+        out.stderr
+    );
+    assert_eq!(bus_leftovers(out.sim()), Vec::<String>::new());
+}

@@ -86,6 +86,16 @@ impl<'a> Watch<'a> {
         }
     }
 
+    /// Starts the watch from the plant's first status, read before the agents started
+    /// ([`crate::cosim::simbus::SimBus::first_status`]).
+    pub fn with_first_status(mut self, status: Option<PlantStatus>) -> Self {
+        if let Some(s) = status {
+            self.status = s;
+            self.plant_up = true;
+        }
+        self
+    }
+
     /// Watches until the run ends; returns the exit code and the message for the user. The
     /// message of a run that failed or was interrupted does not say what the log holds: the
     /// caller adds that once every process has stopped writing
