@@ -8,7 +8,10 @@
 //! the newest sample's arc continued (what a follower does while relayed samples are in flight).
 
 use std::cell::Cell;
-use std::collections::VecDeque;
+
+mod samples;
+
+use samples::{Kept, Samples};
 
 use crate::controller::ReferenceSample;
 use crate::reference::ReferencePose;
@@ -53,19 +56,12 @@ pub struct SlotPoint {
     pub arc: f64,
 }
 
-/// A relayed sample with its arc length along the path.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Kept {
-    sample: ReferenceSample,
-    /// Arc length from the first sample heard, in m.
-    s: f64,
-}
-
-/// The root's reference path as heard: the samples a slot still needs, oldest first.
+/// The root's reference path as heard: the samples a slot still needs, oldest first (kept in
+/// chunks shared by the histories of the process that heard the same: `path/samples.rs`).
 #[derive(Clone, Debug)]
 pub struct PathHistory {
     h: f64,
-    kept: VecDeque<Kept>,
+    kept: Samples,
     /// The two latest lookups of [`point`](Self::point): arc length and the index found. A
     /// robot looks up the same few arc lengths tick after tick (its slot, its leader's), each
     /// a sample or so further on, so a search that starts from the nearer one takes a few steps
@@ -94,7 +90,7 @@ impl PathHistory {
     pub fn new(h: f64) -> Self {
         Self {
             h,
-            kept: VecDeque::new(),
+            kept: Samples::default(),
             recent: Cell::new([(0.0, 0); 2]),
         }
     }
@@ -120,7 +116,7 @@ impl PathHistory {
             }
             None => 0.0,
         };
-        self.kept.push_back(Kept { sample, s });
+        self.kept.push(Kept { sample, s });
     }
 
     /// The arc length of the root's reference point at tick `tick`, extrapolated from the
@@ -147,7 +143,7 @@ impl PathHistory {
         let (base, kappa) = match i {
             0 => (first, 0.0),
             _ => {
-                let k = &self.kept[i - 1];
+                let k = self.kept.get(i - 1);
                 let kappa = if k.sample.v == 0.0 {
                     0.0
                 } else {
@@ -169,7 +165,7 @@ impl PathHistory {
     /// from the nearer of the two latest lookups and then bisecting.
     fn partition(&self, sigma: f64) -> usize {
         let n = self.kept.len();
-        let at_or_before = |j: usize| self.kept[j].s <= sigma;
+        let at_or_before = |j: usize| self.kept.get(j).s <= sigma;
         let mut recent = self.recent.get();
         let nearer = usize::from((recent[1].0 - sigma).abs() < (recent[0].0 - sigma).abs());
         let from = recent[nearer].1.min(n);
@@ -282,10 +278,10 @@ impl PathHistory {
     /// before it).
     pub fn forget_before(&mut self, sigma: f64) {
         let mut forgotten = 0;
-        while self.kept.len() >= 2 && self.kept[1].s <= sigma {
-            self.kept.pop_front();
+        while self.kept.len() >= forgotten + 2 && self.kept.get(forgotten + 1).s <= sigma {
             forgotten += 1;
         }
+        self.kept.forget_front(forgotten);
         let recent = self.recent.get_mut();
         for (_, i) in recent.iter_mut() {
             *i = i.saturating_sub(forgotten);
@@ -295,7 +291,7 @@ impl PathHistory {
     /// The kept samples as flat numbers: `tick, x, y, theta, v, w, s` each.
     pub fn save(&self, out: &mut Vec<f64>) {
         out.push(self.kept.len() as f64);
-        for k in &self.kept {
+        for k in self.kept.iter() {
             let m = &k.sample;
             out.extend([m.tick as f64, m.x, m.y, m.theta, m.v, m.w, k.s]);
         }
@@ -520,7 +516,7 @@ mod tests {
             sigmas.extend(kept.iter().copied());
             sigmas.extend((0..200).map(|i| kept[0] + i as f64 * h * 0.3));
             for sigma in sigmas {
-                let want = p.kept.partition_point(|k| k.s <= sigma);
+                let want = p.kept.iter().take_while(|k| k.s <= sigma).count();
                 assert_eq!(p.partition(sigma), want, "round {round}, sigma {sigma}");
             }
             p.forget_before(kept[kept.len() / 3]);
