@@ -375,6 +375,13 @@ macro_rules! create_or_open {
     }};
 }
 
+/// iceoryx2 logs at `Error` level unless `IOX2_LOG_LEVEL` says otherwise, from before the
+/// first thing it does (loading its config warns).
+fn quiet_logs() {
+    static LOG_LEVEL: std::sync::Once = std::sync::Once::new();
+    LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+}
+
 impl Bus {
     /// A node called `node_name` on simulation `names`, with iceoryx2's signal handling off:
     /// every process of the project handles SIGINT/SIGTERM itself.
@@ -382,8 +389,30 @@ impl Bus {
     /// iceoryx2 logs at `Error` level unless `IOX2_LOG_LEVEL` says otherwise (its warning about
     /// the missing config file is noise here: every limit is set per service).
     pub fn new(names: ServiceNames, node_name: &str) -> Result<Self, BusError> {
-        static LOG_LEVEL: std::sync::Once = std::sync::Once::new();
-        LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
+        quiet_logs();
+        Self::with_config(names, node_name, Config::global_config())
+    }
+
+    /// [`new`](Self::new) for one of many processes of a run (an agent process): its node
+    /// leaves the cleanup of dead nodes to the orchestrator, which cleans up when one of its
+    /// children dies. By default iceoryx2 looks for dead nodes among every node of the system
+    /// when a node is created and dropped, and among a service's nodes when the service is
+    /// opened: each agent's start then costs in proportion to the agents already running, and
+    /// a start of N agents N² (1000 robots one process each: 530 agents up after 500 s).
+    pub fn for_one_of_many(names: ServiceNames, node_name: &str) -> Result<Self, BusError> {
+        quiet_logs();
+        let mut config = Config::global_config().clone();
+        config.global.node.cleanup_dead_nodes_on_creation = false;
+        config.global.node.cleanup_dead_nodes_on_destruction = false;
+        config.global.service.cleanup_dead_nodes_on_open = false;
+        Self::with_config(names, node_name, &config)
+    }
+
+    fn with_config(
+        names: ServiceNames,
+        node_name: &str,
+        config: &Config,
+    ) -> Result<Self, BusError> {
         let err = |reason: String| BusError::Node {
             node: node_name.to_string(),
             reason,
@@ -391,6 +420,7 @@ impl Bus {
         let name = NodeName::new(node_name).map_err(|e| err(reason(&e)))?;
         let node = NodeBuilder::new()
             .name(&name)
+            .config(config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .map_err(|e| err(reason(&e)))?;

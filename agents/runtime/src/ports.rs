@@ -31,8 +31,11 @@ use lockstep::Agent;
 /// How often an agent not yet in a frame repeats its hello.
 pub const HELLO_EVERY: Duration = Duration::from_millis(50);
 
-/// How long an agent not yet in a frame sleeps between looks for it.
-const HELLO_NAP: Duration = Duration::from_millis(1);
+/// How long an agent not yet in a frame sleeps between looks for it: the first frame is seen
+/// at most this late, once, and the agents of a large start, waiting together for the last of
+/// them, leave the cores to the processes still starting (400 agents at a nap of 1 ms woke
+/// 400,000 times a second: a third of the start's CPU time in `nanosleep` and the scheduler).
+const HELLO_NAP: Duration = Duration::from_millis(10);
 
 /// The plant refused this agent: another process answers for its robot (its hello came
 /// first), so this one is a stray. It sent no share and no command.
@@ -612,7 +615,7 @@ pub fn run_group_on_bus(
         .first()
         .ok_or_else(|| anyhow!("an agent process without a robot"))?;
     let mut agents: Vec<Agent> = agents.into_iter().map(|(a, _)| a).collect();
-    let bus = Bus::new(names.clone(), &names.agent_node(first))?;
+    let bus = Bus::for_one_of_many(names.clone(), &names.agent_node(first))?;
     let mut ports = Ports::open(&bus, &robots, wait)?;
     let pid = std::process::id();
     let joins = match (&make, ids.len()) {

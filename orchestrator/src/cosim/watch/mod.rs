@@ -207,6 +207,7 @@ impl<'a> Watch<'a> {
                             "orchestrator: {whom} was not admitted within {JOIN_LIMIT:?}; dropped, the run goes on"
                         );
                         agents.remove(i).kill();
+                        self.bus.cleanup_dead();
                         self.cancel_join(robots[0], nonce, "it was not admitted in time");
                     }
                     Running::KillLeaver { .. } => {
@@ -214,6 +215,7 @@ impl<'a> Watch<'a> {
                             "orchestrator: {whom} did not exit within {GRACE:?} of leaving the simulation; killed it"
                         );
                         agents.remove(i).kill();
+                        self.bus.cleanup_dead();
                         for (id, v) in robots.iter().zip(&verdicts) {
                             if let Running::KillLeaver { logged } = v {
                                 self.release(*id, *logged);
@@ -223,6 +225,12 @@ impl<'a> Watch<'a> {
                 }
                 continue;
             };
+            // An agent's node leaves dead nodes to this process (`Bus::for_one_of_many`): one
+            // that did not end cleanly (killed, crashed) left its ports on the run's services,
+            // counted against their limits until someone removes them.
+            if st.code().is_none() {
+                self.bus.cleanup_dead();
+            }
             let verdicts: Vec<Exited> = states
                 .iter()
                 .map(|s| reaping::exited(*s, st.success()))
