@@ -21,14 +21,16 @@ fn tree(run: Run, robots: u32, duration: f64) -> Run {
 }
 
 #[test]
-fn a_1000_robot_trail_tree_in_groups_writes_the_bytes_of_simulate() {
+fn a_1000_robot_trail_tree_one_per_process_and_in_groups_writes_the_bytes_of_simulate() {
     // Ten processes or more that spin for a 1000-robot tick: alone, so that no other test's
     // deadline pays for them.
     let _alone = exclusive();
     // The 2 s (2001 ticks).
     let duration = 2.0;
-    let (startup, tick) = (240.0, 30.0);
-    let limit = Duration::from_secs_f64(startup + tick + 2001.0 * 0.2 + 120.0);
+    // One process per robot starts in about 140 s here and then takes about 85 ms a tick (the
+    // whole run 306 s); in groups, some 10 s and a few ms.
+    let (startup, tick) = (600.0, 30.0);
+    let limit = Duration::from_secs_f64(startup + tick + 2001.0 * 0.3 + 120.0);
     for format in ["csv", "parquet"] {
         let reference = tree(
             Run::simulate(&format!("groups-1000-{format}/simulate")),
@@ -37,8 +39,8 @@ fn a_1000_robot_trail_tree_in_groups_writes_the_bytes_of_simulate() {
         )
         .arg("--log-format", format)
         .run();
-        for (k, threads) in [(100, 1), (7, 2)] {
-            if format == "parquet" && k == 7 {
+        for (k, threads) in [(100, 1), (7, 2), (1, 2)] {
+            if format == "parquet" && k != 100 {
                 continue;
             }
             let spawn = tree(
@@ -53,14 +55,11 @@ fn a_1000_robot_trail_tree_in_groups_writes_the_bytes_of_simulate() {
             .tick_timeout(tick)
             .start()
             .wait(limit);
-            assert!(
-                spawn.stderr.contains(&format!(
-                    "1000 robots in {} agent processes",
-                    1000_u32.div_ceil(k)
-                )),
-                "{}",
-                spawn.stderr
-            );
+            let started = match k {
+                1 => "1000 robots (".to_string(),
+                _ => format!("1000 robots in {} agent processes", 1000_u32.div_ceil(k)),
+            };
+            assert!(spawn.stderr.contains(&started), "{}", spawn.stderr);
             assert_same_output(&reference, &spawn);
         }
     }
