@@ -5,8 +5,9 @@
 //! relayed to it, and a robot deep in a large formation is tens of seconds of path behind the
 //! root: 10,000 histories of their own grew by 0.54 GB a simulated second. Yet without loss
 //! every follower hears the same samples, one hop later per level, and computes the same arc
-//! lengths from them. So the samples are kept in chunks of [`CHUNK`], aligned on the samples'
-//! ticks, and a full chunk is looked up in one table of the process ([`intern`]): a follower
+//! lengths from them. So the samples are kept in chunks of [`CHUNK`], the first one aligned on
+//! its sample's tick (so that the chunks of a history that heard a sample every tick cover the
+//! same ticks in every history), and a full chunk is looked up in one table of the process ([`intern`]): a follower
 //! that heard the same samples with the same arc lengths, bit for bit, takes the chunk already
 //! kept instead of its own. What a history reads is the same bits either way; only where they
 //! live changes. A follower that lost a sample (a lossy link, a joiner that started late)
@@ -88,6 +89,7 @@ impl Samples {
     /// If `i` is not below [`len`](Self::len).
     #[inline]
     pub fn get(&self, i: usize) -> &Kept {
+        debug_assert!(i < self.len());
         let at = self.skipped + i;
         match self.full.get(at / CHUNK) {
             Some(c) => &c[at % CHUNK],
@@ -122,10 +124,9 @@ impl Samples {
         self.filling.push(k);
     }
 
-    /// Forgets the `n` oldest samples.
+    /// Forgets the `n` oldest samples (all of them if `n` is more).
     pub fn forget_front(&mut self, n: usize) {
-        debug_assert!(n <= self.len());
-        self.skipped += n;
+        self.skipped += n.min(self.len());
         while self.skipped >= CHUNK && !self.full.is_empty() {
             self.full.pop_front();
             self.skipped -= CHUNK;
@@ -147,12 +148,15 @@ impl FromIterator<Kept> for Samples {
     }
 }
 
-/// The full chunks of the process's histories, by their first and last samples' bits; a chunk
-/// lives while a history holds it.
+/// The full chunks of the process's histories, by their first and last samples' bits. A chunk
+/// lives while a history holds it, but the memory of one no history holds any more stays
+/// until the next sweep of the table (a `Weak` keeps its allocation): a sweep comes once the
+/// entries have grown by a quarter (and 1024) since the last, so the dead stay a small part.
 #[derive(Default)]
 struct Table {
     chunks: HashMap<[u64; 4], Vec<Weak<[Kept]>>>,
-    /// Entries at the last sweep of dead ones (a sweep when they have doubled).
+    /// Entries (`Weak`s) now, and after the last sweep.
+    entries: usize,
     swept_at: usize,
 }
 
@@ -178,13 +182,15 @@ fn intern(samples: Vec<Kept>) -> Arc<[Kept]> {
     }
     let chunk: Arc<[Kept]> = samples.into();
     same.push(Arc::downgrade(&chunk));
-    let entries = table.chunks.len();
-    if entries > 2 * table.swept_at + 1024 {
+    table.entries += 1;
+    if table.entries > table.swept_at + table.swept_at / 4 + 1024 {
+        let mut entries = 0;
         table.chunks.retain(|_, v| {
             v.retain(|w| w.strong_count() > 0);
+            entries += v.len();
             !v.is_empty()
         });
-        table.swept_at = table.chunks.len();
+        (table.entries, table.swept_at) = (entries, entries);
     }
     chunk
 }

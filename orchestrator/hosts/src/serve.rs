@@ -1002,6 +1002,12 @@ impl<'a> Session<'a> {
                 Some(st) => {
                     use std::os::unix::process::ExitStatusExt as _;
                     let a = self.agents.remove(i);
+                    // Agents leave the cleanup of dead nodes to this process on its host
+                    // (`Bus::for_one_of_many`): one that did not end cleanly left its ports on
+                    // the run's services, counted against their limits.
+                    if st.code().is_none() {
+                        let _ = self.bus.node.try_cleanup_dead_nodes();
+                    }
                     self.report(&Report::Exited {
                         robot: a.robot,
                         pid: a.pid(),

@@ -369,7 +369,7 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         let limit = config
             .plant_startup_timeout()
             .unwrap_or(Duration::from_secs(30));
-        bus.first_status(limit, || p.poll().is_none())
+        bus.first_status(limit, || p.poll().is_none() && interrupts.count() == 0)
     });
     for group in &groups {
         let id = group[0];

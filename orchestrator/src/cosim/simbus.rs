@@ -244,7 +244,8 @@ impl SimBus {
                 return Some(s);
             }
             if !running() || std::time::Instant::now() >= until {
-                return None;
+                // What it published on its way out is still there to be read.
+                return self.latest_status();
             }
             std::thread::sleep(std::time::Duration::from_millis(1));
         }
