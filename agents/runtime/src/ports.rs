@@ -350,7 +350,7 @@ impl Ports {
     /// hello, and a tick ahead of a new leader), and a share sent before a subscriber exists
     /// reaches it no more than one not sent; a follower in this process is handed the share
     /// without the bus. So a robot whose followers all run here sends nothing: 3 robots in one
-    /// process, 6.6 to 3.3 µs a tick (p50).
+    /// process, 4.0-4.7 to 2.8-3.6 µs a tick (p50; BENCHMARKS.md, "2026-12-22, later").
     pub fn send_share(&self, i: usize, s: Share) -> anyhow::Result<()> {
         let r = &self.robots[i];
         if r.service.0.dynamic_config().number_of_subscribers() == 0 {

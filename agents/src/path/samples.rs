@@ -118,8 +118,9 @@ impl Samples {
             };
         }
         if self.filling.len() == CHUNK {
-            let full = std::mem::replace(&mut self.filling, Vec::with_capacity(CHUNK));
-            self.full.push_back(intern(full));
+            // The chunk goes to the table (copied, or found there); its buffer fills again.
+            self.full.push_back(intern(&self.filling));
+            self.filling.clear();
         }
         self.filling.push(k);
     }
@@ -163,8 +164,8 @@ struct Table {
 static TABLE: Mutex<Option<Table>> = Mutex::new(None);
 
 /// The chunk of `samples` (a full one) kept by the process: another history's with the same
-/// samples, bit for bit, or `samples` itself, entered in the table.
-fn intern(samples: Vec<Kept>) -> Arc<[Kept]> {
+/// samples, bit for bit, or a copy of `samples`, entered in the table.
+fn intern(samples: &[Kept]) -> Arc<[Kept]> {
     let (Some(a), Some(b)) = (samples.first(), samples.last()) else {
         return samples.into();
     };
@@ -176,7 +177,7 @@ fn intern(samples: Vec<Kept>) -> Arc<[Kept]> {
     if let Some(kept) = same
         .iter()
         .filter_map(Weak::upgrade)
-        .find(|c| c[..] == samples[..])
+        .find(|c| c[..] == *samples)
     {
         return kept;
     }
@@ -231,6 +232,72 @@ mod tests {
                 assert_eq!(s.front(), want.front());
             }
             assert!(s.iter().eq(want.iter()), "first tick {first}");
+        }
+    }
+
+    /// Histories of random pushes (first ticks anywhere, gaps now and then), forgets of any
+    /// size (all of it too), clones and restores read what a `VecDeque` of the same reads.
+    #[test]
+    fn any_history_reads_what_a_deque_of_the_same_samples_reads() {
+        struct Rng(u64);
+        impl Rng {
+            /// xorshift64, then `% n`.
+            fn below(&mut self, n: u64) -> u64 {
+                self.0 ^= self.0 << 13;
+                self.0 ^= self.0 >> 7;
+                self.0 ^= self.0 << 17;
+                self.0 % n
+            }
+        }
+        let check = |s: &Samples, want: &VecDeque<Kept>| {
+            assert_eq!((s.len(), s.is_empty()), (want.len(), want.is_empty()));
+            assert_eq!((s.front(), s.back()), (want.front(), want.back()));
+            assert!(s.iter().eq(want.iter()));
+        };
+        for seed in 1..200u64 {
+            let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+            let mut histories: Vec<(Samples, VecDeque<Kept>, u64)> = (0..4)
+                .map(|_| (Samples::default(), VecDeque::new(), rng.below(1000)))
+                .collect();
+            for _ in 0..1500 {
+                let h = rng.below(histories.len() as u64) as usize;
+                match rng.below(20) {
+                    0..=13 => {
+                        let gap = match rng.below(10) {
+                            0 => 1 + rng.below(300),
+                            _ => 1,
+                        };
+                        let (s, want, t) = &mut histories[h];
+                        // Few distinct values: histories often hold the same chunks.
+                        let k = kept(*t, (*t % 7) as f64);
+                        *t += gap;
+                        s.push(k);
+                        want.push_back(k);
+                    }
+                    14..=16 => {
+                        let (s, want, _) = &mut histories[h];
+                        let n = rng.below(want.len() as u64 + 1) as usize;
+                        s.forget_front(n);
+                        want.drain(..n);
+                    }
+                    17 => {
+                        let c = histories[h].clone();
+                        histories.push(c);
+                        if histories.len() > 8 {
+                            histories.remove(0);
+                        }
+                    }
+                    _ => {
+                        let (s, want, _) = &mut histories[h];
+                        *s = want.iter().copied().collect();
+                    }
+                }
+                let (s, want, _) = &histories[h.min(histories.len() - 1)];
+                check(s, want);
+            }
+            for (s, want, _) in &histories {
+                check(s, want);
+            }
         }
     }
 
