@@ -49,7 +49,7 @@ pub use orchestrator_to_plant::*;
 pub use orchestrator_to_tool::*;
 pub use plant_to_agent::*;
 pub use plant_to_orchestrator::*;
-pub use services::{Bus, BusError, Capacity};
+pub use services::{close_inherited_files_on_exec, Bus, BusError, Capacity};
 pub use tool_to_orchestrator::*;
 pub use wait::WaitMode;
 

@@ -382,6 +382,55 @@ fn quiet_logs() {
     LOG_LEVEL.call_once(|| set_log_level_from_env_or(LogLevel::Error));
 }
 
+/// Marks every file descriptor above the standard streams close-on-exec: for a forked child
+/// before it execs (`CommandExt::pre_exec`), so that the program it starts holds none of its
+/// parent's bus files.
+///
+/// iceoryx2 opens its files (each service's static config, its node's files) without
+/// `O_CLOEXEC`, so every program a process holding a bus starts inherits them, and they count
+/// against the program's `ulimit -n`: the plant and every agent of a 2,000-robot run held the
+/// orchestrator's 4,019 share service configs (two a robot of the run). Async-signal-safe: one
+/// `close_range` system call, or on kernels before 5.11 one `fcntl` for each descriptor below
+/// the soft limit of open files.
+pub fn close_inherited_files_on_exec() -> std::io::Result<()> {
+    // SAFETY: close_range with CLOSE_RANGE_CLOEXEC only sets flags of this process's
+    // descriptors; it touches no memory.
+    let done = unsafe {
+        libc::syscall(
+            libc::SYS_close_range,
+            3 as libc::c_uint,
+            libc::c_uint::MAX,
+            libc::CLOSE_RANGE_CLOEXEC,
+        )
+    };
+    if done == 0 {
+        return Ok(());
+    }
+    let error = std::io::Error::last_os_error();
+    if !matches!(error.raw_os_error(), Some(libc::ENOSYS | libc::EINVAL)) {
+        return Err(error);
+    }
+    // No close_range (before Linux 5.11) or no CLOSE_RANGE_CLOEXEC (before 5.11 too).
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: getrlimit writes the struct it is given; fcntl on any number is defined (EBADF
+    // for one that is not open).
+    unsafe {
+        if libc::getrlimit(libc::RLIMIT_NOFILE, &mut limit) != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        for fd in 3..limit.rlim_cur.min(1 << 20) as libc::c_int {
+            let flags = libc::fcntl(fd, libc::F_GETFD);
+            if flags >= 0 {
+                libc::fcntl(fd, libc::F_SETFD, flags | libc::FD_CLOEXEC);
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Bus {
     /// A node called `node_name` on simulation `names`, with iceoryx2's signal handling off:
     /// every process of the project handles SIGINT/SIGTERM itself.
@@ -566,6 +615,45 @@ impl Bus {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bus files of this process, as a program it starts sees them (`sh` listing its own
+    /// descriptors).
+    fn bus_files_of_a_child(close_first: bool) -> Vec<String> {
+        use std::os::unix::process::CommandExt as _;
+        let mut cmd = std::process::Command::new("sh");
+        cmd.args(["-c", "ls -l /proc/$$/fd"]);
+        if close_first {
+            // SAFETY: close_inherited_files_on_exec is async-signal-safe.
+            unsafe {
+                cmd.pre_exec(close_inherited_files_on_exec);
+            }
+        }
+        let out = cmd.output().expect("sh runs");
+        assert!(out.status.success());
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|l| l.contains("iox2_"))
+            .map(str::to_string)
+            .collect()
+    }
+
+    /// A program started by a process that holds a bus inherits its iceoryx2 files, unless its
+    /// child marked them close-on-exec first.
+    #[test]
+    fn a_started_program_holds_none_of_its_parents_bus_files() {
+        let names = ServiceNames::new(&format!("inherit-test-{}", std::process::id()));
+        let bus = Bus::new(names, "formation/inherit-test").unwrap();
+        let _share = bus.share(7, Access::Create(Capacity::DEFAULT)).unwrap();
+        let _event = bus
+            .share_event(7, Access::Create(Capacity::DEFAULT))
+            .unwrap();
+        let inherited = bus_files_of_a_child(false);
+        assert!(
+            !inherited.is_empty(),
+            "iceoryx2 opens its files close-on-exec now: close_inherited_files_on_exec is not needed"
+        );
+        assert_eq!(bus_files_of_a_child(true), Vec::<String>::new());
+    }
 
     /// The files a process has open and its limit are read from /proc; a reason far from the
     /// limit is iceoryx2's alone.

@@ -57,7 +57,8 @@ impl AgentProcess {
         cmd.stdin(Stdio::null()).process_group(0);
         // SAFETY: getpid has no preconditions.
         let parent = unsafe { libc::getpid() };
-        // SAFETY: prctl, getppid and _exit are async-signal-safe and touch only the forked child.
+        // SAFETY: prctl, getppid, _exit and close_range are async-signal-safe and touch only the
+        // forked child.
         unsafe {
             cmd.pre_exec(move || {
                 if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
@@ -67,7 +68,8 @@ impl AgentProcess {
                 if libc::getppid() != parent {
                     libc::_exit(1);
                 }
-                Ok(())
+                // The daemon's bus files stay with it.
+                bus_types::close_inherited_files_on_exec()
             });
         }
         let child = cmd.spawn().with_context(|| {

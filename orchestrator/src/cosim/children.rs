@@ -165,11 +165,12 @@ impl ChildProcess {
         // signal is armed.
         // SAFETY: getpid has no preconditions.
         let parent = unsafe { libc::getpid() };
-        // SAFETY: prctl, getppid, _exit and sched_setaffinity are async-signal-safe and touch
-        // only this (forked) process; the CPU set lives on its stack; nothing allocates.
+        // SAFETY: prctl, getppid, _exit, close_range and sched_setaffinity are async-signal-safe
+        // and touch only this (forked) process; the CPU set lives on its stack; nothing allocates.
         unsafe {
             cmd.pre_exec(move || {
                 die_with_parent(parent)?;
+                bus_types::close_inherited_files_on_exec()?;
                 if let Some(cpu) = cpu {
                     let mut set: libc::cpu_set_t = std::mem::zeroed();
                     libc::CPU_SET(cpu, &mut set);

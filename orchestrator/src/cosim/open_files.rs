@@ -2,27 +2,25 @@
 //!
 //! iceoryx2 keeps files open for every service and port a process holds (a service's static
 //! config and its dynamic segment, each port's data segment and tag). The share services are
-//! one per robot (docs/protocol.md), so the orchestrator, the plant and an agent process that
-//! runs a group hold files in proportion to their robots, and a large run meets the limit of
-//! open files a process may have (`ulimit -n`). Past it, iceoryx2 says only `InternalFailure`.
-//! So `spawn` counts first: it raises its soft limit towards the hard one when the run needs
-//! more (its children inherit it; the soft limit of 1024 some systems keep is for programs
-//! that use `select`, and programs that need more are expected to raise it themselves), and it
-//! refuses a run past the hard limit with what would fit.
+//! one per robot (docs/protocol.md), so the orchestrator, which holds them all, and an agent
+//! process that runs a group hold files in proportion to their robots, and a large run meets
+//! the limit of open files a process may have (`ulimit -n`). Past it, iceoryx2 says only
+//! `InternalFailure`. So `spawn` counts first: it raises its soft limit towards the hard one
+//! when the run needs more (its children inherit it; the soft limit of 1024 some systems keep
+//! is for programs that use `select`, and programs that need more are expected to raise it
+//! themselves), and it refuses a run past the hard limit with what would fit. The processes it
+//! starts inherit none of its files ([`bus_types::close_inherited_files_on_exec`]): the plant
+//! holds about 60 whatever the run's size.
 
 /// Files the orchestrator holds per robot: the robot's share service and its event service,
 /// each a static config file and a dynamic segment (16,045 measured at 4,000 robots).
 pub const ORCHESTRATOR_PER_ROBOT: u64 = 4;
 
-/// Files every process of a run holds per robot of the run, the plant and each agent process
-/// too, whether it opens the robot's services or not (8,081 in the plant at 4,000 robots:
-/// static config files of the robots' share services, which iceoryx2 keeps open).
-pub const PER_ROBOT_OF_THE_RUN: u64 = 2;
-
-/// Files an agent process holds on top per robot it runs: the robot's share services, its
-/// publisher and notifier, its leader's subscription and iceoryx2's port tags (measured at
-/// 4,000 robots: 11,700 in a group of 500, 18,539 in a group of 1,000).
-pub const AGENT_PER_ROBOT: u64 = 11;
+/// Files an agent process holds per robot it runs: the robot's share services, its publisher
+/// and notifier, its leader's subscription and iceoryx2's port tags (measured at 4,000 robots
+/// in groups of 1,000: 7,530 in the group whose leaders are its own, 10,535 to 11,536 in the
+/// others).
+pub const AGENT_PER_ROBOT: u64 = 12;
 
 /// Files any of them holds beside its robots': the run's other services, logs, the standard
 /// streams, with room for joins and tools.
@@ -41,19 +39,15 @@ fn need(robots: usize, largest_group: usize) -> (u64, String) {
             ),
         ),
         (
-            PER_ROBOT_OF_THE_RUN * robots + BESIDE,
-            format!("the plant ({PER_ROBOT_OF_THE_RUN} a robot)"),
-        ),
-        (
-            PER_ROBOT_OF_THE_RUN * robots + AGENT_PER_ROBOT * group + BESIDE,
+            AGENT_PER_ROBOT * group + BESIDE,
             format!(
-                "its agent process of {group} robots ({PER_ROBOT_OF_THE_RUN} a robot of the run and {AGENT_PER_ROBOT} a robot it runs: their share services and ports)"
+                "its agent process of {group} robots ({AGENT_PER_ROBOT} a robot it runs: their share services and ports)"
             ),
         ),
     ]
     .into_iter()
     .max_by_key(|(n, _)| *n)
-    .expect("three processes")
+    .expect("two processes")
 }
 
 /// The soft and hard limits of open files of this process.
@@ -93,11 +87,10 @@ pub fn make_room(robots: usize, largest_group: usize) -> Result<(), String> {
         }
     }
     let fit_robots = hard.saturating_sub(BESIDE) / ORCHESTRATOR_PER_ROBOT;
-    let fit_group =
-        hard.saturating_sub(BESIDE + PER_ROBOT_OF_THE_RUN * robots as u64) / AGENT_PER_ROBOT;
+    let fit_group = hard.saturating_sub(BESIDE) / AGENT_PER_ROBOT;
     let groups = match fit_group {
         0 => String::new(),
-        k => format!(", a run of {robots} at most {k} to an agent process (--robots-per-agent)"),
+        k => format!(", at most {k} to an agent process (--robots-per-agent)"),
     };
     Err(format!(
         "a run of {robots} robots needs about {needed} open files in {who}, more than this system lets a process open (ulimit -n: soft limit {soft}, hard limit {hard}). Here a run holds at most {fit_robots} robots{groups}; or raise the hard limit (`ulimit -Hn` as root, `LimitNOFILE=` of a systemd unit, /etc/security/limits.conf)"
@@ -112,7 +105,7 @@ mod tests {
     fn the_busiest_process_is_named() {
         assert_eq!(need(4000, 1).0, 4 * 4000 + BESIDE);
         assert!(need(4000, 1).1.starts_with("the orchestrator"));
-        assert_eq!(need(1000, 1000).0, (2 + 11) * 1000 + BESIDE);
+        assert_eq!(need(1000, 1000).0, 12 * 1000 + BESIDE);
         assert!(need(1000, 1000)
             .1
             .starts_with("its agent process of 1000 robots"));

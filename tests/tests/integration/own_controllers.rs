@@ -386,3 +386,42 @@ fn a_relative_agent_command_names_files_beside_the_scenario_wherever_spawn_is_st
         "{resolved}"
     );
 }
+
+#[test]
+fn a_robots_own_agent_holds_none_of_the_orchestrators_bus_files() {
+    // Robot 2's agent is a shell script that lists the files it was started with, then runs the
+    // built-in agent. iceoryx2 opens its files without O_CLOEXEC, so without care it would
+    // hold the orchestrator's share services of every robot of the run.
+    let dir = scratch_dir("own-inherited-files").canonicalize().unwrap();
+    let listing = dir.join("fds.txt");
+    std::fs::write(
+        dir.join("own-agent.sh"),
+        format!(
+            "ls -l /proc/$$/fd > '{}'\nexec '{}' \"$@\"\n",
+            listing.display(),
+            bin_dir().join("agent").display()
+        ),
+    )
+    .unwrap();
+    let wedge = read(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    )))
+    .replace("duration = 20.0", "duration = 0.2");
+    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
+    let own = dir.join("wedge.toml");
+    std::fs::write(
+        &own,
+        wedge.replace(
+            robot2,
+            &format!("{robot2}\nagent = {{ command = [\"sh\", \"own-agent.sh\"] }}"),
+        ),
+    )
+    .unwrap();
+    let spawned = Run::spawn("own-inherited").scenario(&own).run();
+    assert!(spawned.file("trajectory.csv").lines().count() > 200);
+    let files = read(&listing);
+    assert!(files.contains("0 ->"), "the listing: {files}");
+    let bus: Vec<&str> = files.lines().filter(|l| l.contains("iox2_")).collect();
+    assert!(bus.is_empty(), "inherited bus files: {bus:#?}");
+}

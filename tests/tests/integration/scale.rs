@@ -124,11 +124,11 @@ fn a_run_past_the_limit_of_open_files_is_refused_and_one_within_it_raises_it() {
         .unchecked()
         .run();
     assert_eq!(refused.code(), Some(2), "{}", refused.stderr);
-    let want = "a run of 200 robots needs about 1056 open files in the orchestrator (4 a robot: each robot's share services), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 600). Here a run holds at most 86 robots; or raise the hard limit";
+    let want = "a run of 200 robots needs about 1056 open files in the orchestrator (4 a robot: each robot's share services), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 600). Here a run holds at most 86 robots, at most 28 to an agent process (--robots-per-agent); or raise the hard limit";
     assert!(refused.stderr.contains(want), "{}", refused.stderr);
     let group = fleet("scale-files-group", 200, 300, 2500).unchecked().run();
     assert_eq!(group.code(), Some(2), "{}", group.stderr);
-    let want = "needs about 2856 open files in its agent process of 200 robots (2 a robot of the run and 11 a robot it runs: their share services and ports), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 2500). Here a run holds at most 561 robots, a run of 200 at most 167 to an agent process (--robots-per-agent)";
+    let want = "needs about 2656 open files in its agent process of 200 robots (12 a robot it runs: their share services and ports), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 2500). Here a run holds at most 561 robots, at most 187 to an agent process (--robots-per-agent)";
     assert!(group.stderr.contains(want), "{}", group.stderr);
     // Nothing was started: no bus, no log.
     for run in [&refused, &group] {
