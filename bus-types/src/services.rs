@@ -1,7 +1,8 @@
 //! The one place that sizes, creates and opens every iceoryx2 service of a simulation.
 //!
-//! The orchestrator creates every service up front, sized for the run's [`Capacity`] (the
-//! creator fixes the QoS, iceoryx2 0.10); the plant and the agents only open them. Each service
+//! The orchestrator creates every service, sized for the run's [`Capacity`] (the creator fixes
+//! the QoS, iceoryx2 0.10): up front, and each robot's share services before its agent starts;
+//! the plant and the agents only open them. Each service
 //! is created with the attribute `formation.schema`, which every opener requires.
 
 use std::fmt::Debug;
@@ -174,8 +175,9 @@ pub fn reason(e: &dyn Debug) -> String {
     r
 }
 
-/// How many files this process has open, and its limit (`ulimit -n`), from `/proc` (Linux).
-fn open_files() -> Option<(usize, usize)> {
+/// How many files this process has open, and its soft limit (`ulimit -n`), from `/proc`
+/// (Linux); `None` where /proc cannot say.
+pub fn open_files() -> Option<(usize, usize)> {
     let open = std::fs::read_dir("/proc/self/fd").ok()?.count();
     let limits = std::fs::read_to_string("/proc/self/limits").ok()?;
     let line = limits.lines().find(|l| l.starts_with("Max open files"))?;

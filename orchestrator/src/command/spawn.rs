@@ -261,8 +261,40 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         .map(Vec::len)
         .max()
         .unwrap_or(0);
-    crate::cosim::open_files::make_room(ids.len(), largest_group).map_err(BadInput::flag)?;
-    let mut bus = match SimBus::create(&names, capacity, &ids) {
+    crate::cosim::open_files::make_room(crate::cosim::open_files::RunShape {
+        robots: ids.len(),
+        processes,
+        largest_group,
+        elsewhere: ids
+            .iter()
+            .filter(|id| remote.host_of(**id).is_some() || externals.robots.contains(id))
+            .count(),
+    })
+    .map_err(BadInput::flag)?;
+    // Every robot's share services exist before its agent and its followers' agents start.
+    // Those of robots started elsewhere (other hosts, by hand) and of their leaders are made
+    // now; the others each just before its agent process starts, and the orchestrator lets go
+    // of them once their agents hold them ([`SimBus::release_held_shares`]).
+    let leader_of: std::collections::HashMap<u32, u32> = scenario
+        .robots
+        .iter()
+        .filter_map(|r| r.leader.map(|l| (r.id, l)))
+        .collect();
+    let mut made = std::collections::HashSet::new();
+    let mut not_made = |robots: &mut dyn Iterator<Item = u32>| -> Vec<u32> {
+        robots
+            .flat_map(|id| [Some(id), leader_of.get(&id).copied()])
+            .flatten()
+            .filter(|id| made.insert(*id))
+            .collect()
+    };
+    let first_shares = not_made(
+        &mut ids
+            .iter()
+            .copied()
+            .filter(|id| remote.host_of(*id).is_some() || externals.robots.contains(id)),
+    );
+    let mut bus = match SimBus::create(&names, capacity, &first_shares) {
         Ok(b) => b,
         Err(e @ SimBusError::InUse { .. }) => {
             return Ok(SpawnOutcome {
@@ -392,10 +424,17 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
                 1 => launcher.agent(id, None, None),
                 _ => launcher.group(group),
             };
-            match ChildProcess::spawn_group(group, cmd, cpu) {
+            let shares = not_made(&mut group.iter().copied());
+            let started = bus
+                .add_shares_with_room(&shares, || {
+                    plant.as_mut().is_none_or(|p| p.poll().is_none()) && interrupts.count() == 0
+                })
+                .map_err(anyhow::Error::from)
+                .and_then(|()| ChildProcess::spawn_group(group, cmd, cpu));
+            match started {
                 Ok(a) => agents.push(a),
-                // Found above, gone now: what started is stopped without a word, so that the
-                // cause is the message.
+                // Its shares could not be made, or its program, found above, is gone now: what
+                // started is stopped without a word, so that the cause is the message.
                 Err(e) => {
                     for a in &mut agents {
                         a.shutdown(GRACE);

@@ -1,5 +1,6 @@
 //! The orchestrator's side of the bus: it creates every service of a simulation up front, sized
-//! for the run, and owns them until every child is gone.
+//! for the run, and owns them until every child is gone; each robot's share services it creates
+//! before the robot's agent starts and holds until that agent does.
 
 use bus_types::codes::{ControlKind, Phase};
 use bus_types::services::{Access, CommandService, Event, FrameService, PubSub};
@@ -10,6 +11,8 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
+
+use super::open_files::{BESIDE as SPARE_FILES, ORCHESTRATOR_PER_ROBOT};
 
 /// Why the services could not be set up.
 #[derive(Debug, thiserror::Error)]
@@ -182,6 +185,42 @@ impl SimBus {
         };
         self.shares.push((id, s, e));
         Ok(())
+    }
+
+    /// Drops the orchestrator's handles of the share services that their robots' processes hold
+    /// now (a publisher and a notifier, made when the agent opened its ports, before its hello),
+    /// and returns how many it still holds. iceoryx2 keeps a service while any process holds
+    /// it: the shares live on with their agents and followers, and the orchestrator holds files
+    /// only for robots whose agents are still starting (4 a robot: all of a 10,000-robot run
+    /// would be twice this machine's limit of 20,000).
+    pub fn release_held_shares(&mut self) -> usize {
+        if !self.shares.is_empty() {
+            self.shares.retain(|(_, share, event)| {
+                share.dynamic_config().number_of_publishers() == 0
+                    || event.dynamic_config().number_of_notifiers() == 0
+            });
+        }
+        self.shares.len()
+    }
+
+    /// [`add_share`](Self::add_share) for each of `robots`, once the orchestrator's open files
+    /// leave room for them: until then (and while `go_on()`) it waits for the agents started
+    /// before to take their shares ([`release_held_shares`](Self::release_held_shares)).
+    pub fn add_shares_with_room(
+        &mut self,
+        robots: &[u32],
+        mut go_on: impl FnMut() -> bool,
+    ) -> Result<(), BusError> {
+        let need = ORCHESTRATOR_PER_ROBOT as usize * robots.len() + SPARE_FILES as usize;
+        while self.release_held_shares() > 0 && go_on() {
+            match bus_types::services::open_files() {
+                Some((open, limit)) if open + need > limit => {
+                    std::thread::sleep(std::time::Duration::from_millis(5))
+                }
+                _ => break,
+            }
+        }
+        robots.iter().try_for_each(|&id| self.add_share(id))
     }
 
     /// Drops robot `id`'s share services (its agent is gone): iceoryx2 removes them with their

@@ -120,31 +120,35 @@ fn a_run_past_the_limit_of_open_files_is_refused_and_one_within_it_raises_it() {
             .duration(0.05)
             .open_files(soft, hard)
     };
-    let refused = fleet("scale-files-orchestrator", 1, 300, 600)
-        .unchecked()
-        .run();
+    let refused = fleet("scale-files-plant", 1, 300, 600).unchecked().run();
     assert_eq!(refused.code(), Some(2), "{}", refused.stderr);
-    let want = "a run of 200 robots needs about 1056 open files in the orchestrator (4 a robot: each robot's share services), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 600). Here a run holds at most 86 robots, at most 28 to an agent process (--robots-per-agent); or raise the hard limit";
+    let want = "a run of 200 robots needs about 859 open files in the plant (3 an agent process: its commands), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 600). Here a run holds at most 114 agent processes, at most 28 robots to an agent process (--robots-per-agent); or raise the hard limit";
     assert!(refused.stderr.contains(want), "{}", refused.stderr);
     let group = fleet("scale-files-group", 200, 300, 2500).unchecked().run();
     assert_eq!(group.code(), Some(2), "{}", group.stderr);
-    let want = "needs about 2656 open files in its agent process of 200 robots (12 a robot it runs: their share services and ports), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 2500). Here a run holds at most 561 robots, at most 187 to an agent process (--robots-per-agent)";
+    let want = "needs about 2656 open files in its agent process of 200 robots (12 a robot it runs: their share services and ports), more than this system lets a process open (ulimit -n: soft limit 300, hard limit 2500). Here a run holds at most 748 agent processes, at most 187 robots to an agent process (--robots-per-agent)";
     assert!(group.stderr.contains(want), "{}", group.stderr);
     // Nothing was started: no bus, no log.
     for run in [&refused, &group] {
         assert_eq!(bus_leftovers(run.sim()), Vec::<String>::new());
         assert!(!run.path("trajectory.csv").exists());
     }
-    // A soft limit of 300 is too few for the orchestrator's 800 share files; the hard one of
-    // 4096 is room enough, and the run goes through.
-    let raised = fleet("scale-files-raised", 100, 300, 4096).run();
-    assert_eq!(
-        assert_whole_ticks(
-            &raised.path("trajectory.csv"),
-            &(0..200).collect::<Vec<_>>()
-        ),
-        51
-    );
+    // A soft limit of 300 is too few for an agent process of 100 robots (about 1,456 files);
+    // the hard one of 4096 is room enough, and the run goes through. A hard limit of 600 holds
+    // groups of 20 but not the 800 files of every robot's share services at once: the
+    // orchestrator makes a group's shares once the groups before hold theirs, and the run goes
+    // through too.
+    for (name, per_agent, hard) in [
+        ("scale-files-raised", 100, 4096),
+        ("scale-files-paced", 20, 600),
+    ] {
+        let run = fleet(name, per_agent, 300, hard).run();
+        assert_eq!(
+            assert_whole_ticks(&run.path("trajectory.csv"), &(0..200).collect::<Vec<_>>()),
+            51,
+            "{name}"
+        );
+    }
 }
 
 /// The bus has room for the run's processes and `--join-processes` joiners of their own

@@ -146,6 +146,8 @@ impl<'a> Watch<'a> {
             for e in self.bus.events() {
                 self.on_event(&e, agents);
             }
+            // The shares of agents still starting, and of joiners, once they hold them.
+            self.bus.release_held_shares();
             // A request that arrives before the plant has its ports waits for them: a control
             // message sent before its subscriber exists would be lost.
             self.queued.extend(self.bus.requests());
