@@ -214,15 +214,16 @@ impl SpawnConfig {
     }
 
     /// The startup timeout the plant is given, if not its default (30 s): a day with
-    /// `--external`, and [`STARTUP_PER_PROCESS`] for each agent process of a run of more than
-    /// 60.
+    /// `--external`, and [`STARTUP_PER_PROCESS`] for each agent process with
+    /// [`STARTUP_PER_ROBOT`] for each robot, when that is more.
     pub fn plant_startup_timeout(&self) -> Option<Duration> {
         match (self.startup_timeout, self.externals.any()) {
             (Some(s), _) => Some(s),
             (None, true) => Some(Duration::from_secs_f64(bus_types::time::MAX_SECONDS)),
             (None, false) => {
                 let processes = self.groups().len() as u32;
-                let scaled = STARTUP_PER_PROCESS * processes;
+                let robots = self.run.scenario.robots.len() as u32;
+                let scaled = STARTUP_PER_PROCESS * processes + STARTUP_PER_ROBOT * robots;
                 (scaled > Duration::from_secs(30)).then_some(scaled)
             }
         }
@@ -237,6 +238,11 @@ pub const JOIN_PROCESSES: u32 = 64;
 /// scenario and opens its services, and the more run, the longer each start takes (1000 robots
 /// one process each on this 2-core machine: 180 agents up after 30 s, 530 after 500 s).
 pub const STARTUP_PER_PROCESS: Duration = Duration::from_millis(500);
+
+/// The start-up time allowed per robot in a large run, beside [`STARTUP_PER_PROCESS`]: its
+/// agent process opens the robot's share services and its leader's (a group of 1,000 took 4 to 5
+/// s here; 10,000 robots in groups of 1,000 about 40 s, past the default 30 s).
+pub const STARTUP_PER_ROBOT: Duration = Duration::from_millis(10);
 
 /// A robot of a named group of the scenario that a flag would take out of it (`--remote`,
 /// `--external`): a group's robots run in one process here, so the flag is refused, naming

@@ -51,7 +51,7 @@ pub struct SpawnArgs {
     pub tick_timeout: Duration,
     /// Seconds every robot's agent may take to come up (its hello) before tick 0; a hang before
     /// the first tick is named after this (0.001 to 86400) [default: 30, or 0.5 per agent
-    /// process in a run of more than 60, or a day with --external].
+    /// process and 0.01 per robot when that is more, or a day with --external].
     #[arg(long, value_name = "SECS", value_parser = parse_seconds)]
     pub startup_timeout: Option<Duration>,
     /// Do not start this process (`plant` or a robot id): print its command line and wait for
