@@ -37,6 +37,12 @@ const FINAL_STATUS_WAIT: Duration = Duration::from_millis(500);
 /// How long a started follower may take to be admitted before it is dropped.
 const JOIN_LIMIT: Duration = Duration::from_secs(15);
 
+/// Every how many turns of the watch loop (5 ms apart) the robots of the agents still running
+/// are looked at (a joiner not admitted within [`JOIN_LIMIT`], a leaver past [`GRACE`]):
+/// seconds-long limits need no 5 ms look, and a look at every robot of a 10,000-robot run
+/// every turn cost the lockstep 3 % of the machine. An agent's exit is seen every turn.
+const LOOK_EVERY: u64 = 20;
+
 /// Watches one running simulation.
 pub struct Watch<'a> {
     bus: &'a mut SimBus,
@@ -52,6 +58,9 @@ pub struct Watch<'a> {
     plant_up: bool,
     /// Requests of tools that wait for the plant's ports.
     queued: Vec<Request>,
+    /// Turns of the watch loop so far: the robots of running agents are looked at every
+    /// [`LOOK_EVERY`] turns.
+    turns: u64,
     /// The bridges to the other hosts of the run.
     hosts: &'a mut crate::cosim::remote::Hosts,
 }
@@ -82,6 +91,7 @@ impl<'a> Watch<'a> {
             status: PlantStatus::default(),
             plant_up: false,
             queued: Vec::new(),
+            turns: 0,
             hosts,
         }
     }
@@ -176,19 +186,28 @@ impl<'a> Watch<'a> {
     /// on; an agent whose robots are all out of the simulation frees their ids; an agent of a
     /// robot in the lockstep that died ends the run, naming the process and every robot it ran.
     fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<Ending> {
+        self.turns += 1;
+        let look = self.turns % LOOK_EVERY == 0;
         let mut i = 0;
         while i < agents.len() {
-            let robots = agents[i].robots().to_vec();
-            if robots.is_empty() {
+            if agents[i].robots().is_empty() {
                 i += 1;
                 continue;
             }
+            // The roster changes only on this thread: its states read after the poll are the
+            // ones before it.
+            let exited = agents[i].poll();
+            if exited.is_none() && !look {
+                i += 1;
+                continue;
+            }
+            let robots = agents[i].robots().to_vec();
             let whom = agents[i].whom();
             let states: Vec<_> = robots
                 .iter()
                 .map(|id| self.roster.get(*id).map(|m| m.state))
                 .collect();
-            let Some(st) = agents[i].poll() else {
+            let Some(st) = exited else {
                 let now = Instant::now();
                 let verdicts: Vec<Running> =
                     states.iter().map(|s| reaping::running(*s, now)).collect();
