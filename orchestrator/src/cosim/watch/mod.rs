@@ -187,7 +187,7 @@ impl<'a> Watch<'a> {
     /// robot in the lockstep that died ends the run, naming the process and every robot it ran.
     fn reap(&mut self, agents: &mut Vec<ChildProcess>) -> Option<Ending> {
         self.turns += 1;
-        let look = self.turns % LOOK_EVERY == 0;
+        let look = self.turns.is_multiple_of(LOOK_EVERY);
         let mut i = 0;
         while i < agents.len() {
             if agents[i].robots().is_empty() {
