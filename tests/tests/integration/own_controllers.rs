@@ -343,6 +343,28 @@ fn the_readme_recipe_builds_a_law_outside_the_checkout_that_runs_in_the_wedge() 
     let _ = std::fs::remove_dir_all(&folder);
 }
 
+/// The paper's s-curve wedge, `duration` s long, written to `folder/wedge.toml` with robot 2 run
+/// by `sh own-agent.sh` (a neighbour of the file, which the caller writes); also the plain
+/// wedge's text.
+fn wedge_with_own_agent_script(folder: &Path, duration: f64) -> (std::path::PathBuf, String) {
+    let wedge = read(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/wedge-s-curve.toml"
+    )))
+    .replace("duration = 20.0", &format!("duration = {duration:?}"));
+    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
+    let own = folder.join("wedge.toml");
+    std::fs::write(
+        &own,
+        wedge.replace(
+            robot2,
+            &format!("{robot2}\nagent = {{ command = [\"sh\", \"own-agent.sh\"] }}"),
+        ),
+    )
+    .unwrap();
+    (own, wedge)
+}
+
 #[test]
 fn a_relative_agent_command_names_files_beside_the_scenario_wherever_spawn_is_started() {
     // A scenario in a folder of its own whose robot 2 runs `sh own-agent.sh` (a neighbour of
@@ -355,21 +377,7 @@ fn a_relative_agent_command_names_files_beside_the_scenario_wherever_spawn_is_st
         format!("exec '{}' \"$@\"\n", bin_dir().join("agent").display()),
     )
     .unwrap();
-    let wedge = read(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenarios/wedge-s-curve.toml"
-    )))
-    .replace("duration = 20.0", "duration = 1.0");
-    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
-    let own = folder.join("wedge.toml");
-    std::fs::write(
-        &own,
-        wedge.replace(
-            robot2,
-            &format!("{robot2}\nagent = {{ command = [\"sh\", \"own-agent.sh\"] }}"),
-        ),
-    )
-    .unwrap();
+    let (own, wedge) = wedge_with_own_agent_script(&folder, 1.0);
     let plain = dir.join("plain.toml");
     std::fs::write(&plain, &wedge).unwrap();
     assert_ne!(std::env::current_dir().unwrap(), folder);
@@ -403,21 +411,7 @@ fn a_robots_own_agent_holds_none_of_the_orchestrators_bus_files() {
         ),
     )
     .unwrap();
-    let wedge = read(Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenarios/wedge-s-curve.toml"
-    )))
-    .replace("duration = 20.0", "duration = 0.2");
-    let robot2 = "friction = { mu1 = 0.9, mu2 = 0.8, mu3 = 0.2, mu4 = 0.6 }";
-    let own = dir.join("wedge.toml");
-    std::fs::write(
-        &own,
-        wedge.replace(
-            robot2,
-            &format!("{robot2}\nagent = {{ command = [\"sh\", \"own-agent.sh\"] }}"),
-        ),
-    )
-    .unwrap();
+    let (own, _) = wedge_with_own_agent_script(&dir, 0.2);
     let spawned = Run::spawn("own-inherited").scenario(&own).run();
     assert!(spawned.file("trajectory.csv").lines().count() > 200);
     let files = read(&listing);
