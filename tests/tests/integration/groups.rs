@@ -66,6 +66,36 @@ fn a_1000_robot_trail_tree_one_per_process_and_in_groups_writes_the_bytes_of_sim
 }
 
 #[test]
+fn ten_thousand_robots_in_groups_of_1000_write_the_bytes_of_simulate() {
+    // Every robot's share services at once would be 40,000 open files in the orchestrator, twice
+    // this machine's hard limit: it holds a group's only until the group's process does. Ten
+    // processes of 1,000 robots: alone.
+    let _alone = exclusive();
+    let duration = 0.05;
+    // The start takes 36 to 47 s here, then about 20 ms a tick.
+    let (startup, tick) = (600.0, 30.0);
+    let limit = Duration::from_secs_f64(startup + tick + 51.0 * 1.0 + 120.0);
+    let logs = |run: Run| {
+        tree(run, 10_000, duration)
+            .arg("--log-format", "parquet")
+            .arg("--log-every", "10")
+    };
+    let reference = logs(Run::simulate("groups-10000/simulate")).run();
+    let spawn = logs(Run::spawn("groups-10000/k1000"))
+        .robots_per_agent(1000)
+        .startup_timeout(startup)
+        .tick_timeout(tick)
+        .start()
+        .wait(limit);
+    assert!(
+        spawn.stderr.contains("10000 robots in 10 agent processes"),
+        "{}",
+        spawn.stderr
+    );
+    assert_same_output(&reference, &spawn);
+}
+
+#[test]
 fn a_robot_removed_from_a_group_leaves_its_process_running_the_others() {
     let mut bg = Run::spawn("groups-remove")
         .robots(5)
