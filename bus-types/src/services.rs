@@ -391,9 +391,10 @@ fn quiet_logs() {
 /// iceoryx2 opens its files (each service's static config, its node's files) without
 /// `O_CLOEXEC`, so every program a process holding a bus starts inherits them, and they count
 /// against the program's `ulimit -n`: the plant and every agent of a 2,000-robot run held the
-/// orchestrator's 4,019 share service configs (two a robot of the run). Async-signal-safe: one
-/// `close_range` system call, or on kernels before 5.11 one `fcntl` for each descriptor below
-/// the soft limit of open files.
+/// orchestrator's 4,019 share service configs (two a robot of the run). Async-signal-safe in
+/// practice (system calls only): one `close_range`, or where that is refused (kernels before
+/// 5.11, some seccomp filters) one `fcntl` for each descriptor below the soft limit of open
+/// files.
 pub fn close_inherited_files_on_exec() -> std::io::Result<()> {
     // SAFETY: close_range with CLOSE_RANGE_CLOEXEC only sets flags of this process's
     // descriptors; it touches no memory.
@@ -408,11 +409,8 @@ pub fn close_inherited_files_on_exec() -> std::io::Result<()> {
     if done == 0 {
         return Ok(());
     }
-    let error = std::io::Error::last_os_error();
-    if !matches!(error.raw_os_error(), Some(libc::ENOSYS | libc::EINVAL)) {
-        return Err(error);
-    }
-    // No close_range (before Linux 5.11) or no CLOSE_RANGE_CLOEXEC (before 5.11 too).
+    // No close_range (before Linux 5.9), no CLOSE_RANGE_CLOEXEC (before 5.11), or a seccomp
+    // filter that refuses it (EPERM in some container runtimes): one descriptor at a time.
     let mut limit = libc::rlimit {
         rlim_cur: 0,
         rlim_max: 0,

@@ -305,6 +305,10 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
         }
         Err(e) => return Err(e.into()),
     };
+    // A robot started by hand may be started again: its shares stay the orchestrator's too.
+    for &id in &externals.robots {
+        bus.keep_share(id);
+    }
 
     let out = OutDir::create(&config.run.out)?;
     out.write_scenario(scenario)?;
@@ -403,10 +407,17 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
             .unwrap_or(Duration::from_secs(30));
         bus.first_status(limit, || p.poll().is_none() && interrupts.count() == 0)
     });
+    let share_wait = config
+        .plant_startup_timeout()
+        .unwrap_or(Duration::from_secs(30));
     for group in &groups {
         let id = group[0];
         if remote.host_of(id).is_some() {
             continue;
+        }
+        // Interrupted while starting: the watch below ends the run as interrupted.
+        if interrupts.count() > 0 {
+            break;
         }
         // A plant that gave up (no hello within its start-up timeout, while a thousand agents
         // were still being started) ends the start: the run loop below reports it and stops
@@ -425,12 +436,18 @@ pub fn run(config: &SpawnConfig) -> anyhow::Result<SpawnOutcome> {
                 _ => launcher.group(group),
             };
             let shares = not_made(&mut group.iter().copied());
-            let started = bus
-                .add_shares_with_room(&shares, || {
-                    plant.as_mut().is_none_or(|p| p.poll().is_none()) && interrupts.count() == 0
-                })
-                .map_err(anyhow::Error::from)
-                .and_then(|()| ChildProcess::spawn_group(group, cmd, cpu));
+            // Waiting for room ends with the run: an interrupt, the plant or an agent gone (the
+            // watch below says which).
+            let made = bus.add_shares_with_room(&shares, share_wait, || {
+                plant.as_mut().is_none_or(|p| p.poll().is_none())
+                    && interrupts.count() == 0
+                    && agents.iter_mut().all(|a| a.poll().is_none())
+            });
+            let started = match made {
+                Ok(false) => break,
+                Ok(true) => ChildProcess::spawn_group(group, cmd, cpu),
+                Err(e) => Err(e.into()),
+            };
             match started {
                 Ok(a) => agents.push(a),
                 // Its shares could not be made, or its program, found above, is gone now: what

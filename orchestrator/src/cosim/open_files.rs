@@ -39,7 +39,8 @@ pub const BESIDE: u64 = 256;
 pub struct RunShape {
     /// Robots of the run.
     pub robots: usize,
-    /// Agent processes here (and bridges to other hosts).
+    /// Processes whose commands the plant reads: the agent processes here, the bridges to
+    /// other hosts, and one for the plant's own.
     pub processes: usize,
     /// Robots of the largest agent process here.
     pub largest_group: usize,

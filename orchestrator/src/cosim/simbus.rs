@@ -49,6 +49,10 @@ pub struct SimBus {
     pub capacity: Capacity,
     _services: StaticServices,
     shares: Vec<(u32, PubSub<Share>, Event)>,
+    /// Robots whose share services the orchestrator holds for the whole run: robots started by
+    /// hand (a user may start one again), and reused ids whose old services were opened (their
+    /// old agent's ports on them say nothing of the new one's).
+    kept: std::collections::HashSet<u32>,
     control_tx: Publisher<ipc::Service, PlantControl, ()>,
     control_wake: Notifier<ipc::Service>,
     status_rx: Subscriber<ipc::Service, PlantStatus, ()>,
@@ -145,6 +149,7 @@ impl SimBus {
                 vec![measurements_event, commands_event, control_event],
             ),
             shares: Vec::new(),
+            kept: Default::default(),
             control_tx,
             control_wake,
             status_rx,
@@ -174,10 +179,13 @@ impl SimBus {
             Err(BusError::AlreadyExists(_)) => {
                 self.cleanup_dead();
                 match create(&self.bus) {
-                    Err(BusError::AlreadyExists(_)) => (
-                        self.bus.share(id, Access::Open)?,
-                        self.bus.share_event(id, Access::Open)?,
-                    ),
+                    Err(BusError::AlreadyExists(_)) => {
+                        self.kept.insert(id);
+                        (
+                            self.bus.share(id, Access::Open)?,
+                            self.bus.share_event(id, Access::Open)?,
+                        )
+                    }
                     other => other?,
                 }
             }
@@ -187,46 +195,78 @@ impl SimBus {
         Ok(())
     }
 
+    /// Holds robot `id`'s share services for the whole run (a robot started by hand).
+    pub fn keep_share(&mut self, id: u32) {
+        self.kept.insert(id);
+    }
+
     /// Drops the orchestrator's handles of the share services that their robots' processes hold
     /// now (a publisher and a notifier, made when the agent opened its ports, before its hello),
-    /// and returns how many it still holds. iceoryx2 keeps a service while any process holds
-    /// it: the shares live on with their agents and followers, and the orchestrator holds files
-    /// only for robots whose agents are still starting (4 a robot: all of a 10,000-robot run
-    /// would be twice this machine's limit of 20,000).
+    /// but for the [kept](Self::keep_share) ones, and returns how many it holds that it may
+    /// still drop. iceoryx2 keeps a service while any process holds it: the shares live on with
+    /// their agents and followers, and the orchestrator holds files only for robots whose
+    /// agents are still starting (4 a robot: all of a 10,000-robot run would be twice this
+    /// machine's limit of 20,000).
     pub fn release_held_shares(&mut self) -> usize {
-        if !self.shares.is_empty() {
-            self.shares.retain(|(_, share, event)| {
-                share.dynamic_config().number_of_publishers() == 0
+        if self.shares.len() > self.kept.len() {
+            let kept = &self.kept;
+            self.shares.retain(|(id, share, event)| {
+                kept.contains(id)
+                    || share.dynamic_config().number_of_publishers() == 0
                     || event.dynamic_config().number_of_notifiers() == 0
             });
         }
-        self.shares.len()
+        self.shares
+            .iter()
+            .filter(|(id, _, _)| !self.kept.contains(id))
+            .count()
     }
 
     /// [`add_share`](Self::add_share) for each of `robots`, once the orchestrator's open files
-    /// leave room for them: until then (and while `go_on()`) it waits for the agents started
-    /// before to take their shares ([`release_held_shares`](Self::release_held_shares)).
+    /// leave room for them: until then it waits for the agents started before to take their
+    /// shares ([`release_held_shares`](Self::release_held_shares)), while `go_on()` (false: an
+    /// interrupt, or a process of the run gone; then it makes nothing and returns `false`), at
+    /// most `limit` (then it fails, saying so).
     pub fn add_shares_with_room(
         &mut self,
         robots: &[u32],
+        limit: std::time::Duration,
         mut go_on: impl FnMut() -> bool,
-    ) -> Result<(), BusError> {
+    ) -> Result<bool, BusError> {
         let need = ORCHESTRATOR_PER_ROBOT as usize * robots.len() + SPARE_FILES as usize;
-        while self.release_held_shares() > 0 && go_on() {
-            match bus_types::services::open_files() {
-                Some((open, limit)) if open + need > limit => {
-                    std::thread::sleep(std::time::Duration::from_millis(5))
-                }
-                _ => break,
+        let start = std::time::Instant::now();
+        loop {
+            let pending = self.release_held_shares();
+            let room = match bus_types::services::open_files() {
+                Some((open, files)) => open + need <= files,
+                None => true,
+            };
+            if pending == 0 || room {
+                break;
             }
+            if !go_on() {
+                return Ok(false);
+            }
+            if start.elapsed() > limit {
+                return Err(BusError::Other {
+                    what: "no room in the orchestrator's open files for",
+                    service: self.bus.names.share(robots.first().copied().unwrap_or_default()),
+                    reason: format!(
+                        "the agents of {pending} robots started before have not taken their shares within {limit:?}"
+                    ),
+                });
+            }
+            std::thread::sleep(std::time::Duration::from_millis(5));
         }
-        robots.iter().try_for_each(|&id| self.add_share(id))
+        robots.iter().try_for_each(|&id| self.add_share(id))?;
+        Ok(true)
     }
 
     /// Drops robot `id`'s share services (its agent is gone): iceoryx2 removes them with their
     /// last holder.
     pub fn remove_share(&mut self, id: u32) {
         self.shares.retain(|(s, _, _)| *s != id);
+        self.kept.remove(&id);
     }
 
     /// Sends a control message of `kind` with argument `tick` to the plant.
