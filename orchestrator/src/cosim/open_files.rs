@@ -109,20 +109,20 @@ pub fn make_room(shape: RunShape) -> Result<(), String> {
         // No limit to read: nothing to check against.
         return Ok(());
     };
-    let roomy = needed.max(ORCHESTRATOR_PER_ROBOT * shape.robots as u64 + BESIDE);
-    let wanted = roomy.min(hard).max(needed);
-    if wanted <= soft {
-        return Ok(());
-    }
-    if needed <= hard {
+    // Room for every robot's share services at once where the hard limit allows it.
+    let wanted = needed
+        .max(ORCHESTRATOR_PER_ROBOT * shape.robots as u64 + BESIDE)
+        .min(hard);
+    let raised = || {
         let l = libc::rlimit {
             rlim_cur: wanted,
             rlim_max: hard,
         };
         // SAFETY: setrlimit reads the struct it is given.
-        if unsafe { libc::setrlimit(libc::RLIMIT_NOFILE, &l) } == 0 || needed <= soft {
-            return Ok(());
-        }
+        unsafe { libc::setrlimit(libc::RLIMIT_NOFILE, &l) == 0 }
+    };
+    if needed <= hard && (wanted <= soft || raised() || needed <= soft) {
+        return Ok(());
     }
     let room = hard.saturating_sub(BESIDE);
     let robots = shape.robots;

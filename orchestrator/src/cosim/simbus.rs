@@ -237,11 +237,11 @@ impl SimBus {
         let start = std::time::Instant::now();
         loop {
             let pending = self.release_held_shares();
-            let room = match bus_types::services::open_files() {
-                Some((open, files)) => open + need <= files,
-                None => true,
-            };
-            if pending == 0 || room {
+            // Nothing to wait for, or room enough (read from /proc only when something is held).
+            if pending == 0
+                || bus_types::services::open_files()
+                    .is_none_or(|(open, files)| open + need <= files)
+            {
                 break;
             }
             if !go_on() {
